@@ -1,0 +1,1 @@
+"""The numerical core: pure numpy / scipy / pinocchio / coal / trimesh / clarabel, no web imports."""
