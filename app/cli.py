@@ -1,0 +1,47 @@
+"""The `handbench` command: `handbench hands`, `handbench check PATH.urdf`, `handbench serve`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _cmd_hands(args: argparse.Namespace) -> int:
+    from app.core.library import list_hands
+
+    for entry in list_hands():
+        print(f"{entry.id:10s} {entry.actuated:3d} actuated / {entry.joints:3d} joints  {entry.title}  [{entry.source}]")
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from app.core.errors import HandbenchError
+    from app.core.hand import load_hand
+    from app.core.report import describe
+
+    try:
+        hand = load_hand(args.path)
+    except HandbenchError as exc:
+        print(f"error: {exc.message}", file=sys.stderr)
+        return 2
+    print(describe(hand))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="handbench", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("hands", help="list the hand library").set_defaults(func=_cmd_hands)
+    check = sub.add_parser("check", help="load any URDF and print what the workbench sees")
+    check.add_argument("path", help="a URDF file (meshes next to it)")
+    check.set_defaults(func=_cmd_check)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
