@@ -1,0 +1,94 @@
+"""Dynamics in actuated coordinates: gravity torques, inverse dynamics (RNEA), forward dynamics.
+
+With q_joints = S q + offset (constant S), the actuated equations of motion are
+M_a = S^T M S, tau_a = S^T rnea(q, S v, S a): the virtual-work projection of Pinocchio's joint-space
+quantities. Forward dynamics uses crba + nonLinearEffects (aba refuses couplings).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from app.core.errors import InvalidInputError, SingularConfigurationError
+from app.core.hand import HandModel
+
+STANDARD_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2 in the hand base frame (fingers up)
+
+
+def _model(hand: HandModel, gravity) -> pin.Model:
+    """A copy of the hand's model with this gravity vector (cached per vector)."""
+    g = tuple(float(x) for x in np.asarray(gravity, dtype=float).reshape(-1))
+    if len(g) != 3 or not all(np.isfinite(g)):
+        raise InvalidInputError("gravity must be 3 finite numbers (m/s^2)", field="gravity")
+    cache = hand.metadata.setdefault("_gravity_models", {})
+    if g not in cache:
+        model = pin.Model(hand.model)
+        model.gravity = pin.Motion(np.array(g), np.zeros(3))
+        cache[g] = model
+    return cache[g]
+
+
+def _vec(hand: HandModel, x, what: str) -> np.ndarray:
+    v = np.asarray(x, dtype=float).reshape(-1)
+    if v.size != hand.n_act or not np.all(np.isfinite(v)):
+        raise InvalidInputError(f"{what} must be {hand.n_act} finite numbers", field=what)
+    return v
+
+
+def gravity_torques(hand: HandModel, q: np.ndarray, gravity=STANDARD_GRAVITY) -> np.ndarray:
+    """(n_act,) N·m the motors must deliver to hold the hand still against gravity."""
+    model = _model(hand, gravity)
+    return hand.S.T @ pin.computeGeneralizedGravity(model, model.createData(), hand.q_joints(hand.check_q(q)))
+
+
+def inverse_dynamics(hand: HandModel, Q, V, A, gravity=STANDARD_GRAVITY) -> np.ndarray:
+    """(T, n_act) motor torques along a sampled trajectory (each argument (T, n_act): rad, rad/s, rad/s^2)."""
+    Q, V, A = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (Q, V, A))
+    if not (Q.shape == V.shape == A.shape) or Q.shape[1] != hand.n_act:
+        raise InvalidInputError(
+            f"trajectory arrays must all be (T, {hand.n_act}); got {Q.shape}, {V.shape}, {A.shape}", field="trajectory"
+        )
+    if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V)) and np.all(np.isfinite(A))):
+        raise InvalidInputError("trajectory contains NaN or inf", field="trajectory")
+    model = _model(hand, gravity)
+    data = model.createData()
+    S = hand.S
+    return np.array(
+        [S.T @ pin.rnea(model, data, hand.q_joints(q), S @ v, S @ a) for q, v, a in zip(Q, V, A, strict=True)]
+    )
+
+
+def mass_matrix(hand: HandModel, q: np.ndarray) -> np.ndarray:
+    """(n_act, n_act) kg·m^2, M_a = S^T M S."""
+    data = hand.create_data()
+    M = pin.crba(hand.model, data, hand.q_joints(hand.check_q(q)))
+    M = np.triu(M) + np.triu(M, 1).T
+    return hand.S.T @ M @ hand.S
+
+
+def forward_dynamics(hand: HandModel, q, v, tau, gravity=STANDARD_GRAVITY) -> np.ndarray:
+    """(n_act,) accelerations rad/s^2 for motor torques tau, couplings respected."""
+    q, v, tau = _vec(hand, q, "q"), _vec(hand, v, "v"), _vec(hand, tau, "tau")
+    model = _model(hand, gravity)
+    data = model.createData()
+    nle = pin.nonLinearEffects(model, data, hand.q_joints(q), hand.S @ v)
+    M = mass_matrix(hand, q)
+    try:
+        L = np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise SingularConfigurationError("the mass matrix is singular: some actuated joint moves no mass") from None
+    return np.linalg.solve(L.T, np.linalg.solve(L, tau - hand.S.T @ nle))
+
+
+def step(t, t0: float, h0, t1: float, h1):
+    """ADAMS STEP(t, t0, h0, t1, h1): cubic blend; returns value, first and second time derivative."""
+    t = np.asarray(t, dtype=float)
+    h0, h1 = np.asarray(h0, dtype=float), np.asarray(h1, dtype=float)
+    s = np.clip((t - t0) / (t1 - t0), 0.0, 1.0)[..., None] if h0.ndim else np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
+    inside = (s > 0.0) & (s < 1.0)
+    dh = h1 - h0
+    value = h0 + dh * s * s * (3.0 - 2.0 * s)
+    rate = dh * 6.0 * s * (1.0 - s) / (t1 - t0) * inside
+    accel = dh * (6.0 - 12.0 * s) / (t1 - t0) ** 2 * inside
+    return value, rate, accel

@@ -1,0 +1,61 @@
+"""Collision geometry: coal shapes for primitives and convex hulls of meshes.
+
+Meshes become `coal.Convex` hulls, never per-triangle BVHs: a BVH gives no usable penetration
+depth (and OBB BVHs no distance at all), while a convex hull gives a true signed distance.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import coal
+import numpy as np
+import trimesh
+
+from app.core.errors import MeshError
+
+MAX_HULL_POINTS = 20_000
+
+
+def primitive(kind: str, size: tuple[float, ...]) -> coal.CollisionGeometry:
+    """A coal primitive; cylinders and capsules along their local z axis (as in URDF)."""
+    if kind == "box":
+        return coal.Box(*size)
+    if kind == "cylinder":
+        return coal.Cylinder(size[0], size[1])
+    if kind == "capsule":
+        return coal.Capsule(size[0], size[1])
+    if kind == "sphere":
+        return coal.Sphere(size[0])
+    raise MeshError(f"unknown primitive '{kind}'; valid: box, cylinder, capsule, sphere")
+
+
+def convex_hull(vertices: np.ndarray) -> coal.ConvexBase:
+    """The convex hull of a point set as a coal convex shape (signed distance works on it)."""
+    points = np.asarray(vertices, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
+        raise MeshError(f"a convex hull needs at least 4 points in 3-D, got shape {points.shape}")
+    if not np.all(np.isfinite(points)):
+        raise MeshError("mesh vertices contain NaN or inf")
+    try:
+        hull = trimesh.convex.convex_hull(points)
+    except Exception as exc:  # qhull: flat or degenerate point sets
+        raise MeshError(f"mesh has no 3-D convex hull (flat or degenerate): {exc}") from None
+    if hull.volume <= 0.0 or len(hull.vertices) > MAX_HULL_POINTS:
+        raise MeshError(f"mesh convex hull is degenerate (volume {hull.volume:.3g} m^3)")
+    vec = coal.StdVec_Vec3s()
+    for p in hull.vertices:
+        vec.append(np.asarray(p, dtype=float))
+    return coal.Convex.convexHull(vec, False, None)
+
+
+def load_mesh_file(path: Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> trimesh.Trimesh:
+    """Read a mesh file (STL, OBJ, PLY, GLB, DAE ...) into one triangle mesh, scaled."""
+    try:
+        loaded = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as exc:
+        raise MeshError(f"cannot read mesh '{path.name}': {exc}", field=str(path.name)) from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise MeshError(f"'{path.name}' contains no triangles", field=str(path.name))
+    loaded.apply_scale(np.asarray(scale, dtype=float))
+    return loaded

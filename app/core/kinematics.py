@@ -1,0 +1,158 @@
+"""Forward kinematics, point Jacobians in actuated coordinates (couplings folded in), fingertip IK."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from scipy.optimize import least_squares
+
+from app.core.errors import InvalidInputError, UnreachableError
+from app.core.hand import HandModel
+
+WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+@dataclass
+class Kinematics:
+    """The hand at one configuration: frame poses and Jacobians, all in the hand base frame."""
+
+    hand: HandModel
+    q: np.ndarray  # (n_act,) actuated configuration, rad
+    data: Any = field(repr=False)  # pin.Data with placements (and joint Jacobians) computed
+
+    def pose(self, frame: str) -> np.ndarray:
+        """T_base_frame (4, 4) of a link or frame."""
+        return self.data.oMf[self.hand.frame_id(frame)].homogeneous
+
+    def position(self, frame: str) -> np.ndarray:
+        return self.data.oMf[self.hand.frame_id(frame)].translation.copy()
+
+    def tip(self, finger: str) -> np.ndarray:
+        """Fingertip point of a finger, m."""
+        return self.position(f"{self.hand.finger(finger).name}/tip")
+
+    def frame_jacobian(self, frame: str) -> np.ndarray:
+        """(6, n_act) spatial Jacobian of a frame's origin, linear rows first, base-frame axes."""
+        J = pin.getFrameJacobian(self.hand.model, self.data, self.hand.frame_id(frame), WORLD_ALIGNED)
+        return J @ self.hand.S
+
+    def point_jacobian(self, frame: str, p_world: np.ndarray | None = None) -> np.ndarray:
+        """(3, n_act) Jacobian of a point rigidly attached to `frame` (default its origin), base axes."""
+        J6 = self.frame_jacobian(frame)
+        if p_world is None:
+            return J6[:3]
+        r = np.asarray(p_world, dtype=float) - self.position(frame)
+        return J6[:3] - skew(r) @ J6[3:]
+
+
+def kinematics(hand: HandModel, q_act: np.ndarray, data: Any = None) -> Kinematics:
+    """Forward kinematics of every joint and frame, and the joint Jacobians, at `q_act`."""
+    q = hand.check_q(q_act)
+    data = data if data is not None else hand.create_data()
+    pin.computeJointJacobians(hand.model, data, hand.q_joints(q))
+    pin.updateFramePlacements(hand.model, data)
+    return Kinematics(hand, q, data)
+
+
+def finger_actuated(hand: HandModel, finger: str) -> list[int]:
+    """Indices (in actuated order) of the actuated joints that move a finger's tip."""
+    names = set(hand.finger(finger).joints)
+    cols = hand.S[[hand.joint_names.index(n) for n in names]] if names else np.zeros((0, hand.n_act))
+    return [i for i in range(hand.n_act) if np.any(cols[:, i] != 0.0)]
+
+
+def solve_fingertip_ik(
+    hand: HandModel,
+    finger: str,
+    p_target: np.ndarray,
+    *,
+    q0: np.ndarray | None = None,
+    coupling: dict[str, tuple[str, float]] | None = None,
+    tol: float = 1e-7,
+    restarts: int = 8,
+    seed: int = 0,
+) -> np.ndarray:
+    """Actuated configuration placing `finger`'s tip at `p_target` (base frame, m), within joint limits.
+
+    `coupling` adds linear couplings between the finger's actuated joints used only for this solve,
+    e.g. document 004's {"index_dip": ("index_pip", 2/3)} for theta4 = 2/3 theta3. Other joints keep `q0`.
+    Raises UnreachableError when no solution within `tol` (m) exists inside the limits.
+    """
+    target = np.asarray(p_target, dtype=float).reshape(-1)
+    if target.size != 3 or not np.all(np.isfinite(target)):
+        raise InvalidInputError("IK target must be 3 finite numbers (m)", field="target")
+    base = hand.q_neutral if q0 is None else hand.check_q(q0, clip=True)
+    free, C = _reduced_coordinates(hand, finger, coupling or {})
+    lo, hi = _reduced_bounds(hand, free, C)
+    data = hand.create_data()
+    tip = f"{finger}/tip"
+
+    def full(z: np.ndarray) -> np.ndarray:
+        q = base.copy()
+        q[free] = C @ z
+        return q
+
+    def residual(z):
+        return kinematics(hand, full(z), data).position(tip) - target
+
+    def jac(z):
+        return kinematics(hand, full(z), data).point_jacobian(tip)[:, free] @ C
+
+    rng = np.random.default_rng(seed)
+    best = None
+    starts = [np.clip(np.linalg.lstsq(C, base[free], rcond=None)[0], lo, hi)]
+    starts += [rng.uniform(lo, hi) for _ in range(restarts)]
+    for z0 in starts:
+        sol = least_squares(residual, z0, jac=jac, bounds=(lo, hi), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        err = float(np.linalg.norm(sol.fun))
+        if best is None or err < best[0]:
+            best = (err, sol.x)
+        if err <= tol:
+            return full(sol.x)
+    raise UnreachableError(
+        f"target {np.round(target, 6).tolist()} m is out of reach of finger '{finger}' within its joint limits "
+        f"(closest tip point is {best[0] * 1e3:.3f} mm away)",
+        field="target",
+    )
+
+
+def _reduced_coordinates(hand: HandModel, finger: str, coupling: dict[str, tuple[str, float]]):
+    """Free actuated indices of a finger and the map C (len(free), n_z) with extra couplings applied."""
+    free = finger_actuated(hand, finger)
+    names = [hand.actuated_names[i] for i in free]
+    dependent = {}
+    for joint, (source, ratio) in coupling.items():
+        if joint not in names or source not in names:
+            raise InvalidInputError(
+                f"coupling {joint} = {ratio} * {source}: both must be actuated joints of "
+                f"finger '{finger}' ({', '.join(names)})",
+                field="coupling",
+            )
+        dependent[joint] = (source, float(ratio))
+    independent = [n for n in names if n not in dependent]
+    C = np.zeros((len(names), len(independent)))
+    for row, name in enumerate(names):
+        src, ratio = dependent.get(name, (name, 1.0))
+        C[row, independent.index(src)] = ratio
+    return free, C
+
+
+def _reduced_bounds(hand: HandModel, free: list[int], C: np.ndarray):
+    """Bounds on the independent coordinates so that every coupled joint stays within its limits."""
+    lo_q, hi_q = hand.lower[free], hand.upper[free]
+    lo, hi = np.full(C.shape[1], -np.inf), np.full(C.shape[1], np.inf)
+    for row in range(C.shape[0]):
+        col = int(np.flatnonzero(C[row])[0])
+        r = C[row, col]
+        a, b = sorted((lo_q[row] / r, hi_q[row] / r))
+        lo[col], hi[col] = max(lo[col], a), min(hi[col], b)
+    if np.any(lo > hi):
+        raise InvalidInputError("the requested coupling is incompatible with the joint limits", field="coupling")
+    return lo, hi + 1e-12 * (hi == lo)

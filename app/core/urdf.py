@@ -1,0 +1,386 @@
+"""Safe URDF reading: one parse of the XML into plain records, and a sanitized copy for Pinocchio.
+
+Everything a hand file can contain that would trip Pinocchio or urdfdom is handled here, once:
+entity expansion and DTDs are refused (defusedxml), every number must be finite, mesh paths are
+resolved against the hand's own folder and may not leave it, `<capsule>` is kept (urdfdom drops it),
+`<mimic>` is read by us (Pinocchio refuses a mimic joint that comes before its source), and
+`continuous` joints become revolute joints on [-pi, pi] so that every joint has one coordinate.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from defusedxml import DefusedXmlException
+from defusedxml.ElementTree import fromstring as safe_fromstring
+
+from app.core.errors import MeshError, UrdfError
+
+MAX_URDF_BYTES = 8 * 1024 * 1024
+MOVABLE_TYPES = ("revolute", "prismatic")
+SUPPORTED_TYPES = ("revolute", "prismatic", "continuous", "fixed")
+SHAPE_KINDS = ("box", "cylinder", "sphere", "capsule", "mesh")
+
+
+@dataclass(frozen=True)
+class UrdfMimic:
+    """`<mimic>`: q_joint = multiplier * q_source + offset."""
+
+    source: str
+    multiplier: float
+    offset: float
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    """One `<joint>` as written (continuous already turned into revolute on [-pi, pi])."""
+
+    name: str
+    type: str  # revolute | prismatic | fixed
+    parent: str
+    child: str
+    lower: float  # rad or m
+    upper: float  # rad or m
+    effort: float | None  # N·m or N; None when absent or <= 0 ("unknown", never "cannot move")
+    velocity: float | None  # rad/s or m/s
+    mimic: UrdfMimic | None
+    origin: np.ndarray = field(repr=False)  # (4, 4) T_parent_joint
+    axis: np.ndarray = field(repr=False)  # (3,) unit axis in the joint frame
+
+
+@dataclass(frozen=True)
+class UrdfShape:
+    """One `<collision>` or `<visual>` geometry of a link."""
+
+    link: str
+    kind: str  # box | cylinder | sphere | capsule | mesh
+    size: tuple[float, ...]  # box (x, y, z) full extents; cylinder/capsule (radius, length); sphere (radius,)
+    T_link_shape: np.ndarray = field(repr=False)  # (4, 4)
+    mesh_path: Path | None = None  # resolved, inside the hand's folder
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    rgba: tuple[float, float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class UrdfDoc:
+    """A parsed, validated URDF."""
+
+    name: str
+    links: tuple[str, ...]
+    root_link: str
+    joints: tuple[UrdfJoint, ...]
+    collisions: tuple[UrdfShape, ...]
+    visuals: tuple[UrdfShape, ...]
+    masses: dict[str, float]  # link -> kg (links without <inertial> are absent)
+    pinocchio_xml: str = field(repr=False)  # links + joints only, no mimic, no geometry
+    notes: tuple[str, ...] = ()  # what was changed or assumed while reading
+    base_dir: Path | None = None
+
+    def joint(self, name: str) -> UrdfJoint:
+        for joint in self.joints:
+            if joint.name == name:
+                return joint
+        raise UrdfError(f"joint '{name}' not found; available: {', '.join(j.name for j in self.joints)}")
+
+
+def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _floats(text: str | None, count: int, what: str, default: tuple[float, ...] | None = None) -> np.ndarray:
+    if text is None:
+        if default is None:
+            raise UrdfError(f"{what}: missing value", field=what)
+        return np.array(default, dtype=float)
+    try:
+        values = np.array([float(t) for t in text.split()], dtype=float)
+    except ValueError:
+        raise UrdfError(f"{what}: '{text}' is not a list of numbers", field=what) from None
+    if values.size != count:
+        raise UrdfError(f"{what}: expected {count} numbers, got {values.size} ('{text}')", field=what)
+    if not np.all(np.isfinite(values)):
+        raise UrdfError(f"{what}: non-finite number in '{text}' (NaN or inf)", field=what)
+    return values
+
+
+def _float(element: ET.Element, attr: str, what: str, default: float | None = None) -> float:
+    return float(_floats(element.get(attr), 1, f"{what} {attr}", None if default is None else (default,))[0])
+
+
+def _origin(element: ET.Element, what: str) -> np.ndarray:
+    node = element.find("origin")
+    T = np.eye(4)
+    if node is not None:
+        T[:3, 3] = _floats(node.get("xyz"), 3, f"{what} origin xyz", (0.0, 0.0, 0.0))
+        T[:3, :3] = rpy_matrix(_floats(node.get("rpy"), 3, f"{what} origin rpy", (0.0, 0.0, 0.0)))
+    return T
+
+
+def _resolve_mesh(filename: str, base_dir: Path | None, what: str) -> Path:
+    if base_dir is None:
+        raise MeshError(f"{what}: mesh '{filename}' needs the hand's folder; load the URDF from a file", field=what)
+    root = base_dir.resolve()
+    if filename.startswith("package://"):
+        rest = filename[len("package://") :]
+        parts = Path(rest).parts
+        # package://<pkg>/<path>: the package is the hand's folder itself, or a folder inside it.
+        candidates = [root.joinpath(*parts), root.joinpath(*parts[1:])] if len(parts) > 1 else [root / rest]
+    elif filename.startswith("file://"):
+        candidates = [Path(filename[len("file://") :])]
+    else:
+        candidates = [Path(filename) if Path(filename).is_absolute() else root / filename]
+    for candidate in candidates:
+        resolved = candidate.resolve()
+        if not resolved.is_relative_to(root):
+            raise MeshError(f"{what}: mesh path '{filename}' leaves the hand's folder", field=what)
+        if resolved.is_file():
+            return resolved
+    raise MeshError(f"{what}: mesh file '{filename}' not found (looked in {root})", field=what)
+
+
+def _shape(link: str, node: ET.Element, base_dir: Path | None, what: str, materials: dict) -> UrdfShape | None:
+    geometry = node.find("geometry")
+    if geometry is None or len(geometry) == 0:
+        raise UrdfError(f"{what}: <geometry> is empty", field=what)
+    g = geometry[0]
+    T = _origin(node, what)
+    rgba = _rgba(node.find("material"), materials, what)
+    if g.tag == "box":
+        size = tuple(_floats(g.get("size"), 3, f"{what} box size"))
+    elif g.tag in ("cylinder", "capsule"):
+        size = (_float(g, "radius", f"{what} {g.tag}"), _float(g, "length", f"{what} {g.tag}"))
+    elif g.tag == "sphere":
+        size = (_float(g, "radius", f"{what} sphere"),)
+    elif g.tag == "mesh":
+        name = g.get("filename")
+        if not name:
+            raise UrdfError(f"{what}: <mesh> without filename", field=what)
+        scale = tuple(_floats(g.get("scale"), 3, f"{what} mesh scale", (1.0, 1.0, 1.0)))
+        path = _resolve_mesh(name, base_dir, what)
+        return UrdfShape(link, "mesh", (), T, path, scale, rgba)  # type: ignore[arg-type]
+    else:
+        raise UrdfError(f"{what}: unknown geometry <{g.tag}>; valid: {', '.join(SHAPE_KINDS)}", field=what)
+    if min(size) <= 0.0:
+        raise UrdfError(f"{what}: {g.tag} size must be positive, got {size}", field=what)
+    return UrdfShape(link, g.tag, size, T, None, (1.0, 1.0, 1.0), rgba)
+
+
+def _rgba(node: ET.Element | None, materials: dict, what: str):
+    if node is None:
+        return None
+    color = node.find("color")
+    if color is not None and color.get("rgba"):
+        return tuple(_floats(color.get("rgba"), 4, f"{what} material rgba"))
+    return materials.get(node.get("name"))
+
+
+def _read_source(source: str | bytes | Path) -> tuple[bytes, Path | None]:
+    if isinstance(source, Path) or (isinstance(source, str) and not source.lstrip().startswith("<")):
+        path = Path(source)  # a path; text starts with "<"
+        if not path.is_file():
+            raise UrdfError(f"URDF file '{path}' not found", field="urdf")
+        if path.stat().st_size > MAX_URDF_BYTES:
+            raise UrdfError(f"URDF file '{path}' is larger than {MAX_URDF_BYTES} bytes", field="urdf")
+        return path.read_bytes(), path.parent
+    data = source.encode() if isinstance(source, str) else source
+    if len(data) > MAX_URDF_BYTES:
+        raise UrdfError(f"URDF text is larger than {MAX_URDF_BYTES} bytes", field="urdf")
+    return data, None
+
+
+def _parse_xml(data: bytes) -> ET.Element:
+    try:
+        root = safe_fromstring(data, forbid_dtd=True, forbid_entities=True, forbid_external=True)
+    except DefusedXmlException as exc:
+        raise UrdfError(f"URDF refused: DTD / entity declarations are not allowed ({type(exc).__name__})") from None
+    except ET.ParseError as exc:
+        raise UrdfError(f"URDF is not well-formed XML: {exc}") from None
+    if root.tag != "robot":
+        raise UrdfError(f"URDF root element must be <robot>, got <{root.tag}>")
+    return root
+
+
+def _joint(node: ET.Element, notes: list[str]) -> UrdfJoint:
+    name = node.get("name")
+    if not name:
+        raise UrdfError("a <joint> has no name")
+    what = f"joint '{name}'"
+    jtype = node.get("type", "")
+    if jtype not in SUPPORTED_TYPES:
+        raise UrdfError(
+            f"{what}: type '{jtype}' is not supported for a fixed-base hand; valid: {', '.join(SUPPORTED_TYPES)}",
+            field=name,
+        )
+    parent, child = node.find("parent"), node.find("child")
+    if parent is None or child is None or not parent.get("link") or not child.get("link"):
+        raise UrdfError(f"{what}: needs <parent link> and <child link>", field=name)
+    axis = _floats(
+        node.find("axis").get("xyz") if node.find("axis") is not None else None, 3, f"{what} axis", (1.0, 0.0, 0.0)
+    )
+    if jtype != "fixed":
+        norm = float(np.linalg.norm(axis))
+        if norm < 1e-9:
+            raise UrdfError(f"{what}: axis is zero", field=name)
+        axis = axis / norm
+    limit = node.find("limit")
+    lower = upper = 0.0
+    effort = velocity = None
+    if jtype == "continuous":
+        jtype, lower, upper = "revolute", -math.pi, math.pi
+        notes.append(f"{what}: continuous joint read as revolute on [-pi, pi]")
+        limit_node = limit
+    elif jtype in MOVABLE_TYPES:
+        if limit is None:
+            raise UrdfError(f"{what}: a {jtype} joint needs <limit lower upper>", field=name)
+        lower = _float(limit, "lower", what, 0.0)
+        upper = _float(limit, "upper", what, 0.0)
+        if upper < lower:
+            raise UrdfError(f"{what}: limit upper {upper} < lower {lower}", field=name)
+        limit_node = limit
+    else:
+        limit_node = None
+    if limit_node is not None:
+        e = _float(limit_node, "effort", what, 0.0)
+        effort = e if e > 0.0 else None
+        v = _float(limit_node, "velocity", what, 0.0)
+        velocity = v if v > 0.0 else None
+    mimic_node = node.find("mimic")
+    mimic = None
+    if mimic_node is not None and jtype != "fixed":
+        if not mimic_node.get("joint"):
+            raise UrdfError(f"{what}: <mimic> without joint attribute", field=name)
+        mimic = UrdfMimic(
+            mimic_node.get("joint"),
+            _float(mimic_node, "multiplier", f"{what} mimic", 1.0),
+            _float(mimic_node, "offset", f"{what} mimic", 0.0),
+        )
+    return UrdfJoint(
+        name,
+        jtype,
+        parent.get("link"),
+        child.get("link"),
+        lower,
+        upper,
+        effort,
+        velocity,
+        mimic,
+        _origin(node, what),
+        axis,
+    )
+
+
+def _inertial_mass(link: ET.Element, what: str) -> float | None:
+    inertial = link.find("inertial")
+    if inertial is None:
+        return None
+    _origin(inertial, f"{what} inertial")
+    mass_node = inertial.find("mass")
+    mass = _float(mass_node, "value", f"{what} mass") if mass_node is not None else 0.0
+    inertia = inertial.find("inertia")
+    if inertia is not None:
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            _float(inertia, key, f"{what} inertia", 0.0)
+    if mass < 0.0:
+        raise UrdfError(f"{what}: negative mass {mass}", field=what)
+    return mass
+
+
+def _pinocchio_xml(root: ET.Element, joints: tuple[UrdfJoint, ...]) -> str:
+    robot = ET.Element("robot", {"name": root.get("name", "hand")})
+    for link in root.findall("link"):
+        out = ET.SubElement(robot, "link", {"name": link.get("name")})
+        inertial = link.find("inertial")
+        if inertial is not None:
+            out.append(inertial)
+    for j in joints:
+        out = ET.SubElement(robot, "joint", {"name": j.name, "type": j.type})
+        xyz = " ".join(repr(float(v)) for v in j.origin[:3, 3])
+        node = next(n for n in root.findall("joint") if n.get("name") == j.name).find("origin")
+        rpy = node.get("rpy", "0 0 0") if node is not None else "0 0 0"
+        ET.SubElement(out, "origin", {"xyz": xyz, "rpy": rpy})
+        ET.SubElement(out, "parent", {"link": j.parent})
+        ET.SubElement(out, "child", {"link": j.child})
+        if j.type != "fixed":
+            ET.SubElement(out, "axis", {"xyz": " ".join(repr(float(v)) for v in j.axis)})
+            ET.SubElement(
+                out,
+                "limit",
+                {
+                    "lower": repr(j.lower),
+                    "upper": repr(j.upper),
+                    "effort": repr(j.effort or 0.0),
+                    "velocity": repr(j.velocity or 0.0),
+                },
+            )
+    return ET.tostring(robot, encoding="unicode")
+
+
+def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None) -> UrdfDoc:
+    """Read a URDF file (path) or text; meshes are resolved against `base_dir` or the file's folder."""
+    data, folder = _read_source(source)
+    base_dir = Path(base_dir) if base_dir is not None else folder
+    root = _parse_xml(data)
+    notes: list[str] = []
+    materials = {}
+    for m in root.findall("material"):
+        color = m.find("color")
+        if m.get("name") and color is not None and color.get("rgba"):
+            materials[m.get("name")] = tuple(_floats(color.get("rgba"), 4, f"material '{m.get('name')}' rgba"))
+    link_nodes = root.findall("link")
+    links = tuple(link.get("name") or "" for link in link_nodes)
+    if not links or "" in links:
+        raise UrdfError("URDF has no links, or a <link> without a name")
+    if len(set(links)) != len(links):
+        raise UrdfError("URDF has two links with the same name")
+    joints = tuple(_joint(node, notes) for node in root.findall("joint"))
+    names = [j.name for j in joints]
+    if len(set(names)) != len(names):
+        raise UrdfError("URDF has two joints with the same name")
+    link_set = set(links)
+    for j in joints:
+        for end in (j.parent, j.child):
+            if end not in link_set:
+                raise UrdfError(f"joint '{j.name}' names link '{end}', which does not exist", field=j.name)
+    children = [j.child for j in joints]
+    if len(set(children)) != len(children):
+        raise UrdfError("a link is the child of two joints (the URDF is not a tree)")
+    roots = [name for name in links if name not in set(children)]
+    if len(roots) != 1:
+        raise UrdfError(f"URDF must have exactly one root link, found {len(roots)}: {', '.join(roots[:5])}")
+    collisions: list[UrdfShape] = []
+    visuals: list[UrdfShape] = []
+    masses: dict[str, float] = {}
+    for node in link_nodes:
+        name = node.get("name")
+        mass = _inertial_mass(node, f"link '{name}'")
+        if mass is not None:
+            masses[name] = mass
+        for k, c in enumerate(node.findall("collision")):
+            collisions.append(_shape(name, c, base_dir, f"link '{name}' collision {k}", materials))
+        for k, v in enumerate(node.findall("visual")):
+            visuals.append(_shape(name, v, base_dir, f"link '{name}' visual {k}", materials))
+    return UrdfDoc(
+        name=root.get("name", "hand"),
+        links=links,
+        root_link=roots[0],
+        joints=joints,
+        collisions=tuple(collisions),
+        visuals=tuple(visuals),
+        masses=masses,
+        pinocchio_xml=_pinocchio_xml(root, joints),
+        notes=tuple(notes),
+        base_dir=base_dir,
+    )
