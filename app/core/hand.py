@@ -373,7 +373,7 @@ def _infer_fingers(doc: UrdfDoc, parent_joint: dict[str, UrdfJoint]) -> tuple[Fi
             if sum(movable_below(j.child) or j.type != "fixed" for j in children[link]) >= 2:
                 start = i + 1
         chain = path[start:]
-        moving = tuple(link for link in chain if parent_joint[link].type != "fixed")
+        moving = tuple(link for link in chain if link in parent_joint and parent_joint[link].type != "fixed")
         if not moving:
             continue
         # the tip: the leaf, or the deepest fixed child chain of the last moving link

@@ -1,0 +1,37 @@
+"""A plain-text summary of a HandModel: what `handbench check` prints."""
+
+from __future__ import annotations
+
+import math
+
+from app.core.hand import HandModel
+
+
+def _limit(value: float | None) -> str:
+    return "unknown" if value is None else f"{value:.4g} N·m"
+
+
+def describe(hand: HandModel) -> str:
+    lines = [
+        f"hand: {hand.id} — {hand.title}",
+        f"source: {hand.source}",
+        f"joints: {hand.n_joints} movable, {hand.n_act} actuated, "
+        f"{sum(not j.actuated for j in hand.joints)} coupled",
+        "",
+        f"{'joint':24s} {'kind':10s} {'range (deg)':>20s}  {'torque limit':>14s}  coupling",
+    ]
+    for j in hand.joints:
+        rng = f"[{math.degrees(j.lower):7.1f}, {math.degrees(j.upper):7.1f}]"
+        kind = "actuated" if j.actuated else "coupled"
+        coupling = "" if j.actuated else f"= {j.multiplier:g} * {j.source} + {j.offset:g}"
+        lines.append(f"{j.name:24s} {kind:10s} {rng:>20s}  {_limit(j.effort_limit):>14s}  {coupling}")
+    lines += ["", f"fingers: {len(hand.fingers)}"]
+    for f in hand.fingers:
+        shapes = sum(c.finger == f.name for c in hand.collisions)
+        lines.append(f"  {f.name}: joints {', '.join(f.joints)}; tip '{f.tip_link}'; {shapes} collision shape(s)")
+    lines.append(f"collision shapes: {len(hand.collisions)} ({', '.join(sorted({c.kind for c in hand.collisions}))})")
+    if hand.sensors:
+        lines.append(f"sensor sites: {len(hand.sensors)}")
+    lines += ["", f"problems found: {len(hand.problems)}"]
+    lines += [f"  - {p}" for p in hand.problems]
+    return "\n".join(lines)

@@ -1,0 +1,161 @@
+"""Any URDF, not only ours: couplings, capsules, mesh paths, unknown limits, hostile files."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from app.core.errors import MeshError, UrdfError
+from app.core.hand import load_hand
+from app.core.kinematics import kinematics
+from tests.conftest import public_hand
+
+LINK = '<link name="{n}"><inertial><mass value="0.01"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>{g}</link>'
+
+
+def robot(body: str) -> str:
+    return f'<robot name="t">{body}</robot>'
+
+
+def joint(name, parent, child, xyz="0 0 0.02", extra="", jtype="revolute", effort="1"):
+    limit = f'<limit lower="-1" upper="1.5" effort="{effort}" velocity="1"/>' if jtype != "fixed" else ""
+    return (f'<joint name="{name}" type="{jtype}"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{xyz}"/><axis xyz="1 0 0"/>{limit}{extra}</joint>')
+
+
+def two_fingers(mimic_first: bool) -> str:
+    """Finger a's distal joint mimics finger b's proximal joint; with mimic_first, a comes first in the tree."""
+    body = "".join(LINK.format(n=n, g="") for n in ("palm", "a1", "a2", "b1", "b2"))
+    a = joint("a_prox", "palm", "a1") + joint(
+        "a_dist", "a1", "a2", extra='<mimic joint="b_prox" multiplier="0.5" offset="0.1"/>')
+    b = joint("b_prox", "palm", "b1", xyz="0.03 0 0.02") + joint("b_dist", "b1", "b2")
+    return robot(body + (a + b if mimic_first else b + a))
+
+
+@pytest.mark.parametrize("mimic_first", [True, False])
+def test_mimic_before_or_after_its_source_is_applied(mimic_first):
+    hand = load_hand(two_fingers(mimic_first))
+    assert set(hand.actuated_names) == {"a_prox", "b_prox", "b_dist"}
+    q = hand.q_from_names({"b_prox": 0.8, "a_prox": 0.2})
+    values = hand.joint_values(q)
+    assert values["a_dist"] == pytest.approx(0.5 * 0.8 + 0.1, abs=1e-15)
+    # The coupled link really moves with the source: compare with an uncoupled copy of the file.
+    free = load_hand(two_fingers(mimic_first).replace('<mimic joint="b_prox" multiplier="0.5" offset="0.1"/>', ""))
+    q_free = free.q_from_names({"b_prox": 0.8, "a_prox": 0.2, "a_dist": 0.5 * 0.8 + 0.1})
+    assert np.allclose(kinematics(hand, q).pose("a2"), kinematics(free, q_free).pose("a2"), atol=1e-12)
+
+
+def test_mimic_chain_and_bad_source():
+    body = "".join(LINK.format(n=n, g="") for n in ("p", "x", "y", "z"))
+    chain = (joint("jx", "p", "x") + joint("jy", "x", "y", extra='<mimic joint="jx" multiplier="2" offset="0.1"/>')
+             + joint("jz", "y", "z", extra='<mimic joint="jy" multiplier="3" offset="0.2"/>'))
+    hand = load_hand(robot(body + chain))
+    assert hand.actuated_names == ("jx",)
+    assert hand.joint_values([0.3])["jz"] == pytest.approx(3 * (2 * 0.3 + 0.1) + 0.2, abs=1e-15)
+    broken = chain.replace('joint="jx" multiplier="2"', 'joint="nope" multiplier="2"')
+    with pytest.raises(UrdfError, match="nope"):
+        load_hand(robot(body + broken))
+
+
+def test_capsule_collision_is_kept():
+    geom = '<collision><geometry><capsule radius="0.008" length="0.04"/></geometry></collision>'
+    hand = load_hand(robot(LINK.format(n="p", g="") + LINK.format(n="f", g=geom) + joint("j", "p", "f")))
+    (shape,) = hand.collisions
+    assert shape.kind == "capsule"
+    assert shape.geometry.radius == pytest.approx(0.008)
+    assert 2 * shape.geometry.halfLength == pytest.approx(0.04)
+
+
+def write_cube(path, size=0.02):
+    trimesh.creation.box((size, size, size)).export(path)
+
+
+@pytest.mark.parametrize("filename", ["meshes/cube.stl", "package://myhand/meshes/cube.stl",
+                                      "package://meshes/cube.stl"])
+def test_relative_and_package_mesh_paths(tmp_path, filename):
+    (tmp_path / "meshes").mkdir()
+    write_cube(tmp_path / "meshes" / "cube.stl")
+    geom = f'<collision><geometry><mesh filename="{filename}"/></geometry></collision>'
+    urdf = tmp_path / "hand.urdf"
+    urdf.write_text(robot(LINK.format(n="p", g="") + LINK.format(n="f", g=geom) + joint("j", "p", "f")))
+    (shape,) = load_hand(urdf).collisions
+    assert shape.kind == "mesh" and shape.geometry.num_points == 8
+
+
+def test_missing_mesh_names_the_file(tmp_path):
+    geom = '<collision><geometry><mesh filename="meshes/gone.stl"/></geometry></collision>'
+    urdf = tmp_path / "hand.urdf"
+    urdf.write_text(robot(LINK.format(n="p", g="") + LINK.format(n="f", g=geom) + joint("j", "p", "f")))
+    with pytest.raises(MeshError, match="gone.stl"):
+        load_hand(urdf)
+
+
+@pytest.mark.parametrize("filename", ["../outside.stl", "/etc/passwd", "package://x/../../outside.stl",
+                                      "file:///etc/hostname"])
+def test_mesh_path_escaping_the_folder_is_refused(tmp_path, filename):
+    inner = tmp_path / "hand"
+    inner.mkdir()
+    write_cube(tmp_path / "outside.stl")
+    geom = f'<visual><geometry><mesh filename="{filename}"/></geometry></visual>'
+    (inner / "hand.urdf").write_text(robot(LINK.format(n="p", g="") + LINK.format(n="f", g=geom) + joint("j", "p", "f")))
+    with pytest.raises(MeshError, match="leaves the hand's folder"):
+        load_hand(inner / "hand.urdf")
+
+
+def test_zero_effort_is_unknown_not_immobile():
+    hand = load_hand(robot(LINK.format(n="p", g="") + LINK.format(n="f", g="") + joint("j", "p", "f", effort="0")))
+    assert hand.joint("j").effort_limit is None
+    assert math.isnan(hand.torque_limits[0])
+    assert any("torque limit unknown" in p for p in hand.problems)
+
+
+BILLION_LAUGHS = """<?xml version="1.0"?>
+<!DOCTYPE lolz [<!ENTITY lol "lol"><!ENTITY lol2 "&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">
+<!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;">]>
+<robot name="&lol3;"><link name="a"/></robot>"""
+EXTERNAL = """<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/passwd">]><robot name="&x;"><link name="a"/></robot>"""
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (b"this is not xml", "not well-formed"),
+        ("<robot><link name='a'>", "not well-formed"),
+        ("<html/>", "root element must be <robot>"),
+        (BILLION_LAUGHS, "DTD / entity"),
+        (EXTERNAL, "DTD / entity"),
+        (robot(LINK.format(n="p", g="") + LINK.format(n="f", g="") + joint("j", "p", "f", xyz="0 nan 0")), "non-finite"),
+        (robot(LINK.format(n="p", g="") + LINK.format(n="f", g="") + joint("j", "p", "f", jtype="floating")),
+         "not supported"),
+        (robot(LINK.format(n="p", g="") + joint("j", "p", "ghost")), "ghost"),
+    ],
+)
+def test_malformed_or_hostile_files_are_refused(text, message):
+    with pytest.raises(UrdfError, match=message):
+        load_hand(text)
+
+
+def test_continuous_joint_becomes_revolute():
+    text = robot(LINK.format(n="p", g="") + LINK.format(n="f", g="") + joint("j", "p", "f", jtype="continuous"))
+    hand = load_hand(text)
+    assert hand.joint("j").lower == pytest.approx(-math.pi) and hand.joint("j").upper == pytest.approx(math.pi)
+    assert any("continuous" in p for p in hand.problems)
+
+
+@pytest.mark.parametrize(
+    ("folder", "urdf", "tips"),
+    [
+        ("allegro_right", "allegro_hand_right.urdf", {"link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip"}),
+        ("leap_right", "leap_hand_right.urdf", {"thumb_tip_head", "index_tip_head", "middle_tip_head", "ring_tip_head"}),
+    ],
+)
+def test_public_hands_load(folder, urdf, tips):
+    hand = load_hand(public_hand(folder, urdf))
+    assert hand.n_act == 16 and hand.n_joints == 16
+    assert len(hand.fingers) == 4 and {f.tip_link for f in hand.fingers} == tips
+    assert all(len(f.joints) == 4 for f in hand.fingers)
+    assert np.all(hand.torque_limits > 0)
+    assert all(c.kind in ("mesh", "box") for c in hand.collisions) and hand.collisions
