@@ -83,3 +83,10 @@ def fingertip_force_map(
             result = tip_force(J, tau)
             out[i, j] = np.nan if result.singular else np.linalg.norm(result.force)
     return out
+
+
+def required_normal_force(mass: float, mu: float, g: float = 9.81) -> float:
+    """Total normal force (N) whose friction lifts a weight: F_q = G / f (document 004), G = m g."""
+    if not (mass > 0 and mu > 0 and g > 0) or not all(map(np.isfinite, (mass, mu, g))):
+        raise InvalidInputError("mass, friction coefficient and g must be positive finite numbers", field="mass")
+    return mass * g / mu

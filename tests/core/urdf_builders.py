@@ -29,3 +29,28 @@ def planar_finger(lengths, masses, *, effort: float = 1.0) -> str:
     joints.append(f'<joint name="tip_joint" type="fixed"><parent link="{parent}"/><child link="tip"/>'
                   f'<origin xyz="{x} 0 0"/></joint>')
     return '<robot name="planar">' + "".join(links + joints) + "</robot>"
+
+
+def dh_finger(a, alpha, lower, upper, *, name: str = "dh") -> str:
+    """A serial finger from standard D-H rows T_i = Rz(theta_i) Tx(a_i) Rx(alpha_i) (d_i = 0).
+
+    Link `f{i}` is D-H frame i (frame 0 = `base`); joint `j{i}` turns about z of frame i; `tip` = last frame.
+    """
+    body = ['<link name="base"/>']
+    parent = "base"
+    for i, (ai, al) in enumerate(zip(a, alpha, strict=True)):
+        body.append(
+            f'<link name="r{i}"><inertial><origin xyz="{ai / 2} 0 0"/><mass value="0.02"/>'
+            f'<inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>'
+        )
+        body.append(f'<link name="f{i + 1}"/>')
+        body.append(
+            f'<joint name="j{i}" type="revolute"><parent link="{parent}"/><child link="r{i}"/><axis xyz="0 0 1"/>'
+            f'<limit lower="{lower[i]}" upper="{upper[i]}" effort="1" velocity="1"/></joint>'
+        )
+        body.append(
+            f'<joint name="d{i}" type="fixed"><parent link="r{i}"/><child link="f{i + 1}"/>'
+            f'<origin xyz="{ai} 0 0" rpy="{al} 0 0"/></joint>'
+        )
+        parent = f"f{i + 1}"
+    return f'<robot name="{name}">' + "".join(body) + "</robot>"
