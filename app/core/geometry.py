@@ -19,15 +19,23 @@ MAX_HULL_POINTS = 20_000
 
 def primitive(kind: str, size: tuple[float, ...]) -> coal.CollisionGeometry:
     """A coal primitive; cylinders and capsules along their local z axis (as in URDF)."""
-    if kind == "box":
-        return coal.Box(*size)
-    if kind == "cylinder":
-        return coal.Cylinder(size[0], size[1])
-    if kind == "capsule":
-        return coal.Capsule(size[0], size[1])
-    if kind == "sphere":
-        return coal.Sphere(size[0])
-    raise MeshError(f"unknown primitive '{kind}'; valid: box, cylinder, capsule, sphere")
+    makers = {"box": coal.Box, "cylinder": coal.Cylinder, "capsule": coal.Capsule, "sphere": coal.Sphere}
+    if kind not in makers:
+        raise MeshError(f"unknown primitive '{kind}'; valid: {', '.join(makers)}")
+    return with_bounds(makers[kind](*size))
+
+
+def with_bounds(geometry: coal.CollisionGeometry) -> coal.CollisionGeometry:
+    """The geometry with its local bounding box computed (contact culling reads aabb_radius)."""
+    geometry.computeLocalAABB()
+    return geometry
+
+
+def bounding_radius(geometry: coal.CollisionGeometry) -> float:
+    """Radius (m) of a sphere about the geometry's own origin that contains it."""
+    if geometry.aabb_radius < 0:
+        geometry.computeLocalAABB()
+    return float(geometry.aabb_radius + np.linalg.norm(geometry.aabb_center))
 
 
 def convex_hull(vertices: np.ndarray) -> coal.ConvexBase:
@@ -46,7 +54,7 @@ def convex_hull(vertices: np.ndarray) -> coal.ConvexBase:
     vec = coal.StdVec_Vec3s()
     for p in hull.vertices:
         vec.append(np.asarray(p, dtype=float))
-    return coal.Convex.convexHull(vec, False, None)
+    return with_bounds(coal.Convex.convexHull(vec, False, None))
 
 
 def load_mesh_file(path: Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> trimesh.Trimesh:
