@@ -1,0 +1,188 @@
+"""Grasp matrix, hand Jacobian and friction cones: hand-independent grasp statics on plain arrays.
+
+Conventions.
+- A contact frame has columns x, y (tangents) and z = the inward surface normal, pointing INTO the object.
+- The contact force f_i (contact frame, N) is the force the hand applies to the object; with the
+  soft-finger model a fourth component m_i (N m) is the torsional moment about the normal.
+- G f is the wrench (force N, moment N m about `p_world_ref`) the contacts apply to the object, so
+  static equilibrium under an external wrench w_ext is G f = -w_ext (document 000: G F_p = -F_0).
+- The motor torques that realise f are tau = J_h^T f, J_h the hand Jacobian in contact frames.
+- Friction margin lambda >= 1 (document 000) tightens every cone to ||f_t|| <= (mu / lambda) f_n.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.core.errors import InvalidInputError
+
+MODELS = ("point", "soft")
+
+
+@dataclass(frozen=True, eq=False)
+class Contact:
+    """One contact between a hand link and the object."""
+
+    p_world: np.ndarray
+    """(3,) m, contact point in the world frame."""
+    R_world_contact: np.ndarray
+    """(3, 3) rotation; columns x, y = tangents, z = inward normal (into the object)."""
+    link: str | None = None
+    """Hand link touching the object, if known."""
+    finger: str | None = None
+    """Finger the link belongs to, if known."""
+    phalanx: int | None = None
+    """Phalanx index along the finger, 0 = proximal."""
+    gap: float = 0.0
+    """m, signed distance: > 0 separation, < 0 penetration."""
+
+    def __post_init__(self) -> None:
+        p = np.array(self.p_world, dtype=float).reshape(-1)
+        R = np.array(self.R_world_contact, dtype=float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise InvalidInputError(f"contact p_world must be 3 finite numbers, got {self.p_world!r}", field="p_world")
+        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+            raise InvalidInputError("contact R_world_contact must be a finite 3x3 matrix", field="R_world_contact")
+        if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+            raise InvalidInputError("contact R_world_contact must be a right-handed rotation", field="R_world_contact")
+        p.setflags(write=False)
+        R.setflags(write=False)
+        object.__setattr__(self, "p_world", p)
+        object.__setattr__(self, "R_world_contact", R)
+
+    @property
+    def normal(self) -> np.ndarray:
+        """(3,) inward unit normal in the world frame."""
+        return self.R_world_contact[:, 2]
+
+
+def contact_from_normal(p_world, n_inward, tangent_hint=None, **labels) -> Contact:
+    """A contact at `p_world` whose z axis is `n_inward` (normalised).
+
+    x is `tangent_hint` projected on the tangent plane; without a hint, the world axis least aligned
+    with the normal (lowest index on ties), so the frame is deterministic. y = z x x (right-handed).
+    `labels` are passed to Contact (link, finger, phalanx, gap).
+    """
+    z = np.asarray(n_inward, dtype=float).reshape(-1)
+    norm = np.linalg.norm(z) if z.shape == (3,) else 0.0
+    if not (math.isfinite(norm) and norm > 1e-12):
+        raise InvalidInputError(f"contact normal must be a non-zero 3-vector, got {n_inward!r}", field="normal")
+    z = z / norm
+    hint = np.eye(3)[int(np.argmin(np.abs(z)))] if tangent_hint is None else np.asarray(tangent_hint, float)
+    x = hint - (hint @ z) * z
+    if np.linalg.norm(x) < 1e-9:
+        raise InvalidInputError(
+            "tangent_hint is parallel to the normal; give a direction across it", field="tangent_hint"
+        )
+    x /= np.linalg.norm(x)
+    return Contact(p_world, np.column_stack([x, np.cross(z, x), z]), **labels)
+
+
+def _check_model(model: str) -> int:
+    if model not in MODELS:
+        raise InvalidInputError(f"unknown contact model {model!r}; valid: {', '.join(MODELS)}", field="model")
+    return 3 if model == "point" else 4
+
+
+def grasp_matrix(contacts: Sequence[Contact], p_world_ref, model: str = "point") -> np.ndarray:
+    """(6, 3m) point contact with friction or (6, 4m) soft finger; rows force (N) then moment about p_world_ref.
+
+    The torsional-friction coefficient of the soft model bounds the fourth component in the cone
+    (see `cone_margin`); it does not enter G.
+    """
+    k = _check_model(model)
+    ref = np.asarray(p_world_ref, dtype=float).reshape(3)
+    G = np.zeros((6, k * len(contacts)))
+    for i, c in enumerate(contacts):
+        R = c.R_world_contact
+        G[:3, k * i : k * i + 3] = R
+        G[3:, k * i : k * i + 3] = _skew(c.p_world - ref) @ R
+        if k == 4:
+            G[3:, k * i + 3] = R[:, 2]
+    return G
+
+
+def hand_jacobian(contacts: Sequence[Contact], J_points, J_angular=None) -> np.ndarray:
+    """(3m, n) hand Jacobian in contact frames: block i = R_world_contact_i^T J_points[i].
+
+    J_points[i] is the (3, n) world-frame linear Jacobian of contact point i on the hand, in actuated
+    coordinates. With `J_angular` (the (3, n) angular Jacobians of the touching links) a fourth row per
+    contact, n_i^T J_angular[i], maps the soft-finger torsional moment: the result is (4m, n).
+    """
+    J_points = [np.asarray(J, dtype=float) for J in J_points]
+    if len(J_points) != len(contacts) or any(J.ndim != 2 or J.shape[0] != 3 for J in J_points):
+        raise InvalidInputError(
+            f"J_points must hold one (3, n) Jacobian per contact ({len(contacts)})", field="J_points"
+        )
+    n = J_points[0].shape[1] if J_points else 0
+    if any(J.shape[1] != n for J in J_points):
+        raise InvalidInputError("all J_points must have the same number of columns (actuated joints)", field="J_points")
+    blocks = [c.R_world_contact.T @ J for c, J in zip(contacts, J_points, strict=True)]
+    if J_angular is None:
+        return np.vstack(blocks) if blocks else np.zeros((0, n))
+    J_angular = [np.asarray(J, dtype=float).reshape(3, n) for J in J_angular]
+    rows = [np.vstack([b, c.normal @ Jw]) for b, c, Jw in zip(blocks, contacts, J_angular, strict=True)]
+    return np.vstack(rows)
+
+
+# --- friction cones -------------------------------------------------------------------------------
+
+
+def check_friction(mu, margin: float = 1.0, n_contacts: int | None = None) -> np.ndarray:
+    """Validate mu (scalar or one per contact, >= 0) and lambda >= 1; return mu as an (m,) array."""
+    if not (math.isfinite(margin) and margin >= 1.0):
+        raise InvalidInputError(f"stability margin lambda must be >= 1, got {margin}", field="margin")
+    mu = np.asarray(mu, dtype=float).reshape(-1)
+    if n_contacts is not None:
+        if mu.size == 1:
+            mu = np.full(n_contacts, mu[0])
+        elif mu.size != n_contacts:
+            raise InvalidInputError(f"mu must be a scalar or one per contact ({n_contacts}), got {mu.size}", field="mu")
+    if not np.all(np.isfinite(mu)) or np.any(mu < 0):
+        raise InvalidInputError("friction coefficient mu must be finite and >= 0", field="mu")
+    return mu
+
+
+def cone_half_angle(mu: float, margin: float = 1.0) -> float:
+    """rad, half-angle of the margin-tightened cone: atan(mu / lambda)."""
+    check_friction(mu, margin)
+    return math.atan(mu / margin)
+
+
+def cone_margin(f_contact, mu, margin: float = 1.0, torsion_mu: float = 0.0) -> np.ndarray:
+    """N, (mu/lambda) f_n - ||f_t||, per contact (>= 0 inside the tightened cone).
+
+    `f_contact` is (m, 3) point forces or (m, 4) soft-finger forces (fx, fy, fn, m_n); for the soft
+    model the tangential norm is ||(fx, fy, mu m_n / torsion_mu)||, i.e. the elliptic cone
+    (f_t / mu)^2 + (m_n / torsion_mu)^2 <= (f_n / lambda)^2, with torsion_mu in m.
+    """
+    f = np.atleast_2d(np.asarray(f_contact, dtype=float))
+    mu = check_friction(mu, margin, f.shape[0])
+    tangential = f[:, :2]
+    if f.shape[1] == 4:
+        if torsion_mu <= 0:
+            raise InvalidInputError("soft-finger forces need torsion_mu > 0 (m)", field="torsion_mu")
+        tangential = np.column_stack([tangential, mu * f[:, 3] / torsion_mu])
+    return (mu / margin) * f[:, 2] - np.linalg.norm(tangential, axis=1)
+
+
+def cone_edges(mu: float, n_edges: int = 8, margin: float = 1.0) -> np.ndarray:
+    """(n_edges, 3) edges of the polyhedral cone inscribed in the tightened cone, unit normal component.
+
+    Edge j = ((mu/lambda) cos(2 pi j / k), (mu/lambda) sin(2 pi j / k), 1) in the contact frame: the
+    polyhedral cone lies inside the circular one (a conservative approximation).
+    """
+    check_friction(mu, margin)
+    if n_edges < 3:
+        raise InvalidInputError(f"a polyhedral cone needs n_edges >= 3, got {n_edges}", field="n_edges")
+    theta = 2 * np.pi * np.arange(n_edges) / n_edges
+    s = mu / margin
+    return np.column_stack([s * np.cos(theta), s * np.sin(theta), np.ones(n_edges)])
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])

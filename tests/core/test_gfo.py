@@ -1,0 +1,211 @@
+"""Grasp force optimisation: document 000's example, SOCP against cvxpy, limits and infeasibility reasons.
+
+Document 000 (sphere of diameter 60 mm, three contacts on a great circle, mu = 0.3, lambda = 1.2,
+F_0 = [0.15, 0.173, 0.3, 0, 0, 0], alpha_0 = 0.3 * 1, beta = 1.2) prints the final forces
+F1 = [-0.025, 0.1, 0.59], F2 = [0.075, 0.1, 0.54], F3 = [-0.05, 0.1, 0.46] N.
+Contacts at 30, 150, 270 deg in the x-y plane, radius 0.03 m, z = inward normal, x = the in-plane
+tangent pointing counter-clockwise (direction of increasing angle), y = z x x = -world z: with this
+convention the printed tangential components have the signs and sizes of the method's output.
+- The method converges after 3 scalings (alpha = 0.3 * 1.2^3) to
+  F1 = [-0.0249, 0.1000, 0.5905], F2 = [0.0749, 0.1000, 0.5039], F3 = [-0.0500, 0.1000, 0.4607] N:
+  every printed component agrees to the printed rounding except F2's normal force, printed 0.54,
+  computed 0.5039 (0.036 N, 7 % high).
+- The printed forces violate the document's own equilibrium G F + F_0 = 0: residual
+  [+0.0317, -0.0186, 0.0000, 0, 0, 0] (N, N m): the world x and y force equations are off by
+  0.032 N and 0.019 N (|r| = 0.037 N, 10 % of |F_0| = 0.378 N), consistent with an extra 0.036 N
+  along contact 2's normal (0.866, -0.5, 0); the z-force and the three moment equations hold.
+- The printed forces do lie inside the tightened cones (margins 0.044, 0.010, 0.004 N).
+"""
+
+import math
+
+import cvxpy as cp
+import numpy as np
+import pytest
+
+from app.core import gfo
+from app.core.grasp import cone_margin, contact_from_normal, grasp_matrix
+
+DOC000_PRINTED = np.array([[-0.025, 0.1, 0.59], [0.075, 0.1, 0.54], [-0.05, 0.1, 0.46]])  # N, contact frames
+DOC000_F0 = np.array([0.15, 0.173, 0.3, 0.0, 0.0, 0.0])  # N, N m
+
+
+def _doc000_contacts():
+    contacts = []
+    for a in np.deg2rad([30.0, 150.0, 270.0]):
+        p = 0.03 * np.array([math.cos(a), math.sin(a), 0.0])
+        contacts.append(contact_from_normal(p, -p, tangent_hint=[-math.sin(a), math.cos(a), 0.0]))
+    return contacts
+
+
+def _doc000_problem(**kw):
+    return gfo.force_problem(_doc000_contacts(), DOC000_F0, p_world_ref=np.zeros(3), mu=0.3, margin=1.2, **kw)
+
+
+def test_document_000_iterative_meets_equilibrium_and_tightened_cones():
+    problem = _doc000_problem()
+    sol = gfo.solve(problem, "iterative", alpha0=0.3, beta=1.2)
+    assert sol.feasible and sol.method == "iterative"
+    assert sol.equilibrium_residual <= 1e-9
+    assert np.all(sol.cone_margin >= 0) and np.all(sol.normal_force > 0)
+    # minimality: one scaling fewer leaves some force outside its tightened cone
+    G = problem.G
+    G_pinv = np.linalg.pinv(G)
+    f_prev = -G_pinv @ DOC000_F0 + (np.eye(9) - G_pinv @ G) @ (0.3 * 1.2 ** (sol.iterations - 1) * np.ones(9))
+    assert np.min(cone_margin(f_prev.reshape(3, 3), 0.3, 1.2)) < 0
+    assert sol.iterations >= 1
+
+
+def test_document_000_printed_forces_against_its_equations():
+    ours = gfo.solve(_doc000_problem(), "iterative").f_contact
+    G = grasp_matrix(_doc000_contacts(), np.zeros(3))
+    residual = G @ DOC000_PRINTED.reshape(-1) + DOC000_F0
+    # all moment equations and the z-force equation hold; x, y force equations are off by ~0.03 / 0.02 N
+    assert np.all(np.abs(residual[2:]) < 1e-12)
+    assert abs(residual[0] - 0.0317) < 5e-4 and abs(residual[1] + 0.0186) < 5e-4
+    # printed components agree with the method to rounding, except contact 2's normal force
+    deviation = np.abs(DOC000_PRINTED - ours)
+    deviation_f2n = deviation[1, 2]
+    deviation[1, 2] = 0.0
+    assert np.all(deviation <= 0.006)  # printed to 2 significant digits
+    assert 0.03 < deviation_f2n < 0.04
+    assert np.all(cone_margin(DOC000_PRINTED, 0.3, 1.2) > 0)
+
+
+def test_document_000_socp_is_no_worse_than_the_iterative_method():
+    problem = _doc000_problem()
+    socp, it = gfo.solve(problem, "socp"), gfo.solve(problem, "iterative")
+    assert socp.feasible and socp.equilibrium_residual <= 1e-6 and np.all(socp.cone_margin >= -1e-7)
+    assert socp.total_normal_force <= it.total_normal_force + 1e-7
+
+
+def _random_instance(seed, m=5, n=8, with_caps=False):
+    """A closed grasp on a 30 mm sphere with random weight, Jacobian and limits that allow a solution."""
+    rng = np.random.default_rng(seed)
+    directions = rng.normal(size=(m, 3)) + np.array([[0, 0, 0]])
+    contacts = [contact_from_normal(0.03 * d / np.linalg.norm(d), -d) for d in directions]
+    w = gfo.object_wrench(rng.uniform(0.05, 0.3), rng.normal(size=3) * 0.003, np.zeros(3),
+                          disturbance=np.concatenate([rng.normal(size=3) * 0.2, rng.normal(size=3) * 0.002]))
+    J = rng.normal(size=(3 * m, n)) * 0.04
+    free = gfo.solve(gfo.force_problem(contacts, w, p_world_ref=np.zeros(3), mu=0.6, J_h=J), "socp")
+    tau_max = np.abs(free.joint_torque) * rng.uniform(1.0, 3.0, n) + 0.01
+    tau_max[0] = np.nan  # unknown limit
+    kw = {"f_max": np.max(free.normal_force) * 1.5} if with_caps else {}
+    offset = rng.normal(size=n) * 0.002
+    return gfo.force_problem(contacts, w, p_world_ref=np.zeros(3), mu=0.6, margin=1.1, J_h=J, tau_max=tau_max,
+                             tau_offset=offset, **kw)
+
+
+def _cvxpy_optimum(p: gfo.ForceProblem, objective: str) -> float:
+    m = p.n_contacts
+    f = cp.Variable((m, 3))
+    t = cp.Variable()
+    cons = [p.G @ cp.reshape(f, (3 * m,), order="C") == -p.w_ext, f[:, 2] >= 0]
+    shift = t if objective == "max_margin" else 0
+    cons += [cp.norm(f[i, :2]) <= p.mu[i] / p.margin * f[i, 2] - shift for i in range(m)]
+    if p.J_h is not None:
+        tau = p.tau_offset + p.J_h.T @ cp.reshape(f, (3 * m,), order="C")
+        lim = np.isfinite(p.tau_max)
+        cons += [cp.abs(tau[lim]) <= p.tau_max[lim]]
+    if p.f_max is not None:
+        cons += [f[:, 2] <= p.f_max]
+    if objective == "max_margin":
+        prob = cp.Problem(cp.Maximize(t), cons)
+    else:
+        prob = cp.Problem(cp.Minimize(cp.sum(f[:, 2])), cons)
+    prob.solve(solver=cp.CLARABEL)
+    assert prob.status == "optimal"
+    return float(prob.value)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_socp_matches_cvxpy_and_respects_every_limit(seed):
+    problem = _random_instance(seed, with_caps=seed % 2 == 1)
+    sol = gfo.solve(problem, "socp")
+    assert sol.feasible, sol.reason
+    assert sol.equilibrium_residual <= 1e-6
+    assert np.min(sol.cone_margin) >= -1e-7 and np.min(sol.normal_force) >= -1e-9
+    known = np.isfinite(sol.torque_limit)
+    assert np.all(np.abs(sol.joint_torque[known]) <= sol.torque_limit[known] + 1e-7)
+    assert np.isnan(sol.torque_utilisation[0]) and np.all(sol.torque_utilisation[known] <= 1 + 1e-7)
+    if problem.f_max is not None:
+        assert np.all(sol.normal_force <= problem.f_max + 1e-7)
+    assert math.isclose(sol.total_normal_force, _cvxpy_optimum(problem, "min_normal"), rel_tol=1e-5, abs_tol=1e-7)
+
+
+def test_max_margin_matches_cvxpy():
+    problem = _random_instance(7, with_caps=True)
+    sol = gfo.solve(problem, "socp", objective="max_margin")
+    assert sol.feasible and sol.equilibrium_residual <= 1e-6
+    assert math.isclose(np.min(sol.cone_margin), _cvxpy_optimum(problem, "max_margin"), rel_tol=1e-5)
+    with pytest.raises(gfo.InvalidInputError, match="needs bounded forces"):
+        gfo.solve(_random_instance(7), "socp", objective="max_margin")
+
+
+def test_cached_solver_update_gives_the_same_answer_as_a_fresh_solver():
+    a, b = _random_instance(11), _random_instance(12)
+    gfo.clear_cache()
+    gfo.solve(a, "socp")
+    updated = gfo.solve(b, "socp")  # same structure: data update in place
+    gfo.clear_cache()
+    fresh = gfo.solve(b, "socp")
+    assert np.allclose(updated.f_contact, fresh.f_contact, atol=1e-7)
+
+
+def _hand(limit_index: float):
+    """Doc 000's grasp held by a 3-finger hand, 2 joints per finger; joint 'index_mcp' drives contact 0."""
+    rng = np.random.default_rng(5)
+    J = np.zeros((9, 6))
+    for i in range(3):
+        J[3 * i : 3 * i + 3, 2 * i : 2 * i + 2] = rng.normal(size=(3, 2)) * 0.05
+    names = ["index_mcp", "index_pip", "middle_mcp", "middle_pip", "thumb_mcp", "thumb_pip"]
+    limits = np.array([limit_index, 1.0, 1.0, 1.0, 1.0, 1.0])
+    return _doc000_problem(J_h=J, tau_max=limits, joint_names=names)
+
+
+def test_torque_limit_too_small_names_the_joint():
+    ok = gfo.solve(_hand(1.0), "socp")
+    assert ok.feasible
+    need = abs(ok.joint_torque[0])
+    sol = gfo.solve(_hand(0.01 * need), "socp")
+    assert sol.status == "infeasible" and sol.causes == ("torque",)
+    assert sol.limiting_joints == ("index_mcp",) and "index_mcp" in sol.reason
+    assert sol.torque_utilisation[0] > 1 and sol.torque_excess > 0
+    iterative = gfo.solve(_hand(0.01 * need), "iterative")
+    assert iterative.causes == ("torque",) and "index_mcp" in iterative.limiting_joints
+
+
+def test_friction_force_cap_and_geometry_reasons():
+    contacts = _doc000_contacts()
+    weight = gfo.object_wrench(0.5, np.zeros(3), np.zeros(3), gravity=[0, 0, -9.81])
+    slippery = gfo.force_problem(contacts, weight, p_world_ref=np.zeros(3), mu=0.0)
+    sol = gfo.solve(slippery, "socp")
+    assert sol.causes == ("friction",) and "friction" in sol.reason
+    # with a cap of 1 N per contact, friction mu = 0.5 can hold at most 3 * 0.5 * 1 = 1.5 N < 4.9 N
+    capped = gfo.force_problem(contacts, weight, p_world_ref=np.zeros(3), mu=0.5, f_max=1.0)
+    assert gfo.solve(capped, "socp").causes == ("force_cap",)  # friction alone (uncapped) would hold it
+    one_side = [contact_from_normal([0, 0, -0.03], [0, 0, 1]), contact_from_normal([0.01, 0, -0.028], [0, 0, 1])]
+    sideways = gfo.object_wrench(0.1, np.zeros(3), np.zeros(3), gravity=[0, 0, 9.81])  # pulls away from both
+    sol = gfo.solve(gfo.force_problem(one_side, sideways, p_world_ref=np.zeros(3), mu=1.0), "socp")
+    assert sol.causes == ("geometry",)
+
+
+def test_soft_finger_resists_torque_about_the_contact_axis():
+    pair = [contact_from_normal([0.03, 0, 0], [-1, 0, 0]), contact_from_normal([-0.03, 0, 0], [1, 0, 0])]
+    twist = np.array([0, 0, 0, 0.01, 0, 0])  # N m about the line through both contacts
+    point = gfo.solve(gfo.force_problem(pair, twist, p_world_ref=np.zeros(3), mu=0.5), "socp")
+    assert not point.feasible
+    soft = gfo.solve(gfo.force_problem(pair, twist, p_world_ref=np.zeros(3), mu=0.5, model="soft",
+                                       torsion_mu=0.005), "socp")
+    assert soft.feasible and soft.equilibrium_residual <= 1e-6 and np.min(soft.cone_margin) >= -1e-7
+    # elliptic cone: |m_n| <= torsion_mu f_n, the two moments share 0.01 N m -> f_n >= 0.01 / (2 * 0.005)
+    assert math.isclose(soft.total_normal_force, 2.0, rel_tol=1e-5)
+
+
+def test_object_wrench_moment_and_input_errors():
+    w = gfo.object_wrench(2.0, [0.1, 0, 0], np.zeros(3))
+    assert np.allclose(w, [0, 0, -19.62, 0, 19.62 * 0.1, 0])
+    with pytest.raises(gfo.InvalidInputError, match="valid: socp, iterative"):
+        gfo.solve(_doc000_problem(), "magic")
+    with pytest.raises(gfo.InvalidInputError, match="valid: min_normal, max_margin"):
+        gfo.solve(_doc000_problem(), "socp", objective="fast")

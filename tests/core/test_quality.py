@@ -1,0 +1,156 @@
+"""Grasp quality: closure, epsilon against the full-hull baseline, payload and least friction in closed form.
+
+Document 001 (power grasp of a 3 kg cylinder) prints steady-state normal forces thumb proximal 30 N,
+thumb medial 21 N, index 10 N, middle 9.6 N, ring 9.2 N (sum 79.8 N) and claims a static friction
+force "greater than 30 N", without giving mu. Model 1 (closed form): the weight m g = 3 * 9.81 =
+29.43 N along the cylinder axis is carried by friction, each contact at most mu f_n,i, so
+mu_min = m g / sum f_n = 29.43 / 79.8 = 0.3688 (a lower bound for any layout; exceeding 30 N needs
+mu >= 0.376). Model 2 (SOCP, quality.min_friction): given normal forces, free tangential forces,
+full 6-D equilibrium. On a layout where the normal forces balance (radially and in moment) it
+reproduces the closed form; on an opposed layout (thumb at 150 / 210 deg, fingers at -20 / 0 / 20
+deg, at different heights, axis vertical) the radial imbalance of 51 N vs 28.8 N must also be taken
+by circumferential friction and the SOCP needs mu = 0.8833 (cvxpy agrees).
+"""
+
+import math
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from app.core import gfo, quality
+from app.core.grasp import contact_from_normal, grasp_matrix
+
+DOC001_NORMALS = np.array([30.0, 21.0, 10.0, 9.6, 9.2])  # N: thumb proximal, thumb medial, index, middle, ring
+DOC001_WEIGHT = 3.0 * 9.81  # N
+
+
+def _sphere_contacts(directions, radius=0.03):
+    d = np.asarray(directions, dtype=float)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    return [contact_from_normal(radius * v, -v) for v in d]
+
+
+def _random_sphere_grasp(seed, m):
+    return _sphere_contacts(np.random.default_rng(seed).normal(size=(m, 3)))
+
+
+TETRAHEDRON = [[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]
+EQUATOR = [[math.cos(a), math.sin(a), 0] for a in np.deg2rad([0, 120, 240])]
+
+
+@pytest.mark.parametrize(("directions", "mu"), [(TETRAHEDRON, 0.5), (EQUATOR, 0.5), (TETRAHEDRON, 0.2)])
+def test_force_closure_on_known_closed_grasps(directions, mu):
+    result = quality.force_closure(_sphere_contacts(directions), mu, np.zeros(3))
+    assert result.closed and result.rank == 6 and result.t > 0
+
+
+def test_force_closure_false_on_open_grasps():
+    antipodal = _sphere_contacts([[1, 0, 0], [-1, 0, 0]])
+    frictionless = quality.force_closure(antipodal, 0.0, np.zeros(3))
+    assert not frictionless.closed and frictionless.rank < 6 and "span only" in frictionless.reason
+    one_side = _sphere_contacts([[0.2, 0, -1], [-0.2, 0.1, -1], [0, -0.2, -1], [0.1, 0.2, -1]])
+    assert not quality.force_closure(one_side, 0.5, np.zeros(3)).closed
+    eps = quality.epsilon(one_side, 0.5, np.zeros(3))
+    assert eps.value == 0.0 and eps.reason
+
+
+@pytest.mark.parametrize(("seed", "m"), [(0, 3), (1, 3), (2, 4), (3, 4), (4, 6), (5, 8)])
+def test_epsilon_equals_full_convex_hull_baseline(seed, m):
+    contacts = _random_sphere_grasp(seed, m)
+    W, length = quality.primitive_wrenches(contacts, 0.5, np.zeros(3), n_edges=8)
+    baseline = quality.epsilon_hull_baseline(W)
+    eps = quality.epsilon(contacts, 0.5, np.zeros(3), n_edges=8)
+    assert eps.length == length
+    assert abs(eps.value - baseline) <= 1e-6 * max(baseline, 1e-12) + 1e-12
+    assert (eps.value > 0) == quality.closure_of_wrenches(W).closed
+    if eps.value > 0:
+        assert math.isclose(np.max(W @ eps.direction), eps.value, rel_tol=1e-6)  # the facet supports the GWS
+
+
+def test_epsilon_is_zero_with_a_reason_for_degenerate_grasps():
+    two = _sphere_contacts([[1, 0, 0], [-1, 0, 0]])
+    eps = quality.epsilon(two, 0.5, np.zeros(3))
+    assert eps.value == 0.0 and "span only 5" in eps.reason
+
+
+def _box_pair(N, mu, **kw):
+    """Two antipodal contacts squeezing a box along x, gravity -z, normal force capped at N."""
+    pair = [contact_from_normal([0.02, 0, 0], [-1, 0, 0]), contact_from_normal([-0.02, 0, 0], [1, 0, 0])]
+    return gfo.force_problem(pair, np.zeros(6), p_world_ref=np.zeros(3), mu=mu, **kw)
+
+
+def test_max_payload_of_a_squeezed_box_is_two_mu_n():
+    N, mu = 5.0, 0.4
+    result = quality.max_payload(_box_pair(N, mu, f_max=N), p_world_com=np.zeros(3))
+    assert result.status == "bounded"
+    assert math.isclose(result.weight, 2 * mu * N, rel_tol=1e-6)
+    assert math.isclose(result.mass, 2 * mu * N / 9.81, rel_tol=1e-6)
+    assert set(result.limiting) == {"friction", "force_cap"}
+    assert result.forces.equilibrium_residual <= 1e-6
+    unbounded = quality.max_payload(_box_pair(N, mu), p_world_com=np.zeros(3))
+    assert unbounded.status == "unbounded" and unbounded.weight == math.inf
+
+
+def test_max_payload_limited_by_torque_names_the_joint():
+    # each contact driven by its own joint with Jacobian column = 0.05 m along the contact normal and the
+    # world z tangent: tau_j = 0.05 (f_n + f_z); limit 0.1 N m; with mu = 0.4: f_z = 0.4 f_n, so
+    # 0.05 * 1.4 f_n <= 0.1 -> f_n <= 1.4286 N, payload = 2 * 0.4 * f_n = 1.142857 N
+    problem = _box_pair(1.0, 0.4)
+    J = np.zeros((6, 2))
+    for i in range(2):
+        R = problem.R_world_contact[i]
+        J[3 * i : 3 * i + 3, i] = 0.05 * (R.T @ np.array([0, 0, 1.0]) + np.array([0, 0, 1.0]))
+    problem = gfo.force_problem(
+        [contact_from_normal([0.02, 0, 0], [-1, 0, 0]), contact_from_normal([-0.02, 0, 0], [1, 0, 0])],
+        np.zeros(6), p_world_ref=np.zeros(3), mu=0.4, J_h=J, tau_max=[0.1, 0.1], joint_names=["left", "right"],
+    )
+    result = quality.max_payload(problem, p_world_com=np.zeros(3))
+    fn = 0.1 / (0.05 * 1.4)
+    assert math.isclose(result.weight, 2 * 0.4 * fn, rel_tol=1e-6)
+    assert "torque" in result.limiting and set(result.limiting_joints) == {"left", "right"}
+
+
+def _cylinder_contacts(azimuths_deg, heights, radius=0.035):
+    contacts = []
+    for a, z in zip(np.deg2rad(azimuths_deg), heights, strict=True):
+        radial = np.array([math.cos(a), math.sin(a), 0.0])
+        contacts.append(contact_from_normal(radius * radial + [0, 0, z], -radial))
+    return contacts
+
+
+def _balanced_layout():
+    """All five at z = 0: thumb proximal at 180 deg, fingers at +-phi / 0, thumb medial opposing the rest."""
+    f = DOC001_NORMALS
+
+    def rest(phi):
+        u = lambda deg: np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])  # noqa: E731
+        return f[0] * u(180) + f[2] * u(phi) + f[3] * u(0) + f[4] * u(-phi)
+
+    phi = brentq(lambda p: np.linalg.norm(rest(p)) - f[1], 60, 120)
+    s = -rest(phi) / f[1]
+    medial = math.degrees(math.atan2(s[1], s[0]))
+    return _cylinder_contacts([180, medial, phi, 0, -phi], [0, 0, 0, 0, 0])
+
+
+def test_document_001_least_friction_closed_form_and_socp():
+    weight = gfo.object_wrench(3.0, np.zeros(3), np.zeros(3))  # axis vertical, centre of mass at the origin
+    closed_form = DOC001_WEIGHT / DOC001_NORMALS.sum()
+    assert math.isclose(closed_form, 0.36880, abs_tol=1e-5)
+    balanced = quality.min_friction(_balanced_layout(), DOC001_NORMALS, weight, np.zeros(3))
+    assert math.isclose(balanced, closed_form, rel_tol=1e-6)
+    opposed = _cylinder_contacts([150, 210, 20, 0, -20], [-0.02, 0.01, 0.03, 0.0, -0.03])
+    mu_opposed = quality.min_friction(opposed, DOC001_NORMALS, weight, np.zeros(3))
+    assert mu_opposed > closed_form
+    assert math.isclose(mu_opposed, _cvxpy_min_friction(opposed, DOC001_NORMALS, weight), rel_tol=1e-5)
+
+
+def _cvxpy_min_friction(contacts, fn, w):
+    m = len(contacts)
+    ft, kappa = cp.Variable((m, 2)), cp.Variable()
+    f = cp.hstack([cp.hstack([ft[i], fn[i]]) for i in range(m)])
+    cons = [grasp_matrix(contacts, np.zeros(3)) @ f == -w] + [cp.norm(ft[i]) <= kappa * fn[i] for i in range(m)]
+    prob = cp.Problem(cp.Minimize(kappa), cons)
+    prob.solve(solver=cp.CLARABEL)
+    return float(prob.value)
