@@ -52,12 +52,15 @@ class Kinematics:
         return J6[:3] - skew(r) @ J6[3:]
 
 
-def kinematics(hand: HandModel, q_act: np.ndarray, data: Any = None) -> Kinematics:
-    """Forward kinematics of every joint and frame, and the joint Jacobians, at `q_act`."""
+def kinematics(hand: HandModel, q_act: np.ndarray, data: Any = None, *, jacobians: bool = True) -> Kinematics:
+    """Forward kinematics of every joint and frame at `q_act`, and (unless told not to) the joint Jacobians."""
     q = hand.check_q(q_act)
     data = data if data is not None else hand.create_data()
-    pin.computeJointJacobians(hand.model, data, hand.q_joints(q))
-    pin.updateFramePlacements(hand.model, data)
+    if jacobians:
+        pin.computeJointJacobians(hand.model, data, hand.q_joints(q))
+        pin.updateFramePlacements(hand.model, data)
+    else:
+        pin.framesForwardKinematics(hand.model, data, hand.q_joints(q))
     return Kinematics(hand, q, data)
 
 
