@@ -1,0 +1,154 @@
+"""The one pipeline: (hand, configuration, object or contacts, friction, wrench) -> GraspPlan.
+
+kinematics -> contacts -> hand Jacobian -> grasp forces -> quality. The REST API and the workbench
+both call `plan_grasp`; neither orchestrates these steps itself.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from app.core.contact import DEFAULT_BAND, close_until_contact, detect_contacts
+from app.core.dynamics import gravity_torques
+from app.core.errors import InvalidInputError
+from app.core.gfo import METHODS, STANDARD_GRAVITY, ForceSolution, force_problem, object_wrench, solve
+from app.core.grasp import Contact, hand_jacobian
+from app.core.hand import HandModel
+from app.core.kinematics import kinematics
+from app.core.objects import GraspObject
+from app.core.quality import ClosureResult, EpsilonResult, PayloadResult, epsilon, force_closure, max_payload
+
+
+@dataclass(frozen=True, eq=False)
+class GraspRequest:
+    """What to plan. Give `obj` (contacts found by geometry) or `contacts` (explicit), or both."""
+
+    hand: HandModel | None = None
+    q: np.ndarray | None = None  # (n_act,) rad; None = the hand's neutral configuration
+    close: bool = False  # close the fingers until contact first (from `q`)
+    T_world_hand: np.ndarray = field(default_factory=lambda: np.eye(4))  # (4, 4) hand base pose
+    obj: GraspObject | None = None
+    contacts: tuple[Contact, ...] | None = None  # explicit contacts (links optional)
+    object_center: np.ndarray | None = None  # (3,) m, wrench reference without an object (default centroid)
+    mass: float = 0.0  # kg, weight of an object given only through explicit contacts
+    mu: float | None = None  # friction coefficient; default the object's, else 0.5
+    margin: float = 1.0  # lambda >= 1 (document 000)
+    gravity: np.ndarray = field(default_factory=lambda: STANDARD_GRAVITY.copy())  # (3,) m/s^2, world
+    external_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))  # (6,) N, N·m on the object
+    method: str = "socp"
+    objective: str = "min_normal"
+    alpha0: float = 0.3  # iterative method (document 000)
+    beta: float = 1.2
+    torque_limits: np.ndarray | None = None  # (n_act,) N·m overriding the hand's; NaN = unknown
+    force_cap: float | None = None  # N, maximum normal force per contact
+    hand_gravity: bool = False  # add the hand's own gravity torques to the motor torques
+    band: float = DEFAULT_BAND  # m, contact band
+    quality: bool = True  # compute force closure, epsilon and maximum payload
+
+
+@dataclass(frozen=True, eq=False)
+class GraspPlan:
+    """Where the hand touches, which forces hold the object, whether the motors can, how good it is."""
+
+    status: str  # feasible | infeasible
+    reason: str  # empty when feasible
+    q: np.ndarray | None  # (n_act,) rad, the configuration planned at (after closing)
+    contacts: tuple[Contact, ...]
+    forces: ForceSolution | None  # None when there is no contact
+    closure: ClosureResult | None
+    epsilon: EpsilonResult | None
+    payload: PayloadResult | None
+    p_world_ref: np.ndarray  # (3,) m, the point wrenches are taken about
+    timings: dict[str, float]  # s: kinematics, contacts, forces, quality, total
+
+
+def _check(request: GraspRequest) -> None:
+    if request.method not in METHODS:
+        raise InvalidInputError(f"unknown method {request.method!r}; valid: {', '.join(METHODS)}", field="method")
+    if request.obj is None and not request.contacts:
+        raise InvalidInputError("give an object or explicit contacts", field="object")
+    if request.close and (request.hand is None or request.obj is None):
+        raise InvalidInputError("closing the hand needs a hand and an object", field="close")
+    if not request.margin >= 1.0:
+        raise InvalidInputError(f"margin lambda must be >= 1, got {request.margin}", field="margin")
+
+
+def plan_grasp(request: GraspRequest) -> GraspPlan:
+    """Run the pipeline once."""
+    _check(request)
+    t0 = time.perf_counter()
+    timings: dict[str, float] = {}
+    hand, T = request.hand, np.asarray(request.T_world_hand, dtype=float)
+    kin = q = None
+    if hand is not None:
+        q = hand.q_neutral if request.q is None else hand.check_q(request.q)
+        if request.close:
+            q = close_until_contact(hand, q, request.obj, T_world_hand=T, band=request.band)
+        kin = kinematics(hand, q)
+    timings["kinematics"] = time.perf_counter() - t0
+    t = time.perf_counter()
+    contacts = list(request.contacts or ())
+    if request.obj is not None and kin is not None:
+        contacts += detect_contacts(kin, request.obj, T_world_hand=T, band=request.band)
+    timings["contacts"] = time.perf_counter() - t
+    ref = _reference_point(request, contacts)
+    if not contacts:
+        timings["total"] = time.perf_counter() - t0
+        reason = "no contacts: the hand does not touch the object (close the hand or move the object)"
+        return GraspPlan("infeasible", reason, q, (), None, None, None, None, ref, timings)
+    t = time.perf_counter()
+    problem = _problem(request, kin, T, contacts, ref)
+    forces = solve(problem, request.method, request.objective, alpha0=request.alpha0, beta=request.beta)
+    timings["forces"] = time.perf_counter() - t
+    t = time.perf_counter()
+    closure = eps = payload = None
+    if request.quality:
+        mu = problem.mu
+        closure = force_closure(contacts, mu, ref)
+        length = request.obj.characteristic_length if request.obj is not None else None
+        eps = epsilon(contacts, mu, ref, length=length)
+        if np.linalg.norm(request.gravity) > 0:  # the payload is a weight: undefined without gravity
+            disturbance_only = replace(problem, w_ext=np.asarray(request.external_wrench, dtype=float).reshape(6))
+            payload = max_payload(disturbance_only, _com(request, ref), request.gravity)
+    timings["quality"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t0
+    return GraspPlan(forces.status, forces.reason, q, tuple(contacts), forces, closure, eps, payload, ref, timings)
+
+
+def _reference_point(request: GraspRequest, contacts) -> np.ndarray:
+    if request.obj is not None:
+        return request.obj.com_world
+    if request.object_center is not None:
+        return np.asarray(request.object_center, dtype=float).reshape(3)
+    return np.mean([c.p_world for c in contacts], axis=0) if contacts else np.zeros(3)
+
+
+def _com(request: GraspRequest, ref: np.ndarray) -> np.ndarray:
+    return request.obj.com_world if request.obj is not None else ref
+
+
+def _mass(request: GraspRequest) -> float:
+    return request.obj.mass if request.obj is not None else float(request.mass)
+
+
+def _problem(request: GraspRequest, kin, T, contacts, ref):
+    mu = request.mu if request.mu is not None else (request.obj.mu if request.obj is not None else 0.5)
+    w_ext = object_wrench(_mass(request), _com(request, ref), ref, request.gravity, request.external_wrench)
+    joint = {}
+    if kin is not None and all(c.link is not None for c in contacts):
+        hand = kin.hand
+        T_hand_world = np.linalg.inv(T)
+        R = T[:3, :3]
+        J_points = [R @ kin.point_jacobian(c.link, T_hand_world[:3, :3] @ c.p_world + T_hand_world[:3, 3])
+                    for c in contacts]
+        tau_max = hand.torque_limits if request.torque_limits is None else request.torque_limits
+        tau_offset = None
+        if request.hand_gravity:
+            tau_offset = gravity_torques(hand, kin.q, R.T @ np.asarray(request.gravity, dtype=float))
+        joint = dict(J_h=hand_jacobian(contacts, J_points), tau_max=tau_max, tau_offset=tau_offset,
+                     joint_names=hand.actuated_names)
+    return force_problem(contacts, w_ext, p_world_ref=ref, mu=mu, margin=request.margin, f_max=request.force_cap,
+                         **joint)
