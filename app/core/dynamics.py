@@ -7,6 +7,8 @@ quantities. Forward dynamics uses crba + nonLinearEffects (aba refuses couplings
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pinocchio as pin
 
@@ -21,12 +23,27 @@ def _model(hand: HandModel, gravity) -> pin.Model:
     g = tuple(float(x) for x in np.asarray(gravity, dtype=float).reshape(-1))
     if len(g) != 3 or not all(np.isfinite(g)):
         raise InvalidInputError("gravity must be 3 finite numbers (m/s^2)", field="gravity")
-    cache = hand.metadata.setdefault("_gravity_models", {})
+    cache = hand.derived.setdefault("gravity_models", {})
     if g not in cache:
         model = pin.Model(hand.model)
         model.gravity = pin.Motion(np.array(g), np.zeros(3))
         cache[g] = model
     return cache[g]
+
+
+_local = threading.local()
+
+
+def _data(model: pin.Model) -> pin.Data:
+    """A pin.Data for this model, one per thread (Data is scratch space, never shared across threads)."""
+    cache = getattr(_local, "data", None)
+    if cache is None:
+        cache = _local.data = {}
+    key = id(model)
+    entry = cache.get(key)
+    if entry is None or entry[0] is not model:
+        entry = cache[key] = (model, model.createData())
+    return entry[1]
 
 
 def _vec(hand: HandModel, x, what: str) -> np.ndarray:
@@ -39,7 +56,7 @@ def _vec(hand: HandModel, x, what: str) -> np.ndarray:
 def gravity_torques(hand: HandModel, q: np.ndarray, gravity=STANDARD_GRAVITY) -> np.ndarray:
     """(n_act,) N·m the motors must deliver to hold the hand still against gravity."""
     model = _model(hand, gravity)
-    return hand.S.T @ pin.computeGeneralizedGravity(model, model.createData(), hand.q_joints(hand.check_q(q)))
+    return hand.S.T @ pin.computeGeneralizedGravity(model, _data(model), hand.q_joints(hand.check_q(q)))
 
 
 def inverse_dynamics(hand: HandModel, Q, V, A, gravity=STANDARD_GRAVITY) -> np.ndarray:
@@ -52,7 +69,7 @@ def inverse_dynamics(hand: HandModel, Q, V, A, gravity=STANDARD_GRAVITY) -> np.n
     if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(V)) and np.all(np.isfinite(A))):
         raise InvalidInputError("trajectory contains NaN or inf", field="trajectory")
     model = _model(hand, gravity)
-    data = model.createData()
+    data = _data(model)
     S = hand.S
     return np.array(
         [S.T @ pin.rnea(model, data, hand.q_joints(q), S @ v, S @ a) for q, v, a in zip(Q, V, A, strict=True)]
@@ -61,8 +78,7 @@ def inverse_dynamics(hand: HandModel, Q, V, A, gravity=STANDARD_GRAVITY) -> np.n
 
 def mass_matrix(hand: HandModel, q: np.ndarray) -> np.ndarray:
     """(n_act, n_act) kg·m^2, M_a = S^T M S."""
-    data = hand.create_data()
-    M = pin.crba(hand.model, data, hand.q_joints(hand.check_q(q)))
+    M = pin.crba(hand.model, _data(hand.model), hand.q_joints(hand.check_q(q)))
     M = np.triu(M) + np.triu(M, 1).T
     return hand.S.T @ M @ hand.S
 
@@ -71,8 +87,7 @@ def forward_dynamics(hand: HandModel, q, v, tau, gravity=STANDARD_GRAVITY) -> np
     """(n_act,) accelerations rad/s^2 for motor torques tau, couplings respected."""
     q, v, tau = _vec(hand, q, "q"), _vec(hand, v, "v"), _vec(hand, tau, "tau")
     model = _model(hand, gravity)
-    data = model.createData()
-    nle = pin.nonLinearEffects(model, data, hand.q_joints(q), hand.S @ v)
+    nle = pin.nonLinearEffects(model, _data(model), hand.q_joints(q), hand.S @ v)
     M = mass_matrix(hand, q)
     try:
         L = np.linalg.cholesky(M)

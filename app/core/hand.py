@@ -94,6 +94,8 @@ class HandModel:
     problems: tuple[str, ...] = ()  # things a user should know (unknown limits, conversions)
     doc: UrdfDoc | None = field(default=None, repr=False)
     metadata: dict = field(default_factory=dict, repr=False)
+    frame_ids: dict[str, int] = field(default_factory=dict, repr=False)  # every frame name -> Pinocchio id
+    derived: dict = field(default_factory=dict, repr=False)  # lazily built helpers (e.g. per-gravity models)
 
     # ---- sizes and limits in actuated order -------------------------------------------------
     @property
@@ -144,10 +146,11 @@ class HandModel:
         )
 
     def frame_id(self, name: str) -> int:
-        if not self.model.existFrame(name):
+        try:
+            return self.frame_ids[name]
+        except KeyError:
             names = sorted({f.name for f in self.model.frames if f.type == pin.FrameType.BODY})
-            raise InvalidInputError(f"link '{name}' not found; available: {', '.join(names)}", field=name)
-        return int(self.model.getFrameId(name))
+            raise InvalidInputError(f"link '{name}' not found; available: {', '.join(names)}", field=name) from None
 
     # ---- coordinates --------------------------------------------------------------------------
     def check_q(self, q_act: np.ndarray, *, clip: bool = False) -> np.ndarray:
@@ -249,6 +252,7 @@ def load_hand(
         problems=tuple(problems),
         doc=doc,
         metadata=meta,
+        frame_ids={f.name: i for i, f in enumerate(model.frames)},
     )
 
 
