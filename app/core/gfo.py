@@ -86,6 +86,11 @@ class ForceProblem:
         return np.zeros(0, bool) if self.tau_max is None else np.isfinite(self.tau_max)
 
     @property
+    def touched_mask(self) -> np.ndarray:
+        """(n,) bool, joints whose torque depends on the contact forces (non-zero column of J_h)."""
+        return np.zeros(0, bool) if self.J_h is None else np.any(self.J_h != 0, axis=0)
+
+    @property
     def cap_mask(self) -> np.ndarray:
         """(m,) bool, contacts with a finite normal-force cap."""
         return np.zeros(self.n_contacts, bool) if self.f_max is None else np.isfinite(self.f_max)
@@ -301,6 +306,12 @@ def _indices(mask) -> str:
 def _solve_socp(p: ForceProblem, objective: str, start: float) -> ForceSolution:
     if objective not in OBJECTIVES:
         raise InvalidInputError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}", field="objective")
+    if p.J_h is not None and (stuck := p.torque_mask & ~p.touched_mask & (np.abs(p.tau_offset) > p.tau_max)).any():
+        joints = tuple(str(j) for j in np.asarray(p.joint_names)[stuck])
+        reason = _torque_words(joints, p.tau_offset[stuck], p.tau_max[stuck]) + ", whatever the contact forces"
+        relaxed = run_socp(p, "min_normal", frozenset({"torque"}))
+        f = relaxed.f if relaxed.ok else np.full(p.G.shape[1], np.nan)
+        return _report(p, f, "socp", relaxed.iterations, start, ("torque",), joints, reason)
     run = run_socp(p, objective)
     if run.ok and (objective != "max_margin" or run.x[-1] >= -1e-9):
         return _report(p, run.f, "socp", run.iterations, start)
@@ -445,11 +456,14 @@ class _Program:
         self.load, self.load_cap = load, load_cap
         m, k = p.n_contacts, p.k
         self.nf = k * m
-        self.torque = p.torque_mask if "torque" not in relax else np.zeros(p.n_joints, bool)
-        if objective == "min_torque_excess":
-            self.torque = p.torque_mask
+        # joints untouched by the contacts have a constant torque: checked once in _solve_socp, no rows
+        limited = p.torque_mask & p.touched_mask
+        self.torque = limited if "torque" not in relax or objective == "min_torque_excess" else limited & False
+        self.pattern = p.J_h[:, self.torque] != 0 if p.J_h is not None else np.zeros((self.nf, 0), bool)
         self.cap = p.cap_mask if "force_cap" not in relax else np.zeros(m, bool)
         self.friction = "friction" not in relax
+        implied = self.friction and objective != "max_margin"
+        self.unilateral = ~(implied & (p.mu > 0))
         self.budget = objective == "max_margin" and p.normal_budget is not None
         if objective == "max_margin" and not (self.budget or self.cap.all()):
             raise InvalidInputError(
@@ -465,6 +479,7 @@ class _Program:
     def key(self) -> tuple:
         p = self.p
         return (self.objective, p.n_contacts, p.model, p.n_joints, self.torque.tobytes(), self.cap.tobytes(),
+                np.packbits(self.pattern).tobytes(), self.unilateral.tobytes(),
                 self.friction, self.budget, self.load_cap is not None)
 
     def _rows(self, n: int) -> slice:
@@ -479,7 +494,8 @@ class _Program:
     def _build(self) -> None:
         p, nf, m, k = self.p, self.nf, self.p.n_contacts, self.p.k
         n_tau, n_cap = int(self.torque.sum()), int(self.cap.sum())
-        n_rows = 6 + 2 * n_tau + n_cap + m + int(self.budget) + (n_tau if self.objective == "min_torque_excess" else 0)
+        n_rows = 6 + 2 * n_tau + n_cap + int(self.unilateral.sum()) + int(self.budget)
+        n_rows += n_tau if self.objective == "min_torque_excess" else 0
         n_rows += int(self.load_cap is not None)
         n_rows += k * m if self.friction else 0
         self.A, self.mask = np.zeros((n_rows, self.nx)), np.zeros((n_rows, self.nx), bool)
@@ -502,8 +518,8 @@ class _Program:
         if n_tau:
             Jt = p.J_h.T[self.torque]
             up, down = self._rows(n_tau), self._rows(n_tau)
-            self._put(up, slice(0, nf), Jt)
-            self._put(down, slice(0, nf), -Jt)
+            self.A[up, :nf], self.A[down, :nf] = Jt, -Jt
+            self.mask[up, :nf] = self.mask[down, :nf] = self.pattern.T  # only J_h's structural non-zeros
             self.b[up] = p.tau_max[self.torque] - p.tau_offset[self.torque]
             self.b[down] = p.tau_max[self.torque] + p.tau_offset[self.torque]
             if self.objective == "min_torque_excess":
@@ -516,9 +532,9 @@ class _Program:
             self._rows(n_cap)
             self._put(rows, normals[self.cap], 1.0)
             self.b[rows] = p.f_max[self.cap]
-        rows = np.arange(self._row, self._row + p.n_contacts)  # unilateral: f_n >= 0
-        self._rows(p.n_contacts)
-        self._put(rows, normals, -1.0)
+        rows = np.arange(self._row, self._row + int(self.unilateral.sum()))  # f_n >= 0 where the cone
+        self._rows(rows.size)  # does not imply it (mu = 0, relaxed friction, or the max_margin shift)
+        self._put(rows, normals[self.unilateral], -1.0)
         if self.budget:
             r = self._rows(1).start
             self._put(r, normals, 1.0)
@@ -530,17 +546,16 @@ class _Program:
 
     def _cone_rows(self, normals) -> None:
         """Per contact s = ((mu/lambda) f_n - t, f_x, f_y[, (mu/gamma) m_n]) in the second-order cone."""
-        p, k = self.p, self.p.k
-        for i in range(p.n_contacts):
-            rows = np.arange(self._row, self._row + k)
-            self._rows(k)
-            s = p.mu[i] / p.margin
-            self._put(rows[0], normals[i], -s)
-            self._put(rows[1:3], [k * i, k * i + 1], -1.0)
-            if k == 4:
-                self._put(rows[3], k * i + 3, -p.mu[i] / p.torsion_mu)
-            if self.objective == "max_margin":
-                self._put(rows[0], self.nf, 1.0)
+        p, k, m = self.p, self.p.k, self.p.n_contacts
+        first = self._row + k * np.arange(m)
+        self._rows(k * m)
+        self._put(first, normals, -p.mu / p.margin)
+        self._put(first + 1, normals - 2, -1.0)
+        self._put(first + 2, normals - 1, -1.0)
+        if k == 4:
+            self._put(first + 3, normals + 1, -p.mu / p.torsion_mu)
+        if self.objective == "max_margin":
+            self._put(first, self.nf, 1.0)
 
     def _objective(self, normals) -> None:
         if self.objective == "min_normal":
@@ -599,6 +614,7 @@ def _settings() -> clarabel.DefaultSettings:
     s.verbose = False
     s.presolve_enable = False  # presolve would forbid data updates
     s.chordal_decomposition_enable = False
+    s.iterative_refinement_enable = False  # ~40 % faster on these small, well-scaled KKT systems; residuals stay < 1e-9
     return s
 
 

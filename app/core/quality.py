@@ -149,6 +149,8 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
     h(u) <= d + tol, then P is inside the GWS, which is inside {x : u . x <= h(u)}, so epsilon lies in
     [d, d + tol]: return d. Otherwise add the support point to S and repeat (in batches: the support
     points of the `_BATCH` nearest facets at once). Each step adds a new vertex, so it terminates.
+    When the inner polytope would hold more than half the wrenches (a nearly round GWS, where most
+    wrenches are vertices anyway) one joggled hull of all of them is cheaper and is used instead.
     qhull runs incrementally with joggled input ('QJ'), which avoids the wide-merge failures of
     6-D facet merging on these degenerate point sets (each contact's wrenches span a 3-D subspace);
     the joggle perturbs offsets by ~1e-11 relative.
@@ -178,6 +180,13 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
         if h[0] <= d + tol * scale or in_hull[best[0]]:
             break
         new = np.unique(best[(h > d_all + tol * scale) & ~in_hull[best]])
+        if in_hull.sum() + new.size > _FULL_HULL_FRACTION * len(W):  # nearly round GWS: one full hull is cheaper
+            hull.close()
+            hull = ConvexHull(W, qhull_options="QJ")
+            j = int(np.argmin(-hull.equations[:, 6]))
+            u, d = hull.equations[j, :6], float(-hull.equations[j, 6])
+            in_hull[:] = True
+            break
         hull.add_points(W[new])
         in_hull[new] = True
     hull.close()
@@ -187,7 +196,8 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
     return EpsilonResult(float(d), "", u.copy(), length, len(W), int(in_hull.sum()), iteration)
 
 
-_BATCH = 32  # facets nearest the origin whose support points are added per step
+_BATCH = 16  # facets nearest the origin whose support points are added per step
+_FULL_HULL_FRACTION = 0.5  # once the inner polytope would hold more of the wrenches, hull them all at once
 
 
 def _initial_subset(W: np.ndarray) -> np.ndarray | None:
