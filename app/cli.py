@@ -28,6 +28,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from app.main import serve
+    from app.settings import get_settings
+
+    serve(get_settings(host=args.host, port=args.port, hand=args.hand))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="handbench", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -35,6 +43,11 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="load any URDF and print what the workbench sees")
     check.add_argument("path", help="a URDF file (meshes next to it)")
     check.set_defaults(func=_cmd_check)
+    serve = sub.add_parser("serve", help="run the web server: API, landing page and workbench on one port")
+    serve.add_argument("--host", help="interface to bind (env HANDBENCH_HOST, default 127.0.0.1)")
+    serve.add_argument("--port", type=int, help="port (env HANDBENCH_PORT, default 8000)")
+    serve.add_argument("--hand", help="hand id new tabs start with (env HANDBENCH_HAND, default tri8)")
+    serve.set_defaults(func=_cmd_serve)
     return parser
 
 

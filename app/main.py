@@ -1,0 +1,89 @@
+"""`create_app()`: the one ASGI app on the one public port — REST API, landing page, workbench.
+
+    /api/v1/...     REST API (routers in app/api/); /docs and /openapi.json document it
+    /workbench/     the viser client; its websocket is relayed to viser on loopback (app/workbench/relay.py)
+    /               the landing page (static/)
+
+viser runs in the same process; FastAPI's lifespan starts it on startup and stops it on shutdown.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+import uvicorn
+from fastapi import FastAPI
+from fastapi.middleware.gzip import GZipMiddleware
+from fastapi.staticfiles import StaticFiles
+from starlette.concurrency import run_in_threadpool
+
+from app import __version__
+from app.api import health
+from app.api.errors import register_error_handlers
+from app.settings import Settings, get_settings
+from app.workbench import relay, routes
+from app.workbench.hands import HandLibrary
+from app.workbench.server import Workbench
+
+API_PREFIX = "/api/v1"
+
+
+def static_dir(settings: Settings) -> Path:
+    """The landing page folder: the setting, else `static/` beside the `app` package, else in the cwd."""
+    if settings.static_dir is not None:
+        return settings.static_dir
+    beside_package = Path(__file__).resolve().parent.parent / "static"
+    return beside_package if beside_package.is_dir() else Path.cwd() / "static"
+
+
+def create_app(settings: Settings | None = None, *, library: HandLibrary | None = None) -> FastAPI:
+    """Build the app; `library` replaces `app.core.library` (tests use a tiny one)."""
+    settings = settings or get_settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        workbench = Workbench(settings.hand, library=library, viser_port=settings.viser_port)
+        await run_in_threadpool(workbench.start)
+        app.state.workbench = workbench
+        try:
+            yield
+        finally:
+            app.state.workbench = None
+            await run_in_threadpool(workbench.stop)
+
+    app = FastAPI(
+        title="handbench",
+        version=__version__,
+        summary="Kinematics, contacts and grasp forces of dexterous robotic hands.",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.workbench = None
+    app.add_middleware(GZipMiddleware, minimum_size=1024)
+    register_error_handlers(app)
+    app.include_router(health.router, prefix=API_PREFIX)
+    app.include_router(routes.router, prefix=API_PREFIX)
+    app.include_router(relay.router)  # the websocket route must come before the /workbench mount
+    app.mount(relay.PREFIX, relay.client_files(), name="workbench")
+    app.mount("/", StaticFiles(directory=static_dir(settings), html=True), name="landing")
+    return app
+
+
+def uvicorn_config(app: FastAPI, host: str, port: int) -> uvicorn.Config:
+    """The uvicorn settings the relay needs, shared by `handbench serve` and the tests."""
+    return uvicorn.Config(
+        app,
+        host=host,
+        port=port,
+        ws_max_size=relay.MAX_MESSAGE_BYTES,
+        ws_per_message_deflate=False,  # viser's frames are compact msgpack; deflate only costs CPU
+        timeout_graceful_shutdown=5,
+        log_level="info",
+    )
+
+
+def serve(settings: Settings) -> None:
+    """Run the app on `settings.host:settings.port` until interrupted."""
+    uvicorn.Server(uvicorn_config(create_app(settings), settings.host, settings.port)).run()

@@ -1,0 +1,6 @@
+"""The viser workbench: one `Session` per browser tab, its panels and drawing, served on the API's port."""
+
+from app.workbench.server import Workbench
+from app.workbench.session import Session, SessionInputs, SessionResult, SessionSnapshot, SessionView
+
+__all__ = ["Session", "SessionInputs", "SessionResult", "SessionSnapshot", "SessionView", "Workbench"]

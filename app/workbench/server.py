@@ -1,0 +1,112 @@
+"""The viser server's lifecycle and the sessions of its clients.
+
+viser binds its own websocket server on loopback (a free port unless `HANDBENCH_VISER_PORT` says
+otherwise; read back with `get_port()`, since viser silently moves to port+1 when its port is busy).
+Browsers never talk to it directly: `app.workbench.relay` forwards the public `/workbench/` websocket
+to `ws_url`. Each viser client (one per tab) gets a `Session`; a closed tab frees it.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import viser
+
+from app.workbench.hands import HandLibrary, default_library, initial_hand_id
+from app.workbench.session import Session, SessionSnapshot
+from app.workbench.view import ClientView
+
+log = logging.getLogger(__name__)
+
+VISER_HOST = "127.0.0.1"  # never exposed: the relay is the only way in
+
+
+class Workbench:
+    """Owns the `viser.ViserServer` and maps its client ids to `Session`s."""
+
+    def __init__(self, default_hand: str, *, library: HandLibrary | None = None, viser_port: int = 0):
+        self.default_hand = default_hand
+        self._library = library
+        self._viser_port = viser_port
+        self._server: viser.ViserServer | None = None
+        self._lock = threading.Lock()  # guards _sessions
+        self._sessions: dict[int, Session] = {}
+
+    @property
+    def library(self) -> HandLibrary:
+        if self._library is None:
+            self._library = default_library()
+        return self._library
+
+    def start(self) -> None:
+        """Start viser on loopback and register the per-client callbacks (blocks until it listens)."""
+        assert self._server is None, "workbench already started"
+        server = viser.ViserServer(host=VISER_HOST, port=self._viser_port, label="handbench", verbose=False)
+        server.gui.configure_theme(control_width="medium", show_share_button=False, show_logo=False)
+        server.on_client_connect(self._open_session)
+        server.on_client_disconnect(self._close_session)
+        self._server = server
+        log.info("viser listening on %s", self.ws_url)
+
+    def stop(self) -> None:
+        """Close every session and stop viser."""
+        with self._lock:
+            sessions = list(self._sessions.values())
+            self._sessions.clear()
+        for session in sessions:
+            session.close()
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+
+    @property
+    def running(self) -> bool:
+        return self._server is not None
+
+    @property
+    def port(self) -> int:
+        """The loopback port viser actually bound."""
+        assert self._server is not None, "workbench not started"
+        return self._server.get_port()
+
+    @property
+    def ws_url(self) -> str:
+        """Where the relay connects for each browser websocket."""
+        return f"ws://{VISER_HOST}:{self.port}/"
+
+    def sessions(self) -> list[SessionSnapshot]:
+        """Snapshots of the open sessions, by session id."""
+        with self._lock:
+            sessions = sorted(self._sessions.values(), key=lambda s: s.session_id)
+        return [session.snapshot() for session in sessions]
+
+    def session(self, session_id: int) -> Session | None:
+        with self._lock:
+            return self._sessions.get(session_id)
+
+    def _open_session(self, client: viser.ClientHandle) -> None:
+        """viser connect callback (thread pool): build the tab's GUI and session, then its first pass."""
+        try:
+            hand_ids, first = initial_hand_id(self.library, self.default_hand)
+        except Exception as exc:  # no library yet, or an empty one: say so in the tab
+            log.exception("hand library unavailable")
+            client.gui.add_markdown(f"**Session {client.client_id}**\n\n**Error:** no hand library ({exc})")
+            return
+        session = Session(client.client_id, self.library, ClientView(client, hand_ids, first))
+        with self._lock:
+            self._sessions[client.client_id] = session
+        # Connect and disconnect callbacks share viser's pool and may run in either order; viser
+        # forgets a client before its disconnect callbacks run, so this check closes the gap.
+        assert self._server is not None
+        if client.client_id not in self._server.get_clients():
+            self._close_session(client)
+            return
+        session.request_update()
+
+    def _close_session(self, client: viser.ClientHandle) -> None:
+        """viser disconnect callback (thread pool): free the tab's session."""
+        with self._lock:
+            session = self._sessions.pop(client.client_id, None)
+        if session is not None:
+            session.close()
