@@ -49,12 +49,13 @@ def convex_hull(vertices: np.ndarray) -> coal.ConvexBase:
         hull = trimesh.convex.convex_hull(points)
     except Exception as exc:  # qhull: flat or degenerate point sets
         raise MeshError(f"mesh has no 3-D convex hull (flat or degenerate): {exc}") from None
-    if hull.volume <= 0.0 or len(hull.vertices) > MAX_HULL_POINTS:
-        raise MeshError(f"mesh convex hull is degenerate (volume {hull.volume:.3g} m^3)")
+    if not hull.volume > 0.0 or len(hull.vertices) > MAX_HULL_POINTS:
+        raise MeshError(f"mesh convex hull is degenerate (volume {hull.volume:.3g} m^3, {len(hull.vertices)} points)")
     vec = coal.StdVec_Vec3s()
-    for p in hull.vertices:
-        vec.append(np.asarray(p, dtype=float))
-    return with_bounds(coal.Convex.convexHull(vec, False, None))
+    vec.extend(list(np.asarray(hull.vertices, dtype=float)))
+    triangles = coal.StdVec_Triangle()
+    triangles.extend([coal.Triangle(int(a), int(b), int(c)) for a, b, c in hull.faces])
+    return with_bounds(coal.Convex(vec, triangles))
 
 
 def load_mesh_file(path: Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> trimesh.Trimesh:

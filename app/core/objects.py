@@ -23,6 +23,8 @@ import numpy as np
 import trimesh
 
 from app.core.errors import InvalidInputError, MeshError, ObjectNotFoundError
+from app.core.geometry import convex_hull
+from app.core.geometry import primitive as primitive_geometry
 
 KINDS = ("sphere", "cylinder", "box", "capsule", "mesh")
 MESH_FORMATS = ("stl", "obj", "ply", "glb")
@@ -288,27 +290,11 @@ def _check_mesh_geometry(mesh: trimesh.Trimesh, filename: str) -> None:
 
 
 def _coal_geometry(kind: str, size: tuple[float, ...], mesh: trimesh.Trimesh | None) -> coal.CollisionGeometry:
-    if kind == "sphere":
-        return coal.Sphere(size[0])
-    if kind == "cylinder":
-        return coal.Cylinder(size[0], size[1])
-    if kind == "box":
-        return coal.Box(*size)
-    if kind == "capsule":
-        return coal.Capsule(size[0], size[1])
     if kind == "mesh":
-        return convex_geometry(mesh)
-    raise InvalidInputError(f"unknown object kind {kind!r}; valid: {', '.join(KINDS)}", field="kind")
-
-
-def convex_geometry(mesh: trimesh.Trimesh) -> coal.Convex:
-    """coal.Convex of the mesh's convex hull (GJK/EPA give a true signed distance against it)."""
-    hull = mesh.convex_hull
-    points = coal.StdVec_Vec3s()
-    points.extend(list(np.asarray(hull.vertices, dtype=float)))
-    triangles = coal.StdVec_Triangle()
-    triangles.extend([coal.Triangle(int(a), int(b), int(c)) for a, b, c in hull.faces])
-    return coal.Convex(points, triangles)
+        return convex_hull(mesh.vertices)
+    if kind not in KINDS:
+        raise InvalidInputError(f"unknown object kind {kind!r}; valid: {', '.join(KINDS)}", field="kind")
+    return primitive_geometry(kind, size)
 
 
 def _volume(kind: str, size: tuple[float, ...], mesh: trimesh.Trimesh | None) -> float | None:
