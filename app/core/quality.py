@@ -18,7 +18,6 @@ from dataclasses import dataclass
 import clarabel
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
 from app.core.errors import InvalidInputError
@@ -109,25 +108,40 @@ def force_closure(contacts: Sequence[Contact], mu, p_world_ref, *, n_edges: int 
 
 
 def closure_of_wrenches(W: np.ndarray, tol: float = 1e-9) -> ClosureResult:
-    """Closure test on (N, 6) wrenches: rank 6 and a strictly positive combination summing to zero."""
+    """Closure test on (N, 6) wrenches: rank 6 and a strictly positive combination summing to zero.
+
+    LP (clarabel): max t s.t. W^T lambda = 0, sum lambda = 1, lambda_j >= t, lambda >= 0. With rank 6
+    the origin is strictly inside conv(W) iff t* > 0 (a combination with every weight positive exists).
+    """
     W = W / max(np.abs(W).max(), 1e-300)
     rank = int(np.linalg.matrix_rank(W, tol=1e-9))
     if rank < 6:
         return ClosureResult(False, 0.0, rank, f"the wrenches span only {rank} of 6 dimensions")
     n = W.shape[0]
-    # variables (lambda (n), t): max t  s.t.  W^T lambda = 0, sum lambda = 1, t - lambda_j <= 0
-    A_eq = np.vstack([np.hstack([W.T, np.zeros((6, 1))]), np.hstack([np.ones(n), 0.0])])
-    b_eq = np.concatenate([np.zeros(6), [1.0]])
-    A_ub = np.hstack([-np.eye(n), np.ones((n, 1))])
-    c = np.zeros(n + 1)
-    c[-1] = -1.0
-    bounds = [(0, None)] * n + [(None, None)]
-    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(n), A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
-    if res.status == 2:  # infeasible: no convex combination reaches the origin
+    # x = (lambda (n), t); A x + s = b with s in zero^7 x nonneg^(2n); assembled dense (tiny), then CSC
+    A = np.zeros((7 + 2 * n, n + 1))
+    A[:6, :n] = W.T
+    A[6, :n] = 1.0
+    A[7 : 7 + n, :n] = -np.eye(n)  # t - lambda_j <= 0
+    A[7 : 7 + n, n] = 1.0
+    A[7 + n :, :n] = -np.eye(n)  # -lambda_j <= 0
+    A = sp.csc_matrix(A)
+    b = np.concatenate([np.zeros(6), [1.0], np.zeros(2 * n)])
+    q = np.zeros(n + 1)
+    q[-1] = -1.0
+    cones = [clarabel.ZeroConeT(7), clarabel.NonnegativeConeT(2 * n)]
+    sol = clarabel.DefaultSolver(sp.csc_matrix((n + 1, n + 1)), q, A, b, cones, _lp_settings()).solve()
+    if sol.status == clarabel.SolverStatus.PrimalInfeasible:
         return ClosureResult(False, 0.0, rank, "the origin is outside the grasp wrench space")
-    t = float(-res.fun) if res.success else 0.0
+    t = float(sol.x[-1]) if sol.status in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved) else 0.0
     closed = t > tol
     return ClosureResult(closed, t, rank, "" if closed else "the origin is on the boundary of the grasp wrench space")
+
+
+def _lp_settings() -> clarabel.DefaultSettings:
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    return settings
 
 
 # --- epsilon --------------------------------------------------------------------------------------

@@ -154,3 +154,36 @@ def _cvxpy_min_friction(contacts, fn, w):
     prob = cp.Problem(cp.Minimize(kappa), cons)
     prob.solve(solver=cp.CLARABEL)
     return float(prob.value)
+
+
+def _closure_t_highs(W):
+    """The same LP solved independently with scipy's HiGHS: max t s.t. W^T l = 0, sum l = 1, l >= t, l >= 0."""
+    from scipy.optimize import linprog
+
+    W = W / np.abs(W).max()
+    n = W.shape[0]
+    A_eq = np.vstack([np.hstack([W.T, np.zeros((6, 1))]), np.hstack([np.ones(n), 0.0])])
+    b_eq = np.concatenate([np.zeros(6), [1.0]])
+    A_ub = np.hstack([-np.eye(n), np.ones((n, 1))])
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(n), A_eq=A_eq, b_eq=b_eq, bounds=[(0, None)] * n + [(None, None)],
+                  method="highs")
+    return -res.fun if res.status == 0 else None
+
+
+def test_closure_lp_matches_an_independent_solver():
+    from app.core.quality import closure_of_wrenches
+
+    rng = np.random.default_rng(7)
+    for trial in range(40):
+        W = rng.normal(size=(12 + trial, 6))
+        if trial % 3 == 0:
+            W[:, 0] = np.abs(W[:, 0])  # all on one side: open
+        ours = closure_of_wrenches(W)
+        reference = _closure_t_highs(W)
+        if reference is None:
+            assert not ours.closed
+        else:
+            assert ours.t == pytest.approx(reference, abs=1e-7)
+            assert ours.closed == (reference > 1e-9)
