@@ -134,10 +134,11 @@ def test_slider_moves_its_own_session_only(context: Any, live_server: str, tmp_p
 def test_closed_tab_frees_its_session(context: Any, live_server: str) -> None:
     page_a, id_a = open_workbench(context, live_server)
     page_b, id_b = open_workbench(context, live_server)
+    assert {id_a, id_b} <= set(sessions(live_server))
 
     page_b.close()
 
     wait_until(lambda: id_b not in sessions(live_server), what=f"session {id_b} to be freed")
-    assert id_a in sessions(live_server)
+    assert id_a in sessions(live_server), "the other tab keeps its session"
     page_a.close()
     wait_until(lambda: id_a not in sessions(live_server), what=f"session {id_a} to be freed")

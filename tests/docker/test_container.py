@@ -1,0 +1,105 @@
+"""The Docker image end to end: build, run, health, landing page, workbench in Chromium, stop.
+
+Slow (a build), so it runs only when asked: `HANDBENCH_DOCKER_TEST=1` and a `docker` command on PATH
+(on a machine without Docker, /work/shared/tools/container-engine.sh provides one).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import time
+import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS, wait_for_health
+
+REPO = Path(__file__).resolve().parents[2]
+IMAGE = "handbench:test"
+
+pytestmark = [
+    pytest.mark.skipif(os.environ.get("HANDBENCH_DOCKER_TEST") != "1", reason="set HANDBENCH_DOCKER_TEST=1 to run"),
+    pytest.mark.skipif(shutil.which("docker") is None, reason="no docker command on PATH"),
+    pytest.mark.timeout(1200),
+]
+
+
+def docker(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["docker", *args], capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@dataclass(frozen=True)
+class Running:
+    name: str  # container name
+    url: str  # base URL on the host
+
+
+@pytest.fixture(scope="module")
+def container() -> Iterator[Running]:
+    """Build the image, run it on a free host port, yield it; stop and remove it after."""
+    build = docker("build", "-t", IMAGE, str(REPO), timeout=1100)
+    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
+    name = f"handbench-test-{uuid.uuid4().hex[:8]}"
+    port = free_port()
+    run = docker("run", "-d", "--name", name, "-p", f"127.0.0.1:{port}:8000", IMAGE)
+    assert run.returncode == 0, run.stderr
+    url = f"http://127.0.0.1:{port}"
+    try:
+        try:
+            wait_for_health(url, time.monotonic() + 90)
+        except RuntimeError:
+            pytest.fail("container never became healthy:\n" + docker("logs", name).stdout[-3000:])
+        yield Running(name, url)
+    finally:
+        docker("stop", "-t", "10", name)
+        docker("rm", "-f", name)
+
+
+def test_health(container: Running) -> None:
+    response = httpx.get(f"{container.url}/api/v1/health", timeout=5)
+    assert response.status_code == 200
+    assert response.json()["status"] == "ok"
+
+
+def test_landing_page_and_workbench_client(container: Running) -> None:
+    landing = httpx.get(f"{container.url}/", timeout=5)
+    assert landing.status_code == 200
+    assert 'href="/workbench/"' in landing.text
+    workbench = httpx.get(f"{container.url}/workbench/", timeout=10)
+    assert workbench.status_code == 200
+    assert "<title>Viser</title>" in workbench.text
+
+
+def test_image_runs_as_non_root(container: Running) -> None:
+    uid = docker("exec", container.name, "id", "-u").stdout.strip()
+    assert uid not in ("", "0")
+
+
+def test_workbench_loads_a_hand_in_chromium(container: Running) -> None:
+    if not CHROMIUM.exists():
+        pytest.skip(f"{CHROMIUM} not found")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 800, "height": 600})
+            page.goto(f"{container.url}/")
+            page.get_by_role("link", name="Open the workbench").click()
+            page.get_by_text(re.compile(r"Session \d+")).first.wait_for(timeout=30_000)
+            page.get_by_text("Updated in").first.wait_for(timeout=30_000)
+        finally:
+            browser.close()
