@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -22,6 +23,6 @@ class Settings(BaseSettings):
     static_dir: Path | None = Field(None, description="landing page folder; default: static/ of the source tree")
 
 
-def get_settings(**overrides: object) -> Settings:
+def get_settings(**overrides: Any) -> Settings:
     """Settings from the environment, with explicit `overrides` (None values ignored) taking precedence."""
     return Settings(**{key: value for key, value in overrides.items() if value is not None})

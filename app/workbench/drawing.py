@@ -53,6 +53,9 @@ class HandDrawing:
     def show_hand(self, hand: HandModel) -> None:
         """Replace the drawn hand by `hand` and frame the camera on it."""
         self.remove()
+        if hand.urdf_path is None:  # e.g. a hand built from URDF text: nothing on disk for yourdfpy to read
+            log.warning("hand %s has no URDF file; not drawn", hand.id)
+            return
         scene = self._client.scene
         scene.add_frame(HAND_ROOT, show_axes=False)
         model = load_urdf(Path(hand.urdf_path))

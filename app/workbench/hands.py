@@ -26,7 +26,7 @@ class HandModel(Protocol):
 
     id: str
     title: str
-    urdf_path: Path
+    urdf_path: Path | None  # None: nothing to draw
     actuated_names: tuple[str, ...]
     lower: np.ndarray  # (n_actuated,) rad
     upper: np.ndarray  # (n_actuated,) rad

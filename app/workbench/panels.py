@@ -64,7 +64,7 @@ class Panels:
             if self._joints_folder is not None:
                 self._joints_folder.remove()
             self._sliders = {}
-            self.hand_picker.value = hand.id
+            self.hand_picker.value = hand.id  # type: ignore[misc]  # viser's setter, hidden by its typing
             with self._gui.add_folder("Joints (deg)") as folder:
                 self._joints_folder = folder
                 for name, lo, hi, value in zip(hand.actuated_names, hand.lower, hand.upper, q, strict=True):
@@ -85,7 +85,7 @@ class Panels:
     def select_hand(self, hand_id: str) -> None:
         """Put the picker on `hand_id` without triggering an update."""
         with self._lock, self._muting():
-            self.hand_picker.value = hand_id
+            self.hand_picker.value = hand_id  # type: ignore[misc]
 
     def _changed(self) -> None:
         with self._lock:

@@ -82,6 +82,8 @@ async def _pump_both_ways(browser: WebSocket, upstream: ClientConnection) -> Non
         task.cancel()
     await asyncio.gather(*pending, return_exceptions=True)
     first = done.pop()
+    closed_by: str
+    code: int | None
     if first.exception() is not None:
         log.error("relay failed", exc_info=first.exception())
         closed_by, code = "viser", 1011
