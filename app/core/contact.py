@@ -8,14 +8,16 @@ Poses are in the world frame; the hand base sits at `T_world_hand`.
 
 from __future__ import annotations
 
+import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
-import coal
 import numpy as np
+import pinocchio as pin
 
 from app.core.errors import InvalidInputError
-from app.core.geometry import bounding_radius
-from app.core.grasp import Contact, contact_from_normal
+from app.core.grasp import Contact, frame_from_normal
 from app.core.hand import CollisionShape, HandModel
 from app.core.kinematics import Kinematics, finger_actuated, kinematics
 from app.core.objects import GraspObject
@@ -35,36 +37,75 @@ class ShapeDistance:
     normal: np.ndarray  # (3,) unit, from the hand into the object
 
 
-def _transform(T: np.ndarray) -> coal.Transform3s:
-    return coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+class ContactScene:
+    """The hand's collision shapes paired with one object geometry.
+
+    A Pinocchio GeometryModel (the hand's shapes plus the object on the universe) with one collision
+    pair per hand shape; `pin.computeDistances` runs every pair through coal in C++. Build one per
+    (hand, object geometry) and reuse it: the object's pose is set per call, in the GeometryData.
+    Not thread-safe: one scene per thread or session.
+    """
+
+    def __init__(self, hand: HandModel, geometry) -> None:
+        self.hand, self.geometry = hand, geometry
+        self.model = hand.geometry_model.copy()
+        self.object_id = self.model.addGeometryObject(pin.GeometryObject("object", 0, 0, pin.SE3.Identity(), geometry))
+        for i in range(len(hand.collisions)):
+            self.model.addCollisionPair(pin.CollisionPair(i, self.object_id))
+        self.data = self.model.createData()
+
+    def distances(
+        self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray, within: float = np.inf
+    ) -> list[ShapeDistance]:
+        """Signed distance of every hand shape to the object (world frame); only those <= `within` if given."""
+        pin.updateGeometryPlacements(self.hand.model, kin.data, self.model, self.data)
+        identity = np.array_equal(T_world_hand, np.eye(4))
+        M_world_hand = pin.SE3.Identity() if identity else pin.SE3(T_world_hand)
+        self.data.oMg[self.object_id] = M_world_hand.actInv(pin.SE3(obj.T_world_object))
+        pin.computeDistances(self.model, self.data)
+        out = []
+        R, t = M_world_hand.rotation, M_world_hand.translation
+        for shape, result in zip(self.hand.collisions, self.data.distanceResults, strict=True):
+            d = result.min_distance
+            if d > within:
+                continue
+            p1, p2 = result.getNearestPoint1(), result.getNearestPoint2()
+            gap = math.dist(p1, p2)
+            n = (p2 - p1) / gap if d > 0.0 and gap > 1e-12 else np.asarray(result.normal)
+            n = n / math.sqrt(float(n @ n))
+            if not identity:
+                p1, p2, n = R @ p1 + t, R @ p2 + t, R @ n
+            out.append(ShapeDistance(shape, float(d), p1, p2, n))
+        return out
+
+
+_local = threading.local()
+_SCENES_PER_THREAD = 8
+
+
+def _scene(hand: HandModel, obj: GraspObject, scene: ContactScene | None) -> ContactScene:
+    """The given scene if it fits, else this thread's cached scene for (hand, object geometry)."""
+    if scene is not None and scene.hand is hand and scene.geometry is obj.geometry:
+        return scene
+    cache = getattr(_local, "scenes", None)
+    if cache is None:
+        cache = _local.scenes = OrderedDict()
+    key = (id(hand), id(obj.geometry))
+    cached = cache.get(key)
+    if cached is None or cached.hand is not hand or cached.geometry is not obj.geometry:
+        cached = cache[key] = ContactScene(hand, obj.geometry)
+        if len(cache) > _SCENES_PER_THREAD:
+            cache.popitem(last=False)
+    cache.move_to_end(key)
+    return cached
 
 
 def shape_distances(
-    kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray, shapes=None, cutoff: float = np.inf
+    kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, *, scene: ContactScene | None = None
 ) -> list[ShapeDistance]:
-    """Signed distances of hand shapes (default all) to the object; pairs surely farther than `cutoff` skipped."""
-    T_obj = obj.coal_transform()
-    c_obj = obj.T_world_object[:3, 3]
-    r_obj = bounding_radius(obj.geometry)
-    out = []
-    request = coal.DistanceRequest()
-    for shape in kin.hand.collisions if shapes is None else shapes:
-        T = T_world_hand @ kin.data.oMf[shape.frame_id].homogeneous @ shape.T_link_shape
-        geom = shape.geometry
-        reach = bounding_radius(geom) + r_obj
-        if np.linalg.norm(T[:3, 3] - c_obj) - reach > cutoff:
-            continue
-        result = coal.DistanceResult()
-        d = coal.distance(geom, _transform(T), obj.geometry, T_obj, request, result)
-        p1, p2 = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
-        gap = np.linalg.norm(p2 - p1)
-        if d > 0.0 and gap > 1e-12:
-            n = (p2 - p1) / gap  # separated: the witness points give the normal
-        else:
-            n = np.array(result.normal)  # touching or penetrating: coal's normal, from shape 1 into shape 2
-            n = n / np.linalg.norm(n)
-        out.append(ShapeDistance(shape, float(d), p1, p2, n))
-    return out
+    """Signed distances of every hand shape to the object (a `scene` from an earlier call saves its setup)."""
+    T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
+    return _scene(kin.hand, obj, scene).distances(kin, obj, T)
 
 
 def detect_contacts(
@@ -73,18 +114,18 @@ def detect_contacts(
     *,
     T_world_hand: np.ndarray | None = None,
     band: float = DEFAULT_BAND,
+    scene: ContactScene | None = None,
 ) -> list[Contact]:
     """Contacts between every hand collision shape and the object within `band` (m) or penetrating."""
     if not (np.isfinite(band) and band >= 0):
         raise InvalidInputError(f"contact band must be a finite distance >= 0 m, got {band}", field="band")
-    T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
     contacts = []
-    for sd in shape_distances(kin, obj, T, cutoff=band):
-        if sd.distance <= band:
-            contacts.append(
-                contact_from_normal(sd.p_object, sd.normal, link=sd.shape.link, finger=sd.shape.finger,
-                                    phalanx=sd.shape.phalanx, gap=sd.distance)
-            )
+    T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
+    for sd in _scene(kin.hand, obj, scene).distances(kin, obj, T, within=band):
+        if np.isfinite(sd.normal).all() and np.isfinite(sd.p_object).all():
+            s = sd.shape
+            contacts.append(Contact.unchecked(sd.p_object, frame_from_normal(sd.normal), link=s.link,
+                                              finger=s.finger, phalanx=s.phalanx, gap=sd.distance))
     return contacts
 
 
@@ -144,21 +185,21 @@ def close_until_contact(
     T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
     q = hand.check_q(q_start, clip=True).copy()
     data = hand.create_data()
+    scene = _scene(hand, obj, None)
     for finger in fingers or [f.name for f in hand.fingers]:
         for i in flexion_joints(hand, finger, q):
-            shapes = _moved_shapes(hand, finger, i)
+            shapes = {id(s) for s in _moved_shapes(hand, finger, i)}
             if shapes:
-                q[i] = _close_joint(hand, q, i, shapes, obj, T, band, data)
+                q[i] = _close_joint(hand, q, i, shapes, obj, T, band, data, scene)
     return q
 
 
-def _close_joint(hand, q, i, shapes, obj, T, band, data) -> float:
+def _close_joint(hand, q, i, shapes, obj, T, band, data, scene) -> float:
     def gap(value: float) -> float:
         trial = q.copy()
         trial[i] = value
-        kin = kinematics(hand, trial, data)
-        distances = shape_distances(kin, obj, T, shapes, cutoff=1.0)
-        return min((d.distance for d in distances), default=np.inf)
+        kin = kinematics(hand, trial, data, jacobians=False)
+        return min((d.distance for d in scene.distances(kin, obj, T) if id(d.shape) in shapes), default=np.inf)
 
     lo, upper = q[i], hand.upper[i]
     if gap(lo) <= band:

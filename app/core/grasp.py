@@ -54,6 +54,18 @@ class Contact:
         object.__setattr__(self, "p_world", p)
         object.__setattr__(self, "R_world_contact", R)
 
+    @classmethod
+    def unchecked(cls, p_world: np.ndarray, R_world_contact: np.ndarray, **labels) -> Contact:
+        """A contact from values the caller built and knows to be valid (finite p, rotation R): no checks.
+
+        For the contact detector's hot path; everything a user gives goes through the checked constructor.
+        """
+        contact = object.__new__(cls)
+        values = {"link": None, "finger": None, "phalanx": None, "gap": 0.0, **labels}
+        for name, value in (("p_world", p_world), ("R_world_contact", R_world_contact), *values.items()):
+            object.__setattr__(contact, name, value)
+        return contact
+
     @property
     def normal(self) -> np.ndarray:
         """(3,) inward unit normal in the world frame."""
@@ -71,15 +83,36 @@ def contact_from_normal(p_world, n_inward, tangent_hint=None, **labels) -> Conta
     norm = np.linalg.norm(z) if z.shape == (3,) else 0.0
     if not (math.isfinite(norm) and norm > 1e-12):
         raise InvalidInputError(f"contact normal must be a non-zero 3-vector, got {n_inward!r}", field="normal")
-    z = z / norm
-    hint = np.eye(3)[int(np.argmin(np.abs(z)))] if tangent_hint is None else np.asarray(tangent_hint, float)
-    x = hint - (hint @ z) * z
-    if np.linalg.norm(x) < 1e-9:
+    hint = None if tangent_hint is None else np.asarray(tangent_hint, float).reshape(3)
+    R = frame_from_normal(z / norm, hint)
+    if R is None:
         raise InvalidInputError(
             "tangent_hint is parallel to the normal; give a direction across it", field="tangent_hint"
         )
-    x /= np.linalg.norm(x)
-    return Contact(p_world, np.column_stack([x, np.cross(z, x), z]), **labels)
+    return Contact(p_world, R, **labels)
+
+
+def frame_from_normal(z: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray | None:
+    """(3, 3) right-handed frame with z = the unit normal `z`, x = `hint` (default: the world axis least
+    aligned with z, lowest index on ties) projected on the tangent plane; None if `hint` is parallel to z.
+
+    Plain float arithmetic: the contact detector calls this for every contact of every live update.
+    """
+    z0, z1, z2 = float(z[0]), float(z[1]), float(z[2])
+    if hint is None:
+        a = (abs(z0), abs(z1), abs(z2))
+        i = 0 if a[0] <= a[1] and a[0] <= a[2] else (1 if a[1] <= a[2] else 2)
+        h0, h1, h2 = (1.0 if i == 0 else 0.0), (1.0 if i == 1 else 0.0), (1.0 if i == 2 else 0.0)
+    else:
+        h0, h1, h2 = float(hint[0]), float(hint[1]), float(hint[2])
+    d = h0 * z0 + h1 * z1 + h2 * z2
+    x0, x1, x2 = h0 - d * z0, h1 - d * z1, h2 - d * z2
+    n = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    if n < 1e-9:
+        return None
+    x0, x1, x2 = x0 / n, x1 / n, x2 / n
+    y0, y1, y2 = z1 * x2 - z2 * x1, z2 * x0 - z0 * x2, z0 * x1 - z1 * x0
+    return np.array([[x0, y0, z0], [x1, y1, z1], [x2, y2, z2]])
 
 
 def _check_model(model: str) -> int:

@@ -13,12 +13,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import coal
 import numpy as np
 import pinocchio as pin
 
 from app.core.errors import InvalidInputError, UrdfError
-from app.core.geometry import convex_hull, load_mesh_file, primitive
+from app.core.geometry import bounding_radius, convex_hull, load_mesh_file, primitive
 from app.core.urdf import UrdfDoc, UrdfJoint, parse_urdf
 
 FINGER_WORDS = ("thumb", "index", "middle", "ring", "little", "pinky")
@@ -63,6 +62,8 @@ class CollisionShape:
     T_link_shape: np.ndarray = field(repr=False)  # (4, 4)
     finger: str | None = None
     phalanx: int | None = None  # 0 = proximal moving link of its finger
+    M_frame_shape: Any = field(default=None, repr=False)  # pin.SE3: shape pose in its link frame (= T_link_shape)
+    radius: float = 0.0  # m, bounding sphere about the shape origin (culling)
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,7 @@ class HandModel:
     doc: UrdfDoc | None = field(default=None, repr=False)
     metadata: dict = field(default_factory=dict, repr=False)
     frame_ids: dict[str, int] = field(default_factory=dict, repr=False)  # every frame name -> Pinocchio id
+    geometry_model: Any = field(default=None, repr=False)  # pin.GeometryModel: collisions[i] is object i
     derived: dict = field(default_factory=dict, repr=False)  # lazily built helpers (e.g. per-gravity models)
 
     # ---- sizes and limits in actuated order -------------------------------------------------
@@ -253,6 +255,7 @@ def load_hand(
         doc=doc,
         metadata=meta,
         frame_ids={f.name: i for i, f in enumerate(model.frames)},
+        geometry_model=_geometry_model(model, collisions),
     )
 
 
@@ -430,18 +433,33 @@ def _collisions(doc: UrdfDoc, model, fingers: tuple[Finger, ...], problems: list
                 )
         else:
             geometry = primitive(shape.kind, shape.size)
+        T = np.array(shape.T_link_shape)
         shapes.append(
             CollisionShape(
                 shape.link,
                 int(model.getFrameId(shape.link)),
                 shape.kind,
                 geometry,
-                np.array(shape.T_link_shape),
+                T,
                 finger,
                 phalanx,
+                pin.SE3(T[:3, :3].copy(), T[:3, 3].copy()),
+                bounding_radius(geometry),
             )
         )
     return tuple(shapes)
+
+
+def _geometry_model(model, collisions: tuple[CollisionShape, ...]):
+    """Pinocchio's collision model of the hand: geometry object i is `collisions[i]`."""
+    geometry_model = pin.GeometryModel()
+    for i, c in enumerate(collisions):
+        frame = model.frames[c.frame_id]
+        geometry_model.addGeometryObject(
+            pin.GeometryObject(f"{c.link}/{i}", frame.parentJoint, c.frame_id, frame.placement * c.M_frame_shape,
+                               c.geometry)
+        )
+    return geometry_model
 
 
 def _owner_of(link, owner, parent_joint):
@@ -464,9 +482,3 @@ def _sensors(model, meta: dict) -> tuple[SensorSite, ...]:
         T[:3, :3] = rpy_matrix(np.asarray(s.get("rpy", (0.0, 0.0, 0.0)), dtype=float))
         sites.append(SensorSite(s["name"], s["link"], T))
     return tuple(sites)
-
-
-def shape_transform(collision: CollisionShape, T_world_link: np.ndarray) -> coal.Transform3s:
-    """coal transform of a collision shape given its link's world pose."""
-    T = T_world_link @ collision.T_link_shape
-    return coal.Transform3s(T[:3, :3], T[:3, 3])
