@@ -174,6 +174,14 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
     rank = int(np.linalg.matrix_rank(W / scale, tol=1e-9))
     if rank < 6:
         return zero(f"degenerate grasp: the wrenches span only {rank} of 6 dimensions")
+    if len(W) <= _DIRECT_HULL_MAX:  # few wrenches (<= 6 contacts): one joggled hull is the cheapest exact answer
+        try:
+            u, d = _nearest_facet(ConvexHull(W, qhull_options="QJ"))
+        except QhullError as e:
+            return zero(f"degenerate grasp: qhull failed ({str(e).splitlines()[0]})")
+        if d <= tol * scale:
+            return zero("not force closure: the origin is not strictly inside the grasp wrench space", len(W))
+        return EpsilonResult(d, "", u, length, len(W), len(W), 0)
     chosen = _initial_subset(W)
     if chosen is None:
         return zero("degenerate grasp: the wrenches lie in a hyperplane (no 6-D hull)")
@@ -197,8 +205,7 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
         if in_hull.sum() + new.size > _FULL_HULL_FRACTION * len(W):  # nearly round GWS: one full hull is cheaper
             hull.close()
             hull = ConvexHull(W, qhull_options="QJ")
-            j = int(np.argmin(-hull.equations[:, 6]))
-            u, d = hull.equations[j, :6], float(-hull.equations[j, 6])
+            u, d = _nearest_facet(hull)
             in_hull[:] = True
             break
         hull.add_points(W[new])
@@ -210,6 +217,13 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
     return EpsilonResult(float(d), "", u.copy(), length, len(W), int(in_hull.sum()), iteration)
 
 
+def _nearest_facet(hull: ConvexHull) -> tuple[np.ndarray, float]:
+    """(outward unit normal, offset) of the hull facet nearest the origin."""
+    j = int(np.argmin(-hull.equations[:, 6]))
+    return hull.equations[j, :6].copy(), float(-hull.equations[j, 6])
+
+
+_DIRECT_HULL_MAX = 48  # up to this many wrenches the expansion costs more than one full hull
 _BATCH = 16  # facets nearest the origin whose support points are added per step
 _FULL_HULL_FRACTION = 0.5  # once the inner polytope would hold more of the wrenches, hull them all at once
 
