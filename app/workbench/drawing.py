@@ -1,44 +1,90 @@
-"""Scene drawing for one tab: the hand (through viser's URDF helper), a ground grid, the camera framing.
+"""The hand and the object in one tab's scene, drawn from Pinocchio's link poses.
 
-Everything is drawn with the tab's own `client.scene`, so two tabs never see each other's scene.
-Later parts add their batched nodes (contacts, force arrows, friction cones) as further `HandDrawing`
-methods fed from `SessionResult`.
+The hand's URDF visuals (as the core parsed them: kind, size, origin, colour) become a handful of
+batched nodes, one per primitive kind (spheres, cylinders, boxes; a capsule is a cylinder and two
+spheres), each instance one visual with its URDF colour. A new pose is then 2 messages per kind —
+positions and orientations — whatever the number of links (ViserUrdf sends 2 per link, ~1.3 ms for
+the 20-DOF hand). Mesh visuals get one node each. The object hangs under its transform gizmo, so
+the browser moves it while the user drags, before the server answers.
 """
 
 from __future__ import annotations
 
 import logging
-from functools import partial
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 import viser
-import yourdfpy
-from viser.extras import ViserUrdf
 
-from app.workbench.hands import HandModel
+from app.core.geometry import load_mesh_file
+from app.core.hand import HandModel
+from app.core.objects import GraspObject
+from app.workbench.shapes import unit_mesh, wxyz_from_matrices
 
 log = logging.getLogger(__name__)
 
-HAND_ROOT = "/hand"  # scene node the URDF geometry hangs under
+HAND_ROOT = "/hand"
+OBJECT_GIZMO = "/object"  # transform controls; the object mesh is its child
+DEFAULT_RGB = (0.7, 0.7, 0.72)
+OBJECT_COLOR = (175, 195, 220)
+OBJECT_OPACITY = 0.3
 
 
-def load_urdf(path: Path) -> yourdfpy.URDF:
-    """A fresh yourdfpy model with its visual meshes (one per tab: `update_cfg` mutates it)."""
-    return yourdfpy.URDF.load(
-        path,
-        build_scene_graph=True,
-        load_meshes=True,
-        build_collision_scene_graph=False,
-        load_collision_meshes=False,
-        filename_handler=partial(yourdfpy.filename_handler_magic, dir=path.parent),
-    )
+@dataclass(frozen=True)
+class VisualBatch:
+    """All visuals of one kind: instance i sits at link_poses[links[i]] @ T_link[i], scaled by scales[i]."""
+
+    kind: str  # sphere | cylinder | box
+    links: np.ndarray  # (n,) int, index into `visual_links(hand)`
+    T_link: np.ndarray  # (n, 4, 4) instance pose in its link frame
+    scales: np.ndarray  # (n, 3) per-axis scale of the unit mesh
+    colors: np.ndarray  # (n, 3) uint8
 
 
-def urdf_cfg(names: tuple[str, ...], joint_values: dict[str, float]) -> np.ndarray:
-    """`joint_values` as the vector `ViserUrdf.update_cfg` expects: yourdfpy's actuated (non-mimic,
-    non-fixed) joints in URDF order. Joints the dict lacks stay at 0; mimic joints follow yourdfpy."""
-    return np.array([joint_values.get(name, 0.0) for name in names], dtype=float)
+def visual_links(hand: HandModel) -> tuple[str, ...]:
+    """The links that carry visuals, in URDF order: the poses the drawing needs each pass."""
+    seen: dict[str, None] = {}
+    for shape in hand.doc.visuals if hand.doc is not None else ():
+        seen.setdefault(shape.link, None)
+    return tuple(seen)
+
+
+def visual_batches(hand: HandModel) -> tuple[list[VisualBatch], list[tuple[int, np.ndarray, object]]]:
+    """The hand's visuals grouped by kind, and its mesh visuals as (link index, T_link_shape, shape)."""
+    links = {name: i for i, name in enumerate(visual_links(hand))}
+    rows: dict[str, list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]] = {"sphere": [], "cylinder": [], "box": []}
+    meshes = []
+    for shape in hand.doc.visuals if hand.doc is not None else ():
+        i, T = links[shape.link], np.asarray(shape.T_link_shape, dtype=float)
+        rgb = np.asarray((shape.rgba or DEFAULT_RGB)[:3], dtype=float)
+        color = np.clip(np.round(rgb * 255), 0, 255).astype(np.uint8)
+        if shape.kind == "sphere":
+            rows["sphere"].append((i, T, np.full(3, shape.size[0]), color))
+        elif shape.kind == "box":
+            rows["box"].append((i, T, np.asarray(shape.size, dtype=float), color))
+        elif shape.kind in ("cylinder", "capsule"):
+            r, length = shape.size
+            rows["cylinder"].append((i, T, np.array([r, r, length]), color))
+            if shape.kind == "capsule":
+                for end in (-0.5, 0.5):
+                    offset = np.eye(4)
+                    offset[2, 3] = end * length
+                    rows["sphere"].append((i, T @ offset, np.full(3, r), color))
+        elif shape.kind == "mesh":
+            meshes.append((i, T, shape))
+    batches = [
+        VisualBatch(kind, np.array([r[0] for r in rs], dtype=int), np.stack([r[1] for r in rs]),
+                    np.stack([r[2] for r in rs]), np.stack([r[3] for r in rs]))
+        for kind, rs in rows.items() if rs
+    ]
+    return batches, meshes
+
+
+def instance_poses(link_poses: np.ndarray, batch: VisualBatch) -> tuple[np.ndarray, np.ndarray]:
+    """World positions (n, 3) and orientations (n, 4, wxyz) of a batch's instances."""
+    T = np.einsum("nij,njk->nik", link_poses[batch.links], batch.T_link)
+    return T[:, :3, 3], wxyz_from_matrices(T[:, :3, :3])
 
 
 class HandDrawing:
@@ -46,59 +92,158 @@ class HandDrawing:
 
     def __init__(self, client: viser.ClientHandle):
         self._client = client
-        self._urdf: ViserUrdf | None = None
-        self._names: tuple[str, ...] = ()
+        self._batches: list[VisualBatch] = []
+        self._nodes: list[viser.BatchedMeshHandle] = []
+        self._mesh_nodes: list[tuple[int, np.ndarray, viser.MeshHandle]] = []
         self._grid: viser.SceneNodeHandle | None = None
+        self._last_poses: np.ndarray | None = None
+        self.size = 0.2  # m, the drawn hand's extent
 
-    def show_hand(self, hand: HandModel) -> None:
-        """Replace the drawn hand by `hand` and frame the camera on it."""
+    def show_hand(self, hand: HandModel, link_poses: np.ndarray, focus: np.ndarray | None = None) -> None:
+        """Replace the drawn hand by `hand` at `link_poses` ((n_links, 4, 4), `visual_links` order); the
+        camera looks at the hand and `focus` (m, e.g. the object), from the side the object is on."""
         self.remove()
-        if hand.urdf_path is None:  # e.g. a hand built from URDF text: nothing on disk for yourdfpy to read
-            log.warning("hand %s has no URDF file; not drawn", hand.id)
-            return
         scene = self._client.scene
         scene.add_frame(HAND_ROOT, show_axes=False)
-        model = load_urdf(Path(hand.urdf_path))
-        self._urdf = ViserUrdf(self._client, model, root_node_name=HAND_ROOT)
-        self._names = self._urdf.get_actuated_joint_names()
-        missing = set(self._names) - set(hand.joint_values(np.asarray(hand.q_neutral, dtype=float)))
-        if missing:
-            log.warning("hand %s: URDF joints without a value from the model: %s", hand.id, sorted(missing))
-        center, size, bottom = _bounds(model)
+        self._batches, meshes = visual_batches(hand)
+        for batch in self._batches:
+            unit = unit_mesh(batch.kind)
+            positions, wxyzs = instance_poses(link_poses, batch)
+            self._nodes.append(scene.add_batched_meshes_simple(
+                f"{HAND_ROOT}/{batch.kind}s", unit.vertices, unit.faces, batched_wxyzs=wxyzs,
+                batched_positions=positions, batched_scales=batch.scales, batched_colors=batch.colors, lod="off",
+            ))
+        for k, (i, T_local, shape) in enumerate(meshes):
+            try:
+                mesh = load_mesh_file(shape.mesh_path, shape.scale)
+            except Exception as exc:  # a visual that cannot be read is skipped, not fatal
+                log.warning("hand %s: visual mesh of %s not drawn: %s", hand.id, shape.link, exc)
+                continue
+            rgb = tuple(int(round(255 * c)) for c in (shape.rgba or DEFAULT_RGB)[:3])
+            node = scene.add_mesh_simple(f"{HAND_ROOT}/mesh{k}", mesh.vertices, mesh.faces, color=rgb)
+            self._mesh_nodes.append((i, T_local, node))
+        self._last_poses = None
+        self.show_pose(link_poses)
+        center, size, bottom = self._bounds(link_poses)
+        self.size = size
         self._grid = scene.add_grid(  # a scale reference: 1 cm cells, 10 cm sections, under the hand
-            "/grid",
-            infinite_grid=True,
-            cell_size=0.01,
-            section_size=0.1,
-            fade_distance=10 * size,
+            "/grid", infinite_grid=True, cell_size=0.01, section_size=0.1, fade_distance=10 * size,
             position=(center[0], center[1], bottom),
         )
-        self._frame_camera(center, size)
+        self.frame_camera(center, size, focus)
 
-    def show_pose(self, joint_values: dict[str, float]) -> None:
-        """Move the drawn hand to `joint_values` (every movable joint, rad)."""
-        if self._urdf is not None:
-            self._urdf.update_cfg(urdf_cfg(self._names, joint_values))
+    def show_pose(self, link_poses: np.ndarray) -> None:
+        """Move the drawn hand to `link_poses`; nothing is sent when the poses did not change."""
+        if self._last_poses is not None and np.array_equal(self._last_poses, link_poses):
+            return
+        self._last_poses = np.array(link_poses, copy=True)
+        for batch, node in zip(self._batches, self._nodes, strict=True):
+            positions, wxyzs = instance_poses(link_poses, batch)
+            node.batched_positions = positions
+            node.batched_wxyzs = wxyzs
+        for i, T_local, node in self._mesh_nodes:
+            T = link_poses[i] @ T_local
+            node.position = T[:3, 3]
+            node.wxyz = wxyz_from_matrices(T[None, :3, :3])[0]
+
+    @property
+    def instance_count(self) -> int:
+        return sum(len(b.links) for b in self._batches) + len(self._mesh_nodes)
 
     def remove(self) -> None:
         """Remove everything this drawing added."""
-        if self._urdf is not None:
-            self._urdf.remove()
-            self._urdf = None
+        for node in self._nodes:
+            node.remove()
+        for _, _, node in self._mesh_nodes:
+            node.remove()
+        self._nodes, self._mesh_nodes, self._batches = [], [], []
         if self._grid is not None:
             self._grid.remove()
             self._grid = None
 
-    def _frame_camera(self, center: np.ndarray, size: float) -> None:
+    def frame_camera(self, center: np.ndarray, size: float, focus: np.ndarray | None = None) -> None:
+        """Look at the hand (and `focus`) from the side `focus` is on, a little from the side and above."""
+        target, toward = center, np.zeros(3)
+        if focus is not None:
+            focus = np.asarray(focus, dtype=float)
+            target = 0.4 * center + 0.6 * focus
+            offset = focus - center
+            toward = offset / np.linalg.norm(offset) if np.linalg.norm(offset) > 1e-9 else toward
+        direction = 0.9 * toward + np.array([0.55, -0.65, 0.5])
         camera = self._client.camera
-        camera.position = tuple(center + size * np.array([1.3, -1.3, 0.9]))
-        camera.look_at = tuple(center)  # after position: setting position drags look_at along
+        camera.up_direction = (0.0, 0.0, 1.0)
+        camera.position = tuple(target + 0.95 * size * direction / np.linalg.norm(direction))
+        camera.look_at = tuple(target)  # after position: setting position drags look_at along
+
+    def _bounds(self, link_poses: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """Center (m), size (m, at least 5 cm) and lowest z (m) of the drawn visuals."""
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for batch in self._batches:
+            positions, _ = instance_poses(link_poses, batch)
+            reach = np.linalg.norm(batch.scales, axis=1, keepdims=True) * (0.5 if batch.kind != "sphere" else 1.0)
+            lo, hi = np.minimum(lo, (positions - reach).min(0)), np.maximum(hi, (positions + reach).max(0))
+        if not np.all(np.isfinite(lo)):
+            return np.zeros(3), 0.2, 0.0
+        return (lo + hi) / 2, max(float(np.max(hi - lo)), 0.05), float(lo[2])
 
 
-def _bounds(model: yourdfpy.URDF) -> tuple[np.ndarray, float, float]:
-    """Center (m), size (m, at least 5 cm) and lowest z (m) of a URDF's visual geometry as loaded."""
-    scene = model.scene
-    if scene is None or len(scene.geometry) == 0:
-        return np.zeros(3), 0.2, 0.0
-    lo, hi = scene.bounds
-    return (lo + hi) / 2, max(float(np.max(hi - lo)), 0.05), float(lo[2])
+def object_mesh(obj: GraspObject) -> trimesh.Trimesh:
+    """The object's surface in its own frame, for drawing (primitives tessellated, meshes as given)."""
+    if obj.kind == "mesh":
+        return obj.mesh
+    if obj.kind == "sphere":
+        return trimesh.creation.icosphere(subdivisions=3, radius=obj.size[0])
+    if obj.kind == "cylinder":
+        return trimesh.creation.cylinder(radius=obj.size[0], height=obj.size[1], sections=48)
+    if obj.kind == "capsule":
+        return trimesh.creation.capsule(height=obj.size[1], radius=obj.size[0], count=[24, 24])
+    return trimesh.creation.box(extents=obj.size)
+
+
+class ObjectDrawing:
+    """The object under a transform gizmo: the user drags the gizmo, the mesh follows in the browser."""
+
+    def __init__(self, client: viser.ClientHandle):
+        self._client = client
+        self.gizmo: viser.TransformControlsHandle | None = None
+        self._mesh: viser.MeshHandle | None = None
+        self._shown: object | None = None  # identity of the GraspObject geometry drawn
+
+    def ensure_gizmo(self, scale: float) -> viser.TransformControlsHandle:
+        """The object's transform gizmo (created once per tab), `scale` m long."""
+        if self.gizmo is not None:
+            self.gizmo.scale = scale
+        else:
+            self.gizmo = self._client.scene.add_transform_controls(
+                OBJECT_GIZMO, scale=scale, line_width=1.5, depth_test=False, opacity=0.6,
+            )
+        return self.gizmo
+
+    def show_object(self, obj: GraspObject | None) -> None:
+        """Draw `obj`'s surface (rebuilt only when its geometry changes); None hides it."""
+        key = None if obj is None else obj.geometry
+        if key is self._shown:
+            return
+        if self._mesh is not None:
+            self._mesh.remove()
+            self._mesh = None
+        self._shown = key
+        if obj is None:
+            return
+        mesh = object_mesh(obj)
+        self._mesh = self._client.scene.add_mesh_simple(
+            f"{OBJECT_GIZMO}/mesh", np.asarray(mesh.vertices, np.float32), np.asarray(mesh.faces, np.uint32),
+            color=OBJECT_COLOR, opacity=OBJECT_OPACITY, cast_shadow=False,
+        )
+
+    def set_pose(self, position: np.ndarray, wxyz: np.ndarray) -> None:
+        """Put the gizmo (and the object with it) at a pose, e.g. a preset's."""
+        if self.gizmo is not None:
+            self.gizmo.position = tuple(float(v) for v in position)
+            self.gizmo.wxyz = tuple(float(v) for v in wxyz)
+
+    def remove(self) -> None:
+        if self._mesh is not None:
+            self._mesh.remove()
+            self._mesh = None
+        self._shown = None

@@ -1,16 +1,17 @@
-"""The hand library as the workbench sees it: the few names it reads from `app.core.library`.
+"""The hand library as the workbench sees it: the two functions it calls in `app.core.library`.
 
-The protocols below are exactly what the workbench uses, so tests can hand it a tiny library of their own.
+The protocol below is exactly what the workbench uses, so tests can hand it a library of their own
+(tests/workbench/tinyhands.py). The hands themselves are the core's `HandModel`s: the session hands
+them to the core's one pipeline, and the drawing reads their parsed URDF visuals.
 """
 
 from __future__ import annotations
 
 import importlib
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Protocol
 
-import numpy as np
+from app.core.hand import HandModel
 
 
 class HandEntry(Protocol):
@@ -18,23 +19,6 @@ class HandEntry(Protocol):
 
     id: str
     title: str
-    urdf_path: Path
-
-
-class HandModel(Protocol):
-    """A loaded hand: actuated joints in the model's order, limits and neutral pose in rad."""
-
-    id: str
-    title: str
-    urdf_path: Path | None  # None: nothing to draw
-    actuated_names: tuple[str, ...]
-    lower: np.ndarray  # (n_actuated,) rad
-    upper: np.ndarray  # (n_actuated,) rad
-    q_neutral: np.ndarray  # (n_actuated,) rad
-
-    def joint_values(self, q_act: np.ndarray) -> dict[str, float]:
-        """Every movable joint's value (rad), couplings applied, from actuated values `q_act` (rad)."""
-        ...
 
 
 class HandLibrary(Protocol):

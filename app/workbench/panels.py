@@ -1,23 +1,24 @@
-"""The GUI panel of one tab: hand picker, status line, one slider per actuated joint (degrees).
+"""The GUI panel of one tab: status lines on top, then four tabs — Hand, Object, Forces, Plots.
 
 All elements are created through the tab's own `client.gui`, so they are local to that tab.
-Programmatic changes (rebuilding sliders, putting the picker back) are muted: only the user's
-edits reach the session.
+Programmatic changes are muted (`Guard`): only the user's edits reach the session.
 """
 
 from __future__ import annotations
 
 import math
-import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import viser
 
-from app.workbench.hands import HandModel
-from app.workbench.session import SessionInputs, SessionResult
-
-SLIDER_STEP_DEG = 0.1
+from app.core.hand import HandModel
+from app.core.plan import GraspPlan
+from app.workbench.guard import Guard
+from app.workbench.panel_forces import ForcesPanel
+from app.workbench.panel_hand import HandPanel
+from app.workbench.panel_object import ObjectPanel
+from app.workbench.panel_plots import PlotsPanel
 
 
 def status_markdown(session_id: int, hand: HandModel | None, detail: str) -> str:
@@ -28,83 +29,69 @@ def status_markdown(session_id: int, hand: HandModel | None, detail: str) -> str
     return f"{head}\n\n{detail}"
 
 
-def result_detail(result: SessionResult) -> str:
-    """One line on a finished pass."""
-    return f"Updated in {result.elapsed_s * 1e3:.2f} ms."
+def plan_line(plan: GraspPlan | None, *, live: bool, error: str = "") -> str:
+    """Feasible or not (with the reason), contacts, total normal force, solve time."""
+    if error:
+        return f"✗ **cannot plan:** {error}"
+    if plan is None:
+        return "Live planning is off: press **Plan grasp forces** (Forces tab)." if not live else "No object."
+    if plan.forces is None:
+        return f"○ **no contact** — {plan.reason}"
+    f = plan.forces
+    head = "✓ **feasible**" if plan.status == "feasible" else f"✗ **infeasible** — {plan.reason}"
+    total = f"ΣFn = {f.total_normal_force:.3g} N" if math.isfinite(f.total_normal_force) else "ΣFn = –"
+    return f"{head}  \n{len(plan.contacts)} contacts · {total} · solve {f.solve_time * 1e3:.2f} ms ({f.method})"
+
+
+def quality_line(plan: GraspPlan | None) -> str:
+    """ε, force closure and maximum payload, once computed."""
+    if plan is None or plan.forces is None:
+        return ""
+    if plan.epsilon is None:
+        return "ε, payload: computing…"
+    parts = [f"ε = {plan.epsilon.value:.3g}"]
+    if plan.closure is not None:
+        parts.append("force closure ✓" if plan.closure.closed else "no force closure")
+    if plan.payload is not None:
+        parts.append(f"max payload {plan.payload.mass:.3g} kg" if math.isfinite(plan.payload.mass) else "payload –")
+    return " · ".join(parts)
 
 
 class Panels:
-    """The tab's GUI handles; every reader and writer holds `_lock` (viser calls back from a thread pool)."""
+    """The tab's GUI handles; every reader and writer holds the shared guard's lock."""
 
     def __init__(self, gui: viser.GuiApi, hand_ids: Sequence[str], initial_hand_id: str):
-        self._gui = gui
-        self._lock = threading.RLock()
-        self._on_change: Callable[[], None] = lambda: None
-        self._muted = 0
+        self.guard = Guard()
         gui.set_panel_label("handbench")
-        self.hand_picker = gui.add_dropdown("Hand", tuple(hand_ids), initial_value=initial_hand_id)
         self.status = gui.add_markdown("Loading the hand…")
-        self._joints_folder: viser.GuiFolderHandle | None = None
-        self._sliders: dict[str, viser.GuiSliderHandle] = {}
-        self.hand_picker.on_update(lambda _: self._changed())
-
-    def bind(self, on_change: Callable[[], None]) -> None:
-        """Call `on_change()` after each user edit."""
-        self._on_change = on_change
-
-    def read_inputs(self) -> SessionInputs:
-        """The picker's hand id and the sliders' values in rad."""
-        with self._lock:
-            q = {name: math.radians(slider.value) for name, slider in self._sliders.items()}
-            return SessionInputs(hand_id=self.hand_picker.value, q=q)
-
-    def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
-        """Replace the joint sliders by `hand`'s, within its limits, at `q` (rad)."""
-        with self._lock, self._muting():
-            if self._joints_folder is not None:
-                self._joints_folder.remove()
-            self._sliders = {}
-            self.hand_picker.value = hand.id  # type: ignore[misc]  # viser's setter, hidden by its typing
-            with self._gui.add_folder("Joints (deg)") as folder:
-                self._joints_folder = folder
-                for name, lo, hi, value in zip(hand.actuated_names, hand.lower, hand.upper, q, strict=True):
-                    slider = self._gui.add_slider(
-                        name,
-                        min=round(math.degrees(lo), 1),
-                        max=round(math.degrees(hi), 1),
-                        step=SLIDER_STEP_DEG,
-                        initial_value=round(math.degrees(value), 1),
-                    )
-                    slider.on_update(lambda _: self._changed())
-                    self._sliders[name] = slider
+        self.quality = gui.add_markdown("")
+        self.progress = gui.add_progress_bar(100.0, animated=True, visible=False)
+        self.progress_label = gui.add_markdown("")
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Hand", viser.Icon.HAND_STOP):
+            self.hand = HandPanel(gui, self.guard, hand_ids, initial_hand_id)
+        with tabs.add_tab("Object", viser.Icon.BALL_BASKETBALL):
+            self.object = ObjectPanel(gui, self.guard)
+        with tabs.add_tab("Forces", viser.Icon.ARROW_BIG_RIGHT) as forces_tab:
+            self.forces = ForcesPanel(gui, self.guard, forces_tab)
+        with tabs.add_tab("Plots", viser.Icon.CHART_LINE) as plots_tab:
+            self.plots = PlotsPanel(gui, self.guard, plots_tab)
+        self.tabs = tabs
 
     def show_status(self, markdown: str) -> None:
-        with self._lock:
+        with self.guard.lock:
             self.status.content = markdown
 
-    def select_hand(self, hand_id: str) -> None:
-        """Put the picker on `hand_id` without triggering an update."""
-        with self._lock, self._muting():
-            self.hand_picker.value = hand_id  # type: ignore[misc]
+    def show_quality(self, markdown: str) -> None:
+        with self.guard.lock:
+            self.quality.content = markdown
 
-    def _changed(self) -> None:
-        with self._lock:
-            if self._muted:
-                return
-        self._on_change()
+    def show_progress(self, label: str) -> None:
+        """An animated bar and what runs, while a slow job works; empty `label` hides them."""
+        with self.guard.lock:
+            self.progress.visible = bool(label)
+            self.progress_label.content = f"*{label}*" if label else ""
 
-    def _muting(self) -> _Mute:
-        return _Mute(self)
-
-
-class _Mute:
-    """Context manager: callbacks fired by our own writes (viser runs them synchronously) are ignored."""
-
-    def __init__(self, panels: Panels):
-        self._panels = panels
-
-    def __enter__(self) -> None:
-        self._panels._muted += 1
-
-    def __exit__(self, *exc: object) -> None:
-        self._panels._muted -= 1
+    def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
+        self.hand.show_hand(hand, q)
+        self.plots.show_hand(hand)

@@ -1,10 +1,17 @@
 """One browser tab's workbench state and its update pipeline: read inputs -> compute -> show.
 
-A `Session` owns one hand and one configuration; it knows the browser only through a `SessionView`
-(the tab's GUI and scene). Viser runs GUI callbacks on a thread pool, possibly out of order, so
-`request_update()` never takes an input value from the caller: it only marks the session dirty, and
-the one thread that is computing re-reads the newest inputs from the view before each pass. Requests
-that arrive while a pass runs collapse into one more pass — never a backlog, never a stale value.
+A `Session` owns one hand, one object and one configuration; it knows the browser only through a
+`SessionView` (the tab's GUI and scene). Viser runs GUI callbacks on a thread pool, possibly out of
+order, so `request_update()` never takes an input value from the caller: it only marks the session
+dirty, and the one thread that is computing re-reads the newest inputs from the view before each
+pass. Requests that arrive while a pass runs collapse into one more pass — never a backlog, never a
+stale value.
+
+A pass is the fast path (kinematics -> contacts -> forces -> redraw, a few ms): `compute` calls the
+core's one pipeline, `plan_grasp`, with `quality=False`. Everything slower runs on the session's
+worker thread (`app.workbench.jobs`): quality (ε, payload) once the inputs are quiet, closing the
+hand, the on-demand plan, plots, reading an uploaded mesh. A job's result is shown only if the
+inputs it was computed for are still the newest.
 """
 
 from __future__ import annotations
@@ -13,15 +20,39 @@ import logging
 import threading
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from typing import Protocol
+from dataclasses import dataclass, field, replace
+from typing import Any, Protocol
 
 import numpy as np
 
 from app.core.errors import HandbenchError
-from app.workbench.hands import HandLibrary, HandModel
+from app.core.hand import HandModel
+from app.core.kinematics import finger_actuated, kinematics
+from app.core.objects import GraspObject
+from app.core.plan import GraspPlan, GraspRequest, plan_grasp
+from app.workbench import objects, plots
+from app.workbench.drawing import visual_links
+from app.workbench.hands import HandLibrary
+from app.workbench.jobs import Job, Worker
+from app.workbench.objects import ObjectCache, ObjectInputs, Upload
+from app.workbench.overlay import Drawn
 
 log = logging.getLogger(__name__)
+
+QUALITY_DELAY_S = 0.15  # quality waits for this long a pause in the updates (e.g. a drag that stops)
+SLIDER_TOLERANCE = np.radians(0.0501)  # a slider within half a step of the exact value keeps the exact value
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    """How forces are planned (the Forces tab)."""
+
+    live: bool = True  # re-plan on every change (else only on "Plan grasp forces")
+    method: str = "socp"  # socp | iterative
+    margin: float = 1.2  # lambda >= 1: cones tightened to mu / lambda (document 000's 1.2)
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)  # m/s^2, world
+    wrench: tuple[float, ...] = (0.0,) * 6  # extra wrench on the object: N, N·m about its centre of mass
+    newtons_per_cm: float = 0.0  # arrow scale; 0 = automatic
 
 
 @dataclass(frozen=True)
@@ -30,16 +61,39 @@ class SessionInputs:
 
     hand_id: str  # the hand picker's choice
     q: Mapping[str, float]  # actuated joint name -> value (rad); names missing here stay where they are
+    obj: ObjectInputs | None = None  # None: no object, or fields that do not parse (see input_error)
+    object_pose: tuple[tuple[float, ...], tuple[float, ...]] | None = None  # gizmo position (m), wxyz
+    settings: PlanSettings = PlanSettings()
+    input_error: str = ""  # why `obj` is None, if it is
+
+
+@dataclass(frozen=True)
+class HandSetup:
+    """What the view needs to (re)build a tab for a newly picked hand."""
+
+    q: np.ndarray  # (n_actuated,) rad: the preset's open pose
+    link_poses: np.ndarray  # (n_links, 4, 4), `visual_links(hand)` order
+    object_choices: tuple[str, ...]
+    object_inputs: ObjectInputs
+    object_pose: tuple[tuple[float, ...], tuple[float, ...]]  # position (m), wxyz
+    object_note: str = ""
 
 
 @dataclass(frozen=True)
 class SessionResult:
-    """The outcome of one pass; later parts add contacts, forces and quality here."""
+    """The outcome of one pass."""
 
     hand_id: str
     q: np.ndarray  # (n_actuated,) rad, in the hand's actuated order, clipped to its limits
     joint_values: dict[str, float]  # every movable joint (couplings applied), rad
     elapsed_s: float  # time spent computing this result, s
+    link_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 4)))  # (n_links, 4, 4) world
+    obj: GraspObject | None = None
+    settings: PlanSettings = PlanSettings()
+    plan: GraspPlan | None = None  # None when live planning is off, or without an object
+    request: GraspRequest | None = None  # what `plan` answered (quality=False)
+    object_error: str = ""  # the object fields are invalid; `obj` is the last valid object
+    plan_error: str = ""  # the settings are invalid (e.g. lambda < 1)
 
 
 @dataclass(frozen=True)
@@ -52,39 +106,107 @@ class SessionSnapshot:
     passes: int = 0  # completed update passes
     requests: int = 0  # update requests received (passes <= requests: the rest were coalesced)
     error: str | None = None  # message of the last failed pass, if the last pass failed
+    object: str | None = None  # name of the object in the hand
+    live: bool = True
+    contacts: int = 0  # contacts of the plan shown
+    status: str | None = None  # feasible | infeasible | None (no plan shown)
+    reason: str = ""
+    total_normal_force: float | None = None  # N
+    epsilon: float | None = None  # once quality is computed
+    payload_kg: float | None = None
+    arrows: int = 0  # force arrows drawn
+    cones: int = 0  # friction cones drawn
+    message: str = ""  # the last input problem shown in the panel (object fields, upload, plots)
+    busy: tuple[str, ...] = ()  # background jobs running or waiting
+    upload: str | None = None  # name of the uploaded mesh the session keeps
 
 
 class SessionView(Protocol):
     """The tab as the session sees it; `app.workbench.view.ClientView` is the viser implementation."""
 
-    def bind(self, on_change: Callable[[], None]) -> None:
-        """Call `on_change()` whenever the user changes an input."""
+    def bind(self, on_change: Callable[[], None], on_action: Callable[[str, Any], None]) -> None:
+        """Call `on_change()` whenever the user changes an input, `on_action(name, payload)` on buttons."""
 
     def read_inputs(self) -> SessionInputs:
         """The inputs as they are now (called from the computing thread)."""
 
-    def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
-        """Rebuild the hand-dependent GUI and drawing for `hand`, with sliders at `q` (rad)."""
+    def read_plot_inputs(self) -> tuple[str, tuple[float, ...] | None]:
+        """The plots tab's finger and motor torques (N·m; None = limits); InvalidInputError if unparsable."""
 
-    def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> None:
-        """Draw a finished pass."""
+    def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
+        """Rebuild the hand-dependent GUI and drawing for `hand`."""
+
+    def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
+        """Put the sliders at `q` (rad) without it counting as a user edit."""
+
+    def set_object(self, hand: HandModel, choices: tuple[str, ...] | None, inputs: ObjectInputs | None,
+                   pose: tuple[tuple[float, ...], tuple[float, ...]] | None) -> None:
+        """Update the object picker's choices / fields / gizmo pose (None: leave as is)."""
+
+    def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
+        """Draw a finished pass (or an on-demand plan); return what was drawn."""
+
+    def show_quality(self, plan: GraspPlan) -> None:
+        """Show ε, force closure and payload of `plan` (a plan with quality)."""
 
     def show_error(self, session_id: int, message: str, hand: HandModel | None) -> None:
         """Tell the user a pass failed, and put the picker back on `hand`."""
 
+    def show_message(self, where: str, message: str) -> None:
+        """A problem with the user's input: `where` is fields (object fields), object (upload, closing,
+        planning) or plots; empty clears it."""
 
-def compute(hand: HandModel, q: np.ndarray) -> SessionResult:
-    """The per-pass computation; the grasp parts will call the core's one pipeline from here."""
+    def show_progress(self, label: str) -> None:
+        """Slow work running (`label`), or done (empty)."""
+
+    def show_plot(self, key: str, figure: Any) -> None:
+        """Show a plotly figure: 'torques', 'force_map' (Plots tab) or 'utilisation' (Forces tab)."""
+
+
+def grasp_request(hand: HandModel, q: np.ndarray, obj: GraspObject, settings: PlanSettings, *,
+                  close: bool = False, quality: bool = False) -> GraspRequest:
+    """The core request for this tab's state."""
+    return GraspRequest(hand=hand, q=q, close=close, obj=obj, mu=obj.mu, margin=settings.margin,
+                        gravity=np.asarray(settings.gravity, dtype=float),
+                        external_wrench=np.asarray(settings.wrench, dtype=float), method=settings.method,
+                        quality=quality)
+
+
+def link_poses(hand: HandModel, q: np.ndarray) -> np.ndarray:
+    """(n_links, 4, 4) world poses of the links the drawing shows (the hand base is the world frame)."""
+    data = kinematics(hand, q, jacobians=False).data
+    ids = hand.derived.get("workbench_visual_frames")
+    if ids is None:
+        ids = hand.derived["workbench_visual_frames"] = [hand.frame_id(name) for name in visual_links(hand)]
+    return np.array([data.oMf[i].homogeneous for i in ids]).reshape(-1, 4, 4)
+
+
+def compute(hand: HandModel, q: np.ndarray, obj: GraspObject | None = None, settings: PlanSettings = PlanSettings(),
+            *, object_error: str = "") -> SessionResult:
+    """The per-pass computation: link poses, and (live, with an object) the fast plan without quality."""
     start = time.perf_counter()
     joint_values = hand.joint_values(q)
-    return SessionResult(hand.id, q, joint_values, time.perf_counter() - start)
+    poses = link_poses(hand, q)
+    plan = request = None
+    plan_error = ""
+    if obj is not None and settings.live:
+        request = grasp_request(hand, q, obj, settings)
+        try:
+            plan = plan_grasp(request)
+        except HandbenchError as exc:  # invalid settings: say so, keep drawing the hand
+            plan_error, request = exc.message, None
+    return SessionResult(hand.id, q, joint_values, time.perf_counter() - start, poses, obj, settings, plan, request,
+                         object_error, plan_error)
 
 
 def q_from_inputs(hand: HandModel, inputs: Mapping[str, float], current: np.ndarray) -> np.ndarray:
-    """Actuated vector (rad) in `hand`'s order: `inputs` where named, else `current`, clipped to limits."""
+    """Actuated vector (rad) in `hand`'s order: `inputs` where named, else `current`, clipped to limits.
+
+    A slider shows 0.1° steps; a value within half a step of `current` keeps `current` (e.g. the exact
+    angle close-until-contact found)."""
     q = np.array(current, dtype=float, copy=True)
     for i, name in enumerate(hand.actuated_names):
-        if name in inputs:
+        if name in inputs and abs(float(inputs[name]) - q[i]) > SLIDER_TOLERANCE:
             q[i] = float(inputs[name])
     return np.clip(q, hand.lower, hand.upper)
 
@@ -97,17 +219,27 @@ class Session:
         self._library = library
         self._view = view
         self._lock = threading.Lock()  # guards every attribute below
+        self._draw_lock = threading.Lock()  # one drawer at a time: a pass, or a job showing its result
         self._hand: HandModel | None = None
         self._q: np.ndarray = np.zeros(0)
         self._result: SessionResult | None = None
+        self._shown: GraspPlan | None = None  # the plan drawn now (a pass's, or the on-demand one)
+        self._drawn = Drawn()
         self._error: str | None = None
+        self._messages: dict[str, str] = {}  # where -> the message shown there
         self._dirty = False
         self._busy = False
         self._closed = False
         self._passes = 0
         self._requests = 0
-        view.bind(self.request_update)
+        self._generation = 0  # passes shown; a quality job belongs to one generation
+        self._objects = ObjectCache()
+        self._last_object: GraspObject | None = None
+        self._upload: Upload | None = None
+        self.worker = Worker(f"session-{session_id}-jobs", on_progress=view.show_progress)
+        view.bind(self.request_update, self.request_action)
 
+    # ---- the fast path ------------------------------------------------------------------------
     def request_update(self) -> None:
         """Ask for a pass with the newest inputs; returns at once if another thread is computing."""
         with self._lock:
@@ -125,36 +257,6 @@ class Session:
             with self._lock:
                 self._busy = False
             raise
-
-    def snapshot(self) -> SessionSnapshot:
-        """A consistent copy of the state."""
-        with self._lock:
-            hand = self._hand
-            return SessionSnapshot(
-                session_id=self.session_id,
-                hand_id=None if hand is None else hand.id,
-                q={} if hand is None else dict(zip(hand.actuated_names, map(float, self._q), strict=True)),
-                passes=self._passes,
-                requests=self._requests,
-                error=self._error,
-            )
-
-    @property
-    def result(self) -> SessionResult | None:
-        """The last finished pass, if any."""
-        with self._lock:
-            return self._result
-
-    def close(self) -> None:
-        """Stop updating (the tab is gone); a pass in flight finishes without drawing."""
-        with self._lock:
-            self._closed = True
-            self._dirty = False
-
-    @property
-    def closed(self) -> bool:
-        with self._lock:
-            return self._closed
 
     def _claim_pass(self) -> bool:
         """Take the pending request, or leave the busy state; atomic, so no request is ever dropped."""
@@ -174,12 +276,14 @@ class Session:
             inputs = self._view.read_inputs()
             if hand is None or inputs.hand_id != hand.id:
                 hand = self._library.get_hand(inputs.hand_id)
-                q = np.clip(np.asarray(hand.q_neutral, dtype=float), hand.lower, hand.upper)
-                rebuilding = True
-                self._view.show_hand(hand, q)
-            else:
-                q = q_from_inputs(hand, inputs.q, q)
-            result = compute(hand, q)
+                q, rebuilding = np.clip(objects.open_pose(hand, None), hand.lower, hand.upper), True
+                with self._lock:
+                    self._last_object = None
+                self._view.show_hand(hand, self._setup(hand, q))
+                inputs = self._view.read_inputs()
+            q = q_from_inputs(hand, inputs.q, q)
+            obj, object_error = self._object(hand, inputs)
+            result = compute(hand, q, obj, inputs.settings, object_error=object_error)
         except Exception as exc:
             if not isinstance(exc, HandbenchError):  # a bug: keep the tab alive and say so
                 log.exception("session %d: update failed", self.session_id)
@@ -191,7 +295,261 @@ class Session:
                 return
             self._hand, self._q, self._result, self._error = hand, q, result, None
             self._passes += 1
-        self._view.show_result(self.session_id, hand, result)
+            self._generation += 1
+            generation = self._generation
+        with self._draw_lock:
+            drawn = self._view.show_result(self.session_id, hand, result)
+            with self._lock:
+                self._shown, self._drawn = result.plan, drawn
+        self._say("fields", object_error or inputs.input_error)
+        self._after_pass(result, generation)
+
+    def _setup(self, hand: HandModel, q: np.ndarray) -> HandSetup:
+        inputs = objects.default_inputs(hand)
+        own = {p.name + objects.DOCUMENT_SUFFIX: p for p in objects.hand_presets(hand)}
+        note = own[inputs.choice].note if inputs.choice in own else ""
+        with self._lock:
+            upload = self._upload
+        return HandSetup(q, link_poses(hand, q), objects.choices(hand, upload), inputs,
+                         objects.preset_pose(hand, inputs.choice), note)
+
+    def _object(self, hand: HandModel, inputs: SessionInputs) -> tuple[GraspObject | None, str]:
+        """The object the fields describe, at the gizmo's pose; on bad fields the last valid one, and why."""
+        position, wxyz = inputs.object_pose or ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
+        T = objects.T_from_pose(position, wxyz)
+        with self._lock:
+            upload, last = self._upload, self._last_object
+        if inputs.obj is None:
+            return (last.with_pose(T) if last is not None else None), inputs.input_error
+        try:
+            obj = self._objects.build(hand, inputs.obj, upload, T)
+        except HandbenchError as exc:
+            return (last.with_pose(T) if last is not None else None), exc.message
+        with self._lock:
+            self._last_object = obj
+        return obj, ""
+
+    def _after_pass(self, result: SessionResult, generation: int) -> None:
+        """Queue quality for this pass's plan, computed once the updates pause."""
+        plan, request = result.plan, result.request
+        if plan is None or plan.forces is None or request is None:
+            self.worker.cancel("quality")
+            return
+        full = replace(request, quality=True)
+        self.worker.submit(Job(
+            "quality", run=lambda: plan_grasp(full), apply=lambda p: self._show_quality(p, generation),
+            fail=lambda exc: log.warning("session %d: quality failed: %s", self.session_id, exc),
+            is_current=lambda: self._generation == generation,
+        ), delay=QUALITY_DELAY_S)
+
+    def _show_quality(self, plan: GraspPlan, generation: int) -> None:
+        with self._draw_lock:
+            with self._lock:
+                if self._generation != generation or self._closed:
+                    return
+                self._shown = plan
+            self._view.show_quality(plan)
+
+    # ---- actions (buttons) ---------------------------------------------------------------------
+    def request_action(self, name: str, payload: Any = None) -> None:
+        """A button: quick ones set inputs and update; slow ones become jobs."""
+        with self._lock:
+            hand, closed = self._hand, self._closed
+        if hand is None or closed:
+            return
+        handlers: dict[str, Callable[[HandModel, Any], None]] = {
+            "open": self._open, "reset": self._reset, "close": self._close, "plan": self._plan,
+            "object_picked": self._object_picked, "reset_object_pose": self._object_picked,
+            "upload": self._upload_mesh, "plot_torques": self._plot_torques, "plot_force_map": self._plot_force_map,
+        }
+        if name not in handlers:
+            raise ValueError(f"unknown action {name!r}; valid: {', '.join(handlers)}")
+        handlers[name](hand, payload)
+
+    def _set_q(self, hand: HandModel, q: np.ndarray) -> None:
+        q = np.clip(np.asarray(q, dtype=float), hand.lower, hand.upper)
+        with self._lock:
+            if self._hand is not hand:
+                return
+            self._q = q
+        self._view.set_joints(hand, q)
+        self.request_update()
+
+    def _open(self, hand: HandModel, _: Any) -> None:
+        inputs = self._view.read_inputs()
+        self._set_q(hand, objects.open_pose(hand, inputs.obj.choice if inputs.obj else None))
+
+    def _reset(self, hand: HandModel, _: Any) -> None:
+        self._set_q(hand, np.asarray(hand.q_neutral, dtype=float))
+
+    def _object_picked(self, hand: HandModel, _: Any) -> None:
+        inputs = self._view.read_inputs()
+        if inputs.obj is not None:
+            self._view.set_object(hand, None, None, objects.preset_pose(hand, inputs.obj.choice))
+        self.request_update()
+
+    def _snapshot_state(self, hand: HandModel) -> tuple[np.ndarray, GraspObject | None, PlanSettings, int]:
+        inputs = self._view.read_inputs()
+        with self._lock:
+            q, requests = self._q.copy(), self._requests
+        obj, _ = self._object(hand, inputs)
+        return q_from_inputs(hand, inputs.q, q), obj, inputs.settings, requests
+
+    def _unchanged(self, hand: HandModel, requests: int) -> Callable[[], bool]:
+        """True while the user changed nothing since `requests` and the hand is the same."""
+        return lambda: self._hand is hand and self._requests == requests and not self._closed
+
+    def _close(self, hand: HandModel, _: Any) -> None:
+        q, obj, settings, requests = self._snapshot_state(hand)
+        if obj is None:
+            self._say("object", "no object to close the hand on")
+            return
+        request = grasp_request(hand, q, obj, settings, close=True)
+        self.worker.submit(Job(
+            "close", run=lambda: plan_grasp(request).q, apply=lambda q_closed: self._set_q(hand, q_closed),
+            fail=lambda exc: self._say("object", f"closing failed: {_message(exc)}"),
+            is_current=self._unchanged(hand, requests), label="Closing the hand until contact…",
+        ))
+
+    def _plan(self, hand: HandModel, _: Any) -> None:
+        q, obj, settings, requests = self._snapshot_state(hand)
+        if obj is None:
+            self._say("object", "no object to plan a grasp on")
+            return
+        request = grasp_request(hand, q, obj, settings, quality=True)
+        self.worker.submit(Job(
+            "plan", run=lambda: plan_grasp(request), apply=lambda plan: self._show_plan(hand, plan, request),
+            fail=lambda exc: self._say("object", f"planning failed: {_message(exc)}"),
+            is_current=self._unchanged(hand, requests), label="Planning grasp forces…",
+        ))
+
+    def _show_plan(self, hand: HandModel, plan: GraspPlan, request: GraspRequest) -> None:
+        with self._draw_lock:
+            with self._lock:
+                base = self._result
+            if base is None:
+                return
+            shown = replace(base, plan=plan, request=request, plan_error="")
+            drawn = self._view.show_result(self.session_id, hand, shown)
+            self._view.show_quality(plan)
+            with self._lock:
+                self._shown, self._drawn = plan, drawn
+        if plan.forces is not None:
+            self._view.show_plot("utilisation", plots.utilisation_figure(plan.forces.joint_names,
+                                                                         plan.forces.torque_utilisation))
+
+    def _upload_mesh(self, hand: HandModel, payload: Any) -> None:
+        name, data, units = payload
+
+        def apply(upload: Upload) -> None:
+            with self._lock:
+                self._upload = upload
+            inputs = ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, objects.DEFAULT_MU, units)
+            self._say("object", "")
+            self._view.set_object(hand, objects.choices(hand, upload), inputs,
+                                  objects.preset_pose(hand, objects.UPLOAD_CHOICE))
+            self.request_update()
+
+        self.worker.submit(Job(
+            "upload", run=lambda: objects.read_upload(name, data, units), apply=apply,
+            fail=lambda exc: self._say("object", f"upload of {name!r} failed: {_message(exc)}"),
+            is_current=lambda: self._hand is hand, label=f"Reading {name}…",
+        ))
+
+    def _plot_torques(self, hand: HandModel, _: Any) -> None:
+        try:
+            finger, _tau = self._view.read_plot_inputs()
+        except HandbenchError as exc:
+            self._say("plots", exc.message)
+            return
+        q, obj, settings, _ = self._snapshot_state(hand)
+        choice = self._view.read_inputs().obj
+        q_open = objects.open_pose(hand, choice.choice if choice else None)
+
+        def run():
+            q_closed = q
+            moved = finger_actuated(hand, finger)
+            if obj is not None and np.allclose(q_closed[moved], q_open[moved]):  # still open: close it first
+                q_closed = plan_grasp(grasp_request(hand, q_open, obj, settings, close=True)).q
+            curves = plots.trajectory_torques(hand, finger, q_open, q_closed, settings.gravity)
+            return plots.torque_figure(curves, finger)
+
+        self._plot_job(hand, "torques", run, "Computing joint torques along the motion…")
+
+    def _plot_force_map(self, hand: HandModel, _: Any) -> None:
+        try:
+            finger, tau = self._view.read_plot_inputs()
+        except HandbenchError as exc:
+            self._say("plots", exc.message)
+            return
+        q, _, _, _ = self._snapshot_state(hand)
+        run = lambda: plots.force_map_figure(plots.force_map(hand, finger, tau, q))  # noqa: E731
+        self._plot_job(hand, "force_map", run, "Computing the fingertip force map…")
+
+    def _plot_job(self, hand: HandModel, key: str, run: Callable[[], Any], label: str) -> None:
+        def apply(figure: Any) -> None:
+            self._say("plots", "")
+            self._view.show_plot(key, figure)
+
+        self.worker.submit(Job(
+            f"plot_{key}", run=run, apply=apply, fail=lambda exc: self._say("plots", _message(exc)),
+            is_current=lambda: self._hand is hand, label=label,
+        ))
+
+    def _say(self, where: str, message: str) -> None:
+        """Show (or clear, with "") the message of one place: fields (object fields, per pass), object, plots."""
+        with self._lock:
+            if self._messages.get(where, "") == message:
+                return
+            self._messages[where] = message
+        self._view.show_message(where, message)
+
+    # ---- state --------------------------------------------------------------------------------
+    def snapshot(self) -> SessionSnapshot:
+        """A consistent copy of the state."""
+        busy = self.worker.busy
+        with self._lock:
+            hand, plan, result = self._hand, self._shown, self._result
+            f = plan.forces if plan is not None else None
+            return SessionSnapshot(
+                session_id=self.session_id,
+                hand_id=None if hand is None else hand.id,
+                q={} if hand is None else dict(zip(hand.actuated_names, map(float, self._q), strict=True)),
+                passes=self._passes,
+                requests=self._requests,
+                error=self._error,
+                object=None if result is None or result.obj is None else result.obj.name,
+                live=True if result is None else result.settings.live,
+                contacts=0 if plan is None else len(plan.contacts),
+                status=None if plan is None else plan.status,
+                reason="" if plan is None else plan.reason,
+                total_normal_force=None if f is None else _finite(f.total_normal_force),
+                epsilon=None if plan is None or plan.epsilon is None else _finite(plan.epsilon.value),
+                payload_kg=None if plan is None or plan.payload is None else _finite(plan.payload.mass),
+                arrows=self._drawn.arrows,
+                cones=self._drawn.cones,
+                message=next((m for m in self._messages.values() if m), ""),
+                busy=busy,
+                upload=None if self._upload is None else self._upload.name,
+            )
+
+    @property
+    def result(self) -> SessionResult | None:
+        """The last finished pass, if any."""
+        with self._lock:
+            return self._result
+
+    def close(self) -> None:
+        """Stop updating (the tab is gone); a pass in flight finishes without drawing."""
+        with self._lock:
+            self._closed = True
+            self._dirty = False
+        self.worker.close()
+
+    @property
+    def closed(self) -> bool:
+        with self._lock:
+            return self._closed
 
     def _fail(self, message: str, hand: HandModel | None, *, rebuild: bool) -> None:
         """Record the error, put the picker back on `hand`; after a half-done rebuild, redo `hand` once."""
@@ -202,3 +560,11 @@ class Session:
             if rebuild and hand is not None:
                 self._hand, self._dirty = None, True  # the view now shows neither hand completely
         self._view.show_error(self.session_id, message, hand)
+
+
+def _message(exc: Exception) -> str:
+    return exc.message if isinstance(exc, HandbenchError) else f"internal error: {exc!r}"
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None

@@ -3,14 +3,53 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import viser
 
-from app.workbench.drawing import HandDrawing
-from app.workbench.hands import HandModel
-from app.workbench.panels import Panels, result_detail, status_markdown
-from app.workbench.session import SessionInputs, SessionResult
+from app.core.hand import HandModel
+from app.core.plan import GraspPlan
+from app.workbench.drawing import HandDrawing, ObjectDrawing
+from app.workbench.objects import ObjectInputs
+from app.workbench.overlay import (
+    ContactOverlay,
+    Drawn,
+    arrow_points,
+    auto_newtons_per_cm,
+    cone_instances,
+    margin_classes,
+    point_instances,
+    scale_from_newtons_per_cm,
+)
+from app.workbench.panel_forces import torque_bars_html
+from app.workbench.panels import Panels, plan_line, quality_line, status_markdown
+from app.workbench.session import HandSetup, PlanSettings, SessionInputs, SessionResult
+
+CONE_HEIGHT_RANGE = (0.01, 0.025)  # m
+
+
+def cone_height(result: SessionResult) -> float:
+    """Cones 60 % as tall as the object's size, within 10 .. 25 mm."""
+    length = result.obj.characteristic_length if result.obj is not None else 0.03
+    return float(np.clip(0.6 * length, *CONE_HEIGHT_RANGE))
+
+
+def arrow_cm(result: SessionResult) -> float:
+    """How long (cm) the automatic scale draws the largest force: 80 % of the object's size, 1.5 .. 4 cm."""
+    length = result.obj.characteristic_length if result.obj is not None else 0.03
+    return float(np.clip(80.0 * length, 1.5, 4.0))
+
+
+def status_detail(result: SessionResult, newtons_per_cm: float | None) -> str:
+    lines = [plan_line(result.plan, live=result.settings.live, error=result.plan_error)]
+    tail = f"updated in {result.elapsed_s * 1e3:.2f} ms"
+    if newtons_per_cm is not None:
+        tail += f" · arrows: {newtons_per_cm:.3g} N per cm"
+    lines.append(tail)
+    if result.object_error:
+        lines.append(f"⚠ object: {result.object_error}")
+    return "  \n".join(lines)
 
 
 class ClientView:
@@ -20,23 +59,92 @@ class ClientView:
         self.client = client
         self.panels = Panels(client.gui, hand_ids, initial_hand_id)
         self.drawing = HandDrawing(client)
+        self.object = ObjectDrawing(client)
+        self.overlay = ContactOverlay(client.scene)
 
-    def bind(self, on_change: Callable[[], None]) -> None:
-        self.panels.bind(on_change)
+    def bind(self, on_change: Callable[[], None], on_action: Callable[[str, Any], None]) -> None:
+        self.panels.guard.bind(on_change, on_action)
 
     def read_inputs(self) -> SessionInputs:
-        return self.panels.read_inputs()
+        panels = self.panels
+        with panels.guard.lock:
+            obj, error = panels.object.read()
+            gizmo = self.object.gizmo
+            pose = None if gizmo is None else (tuple(gizmo.position), tuple(gizmo.wxyz))
+            return SessionInputs(hand_id=panels.hand.picker.value, q=panels.hand.read_q(), obj=obj, object_pose=pose,
+                                 settings=PlanSettings(**panels.forces.read()), input_error=error)
 
-    def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
-        self.panels.show_hand(hand, q)
-        self.drawing.show_hand(hand)
+    def read_plot_inputs(self) -> tuple[str, tuple[float, ...] | None]:
+        return self.panels.plots.read()
 
-    def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> None:
-        with self.client.atomic():  # the pose and its status line arrive in the same frame
-            self.drawing.show_pose(result.joint_values)
-            self.panels.show_status(status_markdown(session_id, hand, result_detail(result)))
+    def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
+        self.panels.show_hand(hand, setup.q)
+        self.panels.object.show(hand, setup.object_choices, setup.object_inputs, setup.object_note)
+        self.overlay.remove()
+        self.drawing.show_hand(hand, setup.link_poses, np.asarray(setup.object_pose[0], dtype=float))
+        gizmo_was = self.object.gizmo
+        gizmo = self.object.ensure_gizmo(float(np.clip(0.25 * self.drawing.size, 0.03, 0.07)))
+        if gizmo is not gizmo_was:
+            gizmo.on_update(self.panels.guard.changed)
+        self.object.set_pose(*setup.object_pose)
+
+    def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
+        self.panels.hand.set_q(hand, q)
+
+    def set_object(self, hand: HandModel, choices: tuple[str, ...] | None, inputs: ObjectInputs | None,
+                   pose: tuple[tuple[float, ...], tuple[float, ...]] | None) -> None:
+        if choices is not None and inputs is not None:
+            self.panels.object.show(hand, choices, inputs)
+        if pose is not None:
+            with self.panels.guard.muted():
+                self.object.set_pose(*pose)
+
+    def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
+        with self.client.atomic():  # the pose, the forces and the status line arrive in the same frame
+            self.drawing.show_pose(result.link_poses)
+            self._show_object(result)
+            drawn, newtons_per_cm = self._show_forces(result)
+            self.panels.show_status(status_markdown(session_id, hand, status_detail(result, newtons_per_cm)))
+            self.panels.show_quality(quality_line(result.plan))
+        return drawn
+
+    def show_quality(self, plan: GraspPlan) -> None:
+        self.panels.show_quality(quality_line(plan))
 
     def show_error(self, session_id: int, message: str, hand: HandModel | None) -> None:
         if hand is not None:
-            self.panels.select_hand(hand.id)
+            self.panels.hand.select(hand.id)
         self.panels.show_status(status_markdown(session_id, hand, f"**Error:** {message}"))
+
+    def show_message(self, where: str, message: str) -> None:
+        if where == "plots":
+            self.panels.plots.show_message(message)
+        else:
+            self.panels.object.show_message(message, sticky=where != "fields")
+
+    def show_progress(self, label: str) -> None:
+        self.panels.show_progress(label)
+
+    def show_plot(self, key: str, figure: Any) -> None:
+        if key == "utilisation":
+            self.panels.forces.show_chart(figure)
+        else:
+            self.panels.plots.show_plot(key, figure)
+
+    def _show_object(self, result: SessionResult) -> None:
+        self.object.show_object(result.obj)
+
+    def _show_forces(self, result: SessionResult) -> tuple[Drawn, float | None]:
+        plan = result.plan
+        if plan is None or plan.forces is None or result.request is None:
+            self.panels.forces.show_torques("")
+            return self.overlay.clear(), None
+        f, mu, margin = plan.forces, float(result.request.mu), float(result.request.margin)
+        classes = margin_classes(f.f_contact, mu)
+        cones = cone_instances(plan.contacts, mu, margin, classes, height=cone_height(result))
+        newtons_per_cm = result.settings.newtons_per_cm or auto_newtons_per_cm(f.f_world, arrow_cm(result))
+        arrows = arrow_points(plan.contacts, f.f_world, scale_from_newtons_per_cm(newtons_per_cm))
+        drawn = self.overlay.show(point_instances(plan.contacts), cones, arrows, newtons_per_cm)
+        self.panels.forces.show_torques(torque_bars_html(f.joint_names, f.joint_torque, f.torque_limit,
+                                                         f.torque_utilisation))
+        return drawn, newtons_per_cm

@@ -1,4 +1,4 @@
-"""How joint values reach viser's URDF helper: names and order as yourdfpy sees them."""
+"""The hand as batched primitives placed from Pinocchio's link poses."""
 
 from __future__ import annotations
 
@@ -7,41 +7,67 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.workbench.drawing import load_urdf, urdf_cfg
+from app.core.kinematics import kinematics
+from app.workbench.drawing import instance_poses, object_mesh, visual_batches, visual_links
+from app.workbench.objects import ObjectCache, ObjectInputs
+from app.workbench.session import link_poses
+from app.workbench.shapes import matrices_from_wxyz
 from tests.workbench.tinyhands import TinyLibrary
 
 
-def test_urdf_cfg_follows_the_given_order_and_ignores_extra_joints() -> None:
-    cfg = urdf_cfg(("b", "a"), {"a": 1.0, "b": 2.0, "mimic": 3.0})
-    assert cfg.tolist() == [2.0, 1.0]
+@pytest.fixture(scope="module")
+def hand(tmp_path_factory: pytest.TempPathFactory):
+    return TinyLibrary(Path(tmp_path_factory.mktemp("hands"))).get_hand("tiny3")
 
 
-def test_urdf_cfg_leaves_unknown_joints_at_zero() -> None:
-    assert urdf_cfg(("a", "z"), {"a": 1.0}).tolist() == [1.0, 0.0]
+def test_every_visual_is_one_instance_with_its_urdf_colour(hand) -> None:
+    batches, meshes = visual_batches(hand)
+    assert [b.kind for b in batches] == ["box"] and meshes == []
+    (boxes,) = batches
+    assert len(boxes.links) == len(hand.doc.visuals) == 10  # palm + 3 fingers x 3 phalanges
+    assert tuple(boxes.colors[0]) == (191, 191, 199), "the palm's rgba 0.75 0.75 0.78"
+    assert tuple(boxes.colors[1]) == (217, 89, 51), "finger 0's rgba 0.85 0.35 0.2"
+    assert np.allclose(boxes.scales[0], (0.09, 0.09, 0.02))
 
 
-def test_yourdfpy_leaves_mimic_joints_to_itself(tmp_path: Path) -> None:
-    hand = TinyLibrary(tmp_path).get_hand("tiny3")
-    model = load_urdf(hand.urdf_path)
-    names = tuple(model.actuated_joint_names)
-    assert "f2_dist" not in names, "the mimic joint is computed by yourdfpy"
-    assert "f0_dist" in names, "a coupling the URDF does not state must come from joint_values"
-    values = hand.joint_values(np.full(len(hand.actuated_names), 0.5))
-    model.update_cfg(urdf_cfg(names, values))
-    assert model.cfg[names.index("f0_dist")] == pytest.approx(values["f0_dist"])
+def test_instances_sit_where_pinocchio_puts_their_links(hand, rng) -> None:
+    q = rng.uniform(hand.lower, hand.upper)
+    poses = link_poses(hand, q)
+    kin = kinematics(hand, q)
+    (boxes,), _ = visual_batches(hand)
+    positions, wxyzs = instance_poses(poses, boxes)
+    names = visual_links(hand)
+    for k, shape in enumerate(hand.doc.visuals):
+        T = kin.pose(shape.link) @ shape.T_link_shape
+        assert names[boxes.links[k]] == shape.link
+        assert np.allclose(positions[k], T[:3, 3], atol=1e-12)
+        assert np.allclose(matrices_from_wxyz(wxyzs[k : k + 1])[0], T[:3, :3], atol=1e-12)
 
 
-def test_every_library_hand_gives_the_drawing_all_its_joints() -> None:
-    """Walk the real library: each URDF loads with its meshes, and `joint_values` names every joint
-    yourdfpy treats as independent, so no drawn joint is left at zero."""
+def test_every_library_hand_is_drawable() -> None:
+    """Walk the real library: each hand's visuals become instances (capsules as a cylinder and two spheres)."""
     library = pytest.importorskip("app.core.library")
-    entries = library.list_hands()
-    if not entries:
-        pytest.skip("the hand library is empty")
-    for entry in entries:
+    for entry in library.list_hands():
         hand = library.get_hand(entry.id)
-        model = load_urdf(Path(entry.urdf_path))
-        assert model.scene is not None and len(model.scene.geometry) > 0, entry.id
-        values = hand.joint_values(hand.q_neutral)
-        missing = set(model.actuated_joint_names) - set(values)
-        assert not missing, f"{entry.id}: no value for {sorted(missing)}"
+        batches, meshes = visual_batches(hand)
+        extra = sum(2 for v in hand.doc.visuals if v.kind == "capsule")
+        assert sum(len(b.links) for b in batches) + len(meshes) == len(hand.doc.visuals) + extra, entry.id
+        assert len(batches) <= 3, "one batched node per primitive kind"
+        poses = link_poses(hand, hand.q_neutral)
+        assert poses.shape == (len(visual_links(hand)), 4, 4)
+
+
+@pytest.mark.parametrize(
+    ("kind", "size"),
+    [("sphere", (30.0,)), ("cylinder", (20.0, 80.0)), ("box", (30.0, 20.0, 10.0)), ("capsule", (15.0, 40.0))],
+)
+def test_object_surfaces_match_their_sizes(hand, kind: str, size) -> None:
+    obj = ObjectCache().build(hand, ObjectInputs(kind, size, 100.0, 0.5), None, np.eye(4))
+    extents = object_mesh(obj).extents
+    expected = {
+        "sphere": (0.06,) * 3,
+        "cylinder": (0.04, 0.04, 0.08),
+        "box": (0.03, 0.02, 0.01),
+        "capsule": (0.03, 0.03, 0.07),
+    }[kind]
+    assert np.allclose(extents, expected, rtol=0.02)

@@ -5,67 +5,16 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 
-from app.workbench.session import Session, SessionInputs, SessionResult
-from tests.workbench.tinyhands import DISTAL_RATIO, TinyHandModel, TinyLibrary
-
-
-class FakeView:
-    """Records what the session shows; inputs are set by the test (thread-safe)."""
-
-    def __init__(self, hand_id: str = "tiny2", delay_s: float = 0.0):
-        self._lock = threading.Lock()
-        self.hand_id = hand_id
-        self.q: dict[str, float] = {}
-        self.delay_s = delay_s
-        self.on_change: Callable[[], None] | None = None
-        self.hands_shown: list[str] = []
-        self.results: list[SessionResult] = []
-        self.errors: list[tuple[str, str | None]] = []
-        self.picker_reset_to: str | None = None
-        self.active = 0
-        self.max_active = 0
-        self.fail_show_hand: set[str] = set()
-
-    def set_inputs(self, hand_id: str | None = None, **q_deg: float) -> None:
-        with self._lock:
-            if hand_id is not None:
-                self.hand_id = hand_id
-            self.q.update({name: math.radians(v) for name, v in q_deg.items()})
-
-    def bind(self, on_change: Callable[[], None]) -> None:
-        self.on_change = on_change
-
-    def read_inputs(self) -> SessionInputs:
-        with self._lock:
-            self.active += 1
-            self.max_active = max(self.max_active, self.active)
-            return SessionInputs(self.hand_id, dict(self.q))
-
-    def show_hand(self, hand: TinyHandModel, q: np.ndarray) -> None:
-        if hand.id in self.fail_show_hand:
-            raise RuntimeError(f"cannot draw {hand.id}")
-        self.hands_shown.append(hand.id)
-        with self._lock:
-            self.q = dict(zip(hand.actuated_names, q, strict=True))
-
-    def show_result(self, session_id: int, hand: TinyHandModel, result: SessionResult) -> None:
-        time.sleep(self.delay_s)
-        self.results.append(result)
-        with self._lock:
-            self.active -= 1
-
-    def show_error(self, session_id: int, message: str, hand: TinyHandModel | None) -> None:
-        self.errors.append((message, None if hand is None else hand.id))
-        with self._lock:
-            self.active -= 1
-            if hand is not None:
-                self.hand_id = hand.id
+from app.workbench.objects import UPLOAD_CHOICE
+from app.workbench.session import Session
+from tests.workbench.fakeview import FakeView
+from tests.workbench.tinyhands import DISTAL_RATIO, OPEN_PROX, TinyLibrary
 
 
 @pytest.fixture(scope="module")
@@ -73,97 +22,110 @@ def library(tmp_path_factory: pytest.TempPathFactory) -> TinyLibrary:
     return TinyLibrary(Path(tmp_path_factory.mktemp("hands")))
 
 
-def test_first_pass_loads_the_picked_hand_at_neutral(library: TinyLibrary) -> None:
-    view = FakeView("tiny2")
-    session = Session(7, library, view)
-    assert view.on_change == session.request_update
+@pytest.fixture
+def session(library: TinyLibrary):
+    sessions: list[Session] = []
 
-    session.request_update()
+    def make(hand_id: str = "tiny3", **view_args) -> tuple[Session, FakeView]:
+        view = FakeView(hand_id, **view_args)
+        sessions.append(Session(len(sessions) + 1, library, view))
+        return sessions[-1], view
 
-    snap = session.snapshot()
-    hand = library.get_hand("tiny2")
-    assert view.hands_shown == ["tiny2"]
-    assert snap.session_id == 7
-    assert snap.hand_id == "tiny2"
+    yield make
+    for s in sessions:
+        s.close()
+
+
+def settle(session: Session) -> None:
+    """Wait for the worker (close, quality, plots) and the passes it triggers."""
+    assert session.worker.wait_idle(20.0)
+    time.sleep(0.05)
+    assert session.worker.wait_idle(20.0)
+
+
+def test_first_pass_loads_the_picked_hand_at_its_open_pose_with_its_object(session, library) -> None:
+    s, view = session("tiny3")
+    assert view.on_change == s.request_update and view.on_action == s.request_action
+
+    s.request_update()
+
+    snap = s.snapshot()
+    hand = library.get_hand("tiny3")
+    assert view.hands_shown == ["tiny3"]
+    assert snap.hand_id == "tiny3" and snap.object == "ball"
     assert list(snap.q) == list(hand.actuated_names)
-    assert np.allclose(list(snap.q.values()), hand.q_neutral)
+    assert snap.q["f0_prox"] == pytest.approx(OPEN_PROX)
     assert snap.passes == 1 and snap.requests == 1 and snap.error is None
+    assert view.choices[0] == "ball (document)"
+    assert view.last.plan is not None and view.last.plan.contacts == (), "open: the fingers do not touch yet"
+    assert view.last.link_poses.shape[1:] == (4, 4)
 
 
-def test_slider_values_drive_q_and_coupled_joints(library: TinyLibrary) -> None:
-    view = FakeView("tiny2")
-    session = Session(1, library, view)
-    session.request_update()
+def test_slider_values_drive_q_and_coupled_joints(session) -> None:
+    s, view = session("tiny2")
+    s.request_update()
 
     view.set_inputs(f0_prox=60.0, f1_base=-5.0)
-    session.request_update()
+    s.request_update()
 
-    snap = session.snapshot()
+    snap = s.snapshot()
     assert snap.q["f0_prox"] == pytest.approx(math.radians(60.0))
     assert snap.q["f1_base"] == pytest.approx(math.radians(-5.0))
-    result = session.result
-    assert result is not None
-    assert result.joint_values["f0_dist"] == pytest.approx(DISTAL_RATIO * math.radians(60.0))
+    assert view.last.joint_values["f0_dist"] == pytest.approx(DISTAL_RATIO * math.radians(60.0))
     assert view.hands_shown == ["tiny2"], "same hand: no rebuild"
 
 
-def test_values_outside_the_limits_are_clipped(library: TinyLibrary) -> None:
-    view = FakeView("tiny2")
-    session = Session(1, library, view)
-    session.request_update()
+def test_values_outside_the_limits_are_clipped(session, library) -> None:
+    s, view = session("tiny2")
+    s.request_update()
     view.set_inputs(f0_prox=500.0)
-    session.request_update()
-    assert session.snapshot().q["f0_prox"] == pytest.approx(library.get_hand("tiny2").upper[1])
+    s.request_update()
+    assert s.snapshot().q["f0_prox"] == pytest.approx(library.get_hand("tiny2").upper[1])
 
 
-def test_picking_another_hand_rebuilds_at_its_neutral(library: TinyLibrary) -> None:
-    view = FakeView("tiny2")
-    session = Session(1, library, view)
-    session.request_update()
+def test_picking_another_hand_rebuilds_at_its_open_pose(session, library) -> None:
+    s, view = session("tiny2")
+    s.request_update()
     view.set_inputs("tiny3")
-    session.request_update()
-    snap = session.snapshot()
+    s.request_update()
+    snap = s.snapshot()
     assert view.hands_shown == ["tiny2", "tiny3"]
     assert snap.hand_id == "tiny3"
     assert len(snap.q) == len(library.get_hand("tiny3").actuated_names)
 
 
-def test_unknown_hand_keeps_the_current_one_and_says_why(library: TinyLibrary) -> None:
-    view = FakeView("tiny2")
-    session = Session(1, library, view)
-    session.request_update()
+def test_unknown_hand_keeps_the_current_one_and_says_why(session) -> None:
+    s, view = session("tiny2")
+    s.request_update()
     view.set_inputs("nope")
-    session.request_update()
-    snap = session.snapshot()
+    s.request_update()
+    snap = s.snapshot()
     assert snap.hand_id == "tiny2"
     assert snap.error is not None and "available: tiny2, tiny3" in snap.error
     assert view.errors[-1][1] == "tiny2", "the picker goes back to the current hand"
 
 
-def test_a_failed_rebuild_redraws_the_previous_hand(library: TinyLibrary) -> None:
-    view = FakeView("tiny2")
-    session = Session(1, library, view)
-    session.request_update()
+def test_a_failed_rebuild_redraws_the_previous_hand(session) -> None:
+    s, view = session("tiny2")
+    s.request_update()
     view.fail_show_hand.add("tiny3")
     view.set_inputs("tiny3")
-    session.request_update()
-    snap = session.snapshot()
+    s.request_update()
+    snap = s.snapshot()
     assert "cannot draw tiny3" in view.errors[-1][0]
     assert view.hands_shown == ["tiny2", "tiny2"], "redrawn once, since the view showed neither fully"
     assert snap.hand_id == "tiny2" and snap.error is None
 
 
-def test_concurrent_requests_coalesce_to_the_newest_inputs(library: TinyLibrary) -> None:
+def test_concurrent_requests_coalesce_to_the_newest_inputs(session) -> None:
     """Many pool threads asking at once: one pass at a time, far fewer passes than requests, and the
     last pass sees the last inputs (as viser's out-of-order callbacks would)."""
-    view = FakeView("tiny2", delay_s=0.02)
-    session = Session(1, library, view)
-    session.request_update()
-    view.delay_s = 0.02
+    s, view = session("tiny2", delay_s=0.02)
+    s.request_update()
 
     def user_drags(i: int) -> None:
         view.set_inputs(f0_prox=float(i))
-        session.request_update()
+        s.request_update()
 
     threads = []
     for i in range(1, 61):
@@ -173,20 +135,169 @@ def test_concurrent_requests_coalesce_to_the_newest_inputs(library: TinyLibrary)
     for thread in threads:
         thread.join()
 
-    snap = session.snapshot()
+    snap = s.snapshot()
     assert view.max_active == 1, "passes never overlap"
     assert snap.requests == 61
     assert snap.passes < snap.requests / 2, "requests during a pass collapse into one"
     assert snap.q["f0_prox"] == pytest.approx(math.radians(60.0)), "the newest value wins"
 
 
-def test_a_closed_session_stops_updating(library: TinyLibrary) -> None:
-    view = FakeView("tiny2")
-    session = Session(1, library, view)
-    session.request_update()
-    session.close()
+def test_a_closed_session_stops_updating(session) -> None:
+    s, view = session("tiny2")
+    s.request_update()
+    s.close()
     view.set_inputs(f0_prox=50.0)
-    session.request_update()
-    assert session.closed
+    s.request_update()
+    assert s.closed
     assert len(view.results) == 1
-    assert session.snapshot().requests == 1
+    assert s.snapshot().requests == 1
+
+
+def test_close_until_contact_sets_the_sliders_and_shows_feasible_forces(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+
+    s.request_action("close")
+    settle(s)
+
+    snap = s.snapshot()
+    assert snap.q["f0_prox"] > OPEN_PROX + 0.05, "the proximal joints flexed"
+    assert view.q["f0_prox"] == pytest.approx(snap.q["f0_prox"], abs=math.radians(0.051)), "sliders follow"
+    assert snap.contacts == 3 and snap.status == "feasible"
+    assert snap.arrows == 3 and snap.cones == 3
+    assert "Closing the hand until contact…" in view.progress and view.progress[-1] == ""
+    assert snap.epsilon is not None and snap.epsilon > 0, "quality follows the fast pass"
+    assert view.qualities and view.qualities[-1].epsilon is not None
+    assert min(c.gap for c in view.last.plan.contacts) >= -1e-4, "the exact closed angles are kept, not rounded"
+
+
+def test_the_fast_pass_skips_quality_and_a_newer_pass_drops_the_old_quality(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("close")
+    settle(s)
+    assert view.last.request is not None and view.last.request.quality is False
+    assert view.last.plan.epsilon is None, "the live path never computes quality"
+    shown = len(view.qualities)
+
+    for deg in (10.0, 10.5, 11.0):  # a drag: each pass makes the previous pass's quality stale
+        view.set_inputs(f0_base=deg)
+        s.request_update()
+    settle(s)
+    assert len(view.qualities) == shown + 1, "only the newest pass's quality is shown"
+
+
+def test_negative_mass_is_reported_and_the_last_valid_object_is_kept(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    view.set_object(mass_g=-5.0)
+    s.request_update()
+    assert "mass must be a positive number of grams" in view.messages["fields"]
+    assert view.last.obj is not None and view.last.obj.mass == pytest.approx(0.02), "the session keeps working"
+    assert "mass" in s.snapshot().message
+
+    view.set_object(mass_g=30.0)
+    s.request_update()
+    assert view.messages["fields"] == "" and view.last.obj.mass == pytest.approx(0.03)
+
+
+def test_a_size_the_object_cannot_have_is_reported(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    view.set_object(size_mm=(10.0, 20.0))
+    s.request_update()
+    assert "sphere size must be 1 positive number(s) in mm" in view.messages["fields"]
+
+
+def test_a_non_mesh_upload_is_reported_and_the_session_keeps_working(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("upload", ("notes.stl", b"this is not a mesh", "mm"))
+    settle(s)
+    assert "upload of 'notes.stl' failed" in view.messages["object"]
+    assert s.snapshot().upload is None
+    view.set_inputs(f0_prox=5.0)
+    s.request_update()
+    assert s.snapshot().error is None and view.last.obj.name == "ball"
+
+
+def test_an_uploaded_mesh_becomes_the_object_and_its_bytes_are_kept(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    data = trimesh.creation.icosphere(subdivisions=2, radius=18.0).export(file_type="stl")  # mm
+    s.request_action("upload", ("ball.stl", data, "mm"))
+    settle(s)
+    snap = s.snapshot()
+    assert snap.upload == "ball.stl" and UPLOAD_CHOICE in view.choices
+    assert view.last.obj.kind == "mesh" and view.last.obj.size[0] == pytest.approx(0.036, rel=0.01)
+    assert s._upload is not None and s._upload.data == data
+
+    s.request_action("close")
+    settle(s)
+    assert s.snapshot().contacts == 3, "the mesh is grasped like the ball"
+
+
+def test_live_off_plans_only_on_demand(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("close")
+    settle(s)
+    view.set_settings(live=False)
+    view.set_inputs(f0_base=3.0)
+    s.request_update()
+    assert view.last.plan is None and s.snapshot().contacts == 0
+
+    s.request_action("plan")
+    settle(s)
+    snap = s.snapshot()
+    assert snap.status == "feasible" and snap.contacts == 3 and snap.epsilon is not None
+    assert "utilisation" in view.plots
+
+
+def test_iterative_method_and_an_extra_wrench_reach_the_core(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("close")
+    settle(s)
+    view.set_settings(method="iterative", wrench=(0.0, 0.0, -0.2, 0.0, 0.0, 0.0))
+    s.request_update()
+    plan = view.last.plan
+    assert plan.forces.method == "iterative"
+    assert view.last.request.external_wrench[2] == pytest.approx(-0.2)
+
+
+def test_an_impossible_margin_is_reported_and_the_hand_still_moves(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    view.set_settings(margin=0.5)
+    view.set_inputs(f0_prox=5.0)
+    s.request_update()
+    assert "margin lambda must be >= 1" in view.last.plan_error
+    assert s.snapshot().q["f0_prox"] == pytest.approx(math.radians(5.0))
+
+
+def test_open_and_reset_move_the_sliders(session, library) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("reset")
+    assert s.snapshot().q["f0_prox"] == pytest.approx(0.0)
+    s.request_action("open")
+    assert s.snapshot().q["f0_prox"] == pytest.approx(OPEN_PROX)
+
+
+def test_plots_are_computed_off_the_callback_thread(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("plot_torques")
+    s.request_action("plot_force_map")
+    settle(s)
+    torques, force_map = view.plots["torques"], view.plots["force_map"]
+    assert [t.name for t in torques.data] == ["f0_base", "f0_prox"]
+    assert np.asarray(torques.data[0].x)[-1] == pytest.approx(3.0)
+    z = np.asarray(force_map.data[0].z, dtype=float)
+    assert z.shape == (31, 31) and np.nanmax(z) > 0
+
+    view.plot_inputs = ("f0", (1.0,))  # one torque for a two-joint finger
+    s.request_action("plot_force_map")
+    settle(s)
+    assert "give 2 motor torques" in view.messages["plots"]

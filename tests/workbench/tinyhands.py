@@ -1,59 +1,85 @@
-"""A tiny stand-in for `app.core.library`: two small URDF hands written to a temp folder.
+"""A tiny stand-in for `app.core.library`: two small hands written to a temp folder and loaded by the core.
 
-It implements exactly the library contract the workbench codes against (`list_hands`, `get_hand`,
-the `HandModel` fields it reads, `joint_values` with couplings), so workbench and browser tests do
-not depend on the real hand files. Each finger has a base (spread) and a proximal joint, both
-actuated, and a distal joint coupled to the proximal one by `DISTAL_RATIO`; on the last finger the
-coupling is also written into the URDF as `<mimic>`, so both of ViserUrdf's paths are exercised.
+`tiny2` (two fingers facing each other) and `tiny3` (three at 120°) are real core `HandModel`s
+(`app.core.hand.load_hand`), so the session can run the real pipeline on them in milliseconds, but
+they do not depend on the library's hand files. Each finger has a base (spread, about z) and a
+proximal (flexion) joint, both actuated (links are named apart from joints: Pinocchio refuses a
+link and a joint of the same name), and a distal joint coupled to the proximal one by
+`DISTAL_RATIO` (`<mimic>`). Positive flexion bends a finger towards the hand's axis. Each hand has a
+grasp preset: a 36 mm ball between the fingertips, touched by closing the proximal joints from
+`OPEN_PROX` rad.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from app.core.errors import HandNotFoundError
+from app.core.hand import HandModel, load_hand
 
 DISTAL_RATIO = 0.8  # distal angle / proximal angle
 FINGER_COLORS = ("0.85 0.35 0.2 1", "0.2 0.55 0.85 1", "0.3 0.7 0.35 1")
+BASE_RADIUS = 0.03  # m, finger bases on this circle
+BALL_RADIUS = 0.018  # m
+BALL_Z = 0.06  # m
+OPEN_PROX = -0.15  # rad, fingers leaning out
 
 
-def _finger(i: int, y: float, mimic: bool) -> str:
-    color = FINGER_COLORS[i % len(FINGER_COLORS)]
-    mimic_tag = f'<mimic joint="f{i}_prox" multiplier="{DISTAL_RATIO}" offset="0"/>' if mimic else ""
-    links = "".join(
-        f"""
-  <link name="f{i}_{part}">
-    <visual><origin xyz="0 0 {length / 2}"/><geometry><box size="0.018 0.018 {length}"/></geometry>
-      <material name="f{i}_{part}_mat"><color rgba="{color}"/></material></visual>
+def _box_link(name: str, size: tuple[float, float, float], z: float, color: str) -> str:
+    box = f'<geometry><box size="{size[0]} {size[1]} {size[2]}"/></geometry>'
+    return f"""
+  <link name="{name}">
+    <inertial><origin xyz="0 0 {z}"/><mass value="0.01"/>
+      <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
+    <visual><origin xyz="0 0 {z}"/>{box}<material name="{name}_mat"><color rgba="{color}"/></material></visual>
+    <collision><origin xyz="0 0 {z}"/>{box}</collision>
   </link>"""
-        for part, length in (("base", 0.01), ("prox", 0.045), ("dist", 0.035))
-    )
+
+
+def _finger(i: int, angle: float) -> str:
+    color = FINGER_COLORS[i % len(FINGER_COLORS)]
+    x, y = BASE_RADIUS * math.cos(angle), BASE_RADIUS * math.sin(angle)
+    links = "".join(_box_link(f"f{i}_{part}", (0.018, 0.018, length), length / 2, color)
+                    for part, length in (("knuckle", 0.01), ("proximal", 0.045), ("distal", 0.035)))
     return f"""{links}
-  <joint name="f{i}_base" type="revolute"><parent link="palm"/><child link="f{i}_base"/>
-    <origin xyz="0.03 {y} 0.02"/><axis xyz="0 0 1"/><limit lower="-0.35" upper="0.35" effort="1" velocity="1"/></joint>
-  <joint name="f{i}_prox" type="revolute"><parent link="f{i}_base"/><child link="f{i}_prox"/>
-    <origin xyz="0 0 0.01"/><axis xyz="0 1 0"/><limit lower="-0.2" upper="1.5" effort="1" velocity="1"/></joint>
-  <joint name="f{i}_dist" type="revolute"><parent link="f{i}_prox"/><child link="f{i}_dist"/>
-    <origin xyz="0 0 0.045"/><axis xyz="0 1 0"/><limit lower="-0.2" upper="1.3" effort="1" velocity="1"/>
-    {mimic_tag}</joint>"""
+  <link name="f{i}_tip"/>
+  <joint name="f{i}_base" type="revolute"><parent link="palm"/><child link="f{i}_knuckle"/>
+    <origin xyz="{x:.6f} {y:.6f} 0.02" rpy="0 0 {angle:.6f}"/><axis xyz="0 0 1"/>
+    <limit lower="-0.35" upper="0.35" effort="1" velocity="1"/></joint>
+  <joint name="f{i}_prox" type="revolute"><parent link="f{i}_knuckle"/><child link="f{i}_proximal"/>
+    <origin xyz="0 0 0.01"/><axis xyz="0 -1 0"/><limit lower="-0.2" upper="1.5" effort="1" velocity="1"/></joint>
+  <joint name="f{i}_dist" type="revolute"><parent link="f{i}_proximal"/><child link="f{i}_distal"/>
+    <origin xyz="0 0 0.045"/><axis xyz="0 -1 0"/><limit lower="-0.2" upper="1.3" effort="1" velocity="1"/>
+    <mimic joint="f{i}_prox" multiplier="{DISTAL_RATIO}" offset="0"/></joint>
+  <joint name="f{i}_tip_joint" type="fixed"><parent link="f{i}_distal"/><child link="f{i}_tip"/>
+    <origin xyz="0 0 0.035"/></joint>"""
 
 
 def urdf_text(name: str, fingers: int) -> str:
-    """A hand with a box palm and `fingers` fingers in a row."""
-    ys = np.linspace(-0.03, 0.03, fingers) if fingers > 1 else [0.0]
-    body = "".join(_finger(i, float(y), mimic=i == fingers - 1) for i, y in enumerate(ys))
+    """A hand with a box palm and `fingers` fingers evenly spaced on a circle, facing its centre."""
+    body = "".join(_finger(i, 2 * math.pi * i / fingers) for i in range(fingers))
     return f"""<?xml version="1.0"?>
-<robot name="{name}">
-  <link name="palm">
-    <visual><geometry><box size="0.09 0.09 0.04"/></geometry>
-      <material name="palm_mat"><color rgba="0.75 0.75 0.78 1"/></material></visual>
-  </link>{body}
+<robot name="{name}">{_box_link("palm", (0.09, 0.09, 0.02), 0.01, "0.75 0.75 0.78 1")}{body}
 </robot>
 """
+
+
+def metadata(hand_id: str, fingers: int) -> dict:
+    names = [f"f{i}" for i in range(fingers)]
+    return {
+        "id": hand_id,
+        "title": f"Tiny {fingers}-finger hand",
+        "source": "test fixture",
+        "fingers": [{"name": n, "links": [f"{n}_knuckle", f"{n}_proximal", f"{n}_distal"], "tip_link": f"{n}_tip"}
+                    for n in names],
+        "grasp_presets": [{
+            "name": "ball", "object": "sphere", "size": [BALL_RADIUS], "mass": 0.02, "mu": 0.6,
+            "xyz": [0.0, 0.0, BALL_Z], "quat_wxyz": [1.0, 0.0, 0.0, 0.0],
+            "open_q": {f"{n}_prox": OPEN_PROX for n in names}, "note": "a test ball between the fingertips",
+        }],
+    }
 
 
 @dataclass
@@ -61,58 +87,33 @@ class TinyHandEntry:
     id: str
     title: str
     source: str
-    joints: int
-    actuated: int
     urdf_path: Path
-
-
-@dataclass
-class TinyHandModel:
-    id: str
-    title: str
-    urdf_path: Path
-    fingers: int
-    actuated_names: tuple[str, ...] = field(init=False)
-    lower: np.ndarray = field(init=False)
-    upper: np.ndarray = field(init=False)
-    q_neutral: np.ndarray = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.actuated_names = tuple(f"f{i}_{j}" for i in range(self.fingers) for j in ("base", "prox"))
-        self.lower = np.tile([-0.35, -0.2], self.fingers)
-        self.upper = np.tile([0.35, 1.5], self.fingers)
-        self.q_neutral = np.tile([0.0, math.radians(20)], self.fingers)
-
-    def joint_values(self, q_act: np.ndarray) -> dict[str, float]:
-        q = np.asarray(q_act, dtype=float)
-        assert q.shape == (len(self.actuated_names),), q.shape
-        values = dict(zip(self.actuated_names, map(float, q), strict=True))
-        for i in range(self.fingers):
-            values[f"f{i}_dist"] = DISTAL_RATIO * values[f"f{i}_prox"]
-        return values
+    metadata: dict
 
 
 class TinyLibrary:
     """`list_hands()` / `get_hand()` over two generated hands, `tiny2` and `tiny3`."""
 
     def __init__(self, folder: Path):
-        self._models: dict[str, TinyHandModel] = {}
+        self._entries: dict[str, TinyHandEntry] = {}
+        self._models: dict[str, HandModel] = {}
         for fingers in (2, 3):
             hand_id = f"tiny{fingers}"
             path = folder / hand_id / f"{hand_id}.urdf"
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(urdf_text(hand_id, fingers))
-            self._models[hand_id] = TinyHandModel(hand_id, f"Tiny {fingers}-finger hand", path, fingers)
+            meta = metadata(hand_id, fingers)
+            self._entries[hand_id] = TinyHandEntry(hand_id, meta["title"], "test fixture", path, meta)
 
     def list_hands(self) -> list[TinyHandEntry]:
-        return [
-            TinyHandEntry(m.id, m.title, "test fixture", 3 * m.fingers, 2 * m.fingers, m.urdf_path)
-            for m in self._models.values()
-        ]
+        return list(self._entries.values())
 
-    def get_hand(self, hand_id: str) -> TinyHandModel:
-        if hand_id not in self._models:
+    def get_hand(self, hand_id: str) -> HandModel:
+        if hand_id not in self._entries:
             raise HandNotFoundError(
-                f"hand '{hand_id}' not found; available: {', '.join(self._models)}", field="hand_id"
+                f"hand '{hand_id}' not found; available: {', '.join(self._entries)}", field="hand_id"
             )
+        if hand_id not in self._models:
+            entry = self._entries[hand_id]
+            self._models[hand_id] = load_hand(entry.urdf_path, metadata=entry.metadata, hand_id=hand_id)
         return self._models[hand_id]

@@ -1,0 +1,202 @@
+"""The object a tab grasps: what the panel offers, and the `GraspObject` its fields describe.
+
+Choices, in the picker's order:
+- the hand's own grasp presets (`[[grasp_presets]]` of its hand.toml: the document's object, its
+  size, mass and pose, and the open pose from which closing touches it), labelled "<name> (document)";
+- the core's named presets (`app.core.objects.presets()`), at the hand's first preset pose;
+- a primitive (sphere, cylinder, box, capsule) with the size typed in the panel;
+- an uploaded mesh, once one was uploaded (its bytes are kept in the session).
+
+Objects are built at the identity pose and cached by their fields: a gizmo drag only moves the cached
+object (`with_pose`), so no collision geometry is rebuilt during a drag.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from app.core.errors import InvalidInputError
+from app.core.hand import HandModel
+from app.core.objects import DEFAULT_MU, GraspObject, load_mesh, mesh_object, pose_from, preset, presets, primitive
+
+PRIMITIVES = ("sphere", "cylinder", "box", "capsule")
+UPLOAD_CHOICE = "uploaded mesh"
+DOCUMENT_SUFFIX = " (document)"
+SIZE_HINTS = {  # what the size field holds, in mm
+    "sphere": "radius",
+    "cylinder": "radius, length",
+    "box": "x, y, z edges",
+    "capsule": "radius, length of the straight part",
+}
+MESH_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
+FALLBACK_POSITION = (0.0, 0.0, 0.12)  # m, above the palm of a hand without presets
+
+
+@dataclass(frozen=True)
+class HandPreset:
+    """One `[[grasp_presets]]` entry of a hand: the document's object where the document holds it."""
+
+    name: str
+    kind: str
+    size: tuple[float, ...]  # m
+    mass: float  # kg
+    mu: float
+    position: tuple[float, float, float]  # m, world (= hand base)
+    wxyz: tuple[float, float, float, float]
+    open_q: dict[str, float]  # actuated joint -> rad
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class ObjectInputs:
+    """The object fields of the panel."""
+
+    choice: str  # one of `choices(hand)`
+    size_mm: tuple[float, ...]  # primitives only
+    mass_g: float
+    mu: float
+    mesh_units: str = "mm"
+
+
+@dataclass(frozen=True)
+class Upload:
+    """An uploaded mesh file: its bytes as received, and the mesh read from them (recentred, m)."""
+
+    name: str
+    data: bytes
+    mesh: trimesh.Trimesh
+    units: str
+
+
+def hand_presets(hand: HandModel) -> list[HandPreset]:
+    """The hand's grasp presets; mu from the entry, else from the core preset of that name, else 0.5."""
+    core = set(presets())
+    out = []
+    for gp in hand.metadata.get("grasp_presets", []):
+        mu = gp.get("mu", preset(gp["name"]).mu if gp["name"] in core else DEFAULT_MU)
+        out.append(HandPreset(
+            gp["name"], gp["object"], tuple(float(s) for s in gp["size"]), float(gp["mass"]), float(mu),
+            tuple(gp.get("xyz", FALLBACK_POSITION)), tuple(gp.get("quat_wxyz", (1.0, 0.0, 0.0, 0.0))),
+            {k: float(v) for k, v in gp.get("open_q", {}).items()}, gp.get("note", ""),
+        ))
+    return out
+
+
+def choices(hand: HandModel, upload: Upload | None = None) -> tuple[str, ...]:
+    """The object picker's entries for `hand`."""
+    own = tuple(p.name + DOCUMENT_SUFFIX for p in hand_presets(hand))
+    return own + presets() + PRIMITIVES + ((UPLOAD_CHOICE,) if upload is not None else ())
+
+
+def default_inputs(hand: HandModel, choice: str | None = None) -> ObjectInputs:
+    """The fields for `choice` (default: the hand's first preset, else a 30 mm sphere)."""
+    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    choice = choice or next(iter(own), "sphere")
+    if choice in own:
+        p = own[choice]
+        return ObjectInputs(choice, tuple(s * 1e3 for s in p.size), p.mass * 1e3, p.mu)
+    if choice in presets():
+        obj = preset(choice)
+        size = obj.size if obj.kind != "mesh" else ()
+        return ObjectInputs(choice, tuple(s * 1e3 for s in size), obj.mass * 1e3, obj.mu)
+    sizes = {"sphere": (30.0,), "cylinder": (30.0, 100.0), "box": (60.0, 40.0, 30.0), "capsule": (25.0, 60.0)}
+    return ObjectInputs(choice, sizes.get(choice, ()), 100.0, DEFAULT_MU)
+
+
+def preset_pose(hand: HandModel, choice: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Where a newly picked object goes: its own preset's pose, else the hand's first preset's."""
+    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    p = own.get(choice) or next(iter(own.values()), None)
+    return (p.position, p.wxyz) if p is not None else (FALLBACK_POSITION, (1.0, 0.0, 0.0, 0.0))
+
+
+def open_pose(hand: HandModel, choice: str | None) -> np.ndarray:
+    """The preset's open configuration (rad; the hand's first preset for other objects), else neutral."""
+    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    p = own.get(choice or "") or next(iter(own.values()), None)
+    return hand.q_from_names(p.open_q) if p is not None else np.asarray(hand.q_neutral, dtype=float)
+
+
+def kind_of(hand: HandModel, choice: str) -> str:
+    """The object kind a choice stands for (sphere, cylinder, box, capsule, mesh)."""
+    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    if choice in own:
+        return own[choice].kind
+    if choice in presets():
+        return preset(choice).kind
+    return "mesh" if choice == UPLOAD_CHOICE else choice
+
+
+def parse_sizes(text: str) -> tuple[float, ...]:
+    """'30, 100' -> (30.0, 100.0); numbers separated by commas, spaces or 'x'."""
+    parts = [p for p in re.split(r"[,\sx×;]+", text.strip()) if p]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise InvalidInputError(f"size must be numbers in mm separated by commas, got {text!r}", field="size") from None
+    return values
+
+
+def read_upload(name: str, data: bytes, units: str) -> Upload:
+    """Read an uploaded mesh (MeshError with the reason if it is not one), centred on its bounding box."""
+    if units not in MESH_UNITS:
+        raise InvalidInputError(f"unknown mesh unit {units!r}; valid: {', '.join(MESH_UNITS)}", field="units")
+    mesh = load_mesh(data, name, scale=MESH_UNITS[units])
+    mesh.apply_translation(-mesh.bounds.mean(axis=0))
+    return Upload(name, data, mesh, units)
+
+
+class ObjectCache:
+    """Builds the `GraspObject` an `ObjectInputs` describes, once per distinct set of fields."""
+
+    def __init__(self) -> None:
+        self._key: tuple | None = None
+        self._obj: GraspObject | None = None
+
+    def build(self, hand: HandModel, inputs: ObjectInputs, upload: Upload | None, T_world_object) -> GraspObject:
+        """The object at `T_world_object` (4, 4); InvalidInputError / MeshError on bad fields."""
+        key = (hand.id, inputs, id(upload.mesh) if upload is not None else None)
+        if key != self._key or self._obj is None:
+            self._obj = _build(hand, inputs, upload)
+            self._key = key
+        return self._obj.with_pose(T_world_object)
+
+
+def _build(hand: HandModel, inputs: ObjectInputs, upload: Upload | None) -> GraspObject:
+    mass = inputs.mass_g * 1e-3
+    if not (math.isfinite(mass) and mass > 0):
+        raise InvalidInputError(f"mass must be a positive number of grams, got {inputs.mass_g:g} g", field="mass")
+    if not (math.isfinite(inputs.mu) and inputs.mu >= 0):
+        raise InvalidInputError(f"friction coefficient mu must be >= 0, got {inputs.mu:g}", field="mu")
+    choice = inputs.choice
+    if choice == UPLOAD_CHOICE:
+        if upload is None:
+            raise InvalidInputError("no mesh uploaded yet: use 'Upload mesh' first", field="object")
+        return mesh_object(upload.mesh, mass=mass, mu=inputs.mu, name=upload.name, provenance="uploaded mesh")
+    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    kind = kind_of(hand, choice)
+    if choice in presets() and kind == "mesh":
+        base = preset(choice)
+        return mesh_object(base.mesh, mass=mass, mu=inputs.mu, name=choice, provenance=base.provenance)
+    if kind not in PRIMITIVES:
+        valid = ", ".join(choices(hand, upload))
+        raise InvalidInputError(f"unknown object {choice!r}; valid: {valid}", field="object")
+    n = {"sphere": 1, "cylinder": 2, "box": 3, "capsule": 2}[kind]
+    if len(inputs.size_mm) != n or not all(math.isfinite(s) and s > 0 for s in inputs.size_mm):
+        got = ", ".join(f"{s:g}" for s in inputs.size_mm) or "nothing"
+        raise InvalidInputError(f"{kind} size must be {n} positive number(s) in mm ({SIZE_HINTS[kind]}), got {got}",
+                                field="size")
+    provenance = own[choice].note if choice in own else (preset(choice).provenance if choice in presets() else "")
+    return primitive(kind, tuple(s * 1e-3 for s in inputs.size_mm), mass=mass, mu=inputs.mu,
+                     name=choice.removesuffix(DOCUMENT_SUFFIX), provenance=provenance)
+
+
+def T_from_pose(position, wxyz) -> np.ndarray:
+    """(4, 4) object pose from the gizmo's position (m) and orientation (w, x, y, z), renormalised."""
+    q = np.asarray(wxyz, dtype=float)
+    return pose_from(position, q / np.linalg.norm(q))

@@ -1,0 +1,93 @@
+"""The "Forces" tab: live re-planning or plan on demand (method, λ, gravity, extra wrench), arrow scale,
+and the joint-torque utilisation bars |τ| / τ_max (red past 100 %).
+
+The bars are one HTML element rebuilt each pass (one message, ~40 µs), not a plot: a plotly figure
+costs milliseconds to build, too much for the live path. The on-demand plan adds a plotly bar chart.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+
+import numpy as np
+import plotly.graph_objects as go
+import viser
+
+from app.core.gfo import METHODS
+from app.workbench.guard import Guard
+
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2, world (= hand base)
+NEAR_LIMIT = 0.8
+DEFAULT_MARGIN = 1.2  # document 000's stability margin
+
+
+def bar_color(u: float) -> str:
+    if not math.isfinite(u):
+        return "#9aa0a6"
+    return "#e02d2d" if u > 1.0 else ("#f0b41e" if u > NEAR_LIMIT else "#2eb85c")
+
+
+def torque_bars_html(names, torque: np.ndarray, limit: np.ndarray, utilisation: np.ndarray) -> str:
+    """One row per joint: name, a bar of |τ| / τ_max (capped at 150 %, red past 100 %), the numbers."""
+    rows = []
+    for name, tau, lim, u in zip(names, torque, limit, utilisation, strict=True):
+        known = math.isfinite(u)
+        width = min(u, 1.5) / 1.5 * 100 if known else 0.0
+        text = f"{u * 100:.0f} %" if known else "limit ?"
+        detail = f"τ = {tau * 1e3:.3g} mN·m" + (f" / {lim * 1e3:.3g}" if math.isfinite(lim) else "")
+        rows.append(
+            f'<div title="{html.escape(detail)}" style="display:flex;align-items:center;gap:4px;margin:1px 0">'
+            f'<span style="width:38%;overflow:hidden;text-overflow:ellipsis;white-space:nowrap">'
+            f"{html.escape(name)}</span>"
+            f'<span style="flex:1;height:9px;background:#e8eaed;position:relative;border-radius:2px">'
+            f'<span style="position:absolute;left:0;top:0;bottom:0;width:{width:.1f}%;background:{bar_color(u)};'
+            f'border-radius:2px"></span>'
+            f'<span style="position:absolute;left:66.7%;top:-2px;bottom:-2px;border-left:1px dashed #e02d2d"></span>'
+            f"</span>"
+            f'<span style="width:22%;text-align:right;font-variant-numeric:tabular-nums">{text}</span></div>'
+        )
+    head = '<div style="font-size:0.8em">' + '<div style="opacity:0.7">|τ| / τ_max (dashed: 100 %)</div>'
+    return head + "".join(rows) + "</div>"
+
+
+class ForcesPanel:
+    def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle):
+        self._gui, self._guard, self._container = gui, guard, container
+        self.live = gui.add_checkbox("Live", True, hint="re-plan the forces on every joint or object change")
+        self.method = gui.add_dropdown("Method", METHODS, initial_value="socp")
+        self.margin = gui.add_number("Margin λ", DEFAULT_MARGIN, step=0.05,
+                                     hint="friction cones tightened to μ/λ (document 000: 1.2)")
+        self.gravity = gui.add_vector3("Gravity (m/s²)", DEFAULT_GRAVITY, step=0.01)
+        self.force = gui.add_vector3("Extra force (N)", (0.0, 0.0, 0.0), step=0.01)
+        self.moment = gui.add_vector3("Extra moment (N·m)", (0.0, 0.0, 0.0), step=0.001)
+        self.scale = gui.add_number("Arrows: N per cm (0 = auto)", 0.0, min=0.0, step=0.01)
+        self.plan = gui.add_button("Plan grasp forces", color="blue", hint="with quality (ε, payload)")
+        gui.add_markdown("Arrows: the force each contact applies to the object. Cones: half-angle atan(μ/λ); "
+                         "green uses ≤ 90 % of the friction, amber 90–100 %, red slips.")
+        self.torques = gui.add_html("")
+        self._chart: viser.GuiPlotlyHandle | None = None
+        for handle in (self.live, self.method, self.margin, self.gravity, self.force, self.moment, self.scale):
+            handle.on_update(guard.changed)
+        self.plan.on_click(guard.action("plan"))
+
+    def read(self) -> dict:
+        with self._guard.lock:
+            return dict(
+                live=bool(self.live.value), method=self.method.value, margin=float(self.margin.value),
+                gravity=tuple(float(v) for v in self.gravity.value),
+                wrench=tuple(float(v) for v in (*self.force.value, *self.moment.value)),
+                newtons_per_cm=float(self.scale.value),
+            )
+
+    def show_torques(self, content: str) -> None:
+        with self._guard.lock:
+            self.torques.content = content
+
+    def show_chart(self, figure: go.Figure) -> None:
+        with self._guard.lock:
+            if self._chart is None:
+                with self._container:  # created on first use: viser sends plotly.js (~3.5 MB) with the first plot
+                    self._chart = self._gui.add_plotly(figure, aspect=1.4)
+            else:
+                self._chart.figure = figure

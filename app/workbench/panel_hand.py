@@ -1,0 +1,77 @@
+"""The "Hand" tab: hand picker, open / close-until-contact / reset, one slider per actuated joint (degrees)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import viser
+
+from app.core.hand import HandModel
+from app.workbench.guard import Guard
+
+SLIDER_STEP_DEG = 0.1
+
+
+def coupling_lines(hand: HandModel) -> list[str]:
+    """'`b` = 0.67 × `a`' for each coupled joint (they follow their source; no slider)."""
+    lines = []
+    for j in hand.joints:
+        if not j.actuated and j.source is not None:
+            offset = f" {'+' if j.offset >= 0 else '−'} {abs(math.degrees(j.offset)):.3g}°" if j.offset else ""
+            lines.append(f"`{j.name}` = {j.multiplier:.3g} × `{j.source}`{offset}")
+    return lines
+
+
+class HandPanel:
+    def __init__(self, gui: viser.GuiApi, guard: Guard, hand_ids: Sequence[str], initial_hand_id: str):
+        self._gui, self._guard = gui, guard
+        self.picker = gui.add_dropdown("Hand", tuple(hand_ids), initial_value=initial_hand_id)
+        self.picker.on_update(guard.changed)
+        self.open = gui.add_button("Open", hint="the grasp preset's open pose (else neutral)")
+        self.close = gui.add_button("Close until contact", color="green",
+                                    hint="flex each finger, proximal joint first, until it touches the object")
+        self.reset = gui.add_button("Reset", hint="every joint to neutral (0, within its limits)")
+        self.open.on_click(guard.action("open"))
+        self.close.on_click(guard.action("close"))
+        self.reset.on_click(guard.action("reset"))
+        self._folder: viser.GuiFolderHandle | None = None
+        self.sliders: dict[str, viser.GuiSliderHandle] = {}
+
+    def read_q(self) -> dict[str, float]:
+        """Slider values in rad."""
+        with self._guard.lock:
+            return {name: math.radians(s.value) for name, s in self.sliders.items()}
+
+    def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
+        """Replace the sliders by `hand`'s, within its limits, at `q` (rad)."""
+        with self._guard.muted():
+            if self._folder is not None:
+                self._folder.remove()
+            self.sliders = {}
+            self.picker.value = hand.id  # type: ignore[misc]  # viser's setter, hidden by its typing
+            with self._gui.add_folder("Joints (deg)") as folder:
+                self._folder = folder
+                for name, lo, hi, value in zip(hand.actuated_names, hand.lower, hand.upper, q, strict=True):
+                    slider = self._gui.add_slider(
+                        name, min=round(math.degrees(lo), 1), max=round(math.degrees(hi), 1), step=SLIDER_STEP_DEG,
+                        initial_value=round(math.degrees(value), 1),
+                    )
+                    slider.on_update(self._guard.changed)
+                    self.sliders[name] = slider
+                lines = coupling_lines(hand)
+                if lines:
+                    self._gui.add_markdown("Coupled (follow their source):  \n" + "  \n".join(lines))
+
+    def set_q(self, hand: HandModel, q: np.ndarray) -> None:
+        """Move the sliders to `q` (rad), without reporting it as a user edit."""
+        with self._guard.muted():
+            for name, value in zip(hand.actuated_names, q, strict=True):
+                slider = self.sliders.get(name)
+                if slider is not None:
+                    slider.value = float(np.clip(round(math.degrees(value), 1), slider.min, slider.max))
+
+    def select(self, hand_id: str) -> None:
+        with self._guard.muted():
+            self.picker.value = hand_id  # type: ignore[misc]

@@ -1,0 +1,57 @@
+"""A real viser server with a connected client that is not a browser: a websocket that says hello
+(viser counts a client as connected once it has sent its camera) and then reads and drops every
+frame. The server serialises and sends exactly what it would send a browser, so the drawing calls
+made on its `ClientHandle` cost what they cost in production."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import msgspec
+import viser
+from viser._messages import ViewerCameraMessage
+from websockets.sync.client import connect
+
+
+@contextmanager
+def headless_client(timeout_s: float = 10.0) -> Iterator[tuple[viser.ViserServer, viser.ClientHandle]]:
+    """(server, client): a viser server on loopback and the handle of one connected fake browser."""
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    connected: list[viser.ClientHandle] = []
+    ready = threading.Event()
+
+    def on_connect(client: viser.ClientHandle) -> None:
+        connected.append(client)
+        ready.set()
+
+    server.on_client_connect(on_connect)
+    ws = connect(f"ws://127.0.0.1:{server.get_port()}/", subprotocols=[f"viser-v{viser.__version__}"],
+                 max_size=None, compression=None, open_timeout=timeout_s)
+    hello = ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.3, -0.3, 0.3), fov=1.0, near=0.01, far=100.0,
+                                image_height=600, image_width=800, look_at=(0.0, 0.0, 0.0),
+                                up_direction=(0.0, 0.0, 1.0))
+    ws.send(msgspec.msgpack.encode(hello.as_serializable_dict()))
+    received = {"frames": 0, "bytes": 0}
+
+    def drain() -> None:
+        try:
+            for frame in ws:
+                received["frames"] += 1
+                received["bytes"] += len(frame)
+        except Exception:  # closed
+            pass
+
+    reader = threading.Thread(target=drain, name="headless-client", daemon=True)
+    reader.start()
+    try:
+        if not ready.wait(timeout_s):
+            raise RuntimeError("viser never saw the headless client connect")
+        yield server, connected[0]
+    finally:
+        ws.close()
+        reader.join(timeout=5)
+        server.stop()
+        time.sleep(0.05)

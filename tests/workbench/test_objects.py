@@ -1,0 +1,92 @@
+"""The object panel's fields -> `GraspObject`: presets of the hand, core presets, primitives, uploads."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from app.core.errors import InvalidInputError, MeshError
+from app.core.objects import presets
+from app.workbench import objects
+from app.workbench.objects import ObjectCache, ObjectInputs, parse_sizes
+from tests.workbench.tinyhands import BALL_RADIUS, BALL_Z, OPEN_PROX, TinyLibrary
+
+
+@pytest.fixture(scope="module")
+def hand(tmp_path_factory: pytest.TempPathFactory):
+    return TinyLibrary(Path(tmp_path_factory.mktemp("hands"))).get_hand("tiny3")
+
+
+def test_the_hands_own_preset_comes_first_with_its_pose_and_open_pose(hand) -> None:
+    choices = objects.choices(hand)
+    assert choices[0] == "ball (document)"
+    assert set(presets()) <= set(choices) and {"sphere", "cylinder", "box", "capsule"} <= set(choices)
+    assert objects.UPLOAD_CHOICE not in choices
+    inputs = objects.default_inputs(hand)
+    assert inputs.choice == "ball (document)" and inputs.size_mm == pytest.approx((BALL_RADIUS * 1e3,))
+    assert inputs.mass_g == pytest.approx(20.0) and inputs.mu == pytest.approx(0.6)
+    assert objects.preset_pose(hand, inputs.choice)[0] == pytest.approx((0.0, 0.0, BALL_Z))
+    assert objects.open_pose(hand, inputs.choice)[hand.actuated_names.index("f1_prox")] == pytest.approx(OPEN_PROX)
+
+
+def test_library_presets_take_the_documents_friction() -> None:
+    library = pytest.importorskip("app.core.library")
+    tri8 = library.get_hand("tri8")
+    (sphere,) = objects.hand_presets(tri8)
+    assert sphere.name == "sphere60" and sphere.kind == "sphere" and sphere.size == pytest.approx((0.03,))
+    assert sphere.mu == pytest.approx(0.3), "document 000: mu = 0.3"
+
+
+def test_fields_build_the_object_at_the_gizmo_pose_and_reuse_its_geometry(hand) -> None:
+    cache = ObjectCache()
+    inputs = ObjectInputs("cylinder", (20.0, 80.0), 150.0, 0.4)
+    T1 = objects.T_from_pose((0.0, 0.0, 0.1), (1.0, 0.0, 0.0, 0.0))
+    T2 = objects.T_from_pose((0.01, 0.0, 0.1), (0.0, 1.0, 0.0, 0.0))
+    a, b = cache.build(hand, inputs, None, T1), cache.build(hand, inputs, None, T2)
+    assert a.kind == "cylinder" and a.size == pytest.approx((0.02, 0.08)) and a.mass == pytest.approx(0.15)
+    assert a.mu == pytest.approx(0.4)
+    assert b.geometry is a.geometry, "a drag moves the object; nothing is rebuilt"
+    assert np.allclose(b.T_world_object, T2)
+    assert cache.build(hand, ObjectInputs("cylinder", (25.0, 80.0), 150.0, 0.4), None, T1).geometry is not a.geometry
+
+
+@pytest.mark.parametrize(("inputs", "message"), [
+    (ObjectInputs("sphere", (30.0,), -5.0, 0.5), "mass must be a positive number of grams, got -5 g"),
+    (ObjectInputs("sphere", (30.0,), 100.0, -1.0), "friction coefficient mu must be >= 0"),
+    (ObjectInputs("box", (30.0, 20.0), 100.0, 0.5), "box size must be 3 positive number(s) in mm (x, y, z edges)"),
+    (ObjectInputs("sphere", (0.0,), 100.0, 0.5), "sphere size must be 1 positive number(s)"),
+    (ObjectInputs("teapot", (), 100.0, 0.5), "unknown object 'teapot'; valid: ball (document)"),
+    (ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, 0.5), "no mesh uploaded yet"),
+])
+def test_impossible_fields_say_what_is_wrong(hand, inputs: ObjectInputs, message: str) -> None:
+    with pytest.raises(InvalidInputError) as err:
+        ObjectCache().build(hand, inputs, None, np.eye(4))
+    assert message in err.value.message
+
+
+def test_size_text_parses_commas_spaces_and_x() -> None:
+    assert parse_sizes("30, 100") == (30.0, 100.0)
+    assert parse_sizes(" 60 x 40 x 30 ") == (60.0, 40.0, 30.0)
+    assert parse_sizes("") == ()
+    with pytest.raises(InvalidInputError, match="numbers in mm"):
+        parse_sizes("thirty")
+
+
+def test_uploads_are_read_in_the_chosen_unit_and_centred() -> None:
+    mesh = trimesh.creation.box(extents=(40.0, 20.0, 10.0))
+    mesh.apply_translation((100.0, 0.0, 0.0))
+    data = mesh.export(file_type="stl")
+    upload = objects.read_upload("block.stl", data, "mm")
+    assert upload.data == data and upload.name == "block.stl"
+    assert np.allclose(upload.mesh.extents, (0.04, 0.02, 0.01))
+    assert np.allclose(upload.mesh.bounds.mean(axis=0), 0.0, atol=1e-12)
+
+
+def test_a_non_mesh_upload_is_a_mesh_error() -> None:
+    with pytest.raises(MeshError):
+        objects.read_upload("notes.stl", b"hello, not a mesh", "mm")
+    with pytest.raises(MeshError, match="unsupported mesh format"):
+        objects.read_upload("notes.txt", b"hello", "mm")

@@ -1,0 +1,75 @@
+"""`ClientView` against a real viser server whose client is a headless websocket (no browser)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.workbench.session import Session
+from app.workbench.view import ClientView
+from tests.workbench.headless import headless_client
+from tests.workbench.tinyhands import TinyLibrary
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory: pytest.TempPathFactory) -> TinyLibrary:
+    return TinyLibrary(Path(tmp_path_factory.mktemp("hands")))
+
+
+@pytest.fixture
+def tab(library: TinyLibrary):
+    with headless_client() as (_, client):
+        view = ClientView(client, ["tiny2", "tiny3"], "tiny3")
+        session = Session(client.client_id, library, view)
+        session.request_update()
+        yield session, view
+        session.close()
+
+
+def settle(session: Session) -> None:
+    for _ in range(2):
+        assert session.worker.wait_idle(20.0)
+
+
+def test_a_tab_draws_the_hand_as_batched_nodes_and_its_object(tab) -> None:
+    session, view = tab
+    assert view.panels.status.content.startswith(f"**Session {session.session_id}**")
+    assert view.drawing.instance_count == 10 and len(view.drawing._nodes) == 1, "10 boxes in one node"
+    assert view.object.gizmo is not None and np.allclose(view.object.gizmo.position, (0.0, 0.0, 0.06))
+    assert list(view.panels.hand.sliders) == ["f0_base", "f0_prox", "f1_base", "f1_prox", "f2_base", "f2_prox"]
+    assert view.panels.object.picker.value == "ball (document)"
+
+
+def test_closing_draws_one_arrows_node_and_one_cones_node(tab) -> None:
+    session, view = tab
+    session.request_action("close")
+    settle(session)
+    snap = session.snapshot()
+    assert snap.contacts == 3 and snap.arrows == 3 and snap.cones == 3 and snap.status == "feasible"
+    cones = view.overlay._nodes["cones"]
+    assert cones.batched_positions.shape == (3, 3) and cones.batched_colors.shape == (3, 3)
+    assert view.overlay._arrows is not None and view.overlay._arrows.points.shape == (3, 2, 3)
+    assert "feasible" in view.panels.status.content and "ε =" in view.panels.quality.content
+    assert view.panels.forces.torques.content.count("f0_") == 2, "one torque bar per actuated joint"
+    assert float(view.panels.hand.sliders["f0_prox"].value) > -8.0
+
+
+def test_the_gizmo_moves_the_object_and_contacts_follow(tab) -> None:
+    session, view = tab
+    session.request_action("close")
+    settle(session)
+    view.object.gizmo.position = (0.0, 0.0, 0.2)  # as a drag would leave it
+    session.request_update()
+    assert session.snapshot().contacts == 0 and session.snapshot().arrows == 0
+    assert view.overlay._arrows.visible is False
+    assert "no contact" in view.panels.status.content
+
+
+def test_a_bad_mass_is_shown_in_the_object_tab(tab) -> None:
+    session, view = tab
+    view.panels.object.mass.value = -3.0
+    session.request_update()
+    assert "mass must be a positive number" in view.panels.object.message.content
+    assert session.snapshot().error is None and session.snapshot().object == "ball"
