@@ -101,3 +101,21 @@ def test_002_planar_three_link_jacobian(rng):
         J = kinematics(hand, q).point_jacobian("tip")
         assert np.max(np.abs(J[:2] - planar_jacobian_002(*lengths, *q))) < 1e-9
         assert np.max(np.abs(J[2])) < 1e-12
+
+
+def test_000_fingertip_force_map_on_tri8():
+    """Document 000's static analysis on the library hand: |F| over A in [-30, 0] deg, B in [30, 60] deg for
+    fixed motor torques equals |(J^T)^-1 tau| of eq. (5) with l1 = 55 mm, l2 = 35 mm."""
+    from app.core.library import get_hand
+    from app.core.statics import fingertip_force_map
+
+    hand = get_hand("tri8")
+    planar = hand.metadata["extra"]["planar_model"]
+    A = np.linspace(*planar["A_operational"], 7)
+    B = np.linspace(*planar["B_operational"], 5)
+    tau = np.array([0.05, 0.02])  # N·m at the middle finger's A and B joints
+    grid = {"middle_" + planar["A_joint"]: A, "middle_" + planar["B_joint"]: B}
+    ours = fingertip_force_map(hand, "middle", tau, grid)
+    reference = np.array([[np.linalg.norm(inverse_transpose_jacobian_000(0.055, 0.035, a, b) @ tau) for b in B]
+                          for a in A])
+    assert np.max(np.abs(ours - reference)) < 1e-9
