@@ -20,8 +20,11 @@ from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from app import __version__
-from app.api import health
+from app.api import analysis, grasp_plans, hands, health, objects
+from app.api.deps import init_api
 from app.api.errors import register_error_handlers
+from app.api.keepalive import KeepAliveRecycleMiddleware
+from app.api.limits import BodyLimitMiddleware
 from app.settings import Settings, get_settings
 from app.workbench import relay, routes
 from app.workbench.hands import HandLibrary
@@ -62,8 +65,15 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
     app.state.settings = settings
     app.state.workbench = None
     app.add_middleware(GZipMiddleware, minimum_size=1024)
+    app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes,
+                       max_upload_bytes=settings.max_upload_bytes,
+                       upload_paths=(f"{API_PREFIX}/hands", f"{API_PREFIX}/objects"))
+    app.add_middleware(KeepAliveRecycleMiddleware, every=settings.keepalive_requests)
     register_error_handlers(app)
+    init_api(app, settings)
     app.include_router(health.router, prefix=API_PREFIX)
+    for api in (hands, analysis, objects, grasp_plans):
+        app.include_router(api.router, prefix=API_PREFIX)
     app.include_router(routes.router, prefix=API_PREFIX)
     app.include_router(relay.router)  # the websocket route must come before the /workbench mount
     app.mount(relay.PREFIX, relay.client_files(), name="workbench")

@@ -21,6 +21,24 @@ class Settings(BaseSettings):
         0, ge=0, le=65535, description="loopback port of the internal viser server; 0 picks a free one"
     )
     static_dir: Path | None = Field(None, description="landing page folder; default: static/ of the source tree")
+    data_dir: Path | None = Field(
+        None, description="uploaded hands and meshes; default: the user data folder, ~/.local/share/handbench"
+    )
+    max_upload_bytes: int = Field(32 * 1024 * 1024, gt=0, description="bytes of one uploaded file (URDF, zip, mesh)")
+    max_unzipped_bytes: int = Field(128 * 1024 * 1024, gt=0, description="bytes of an uploaded zip once unpacked")
+    max_zip_files: int = Field(1000, gt=0, description="files in an uploaded zip")
+    max_mesh_faces: int = Field(200_000, gt=0, description="triangles of an uploaded object mesh")
+    max_body_bytes: int = Field(16 * 1024 * 1024, gt=0, description="bytes of a JSON request body")
+    max_contacts: int = Field(64, gt=0, description="explicit contacts in one grasp-plan request")
+    max_samples: int = Field(10_000, gt=0, description="samples of one inverse-dynamics trajectory")
+    compute_timeout: float = Field(
+        10.0, gt=0, description="s a request's numerical work may take before it is answered with 503"
+    )
+    compute_threads: int = Field(8, gt=0, le=64, description="threads per process running numerical work")
+    keepalive_requests: int = Field(
+        100, ge=0, description="responses per keep-alive connection before it is closed (spreads clients over "
+                               "workers); 0 = never"
+    )
 
 
 def get_settings(**overrides: Any) -> Settings:

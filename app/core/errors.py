@@ -55,3 +55,27 @@ class SingularConfigurationError(HandbenchError):
     """A Jacobian too close to singular for the requested inverse map."""
 
     code = "singular_configuration"
+
+
+class ForbiddenError(HandbenchError):
+    """An action the resource does not allow, e.g. deleting a library hand."""
+
+    code = "forbidden"
+
+
+class ConflictError(HandbenchError):
+    """A resource with that id exists already (upload of a duplicate id)."""
+
+    code = "conflict"
+
+
+class PayloadTooLargeError(HandbenchError):
+    """An upload or request body over a size, file-count or decompressed-size cap."""
+
+    code = "payload_too_large"
+
+
+class UnsupportedMediaError(HandbenchError):
+    """A file of a type the endpoint does not accept."""
+
+    code = "unsupported_media_type"

@@ -1,4 +1,5 @@
-"""The hand library: the seed hands in `hands/<id>/` (URDF + hand.toml), listed and loaded by id."""
+"""The hand library: the seed hands in `hands/<id>/` (URDF + hand.toml) and the uploaded hands of the
+store (`app.core.store`), listed and loaded by id. Library ids are never shadowed: uploads cannot take them."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from pathlib import Path
 
 from app.core.errors import HandNotFoundError, UrdfError
 from app.core.hand import HandModel, load_hand
+from app.core.store import Store, default_store
 
 HANDS_DIR = Path(__file__).resolve().parents[2] / "hands"
 
@@ -25,6 +27,7 @@ class HandEntry:
     actuators: int  # motors
     urdf_path: Path
     metadata: dict
+    origin: str = "library"  # library | upload (uploads can be deleted)
 
 
 def read_metadata(folder: Path) -> dict:
@@ -42,7 +45,7 @@ def read_metadata(folder: Path) -> dict:
     return meta
 
 
-def list_hands(hands_dir: Path = HANDS_DIR) -> list[HandEntry]:
+def list_library_hands(hands_dir: Path = HANDS_DIR) -> list[HandEntry]:
     """Every hand folder with a hand.toml, sorted by id."""
     entries = []
     for meta_path in sorted(hands_dir.glob("*/hand.toml")):
@@ -55,20 +58,53 @@ def list_hands(hands_dir: Path = HANDS_DIR) -> list[HandEntry]:
     return entries
 
 
-_cache: dict[tuple[Path, str], HandModel] = {}
+def uploaded_entry(store: Store, manifest: dict) -> HandEntry:
+    """The listing row of an uploaded hand, from its store manifest."""
+    counts = manifest["counts"]
+    return HandEntry(manifest["id"], manifest["title"], manifest["source"], counts["joints"], counts["actuated"],
+                     counts["actuators"], store.hands_dir / manifest["id"] / manifest["urdf"], manifest, "upload")
+
+
+def list_hands(hands_dir: Path = HANDS_DIR, *, store: Store | None = None) -> list[HandEntry]:
+    """The library hands sorted by id, then the uploaded hands of `store` (default: the process's store)."""
+    store = store if store is not None else default_store()
+    library = list_library_hands(hands_dir)
+    taken = {e.id for e in library}
+    return library + [uploaded_entry(store, m) for m in store.hand_manifests() if m["id"] not in taken]
+
+
+_cache: dict[tuple, HandModel] = {}  # (hands_dir, id) for library hands, (store root, id, revision) for uploads
 _lock = threading.Lock()
 
 
-def get_hand(hand_id: str, hands_dir: Path = HANDS_DIR) -> HandModel:
-    """The library hand `hand_id`, loaded once and cached (HandModel is immutable)."""
+def get_hand(hand_id: str, hands_dir: Path = HANDS_DIR, *, store: Store | None = None) -> HandModel:
+    """The hand `hand_id` (library first, then uploads), loaded once and cached (HandModel is immutable)."""
     key = (hands_dir, hand_id)
     with _lock:
         if key in _cache:
             return _cache[key]
-    entries = {e.id: e for e in list_hands(hands_dir)}
-    if hand_id not in entries:
-        raise HandNotFoundError(f"hand '{hand_id}' not found; available: {', '.join(entries)}", field="hand_id")
-    entry = entries[hand_id]
-    hand = load_hand(entry.urdf_path, metadata=entry.metadata, hand_id=hand_id)
+    store = store if store is not None else default_store()
+    manifest = store.hand_manifest(hand_id)
+    if manifest is None or (hands_dir / hand_id / "hand.toml").is_file():
+        entries = {e.id: e for e in list_library_hands(hands_dir)}
+        if hand_id in entries:
+            entry = entries[hand_id]
+            hand = load_hand(entry.urdf_path, metadata=entry.metadata, hand_id=hand_id)
+            with _lock:
+                return _cache.setdefault(key, hand)
+        if manifest is None:
+            available = [*entries, *(m["id"] for m in store.hand_manifests())]
+            raise HandNotFoundError(f"hand '{hand_id}' not found; available: {', '.join(available)}", field="hand_id")
+    return _uploaded_hand(store, manifest)
+
+
+def _uploaded_hand(store: Store, manifest: dict) -> HandModel:
+    key = (store.root, manifest["id"], manifest["revision"])
     with _lock:
+        if key in _cache:
+            return _cache[key]
+    hand = store.load_hand(manifest)
+    with _lock:
+        for old in [k for k in _cache if len(k) == 3 and k[:2] == key[:2]]:
+            del _cache[old]  # an earlier upload under the same id, since deleted
         return _cache.setdefault(key, hand)

@@ -1,0 +1,169 @@
+"""`/api/v1/hands/{hand_id}/...`: kinematics, statics, inverse dynamics and fingertip IK of one hand."""
+
+from __future__ import annotations
+
+import numpy as np
+from fastapi import APIRouter, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import Response
+from pydantic import BaseModel, ValidationError
+
+from app.api.convert import frame_pose, json_response, num, transform
+from app.api.deps import ApiDep, HandId
+from app.api.errors import responses as errors
+from app.api.schemas import (
+    IkRequest,
+    IkResponse,
+    InverseDynamicsResponse,
+    KinematicsRequest,
+    KinematicsResponse,
+    StaticsRequest,
+    StaticsResponse,
+    TrajectoryRequest,
+)
+from app.core import library
+from app.core.dynamics import inverse_dynamics
+from app.core.errors import InvalidInputError
+from app.core.hand import HandModel
+from app.core.kinematics import finger_actuated, kinematics, solve_fingertip_ik
+from app.core.statics import finger_jacobian, joint_torques, tip_force
+from app.core.store import Store
+
+router = APIRouter(prefix="/hands", tags=["analysis"])
+ERRORS = errors(404, 413, 422, 503)
+
+
+@router.post("/{hand_id}/kinematics", response_model=KinematicsResponse, responses=ERRORS)
+async def forward_kinematics(hand_id: HandId, body: KinematicsRequest, api: ApiDep) -> Response:
+    """Poses of every link and fingertip for joint values given by name."""
+    return json_response(await api.run(_kinematics, api.store, hand_id, body))
+
+
+@router.post("/{hand_id}/statics", response_model=StaticsResponse, responses=ERRORS)
+async def statics(hand_id: HandId, body: StaticsRequest, api: ApiDep) -> Response:
+    """A force at a point of a link -> joint torques; or a finger's joint torques -> fingertip force."""
+    return json_response(await api.run(_statics, api.store, hand_id, body))
+
+
+# A trajectory body can be megabytes: it is parsed and validated on the compute pool, not on the event loop.
+_TRAJECTORY_BODY = {"requestBody": {"required": True, "content": {
+    "application/json": {"schema": TrajectoryRequest.model_json_schema()}}}}
+
+
+@router.post("/{hand_id}/inverse-dynamics", response_model=InverseDynamicsResponse, responses=ERRORS,
+             openapi_extra=_TRAJECTORY_BODY)
+async def dynamics(hand_id: HandId, request: Request, api: ApiDep) -> Response:
+    """Motor torques along a sampled trajectory (positions, velocities, accelerations)."""
+    raw = await request.body()
+    return json_response(await api.run(_inverse_dynamics, api.store, hand_id, raw, api.settings.max_samples))
+
+
+@router.post("/{hand_id}/ik", response_model=IkResponse, responses=ERRORS)
+async def inverse_kinematics(hand_id: HandId, body: IkRequest, api: ApiDep) -> Response:
+    """Joint values that put a fingertip at a target point (422 `unreachable` if none within the limits)."""
+    return json_response(await api.run(_ik, api.store, hand_id, body))
+
+
+# ---- the work ----------------------------------------------------------------------------------------
+
+
+def _kinematics(store: Store, hand_id: str, body: KinematicsRequest) -> dict:
+    hand = library.get_hand(hand_id, store=store)
+    q = hand.q_from_names(body.q)
+    kin = kinematics(hand, q, jacobians=False)
+    T = transform(body.hand_pose)
+    links = {name: frame_pose(T @ kin.pose(name)) for name in (hand.doc.links if hand.doc else ())}
+    tips = {f.name: frame_pose(T @ kin.pose(f"{f.name}/tip")) for f in hand.fingers}
+    return {"q": hand.joint_values(q), "links": links, "fingertips": tips}
+
+
+def _statics(store: Store, hand_id: str, body: StaticsRequest) -> dict:
+    hand = library.get_hand(hand_id, store=store)
+    q = hand.q_from_names(body.q)
+    if body.load is not None:
+        kin = kinematics(hand, q)
+        T_base_link = kin.pose(body.load.link)
+        p = T_base_link[:3, :3] @ np.asarray(body.load.point) + T_base_link[:3, 3]
+        tau = joint_torques(kin.point_jacobian(body.load.link, p), body.load.force)
+        return {"joint_torques": dict(zip(hand.actuated_names, tau.tolist(), strict=True)), "point": p.tolist(),
+                "tip_force": None}
+    spec = body.finger_torques
+    finger = hand.finger(spec.finger)
+    J, cols = finger_jacobian(hand, q, finger.name)
+    names = [hand.actuated_names[i] for i in cols]
+    unknown = sorted(set(spec.torques) - set(names))
+    if unknown:
+        raise InvalidInputError(
+            f"{', '.join(unknown)}: not actuated joints of finger '{finger.name}'; valid: {', '.join(names)}",
+            field="finger_torques.torques",
+        )
+    result = tip_force(J, [spec.torques.get(n, 0.0) for n in names])
+    force = result.force
+    return {"joint_torques": None, "point": None, "tip_force": {
+        "finger": finger.name, "force": force.tolist(), "magnitude": float(np.linalg.norm(force)),
+        "residual": dict(zip(names, result.residual.tolist(), strict=True)), "sigma_min": result.sigma_min,
+        "condition": num(result.condition), "singular": bool(result.singular)}}
+
+
+def _columns(hand: HandModel, joint_names: list[str] | None) -> list[int]:
+    """Index into the request's columns for each actuated joint (in the hand's order)."""
+    if joint_names is None:
+        return list(range(hand.n_act))
+    if sorted(joint_names) != sorted(hand.actuated_names):
+        raise InvalidInputError(
+            f"joint_names must list each actuated joint once; actuated: {', '.join(hand.actuated_names)}",
+            field="joint_names",
+        )
+    return [joint_names.index(n) for n in hand.actuated_names]
+
+
+def parse(model: type[BaseModel], raw: bytes):
+    """Validate a JSON body; errors become the usual 422 (RequestValidationError, locations under 'body')."""
+    try:
+        return model.model_validate_json(raw)
+    except ValidationError as exc:
+        errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors(include_url=False, include_input=False)]
+        raise RequestValidationError(errors) from None
+
+
+def _inverse_dynamics(store: Store, hand_id: str, raw: bytes, max_samples: int) -> dict:
+    body = parse(TrajectoryRequest, raw)
+    if len(body.q) > max_samples:
+        raise InvalidInputError(f"trajectory has {len(body.q)} samples, more than the cap of {max_samples}", field="q")
+    hand = library.get_hand(hand_id, store=store)
+    cols = _columns(hand, body.joint_names)
+    arrays = []
+    for name in ("q", "v", "a"):
+        rows = getattr(body, name)
+        if len(rows) != len(body.q) or any(len(r) != hand.n_act for r in rows):
+            raise InvalidInputError(
+                f"'{name}' must be {len(body.q)} samples of {hand.n_act} values ({', '.join(hand.actuated_names)})",
+                field=name,
+            )
+        arrays.append(np.asarray(rows, dtype=float).reshape(len(rows), hand.n_act)[:, cols])
+    if not body.q:
+        raise InvalidInputError("the trajectory needs at least one sample", field="q")
+    tau = inverse_dynamics(hand, *arrays, gravity=body.gravity)
+    order = body.joint_names or list(hand.actuated_names)
+    back = [list(hand.actuated_names).index(n) for n in order]
+    return {"joint_names": order, "torques": tau[:, back].tolist()}
+
+
+def _ik(store: Store, hand_id: str, body: IkRequest) -> dict:
+    hand = library.get_hand(hand_id, store=store)
+    finger = hand.finger(body.finger)
+    q0 = hand.q_from_names(body.q0)
+    coupling = {c.joint: (c.source, c.ratio) for c in body.coupling}
+    if len(coupling) != len(body.coupling):
+        raise InvalidInputError("each joint may follow only one coupling", field="coupling")
+    for joint, (source, ratio) in coupling.items():
+        if source in coupling or joint == source or ratio == 0.0:
+            raise InvalidInputError(
+                f"coupling {joint} = {ratio:g} * {source}: the source must be a free joint, another joint, "
+                "and the ratio non-zero", field="coupling")
+    if not finger_actuated(hand, finger.name):
+        raise InvalidInputError(f"finger '{finger.name}' has no actuated joint to move", field="finger")
+    q = solve_fingertip_ik(hand, finger.name, body.target, q0=q0, coupling=coupling, tol=body.tolerance)
+    tip = kinematics(hand, q, jacobians=False).tip(finger.name)
+    return {"q": dict(zip(hand.actuated_names, q.tolist(), strict=True)), "joints": hand.joint_values(q),
+            "tip": tip.tolist(), "error": float(np.linalg.norm(tip - np.asarray(body.target)))}

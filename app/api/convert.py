@@ -1,0 +1,76 @@
+"""Between the core's arrays and the API's JSON: poses, quaternions (w, x, y, z), undefined numbers as null.
+
+Responses on the hot path are built as plain dicts and lists and encoded once (`json_response`);
+pydantic validation of large responses costs more than it is worth there, so the response models
+document the shape and the tests check the answers against them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+from fastapi.responses import Response
+
+try:  # 5-10x faster than the standard library on these float-heavy bodies; optional
+    import orjson
+except ImportError:  # pragma: no cover - depends on the environment
+    orjson = None
+
+from app.api.schemas import Pose
+from app.core.objects import pose_from
+
+
+def quat_wxyz(R: np.ndarray) -> list[float]:
+    """Unit quaternion [w, x, y, z] (w >= 0) of a rotation matrix (Shepperd's method)."""
+    m = np.asarray(R, dtype=float).tolist()  # Python floats: faster scalar maths than numpy's
+    trace = m[0][0] + m[1][1] + m[2][2]
+    if trace > 0:
+        s = 2.0 * math.sqrt(1.0 + trace)
+        q = [0.25 * s, (m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s]
+    elif m[0][0] > m[1][1] and m[0][0] > m[2][2]:
+        s = 2.0 * math.sqrt(1.0 + m[0][0] - m[1][1] - m[2][2])
+        q = [(m[2][1] - m[1][2]) / s, 0.25 * s, (m[0][1] + m[1][0]) / s, (m[0][2] + m[2][0]) / s]
+    elif m[1][1] > m[2][2]:
+        s = 2.0 * math.sqrt(1.0 + m[1][1] - m[0][0] - m[2][2])
+        q = [(m[0][2] - m[2][0]) / s, (m[0][1] + m[1][0]) / s, 0.25 * s, (m[1][2] + m[2][1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2][2] - m[0][0] - m[1][1])
+        q = [(m[1][0] - m[0][1]) / s, (m[0][2] + m[2][0]) / s, (m[1][2] + m[2][1]) / s, 0.25 * s]
+    norm = math.sqrt(sum(c * c for c in q))
+    sign = -1.0 if q[0] < 0 else 1.0
+    return [sign * c / norm for c in q]
+
+
+def transform(pose: Pose) -> np.ndarray:
+    """(4, 4) homogeneous transform of a request pose."""
+    return pose_from(pose.position, pose.quaternion)
+
+
+def frame_pose(T: np.ndarray) -> dict:
+    """{"position", "quaternion"} of a (4, 4) transform."""
+    return {"position": T[:3, 3].tolist(), "quaternion": quat_wxyz(T[:3, :3])}
+
+
+def num(x) -> float | None:
+    """A float, or None when NaN / infinite (JSON has neither)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def nums(a) -> list[float | None]:
+    """A list of floats with NaN / inf as None."""
+    values = np.asarray(a, dtype=float).reshape(-1)
+    if np.all(np.isfinite(values)):
+        return values.tolist()
+    return [num(x) for x in values]
+
+
+def json_response(content: dict, status_code: int = 200, headers: dict | None = None) -> Response:
+    """A JSON response from plain data (encoded once; NaN / inf must already be None)."""
+    if orjson is not None:
+        body = orjson.dumps(content)
+    else:
+        body = json.dumps(content, separators=(",", ":"), allow_nan=False).encode()
+    return Response(body, status_code=status_code, media_type="application/json", headers=headers)

@@ -1,0 +1,98 @@
+"""`/api/v1/hands`: list, describe, upload (URDF or zip) and delete hands."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, UploadFile
+from fastapi.responses import Response
+
+from app.api.convert import frame_pose, json_response
+from app.api.deps import ApiDep, HandId
+from app.api.errors import responses as errors
+from app.api.schemas import HandDetail, HandList, HandSummary
+from app.core import library
+from app.core.hand import HandModel
+from app.core.store import Store
+
+router = APIRouter(prefix="/hands", tags=["hands"])
+
+
+@router.get("", response_model=HandList, responses=errors(503))
+async def list_hands(api: ApiDep) -> Response:
+    """Every hand: the library's, then the uploaded ones."""
+    return json_response({"hands": await api.run(_summaries, api.store)})
+
+
+@router.get("/{hand_id}", response_model=HandDetail, responses=errors(404, 422, 503))
+async def get_hand(hand_id: HandId, api: ApiDep) -> Response:
+    """A hand's joints (limits, couplings), fingers, sensor sites and torque limits."""
+    return json_response(await api.run(_detail, api.store, hand_id))
+
+
+@router.post("", status_code=201, response_model=HandSummary, responses=errors(400, 409, 413, 415, 422, 503))
+async def upload_hand(
+    file: Annotated[UploadFile, File(description="a .urdf, or a .zip of one URDF and its meshes")],
+    api: ApiDep,
+    id: Annotated[str | None, Form(description="id of the new hand; default derived from the robot name")] = None,
+) -> Response:
+    """Add a hand from an uploaded URDF or zip; 409 if the id is taken."""
+    data = await file.read(api.settings.max_upload_bytes + 1)
+    reserved = {e.id for e in library.list_library_hands()}
+    manifest = await api.run(lambda: api.store.add_hand(data, file.filename or "", id or None,
+                                                        reserved=reserved, limits=api.limits))
+    summary = _summary(library.uploaded_entry(api.store, manifest), api.store)
+    return json_response(summary, 201, {"Location": f"/api/v1/hands/{manifest['id']}"})
+
+
+@router.delete("/{hand_id}", status_code=204, response_class=Response, responses=errors(403, 404, 422))
+async def delete_hand(hand_id: HandId, api: ApiDep) -> Response:
+    """Remove an uploaded hand (library hands: 403)."""
+    reserved = {e.id for e in library.list_library_hands()}
+    await api.run(lambda: api.store.delete_hand(hand_id, reserved=reserved))
+    return Response(status_code=204)
+
+
+# ---- building the answers ----------------------------------------------------------------------------
+
+
+def _summaries(store: Store) -> list[dict]:
+    return [_summary(entry, store) for entry in library.list_hands(store=store)]
+
+
+def _summary(entry: library.HandEntry, store: Store) -> dict:
+    meta = entry.metadata
+    if entry.origin == "upload":
+        fingers = list(meta.get("finger_names", []))
+    elif meta.get("fingers"):
+        fingers = [f["name"] for f in meta["fingers"]]
+    else:
+        fingers = [f.name for f in library.get_hand(entry.id, store=store).fingers]
+    return {"id": entry.id, "title": entry.title, "source": entry.source, "origin": entry.origin,
+            "fingers": fingers, "joint_count": entry.joints, "actuated_count": entry.actuated}
+
+
+def _limit(value: float | None) -> float | str:
+    return "unknown" if value is None else float(value)
+
+
+def _detail(store: Store, hand_id: str) -> dict:
+    hand: HandModel = library.get_hand(hand_id, store=store)
+    origin = "library" if (library.HANDS_DIR / hand_id / "hand.toml").is_file() else "upload"
+    joints = [
+        {"name": j.name, "type": j.type, "lower": j.lower, "upper": j.upper, "effort_limit": _limit(j.effort_limit),
+         "effort_provenance": j.effort_provenance, "actuated": j.actuated, "drive": j.drive,
+         "coupling": None if j.actuated else {"source": j.source, "multiplier": j.multiplier, "offset": j.offset}}
+        for j in hand.joints
+    ]
+    fingers = [
+        {"name": f.name, "links": list(f.links), "joints": list(f.joints), "tip_link": f.tip_link,
+         "tip_frame": f"{f.name}/tip", "tip_offset": [float(x) for x in f.tip_xyz]}
+        for f in hand.fingers
+    ]
+    sensors = [{"name": s.name, "link": s.link, "pose": frame_pose(s.T_link_site)} for s in hand.sensors]
+    limits = {name: _limit(hand.joint(name).effort_limit) for name in hand.actuated_names}
+    links = list(hand.doc.links) if hand.doc is not None else []
+    return {"id": hand.id, "title": hand.title, "source": hand.source, "origin": origin,
+            "actuated_joints": list(hand.actuated_names), "joints": joints, "fingers": fingers, "sensors": sensors,
+            "torque_limits": limits, "links": links, "problems": list(hand.problems)}

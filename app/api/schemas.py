@@ -1,0 +1,498 @@
+"""Pydantic models of the REST API: every request and response body, each field with its unit.
+
+SI units throughout (m, kg, s, N, N·m, rad); quaternions are (w, x, y, z). Request models refuse unknown
+fields and non-finite numbers (`NaN`, `Infinity`, which Python clients can send); response numbers that
+are undefined (an unknown torque limit, an unbounded payload) are `null`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+QUAT_TOLERANCE = 1e-6  # | ||q|| - 1 | above this is refused
+
+# Bounded numbers: beyond these magnitudes a request is a mistake, and the solvers would overflow.
+Finite = Annotated[float, Field(allow_inf_nan=False, ge=-1e6, le=1e6)]
+Length = Annotated[float, Field(allow_inf_nan=False, ge=-1e3, le=1e3)]
+Angle = Annotated[float, Field(allow_inf_nan=False, ge=-1e3, le=1e3)]
+Vec3 = Annotated[list[Length], Field(min_length=3, max_length=3)]
+Direction = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+Quat = Annotated[list[Annotated[float, Field(allow_inf_nan=False, ge=-2, le=2)]], Field(min_length=4, max_length=4)]
+Wrench = Annotated[list[Finite], Field(min_length=6, max_length=6)]
+Name = Annotated[str, Field(min_length=1, max_length=200)]
+JointValues = Annotated[
+    dict[Name, Angle],
+    Field(description="values by actuated joint name: rad (revolute) or m (prismatic); unnamed joints keep "
+                      "their neutral value"),
+]
+
+
+class In(BaseModel):
+    """Base of request bodies: unknown fields and NaN / inf refused."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class Out(BaseModel):
+    """Base of response bodies."""
+
+    model_config = ConfigDict(allow_inf_nan=False)
+
+
+# ---- shared ---------------------------------------------------------------------------------------
+
+
+class Pose(In):
+    """A rigid placement: position (m) and unit quaternion (w, x, y, z)."""
+
+    position: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="m, [x, y, z]")
+    quaternion: Quat = Field(
+        default_factory=lambda: [1.0, 0.0, 0.0, 0.0],
+        description=f"orientation [w, x, y, z], unit norm within {QUAT_TOLERANCE:g}",
+    )
+
+    @field_validator("quaternion")
+    @classmethod
+    def _unit(cls, q: list[float]) -> list[float]:
+        norm = math.sqrt(sum(c * c for c in q))
+        if abs(norm - 1.0) > QUAT_TOLERANCE:
+            raise ValueError(f"quaternion [w, x, y, z] must have unit norm (within {QUAT_TOLERANCE:g}), got {norm:.9g}")
+        return q
+
+
+class FramePose(Out):
+    """Where a frame is: position (m) and orientation quaternion (w, x, y, z)."""
+
+    position: list[float] = Field(description="m, [x, y, z]")
+    quaternion: list[float] = Field(description="[w, x, y, z]")
+
+
+class Created(Out):
+    """Answer to an upload."""
+
+    id: str = Field(description="id of the new resource")
+
+
+# ---- hands ----------------------------------------------------------------------------------------
+
+
+class HandSummary(Out):
+    """One hand of the library or the uploads."""
+
+    id: str = Field(description="hand id used in every /hands/{hand_id} path and in grasp plans")
+    title: str = Field(description="human-readable name")
+    source: str = Field(description="design document the hand comes from, or 'upload: <file name>'")
+    origin: Literal["library", "upload"] = Field(description="library hands are read-only; uploads can be deleted")
+    fingers: list[str] = Field(description="finger names")
+    joint_count: int = Field(description="movable joints, coupled ones included")
+    actuated_count: int = Field(description="independent (actuated) joint coordinates")
+
+
+class HandList(Out):
+    """Every hand."""
+
+    hands: list[HandSummary]
+
+
+class Coupling(Out):
+    """A coupled joint follows its source: q = multiplier * q_source + offset."""
+
+    source: str = Field(description="actuated joint this joint follows")
+    multiplier: float = Field(description="dimensionless (rad/rad)")
+    offset: float = Field(description="rad (m for prismatic)")
+
+
+class JointInfo(Out):
+    """One movable joint."""
+
+    name: str
+    type: Literal["revolute", "prismatic"]
+    lower: float = Field(description="lower limit, rad (m for prismatic)")
+    upper: float = Field(description="upper limit, rad (m for prismatic)")
+    effort_limit: float | Literal["unknown"] = Field(description="N·m (N for prismatic), or 'unknown'")
+    effort_provenance: str = Field(description="where the effort limit comes from")
+    actuated: bool = Field(description="an independent coordinate; false: coupled, see `coupling`")
+    drive: str = Field(description="motor, coupled or passive")
+    coupling: Coupling | None = Field(description="for coupled joints: how the joint follows its source")
+
+
+class FingerInfo(Out):
+    """One finger."""
+
+    name: str
+    links: list[str] = Field(description="moving links from base to tip")
+    joints: list[str] = Field(description="movable joints along the chain, base to tip")
+    tip_link: str = Field(description="link carrying the fingertip")
+    tip_frame: str = Field(description="name of the fingertip frame ('<finger>/tip'), usable as a link name")
+    tip_offset: list[float] = Field(description="m, fingertip point in the tip link's frame")
+
+
+class SensorInfo(Out):
+    """A sensor site (e.g. a pressure pad) on a link."""
+
+    name: str
+    link: str
+    pose: FramePose = Field(description="placement in the link's frame")
+
+
+class HandDetail(Out):
+    """A hand in full."""
+
+    id: str
+    title: str
+    source: str
+    origin: Literal["library", "upload"]
+    actuated_joints: list[str] = Field(description="the hand's actuated-joint order, used by every array")
+    joints: list[JointInfo]
+    fingers: list[FingerInfo]
+    sensors: list[SensorInfo]
+    torque_limits: dict[str, float | Literal["unknown"]] = Field(description="N·m by actuated joint, or 'unknown'")
+    links: list[str] = Field(description="every link name")
+    problems: list[str] = Field(description="what a user should know (unknown limits, assumptions)")
+
+
+# ---- kinematics, statics, dynamics, IK --------------------------------------------------------------
+
+
+class KinematicsRequest(In):
+    """A configuration to evaluate."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"q": {"index_mcp": 0.4, "index_pip": 0.3}}]})
+
+    q: JointValues = Field(default_factory=dict)
+    hand_pose: Pose = Field(default_factory=Pose, description="the hand base in the world; default identity")
+
+
+class KinematicsResponse(Out):
+    """Poses in the world frame (= the hand base frame for the identity hand pose)."""
+
+    q: dict[str, float] = Field(description="every movable joint's value (rad or m), couplings applied")
+    links: dict[str, FramePose] = Field(description="pose of every link frame")
+    fingertips: dict[str, FramePose] = Field(description="pose of every fingertip frame, by finger")
+
+
+class PointLoad(In):
+    """A force applied by the hand at a point rigidly attached to a link."""
+
+    link: Name = Field(description="link name (or a fingertip frame '<finger>/tip')")
+    point: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="m, point in the link's frame")
+    force: Direction = Field(description="N, the force the point exerts, hand base frame")
+
+
+class FingerTorques(In):
+    """Joint torques of one finger's motors."""
+
+    finger: Name
+    torques: dict[Name, Finite] = Field(description="N·m by actuated joint of the finger; unnamed joints 0")
+
+
+class StaticsRequest(In):
+    """Give `load` (force -> joint torques, tau = J^T F) or `finger_torques` (torques -> tip force)."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"q": {"index_mcp": 0.5, "index_pip": 0.4}, "load": {"link": "index/tip", "force": [0.0, 0.0, -1.0]}},
+        {"q": {"index_mcp": 0.5, "index_pip": 0.4}, "finger_torques": {"finger": "index",
+                                                                       "torques": {"index_pip": 0.1}}},
+    ]})
+
+    q: JointValues = Field(default_factory=dict)
+    load: PointLoad | None = None
+    finger_torques: FingerTorques | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> StaticsRequest:
+        if (self.load is None) == (self.finger_torques is None):
+            raise ValueError("give exactly one of 'load' (a force at a point) or 'finger_torques'")
+        return self
+
+
+class TipForce(Out):
+    """F = (J^T)^+ tau for one finger."""
+
+    finger: str
+    force: list[float] = Field(description="N, fingertip force, hand base frame")
+    magnitude: float = Field(description="N")
+    residual: dict[str, float] = Field(description="N·m, J^T F - tau by joint: torque no tip force balances")
+    sigma_min: float = Field(description="m, smallest singular value of the tip Jacobian")
+    condition: float | None = Field(description="sigma_max / sigma_min, null when singular (infinite)")
+    singular: bool = Field(description="the Jacobian is singular: the tip force is not determined")
+
+
+class StaticsResponse(Out):
+    """The answer to the one question asked."""
+
+    joint_torques: dict[str, float] | None = Field(description="N·m by actuated joint (for `load`)")
+    point: list[float] | None = Field(description="m, where the load acts, hand base frame (for `load`)")
+    tip_force: TipForce | None = Field(description="for `finger_torques`")
+
+
+class TrajectoryRequest(In):
+    """Sampled joint trajectory: T samples of positions, velocities and accelerations."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"joint_names": ["index_mcp", "index_pip", "index_dip", "middle_mcp", "middle_pip", "middle_dip",
+                         "thumb_mcp", "thumb_pip", "thumb_dip", "wrist"],
+         "q": [[0.1] * 10, [0.2] * 10], "v": [[0.5] * 10, [0.5] * 10], "a": [[0.0] * 10, [1.0] * 10]}]})
+
+    joint_names: list[Name] | None = Field(
+        None, description="column order, a permutation of the actuated joints; default the hand's actuated order"
+    )
+    q: list[list[Finite]] = Field(description="(T, n) rad (m)")
+    v: list[list[Finite]] = Field(description="(T, n) rad/s (m/s)")
+    a: list[list[Finite]] = Field(description="(T, n) rad/s^2 (m/s^2)")
+    gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="m/s^2, hand base frame")
+
+
+class InverseDynamicsResponse(Out):
+    """Motor torques along the trajectory."""
+
+    joint_names: list[str] = Field(description="column order")
+    torques: list[list[float]] = Field(description="(T, n) N·m (N) per sample per joint")
+
+
+class IkCoupling(In):
+    """An extra coupling for this solve: q_joint = ratio * q_source (e.g. θ4 = 2/3 θ3 on dhmn5)."""
+
+    joint: Name = Field(description="actuated joint that follows")
+    source: Name = Field(description="actuated joint it follows")
+    ratio: Finite = Field(description="dimensionless")
+
+
+class IkRequest(In):
+    """Place a fingertip at a target point."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"finger": "index", "target": [0.02, 0.0, 0.15],
+         "coupling": [{"joint": "index_dip", "source": "index_pip", "ratio": 0.6666666666666666}]}]})
+
+    finger: Name
+    target: Vec3 = Field(description="m, fingertip target, hand base frame")
+    q0: JointValues = Field(default_factory=dict)
+    coupling: list[IkCoupling] = Field(default_factory=list, max_length=16)
+    tolerance: float = Field(1e-7, gt=0, le=1e-2, allow_inf_nan=False, description="m, accepted tip error")
+
+
+class IkResponse(Out):
+    """A configuration that reaches the target."""
+
+    q: dict[str, float] = Field(description="rad (m) by actuated joint")
+    joints: dict[str, float] = Field(description="every movable joint, couplings applied")
+    tip: list[float] = Field(description="m, reached fingertip point, hand base frame")
+    error: float = Field(description="m, distance from the target")
+
+
+# ---- objects ----------------------------------------------------------------------------------------
+
+
+class ObjectInfo(Out):
+    """A preset or an uploaded mesh."""
+
+    id: str = Field(description="preset name or uploaded mesh id")
+    origin: Literal["preset", "upload"]
+    kind: str = Field(description="sphere, cylinder, box, capsule or mesh")
+    size: list[float] = Field(description="m: sphere (r), cylinder / capsule (r, length), box (x, y, z), "
+                                          "mesh: bounding-box extents")
+    mass: float | None = Field(description="kg (presets; null for uploads: give it per plan)")
+    mu: float | None = Field(description="friction coefficient (presets)")
+    faces: int | None = Field(description="triangles (meshes)")
+    watertight: bool | None = Field(description="closed surface (meshes): density can give a mass")
+    provenance: str = Field(description="where the numbers come from")
+
+
+class ObjectList(Out):
+    """Presets, then uploads."""
+
+    objects: list[ObjectInfo]
+
+
+# ---- grasp plans ---------------------------------------------------------------------------------------
+
+_MASS = "kg; give mass or density (for presets both optional: default the preset's)"
+
+
+class _ObjectBase(In):
+    pose: Pose = Field(default_factory=Pose, description="object frame in the world")
+    mass: float | None = Field(None, gt=0, allow_inf_nan=False, description=_MASS)
+    mu: float | None = Field(None, ge=0, allow_inf_nan=False, description="friction coefficient of the object")
+
+
+class PrimitiveObject(_ObjectBase):
+    """A primitive centred on its frame (cylinders and capsules along z)."""
+
+    kind: Literal["sphere", "cylinder", "box", "capsule"]
+    size: list[Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)]] = Field(
+        min_length=1, max_length=3, description="m: sphere (r), cylinder / capsule (r, length), box (x, y, z)"
+    )
+    density: float | None = Field(None, gt=0, allow_inf_nan=False, description="kg/m^3, instead of mass")
+
+
+class PresetObject(_ObjectBase):
+    """A named preset (see GET /objects)."""
+
+    kind: Literal["preset"]
+    name: Name = Field(description="preset name")
+
+
+class MeshObject(_ObjectBase):
+    """An uploaded mesh (POST /objects)."""
+
+    kind: Literal["mesh"]
+    mesh_id: Name = Field(description="id returned by POST /objects")
+    density: float | None = Field(None, gt=0, allow_inf_nan=False, description="kg/m^3, instead of mass "
+                                                                                 "(watertight meshes)")
+
+
+ObjectSpec = Annotated[PrimitiveObject | PresetObject | MeshObject, Field(discriminator="kind")]
+
+
+class ExplicitContact(In):
+    """A contact given directly instead of found by geometry."""
+
+    position: Vec3 = Field(description="m, world frame")
+    normal: Direction = Field(description="inward surface normal (into the object), world frame; normalised")
+    link: Name | None = Field(None, description="hand link touching here (needs hand_id): gives joint torques")
+    tangent: Direction | None = Field(None, description="direction for the contact frame's x axis (projected)")
+
+
+class Friction(In):
+    """Coulomb friction and document 000's stability margin."""
+
+    mu: float | None = Field(None, ge=0, allow_inf_nan=False,
+                             description="friction coefficient; default the object's, else 0.5")
+    margin: float = Field(1.0, ge=1, allow_inf_nan=False,
+                          description="lambda >= 1: cones tightened to |f_t| <= (mu / lambda) f_n")
+
+
+class Iterative(In):
+    """Document 000's iterative method: alpha_{k+1} = beta alpha_k from alpha_0."""
+
+    alpha0: float = Field(0.3, gt=0, le=1e6, allow_inf_nan=False, description="N, initial null-space weight")
+    beta: float = Field(1.2, gt=1, le=100, allow_inf_nan=False, description="growth factor > 1")
+
+
+_C30, _S30 = math.cos(math.radians(30)), math.sin(math.radians(30))
+DOCUMENT_000 = {  # three contacts on the great circle of the 60 mm sphere, normals to the centre
+    "contacts": [{"position": [0.03 * _C30, 0.03 * _S30, 0.0], "normal": [-_C30, -_S30, 0.0]},
+                 {"position": [-0.03 * _C30, 0.03 * _S30, 0.0], "normal": [_C30, -_S30, 0.0]},
+                 {"position": [0.0, -0.03, 0.0], "normal": [0.0, 1.0, 0.0]}],
+    "object_center": [0.0, 0.0, 0.0], "friction": {"mu": 0.3, "margin": 1.2},
+    "external_wrench": [0.15, 0.173, 0.3, 0.0, 0.0, 0.0], "gravity": [0.0, 0.0, 0.0], "method": "iterative",
+}
+
+
+class GraspPlanRequest(In):
+    """What to plan: a hand and an object (contacts found by geometry) and/or explicit contacts."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [DOCUMENT_000, {
+        "hand_id": "tri8", "close": True,
+        "q": {"middle_mcp": -0.5236, "middle_ip": 0.5236, "left_spread": 1.0472, "left_mcp": -0.5236,
+              "left_ip": 0.5236, "right_spread": 1.0472, "right_mcp": -0.5236, "right_ip": 0.5236},
+        "object": {"kind": "preset", "name": "sphere60", "pose": {"position": [0.0, 0.0, 0.1345]}}}]})
+
+    hand_id: Name | None = Field(None, description="hand id; optional with explicit contacts without links")
+    q: JointValues = Field(default_factory=dict)
+    close: bool = Field(False, description="close the fingers from `q` until they touch the object")
+    hand_pose: Pose = Field(default_factory=Pose, description="hand base in the world")
+    object: ObjectSpec | None = Field(None, description="primitive, preset or uploaded mesh, with pose and mass")
+    contacts: list[ExplicitContact] | None = Field(
+        None, description="explicit contacts (at most HANDBENCH_MAX_CONTACTS, default 64), added to any found"
+    )
+    object_center: Vec3 | None = Field(
+        None, description="m, point wrenches are taken about without an object; default the contacts' centroid"
+    )
+    mass: float = Field(0.0, ge=0, le=1e4, allow_inf_nan=False,
+                        description="kg, weight of an object given only through explicit contacts")
+    friction: Friction = Field(default_factory=Friction)
+    gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="m/s^2, world frame")
+    external_wrench: Wrench = Field(
+        default_factory=lambda: [0.0] * 6,
+        description="[fx, fy, fz, mx, my, mz] on the object, N and N·m about the reference point, "
+                    "added to the weight",
+    )
+    method: Literal["socp", "iterative"] = Field("socp", description="socp (clarabel) or document 000's iterative")
+    iterative: Iterative = Field(default_factory=Iterative)
+    torque_limits: dict[Name, Annotated[float, Field(ge=0, allow_inf_nan=False)] | None] = Field(
+        default_factory=dict, description="N·m by actuated joint, overriding the hand's; null = no limit"
+    )
+    force_cap: float | None = Field(None, gt=0, allow_inf_nan=False, description="N, maximum normal force per contact")
+    hand_gravity: bool = Field(False, description="add the hand's own gravity torques to the motor torques")
+    quality: bool = Field(True, description="compute force closure, epsilon and the maximum payload")
+
+
+class ContactOut(Out):
+    """One contact and the force the hand applies there."""
+
+    position: list[float] = Field(description="m, world frame")
+    normal: list[float] = Field(description="inward unit normal (into the object), world frame")
+    quaternion: list[float] = Field(description="contact frame [w, x, y, z]: x, y tangents, z the inward normal")
+    link: str | None
+    finger: str | None
+    phalanx: int | None = Field(description="0 = proximal")
+    gap: float = Field(description="m, signed distance: > 0 separation, < 0 penetration")
+    force_local: list[float | None] = Field(description="N, [f_x, f_y, f_n] in the contact frame")
+    force_world: list[float | None] = Field(description="N, world frame")
+    normal_force: float | None = Field(description="N")
+    cone_margin: float | None = Field(description="N, (mu/lambda) f_n - |f_t|: < 0 slips")
+
+
+class JointTorque(Out):
+    """A motor's load."""
+
+    torque: float | None = Field(description="N·m the motor must deliver")
+    limit: float | None = Field(description="N·m, null = unknown / unlimited")
+    utilisation: float | None = Field(description="|torque| / limit, null when the limit is unknown")
+
+
+class Quality(Out):
+    """Grasp quality of the contact set."""
+
+    force_closure: bool = Field(description="every wrench can be resisted")
+    epsilon: float = Field(description="Ferrari-Canny epsilon, N per N of total normal force")
+    closure_reason: str
+    epsilon_reason: str
+    length: float = Field(description="m, torque scale of epsilon")
+
+
+class Payload(Out):
+    """The largest weight the grasp holds within its limits."""
+
+    status: Literal["bounded", "unbounded", "infeasible"]
+    weight: float | None = Field(description="N along gravity; null when unbounded or infeasible")
+    mass: float | None = Field(description="kg = weight / g")
+    limiting: list[str] = Field(description="constraint families that bind: friction, torque, force_cap")
+    limiting_joints: list[str]
+    reason: str
+
+
+class Timings(Out):
+    """Wall-clock times, s."""
+
+    kinematics: float = 0.0
+    contacts: float = 0.0
+    forces: float = 0.0
+    quality: float = 0.0
+    total: float = Field(0.0, description="s, plan_grasp itself")
+    request: float = Field(0.0, description="s, the request's whole numerical work (objects, plan, answer)")
+
+
+class GraspPlanResponse(Out):
+    """Where the hand touches, which forces hold the object, whether the motors can, how good it is."""
+
+    status: Literal["feasible", "infeasible"]
+    reason: str = Field(description="empty when feasible; else which limit cannot be met, in words")
+    causes: list[str] = Field(description="friction, torque, force_cap, geometry")
+    limiting_joints: list[str]
+    method: str
+    hand_id: str | None
+    q: dict[str, float] | None = Field(description="rad (m) by actuated joint, the configuration planned at")
+    reference_point: list[float] = Field(description="m, world point moments are taken about")
+    contacts: list[ContactOut]
+    joint_torques: dict[str, JointTorque] = Field(description="by actuated joint (with links and a hand)")
+    total_normal_force: float | None = Field(description="N")
+    equilibrium_residual: float | None = Field(description="|G f + w_ext| (N and N·m)")
+    quality: Quality | None
+    max_payload: Payload | None = Field(description="null without gravity or without quality")
+    timings: Timings

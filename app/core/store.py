@@ -1,0 +1,519 @@
+"""Persisted uploads: hands (a URDF, or a zip of a URDF and its meshes) and object meshes.
+
+Layout under the data folder (`HANDBENCH_DATA_DIR`, default the user data folder, see `default_data_dir`):
+
+    hands/<id>/manifest.json     id, title, source, urdf, base_dir, counts, finger_names, revision, ...
+    hands/<id>/files/...         the URDF and its meshes as uploaded (a zip's one common top folder stripped)
+    objects/<id>/manifest.json   id, name, format, file, scale, faces, vertices, revision, ...
+    objects/<id>/mesh.<ext>      the mesh file as uploaded
+    staging/<random>/            uploads being written, and deletions being removed
+
+Nothing is lost and nothing is half there: an upload is written into `staging/` (same filesystem), every
+file and folder fsynced, then the folder is renamed to `hands/<id>` in one `os.rename`, which fails when
+the target exists. A crash leaves at most a staging folder (removed later), never a half hand; of two
+concurrent uploads of one id (threads or processes) exactly one rename wins, the other gets ConflictError.
+A delete renames the folder into `staging/` first, so readers see the whole upload or none of it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import re
+import shutil
+import stat
+import sys
+import threading
+import time
+import uuid
+import zipfile
+from collections.abc import Collection
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath
+
+from app.core.errors import (
+    ConflictError,
+    ForbiddenError,
+    HandNotFoundError,
+    InvalidInputError,
+    MeshError,
+    ObjectNotFoundError,
+    PayloadTooLargeError,
+    UnsupportedMediaError,
+)
+from app.core.hand import HandModel, load_hand
+from app.core.objects import MESH_FORMATS, load_mesh
+
+ID_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
+ID_RULE = "1 to 64 characters: lower-case letters, digits, '_' or '-', starting with a letter or digit"
+STALE_STAGING_S = 3600.0  # s, staging folders older than this are crash leftovers
+
+
+@dataclass(frozen=True)
+class UploadLimits:
+    """Caps on one upload (defaults match `app.settings.Settings`)."""
+
+    max_bytes: int = 32 * 1024 * 1024
+    """Bytes of the uploaded file (zip or URDF or mesh)."""
+    max_unzipped_bytes: int = 128 * 1024 * 1024
+    """Bytes of all zip members once decompressed (zip bombs)."""
+    max_files: int = 1000
+    """Members of a zip."""
+    max_faces: int = 200_000
+    """Triangles of an uploaded object mesh."""
+
+
+def default_data_dir() -> Path:
+    """`HANDBENCH_DATA_DIR`, else the platform's user data folder + handbench (~/.local/share/handbench)."""
+    if env := os.environ.get("HANDBENCH_DATA_DIR"):
+        return Path(env).expanduser()
+    home = Path.home()
+    if sys.platform == "win32":
+        return Path(os.environ.get("LOCALAPPDATA", home / "AppData" / "Local")) / "handbench"
+    if sys.platform == "darwin":
+        return home / "Library" / "Application Support" / "handbench"
+    return Path(os.environ.get("XDG_DATA_HOME") or home / ".local" / "share") / "handbench"
+
+
+def slug(text: str) -> str:
+    """An id from a free name: lower case, runs of other characters -> '-', at most 64 characters."""
+    s = re.sub(r"[^a-z0-9_-]+", "-", text.lower()).strip("-_")[:64].strip("-_")
+    return s
+
+
+def check_id(value: str, what: str = "id") -> str:
+    """`value` if it is a valid id, else InvalidInputError naming the rule."""
+    if not ID_PATTERN.match(value):
+        raise InvalidInputError(f"{what} {value!r} is not valid: {ID_RULE}", field="id")
+    return value
+
+
+class Store:
+    """The uploads under one data folder. Safe for concurrent use by threads and processes."""
+
+    def __init__(self, root: Path | str):
+        self.root = Path(root).expanduser().resolve()
+        self._lock = threading.Lock()
+        self._meshes: dict[tuple[str, str], object] = {}  # (id, revision) -> trimesh.Trimesh
+
+    @property
+    def hands_dir(self) -> Path:
+        return self.root / "hands"
+
+    @property
+    def objects_dir(self) -> Path:
+        return self.root / "objects"
+
+    @property
+    def staging_dir(self) -> Path:
+        return self.root / "staging"
+
+    # ---- reading --------------------------------------------------------------------------------
+    def hand_manifests(self) -> list[dict]:
+        """Manifests of every uploaded hand, sorted by id."""
+        return _manifests(self.hands_dir)
+
+    def hand_manifest(self, hand_id: str) -> dict | None:
+        """The manifest of uploaded hand `hand_id`, or None."""
+        return _manifest(self.hands_dir, hand_id)
+
+    def load_hand(self, manifest: dict) -> HandModel:
+        """Build the HandModel of an uploaded hand from its manifest."""
+        folder = self.hands_dir / manifest["id"]
+        return _load(folder / manifest["urdf"], folder / manifest["base_dir"], manifest)
+
+    def object_manifests(self) -> list[dict]:
+        """Manifests of every uploaded object mesh, sorted by id."""
+        return _manifests(self.objects_dir)
+
+    def object_manifest(self, object_id: str) -> dict | None:
+        return _manifest(self.objects_dir, object_id)
+
+    def mesh(self, object_id: str):
+        """(trimesh.Trimesh in m, manifest) of an uploaded mesh, loaded once per revision."""
+        manifest = self.object_manifest(object_id)
+        if manifest is None:
+            ids = ", ".join(m["id"] for m in self.object_manifests()) or "(none)"
+            raise ObjectNotFoundError(f"uploaded mesh {object_id!r} not found; uploaded: {ids}", field="mesh_id")
+        key = (object_id, manifest["revision"])
+        with self._lock:
+            if key in self._meshes:
+                return self._meshes[key], manifest
+        path = self.objects_dir / object_id / manifest["file"]
+        mesh = load_mesh(path, manifest["file"], scale=manifest["scale"], max_faces=10**9)
+        with self._lock:
+            for old in [k for k in self._meshes if k[0] == object_id]:
+                del self._meshes[old]
+            return self._meshes.setdefault(key, mesh), manifest
+
+    # ---- hands ------------------------------------------------------------------------------------
+    def add_hand(
+        self,
+        data: bytes,
+        filename: str,
+        hand_id: str | None = None,
+        *,
+        reserved: Collection[str] = (),
+        limits: UploadLimits = UploadLimits(),  # noqa: B008 (frozen)
+    ) -> dict:
+        """Store an uploaded URDF or zip as a new hand; returns its manifest.
+
+        The id is `hand_id`, else derived from the robot name. Raises ConflictError if the id is taken
+        (by `reserved`, the library's ids, or by an upload), PayloadTooLargeError over `limits`,
+        UnsupportedMediaError for other files, UrdfError / MeshError / InvalidInputError for bad content.
+        """
+        _check_size(data, limits)
+        if hand_id is not None:
+            self._check_free(self.hands_dir, check_id(hand_id, "hand id"), reserved, "hand")
+        kind = _hand_file_kind(data, filename)
+        stage = self._stage()
+        try:
+            files = stage / "files"
+            if kind == "zip":
+                urdf = _extract_zip(data, files, limits)
+            else:
+                urdf = files / _safe_name(filename, ".urdf")
+                _write(urdf, data)
+            hand, base_dir = _validate_hand(urdf, files)
+            hid = hand_id or slug(hand.doc.name)
+            if not hid:
+                raise InvalidInputError(
+                    f"cannot derive an id from the robot name {hand.doc.name!r}; give the form field 'id'", field="id"
+                )
+            check_id(hid, "hand id")
+            self._check_free(self.hands_dir, hid, reserved, "hand")
+            manifest = {
+                "id": hid,
+                "title": hand.doc.name,
+                "source": f"upload: {_display_name(filename)}",
+                "urdf": urdf.relative_to(stage).as_posix(),
+                "base_dir": base_dir.relative_to(stage).as_posix(),
+                "counts": {"joints": hand.n_joints, "actuated": hand.n_act, "actuators": hand.n_act},
+                "finger_names": [f.name for f in hand.fingers],
+                **_provenance(data, filename),
+            }
+            _write(stage / "manifest.json", json.dumps(manifest, indent=1).encode())
+            self._commit(stage, self.hands_dir, hid, "hand")
+            return manifest
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+
+    def delete_hand(self, hand_id: str, *, reserved: Collection[str] = ()) -> None:
+        """Remove an uploaded hand (ForbiddenError for `reserved` library ids, HandNotFoundError if absent)."""
+        if hand_id in reserved:
+            raise ForbiddenError(f"hand {hand_id!r} is a library hand; only uploaded hands can be deleted",
+                                 field="hand_id")
+        if not self._remove(self.hands_dir, hand_id):
+            raise HandNotFoundError(f"uploaded hand {hand_id!r} not found", field="hand_id")
+
+    # ---- objects ----------------------------------------------------------------------------------
+    def add_object(
+        self,
+        data: bytes,
+        filename: str,
+        object_id: str | None = None,
+        *,
+        scale: float = 1.0,
+        reserved: Collection[str] = (),
+        limits: UploadLimits = UploadLimits(),  # noqa: B008 (frozen)
+    ) -> dict:
+        """Store an uploaded STL / OBJ / PLY / GLB mesh (`scale`: file units -> m); returns its manifest.
+
+        The id is `object_id`, else the file name's stem plus 8 hex digits of the content's SHA-256.
+        """
+        _check_size(data, limits)
+        ext = Path(filename or "").suffix.lower().lstrip(".")
+        if ext not in MESH_FORMATS:
+            raise UnsupportedMediaError(
+                f"unsupported mesh file {_display_name(filename)!r}; valid: {', '.join(MESH_FORMATS)}", field="file"
+            )
+        provenance = _provenance(data, filename)
+        oid = object_id or (slug(Path(filename).stem)[:55].strip("-_") or "mesh") + "-" + provenance["sha256"][:8]
+        check_id(oid, "object id")
+        self._check_free(self.objects_dir, oid, reserved, "object")
+        mesh = load_mesh(data, f"mesh.{ext}", scale=scale, max_faces=limits.max_faces)
+        stage = self._stage()
+        try:
+            _write(stage / f"mesh.{ext}", data)
+            manifest = {
+                "id": oid,
+                "name": Path(_display_name(filename)).stem,
+                "format": ext,
+                "file": f"mesh.{ext}",
+                "scale": float(scale),
+                "faces": int(len(mesh.faces)),
+                "vertices": int(len(mesh.vertices)),
+                "watertight": bool(mesh.is_watertight),
+                "extents": [float(e) for e in mesh.extents],
+                **provenance,
+            }
+            _write(stage / "manifest.json", json.dumps(manifest, indent=1).encode())
+            self._commit(stage, self.objects_dir, oid, "object")
+            return manifest
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+
+    def delete_object(self, object_id: str, *, reserved: Collection[str] = ()) -> None:
+        """Remove an uploaded mesh (ForbiddenError for presets, ObjectNotFoundError if absent)."""
+        if object_id in reserved:
+            raise ForbiddenError(f"object {object_id!r} is a preset; only uploaded meshes can be deleted",
+                                 field="object_id")
+        if not self._remove(self.objects_dir, object_id):
+            raise ObjectNotFoundError(f"uploaded mesh {object_id!r} not found", field="object_id")
+
+    # ---- staging and commits ----------------------------------------------------------------------
+    def clean_staging(self, older_than: float = STALE_STAGING_S) -> int:
+        """Remove staging folders older than `older_than` s (leftovers of crashes); returns how many."""
+        removed = 0
+        if not self.staging_dir.is_dir():
+            return 0
+        for entry in self.staging_dir.iterdir():
+            try:
+                if time.time() - entry.stat().st_mtime >= older_than:
+                    shutil.rmtree(entry, ignore_errors=True)
+                    removed += 1
+            except FileNotFoundError:
+                continue
+        return removed
+
+    def _stage(self) -> Path:
+        for folder in (self.staging_dir, self.hands_dir, self.objects_dir):
+            folder.mkdir(parents=True, exist_ok=True)
+        stage = self.staging_dir / uuid.uuid4().hex
+        stage.mkdir()
+        return stage
+
+    def _check_free(self, parent: Path, item_id: str, reserved: Collection[str], what: str) -> None:
+        if item_id in reserved or (parent / item_id).exists():
+            origin = "the library" if what == "hand" else "the presets"
+            where = origin if item_id in reserved else "the uploads"
+            raise ConflictError(f"{what} id {item_id!r} is already taken (by {where}); choose another id",
+                                field="id")
+
+    def _commit(self, stage: Path, parent: Path, item_id: str, what: str) -> None:
+        _fsync_tree(stage)
+        target = parent / item_id
+        try:
+            os.rename(stage, target)  # atomic; fails if the target exists (a non-empty folder)
+        except OSError as exc:
+            if target.exists():
+                raise ConflictError(f"{what} id {item_id!r} was uploaded concurrently; choose another id",
+                                    field="id") from None
+            raise exc
+        _fsync_dir(parent)
+
+    def _remove(self, parent: Path, item_id: str) -> bool:
+        if not ID_PATTERN.match(item_id):
+            return False
+        self.staging_dir.mkdir(parents=True, exist_ok=True)
+        trash = self.staging_dir / f"deleted-{uuid.uuid4().hex}"
+        try:
+            os.rename(parent / item_id, trash)
+        except FileNotFoundError:
+            return False
+        _fsync_dir(parent)
+        shutil.rmtree(trash, ignore_errors=True)
+        return True
+
+
+# ---- the process's store ----------------------------------------------------------------------------
+
+_default: Store | None = None
+_default_lock = threading.Lock()
+
+
+def default_store() -> Store:
+    """The store `app.core.library` lists uploads from: set by `set_default_store`, else `default_data_dir()`."""
+    global _default
+    with _default_lock:
+        if _default is None:
+            _default = Store(default_data_dir())
+        return _default
+
+
+def set_default_store(store: Store | None) -> None:
+    """Make `store` the process's store (the server does so for its configured data folder)."""
+    global _default
+    with _default_lock:
+        _default = store
+
+
+# ---- helpers ------------------------------------------------------------------------------------------
+
+
+def _manifests(parent: Path) -> list[dict]:
+    if not parent.is_dir():
+        return []
+    out = [m for entry in sorted(parent.iterdir()) if (m := _manifest(parent, entry.name)) is not None]
+    return out
+
+
+def _manifest(parent: Path, item_id: str) -> dict | None:
+    if not ID_PATTERN.match(item_id):
+        return None
+    try:
+        return json.loads((parent / item_id / "manifest.json").read_text())
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    except (OSError, ValueError):
+        return None  # unreadable: treated as absent rather than failing every listing
+
+
+def _load(urdf: Path, base_dir: Path, manifest: dict) -> HandModel:
+    meta = {"id": manifest["id"], "title": manifest["title"], "source": manifest["source"]}
+    return load_hand(urdf, base_dir=base_dir, metadata=meta, hand_id=manifest["id"])
+
+
+def _validate_hand(urdf: Path, files: Path) -> tuple[HandModel, Path]:
+    """Load the staged hand: meshes relative to the URDF's folder, else to the upload's root."""
+    meta = {"id": "upload", "title": "upload", "source": "upload"}
+    try:
+        return load_hand(urdf, base_dir=urdf.parent, metadata=meta), urdf.parent
+    except MeshError:
+        if urdf.parent == files:
+            raise
+        try:
+            return load_hand(urdf, base_dir=files, metadata=meta), files
+        except MeshError:
+            pass
+        raise
+
+
+def _check_size(data: bytes, limits: UploadLimits) -> None:
+    if len(data) > limits.max_bytes:
+        raise PayloadTooLargeError(f"upload of {len(data)} bytes is over the cap of {limits.max_bytes} bytes",
+                                   field="file")
+    if not data:
+        raise InvalidInputError("the uploaded file is empty", field="file")
+
+
+def _hand_file_kind(data: bytes, filename: str) -> str:
+    ext = Path(filename or "").suffix.lower()
+    if data[:4] == b"PK\x03\x04" or ext == ".zip":
+        return "zip"
+    head = data[:512].lstrip(b"\xef\xbb\xbf \t\r\n")
+    if ext in (".urdf", ".xml") or head.startswith((b"<?xml", b"<robot")):
+        return "urdf"
+    raise UnsupportedMediaError(
+        f"unsupported hand file {_display_name(filename)!r}: upload a .urdf or a .zip of the URDF and its meshes",
+        field="file",
+    )
+
+
+def _member_path(info: zipfile.ZipInfo) -> PurePosixPath | None:
+    """The member's relative path, or None for a folder; InvalidInputError for unsafe members."""
+    name = info.filename
+    mode = info.external_attr >> 16
+    if stat.S_ISLNK(mode):
+        raise InvalidInputError(f"zip member {name!r} is a symbolic link; links are not allowed", field="file")
+    if "\\" in name or "\x00" in name or name.startswith("/") or re.match(r"^[A-Za-z]:", name):
+        raise InvalidInputError(f"zip member {name!r} has an absolute or non-portable path", field="file")
+    parts = PurePosixPath(name).parts
+    if ".." in parts:
+        raise InvalidInputError(f"zip member {name!r} leaves the archive ('..' in its path)", field="file")
+    if info.flag_bits & 0x1:
+        raise InvalidInputError(f"zip member {name!r} is encrypted", field="file")
+    if info.is_dir():
+        return None
+    if mode and not stat.S_ISREG(mode) and stat.S_IFMT(mode):
+        raise InvalidInputError(f"zip member {name!r} is not a regular file", field="file")
+    parts = tuple(p for p in parts if p not in ("", "."))
+    return PurePosixPath(*parts) if parts else None
+
+
+def _extract_zip(data: bytes, dest: Path, limits: UploadLimits) -> Path:
+    """Extract a checked zip into `dest`; returns the path of its one URDF."""
+    try:
+        archive = zipfile.ZipFile(io.BytesIO(data))
+        infos = archive.infolist()
+    except (zipfile.BadZipFile, ValueError, EOFError) as exc:
+        raise InvalidInputError(f"the upload is not a readable zip file: {exc}", field="file") from None
+    members = [(info, p) for info in infos if (p := _member_path(info)) is not None]
+    if len(members) > limits.max_files:
+        raise PayloadTooLargeError(f"zip holds {len(members)} files, more than the cap of {limits.max_files}",
+                                   field="file")
+    declared = sum(info.file_size for info, _ in members)
+    if declared > limits.max_unzipped_bytes:
+        raise PayloadTooLargeError(
+            f"zip unpacks to {declared} bytes, more than the cap of {limits.max_unzipped_bytes}", field="file"
+        )
+    if len({str(p).lower() for _, p in members}) != len(members):
+        raise InvalidInputError("zip holds two members with the same path", field="file")
+    paths = [p for _, p in members]
+    top = {p.parts[0] for p in paths}
+    strip = 1 if len(top) == 1 and all(len(p.parts) > 1 for p in paths) else 0
+    budget = limits.max_unzipped_bytes
+    root = dest.resolve()
+    for info, path in members:
+        target = dest.joinpath(*path.parts[strip:])
+        if not target.resolve().is_relative_to(root):
+            raise InvalidInputError(f"zip member {info.filename!r} leaves the archive", field="file")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            with archive.open(info) as src, open(target, "xb") as out:
+                while chunk := src.read(1 << 16):
+                    budget -= len(chunk)
+                    if budget < 0:
+                        raise PayloadTooLargeError(
+                            f"zip unpacks to more than the cap of {limits.max_unzipped_bytes} bytes", field="file"
+                        )
+                    out.write(chunk)
+                out.flush()
+                os.fsync(out.fileno())
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError, EOFError) as exc:
+            raise InvalidInputError(f"zip member {info.filename!r} cannot be read: {exc}", field="file") from None
+        except FileExistsError:
+            raise InvalidInputError(f"zip member {info.filename!r} clashes with another member", field="file") from None
+    urdfs = sorted(p for p in dest.rglob("*") if p.suffix.lower() == ".urdf" and p.is_file())
+    if len(urdfs) != 1:
+        found = ", ".join(p.relative_to(dest).as_posix() for p in urdfs) or "none"
+        raise InvalidInputError(f"the zip must hold exactly one .urdf file, found: {found}", field="file")
+    return urdfs[0]
+
+
+def _safe_name(filename: str, default_ext: str) -> str:
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", Path(_display_name(filename)).stem).strip("._") or "hand"
+    return stem[:64] + default_ext
+
+
+def _display_name(filename: str | None) -> str:
+    return PurePosixPath((filename or "upload").replace("\\", "/")).name[:200] or "upload"
+
+
+def _provenance(data: bytes, filename: str) -> dict:
+    return {
+        "filename": _display_name(filename),
+        "bytes": len(data),
+        "sha256": hashlib.sha256(data).hexdigest(),
+        "revision": uuid.uuid4().hex,
+        "uploaded": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+
+
+def _write(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "xb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some filesystems do not fsync folders
+    finally:
+        os.close(fd)
+
+
+def _fsync_tree(root: Path) -> None:
+    """fsync every folder below `root` (files are fsynced as they are written)."""
+    for folder, _, _ in os.walk(root, topdown=False):
+        _fsync_dir(Path(folder))

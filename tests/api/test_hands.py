@@ -1,0 +1,133 @@
+"""`/hands`: the library, uploads (URDF, zip), hostile archives, caps, duplicates, deletion."""
+
+from __future__ import annotations
+
+from app.core import library
+from tests.api.conftest import API, box_stl, gripper_urdf, upload_hand, zip_bytes
+
+
+def test_list_has_the_library_with_counts(client):
+    r = client.get(f"{API}/hands")
+    assert r.status_code == 200
+    hands = {h["id"]: h for h in r.json()["hands"]}
+    assert {"tri8", "tri9", "quad4", "linkage3", "dhmn5"} <= set(hands)
+    assert hands["dhmn5"]["fingers"] == ["thumb", "index", "middle", "ring", "little"]
+    assert hands["dhmn5"]["joint_count"] == 20 and hands["dhmn5"]["actuated_count"] == 20
+    assert hands["quad4"]["joint_count"] == 13 and hands["quad4"]["actuated_count"] == 9
+    assert all(h["origin"] == "library" for h in hands.values())
+
+
+def test_detail_states_joints_couplings_fingers_and_limits(client):
+    r = client.get(f"{API}/hands/quad4")
+    assert r.status_code == 200
+    hand = r.json()
+    joints = {j["name"]: j for j in hand["joints"]}
+    dip = joints["index_dip"]
+    assert dip["actuated"] is False
+    assert dip["coupling"] == {"source": "index_pip", "multiplier": 1.0, "offset": 0.0}
+    assert joints["index_pip"]["coupling"] is None
+    assert len(hand["actuated_joints"]) == 9 and "index_dip" not in hand["actuated_joints"]
+    assert set(hand["torque_limits"]) == set(hand["actuated_joints"])
+    index = next(f for f in hand["fingers"] if f["name"] == "index")
+    assert index["tip_frame"] == "index/tip" and index["links"]
+
+
+def test_unknown_hand_is_404_with_the_uniform_body(client):
+    r = client.get(f"{API}/hands/nope")
+    assert r.status_code == 404
+    assert r.json()["error"]["code"] == "hand_not_found"
+    assert "tri8" in r.json()["error"]["message"]  # lists the valid choices
+
+
+def test_upload_urdf_then_list_get_and_use_it(client, settings):
+    r = upload_hand(client, gripper_urdf("My Gripper").encode(), "gripper.urdf")
+    assert r.status_code == 201, r.text
+    assert r.json()["id"] == "my-gripper" and r.json()["origin"] == "upload"
+    assert r.headers["location"] == f"{API}/hands/my-gripper"
+    assert r.json()["actuated_count"] == 4 and sorted(r.json()["fingers"]) == ["index", "thumb"]
+    ids = [h["id"] for h in client.get(f"{API}/hands").json()["hands"]]
+    assert "my-gripper" in ids
+    detail = client.get(f"{API}/hands/my-gripper")
+    assert detail.status_code == 200 and detail.json()["origin"] == "upload"
+    kin = client.post(f"{API}/hands/my-gripper/kinematics", json={"q": {"index_j0": 0.3}})
+    assert kin.status_code == 200 and set(kin.json()["fingertips"]) == {"index", "thumb"}
+    # the core library (and with it the workbench's hand picker) sees the upload too
+    assert "my-gripper" in [e.id for e in library.list_hands()]
+    assert library.get_hand("my-gripper").n_act == 4
+
+
+def test_upload_zip_with_meshes_and_an_explicit_id(client):
+    data = zip_bytes({"gripper/urdf/g.urdf": gripper_urdf(mesh="package://gripper/meshes/palm.stl"),
+                      "gripper/meshes/palm.stl": box_stl()})
+    r = upload_hand(client, data, "gripper.zip", id="zipped")
+    assert r.status_code == 201, r.text
+    assert r.json()["id"] == "zipped"
+    assert client.get(f"{API}/hands/zipped").status_code == 200
+
+
+def test_duplicate_ids_are_409(client):
+    assert upload_hand(client, gripper_urdf().encode(), "g.urdf").status_code == 201
+    r = upload_hand(client, gripper_urdf().encode(), "g.urdf")
+    assert r.status_code == 409 and r.json()["error"]["code"] == "conflict"
+    r = upload_hand(client, gripper_urdf().encode(), "g.urdf", id="tri8")
+    assert r.status_code == 409 and "library" in r.json()["error"]["message"]
+
+
+def test_delete_upload_204_library_403_unknown_404(client):
+    assert upload_hand(client, gripper_urdf().encode(), "g.urdf").status_code == 201
+    assert client.delete(f"{API}/hands/gripper").status_code == 204
+    assert client.get(f"{API}/hands/gripper").status_code == 404
+    r = client.delete(f"{API}/hands/tri8")
+    assert r.status_code == 403 and r.json()["error"]["code"] == "forbidden"
+    assert client.delete(f"{API}/hands/gripper").status_code == 404
+    assert upload_hand(client, gripper_urdf().encode(), "g.urdf").status_code == 201  # the id is free again
+
+
+def test_wrong_file_type_is_415(client):
+    r = upload_hand(client, b"\x89PNG\r\n\x1a\n....", "photo.png")
+    assert r.status_code == 415 and r.json()["error"]["field"] == "file"
+
+
+def test_invalid_urdf_is_422(client):
+    r = upload_hand(client, b'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e "x">]><robot name="&e;"/>', "evil.urdf")
+    assert r.status_code == 422 and r.json()["error"]["code"] == "invalid_urdf"
+    r = upload_hand(client, gripper_urdf(mesh="../../etc/passwd.stl").encode(), "g.urdf")
+    assert r.status_code == 422
+
+
+def test_hostile_zips_are_refused(client):
+    urdf = gripper_urdf()
+    cases = {
+        "dotdot": zip_bytes({"g.urdf": urdf, "../evil.stl": box_stl()}),
+        "absolute": zip_bytes({"g.urdf": urdf, "/tmp/evil.stl": box_stl()}),
+        "symlink": zip_bytes({"g.urdf": urdf}, symlinks={"meshes/link.stl": "/etc/passwd"}),
+        "two urdfs": zip_bytes({"a.urdf": urdf, "b.urdf": urdf}),
+        "no urdf": zip_bytes({"readme.txt": "hello"}),
+        "not a zip": b"PK\x03\x04garbage",
+    }
+    for name, data in cases.items():
+        r = upload_hand(client, data, "hand.zip")
+        assert r.status_code == 422, (name, r.text)
+        assert set(r.json()["error"]) == {"code", "message", "field"}
+    assert client.get(f"{API}/hands").json()["hands"][-1]["origin"] == "library"  # nothing was added
+
+
+def test_caps_on_size_unpacked_size_and_file_count_are_413(tmp_path):
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.settings import Settings
+
+    client = TestClient(create_app(Settings(data_dir=tmp_path, max_upload_bytes=64 * 1024,
+                                            max_unzipped_bytes=256 * 1024, max_zip_files=5)))
+    r = upload_hand(client, b"<robot>" + b" " * (100 * 1024) + b"</robot>", "big.urdf")
+    assert r.status_code == 413 and r.json()["error"]["code"] == "payload_too_large"
+    r = upload_hand(client, b"x" * (2 * 1024 * 1024), "huge.urdf")  # over the body cap: refused before parsing
+    assert r.status_code == 413 and r.json()["error"]["code"] == "payload_too_large"
+    bomb = zip_bytes({"g.urdf": gripper_urdf(), "zeros.bin": b"\0" * (1024 * 1024)})  # ~1 KB packed, 1 MB unpacked
+    assert len(bomb) < 64 * 1024
+    r = upload_hand(client, bomb, "bomb.zip")
+    assert r.status_code == 413 and "unpacks" in r.json()["error"]["message"]
+    many = zip_bytes({"g.urdf": gripper_urdf(), **{f"f{i}.txt": "x" for i in range(10)}})
+    r = upload_hand(client, many, "many.zip")
+    assert r.status_code == 413 and "files" in r.json()["error"]["message"]

@@ -1,0 +1,56 @@
+"""Property-based tests over the whole OpenAPI document (schemathesis): no 5xx, every answer as documented.
+
+Every operation gets a bounded number of generated requests, valid and invalid ones; each response must
+not be a server error, must have a documented status code and content type, and must match the documented
+schema (error bodies included).
+"""
+
+from __future__ import annotations
+
+import tempfile
+
+import schemathesis
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+from schemathesis import checks
+
+from app.core import store as store_module
+from app.main import create_app
+from app.settings import Settings
+
+MAX_EXAMPLES = 30  # per operation and generation phase; keeps the whole run well under a minute
+
+_previous = store_module._default
+app = create_app(Settings(data_dir=tempfile.mkdtemp(prefix="handbench-fuzz-"), compute_timeout=20.0))
+store_module.set_default_store(_previous)  # the app keeps its store; the process default is left alone
+
+schema = schemathesis.openapi.from_asgi("/openapi.json", app).exclude(path_regex="^/api/v1/workbench")
+
+HANDS = ("tri8", "quad4", "dhmn5", "linkage3")  # real ids, so generated requests also reach the numerics
+
+
+@schema.hook
+def flatmap_path_parameters(context, path_parameters):
+    """Half of the generated hand ids are real ones."""
+    if not path_parameters or "hand_id" not in path_parameters:
+        return st.just(path_parameters)
+    return st.sampled_from((path_parameters["hand_id"], *HANDS)).map(lambda h: {**path_parameters, "hand_id": h})
+
+
+@schema.hook
+def flatmap_body(context, body):
+    """Grasp-plan bodies name a real hand half of the time."""
+    if context.operation is None or context.operation.path != "/api/v1/grasp-plans" or not isinstance(body, dict):
+        return st.just(body)
+    return st.sampled_from((body.get("hand_id"), *HANDS)).map(lambda h: {**body, "hand_id": h})
+
+
+CHECKS = [checks.not_a_server_error, checks.status_code_conformance, checks.content_type_conformance,
+          checks.response_schema_conformance]
+
+
+@schema.parametrize()
+@settings(max_examples=MAX_EXAMPLES, deadline=None, derandomize=True, database=None,
+          suppress_health_check=list(HealthCheck))
+def test_no_server_error_and_every_response_as_documented(case):
+    case.call_and_validate(checks=CHECKS)
