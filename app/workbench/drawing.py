@@ -20,6 +20,7 @@ import viser
 from app.core.geometry import load_mesh_file
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
+from app.workbench.props import set_props
 from app.workbench.shapes import unit_mesh, wxyz_from_matrices
 
 log = logging.getLogger(__name__)
@@ -81,9 +82,17 @@ def visual_batches(hand: HandModel) -> tuple[list[VisualBatch], list[tuple[int, 
     return batches, meshes
 
 
+def _concatenated(batches: list[VisualBatch]) -> VisualBatch:
+    """All batches as one (kind "mixed"), to pose every instance in one matrix product."""
+    if not batches:
+        return VisualBatch("mixed", np.zeros(0, int), np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3), np.uint8))
+    return VisualBatch("mixed", *(np.concatenate([getattr(b, f) for b in batches])
+                                  for f in ("links", "T_link", "scales", "colors")))
+
+
 def instance_poses(link_poses: np.ndarray, batch: VisualBatch) -> tuple[np.ndarray, np.ndarray]:
     """World positions (n, 3) and orientations (n, 4, wxyz) of a batch's instances."""
-    T = np.einsum("nij,njk->nik", link_poses[batch.links], batch.T_link)
+    T = link_poses[batch.links] @ batch.T_link
     return T[:, :3, 3], wxyz_from_matrices(T[:, :3, :3])
 
 
@@ -93,6 +102,7 @@ class HandDrawing:
     def __init__(self, client: viser.ClientHandle):
         self._client = client
         self._batches: list[VisualBatch] = []
+        self._all = _concatenated([])
         self._nodes: list[viser.BatchedMeshHandle] = []
         self._mesh_nodes: list[tuple[int, np.ndarray, viser.MeshHandle]] = []
         self._grid: viser.SceneNodeHandle | None = None
@@ -106,6 +116,7 @@ class HandDrawing:
         scene = self._client.scene
         scene.add_frame(HAND_ROOT, show_axes=False)
         self._batches, meshes = visual_batches(hand)
+        self._all = _concatenated(self._batches)
         for batch in self._batches:
             unit = unit_mesh(batch.kind)
             positions, wxyzs = instance_poses(link_poses, batch)
@@ -137,10 +148,13 @@ class HandDrawing:
         if self._last_poses is not None and np.array_equal(self._last_poses, link_poses):
             return
         self._last_poses = np.array(link_poses, copy=True)
-        for batch, node in zip(self._batches, self._nodes, strict=True):
-            positions, wxyzs = instance_poses(link_poses, batch)
-            node.batched_positions = positions
-            node.batched_wxyzs = wxyzs
+        if self._batches:
+            positions, wxyzs = instance_poses(link_poses, self._all)  # every batch in one product
+            start = 0
+            for batch, node in zip(self._batches, self._nodes, strict=True):
+                end = start + len(batch.links)
+                set_props(node, batched_positions=positions[start:end], batched_wxyzs=wxyzs[start:end])
+                start = end
         for i, T_local, node in self._mesh_nodes:
             T = link_poses[i] @ T_local
             node.position = T[:3, 3]

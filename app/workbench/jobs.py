@@ -54,9 +54,11 @@ class Worker:
                 return
             job.seq = next(self._seq)
             job.not_before = time.monotonic() + delay
+            replaced = self._pending.get(job.kind)
             self._pending[job.kind] = job
             self._latest[job.kind] = job.seq
-            self._cond.notify()
+            if replaced is None or replaced.not_before > job.not_before:
+                self._cond.notify()  # else the worker already wakes no later than needed: no thread switch
 
     def cancel(self, kind: str) -> None:
         """Forget a pending job of `kind`; a running one finishes but its result is dropped."""

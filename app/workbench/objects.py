@@ -157,14 +157,18 @@ class ObjectCache:
     def __init__(self) -> None:
         self._key: tuple | None = None
         self._obj: GraspObject | None = None
+        self._placed: GraspObject | None = None  # _obj at the last pose asked for
 
     def build(self, hand: HandModel, inputs: ObjectInputs, upload: Upload | None, T_world_object) -> GraspObject:
         """The object at `T_world_object` (4, 4); InvalidInputError / MeshError on bad fields."""
         key = (hand.id, inputs, id(upload.mesh) if upload is not None else None)
         if key != self._key or self._obj is None:
-            self._obj = _build(hand, inputs, upload)
+            self._obj, self._placed = _build(hand, inputs, upload), None
             self._key = key
-        return self._obj.with_pose(T_world_object)
+        placed = self._placed
+        if placed is None or not np.array_equal(placed.T_world_object, T_world_object):
+            placed = self._placed = self._obj.with_pose(T_world_object)
+        return placed
 
 
 def _build(hand: HandModel, inputs: ObjectInputs, upload: Upload | None) -> GraspObject:

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from app.core.grasp import Contact, cone_half_angle
+from app.core.grasp import Contact
+from app.workbench.props import set_props
 from app.workbench.shapes import unit_mesh, wxyz_from_matrices
 
 ROOT = "/grasp"
@@ -29,11 +30,13 @@ NEAR_USED = 0.9  # a force using more than 90 % of the friction is "near the con
 VIOLATION_TOL = 1e-6  # relative: solver tolerance on ||f_t|| <= mu f_n
 MARGIN_CLASSES = ("inside", "near", "violated")
 MARGIN_COLORS = {"inside": (46, 184, 92), "near": (240, 180, 30), "violated": (225, 45, 45)}
+_CLASS_COLORS = np.array([MARGIN_COLORS[k] for k in MARGIN_CLASSES], dtype=np.uint8)
 ARROW_COLOR = (255, 90, 0)
 POINT_COLOR = (20, 20, 20)
 DEFAULT_CONE_HEIGHT = 0.015  # m
 POINT_RADIUS = 0.0025  # m
 NICE_STEPS = (1.0, 2.0, 5.0)
+MIN_CAPACITY = 8  # instances a batched node starts with; it doubles when more contacts appear
 
 
 @dataclass(frozen=True)
@@ -59,53 +62,71 @@ def friction_used(f_contact: np.ndarray, mu: float) -> np.ndarray:
     return np.where(normal < 0.0, np.inf, used)  # pulling on the object: never allowed
 
 
-def margin_classes(f_contact: np.ndarray, mu: float) -> list[str]:
-    """'inside' (uses <= 90 % of the friction), 'near' (90 .. 100 %) or 'violated' (slips) per contact.
+def margin_class_index(f_contact: np.ndarray, mu: float) -> np.ndarray:
+    """Per contact 0 inside (uses <= 90 % of the friction), 1 near (90 .. 100 %), 2 violated (slips).
 
     Measured against the physical cone mu, not the lambda-tightened one drawn: a minimum-force plan
     with lambda = 1.2 sits on the tightened boundary, 83 % of the friction, and is shown inside."""
-    out = []
-    for used in friction_used(f_contact, mu):
-        if not np.isfinite(used) or used > 1.0 + VIOLATION_TOL:
-            out.append("violated")
-        elif used > NEAR_USED:
-            out.append("near")
-        else:
-            out.append("inside")
-    return out
+    used = friction_used(f_contact, mu)
+    violated = ~np.isfinite(used) | (used > 1.0 + VIOLATION_TOL)
+    return np.where(violated, 2, np.where(used > NEAR_USED, 1, 0))
+
+
+def margin_classes(f_contact: np.ndarray, mu: float) -> list[str]:
+    """The names of `margin_class_index`: 'inside', 'near' or 'violated' per contact."""
+    return [MARGIN_CLASSES[i] for i in margin_class_index(f_contact, mu)]
+
+
+@dataclass(frozen=True)
+class ContactArrays:
+    """The contacts' points and frames as arrays, built once per pass for all three nodes."""
+
+    positions: np.ndarray  # (n, 3) m, world
+    frames: np.ndarray  # (n, 3, 3) R_world_contact, z = inward normal
+
+    @classmethod
+    def of(cls, contacts: Sequence[Contact]) -> ContactArrays:
+        n = len(contacts)
+        return cls(np.array([c.p_world for c in contacts], dtype=float).reshape(n, 3),
+                   np.array([c.R_world_contact for c in contacts], dtype=float).reshape(n, 3, 3))
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+
+def _arrays(contacts: Sequence[Contact] | ContactArrays) -> ContactArrays:
+    return contacts if isinstance(contacts, ContactArrays) else ContactArrays.of(contacts)
 
 
 def cone_instances(
-    contacts: Sequence[Contact], mu: float, margin: float, classes: Sequence[str] | None = None,
+    contacts: Sequence[Contact] | ContactArrays, mu: float, margin: float, classes: np.ndarray | None = None,
     height: float = DEFAULT_CONE_HEIGHT,
 ) -> Instances:
     """Friction cones: apex at each contact point, axis along its inward normal (the contact frame's z),
-    half-angle atan(mu / lambda), `height` m tall; colour by margin class (default all 'inside')."""
-    n = len(contacts)
-    radius = height * math.tan(cone_half_angle(mu, margin))
-    positions = np.array([c.p_world for c in contacts], dtype=float).reshape(n, 3)
-    frames = np.array([c.R_world_contact for c in contacts], dtype=float).reshape(n, 3, 3)
-    classes = classes if classes is not None else ["inside"] * n
-    colors = np.array([MARGIN_COLORS[k] for k in classes], dtype=np.uint8).reshape(n, 3)
+    half-angle atan(mu / lambda), `height` m tall; coloured by margin class index (default all inside)."""
+    c = _arrays(contacts)
+    n = len(c)
+    radius = height * mu / margin  # tan(atan(mu / lambda)); mu and lambda were checked by the plan
+    index = np.zeros(n, dtype=int) if classes is None else np.asarray(classes, dtype=int)
     scales = np.tile([radius, radius, height], (n, 1))
-    return Instances(positions, wxyz_from_matrices(frames) if n else np.zeros((0, 4)), scales, colors)
+    return Instances(c.positions, wxyz_from_matrices(c.frames), scales, _CLASS_COLORS[index])
 
 
-def point_instances(contacts: Sequence[Contact], radius: float = POINT_RADIUS) -> Instances:
+def point_instances(contacts: Sequence[Contact] | ContactArrays, radius: float = POINT_RADIUS) -> Instances:
     """Small spheres at the contact points."""
-    n = len(contacts)
-    positions = np.array([c.p_world for c in contacts], dtype=float).reshape(n, 3)
-    return Instances(positions, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), np.full((n, 3), radius),
+    c = _arrays(contacts)
+    n = len(c)
+    return Instances(c.positions, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), np.full((n, 3), radius),
                      np.tile(np.array(POINT_COLOR, np.uint8), (n, 1)))
 
 
-def arrow_points(contacts: Sequence[Contact], f_world: np.ndarray, scale: float) -> np.ndarray:
+def arrow_points(contacts: Sequence[Contact] | ContactArrays, f_world: np.ndarray, scale: float) -> np.ndarray:
     """(k, 2, 3) arrow start and end points: from each contact along its force, |f| × `scale` (m/N) long.
 
     Contacts whose force is not finite (no solution) or zero get no arrow."""
     f = np.asarray(f_world, dtype=float).reshape(-1, 3)
-    p = np.array([c.p_world for c in contacts], dtype=float).reshape(-1, 3)
-    keep = np.all(np.isfinite(f), axis=1) & (np.linalg.norm(f, axis=1) > 0.0)
+    p = _arrays(contacts).positions
+    keep = np.all(np.isfinite(f), axis=1) & np.any(f != 0.0, axis=1)
     return np.stack([p[keep], p[keep] + scale * f[keep]], axis=1) if np.any(keep) else np.zeros((0, 2, 3))
 
 
@@ -124,6 +145,17 @@ def auto_newtons_per_cm(f_world: np.ndarray, longest_cm: float = 3.0) -> float:
 def scale_from_newtons_per_cm(newtons_per_cm: float) -> float:
     """Arrow scale in m per N from a 'N per cm' figure."""
     return 0.01 / newtons_per_cm
+
+
+def _padded(inst: Instances, capacity: int) -> Instances:
+    """`inst` followed by invisible instances (scale 0 at the first one's place) up to `capacity`."""
+    extra = capacity - len(inst)
+    if extra == 0:
+        return inst
+    def pad(a: np.ndarray, fill: np.ndarray) -> np.ndarray:
+        return np.concatenate([a, np.broadcast_to(fill, (extra, a.shape[1]))])
+    return Instances(pad(inst.positions, inst.positions[0]), pad(inst.wxyzs, inst.wxyzs[0]),
+                     pad(inst.scales, np.zeros(3)), pad(inst.colors, inst.colors[0]))
 
 
 @dataclass(frozen=True)
@@ -167,25 +199,30 @@ class ContactOverlay:
         self.drawn = Drawn()
 
     def _batched(self, key: str, mesh: str, inst: Instances, opacity: float | None) -> None:
+        """Update the node in place; its instance count is a capacity (unused instances have scale 0),
+        so a contact appearing or vanishing mid-drag re-sends arrays, not a whole new node."""
         node = self._nodes.get(key)
-        if len(inst) == 0:
+        n = len(inst)
+        if n == 0:
             if node is not None:
                 node.visible = False
             return
-        if node is None or len(node.batched_positions) != len(inst):
+        capacity = len(node.batched_positions) if node is not None else 0
+        if n > capacity:
+            capacity = max(MIN_CAPACITY, 1 << (n - 1).bit_length())
+        padded = _padded(inst, capacity)
+        if node is None or len(node.batched_positions) != capacity:
             if node is not None:
                 node.remove()
             unit = unit_mesh(mesh)
             self._nodes[key] = self._scene.add_batched_meshes_simple(
                 f"{ROOT}/{key}", unit.vertices, unit.faces,
-                batched_wxyzs=inst.wxyzs, batched_positions=inst.positions, batched_scales=inst.scales,
-                batched_colors=inst.colors, opacity=opacity, lod="off", cast_shadow=False, receive_shadow=False,
+                batched_wxyzs=padded.wxyzs, batched_positions=padded.positions, batched_scales=padded.scales,
+                batched_colors=padded.colors, opacity=opacity, lod="off", cast_shadow=False, receive_shadow=False,
             )
             return
-        node.batched_positions = inst.positions
-        node.batched_wxyzs = inst.wxyzs
-        node.batched_scales = inst.scales
-        node.batched_colors = inst.colors
+        set_props(node, batched_positions=padded.positions, batched_wxyzs=padded.wxyzs,
+                  batched_scales=padded.scales, batched_colors=padded.colors)
         node.visible = True
 
     def _show_arrows(self, points: np.ndarray) -> None:

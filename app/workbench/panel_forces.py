@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import html
 import math
+from functools import lru_cache
 
 import numpy as np
 import plotly.graph_objects as go
@@ -28,27 +29,30 @@ def bar_color(u: float) -> str:
     return "#e02d2d" if u > 1.0 else ("#f0b41e" if u > NEAR_LIMIT else "#2eb85c")
 
 
+@lru_cache(maxsize=512)
+def _row_head(name: str) -> str:
+    return ('<div style="display:flex;align-items:center;gap:4px;margin:1px 0">'
+            '<span style="width:38%;overflow:hidden;text-overflow:ellipsis;white-space:nowrap">'
+            f"{html.escape(name)}</span>"
+            '<span style="flex:1;height:9px;background:#e8eaed;position:relative;border-radius:2px">')
+
+
+_BAR = '<span style="position:absolute;left:0;top:0;bottom:0;width:{:.1f}%;background:{};border-radius:2px"></span>'
+_ROW_TAIL = ('<span style="position:absolute;left:66.7%;top:-2px;bottom:-2px;border-left:1px dashed #e02d2d"></span>'
+             '</span><span style="width:22%;text-align:right;font-variant-numeric:tabular-nums">{}</span></div>')
+_HEAD = '<div style="font-size:0.8em"><div style="opacity:0.7">|τ| / τ_max (dashed: 100 %)</div>'
+
+
 def torque_bars_html(names, torque: np.ndarray, limit: np.ndarray, utilisation: np.ndarray) -> str:
-    """One row per joint: name, a bar of |τ| / τ_max (capped at 150 %, red past 100 %), the numbers."""
-    rows = []
-    for name, tau, lim, u in zip(names, torque, limit, utilisation, strict=True):
+    """One row per joint: name, a bar of |τ| / τ_max (capped at 150 %, red past 100 %), the percentage."""
+    rows = [_HEAD]
+    for name, u in zip(names, np.asarray(utilisation, dtype=float).tolist(), strict=True):
         known = math.isfinite(u)
         width = min(u, 1.5) / 1.5 * 100 if known else 0.0
-        text = f"{u * 100:.0f} %" if known else "limit ?"
-        detail = f"τ = {tau * 1e3:.3g} mN·m" + (f" / {lim * 1e3:.3g}" if math.isfinite(lim) else "")
-        rows.append(
-            f'<div title="{html.escape(detail)}" style="display:flex;align-items:center;gap:4px;margin:1px 0">'
-            f'<span style="width:38%;overflow:hidden;text-overflow:ellipsis;white-space:nowrap">'
-            f"{html.escape(name)}</span>"
-            f'<span style="flex:1;height:9px;background:#e8eaed;position:relative;border-radius:2px">'
-            f'<span style="position:absolute;left:0;top:0;bottom:0;width:{width:.1f}%;background:{bar_color(u)};'
-            f'border-radius:2px"></span>'
-            f'<span style="position:absolute;left:66.7%;top:-2px;bottom:-2px;border-left:1px dashed #e02d2d"></span>'
-            f"</span>"
-            f'<span style="width:22%;text-align:right;font-variant-numeric:tabular-nums">{text}</span></div>'
-        )
-    head = '<div style="font-size:0.8em">' + '<div style="opacity:0.7">|τ| / τ_max (dashed: 100 %)</div>'
-    return head + "".join(rows) + "</div>"
+        rows.append(_row_head(name) + _BAR.format(width, bar_color(u))
+                    + _ROW_TAIL.format(f"{u * 100:.0f} %" if known else "limit ?"))
+    rows.append("</div>")
+    return "".join(rows)
 
 
 class ForcesPanel:

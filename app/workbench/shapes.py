@@ -45,36 +45,40 @@ def unit_mesh(kind: str) -> UnitMesh:
     raise ValueError(f"unknown unit mesh {kind!r}; valid: sphere, cylinder, box, cone")
 
 
+def _shepperd_table() -> np.ndarray:
+    """(10, 16): [1, R.flat] @ table = the 4 candidate numerator rows of Shepperd's method, flattened."""
+    def lin(const: float = 0.0, **terms: float) -> np.ndarray:
+        row = np.zeros(10)
+        row[0] = const
+        for name, coef in terms.items():
+            row[1 + 3 * int(name[1]) + int(name[2])] = coef
+        return row
+
+    t = [lin(1, m00=1, m11=1, m22=1), lin(1, m00=1, m11=-1, m22=-1), lin(1, m00=-1, m11=1, m22=-1),
+         lin(1, m00=-1, m11=-1, m22=1)]
+    a, b, c = lin(m21=1, m12=-1), lin(m02=1, m20=-1), lin(m10=1, m01=-1)
+    d, e, f = lin(m01=1, m10=1), lin(m02=1, m20=1), lin(m12=1, m21=1)
+    rows = [t[0], a, b, c, a, t[1], d, e, b, d, t[2], f, c, e, f, t[3]]
+    return np.array(rows).T
+
+
+_SHEPPERD = _shepperd_table()
+
+
 def wxyz_from_matrices(R: np.ndarray) -> np.ndarray:
-    """(n, 4) unit quaternions (w, x, y, z) of (n, 3, 3) rotation matrices (Shepperd's method, vectorised)."""
-    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
-    m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
-    trace = m00 + m11 + m22
-    q = np.empty((len(R), 4))
-    # Four candidate formulas; per matrix take the one with the largest (most stable) divisor.
-    cand = np.stack([trace, m00, m11, m22], axis=1)
-    pick = np.argmax(cand, axis=1)
-    for k in range(4):
-        sel = pick == k
-        if not np.any(sel):
-            continue
-        r = R[sel]
-        if k == 0:
-            s = 2.0 * np.sqrt(np.maximum(1.0 + trace[sel], 1e-300))
-            q[sel] = np.column_stack([0.25 * s, (r[:, 2, 1] - r[:, 1, 2]) / s, (r[:, 0, 2] - r[:, 2, 0]) / s,
-                                      (r[:, 1, 0] - r[:, 0, 1]) / s])
-        elif k == 1:
-            s = 2.0 * np.sqrt(np.maximum(1.0 + m00[sel] - m11[sel] - m22[sel], 1e-300))
-            q[sel] = np.column_stack([(r[:, 2, 1] - r[:, 1, 2]) / s, 0.25 * s, (r[:, 0, 1] + r[:, 1, 0]) / s,
-                                      (r[:, 0, 2] + r[:, 2, 0]) / s])
-        elif k == 2:
-            s = 2.0 * np.sqrt(np.maximum(1.0 + m11[sel] - m00[sel] - m22[sel], 1e-300))
-            q[sel] = np.column_stack([(r[:, 0, 2] - r[:, 2, 0]) / s, (r[:, 0, 1] + r[:, 1, 0]) / s, 0.25 * s,
-                                      (r[:, 1, 2] + r[:, 2, 1]) / s])
-        else:
-            s = 2.0 * np.sqrt(np.maximum(1.0 + m22[sel] - m00[sel] - m11[sel], 1e-300))
-            q[sel] = np.column_stack([(r[:, 1, 0] - r[:, 0, 1]) / s, (r[:, 0, 2] + r[:, 2, 0]) / s,
-                                      (r[:, 1, 2] + r[:, 2, 1]) / s, 0.25 * s])
+    """(n, 4) unit quaternions (w, x, y, z), w >= 0, of (n, 3, 3) rotation matrices.
+
+    Shepperd's method in one matrix product: per matrix, the largest of 4w², 4x², 4y², 4z² (the
+    diagonal combinations) picks the numerically stable one of four candidate formulas."""
+    R = np.asarray(R, dtype=float).reshape(-1, 9)
+    n = len(R)
+    X = np.empty((n, 10))
+    X[:, 0], X[:, 1:] = 1.0, R
+    candidates = (X @ _SHEPPERD).reshape(n, 4, 4)  # row k: the quaternion times 4 q_k
+    diagonal = candidates[:, [0, 1, 2, 3], [0, 1, 2, 3]]  # 4 q_k^2
+    k = np.argmax(diagonal, axis=1)
+    rows = np.arange(n)
+    q = candidates[rows, k] / (2.0 * np.sqrt(diagonal[rows, k]))[:, None]
     q *= np.where(q[:, :1] < 0.0, -1.0, 1.0)  # one sign convention: w >= 0
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 

@@ -13,12 +13,13 @@ from app.core.plan import GraspPlan
 from app.workbench.drawing import HandDrawing, ObjectDrawing
 from app.workbench.objects import ObjectInputs
 from app.workbench.overlay import (
+    ContactArrays,
     ContactOverlay,
     Drawn,
     arrow_points,
     auto_newtons_per_cm,
     cone_instances,
-    margin_classes,
+    margin_class_index,
     point_instances,
     scale_from_newtons_per_cm,
 )
@@ -140,11 +141,12 @@ class ClientView:
             self.panels.forces.show_torques("")
             return self.overlay.clear(), None
         f, mu, margin = plan.forces, float(result.request.mu), float(result.request.margin)
-        classes = margin_classes(f.f_contact, mu)
-        cones = cone_instances(plan.contacts, mu, margin, classes, height=cone_height(result))
+        contacts = ContactArrays.of(plan.contacts)
+        classes = margin_class_index(f.f_contact, mu)
+        cones = cone_instances(contacts, mu, margin, classes, height=cone_height(result))
         newtons_per_cm = result.settings.newtons_per_cm or auto_newtons_per_cm(f.f_world, arrow_cm(result))
-        arrows = arrow_points(plan.contacts, f.f_world, scale_from_newtons_per_cm(newtons_per_cm))
-        drawn = self.overlay.show(point_instances(plan.contacts), cones, arrows, newtons_per_cm)
+        arrows = arrow_points(contacts, f.f_world, scale_from_newtons_per_cm(newtons_per_cm))
+        drawn = self.overlay.show(point_instances(contacts), cones, arrows, newtons_per_cm)
         self.panels.forces.show_torques(torque_bars_html(f.joint_names, f.joint_torque, f.torque_limit,
                                                          f.torque_utilisation))
         return drawn, newtons_per_cm

@@ -1,8 +1,8 @@
 """Browser-test fixtures: the real server on a free loopback port, and Debian's Chromium via Playwright.
 
-The server is the real app (uvicorn, real sockets, the viser relay) with a tiny two-hand library,
-so the tests do not depend on the hand files. Chromium is never downloaded: the tests use
-/usr/bin/chromium and skip, saying why, when it is missing.
+The server is the real app (uvicorn, real sockets, the viser relay) with the real hand library
+(the tests grasp the documents' objects), uploads in a temporary data folder. Chromium is never
+downloaded: the tests use /usr/bin/chromium and skip, saying why, when it is missing.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import httpx
 import pytest
 import uvicorn
 
+from app.core.store import set_default_store
 from app.main import create_app, uvicorn_config
 from app.settings import Settings
-from tests.workbench.tinyhands import TinyLibrary
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = [
@@ -33,7 +33,7 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-DEFAULT_HAND = "tiny3"
+DEFAULT_HAND = "tri9"  # a new tab's hand; the tests pick tri8 themselves
 # Software WebGL (SwiftShader) renders viser's scene at ~3 frames/s at 1280x800 and ~30 at 800x600 on
 # this machine; input events wait for frames, so a small viewport keeps the tests fast.
 VIEWPORT = {"width": 800, "height": 600}
@@ -42,8 +42,8 @@ VIEWPORT = {"width": 800, "height": 600}
 class LiveServer:
     """uvicorn serving `create_app()` in a thread, on a port the OS picked."""
 
-    def __init__(self, library: TinyLibrary):
-        app = create_app(Settings(hand=DEFAULT_HAND), library=library)
+    def __init__(self, data_dir: Path):
+        app = create_app(Settings(hand=DEFAULT_HAND, data_dir=data_dir))
         self._server = uvicorn.Server(uvicorn_config(app, "127.0.0.1", 0))
         self._server.config.log_level = "warning"
         self._thread = threading.Thread(target=self._server.run, name="live-server", daemon=True)
@@ -81,12 +81,13 @@ def wait_for_health(url: str, deadline: float) -> None:
 @pytest.fixture(scope="package")
 def live_server() -> Iterator[str]:
     """Base URL of a running server."""
-    folder = Path(tempfile.mkdtemp(prefix="handbench-hands-"))
-    server = LiveServer(TinyLibrary(folder))
+    folder = Path(tempfile.mkdtemp(prefix="handbench-data-"))
+    server = LiveServer(folder)
     try:
         yield server.start()
     finally:
         server.stop()
+        set_default_store(None)  # the app made its data folder the process's store; forget it
         shutil.rmtree(folder, ignore_errors=True)
 
 

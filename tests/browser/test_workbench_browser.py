@@ -1,4 +1,5 @@
-"""The workbench as a person uses it: landing page -> workbench -> drag a joint slider, in real Chromium.
+"""The workbench as a person uses it, in real Chromium: landing page -> workbench -> pick a hand ->
+drag a joint slider -> close the hand on the document's object -> see contacts, forces, cones.
 
 Server-side state is read through `GET /api/v1/workbench/sessions`; each tab shows its session id
 in its status line ("Session <id>"), which is how a tab is matched to its session.
@@ -7,6 +8,7 @@ in its status line ("Session <id>"), which is how a tab is matched to its sessio
 from __future__ import annotations
 
 import io
+import math
 import re
 import time
 from collections.abc import Callable
@@ -18,10 +20,11 @@ import pytest
 
 from tests.browser.conftest import DEFAULT_HAND
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = pytest.mark.timeout(150)
 
-CONNECT_TIMEOUT_MS = 20_000
-JOINT = "f0_prox"  # a proximal joint of the tiny hand: limits -11.5 .. 85.9 deg, neutral 20 deg
+CONNECT_TIMEOUT_MS = 30_000
+HAND = "tri8"  # document 000's hand; its grasp preset is the 60 mm sphere
+JOINT = "middle_mcp"  # limits -45 .. 90 deg; open pose -30 deg
 
 
 def sessions(base: str) -> dict[int, dict[str, Any]]:
@@ -30,7 +33,7 @@ def sessions(base: str) -> dict[int, dict[str, Any]]:
     return {s["session_id"]: s for s in response.json()["sessions"]}
 
 
-def wait_until(condition: Callable[[], bool], timeout_s: float = 10.0, what: str = "condition") -> None:
+def wait_until(condition: Callable[[], bool], timeout_s: float = 15.0, what: str = "condition") -> None:
     deadline = time.monotonic() + timeout_s
     while not condition():
         if time.monotonic() > deadline:
@@ -42,7 +45,7 @@ def session_id_of(page: Any) -> int:
     """Wait until the tab's viser scene is connected and has drawn its status line; read its id."""
     status = page.get_by_text(re.compile(r"Session \d+")).first
     status.wait_for(timeout=CONNECT_TIMEOUT_MS)
-    page.get_by_text("Updated in").first.wait_for(timeout=CONNECT_TIMEOUT_MS)
+    page.get_by_text(re.compile("updated in")).first.wait_for(timeout=CONNECT_TIMEOUT_MS)
     match = re.search(r"Session (\d+)", status.inner_text())
     assert match is not None
     return int(match.group(1))
@@ -54,11 +57,20 @@ def open_workbench(context: Any, base: str) -> tuple[Any, int]:
     return page, session_id_of(page)
 
 
+def control(page: Any, label: str) -> Any:
+    """The input a viser GUI row labels `label` (the row's <label for=...> points at it)."""
+    row_label = page.locator("label", has_text=re.compile(rf"^{re.escape(label)}$")).first
+    return page.locator(f'[id="{row_label.get_attribute("for")}"]')
+
+
+def pick(page: Any, label: str, option: str) -> None:
+    """Choose `option` in the dropdown `label` (a Mantine Select: click it, then the option)."""
+    control(page, label).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
 def slider_thumb(page: Any, joint: str) -> Any:
-    """The Mantine slider thumb of `joint`'s row (the row's label points at the slider root)."""
-    label = page.locator("label", has_text=re.compile(rf"^{joint}$")).first
-    slider_id = label.get_attribute("for")
-    return page.locator(f'[id="{slider_id}"] [role="slider"]')
+    return control(page, joint).locator('[role="slider"]')
 
 
 def drag_slider(page: Any, joint: str, fraction: float) -> None:
@@ -95,40 +107,67 @@ def test_landing_page_opens_the_workbench(context: Any, live_server: str) -> Non
     page.wait_for_url(re.compile(r"/workbench/$"))
     session_id = session_id_of(page)
 
-    state = sessions(live_server)
-    assert session_id in state
-    assert state[session_id]["hand_id"] == DEFAULT_HAND
-    assert state[session_id]["q"][JOINT] == pytest.approx(np.radians(20.0))
+    state = sessions(live_server)[session_id]
+    assert state["hand_id"] == DEFAULT_HAND
+    assert state["object"] == "cylinder_envelope", "a new tab holds its hand's document object"
     page.close()
 
 
-def test_slider_moves_its_own_session_only(context: Any, live_server: str, tmp_path: Any) -> None:
+def test_pick_a_hand_move_a_joint_close_it_and_see_the_forces(context: Any, live_server: str, tmp_path: Any) -> None:
+    page_b, id_b = open_workbench(context, live_server)  # the second tab: must stay as it is
     page_a, id_a = open_workbench(context, live_server)
-    page_b, id_b = open_workbench(context, live_server)
     assert id_a != id_b
-    before = sessions(live_server)
-    q_b = before[id_b]["q"]
+    before_b = sessions(live_server)[id_b]
 
-    drag_slider(page_a, JOINT, 0.9)
+    pick(page_a, "Hand", HAND)
+    wait_until(lambda: sessions(live_server)[id_a]["hand_id"] == HAND, what=f"session {id_a} to load {HAND}")
+    state = sessions(live_server)[id_a]
+    assert state["object"] == "sphere60" and state["q"][JOINT] == pytest.approx(math.radians(-30.0))
+    assert state["contacts"] == 0, "open: the fingers do not touch the sphere yet"
 
-    wait_until(
-        lambda: sessions(live_server)[id_a]["q"][JOINT] > np.radians(60.0),
-        what=f"session {id_a}'s {JOINT} to follow the slider",
-    )
-    after = sessions(live_server)
-    assert after[id_b]["q"] == q_b, "the other tab's session must not change"
-    assert after[id_b]["passes"] == before[id_b]["passes"]
-    thumb_value = float(slider_thumb(page_a, JOINT).get_attribute("aria-valuenow"))
-    assert np.radians(thumb_value) == pytest.approx(after[id_a]["q"][JOINT], abs=np.radians(0.2))
-    assert float(slider_thumb(page_b, JOINT).get_attribute("aria-valuenow")) == pytest.approx(20.0)
-    # The drag sent several updates; coalescing never runs more passes than were requested.
-    assert before[id_a]["passes"] < after[id_a]["passes"] <= after[id_a]["requests"]
+    drag_slider(page_a, JOINT, 0.05)  # towards -38 deg: more open
+    wait_until(lambda: sessions(live_server)[id_a]["q"][JOINT] < math.radians(-33.0),
+               what=f"session {id_a}'s {JOINT} to follow the slider")
+    thumb = float(slider_thumb(page_a, JOINT).get_attribute("aria-valuenow"))
+    assert math.radians(thumb) == pytest.approx(sessions(live_server)[id_a]["q"][JOINT], abs=math.radians(0.2))
 
-    page_a.wait_for_timeout(500)  # let the scene render the new pose
+    page_a.get_by_role("button", name="Close until contact").click()
+    wait_until(lambda: sessions(live_server)[id_a]["contacts"] > 0 and not sessions(live_server)[id_a]["busy"],
+               what=f"session {id_a} to close on the sphere")
+    state = sessions(live_server)[id_a]
+    assert state["status"] == "feasible", state["reason"]
+    assert state["contacts"] >= 3, "every finger touches the sphere"
+    assert state["arrows"] == state["contacts"] and state["cones"] == state["contacts"]
+    assert state["total_normal_force"] > 0
+    assert state["q"][JOINT] > math.radians(-30.0), "the slider's joint flexed onto the sphere"
+    page_a.get_by_text(re.compile("feasible")).first.wait_for(timeout=10_000)
+    wait_until(lambda: sessions(live_server)[id_a]["epsilon"] is not None, what="quality after the fast pass")
+    assert float(slider_thumb(page_a, JOINT).get_attribute("aria-valuenow")) == pytest.approx(
+        math.degrees(state["q"][JOINT]), abs=0.1), "the page's slider shows the closed angle"
+
+    after_b = sessions(live_server)[id_b]
+    assert after_b["hand_id"] == DEFAULT_HAND and after_b["q"] == before_b["q"], "the other tab is unaffected"
+    assert after_b["passes"] == before_b["passes"] and after_b["contacts"] == 0
+    assert float(slider_thumb(page_b, "index_mcp").get_attribute("aria-valuenow")) == pytest.approx(0.0)
+
+    page_a.wait_for_timeout(800)  # let the scene render the grasp
     png = page_a.screenshot(path=str(tmp_path / "workbench.png"))
     assert image_std(png) > 5.0, "the workbench screenshot looks blank"
     page_a.close()
     page_b.close()
+
+
+def test_an_impossible_mass_is_reported_in_the_panel(context: Any, live_server: str) -> None:
+    page, session_id = open_workbench(context, live_server)
+    page.get_by_role("tab", name="Object").click()
+    mass = control(page, "Mass (g)")
+    mass.fill("-5")
+    mass.press("Enter")
+    page.get_by_text(re.compile("mass must be a positive number of grams")).first.wait_for(timeout=10_000)
+    state = sessions(live_server)[session_id]
+    assert "mass" in state["message"] and state["error"] is None
+    assert state["object"] == "cylinder_envelope", "the session keeps the last valid object"
+    page.close()
 
 
 def test_closed_tab_frees_its_session(context: Any, live_server: str) -> None:

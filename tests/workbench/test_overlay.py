@@ -14,6 +14,7 @@ from app.workbench.overlay import (
     auto_newtons_per_cm,
     cone_instances,
     friction_used,
+    margin_class_index,
     margin_classes,
     point_instances,
     scale_from_newtons_per_cm,
@@ -62,7 +63,7 @@ def test_cone_colours_follow_the_share_of_friction_used() -> None:
     assert friction_used(f, mu)[:4] == pytest.approx([0.0, 0.8, 0.96, 1.2])
     assert margin_classes(f, mu) == ["inside", "inside", "near", "violated", "violated", "violated"]
     contacts = [contact_from_normal(np.zeros(3), (0, 0, 1))] * 6
-    colors = cone_instances(contacts, mu, 1.0, margin_classes(f, mu)).colors
+    colors = cone_instances(contacts, mu, 1.0, margin_class_index(f, mu)).colors
     assert tuple(colors[0]) == MARGIN_COLORS["inside"] and tuple(colors[3]) == MARGIN_COLORS["violated"]
 
 

@@ -49,7 +49,8 @@ def test_closing_draws_one_arrows_node_and_one_cones_node(tab) -> None:
     snap = session.snapshot()
     assert snap.contacts == 3 and snap.arrows == 3 and snap.cones == 3 and snap.status == "feasible"
     cones = view.overlay._nodes["cones"]
-    assert cones.batched_positions.shape == (3, 3) and cones.batched_colors.shape == (3, 3)
+    assert cones.batched_positions.shape == (8, 3), "room for 8 cones: contacts coming and going re-send arrays"
+    assert np.all(cones.batched_scales[3:] == 0) and np.all(cones.batched_scales[:3] > 0), "5 hidden instances"
     assert view.overlay._arrows is not None and view.overlay._arrows.points.shape == (3, 2, 3)
     assert "feasible" in view.panels.status.content and "ε =" in view.panels.quality.content
     assert view.panels.forces.torques.content.count("f0_") == 2, "one torque bar per actuated joint"
