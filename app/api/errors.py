@@ -70,7 +70,7 @@ class ErrorDetail(BaseModel):
 class ErrorResponse(BaseModel):
     """The body of every error response."""
 
-    error: ErrorDetail
+    error: ErrorDetail = Field(description="the one error")
 
 
 _MEANING = {400: "malformed multipart body", 403: "not allowed", 404: "unknown id", 409: "id already taken",

@@ -79,7 +79,7 @@ def _all(store: Store) -> list[dict]:
 def _one(store: Store, object_id: str) -> dict:
     if object_id in presets():
         return _preset_info(object_id)
-    return _upload_info(store.mesh(object_id)[1])
+    return _upload_info(store.require_object(object_id))
 
 
 # ---- building objects for plans ------------------------------------------------------------------------
@@ -90,8 +90,8 @@ def grasp_object(spec: ObjectSpec, store: Store) -> GraspObject:
     if isinstance(spec, PresetObject):
         base = _preset(spec.name, spec.mass, spec.mu)
     elif isinstance(spec, MeshObject):
-        manifest = store.object_manifest(spec.mesh_id) or store.mesh(spec.mesh_id)[1]  # 404 if absent
-        base = _mesh(store, spec.mesh_id, manifest["revision"], spec.mass, spec.density, spec.mu)
+        revision = store.require_object(spec.mesh_id)["revision"]
+        base = _mesh(store, spec.mesh_id, revision, spec.mass, spec.density, spec.mu)
     else:
         base = _primitive(spec.kind, tuple(spec.size), spec.mass, spec.density, spec.mu)
     return base.with_pose(transform(spec.pose))

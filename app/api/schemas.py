@@ -94,7 +94,7 @@ class HandSummary(Out):
 class HandList(Out):
     """Every hand."""
 
-    hands: list[HandSummary]
+    hands: list[HandSummary] = Field(description="library hands sorted by id, then uploads")
 
 
 class Coupling(Out):
@@ -108,8 +108,8 @@ class Coupling(Out):
 class JointInfo(Out):
     """One movable joint."""
 
-    name: str
-    type: Literal["revolute", "prismatic"]
+    name: str = Field(description="joint name")
+    type: Literal["revolute", "prismatic"] = Field(description="revolute (rad, N·m) or prismatic (m, N)")
     lower: float = Field(description="lower limit, rad (m for prismatic)")
     upper: float = Field(description="upper limit, rad (m for prismatic)")
     effort_limit: float | Literal["unknown"] = Field(description="N·m (N for prismatic), or 'unknown'")
@@ -122,7 +122,7 @@ class JointInfo(Out):
 class FingerInfo(Out):
     """One finger."""
 
-    name: str
+    name: str = Field(description="finger name")
     links: list[str] = Field(description="moving links from base to tip")
     joints: list[str] = Field(description="movable joints along the chain, base to tip")
     tip_link: str = Field(description="link carrying the fingertip")
@@ -133,22 +133,22 @@ class FingerInfo(Out):
 class SensorInfo(Out):
     """A sensor site (e.g. a pressure pad) on a link."""
 
-    name: str
-    link: str
+    name: str = Field(description="sensor name")
+    link: str = Field(description="link carrying the sensor")
     pose: FramePose = Field(description="placement in the link's frame")
 
 
 class HandDetail(Out):
     """A hand in full."""
 
-    id: str
-    title: str
-    source: str
-    origin: Literal["library", "upload"]
+    id: str = Field(description="hand id")
+    title: str = Field(description="human-readable name")
+    source: str = Field(description="design document, or 'upload: <file name>'")
+    origin: Literal["library", "upload"] = Field(description="library hands are read-only; uploads can be deleted")
     actuated_joints: list[str] = Field(description="the hand's actuated-joint order, used by every array")
-    joints: list[JointInfo]
-    fingers: list[FingerInfo]
-    sensors: list[SensorInfo]
+    joints: list[JointInfo] = Field(description="movable joints, coupled ones included")
+    fingers: list[FingerInfo] = Field(description="fingers, each base to tip")
+    sensors: list[SensorInfo] = Field(description="sensor sites")
     torque_limits: dict[str, float | Literal["unknown"]] = Field(description="N·m by actuated joint, or 'unknown'")
     links: list[str] = Field(description="every link name")
     problems: list[str] = Field(description="what a user should know (unknown limits, assumptions)")
@@ -185,7 +185,7 @@ class PointLoad(In):
 class FingerTorques(In):
     """Joint torques of one finger's motors."""
 
-    finger: Name
+    finger: Name = Field(description="finger name (GET /hands/{hand_id})")
     torques: dict[Name, Finite] = Field(description="N·m by actuated joint of the finger; unnamed joints 0")
 
 
@@ -199,8 +199,8 @@ class StaticsRequest(In):
     ]})
 
     q: JointValues = Field(default_factory=dict)
-    load: PointLoad | None = None
-    finger_torques: FingerTorques | None = None
+    load: PointLoad | None = Field(None, description="a force at a point of a link -> joint torques")
+    finger_torques: FingerTorques | None = Field(None, description="a finger's joint torques -> fingertip force")
 
     @model_validator(mode="after")
     def _one(self) -> StaticsRequest:
@@ -212,7 +212,7 @@ class StaticsRequest(In):
 class TipForce(Out):
     """F = (J^T)^+ tau for one finger."""
 
-    finger: str
+    finger: str = Field(description="finger name")
     force: list[float] = Field(description="N, fingertip force, hand base frame")
     magnitude: float = Field(description="N")
     residual: dict[str, float] = Field(description="N·m, J^T F - tau by joint: torque no tip force balances")
@@ -268,10 +268,11 @@ class IkRequest(In):
         {"finger": "index", "target": [0.02, 0.0, 0.15],
          "coupling": [{"joint": "index_dip", "source": "index_pip", "ratio": 0.6666666666666666}]}]})
 
-    finger: Name
+    finger: Name = Field(description="finger whose tip is placed")
     target: Vec3 = Field(description="m, fingertip target, hand base frame")
     q0: JointValues = Field(default_factory=dict)
-    coupling: list[IkCoupling] = Field(default_factory=list, max_length=16)
+    coupling: list[IkCoupling] = Field(default_factory=list, max_length=16,
+                                       description="extra couplings for this solve only")
     tolerance: float = Field(1e-7, gt=0, le=1e-2, allow_inf_nan=False, description="m, accepted tip error")
 
 
@@ -291,7 +292,7 @@ class ObjectInfo(Out):
     """A preset or an uploaded mesh."""
 
     id: str = Field(description="preset name or uploaded mesh id")
-    origin: Literal["preset", "upload"]
+    origin: Literal["preset", "upload"] = Field(description="presets are read-only; uploads can be deleted")
     kind: str = Field(description="sphere, cylinder, box, capsule or mesh")
     size: list[float] = Field(description="m: sphere (r), cylinder / capsule (r, length), box (x, y, z), "
                                           "mesh: bounding-box extents")
@@ -305,7 +306,7 @@ class ObjectInfo(Out):
 class ObjectList(Out):
     """Presets, then uploads."""
 
-    objects: list[ObjectInfo]
+    objects: list[ObjectInfo] = Field(description="presets, then uploaded meshes")
 
 
 # ---- grasp plans ---------------------------------------------------------------------------------------
@@ -322,7 +323,7 @@ class _ObjectBase(In):
 class PrimitiveObject(_ObjectBase):
     """A primitive centred on its frame (cylinders and capsules along z)."""
 
-    kind: Literal["sphere", "cylinder", "box", "capsule"]
+    kind: Literal["sphere", "cylinder", "box", "capsule"] = Field(description="primitive shape")
     size: list[Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)]] = Field(
         min_length=1, max_length=3, description="m: sphere (r), cylinder / capsule (r, length), box (x, y, z)"
     )
@@ -332,14 +333,14 @@ class PrimitiveObject(_ObjectBase):
 class PresetObject(_ObjectBase):
     """A named preset (see GET /objects)."""
 
-    kind: Literal["preset"]
+    kind: Literal["preset"] = Field(description="a preset object")
     name: Name = Field(description="preset name")
 
 
 class MeshObject(_ObjectBase):
     """An uploaded mesh (POST /objects)."""
 
-    kind: Literal["mesh"]
+    kind: Literal["mesh"] = Field(description="an uploaded mesh")
     mesh_id: Name = Field(description="id returned by POST /objects")
     density: float | None = Field(None, gt=0, allow_inf_nan=False, description="kg/m^3, instead of mass "
                                                                                  "(watertight meshes)")
@@ -405,7 +406,7 @@ class GraspPlanRequest(In):
     )
     mass: float = Field(0.0, ge=0, le=1e4, allow_inf_nan=False,
                         description="kg, weight of an object given only through explicit contacts")
-    friction: Friction = Field(default_factory=Friction)
+    friction: Friction = Field(default_factory=Friction, description="friction coefficient and margin")
     gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="m/s^2, world frame")
     external_wrench: Wrench = Field(
         default_factory=lambda: [0.0] * 6,
@@ -413,7 +414,8 @@ class GraspPlanRequest(In):
                     "added to the weight",
     )
     method: Literal["socp", "iterative"] = Field("socp", description="socp (clarabel) or document 000's iterative")
-    iterative: Iterative = Field(default_factory=Iterative)
+    iterative: Iterative = Field(default_factory=Iterative,
+                                 description="parameters of the iterative method (document 000: 0.3 and 1.2)")
     torque_limits: dict[Name, Annotated[float, Field(ge=0, allow_inf_nan=False)] | None] = Field(
         default_factory=dict, description="N·m by actuated joint, overriding the hand's; null = no limit"
     )
@@ -428,9 +430,9 @@ class ContactOut(Out):
     position: list[float] = Field(description="m, world frame")
     normal: list[float] = Field(description="inward unit normal (into the object), world frame")
     quaternion: list[float] = Field(description="contact frame [w, x, y, z]: x, y tangents, z the inward normal")
-    link: str | None
-    finger: str | None
-    phalanx: int | None = Field(description="0 = proximal")
+    link: str | None = Field(description="hand link touching here, or null (explicit contact without link)")
+    finger: str | None = Field(description="finger of that link, or null")
+    phalanx: int | None = Field(description="phalanx index along the finger, 0 = proximal")
     gap: float = Field(description="m, signed distance: > 0 separation, < 0 penetration")
     force_local: list[float | None] = Field(description="N, [f_x, f_y, f_n] in the contact frame")
     force_world: list[float | None] = Field(description="N, world frame")
@@ -451,29 +453,29 @@ class Quality(Out):
 
     force_closure: bool = Field(description="every wrench can be resisted")
     epsilon: float = Field(description="Ferrari-Canny epsilon, N per N of total normal force")
-    closure_reason: str
-    epsilon_reason: str
+    closure_reason: str = Field(description="why not force closure; empty when closed")
+    epsilon_reason: str = Field(description="why epsilon is 0; empty otherwise")
     length: float = Field(description="m, torque scale of epsilon")
 
 
 class Payload(Out):
     """The largest weight the grasp holds within its limits."""
 
-    status: Literal["bounded", "unbounded", "infeasible"]
+    status: Literal["bounded", "unbounded", "infeasible"] = Field(description="whether a largest load exists")
     weight: float | None = Field(description="N along gravity; null when unbounded or infeasible")
     mass: float | None = Field(description="kg = weight / g")
     limiting: list[str] = Field(description="constraint families that bind: friction, torque, force_cap")
-    limiting_joints: list[str]
-    reason: str
+    limiting_joints: list[str] = Field(description="joints at their torque limit at the maximum load")
+    reason: str = Field(description="the limit in words")
 
 
 class Timings(Out):
     """Wall-clock times, s."""
 
-    kinematics: float = 0.0
-    contacts: float = 0.0
-    forces: float = 0.0
-    quality: float = 0.0
+    kinematics: float = Field(0.0, description="s, forward kinematics (and closing the hand)")
+    contacts: float = Field(0.0, description="s, contact detection")
+    forces: float = Field(0.0, description="s, grasp force optimisation")
+    quality: float = Field(0.0, description="s, force closure, epsilon, maximum payload")
     total: float = Field(0.0, description="s, plan_grasp itself")
     request: float = Field(0.0, description="s, the request's whole numerical work (objects, plan, answer)")
 
@@ -481,18 +483,18 @@ class Timings(Out):
 class GraspPlanResponse(Out):
     """Where the hand touches, which forces hold the object, whether the motors can, how good it is."""
 
-    status: Literal["feasible", "infeasible"]
+    status: Literal["feasible", "infeasible"] = Field(description="whether forces exist within every limit")
     reason: str = Field(description="empty when feasible; else which limit cannot be met, in words")
     causes: list[str] = Field(description="friction, torque, force_cap, geometry")
-    limiting_joints: list[str]
-    method: str
-    hand_id: str | None
+    limiting_joints: list[str] = Field(description="joints whose torque limit cannot be met")
+    method: str = Field(description="socp or iterative; empty without contacts")
+    hand_id: str | None = Field(description="the hand planned with, or null")
     q: dict[str, float] | None = Field(description="rad (m) by actuated joint, the configuration planned at")
     reference_point: list[float] = Field(description="m, world point moments are taken about")
-    contacts: list[ContactOut]
+    contacts: list[ContactOut] = Field(description="found and explicit contacts, with their forces")
     joint_torques: dict[str, JointTorque] = Field(description="by actuated joint (with links and a hand)")
     total_normal_force: float | None = Field(description="N")
     equilibrium_residual: float | None = Field(description="|G f + w_ext| (N and N·m)")
-    quality: Quality | None
+    quality: Quality | None = Field(description="null when not asked for or without contacts")
     max_payload: Payload | None = Field(description="null without gravity or without quality")
-    timings: Timings
+    timings: Timings = Field(description="where the time went, s")

@@ -131,12 +131,17 @@ class Store:
     def object_manifest(self, object_id: str) -> dict | None:
         return _manifest(self.objects_dir, object_id)
 
-    def mesh(self, object_id: str):
-        """(trimesh.Trimesh in m, manifest) of an uploaded mesh, loaded once per revision."""
+    def require_object(self, object_id: str) -> dict:
+        """The manifest of uploaded mesh `object_id`; ObjectNotFoundError listing the uploads if absent."""
         manifest = self.object_manifest(object_id)
         if manifest is None:
             ids = ", ".join(m["id"] for m in self.object_manifests()) or "(none)"
             raise ObjectNotFoundError(f"uploaded mesh {object_id!r} not found; uploaded: {ids}", field="mesh_id")
+        return manifest
+
+    def mesh(self, object_id: str):
+        """(trimesh.Trimesh in m, manifest) of an uploaded mesh, loaded once per revision."""
+        manifest = self.require_object(object_id)
         key = (object_id, manifest["revision"])
         with self._lock:
             if key in self._meshes:

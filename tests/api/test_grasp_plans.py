@@ -157,6 +157,9 @@ def test_request_caps(tmp_path):
     assert error["field"] == "contacts" and "cap of 4" in error["message"]
     huge = {**body, "q": {f"j{i}": 0.0 for i in range(2000)}}
     assert bad(client, huge, 413)["code"] == "payload_too_large"
+    chunks = (json.dumps(huge).encode()[k:k + 4096] for k in range(0, 40_000, 4096))  # chunked: no length
+    r = client.post(f"{API}/grasp-plans", content=chunks, headers={"content-type": "application/json"})
+    assert r.status_code == 413 and r.json()["error"]["code"] == "payload_too_large"
 
 
 def test_solver_time_limit_is_a_503(tmp_path):

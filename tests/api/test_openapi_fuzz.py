@@ -54,3 +54,22 @@ CHECKS = [checks.not_a_server_error, checks.status_code_conformance, checks.cont
           suppress_health_check=list(HealthCheck))
 def test_no_server_error_and_every_response_as_documented(case):
     case.call_and_validate(checks=CHECKS)
+
+
+OTHERS = {"Health", "SessionInfo", "SessionList", "HTTPValidationError", "ValidationError"}  # not this API's models
+
+
+def test_every_field_and_parameter_is_described():
+    doc = app.openapi()
+    ours = {name: s for name, s in doc["components"]["schemas"].items() if name not in OTHERS}
+    missing = [f"{name}.{prop}" for name, s in ours.items() for prop, p in s.get("properties", {}).items()
+               if "description" not in p]
+    missing += [f"{path} {p['name']}" for path, ops in doc["paths"].items() for op in ops.values()
+                for p in op.get("parameters", []) if "description" not in p]
+    assert missing == []
+    for path, ops in doc["paths"].items():
+        for op in ops.values():
+            for status, response in op["responses"].items():
+                if int(status) >= 400 and not path.startswith("/api/v1/workbench"):
+                    ref = response["content"]["application/json"]["schema"]["$ref"]
+                    assert ref.endswith("/ErrorResponse"), (path, status)  # every error body documented
