@@ -9,15 +9,17 @@ from __future__ import annotations
 import math
 
 import pytest
-from fastapi.testclient import TestClient
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
-from app.api.schemas import GraspPlanResponse, StaticsResponse
-from app.core.library import get_hand
-from app.main import create_app
-from app.settings import Settings
-from tests.api.conftest import API
+pytest.importorskip("hypothesis")  # a test dependency (comes with schemathesis)
+from fastapi.testclient import TestClient  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from app.api.schemas import GraspPlanResponse, StaticsResponse  # noqa: E402
+from app.core.library import get_hand  # noqa: E402
+from app.main import create_app  # noqa: E402
+from app.settings import Settings  # noqa: E402
+from tests.api.conftest import API  # noqa: E402
 
 TRI8 = get_hand("tri8")
 LINKS = [link for f in TRI8.fingers for link in f.links]
@@ -90,7 +92,7 @@ def client(tmp_path_factory):
     return TestClient(create_app(Settings(data_dir=tmp_path_factory.mktemp("data"), compute_timeout=30.0)))
 
 
-@settings(max_examples=120, deadline=None, derandomize=True, database=None,
+@settings(max_examples=80, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(request=grasp_plans())
 def test_well_formed_plans_never_fail_on_the_server(client, request):

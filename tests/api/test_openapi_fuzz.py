@@ -9,14 +9,16 @@ from __future__ import annotations
 
 import tempfile
 
-import schemathesis
-from hypothesis import HealthCheck, settings
-from hypothesis import strategies as st
-from schemathesis import checks
+import pytest
 
-from app.core import store as store_module
-from app.main import create_app
-from app.settings import Settings
+schemathesis = pytest.importorskip("schemathesis")  # a test dependency (see the report: pyproject's test extra)
+from hypothesis import HealthCheck, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from schemathesis import checks  # noqa: E402
+
+from app.core import store as store_module  # noqa: E402
+from app.main import create_app  # noqa: E402
+from app.settings import Settings  # noqa: E402
 
 MAX_EXAMPLES = 30  # per operation and generation phase; keeps the whole run well under a minute
 

@@ -9,7 +9,8 @@ and the error count (non-200 answers and socket errors). The request is document
 explicit-contact plan, once without the quality step (`"quality": false`) and once with it (the default).
 Load comes from Debian's `wrk` with a Lua script when it is installed (`apt-get install -y wrk`), else from
 an httpx/asyncio keep-alive client (which itself needs much of a core). It also times `plan_grasp` in this
-process, to separate the pipeline's own cost from the server's per-request overhead.
+process, to separate the pipeline's own cost from the server's per-request overhead, and reports the
+server processes' CPU time per plan (user + system), which other load on the machine barely changes.
 """
 
 from __future__ import annotations
@@ -140,6 +141,19 @@ class Server:
         self.__exit__()
         raise RuntimeError("server did not answer within 60 s")
 
+    def cpu_seconds(self) -> float:
+        """CPU time (user + system, s) used so far by every server process (workers included)."""
+        pids, total = [p.pid for p in self.procs], 0.0
+        while pids:
+            pid = pids.pop()
+            try:
+                fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+                total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+                pids += [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+            except (OSError, ValueError, IndexError):
+                continue
+        return total
+
     def __exit__(self, *exc) -> None:
         for proc in self.procs:
             if proc.poll() is None:
@@ -258,10 +272,14 @@ def main(argv: list[str] | None = None) -> int:
                 for quality in qualities:
                     body = document_000_body(quality)
                     load(server.url, body, min(200 * workers, args.requests), args.concurrency)  # warm-up
+                    cpu = server.cpu_seconds()
                     r = load(server.url, body, args.requests, args.concurrency)
+                    cpu = (server.cpu_seconds() - cpu) / r["requests"]
                     results.append([workers, mode if workers > 1 else "-", "on" if quality else "off", r["requests"],
-                                    r["errors"], f"{r['requests'] / r['seconds']:.0f}", ms(r["p50"]), ms(r["p99"])])
-    print_table(["workers", "mode", "quality", "requests", "errors", "plans/s", "p50 ms", "p99 ms"], results,
+                                    r["errors"], f"{r['requests'] / r['seconds']:.0f}", ms(r["p50"]), ms(r["p99"]),
+                                    ms(cpu)])
+    print_table(["workers", "mode", "quality", "requests", "errors", "plans/s", "p50 ms", "p99 ms",
+                 "server CPU ms/plan"], results,
                 title="\nPOST /api/v1/grasp-plans, document 000's 3-contact explicit-contact plan")
     return 0
 
