@@ -72,7 +72,11 @@ class ContactScene:
             p1, p2 = result.getNearestPoint1(), result.getNearestPoint2()
             gap = math.dist(p1, p2)
             n = (p2 - p1) / gap if d > 0.0 and gap > 1e-12 else np.asarray(result.normal)
-            n = n / math.sqrt(float(n @ n))
+            length = math.sqrt(float(n @ n))
+            if not length > 1e-12:  # exactly touching and coal gave no normal: towards the object's origin
+                n = self.data.oMg[self.object_id].translation - p1
+                length = math.sqrt(float(n @ n)) or 1.0
+            n = n / length
             if not identity:
                 p1, p2, n = R @ p1 + t, R @ p2 + t, R @ n
             out.append(ShapeDistance(shape, float(d), p1, p2, n))
