@@ -28,6 +28,7 @@ from app.workbench.shapes import unit_mesh, wxyz_from_matrices
 ROOT = "/grasp"
 NEAR_USED = 0.9  # a force using more than 90 % of the friction is "near the cone's boundary"
 VIOLATION_TOL = 1e-6  # relative: solver tolerance on ||f_t|| <= mu f_n
+UNLOADED = 1e-6  # a contact force below this fraction of the largest one counts as none
 MARGIN_CLASSES = ("inside", "near", "violated")
 MARGIN_COLORS = {"inside": (46, 184, 92), "near": (240, 180, 30), "violated": (225, 45, 45)}
 _CLASS_COLORS = np.array([MARGIN_COLORS[k] for k in MARGIN_CLASSES], dtype=np.uint8)
@@ -56,10 +57,14 @@ def friction_used(f_contact: np.ndarray, mu: float) -> np.ndarray:
     """||f_t|| / (mu f_n) per contact: the share of the available (untightened) friction a force uses."""
     f = np.asarray(f_contact, dtype=float).reshape(len(f_contact), -1)
     tangential, normal = np.linalg.norm(f[:, :2], axis=1), f[:, 2]
+    magnitude = np.hypot(tangential, normal)
+    finite = magnitude[np.isfinite(magnitude)]
+    negligible = UNLOADED * (finite.max() if finite.size else 0.0)  # solver noise on an unloaded contact
     with np.errstate(divide="ignore", invalid="ignore"):
         used = tangential / (mu * normal)
-    used = np.where((tangential == 0.0) & (normal >= 0.0), 0.0, used)  # no force, or a purely normal one
-    return np.where(normal < 0.0, np.inf, used)  # pulling on the object: never allowed
+    used = np.where(magnitude <= negligible, 0.0, used)  # no force (or only noise): nothing to slip
+    used = np.where((tangential == 0.0) & (normal >= 0.0), 0.0, used)  # a purely normal force
+    return np.where((normal < -negligible), np.inf, used)  # pulling on the object: never allowed
 
 
 def margin_class_index(f_contact: np.ndarray, mu: float) -> np.ndarray:

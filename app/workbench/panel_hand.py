@@ -25,8 +25,9 @@ def coupling_lines(hand: HandModel) -> list[str]:
 
 
 class HandPanel:
-    def __init__(self, gui: viser.GuiApi, guard: Guard, hand_ids: Sequence[str], initial_hand_id: str):
-        self._gui, self._guard = gui, guard
+    def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle, hand_ids: Sequence[str],
+                 initial_hand_id: str):
+        self._gui, self._guard, self._container = gui, guard, container
         self.picker = gui.add_dropdown("Hand", tuple(hand_ids), initial_value=initial_hand_id)
         self.picker.on_update(guard.changed)
         self.open = gui.add_button("Open", hint="the grasp preset's open pose (else neutral)")
@@ -51,7 +52,7 @@ class HandPanel:
                 self._folder.remove()
             self.sliders = {}
             self.picker.value = hand.id  # type: ignore[misc]  # viser's setter, hidden by its typing
-            with self._gui.add_folder("Joints (deg)") as folder:
+            with self._container, self._gui.add_folder("Joints (deg)") as folder:  # back into the Hand tab
                 self._folder = folder
                 for name, lo, hi, value in zip(hand.actuated_names, hand.lower, hand.upper, q, strict=True):
                     slider = self._gui.add_slider(

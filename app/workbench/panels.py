@@ -68,8 +68,8 @@ class Panels:
         self.progress = gui.add_progress_bar(100.0, animated=True, visible=False)
         self.progress_label = gui.add_markdown("")
         tabs = gui.add_tab_group()
-        with tabs.add_tab("Hand", viser.Icon.HAND_STOP):
-            self.hand = HandPanel(gui, self.guard, hand_ids, initial_hand_id)
+        with tabs.add_tab("Hand", viser.Icon.HAND_STOP) as hand_tab:
+            self.hand = HandPanel(gui, self.guard, hand_tab, hand_ids, initial_hand_id)
         with tabs.add_tab("Object", viser.Icon.BALL_BASKETBALL):
             self.object = ObjectPanel(gui, self.guard)
         with tabs.add_tab("Forces", viser.Icon.ARROW_BIG_RIGHT) as forces_tab:

@@ -26,7 +26,7 @@ from app.core.statics import fingertip_force_map
 DURATION_S = 3.0  # document 000: the motion takes 3 s
 SAMPLES = 151
 GRID = 31
-LAYOUT = dict(margin=dict(l=50, r=10, t=36, b=40), height=300, template="plotly_white",
+LAYOUT = dict(margin=dict(l=50, r=10, t=56, b=40), height=300, template="plotly_white",
               legend=dict(orientation="h", y=-0.25), font=dict(size=11))
 
 
@@ -104,7 +104,7 @@ def torque_figure(curves: TorqueCurves, finger: str) -> go.Figure:
     fig = go.Figure()
     for k, name in enumerate(curves.joints):
         fig.add_trace(go.Scatter(x=curves.t, y=curves.tau[:, k] * 1e3, mode="lines", name=name))
-    fig.update_layout(title=f"Joint torques, finger {finger}: open → closed in {DURATION_S:g} s (STEP)",
+    fig.update_layout(title=f"τ, finger {finger}, open → closed ({DURATION_S:g} s STEP)",
                       xaxis_title="t (s)", yaxis_title="τ (mN·m)", **LAYOUT)
     return fig
 
@@ -113,7 +113,7 @@ def force_map_figure(fmap: ForceMap) -> go.Figure:
     tau = ", ".join(f"{t * 1e3:.3g}" for t in fmap.tau)
     fig = go.Figure(go.Heatmap(x=np.degrees(fmap.b), y=np.degrees(fmap.a), z=fmap.force, colorscale="Viridis",
                                colorbar=dict(title="|F| (N)")))
-    fig.update_layout(title=f"Fingertip force |F|, finger {fmap.finger}, τ = ({tau}) mN·m",
+    fig.update_layout(title=f"|F| at the tip of {fmap.finger}<br><sub>τ = ({tau}) mN·m; {fmap.ranges_from}</sub>",
                       xaxis_title=f"{fmap.joint_b} (deg)", yaxis_title=f"{fmap.joint_a} (deg)", **LAYOUT)
     return fig
 
@@ -124,5 +124,5 @@ def utilisation_figure(names: tuple[str, ...], utilisation: np.ndarray) -> go.Fi
     colors = ["#888" if not math.isfinite(v) else ("#e02d2d" if v > 100.0 else "#2eb85c") for v in u]
     fig = go.Figure(go.Bar(x=list(names), y=np.nan_to_num(u), marker_color=colors))
     fig.add_hline(y=100.0, line_dash="dash", line_color="#e02d2d")
-    fig.update_layout(title="Torque utilisation |τ| / τ_max", yaxis_title="%", **LAYOUT)
+    fig.update_layout(title="|τ| / τ_max (on-demand plan)", yaxis_title="%", **LAYOUT)
     return fig

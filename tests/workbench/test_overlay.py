@@ -67,6 +67,11 @@ def test_cone_colours_follow_the_share_of_friction_used() -> None:
     assert tuple(colors[0]) == MARGIN_COLORS["inside"] and tuple(colors[3]) == MARGIN_COLORS["violated"]
 
 
+def test_an_unloaded_contact_with_solver_noise_is_not_flagged() -> None:
+    f = np.array([[0.13, 0.0, 0.53], [3e-12, 0.0, 1e-12], [0.0, 0.0, -1e-13]])
+    assert margin_classes(f, 0.3) == ["inside", "inside", "inside"]
+
+
 def test_a_plan_on_the_tightened_boundary_is_inside_the_physical_cone() -> None:
     """lambda = 1.2 puts min-normal forces at mu/1.2: 83 % of the friction, drawn green."""
     mu, lam = 0.3, 1.2

@@ -40,6 +40,8 @@ def test_a_tab_draws_the_hand_as_batched_nodes_and_its_object(tab) -> None:
     assert view.object.gizmo is not None and np.allclose(view.object.gizmo.position, (0.0, 0.0, 0.06))
     assert list(view.panels.hand.sliders) == ["f0_base", "f0_prox", "f1_base", "f1_prox", "f2_base", "f2_prox"]
     assert view.panels.object.picker.value == "ball (document)"
+    hand_tab = view.panels.hand._container
+    assert view.panels.hand._folder._impl.parent_container_id == hand_tab._id, "the sliders live in the Hand tab"
 
 
 def test_closing_draws_one_arrows_node_and_one_cones_node(tab) -> None:
