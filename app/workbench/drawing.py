@@ -28,8 +28,8 @@ log = logging.getLogger(__name__)
 HAND_ROOT = "/hand"
 OBJECT_GIZMO = "/object"  # transform controls; the object mesh is its child
 DEFAULT_RGB = (0.7, 0.7, 0.72)
-OBJECT_COLOR = (175, 195, 220)
-OBJECT_OPACITY = 0.3
+OBJECT_COLOR = (140, 175, 225)
+OBJECT_OPACITY = 0.35
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,31 @@ def visual_batches(hand: HandModel) -> tuple[list[VisualBatch], list[tuple[int, 
         for kind, rs in rows.items() if rs
     ]
     return batches, meshes
+
+
+DEFAULT_VIEW = np.array([0.55, -0.65, 0.5])  # from the front right, above
+
+
+def view_direction(points: np.ndarray | None, center: np.ndarray, focus: np.ndarray) -> np.ndarray:
+    """Unit vector from the target to the camera.
+
+    Horizontally: perpendicular to the principal axis of the hand's visuals (the row of fingers of a
+    flat hand), on the object's side; for a round hand (no clear axis) the default diagonal. Then
+    tilted 20 % along the axis and raised, so depth stays readable."""
+    horizontal = DEFAULT_VIEW[:2] / np.linalg.norm(DEFAULT_VIEW[:2])
+    if points is not None and len(points) >= 3:
+        xy = points[:, :2] - points[:, :2].mean(axis=0)
+        evals, evecs = np.linalg.eigh(xy.T @ xy)
+        if evals[1] > 1.5 * max(evals[0], 1e-12):  # an elongated hand: look across its long axis
+            axis = evecs[:, 1]
+            across = np.array([-axis[1], axis[0]])
+            side = (focus - center)[:2] @ across
+            across = across if (side > 1e-3 or (abs(side) <= 1e-3 and across @ horizontal >= 0)) else -across
+            tilt = axis if axis @ horizontal >= 0 else -axis
+            horizontal = across + 0.2 * tilt
+            horizontal /= np.linalg.norm(horizontal)
+    direction = np.array([horizontal[0], horizontal[1], 0.75])
+    return direction / np.linalg.norm(direction)
 
 
 def _concatenated(batches: list[VisualBatch]) -> VisualBatch:
@@ -141,7 +166,7 @@ class HandDrawing:
             "/grid", infinite_grid=True, cell_size=0.01, section_size=0.1, fade_distance=10 * size,
             position=(center[0], center[1], bottom),
         )
-        self.frame_camera(center, size, focus)
+        self.frame_camera(center, size, focus, instance_poses(link_poses, self._all)[0])
 
     def show_pose(self, link_poses: np.ndarray) -> None:
         """Move the drawn hand to `link_poses`; nothing is sent when the poses did not change."""
@@ -175,18 +200,15 @@ class HandDrawing:
             self._grid.remove()
             self._grid = None
 
-    def frame_camera(self, center: np.ndarray, size: float, focus: np.ndarray | None = None) -> None:
-        """Look at the hand (and `focus`) from the side `focus` is on, a little from the side and above."""
-        target, toward = center, np.zeros(3)
-        if focus is not None:
-            focus = np.asarray(focus, dtype=float)
-            target = 0.4 * center + 0.6 * focus
-            offset = focus - center
-            toward = offset / np.linalg.norm(offset) if np.linalg.norm(offset) > 1e-9 else toward
-        direction = 0.9 * toward + np.array([0.55, -0.65, 0.5])
+    def frame_camera(self, center: np.ndarray, size: float, focus: np.ndarray | None = None,
+                     points: np.ndarray | None = None) -> None:
+        """Look at the hand and `focus` (the object) across the hand's widest horizontal spread (a row
+        of fingers is seen side by side, not end-on), from the side `focus` is on, somewhat from above."""
+        focus = center if focus is None else np.asarray(focus, dtype=float)
+        target = 0.4 * center + 0.6 * focus
         camera = self._client.camera
         camera.up_direction = (0.0, 0.0, 1.0)
-        camera.position = tuple(target + 0.95 * size * direction / np.linalg.norm(direction))
+        camera.position = tuple(target + 0.95 * size * view_direction(points, center, focus))
         camera.look_at = tuple(target)  # after position: setting position drags look_at along
 
     def _bounds(self, link_poses: np.ndarray) -> tuple[np.ndarray, float, float]:

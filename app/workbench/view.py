@@ -84,7 +84,7 @@ class ClientView:
         self.overlay.remove()
         self.drawing.show_hand(hand, setup.link_poses, np.asarray(setup.object_pose[0], dtype=float))
         gizmo_was = self.object.gizmo
-        gizmo = self.object.ensure_gizmo(float(np.clip(0.25 * self.drawing.size, 0.03, 0.07)))
+        gizmo = self.object.ensure_gizmo(float(np.clip(0.18 * self.drawing.size, 0.025, 0.05)))
         if gizmo is not gizmo_was:
             gizmo.on_update(self.panels.guard.changed)
         self.object.set_pose(*setup.object_pose)
