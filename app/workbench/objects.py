@@ -22,6 +22,7 @@ import trimesh
 
 from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
+from app.core.kinematics import kinematics
 from app.core.objects import DEFAULT_MU, GraspObject, load_mesh, mesh_object, pose_from, preset, presets, primitive
 
 PRIMITIVES = ("sphere", "cylinder", "box", "capsule")
@@ -34,7 +35,7 @@ SIZE_HINTS = {  # what the size field holds, in mm
     "capsule": "radius, length of the straight part",
 }
 MESH_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
-FALLBACK_POSITION = (0.0, 0.0, 0.12)  # m, above the palm of a hand without presets
+FALLBACK_POSITION = (0.0, 0.0, 0.12)  # m, for a hand without presets or fingertips
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,7 @@ def hand_presets(hand: HandModel) -> list[HandPreset]:
         mu = gp.get("mu", preset(gp["name"]).mu if gp["name"] in core else DEFAULT_MU)
         out.append(HandPreset(
             gp["name"], gp["object"], tuple(float(s) for s in gp["size"]), float(gp["mass"]), float(mu),
-            tuple(gp.get("xyz", FALLBACK_POSITION)), tuple(gp.get("quat_wxyz", (1.0, 0.0, 0.0, 0.0))),
+            tuple(gp.get("xyz", fallback_position(hand))), tuple(gp.get("quat_wxyz", (1.0, 0.0, 0.0, 0.0))),
             {k: float(v) for k, v in gp.get("open_q", {}).items()}, gp.get("note", ""),
         ))
     return out
@@ -112,7 +113,17 @@ def preset_pose(hand: HandModel, choice: str) -> tuple[tuple[float, ...], tuple[
     """Where a newly picked object goes: its own preset's pose, else the hand's first preset's."""
     own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
     p = own.get(choice) or next(iter(own.values()), None)
-    return (p.position, p.wxyz) if p is not None else (FALLBACK_POSITION, (1.0, 0.0, 0.0, 0.0))
+    return (p.position, p.wxyz) if p is not None else (fallback_position(hand), (1.0, 0.0, 0.0, 0.0))
+
+
+def fallback_position(hand: HandModel) -> tuple[float, float, float]:
+    """Where an object goes in a hand without presets (e.g. an uploaded one): amid its fingertips at
+    the neutral pose."""
+    if not hand.fingers:
+        return FALLBACK_POSITION
+    kin = kinematics(hand, hand.q_neutral, jacobians=False)
+    tips = np.array([kin.tip(f.name) for f in hand.fingers])
+    return tuple(float(v) for v in tips.mean(axis=0))
 
 
 def open_pose(hand: HandModel, choice: str | None) -> np.ndarray:

@@ -30,6 +30,8 @@ class HandPanel:
         self._gui, self._guard, self._container = gui, guard, container
         self.picker = gui.add_dropdown("Hand", tuple(hand_ids), initial_value=initial_hand_id)
         self.picker.on_update(guard.changed)
+        self.refresh = gui.add_button("Refresh hand list", icon=viser.Icon.REFRESH, hint="show hands uploaded since")
+        self.refresh.on_click(guard.action("refresh_hands"))
         self.open = gui.add_button("Open", hint="the grasp preset's open pose (else neutral)")
         self.close = gui.add_button("Close until contact", color="green",
                                     hint="flex each finger, proximal joint first, until it touches the object")
@@ -72,6 +74,13 @@ class HandPanel:
                 slider = self.sliders.get(name)
                 if slider is not None:
                     slider.value = float(np.clip(round(math.degrees(value), 1), slider.min, slider.max))
+
+    def set_hand_ids(self, hand_ids: Sequence[str]) -> None:
+        with self._guard.muted():
+            current = self.picker.value
+            self.picker.options = tuple(hand_ids)
+            if current in hand_ids:
+                self.picker.value = current  # type: ignore[misc]
 
     def select(self, hand_id: str) -> None:
         with self._guard.muted():

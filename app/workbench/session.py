@@ -136,6 +136,9 @@ class SessionView(Protocol):
     def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
         """Rebuild the hand-dependent GUI and drawing for `hand`."""
 
+    def set_hand_ids(self, hand_ids: list[str]) -> None:
+        """Offer these hands in the picker."""
+
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         """Put the sliders at `q` (rad) without it counting as a user edit."""
 
@@ -181,12 +184,27 @@ def link_poses(hand: HandModel, q: np.ndarray) -> np.ndarray:
     return np.array([data.oMf[i].homogeneous for i in ids]).reshape(-1, 4, 4)
 
 
+class _PoseMemo:
+    """The last configuration's link poses: an object drag leaves q unchanged, so no kinematics."""
+
+    def __init__(self) -> None:
+        self._key: tuple[int, bytes] | None = None
+        self._poses = np.zeros((0, 4, 4))
+
+    def __call__(self, hand: HandModel, q: np.ndarray) -> np.ndarray:
+        key = (id(hand), np.asarray(q, dtype=float).tobytes())
+        if key != self._key:
+            self._poses, self._key = link_poses(hand, q), key
+        return self._poses
+
+
 def compute(hand: HandModel, q: np.ndarray, obj: GraspObject | None = None, settings: PlanSettings = PlanSettings(),
-            *, object_error: str = "") -> SessionResult:
+            *, object_error: str = "", pose_fn: Callable[[HandModel, np.ndarray], np.ndarray] = link_poses
+            ) -> SessionResult:
     """The per-pass computation: link poses, and (live, with an object) the fast plan without quality."""
     start = time.perf_counter()
     joint_values = hand.joint_values(q)
-    poses = link_poses(hand, q)
+    poses = pose_fn(hand, q)
     plan = request = None
     plan_error = ""
     if obj is not None and settings.live:
@@ -234,6 +252,7 @@ class Session:
         self._requests = 0
         self._generation = 0  # passes shown; a quality job belongs to one generation
         self._objects = ObjectCache()
+        self._poses = _PoseMemo()
         self._last_object: GraspObject | None = None
         self._upload: Upload | None = None
         self.worker = Worker(f"session-{session_id}-jobs", on_progress=view.show_progress)
@@ -283,7 +302,7 @@ class Session:
                 inputs = self._view.read_inputs()
             q = q_from_inputs(hand, inputs.q, q)
             obj, object_error = self._object(hand, inputs)
-            result = compute(hand, q, obj, inputs.settings, object_error=object_error)
+            result = compute(hand, q, obj, inputs.settings, object_error=object_error, pose_fn=self._poses)
         except Exception as exc:
             if not isinstance(exc, HandbenchError):  # a bug: keep the tab alive and say so
                 log.exception("session %d: update failed", self.session_id)
@@ -361,6 +380,7 @@ class Session:
             "open": self._open, "reset": self._reset, "close": self._close, "plan": self._plan,
             "object_picked": self._object_picked, "reset_object_pose": self._object_picked,
             "upload": self._upload_mesh, "plot_torques": self._plot_torques, "plot_force_map": self._plot_force_map,
+            "refresh_hands": self._refresh_hands,
         }
         if name not in handlers:
             raise ValueError(f"unknown action {name!r}; valid: {', '.join(handlers)}")
@@ -378,6 +398,10 @@ class Session:
     def _open(self, hand: HandModel, _: Any) -> None:
         inputs = self._view.read_inputs()
         self._set_q(hand, objects.open_pose(hand, inputs.obj.choice if inputs.obj else None))
+
+    def _refresh_hands(self, hand: HandModel, _: Any) -> None:
+        """The picker lists the library again (hands uploaded through the API since the tab opened)."""
+        self._view.set_hand_ids([entry.id for entry in self._library.list_hands()])
 
     def _reset(self, hand: HandModel, _: Any) -> None:
         self._set_q(hand, np.asarray(hand.q_neutral, dtype=float))

@@ -89,6 +89,9 @@ class ClientView:
             gizmo.on_update(self.panels.guard.changed)
         self.object.set_pose(*setup.object_pose)
 
+    def set_hand_ids(self, hand_ids: list[str]) -> None:
+        self.panels.hand.set_hand_ids(hand_ids)
+
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         self.panels.hand.set_q(hand, q)
 

@@ -90,6 +90,9 @@ class FakeView:
             self.q = dict(zip(hand.actuated_names, setup.q, strict=True))
             self.choices, self.obj, self.pose = setup.object_choices, setup.object_inputs, setup.object_pose
 
+    def set_hand_ids(self, hand_ids: list[str]) -> None:
+        self.hand_ids = list(hand_ids)
+
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         with self._lock:
             self.q = {name: math.radians(round(math.degrees(v), 1)) for name, v in zip(hand.actuated_names, q,

@@ -90,3 +90,21 @@ def test_a_non_mesh_upload_is_a_mesh_error() -> None:
         objects.read_upload("notes.stl", b"hello, not a mesh", "mm")
     with pytest.raises(MeshError, match="unsupported mesh format"):
         objects.read_upload("notes.txt", b"hello", "mm")
+
+
+def test_a_hand_without_presets_gets_a_sphere_amid_its_fingertips(tmp_path: Path) -> None:
+    from app.core.hand import load_hand
+    from app.core.kinematics import kinematics
+    from tests.workbench.tinyhands import urdf_text
+
+    path = tmp_path / "bare.urdf"
+    path.write_text(urdf_text("bare", 3))
+    bare = load_hand(path)  # no metadata: no presets, fingers inferred
+    assert objects.hand_presets(bare) == [] and objects.choices(bare)[0] == presets()[0]
+    inputs = objects.default_inputs(bare)
+    assert inputs.choice == "sphere"
+    position, _ = objects.preset_pose(bare, inputs.choice)
+    kin = kinematics(bare, bare.q_neutral)
+    tips = np.mean([kin.tip(f.name) for f in bare.fingers], axis=0)
+    assert np.allclose(position, tips)
+    assert np.allclose(objects.open_pose(bare, None), bare.q_neutral)

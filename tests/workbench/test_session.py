@@ -285,6 +285,13 @@ def test_open_and_reset_move_the_sliders(session, library) -> None:
     assert s.snapshot().q["f0_prox"] == pytest.approx(OPEN_PROX)
 
 
+def test_the_hand_list_can_be_refreshed(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("refresh_hands")
+    assert view.hand_ids == ["tiny2", "tiny3"]
+
+
 def test_plots_are_computed_off_the_callback_thread(session) -> None:
     s, view = session("tiny3")
     s.request_update()
