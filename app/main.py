@@ -72,7 +72,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
     register_error_handlers(app)
     init_api(app, settings)
     app.include_router(health.router, prefix=API_PREFIX)
-    for api in (hands, analysis, objects, grasp_plans):
+    for api in (grasp_plans, hands, analysis, objects):  # the hot route first: routes are matched in order
         app.include_router(api.router, prefix=API_PREFIX)
     app.include_router(routes.router, prefix=API_PREFIX)
     app.include_router(relay.router)  # the websocket route must come before the /workbench mount
