@@ -21,7 +21,7 @@ from app.core.geometry import load_mesh_file
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.workbench.props import set_props
-from app.workbench.shapes import unit_mesh, wxyz_from_matrices
+from app.workbench.shapes import UnitMesh, unit_mesh, wxyz_from_matrices
 
 log = logging.getLogger(__name__)
 
@@ -34,13 +34,18 @@ OBJECT_OPACITY = 0.35
 
 @dataclass(frozen=True)
 class VisualBatch:
-    """All visuals of one kind: instance i sits at link_poses[links[i]] @ T_link[i], scaled by scales[i]."""
+    """Visuals drawn with one mesh: instance i sits at link_poses[links[i]] @ T_link[i], scaled by scales[i]."""
 
-    kind: str  # sphere | cylinder | box
+    kind: str  # sphere | cylinder | box (the unit meshes of shapes.py) | mesh
     links: np.ndarray  # (n,) int, index into `visual_links(hand)`
     T_link: np.ndarray  # (n, 4, 4) instance pose in its link frame
-    scales: np.ndarray  # (n, 3) per-axis scale of the unit mesh
+    scales: np.ndarray  # (n, 3) per-axis scale of the mesh
     colors: np.ndarray  # (n, 3) uint8
+    mesh: UnitMesh | None = None  # kind "mesh": the file's triangles (its URDF scale applied); else the unit mesh
+
+    @property
+    def geometry(self) -> UnitMesh:
+        return self.mesh if self.mesh is not None else unit_mesh(self.kind)
 
 
 def visual_links(hand: HandModel) -> tuple[str, ...]:
@@ -51,11 +56,12 @@ def visual_links(hand: HandModel) -> tuple[str, ...]:
     return tuple(seen)
 
 
-def visual_batches(hand: HandModel) -> tuple[list[VisualBatch], list[tuple[int, np.ndarray, object]]]:
-    """The hand's visuals grouped by kind, and its mesh visuals as (link index, T_link_shape, shape)."""
+def visual_batches(hand: HandModel) -> list[VisualBatch]:
+    """The hand's visuals grouped by mesh: one batch per primitive kind, one per distinct mesh file
+    (a finger mesh used by four fingers is one batch of four instances)."""
     links = {name: i for i, name in enumerate(visual_links(hand))}
-    rows: dict[str, list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]] = {"sphere": [], "cylinder": [], "box": []}
-    meshes = []
+    rows: dict[object, list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]] = {"sphere": [], "cylinder": [], "box": []}
+    meshes: dict[object, UnitMesh | None] = {}
     for shape in hand.doc.visuals if hand.doc is not None else ():
         i, T = links[shape.link], np.asarray(shape.T_link_shape, dtype=float)
         rgb = np.asarray((shape.rgba or DEFAULT_RGB)[:3], dtype=float)
@@ -73,13 +79,26 @@ def visual_batches(hand: HandModel) -> tuple[list[VisualBatch], list[tuple[int, 
                     offset[2, 3] = end * length
                     rows["sphere"].append((i, T @ offset, np.full(3, r), color))
         elif shape.kind == "mesh":
-            meshes.append((i, T, shape))
-    batches = [
-        VisualBatch(kind, np.array([r[0] for r in rs], dtype=int), np.stack([r[1] for r in rs]),
-                    np.stack([r[2] for r in rs]), np.stack([r[3] for r in rs]))
+            key = (str(shape.mesh_path), tuple(shape.scale))
+            if key not in meshes:
+                meshes[key] = _read_visual_mesh(hand, shape)
+            if meshes[key] is not None:
+                rows.setdefault(key, []).append((i, T, np.ones(3), color))
+    return [
+        VisualBatch(kind if isinstance(kind, str) else "mesh", np.array([r[0] for r in rs], dtype=int),
+                    np.stack([r[1] for r in rs]), np.stack([r[2] for r in rs]), np.stack([r[3] for r in rs]),
+                    None if isinstance(kind, str) else meshes[kind])
         for kind, rs in rows.items() if rs
     ]
-    return batches, meshes
+
+
+def _read_visual_mesh(hand: HandModel, shape) -> UnitMesh | None:
+    try:
+        mesh = load_mesh_file(shape.mesh_path, shape.scale)
+    except Exception as exc:  # a visual that cannot be read is not drawn; the hand still is
+        log.warning("hand %s: visual mesh of %s not drawn: %s", hand.id, shape.link, exc)
+        return None
+    return UnitMesh(np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.uint32))
 
 
 DEFAULT_VIEW = np.array([0.55, -0.65, 0.5])  # from the front right, above
@@ -110,7 +129,8 @@ def view_direction(points: np.ndarray | None, center: np.ndarray, focus: np.ndar
 def _concatenated(batches: list[VisualBatch]) -> VisualBatch:
     """All batches as one (kind "mixed"), to pose every instance in one matrix product."""
     if not batches:
-        return VisualBatch("mixed", np.zeros(0, int), np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3), np.uint8))
+        return VisualBatch("mixed", np.zeros(0, int), np.zeros((0, 4, 4)), np.zeros((0, 3)),
+                           np.zeros((0, 3), np.uint8))
     return VisualBatch("mixed", *(np.concatenate([getattr(b, f) for b in batches])
                                   for f in ("links", "T_link", "scales", "colors")))
 
@@ -129,7 +149,6 @@ class HandDrawing:
         self._batches: list[VisualBatch] = []
         self._all = _concatenated([])
         self._nodes: list[viser.BatchedMeshHandle] = []
-        self._mesh_nodes: list[tuple[int, np.ndarray, viser.MeshHandle]] = []
         self._grid: viser.SceneNodeHandle | None = None
         self._last_poses: np.ndarray | None = None
         self.size = 0.2  # m, the drawn hand's extent
@@ -140,24 +159,15 @@ class HandDrawing:
         self.remove()
         scene = self._client.scene
         scene.add_frame(HAND_ROOT, show_axes=False)
-        self._batches, meshes = visual_batches(hand)
+        self._batches = visual_batches(hand)
         self._all = _concatenated(self._batches)
-        for batch in self._batches:
-            unit = unit_mesh(batch.kind)
+        for k, batch in enumerate(self._batches):
+            geometry = batch.geometry
             positions, wxyzs = instance_poses(link_poses, batch)
             self._nodes.append(scene.add_batched_meshes_simple(
-                f"{HAND_ROOT}/{batch.kind}s", unit.vertices, unit.faces, batched_wxyzs=wxyzs,
+                f"{HAND_ROOT}/{batch.kind}{k}", geometry.vertices, geometry.faces, batched_wxyzs=wxyzs,
                 batched_positions=positions, batched_scales=batch.scales, batched_colors=batch.colors, lod="off",
             ))
-        for k, (i, T_local, shape) in enumerate(meshes):
-            try:
-                mesh = load_mesh_file(shape.mesh_path, shape.scale)
-            except Exception as exc:  # a visual that cannot be read is skipped, not fatal
-                log.warning("hand %s: visual mesh of %s not drawn: %s", hand.id, shape.link, exc)
-                continue
-            rgb = tuple(int(round(255 * c)) for c in (shape.rgba or DEFAULT_RGB)[:3])
-            node = scene.add_mesh_simple(f"{HAND_ROOT}/mesh{k}", mesh.vertices, mesh.faces, color=rgb)
-            self._mesh_nodes.append((i, T_local, node))
         self._last_poses = None
         self.show_pose(link_poses)
         center, size, bottom = self._bounds(link_poses)
@@ -180,22 +190,16 @@ class HandDrawing:
                 end = start + len(batch.links)
                 set_props(node, batched_positions=positions[start:end], batched_wxyzs=wxyzs[start:end])
                 start = end
-        for i, T_local, node in self._mesh_nodes:
-            T = link_poses[i] @ T_local
-            node.position = T[:3, 3]
-            node.wxyz = wxyz_from_matrices(T[None, :3, :3])[0]
 
     @property
     def instance_count(self) -> int:
-        return sum(len(b.links) for b in self._batches) + len(self._mesh_nodes)
+        return sum(len(b.links) for b in self._batches)
 
     def remove(self) -> None:
         """Remove everything this drawing added."""
         for node in self._nodes:
             node.remove()
-        for _, _, node in self._mesh_nodes:
-            node.remove()
-        self._nodes, self._mesh_nodes, self._batches = [], [], []
+        self._nodes, self._batches, self._all = [], [], _concatenated([])
         if self._grid is not None:
             self._grid.remove()
             self._grid = None
@@ -215,9 +219,12 @@ class HandDrawing:
         """Center (m), size (m, at least 5 cm) and lowest z (m) of the drawn visuals."""
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
         for batch in self._batches:
-            positions, _ = instance_poses(link_poses, batch)
-            reach = np.linalg.norm(batch.scales, axis=1, keepdims=True) * (0.5 if batch.kind != "sphere" else 1.0)
-            lo, hi = np.minimum(lo, (positions - reach).min(0)), np.maximum(hi, (positions + reach).max(0))
+            v = batch.geometry.vertices
+            corners = np.array(np.meshgrid(*zip(v.min(0), v.max(0), strict=True))).reshape(3, -1).T  # (8, 3)
+            T = link_poses[batch.links] @ batch.T_link
+            local = corners[None] * batch.scales[:, None]  # (n, 8, 3)
+            world = np.einsum("nij,nkj->nki", T[:, :3, :3], local) + T[:, None, :3, 3]
+            lo, hi = np.minimum(lo, world.reshape(-1, 3).min(0)), np.maximum(hi, world.reshape(-1, 3).max(0))
         if not np.all(np.isfinite(lo)):
             return np.zeros(3), 0.2, 0.0
         return (lo + hi) / 2, max(float(np.max(hi - lo)), 0.05), float(lo[2])

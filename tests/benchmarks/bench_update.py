@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 
@@ -88,6 +89,25 @@ def measure(session: Session, view: ClientView, updates: int = UPDATES) -> dict:
                 compute=statistics.median(compute), cpu=statistics.median(cpu))
 
 
+def redraw_cost(client, session: Session, view: ClientView, repeats: int = 300) -> tuple[float, float]:
+    """Median s of the redraw alone (the pass's `show_result`, inputs alternating), and of the hand pose
+    alone (our batched nodes), on the closed grasp."""
+    result = session.result
+    moved = replace(result, link_poses=result.link_poses + 1e-4)
+    hand = session._hand
+    redraw, pose = [], []
+    for i in range(repeats):
+        r = result if i % 2 else moved
+        t0 = time.perf_counter()
+        view.show_result(session.session_id, hand, r)
+        t1 = time.perf_counter()
+        view.drawing.show_pose(moved.link_poses if i % 2 else result.link_poses)
+        t2 = time.perf_counter()
+        redraw.append(t1 - t0)
+        pose.append(t2 - t1)
+    return statistics.median(redraw), statistics.median(pose)
+
+
 def load_urdf(path: Path) -> yourdfpy.URDF:
     return yourdfpy.URDF.load(path, build_scene_graph=True, load_meshes=True, build_collision_scene_graph=False,
                               load_collision_meshes=False,
@@ -135,6 +155,7 @@ def main() -> None:
                 mesh = trimesh.creation.capsule(height=0.15, radius=0.032, count=[32, 32])
                 use_mesh(session, view, mesh)
                 rows.append(row(entry.id, f"mesh, {len(mesh.faces)} faces", hand.n_act, measure(session, view)))
+                redraw_s, pose_s = redraw_cost(client, session, view)
             session.close()
             view.drawing.remove()
             view.overlay.remove()
@@ -144,7 +165,9 @@ def main() -> None:
                 title=f"one live update (pass = read inputs + plan_grasp(quality=False) + redraw), {UPDATES} updates "
                       f"each; wall clock median / p99 (budget {BUDGET_MEDIAN_MS:g} / {BUDGET_P99_MS:g} ms); "
                       "compute = the pass's plan_grasp + link poses; cpu = the pass thread's CPU time")
-    print(f"\nfor comparison, ViserUrdf.update_cfg on dhmn5 (2 messages per link): {urdf_ms:.2f} ms median")
+    print(f"\ndhmn5 + mesh, redraw alone (show_result: hand, object, 16 contacts, arrows, cones, torque bars, "
+          f"status): {redraw_s * 1e3:.2f} ms median; hand pose alone (3 batched nodes): {pose_s * 1e3:.2f} ms; "
+          f"ViserUrdf.update_cfg on dhmn5 (2 messages per link), same machine, same moment: {urdf_ms:.2f} ms")
 
 
 if __name__ == "__main__":

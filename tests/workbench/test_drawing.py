@@ -21,8 +21,8 @@ def hand(tmp_path_factory: pytest.TempPathFactory):
 
 
 def test_every_visual_is_one_instance_with_its_urdf_colour(hand) -> None:
-    batches, meshes = visual_batches(hand)
-    assert [b.kind for b in batches] == ["box"] and meshes == []
+    batches = visual_batches(hand)
+    assert [b.kind for b in batches] == ["box"]
     (boxes,) = batches
     assert len(boxes.links) == len(hand.doc.visuals) == 10  # palm + 3 fingers x 3 phalanges
     assert tuple(boxes.colors[0]) == (191, 191, 199), "the palm's rgba 0.75 0.75 0.78"
@@ -34,7 +34,7 @@ def test_instances_sit_where_pinocchio_puts_their_links(hand, rng) -> None:
     q = rng.uniform(hand.lower, hand.upper)
     poses = link_poses(hand, q)
     kin = kinematics(hand, q)
-    (boxes,), _ = visual_batches(hand)
+    (boxes,) = visual_batches(hand)
     positions, wxyzs = instance_poses(poses, boxes)
     names = visual_links(hand)
     for k, shape in enumerate(hand.doc.visuals):
@@ -49,12 +49,41 @@ def test_every_library_hand_is_drawable() -> None:
     library = pytest.importorskip("app.core.library")
     for entry in library.list_hands():
         hand = library.get_hand(entry.id)
-        batches, meshes = visual_batches(hand)
+        batches = visual_batches(hand)
         extra = sum(2 for v in hand.doc.visuals if v.kind == "capsule")
-        assert sum(len(b.links) for b in batches) + len(meshes) == len(hand.doc.visuals) + extra, entry.id
-        assert len(batches) <= 3, "one batched node per primitive kind"
+        assert sum(len(b.links) for b in batches) == len(hand.doc.visuals) + extra, entry.id
+        assert len(batches) <= 3, "one batched node per primitive kind (the library hands have no meshes)"
         poses = link_poses(hand, hand.q_neutral)
         assert poses.shape == (len(visual_links(hand)), 4, 4)
+
+
+def test_a_mesh_hand_draws_each_mesh_file_once_with_one_instance_per_use(tmp_path: Path) -> None:
+    """Four fingers sharing one mesh file: one batched node of four instances, posed like the links."""
+    import trimesh
+
+    from app.core.hand import load_hand
+
+    trimesh.creation.box(extents=(0.01, 0.01, 0.04)).export(tmp_path / "phalanx.stl")
+    fingers = "".join(
+        f"""<link name="p{i}"><visual><origin xyz="0 0 0.02"/><geometry><mesh filename="phalanx.stl"/></geometry>
+          </visual></link>
+        <joint name="j{i}" type="revolute"><parent link="palm"/><child link="p{i}"/><origin xyz="{0.02 * i} 0 0.01"/>
+          <axis xyz="0 1 0"/><limit lower="0" upper="1.5" effort="1" velocity="1"/></joint>"""
+        for i in range(4)
+    )
+    path = tmp_path / "meshhand.urdf"
+    path.write_text(f"""<robot name="meshhand"><link name="palm"><visual><geometry><box size="0.1 0.04 0.02"/>
+        </geometry></visual></link>{fingers}</robot>""")
+    hand = load_hand(path)
+    batches = visual_batches(hand)
+    assert sorted((b.kind, len(b.links)) for b in batches) == [("box", 1), ("mesh", 4)]
+    mesh = next(b for b in batches if b.kind == "mesh")
+    assert mesh.geometry.vertices.shape[1] == 3 and np.allclose(mesh.scales, 1.0)
+    q = np.full(hand.n_act, 0.4)
+    positions, _ = instance_poses(link_poses(hand, q), mesh)
+    kin = kinematics(hand, q)
+    for k, link in enumerate(f"p{i}" for i in range(4)):
+        assert np.allclose(positions[k], (kin.pose(link) @ np.array([0, 0, 0.02, 1.0]))[:3])
 
 
 @pytest.mark.parametrize(
