@@ -43,7 +43,7 @@ _ROW_TAIL = ('<span style="position:absolute;left:66.7%;top:-2px;bottom:-2px;bor
 _HEAD = '<div style="font-size:0.8em"><div style="opacity:0.7">|τ| / τ_max (dashed: 100 %)</div>'
 
 
-def torque_bars_html(names, torque: np.ndarray, limit: np.ndarray, utilisation: np.ndarray) -> str:
+def torque_bars_html(names, utilisation: np.ndarray) -> str:
     """One row per joint: name, a bar of |τ| / τ_max (capped at 150 %, red past 100 %), the percentage."""
     rows = [_HEAD]
     for name, u in zip(names, np.asarray(utilisation, dtype=float).tolist(), strict=True):
@@ -71,6 +71,7 @@ class ForcesPanel:
                          "green uses ≤ 90 % of the friction, amber 90–100 %, red slips.")
         self.torques = gui.add_html("")
         self._chart: viser.GuiPlotlyHandle | None = None
+        self._torques_key: tuple | None = None
         for handle in (self.live, self.method, self.margin, self.gravity, self.force, self.moment, self.scale):
             handle.on_update(guard.changed)
         self.plan.on_click(guard.action("plan"))
@@ -84,9 +85,18 @@ class ForcesPanel:
                 newtons_per_cm=float(self.scale.value),
             )
 
-    def show_torques(self, content: str) -> None:
+    def show_torques(self, names=(), utilisation: np.ndarray | None = None) -> None:
+        """The bars for these joints (nothing when `utilisation` is None); rebuilt only when a shown
+        percentage changes."""
+        key = None
+        if utilisation is not None:
+            shown = np.round(np.nan_to_num(np.asarray(utilisation, dtype=float), nan=-1.0) * 1000)
+            key = (tuple(names), tuple(shown.tolist()))
         with self._guard.lock:
-            self.torques.content = content
+            if key == self._torques_key:
+                return
+            self._torques_key = key
+            self.torques.content = "" if utilisation is None else torque_bars_html(names, utilisation)
 
     def show_chart(self, figure: go.Figure) -> None:
         with self._guard.lock:

@@ -23,7 +23,6 @@ from app.workbench.overlay import (
     point_instances,
     scale_from_newtons_per_cm,
 )
-from app.workbench.panel_forces import torque_bars_html
 from app.workbench.panels import Panels, plan_line, quality_line, status_markdown
 from app.workbench.session import HandSetup, PlanSettings, SessionInputs, SessionResult
 
@@ -141,7 +140,7 @@ class ClientView:
     def _show_forces(self, result: SessionResult) -> tuple[Drawn, float | None]:
         plan = result.plan
         if plan is None or plan.forces is None or result.request is None:
-            self.panels.forces.show_torques("")
+            self.panels.forces.show_torques()
             return self.overlay.clear(), None
         f, mu, margin = plan.forces, float(result.request.mu), float(result.request.margin)
         contacts = ContactArrays.of(plan.contacts)
@@ -150,6 +149,5 @@ class ClientView:
         newtons_per_cm = result.settings.newtons_per_cm or auto_newtons_per_cm(f.f_world, arrow_cm(result))
         arrows = arrow_points(contacts, f.f_world, scale_from_newtons_per_cm(newtons_per_cm))
         drawn = self.overlay.show(point_instances(contacts), cones, arrows, newtons_per_cm)
-        self.panels.forces.show_torques(torque_bars_html(f.joint_names, f.joint_torque, f.torque_limit,
-                                                         f.torque_utilisation))
+        self.panels.forces.show_torques(f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
