@@ -30,8 +30,12 @@ COPY app ./app
 COPY hands ./hands
 COPY static ./static
 RUN pip install --no-deps --only-binary=:all: -e . \
- && useradd --create-home --uid 10001 handbench
+ && useradd --create-home --uid 10001 handbench \
+ && mkdir -p /data && chown handbench /data
 
+# Uploaded hands and meshes: mount a volume here to keep them (docker run -v handbench-data:/data ...).
+ENV HANDBENCH_DATA_DIR=/data
+VOLUME /data
 USER handbench
 EXPOSE 8000
 HEALTHCHECK --interval=30s --timeout=5s --start-period=20s --retries=3 \

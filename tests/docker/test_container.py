@@ -103,3 +103,31 @@ def test_workbench_loads_a_hand_in_chromium(container: Running) -> None:
             page.get_by_text("Updated in").first.wait_for(timeout=30_000)
         finally:
             browser.close()
+
+
+def test_plan_a_grasp_through_the_containers_api(container: Running) -> None:
+    """Document 000's example planned by the running container; equilibrium checked from the response."""
+    import math
+
+    import numpy as np
+
+    contacts = []
+    for deg in (30, 150, 270):
+        a = math.radians(deg)
+        p = [0.03 * math.cos(a), 0.03 * math.sin(a), 0.0]
+        contacts.append({"position": p, "normal": [-x / 0.03 for x in p]})
+    body = {"contacts": contacts, "object_center": [0, 0, 0], "friction": {"mu": 0.3, "margin": 1.2},
+            "external_wrench": [0.15, 0.173, 0.3, 0, 0, 0], "gravity": [0, 0, 0], "method": "socp"}
+    response = httpx.post(f"{container.url}/api/v1/grasp-plans", json=body, timeout=30)
+    assert response.status_code == 200
+    plan = response.json()
+    assert plan["status"] == "feasible" and plan["quality"]["force_closure"] is True
+    total = np.sum([c["force_world"] for c in plan["contacts"]], axis=0)
+    assert np.allclose(total, -np.array([0.15, 0.173, 0.3]), atol=1e-6)
+
+
+def test_uploads_live_on_the_data_volume(container: Running) -> None:
+    path = docker("exec", container.name, "printenv", "HANDBENCH_DATA_DIR").stdout.strip()
+    assert path == "/data"
+    probe = docker("exec", container.name, "touch", "/data/.write-probe")
+    assert probe.returncode == 0
