@@ -131,8 +131,9 @@ def _concatenated(batches: list[VisualBatch]) -> VisualBatch:
     if not batches:
         return VisualBatch("mixed", np.zeros(0, int), np.zeros((0, 4, 4)), np.zeros((0, 3)),
                            np.zeros((0, 3), np.uint8))
-    return VisualBatch("mixed", *(np.concatenate([getattr(b, f) for b in batches])
-                                  for f in ("links", "T_link", "scales", "colors")))
+    links, T_link, scales, colors = (np.concatenate([getattr(b, f) for b in batches])
+                                     for f in ("links", "T_link", "scales", "colors"))
+    return VisualBatch("mixed", links, T_link, scales, colors)
 
 
 def instance_poses(link_poses: np.ndarray, batch: VisualBatch) -> tuple[np.ndarray, np.ndarray]:
@@ -233,6 +234,7 @@ class HandDrawing:
 def object_mesh(obj: GraspObject) -> trimesh.Trimesh:
     """The object's surface in its own frame, for drawing (primitives tessellated, meshes as given)."""
     if obj.kind == "mesh":
+        assert obj.mesh is not None, "a mesh object carries its mesh"
         return obj.mesh
     if obj.kind == "sphere":
         return trimesh.creation.icosphere(subdivisions=3, radius=obj.size[0])
@@ -279,11 +281,11 @@ class ObjectDrawing:
             color=OBJECT_COLOR, opacity=OBJECT_OPACITY, cast_shadow=False,
         )
 
-    def set_pose(self, position: np.ndarray, wxyz: np.ndarray) -> None:
+    def set_pose(self, position, wxyz) -> None:
         """Put the gizmo (and the object with it) at a pose, e.g. a preset's."""
         if self.gizmo is not None:
-            self.gizmo.position = tuple(float(v) for v in position)
-            self.gizmo.wxyz = tuple(float(v) for v in wxyz)
+            self.gizmo.position = np.asarray(position, dtype=float)
+            self.gizmo.wxyz = np.asarray(wxyz, dtype=float)
 
     def remove(self) -> None:
         if self._mesh is not None:

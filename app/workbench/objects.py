@@ -122,8 +122,8 @@ def fallback_position(hand: HandModel) -> tuple[float, float, float]:
     if not hand.fingers:
         return FALLBACK_POSITION
     kin = kinematics(hand, hand.q_neutral, jacobians=False)
-    tips = np.array([kin.tip(f.name) for f in hand.fingers])
-    return tuple(float(v) for v in tips.mean(axis=0))
+    x, y, z = np.array([kin.tip(f.name) for f in hand.fingers]).mean(axis=0)
+    return float(x), float(y), float(z)
 
 
 def open_pose(hand: HandModel, choice: str | None) -> np.ndarray:
@@ -197,6 +197,7 @@ def _build(hand: HandModel, inputs: ObjectInputs, upload: Upload | None) -> Gras
     kind = kind_of(hand, choice)
     if choice in presets() and kind == "mesh":
         base = preset(choice)
+        assert base.mesh is not None, "a mesh preset carries its mesh"
         return mesh_object(base.mesh, mass=mass, mu=inputs.mu, name=choice, provenance=base.provenance)
     if kind not in PRIMITIVES:
         valid = ", ".join(choices(hand, upload))

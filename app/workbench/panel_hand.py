@@ -73,7 +73,7 @@ class HandPanel:
             for name, value in zip(hand.actuated_names, q, strict=True):
                 slider = self.sliders.get(name)
                 if slider is not None:
-                    slider.value = float(np.clip(round(math.degrees(value), 1), slider.min, slider.max))
+                    slider.value = float(np.clip(round(math.degrees(value), 1), slider.min, slider.max))  # type: ignore[misc]
 
     def set_hand_ids(self, hand_ids: Sequence[str]) -> None:
         with self._guard.muted():

@@ -68,12 +68,12 @@ class ObjectPanel:
             (self.notice if sticky else self.message).content = f"**⚠ {message}**" if message else ""
 
     def _fill(self, inputs: ObjectInputs) -> None:
-        self.size.value = size_text(inputs.size_mm)
+        self.size.value = size_text(inputs.size_mm)  # type: ignore[misc]  # viser's setter
         hint = SIZE_HINTS.get(kind_of(self._hand, inputs.choice)) if self._hand is not None else None
         self.size.disabled = not inputs.size_mm
         self.size_hint.content = f"size: {hint} (mm)" if hint and inputs.size_mm else ""
-        self.mass.value = round(inputs.mass_g, 4)
-        self.mu.value = round(inputs.mu, 4) if math.isfinite(inputs.mu) else 0.5
+        self.mass.value = round(inputs.mass_g, 4)  # type: ignore[misc]
+        self.mu.value = round(inputs.mu, 4) if math.isfinite(inputs.mu) else 0.5  # type: ignore[misc]
 
     def _picked(self, _: object) -> None:
         """A new choice: its own size, mass and friction, and (through the session) its preset pose."""

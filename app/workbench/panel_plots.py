@@ -33,7 +33,7 @@ class PlotsPanel:
                               and planar), names[0])
             self.finger.options = names
             self.finger.value = preferred  # type: ignore[misc]
-            self.torques.value = ""
+            self.torques.value = ""  # type: ignore[misc]
             self.message.content = ""
             for plot in self._plots.values():
                 plot.visible = False

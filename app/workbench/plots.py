@@ -84,7 +84,7 @@ def map_ranges(hand: HandModel, finger: str, q: np.ndarray) -> tuple[int, int, n
     return ia, ib, grid[0], grid[1], "the joint limits"
 
 
-def force_map(hand: HandModel, finger: str, tau: np.ndarray | None, q: np.ndarray) -> ForceMap:
+def force_map(hand: HandModel, finger: str, tau: np.ndarray | tuple[float, ...] | None, q: np.ndarray) -> ForceMap:
     """|F| over the swept joints for motor torques `tau` (N·m, the finger's actuated joints; default their limits)."""
     cols = finger_actuated(hand, finger)
     if tau is None:
@@ -95,9 +95,9 @@ def force_map(hand: HandModel, finger: str, tau: np.ndarray | None, q: np.ndarra
         names = ", ".join(hand.actuated_names[i] for i in cols)
         raise InvalidInputError(f"give {len(cols)} motor torques in mN·m ({names}), got {tau.size}", field="torques")
     ia, ib, a, b, source = map_ranges(hand, finger, q)
-    names = hand.actuated_names
-    force = fingertip_force_map(hand, finger, tau, {names[ia]: a, names[ib]: b}, q_base=q)
-    return ForceMap(finger, names[ia], names[ib], a, b, force, tau, source)
+    actuated = hand.actuated_names
+    force = fingertip_force_map(hand, finger, tau, {actuated[ia]: a, actuated[ib]: b}, q_base=q)
+    return ForceMap(finger, actuated[ia], actuated[ib], a, b, force, tau, source)
 
 
 def torque_figure(curves: TorqueCurves, finger: str) -> go.Figure:

@@ -19,9 +19,9 @@ from viser import _messages
 
 def set_props(handle: viser.SceneNodeHandle, **values: Any) -> int:
     """Assign `values` to `handle`'s props; unchanged ones are skipped. Returns the number sent."""
-    impl = getattr(handle, "_impl", None)
+    impl: Any = getattr(handle, "_impl", None)
     props = getattr(impl, "props", None)
-    if props is None or not hasattr(impl, "api"):  # not the layout we know: one message per prop
+    if impl is None or props is None or not hasattr(impl, "api"):  # not the layout we know: one message per prop
         for name, value in values.items():
             setattr(handle, name, value)
         return len(values)

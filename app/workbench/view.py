@@ -142,7 +142,8 @@ class ClientView:
         if plan is None or plan.forces is None or result.request is None:
             self.panels.forces.show_torques()
             return self.overlay.clear(), None
-        f, mu, margin = plan.forces, float(result.request.mu), float(result.request.margin)
+        f, margin = plan.forces, float(result.request.margin)
+        mu = float(result.request.mu if result.request.mu is not None else result.obj.mu if result.obj else 0.5)
         contacts = ContactArrays.of(plan.contacts)
         classes = margin_class_index(f.f_contact, mu)
         cones = cone_instances(contacts, mu, margin, classes, height=cone_height(result))
