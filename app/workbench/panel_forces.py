@@ -67,8 +67,8 @@ class ForcesPanel:
         self.moment = gui.add_vector3("Extra moment (N·m)", (0.0, 0.0, 0.0), step=0.001)
         self.scale = gui.add_number("Arrows: N per cm (0 = auto)", 0.0, min=0.0, step=0.01)
         self.plan = gui.add_button("Plan grasp forces", color="blue", hint="with quality (ε, payload)")
-        gui.add_markdown("Arrows: the force each contact applies to the object. Cones: half-angle atan(μ/λ); "
-                         "green uses ≤ 90 % of the friction, amber 90–100 %, red slips.")
+        gui.add_markdown("Arrows: the force each contact applies to the object. Cones: half-angle atan(μ/λ) "
+                         "(μ and the mass: Object tab); green uses ≤ 90 % of the friction, amber 90–100 %, red slips.")
         self.torques = gui.add_html("")
         self._chart: viser.GuiPlotlyHandle | None = None
         self._torques_key: tuple | None = None

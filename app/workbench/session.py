@@ -316,11 +316,15 @@ class Session:
             self._passes += 1
             self._generation += 1
             generation = self._generation
-        with self._draw_lock:
-            drawn = self._view.show_result(self.session_id, hand, result)
-            with self._lock:
-                self._shown, self._drawn = result.plan, drawn
-        self._say("fields", object_error or inputs.input_error)
+        try:
+            with self._draw_lock:
+                drawn = self._view.show_result(self.session_id, hand, result)
+                with self._lock:
+                    self._shown, self._drawn = result.plan, drawn
+            self._say("fields", object_error or inputs.input_error)
+        except Exception:  # e.g. the tab closed while drawing; the next pass (if any) draws afresh
+            log.exception("session %d: drawing failed", self.session_id)
+            return
         self._after_pass(result, generation)
 
     def _setup(self, hand: HandModel, q: np.ndarray) -> HandSetup:

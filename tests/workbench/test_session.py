@@ -308,3 +308,16 @@ def test_plots_are_computed_off_the_callback_thread(session) -> None:
     s.request_action("plot_force_map")
     settle(s)
     assert "give 2 motor torques" in view.messages["plots"]
+
+
+def test_a_drawing_failure_does_not_kill_the_session(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    original = view.show_result
+    view.show_result = lambda *a: (_ for _ in ()).throw(RuntimeError("tab gone"))  # type: ignore[method-assign]
+    view.set_inputs(f0_prox=3.0)
+    s.request_update()  # logged, not raised
+    view.show_result = original  # type: ignore[method-assign]
+    view.set_inputs(f0_prox=4.0)
+    s.request_update()
+    assert s.snapshot().q["f0_prox"] == pytest.approx(math.radians(4.0)) and s.snapshot().passes == 3
