@@ -426,6 +426,9 @@ def run_socp(
     and s <= `load_cap` if given.
     """
     program = _Program(p, objective, relax, load, load_cap)
+    if program.inconsistent:  # part of the wrench lies outside what any contact force can produce
+        x = np.full(program.nx, np.nan)
+        return SocpRun(False, "WrenchOutsideGraspRange", x, x[: program.nf], 0)
     key = program.key()
     with _CACHE_LOCK:
         entry = _CACHE.get(key)
@@ -437,6 +440,26 @@ def run_socp(
             _CACHE[key] = entry
         return entry.solve(program, fresh=True)
     return entry.solve(program, fresh=False)
+
+
+def _equilibrium_basis(G: np.ndarray, w_ext: np.ndarray, load) -> tuple[np.ndarray, bool]:
+    """(6, r) orthonormal basis of G's column space, and whether the load leaves it.
+
+    Equilibrium G f = -w is posed as U^T G f = -U^T w: with r = 6 this is the same system rotated; with
+    a rank-deficient G (two contacts, collinear contacts) it drops the dependent rows that would make
+    clarabel's KKT system singular. The part of w outside the range must then be zero, else no force
+    balances it ('inconsistent'); for the payload search, a load with such a part cannot grow.
+    """
+    U, sv, _ = np.linalg.svd(G, full_matrices=False)
+    scale = max(float(sv[0]) if sv.size else 0.0, 1e-300)
+    basis = U[:, sv > 1e-10 * scale]
+    if basis.shape[1] == 6:
+        return np.eye(6), False
+    def outside(v):
+        r = v - basis @ (basis.T @ v)
+        return float(np.linalg.norm(r)) > 1e-9 * (1.0 + float(np.linalg.norm(v)))
+    inconsistent = outside(w_ext) or (load is not None and outside(load))
+    return basis, inconsistent
 
 
 _CACHE: dict[tuple, _CacheEntry] = {}
@@ -474,11 +497,13 @@ class _Program:
         if objective not in n_extra:
             raise InvalidInputError(f"unknown program objective {objective!r}; valid: {', '.join(n_extra)}")
         self.nx = self.nf + n_extra[objective]
+        self.basis, self.inconsistent = _equilibrium_basis(p.G, p.w_ext, load)
         self._build()
 
     def key(self) -> tuple:
         p = self.p
-        return (self.objective, p.n_contacts, p.model, p.n_joints, self.torque.tobytes(), self.cap.tobytes(),
+        return (self.objective, p.n_contacts, p.model, p.n_joints, self.basis.shape[1], self.torque.tobytes(),
+                self.cap.tobytes(),
                 np.packbits(self.pattern).tobytes(), self.unilateral.tobytes(),
                 self.friction, self.budget, self.load_cap is not None)
 
@@ -494,7 +519,8 @@ class _Program:
     def _build(self) -> None:
         p, nf, m, k = self.p, self.nf, self.p.n_contacts, self.p.k
         n_tau, n_cap = int(self.torque.sum()), int(self.cap.sum())
-        n_rows = 6 + 2 * n_tau + n_cap + int(self.unilateral.sum()) + int(self.budget)
+        n_eq = self.basis.shape[1]
+        n_rows = n_eq + 2 * n_tau + n_cap + int(self.unilateral.sum()) + int(self.budget)
         n_rows += n_tau if self.objective == "min_torque_excess" else 0
         n_rows += int(self.load_cap is not None)
         n_rows += k * m if self.friction else 0
@@ -502,13 +528,14 @@ class _Program:
         self.b, self.q = np.zeros(n_rows), np.zeros(self.nx)
         normals = np.arange(m) * k + 2
         self._row = 0
-        eq = self._rows(6)
-        self._put(eq, slice(0, nf), p.G)
-        self.b[eq] = -p.w_ext
+        eq = self._rows(n_eq)  # equilibrium in the row space of G: rank-deficient grasps keep a regular KKT system
+        U = self.basis
+        self._put(eq, slice(0, nf), U.T @ p.G)
+        self.b[eq] = -U.T @ p.w_ext
         if self.objective == "max_load":
-            self._put(eq, nf, self.load)
+            self._put(eq, nf, U.T @ self.load)
         self._nonnegative_rows(normals, n_tau, n_cap)
-        self.n_nonneg = self._row - 6
+        self.n_nonneg = self._row - n_eq
         if self.friction:
             self._cone_rows(normals)
         self._objective(normals)
@@ -567,7 +594,7 @@ class _Program:
             self.q[normals] = 1e-6 / max(1.0, float(np.linalg.norm(self.p.w_ext)))  # tie-break: smallest forces
 
     def cones(self) -> list:
-        cones = [clarabel.ZeroConeT(6), clarabel.NonnegativeConeT(self.n_nonneg)]
+        cones = [clarabel.ZeroConeT(self.basis.shape[1]), clarabel.NonnegativeConeT(self.n_nonneg)]
         if self.friction:
             cones += [clarabel.SecondOrderConeT(self.p.k)] * self.p.n_contacts
         return cones

@@ -254,7 +254,7 @@ def load_hand(
         problems=tuple(problems),
         doc=doc,
         metadata=meta,
-        frame_ids={f.name: i for i, f in enumerate(model.frames)},
+        frame_ids=_frame_ids(model),
         geometry_model=_geometry_model(model, collisions),
     )
 
@@ -405,11 +405,12 @@ def _finger_name(chain: list[str], k: int, used: set[str]) -> str:
 def _add_tip_frames(model, fingers: tuple[Finger, ...]) -> None:
     """A `<finger>/tip` operational frame at each fingertip point (a fresh Data is needed after)."""
     for f in fingers:
-        parent = model.frames[model.getFrameId(f.tip_link)]
+        tip = _link_frame(model, f.tip_link)
+        parent = model.frames[tip]
         placement = parent.placement * pin.SE3(np.eye(3), np.asarray(f.tip_xyz, dtype=float))
         model.addFrame(
             pin.Frame(
-                f"{f.name}/tip", parent.parentJoint, model.getFrameId(f.tip_link), placement, pin.FrameType.OP_FRAME
+                f"{f.name}/tip", parent.parentJoint, tip, placement, pin.FrameType.OP_FRAME
             )
         )
 
@@ -437,7 +438,7 @@ def _collisions(doc: UrdfDoc, model, fingers: tuple[Finger, ...], problems: list
         shapes.append(
             CollisionShape(
                 shape.link,
-                int(model.getFrameId(shape.link)),
+                _link_frame(model, shape.link),
                 shape.kind,
                 geometry,
                 T,
@@ -448,6 +449,20 @@ def _collisions(doc: UrdfDoc, model, fingers: tuple[Finger, ...], problems: list
             )
         )
     return tuple(shapes)
+
+
+def _link_frame(model, link: str) -> int:
+    """The BODY frame of a link (a joint may carry the same name: legal URDF)."""
+    return int(model.getFrameId(link, pin.FrameType.BODY))
+
+
+def _frame_ids(model) -> dict[str, int]:
+    """Frame name -> id; where a joint and a link share a name, the link's (BODY) frame wins."""
+    ids: dict[str, int] = {}
+    for i, frame in enumerate(model.frames):
+        if frame.name not in ids or frame.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME):
+            ids[frame.name] = i
+    return ids
 
 
 def _geometry_model(model, collisions: tuple[CollisionShape, ...]):
@@ -475,7 +490,7 @@ def _sensors(model, meta: dict) -> tuple[SensorSite, ...]:
 
     sites = []
     for s in meta.get("sensors", []):
-        if not model.existFrame(s["link"]):
+        if not model.existFrame(s["link"], pin.FrameType.BODY):
             raise UrdfError(f"sensor '{s['name']}': link '{s['link']}' is not in the URDF", field=s["name"])
         T = np.eye(4)
         T[:3, 3] = s.get("xyz", (0.0, 0.0, 0.0))

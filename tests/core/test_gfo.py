@@ -211,3 +211,24 @@ def test_object_wrench_moment_and_input_errors():
         gfo.solve(_doc000_problem(), "magic")
     with pytest.raises(gfo.InvalidInputError, match="valid: min_normal, max_margin"):
         gfo.solve(_doc000_problem(), "socp", objective="fast")
+
+
+def test_rank_deficient_pinch_is_solved_by_both_methods():
+    """Two antipodal contacts: G has rank 5 (no moment about the contact line). The weight is still held;
+    a moment about that line is not (the 'geometry' cause)."""
+    from app.core.gfo import force_problem, object_wrench, solve
+    from app.core.grasp import contact_from_normal, grasp_matrix
+
+    contacts = [contact_from_normal([0.02, 0, 0], [-1, 0, 0]), contact_from_normal([-0.02, 0, 0], [1, 0, 0])]
+    assert np.linalg.matrix_rank(grasp_matrix(contacts, np.zeros(3))) == 5
+    w = object_wrench(0.05, np.zeros(3), np.zeros(3))
+    problem = force_problem(contacts, w, p_world_ref=np.zeros(3), mu=0.6, margin=1.2)
+    for method in ("socp", "iterative"):
+        sol = solve(problem, method)
+        assert sol.status == "feasible", (method, sol.reason)
+        assert sol.equilibrium_residual < 1e-6 and sol.cone_margin.min() > -1e-7
+    # closed form: each contact carries half the weight tangentially, normal force = (m g / 2) / (mu / lambda)
+    assert solve(problem, "socp").normal_force == pytest.approx([0.05 * 9.81 / 2 / 0.5] * 2, rel=1e-6)
+    twist = force_problem(contacts, w + np.array([0, 0, 0, 0.01, 0, 0]), p_world_ref=np.zeros(3), mu=0.6)
+    sol = solve(twist, "socp")
+    assert sol.status == "infeasible" and sol.causes == ("geometry",)

@@ -159,3 +159,13 @@ def test_public_hands_load(folder, urdf, tips):
     assert all(len(f.joints) == 4 for f in hand.fingers)
     assert np.all(hand.torque_limits > 0)
     assert all(c.kind in ("mesh", "box") for c in hand.collisions) and hand.collisions
+
+
+def test_a_link_and_a_joint_may_share_a_name():
+    geom = '<collision><geometry><sphere radius="0.005"/></geometry></collision>'
+    text = robot(LINK.format(n="p", g="") + LINK.format(n="f", g=geom) + joint("f", "p", "f"))
+    hand = load_hand(text)
+    assert hand.actuated_names == ("f",)
+    kin = kinematics(hand, [0.5])
+    assert np.allclose(kin.position("f"), [0, 0, 0.02])  # the link's frame, at the joint origin
+    assert hand.collisions[0].link == "f"
