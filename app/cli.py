@@ -10,7 +10,9 @@ def _cmd_hands(args: argparse.Namespace) -> int:
     from app.core.library import list_hands
 
     for entry in list_hands():
-        print(f"{entry.id:10s} {entry.actuated:3d} actuated / {entry.joints:3d} joints  {entry.title}  [{entry.source}]")
+        print(
+            f"{entry.id:10s} {entry.actuated:3d} actuated / {entry.joints:3d} joints  {entry.title}  [{entry.source}]"
+        )
     return 0
 
 

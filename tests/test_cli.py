@@ -19,8 +19,10 @@ def test_hands_lists_the_library(capsys):
     assert {line.split()[0] for line in out} == {"tri8", "quad4", "tri9", "linkage3", "dhmn5"}
 
 
-@pytest.mark.parametrize(("folder", "urdf", "fingers"), [("allegro_right", "allegro_hand_right.urdf", 4),
-                                                         ("leap_right", "leap_hand_right.urdf", 4)])
+@pytest.mark.parametrize(
+    ("folder", "urdf", "fingers"),
+    [("allegro_right", "allegro_hand_right.urdf", 4), ("leap_right", "leap_hand_right.urdf", 4)],
+)
 def test_check_summarises_a_public_hand(capsys, folder, urdf, fingers):
     assert main(["check", str(public_hand(folder, urdf))]) == 0
     out = capsys.readouterr().out

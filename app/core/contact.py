@@ -128,8 +128,16 @@ def detect_contacts(
     for sd in _scene(kin.hand, obj, scene).distances(kin, obj, T, within=band):
         if np.isfinite(sd.normal).all() and np.isfinite(sd.p_object).all():
             s = sd.shape
-            contacts.append(Contact.unchecked(sd.p_object, frame_from_normal(sd.normal), link=s.link,
-                                              finger=s.finger, phalanx=s.phalanx, gap=sd.distance))
+            contacts.append(
+                Contact.unchecked(
+                    sd.p_object,
+                    frame_from_normal(sd.normal),
+                    link=s.link,
+                    finger=s.finger,
+                    phalanx=s.phalanx,
+                    gap=sd.distance,
+                )
+            )
     return contacts
 
 

@@ -408,11 +408,7 @@ def _add_tip_frames(model, fingers: tuple[Finger, ...]) -> None:
         tip = _link_frame(model, f.tip_link)
         parent = model.frames[tip]
         placement = parent.placement * pin.SE3(np.eye(3), np.asarray(f.tip_xyz, dtype=float))
-        model.addFrame(
-            pin.Frame(
-                f"{f.name}/tip", parent.parentJoint, tip, placement, pin.FrameType.OP_FRAME
-            )
-        )
+        model.addFrame(pin.Frame(f"{f.name}/tip", parent.parentJoint, tip, placement, pin.FrameType.OP_FRAME))
 
 
 def _collisions(doc: UrdfDoc, model, fingers: tuple[Finger, ...], problems: list[str]):
@@ -471,8 +467,9 @@ def _geometry_model(model, collisions: tuple[CollisionShape, ...]):
     for i, c in enumerate(collisions):
         frame = model.frames[c.frame_id]
         geometry_model.addGeometryObject(
-            pin.GeometryObject(f"{c.link}/{i}", frame.parentJoint, c.frame_id, frame.placement * c.M_frame_shape,
-                               c.geometry)
+            pin.GeometryObject(
+                f"{c.link}/{i}", frame.parentJoint, c.frame_id, frame.placement * c.M_frame_shape, c.geometry
+            )
         )
     return geometry_model
 

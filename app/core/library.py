@@ -52,8 +52,16 @@ def list_library_hands(hands_dir: Path = HANDS_DIR) -> list[HandEntry]:
         meta = read_metadata(meta_path.parent)
         counts = meta["counts"]
         entries.append(
-            HandEntry(meta["id"], meta["title"], meta["source"], counts["joints"], counts["actuated"],
-                      counts.get("actuators", counts["actuated"]), meta_path.parent / meta["urdf"], meta)
+            HandEntry(
+                meta["id"],
+                meta["title"],
+                meta["source"],
+                counts["joints"],
+                counts["actuated"],
+                counts.get("actuators", counts["actuated"]),
+                meta_path.parent / meta["urdf"],
+                meta,
+            )
         )
     return entries
 
@@ -61,8 +69,17 @@ def list_library_hands(hands_dir: Path = HANDS_DIR) -> list[HandEntry]:
 def uploaded_entry(store: Store, manifest: dict) -> HandEntry:
     """The listing row of an uploaded hand, from its store manifest."""
     counts = manifest["counts"]
-    return HandEntry(manifest["id"], manifest["title"], manifest["source"], counts["joints"], counts["actuated"],
-                     counts["actuators"], store.hands_dir / manifest["id"] / manifest["urdf"], manifest, "upload")
+    return HandEntry(
+        manifest["id"],
+        manifest["title"],
+        manifest["source"],
+        counts["joints"],
+        counts["actuated"],
+        counts["actuators"],
+        store.hands_dir / manifest["id"] / manifest["urdf"],
+        manifest,
+        "upload",
+    )
 
 
 def list_hands(hands_dir: Path = HANDS_DIR, *, store: Store | None = None) -> list[HandEntry]:

@@ -142,13 +142,19 @@ def _problem(request: GraspRequest, kin, T, contacts, ref):
         hand = kin.hand
         T_hand_world = np.linalg.inv(T)
         R = T[:3, :3]
-        J_points = [R @ kin.point_jacobian(c.link, T_hand_world[:3, :3] @ c.p_world + T_hand_world[:3, 3])
-                    for c in contacts]
+        J_points = [
+            R @ kin.point_jacobian(c.link, T_hand_world[:3, :3] @ c.p_world + T_hand_world[:3, 3]) for c in contacts
+        ]
         tau_max = hand.torque_limits if request.torque_limits is None else request.torque_limits
         tau_offset = None
         if request.hand_gravity:
             tau_offset = gravity_torques(hand, kin.q, R.T @ np.asarray(request.gravity, dtype=float))
-        joint = dict(J_h=hand_jacobian(contacts, J_points), tau_max=tau_max, tau_offset=tau_offset,
-                     joint_names=hand.actuated_names)
-    return force_problem(contacts, w_ext, p_world_ref=ref, mu=mu, margin=request.margin, f_max=request.force_cap,
-                         **joint)
+        joint = dict(
+            J_h=hand_jacobian(contacts, J_points),
+            tau_max=tau_max,
+            tau_offset=tau_offset,
+            joint_names=hand.actuated_names,
+        )
+    return force_problem(
+        contacts, w_ext, p_world_ref=ref, mu=mu, margin=request.margin, f_max=request.force_cap, **joint
+    )

@@ -15,8 +15,7 @@ def describe(hand: HandModel) -> str:
     lines = [
         f"hand: {hand.id} — {hand.title}",
         f"source: {hand.source}",
-        f"joints: {hand.n_joints} movable, {hand.n_act} actuated, "
-        f"{sum(not j.actuated for j in hand.joints)} coupled",
+        f"joints: {hand.n_joints} movable, {hand.n_act} actuated, {sum(not j.actuated for j in hand.joints)} coupled",
         "",
         f"{'joint':24s} {'kind':10s} {'range (deg)':>20s}  {'torque limit':>14s}  coupling",
     ]

@@ -5,7 +5,6 @@ Run: python -m tests.benchmarks.bench_contact
 
 from __future__ import annotations
 
-import numpy as np
 import trimesh
 
 from app.core.contact import detect_contacts

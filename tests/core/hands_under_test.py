@@ -7,7 +7,10 @@ from app.core.library import get_hand, list_hands
 from tests.conftest import PUBLIC_HANDS
 from tests.core.test_urdf import two_fingers
 
-PUBLIC = [PUBLIC_HANDS / "allegro_right" / "allegro_hand_right.urdf", PUBLIC_HANDS / "leap_right" / "leap_hand_right.urdf"]
+PUBLIC = [
+    PUBLIC_HANDS / "allegro_right" / "allegro_hand_right.urdf",
+    PUBLIC_HANDS / "leap_right" / "leap_hand_right.urdf",
+]
 
 
 def hand_ids() -> list[str]:

@@ -116,6 +116,7 @@ def test_000_fingertip_force_map_on_tri8():
     tau = np.array([0.05, 0.02])  # N·m at the middle finger's A and B joints
     grid = {"middle_" + planar["A_joint"]: A, "middle_" + planar["B_joint"]: B}
     ours = fingertip_force_map(hand, "middle", tau, grid)
-    reference = np.array([[np.linalg.norm(inverse_transpose_jacobian_000(0.055, 0.035, a, b) @ tau) for b in B]
-                          for a in A])
+    reference = np.array(
+        [[np.linalg.norm(inverse_transpose_jacobian_000(0.055, 0.035, a, b) @ tau) for b in B] for a in A]
+    )
     assert np.max(np.abs(ours - reference)) < 1e-9

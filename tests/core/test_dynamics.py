@@ -24,8 +24,12 @@ def test_gravity_torques_are_the_potential_gradient(hand_id, rng):
     q = rng.uniform(hand.lower, hand.upper)
     tau = gravity_torques(hand, q, GRAVITY)
     eps = 1e-6
-    grad = np.array([(potential_energy(hand, q + eps * e, GRAVITY) - potential_energy(hand, q - eps * e, GRAVITY))
-                     / (2 * eps) for e in np.eye(hand.n_act)])
+    grad = np.array(
+        [
+            (potential_energy(hand, q + eps * e, GRAVITY) - potential_energy(hand, q - eps * e, GRAVITY)) / (2 * eps)
+            for e in np.eye(hand.n_act)
+        ]
+    )
     assert np.allclose(tau, grad, atol=1e-8)
 
 

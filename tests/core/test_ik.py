@@ -30,8 +30,13 @@ def fk_004(t1, t2, t3, t4):
     """Document 004's printed fingertip position."""
     a1, a2, a3, a4 = A
     reach = a4 * math.cos(t2 + t3 + t4) + a3 * math.cos(t2 + t3) + a2 * math.cos(t2) + a1
-    return np.array([reach * math.cos(t1), reach * math.sin(t1),
-                     a4 * math.sin(t2 + t3 + t4) + a3 * math.sin(t2 + t3) + a2 * math.sin(t2)])
+    return np.array(
+        [
+            reach * math.cos(t1),
+            reach * math.sin(t1),
+            a4 * math.sin(t2 + t3 + t4) + a3 * math.sin(t2 + t3) + a2 * math.sin(t2),
+        ]
+    )
 
 
 def sample(rng):

@@ -20,16 +20,25 @@ from app.core.library import get_hand, list_hands
 from app.core.objects import pose_from, primitive
 from app.core.plan import GraspRequest, plan_grasp
 
-POWER_PRESETS = [(e.id, gp["name"]) for e in list_hands() for gp in e.metadata.get("grasp_presets", [])
-                 if gp.get("mode", "power") == "power"]
+POWER_PRESETS = [
+    (e.id, gp["name"])
+    for e in list_hands()
+    for gp in e.metadata.get("grasp_presets", [])
+    if gp.get("mode", "power") == "power"
+]
 
 
 def preset_request(hand_id: str, name: str, **overrides) -> GraspRequest:
     entry = next(e for e in list_hands() if e.id == hand_id)
     gp = next(g for g in entry.metadata["grasp_presets"] if g["name"] == name)
     hand = get_hand(hand_id)
-    obj = primitive(gp["object"], tuple(gp["size"]), mass=gp["mass"], mu=gp.get("mu", 0.5),
-                    pose=pose_from(gp["xyz"], gp["quat_wxyz"]))
+    obj = primitive(
+        gp["object"],
+        tuple(gp["size"]),
+        mass=gp["mass"],
+        mu=gp.get("mu", 0.5),
+        pose=pose_from(gp["xyz"], gp["quat_wxyz"]),
+    )
     return GraspRequest(hand=hand, q=hand.q_from_names(gp.get("open_q", {})), close=True, obj=obj, **overrides)
 
 
@@ -69,8 +78,9 @@ def test_quad4_holds_or_names_the_limiting_joint_for_the_3kg_cylinder():
     and each named joint must really need more than its limit."""
     plan = plan_grasp(preset_request("quad4", "cylinder3kg"))
     if plan.status == "infeasible" and "torque" in plan.forces.causes:
-        relaxed = plan_grasp(preset_request("quad4", "cylinder3kg",
-                                            torque_limits=np.full(get_hand("quad4").n_act, np.inf)))
+        relaxed = plan_grasp(
+            preset_request("quad4", "cylinder3kg", torque_limits=np.full(get_hand("quad4").n_act, np.inf))
+        )
         assert relaxed.status == "feasible"
         names = get_hand("quad4").actuated_names
         for joint in plan.forces.limiting_joints:
@@ -91,8 +101,11 @@ def document_000_contacts():
 @pytest.mark.parametrize("method", ["iterative", "socp"])
 def test_document_000_example_through_the_pipeline(method):
     F0 = np.array([0.15, 0.173, 0.3, 0.0, 0.0, 0.0])
-    plan = plan_grasp(GraspRequest(contacts=document_000_contacts(), mu=0.3, margin=1.2, gravity=np.zeros(3),
-                                   external_wrench=F0, method=method))
+    plan = plan_grasp(
+        GraspRequest(
+            contacts=document_000_contacts(), mu=0.3, margin=1.2, gravity=np.zeros(3), external_wrench=F0, method=method
+        )
+    )
     assert plan.status == "feasible"
     G = grasp_matrix(plan.contacts, np.zeros(3))
     assert np.linalg.norm(G @ plan.forces.f_contact.reshape(-1) + F0) < (1e-9 if method == "iterative" else 1e-6)
@@ -105,9 +118,17 @@ def test_explicit_contacts_on_hand_links_get_torque_limits():
     request = preset_request("tri8", "sphere60")
     closed = plan_grasp(request)
     tiny = np.full(request.hand.n_act, 1e-4)  # N·m: far too weak
-    plan = plan_grasp(GraspRequest(hand=request.hand, q=closed.q, contacts=closed.contacts,
-                                   obj=None, mass=request.obj.mass, object_center=request.obj.com_world,
-                                   torque_limits=tiny))
+    plan = plan_grasp(
+        GraspRequest(
+            hand=request.hand,
+            q=closed.q,
+            contacts=closed.contacts,
+            obj=None,
+            mass=request.obj.mass,
+            object_center=request.obj.com_world,
+            torque_limits=tiny,
+        )
+    )
     assert plan.status == "infeasible" and "torque" in plan.forces.causes
 
 
@@ -118,10 +139,14 @@ def test_no_contact_is_a_normal_infeasible_plan():
     assert plan.status == "infeasible" and "no contacts" in plan.reason and plan.forces is None
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [({"method": "newton"}, "method"), ({"margin": 0.5}, "margin"),
-                                                ({}, "object")])
+@pytest.mark.parametrize(
+    ("kwargs", "field"), [({"method": "newton"}, "method"), ({"margin": 0.5}, "margin"), ({}, "object")]
+)
 def test_bad_requests_name_the_field(kwargs, field):
     with pytest.raises(InvalidInputError) as info:
-        plan_grasp(GraspRequest(hand=get_hand("tri8"), **kwargs) if field == "object" else
-                   GraspRequest(contacts=document_000_contacts(), **kwargs))
+        plan_grasp(
+            GraspRequest(hand=get_hand("tri8"), **kwargs)
+            if field == "object"
+            else GraspRequest(contacts=document_000_contacts(), **kwargs)
+        )
     assert info.value.field == field

@@ -13,7 +13,10 @@ from app.core.hand import load_hand
 from app.core.kinematics import kinematics
 from tests.conftest import public_hand
 
-LINK = '<link name="{n}"><inertial><mass value="0.01"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>{g}</link>'
+LINK = (
+    '<link name="{n}"><inertial><mass value="0.01"/>'
+    '<inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>{g}</link>'
+)
 
 
 def robot(body: str) -> str:
@@ -22,15 +25,18 @@ def robot(body: str) -> str:
 
 def joint(name, parent, child, xyz="0 0 0.02", extra="", jtype="revolute", effort="1"):
     limit = f'<limit lower="-1" upper="1.5" effort="{effort}" velocity="1"/>' if jtype != "fixed" else ""
-    return (f'<joint name="{name}" type="{jtype}"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="{xyz}"/><axis xyz="1 0 0"/>{limit}{extra}</joint>')
+    return (
+        f'<joint name="{name}" type="{jtype}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz}"/><axis xyz="1 0 0"/>{limit}{extra}</joint>'
+    )
 
 
 def two_fingers(mimic_first: bool) -> str:
     """Finger a's distal joint mimics finger b's proximal joint; with mimic_first, a comes first in the tree."""
     body = "".join(LINK.format(n=n, g="") for n in ("palm", "a1", "a2", "b1", "b2"))
     a = joint("a_prox", "palm", "a1") + joint(
-        "a_dist", "a1", "a2", extra='<mimic joint="b_prox" multiplier="0.5" offset="0.1"/>')
+        "a_dist", "a1", "a2", extra='<mimic joint="b_prox" multiplier="0.5" offset="0.1"/>'
+    )
     b = joint("b_prox", "palm", "b1", xyz="0.03 0 0.02") + joint("b_dist", "b1", "b2")
     return robot(body + (a + b if mimic_first else b + a))
 
@@ -50,8 +56,11 @@ def test_mimic_before_or_after_its_source_is_applied(mimic_first):
 
 def test_mimic_chain_and_bad_source():
     body = "".join(LINK.format(n=n, g="") for n in ("p", "x", "y", "z"))
-    chain = (joint("jx", "p", "x") + joint("jy", "x", "y", extra='<mimic joint="jx" multiplier="2" offset="0.1"/>')
-             + joint("jz", "y", "z", extra='<mimic joint="jy" multiplier="3" offset="0.2"/>'))
+    chain = (
+        joint("jx", "p", "x")
+        + joint("jy", "x", "y", extra='<mimic joint="jx" multiplier="2" offset="0.1"/>')
+        + joint("jz", "y", "z", extra='<mimic joint="jy" multiplier="3" offset="0.2"/>')
+    )
     hand = load_hand(robot(body + chain))
     assert hand.actuated_names == ("jx",)
     assert hand.joint_values([0.3])["jz"] == pytest.approx(3 * (2 * 0.3 + 0.1) + 0.2, abs=1e-15)
@@ -73,8 +82,9 @@ def write_cube(path, size=0.02):
     trimesh.creation.box((size, size, size)).export(path)
 
 
-@pytest.mark.parametrize("filename", ["meshes/cube.stl", "package://myhand/meshes/cube.stl",
-                                      "package://meshes/cube.stl"])
+@pytest.mark.parametrize(
+    "filename", ["meshes/cube.stl", "package://myhand/meshes/cube.stl", "package://meshes/cube.stl"]
+)
 def test_relative_and_package_mesh_paths(tmp_path, filename):
     (tmp_path / "meshes").mkdir()
     write_cube(tmp_path / "meshes" / "cube.stl")
@@ -93,14 +103,17 @@ def test_missing_mesh_names_the_file(tmp_path):
         load_hand(urdf)
 
 
-@pytest.mark.parametrize("filename", ["../outside.stl", "/etc/passwd", "package://x/../../outside.stl",
-                                      "file:///etc/hostname"])
+@pytest.mark.parametrize(
+    "filename", ["../outside.stl", "/etc/passwd", "package://x/../../outside.stl", "file:///etc/hostname"]
+)
 def test_mesh_path_escaping_the_folder_is_refused(tmp_path, filename):
     inner = tmp_path / "hand"
     inner.mkdir()
     write_cube(tmp_path / "outside.stl")
     geom = f'<visual><geometry><mesh filename="{filename}"/></geometry></visual>'
-    (inner / "hand.urdf").write_text(robot(LINK.format(n="p", g="") + LINK.format(n="f", g=geom) + joint("j", "p", "f")))
+    (inner / "hand.urdf").write_text(
+        robot(LINK.format(n="p", g="") + LINK.format(n="f", g=geom) + joint("j", "p", "f"))
+    )
     with pytest.raises(MeshError, match="leaves the hand's folder"):
         load_hand(inner / "hand.urdf")
 
@@ -116,7 +129,10 @@ BILLION_LAUGHS = """<?xml version="1.0"?>
 <!DOCTYPE lolz [<!ENTITY lol "lol"><!ENTITY lol2 "&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">
 <!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;">]>
 <robot name="&lol3;"><link name="a"/></robot>"""
-EXTERNAL = """<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/passwd">]><robot name="&x;"><link name="a"/></robot>"""
+EXTERNAL = (
+    '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
+    '<robot name="&x;"><link name="a"/></robot>'
+)
 
 
 @pytest.mark.parametrize(
@@ -127,9 +143,14 @@ EXTERNAL = """<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/p
         ("<html/>", "root element must be <robot>"),
         (BILLION_LAUGHS, "DTD / entity"),
         (EXTERNAL, "DTD / entity"),
-        (robot(LINK.format(n="p", g="") + LINK.format(n="f", g="") + joint("j", "p", "f", xyz="0 nan 0")), "non-finite"),
-        (robot(LINK.format(n="p", g="") + LINK.format(n="f", g="") + joint("j", "p", "f", jtype="floating")),
-         "not supported"),
+        (
+            robot(LINK.format(n="p", g="") + LINK.format(n="f", g="") + joint("j", "p", "f", xyz="0 nan 0")),
+            "non-finite",
+        ),
+        (
+            robot(LINK.format(n="p", g="") + LINK.format(n="f", g="") + joint("j", "p", "f", jtype="floating")),
+            "not supported",
+        ),
         (robot(LINK.format(n="p", g="") + joint("j", "p", "ghost")), "ghost"),
     ],
 )
@@ -148,8 +169,16 @@ def test_continuous_joint_becomes_revolute():
 @pytest.mark.parametrize(
     ("folder", "urdf", "tips"),
     [
-        ("allegro_right", "allegro_hand_right.urdf", {"link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip"}),
-        ("leap_right", "leap_hand_right.urdf", {"thumb_tip_head", "index_tip_head", "middle_tip_head", "ring_tip_head"}),
+        (
+            "allegro_right",
+            "allegro_hand_right.urdf",
+            {"link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip"},
+        ),
+        (
+            "leap_right",
+            "leap_hand_right.urdf",
+            {"thumb_tip_head", "index_tip_head", "middle_tip_head", "ring_tip_head"},
+        ),
     ],
 )
 def test_public_hands_load(folder, urdf, tips):
