@@ -19,7 +19,15 @@ from app.core.grasp import Contact, hand_jacobian
 from app.core.hand import HandModel
 from app.core.kinematics import kinematics
 from app.core.objects import GraspObject
-from app.core.quality import ClosureResult, EpsilonResult, PayloadResult, epsilon, force_closure, max_payload
+from app.core.quality import (
+    ClosureResult,
+    EpsilonResult,
+    PayloadResult,
+    closure_of_wrenches,
+    epsilon_of_wrenches,
+    max_payload,
+    primitive_wrenches,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,9 +115,9 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
     closure = eps = payload = None
     if request.quality:
         mu = problem.mu
-        closure = force_closure(contacts, mu, ref)
         length = request.obj.characteristic_length if request.obj is not None else None
-        eps = epsilon(contacts, mu, ref, length=length)
+        W, length = primitive_wrenches(contacts, mu, ref, length=length)  # one set for both measures
+        closure, eps = closure_of_wrenches(W), epsilon_of_wrenches(W, length)
         if np.linalg.norm(request.gravity) > 0:  # the payload is a weight: undefined without gravity
             disturbance_only = replace(problem, w_ext=np.asarray(request.external_wrench, dtype=float).reshape(6))
             payload = max_payload(disturbance_only, _com(request, ref), request.gravity)

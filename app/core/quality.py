@@ -94,11 +94,15 @@ def primitive_wrenches(
         length = max(float(np.max([np.linalg.norm(c.p_world - ref) for c in contacts])), 1e-9)
     if not (math.isfinite(length) and length > 0):
         raise InvalidInputError(f"characteristic length must be > 0 (m), got {length}", field="length")
-    rows = []
-    for c, mu_i in zip(contacts, mu, strict=True):
-        f = cone_edges(mu_i, n_edges, margin) @ c.R_world_contact.T  # (n_edges, 3) world forces
-        rows.append(np.hstack([f, np.cross(c.p_world - ref, f) / length]))
-    return np.vstack(rows), float(length)
+    R = np.stack([c.R_world_contact for c in contacts])  # (m, 3, 3)
+    r = np.stack([c.p_world for c in contacts]) - ref  # (m, 3) lever arms
+    if np.all(mu == mu[0]):
+        edges = np.broadcast_to(cone_edges(mu[0], n_edges, margin), (len(contacts), n_edges, 3))
+    else:
+        edges = np.stack([cone_edges(mu_i, n_edges, margin) for mu_i in mu])
+    f = np.einsum("mij,mkj->mki", R, edges)  # (m, n_edges, 3) world forces
+    moments = np.cross(np.broadcast_to(r[:, None, :], f.shape), f) / length
+    return np.concatenate([f, moments], axis=2).reshape(-1, 6), float(length)
 
 
 def force_closure(contacts: Sequence[Contact], mu, p_world_ref, *, n_edges: int = 8, tol: float = 1e-9):
@@ -276,7 +280,8 @@ def max_payload(problem: ForceProblem, p_world_com, gravity=STANDARD_GRAVITY) ->
     if not run.ok or run.x[-1] < 0:
         return PayloadResult("infeasible", math.nan, math.nan, (), (), "the grasp cannot hold even zero load", None)
     weight = float(run.x[-1])
-    limiting = tuple(fam for fam in FAMILIES if _relaxing_helps(problem, unit, fam, weight))
+    present = {"friction": True, "torque": bool(problem.torque_mask.any()), "force_cap": bool(problem.cap_mask.any())}
+    limiting = tuple(fam for fam in FAMILIES if present[fam] and _relaxing_helps(problem, unit, fam, weight))
     loaded = _report(_with_load(problem, weight * unit), run.f, "socp", run.iterations, 0.0)
     joints = tuple(n for n, u in zip(loaded.joint_names, loaded.torque_utilisation, strict=True) if u >= 1 - 1e-5)
     reason = f"limited by {', '.join(limiting) or 'nothing identified'}"
