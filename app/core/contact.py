@@ -126,7 +126,7 @@ def detect_contacts(
     contacts = []
     T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
     for sd in _scene(kin.hand, obj, scene).distances(kin, obj, T, within=band):
-        if np.isfinite(sd.normal).all() and np.isfinite(sd.p_object).all():
+        if math.isfinite(sd.distance) and math.isfinite(float(sd.normal.sum() + sd.p_object.sum())):
             s = sd.shape
             contacts.append(
                 Contact.unchecked(
