@@ -7,13 +7,12 @@ quantities. Forward dynamics uses crba + nonLinearEffects (aba refuses couplings
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 import pinocchio as pin
 
 from app.core.errors import InvalidInputError, SingularConfigurationError
 from app.core.hand import HandModel
+from app.core.kinematics import scratch_data as _data
 
 STANDARD_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2 in the hand base frame (fingers up)
 
@@ -29,21 +28,6 @@ def _model(hand: HandModel, gravity) -> pin.Model:
         model.gravity = pin.Motion(np.array(g), np.zeros(3))
         cache[g] = model
     return cache[g]
-
-
-_local = threading.local()
-
-
-def _data(model: pin.Model) -> pin.Data:
-    """A pin.Data for this model, one per thread (Data is scratch space, never shared across threads)."""
-    cache = getattr(_local, "data", None)
-    if cache is None:
-        cache = _local.data = {}
-    key = id(model)
-    entry = cache.get(key)
-    if entry is None or entry[0] is not model:
-        entry = cache[key] = (model, model.createData())
-    return entry[1]
 
 
 def _vec(hand: HandModel, x, what: str) -> np.ndarray:

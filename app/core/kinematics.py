@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -50,6 +51,24 @@ class Kinematics:
             return J6[:3]
         r = np.asarray(p_world, dtype=float) - self.position(frame)
         return J6[:3] - skew(r) @ J6[3:]
+
+
+_local = threading.local()
+
+
+def scratch_data(model: pin.Model) -> Any:
+    """A pin.Data for `model` owned by this thread, reused across calls (Data is scratch space).
+
+    For callers that finish with the result before their next call on the same thread (the pipeline,
+    dynamics); anything that keeps a Kinematics around passes its own Data.
+    """
+    cache = getattr(_local, "data", None)
+    if cache is None:
+        cache = _local.data = {}
+    entry = cache.get(id(model))
+    if entry is None or entry[0] is not model:
+        entry = cache[id(model)] = (model, model.createData())
+    return entry[1]
 
 
 def kinematics(hand: HandModel, q_act: np.ndarray, data: Any = None, *, jacobians: bool = True) -> Kinematics:

@@ -17,7 +17,7 @@ from app.core.errors import InvalidInputError
 from app.core.gfo import METHODS, STANDARD_GRAVITY, ForceSolution, force_problem, object_wrench, solve
 from app.core.grasp import Contact, hand_jacobian
 from app.core.hand import HandModel
-from app.core.kinematics import kinematics
+from app.core.kinematics import kinematics, scratch_data
 from app.core.objects import GraspObject
 from app.core.quality import (
     ClosureResult,
@@ -95,7 +95,7 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
         q = hand.q_neutral if request.q is None else hand.check_q(request.q)
         if request.close:
             q = close_until_contact(hand, q, request.obj, T_world_hand=T, band=request.band)
-        kin = kinematics(hand, q)
+        kin = kinematics(hand, q, scratch_data(hand.model))
     timings["kinematics"] = time.perf_counter() - t0
     t = time.perf_counter()
     contacts = list(request.contacts or ())
