@@ -52,6 +52,19 @@ class Kinematics:
         r = np.asarray(p_world, dtype=float) - self.position(frame)
         return J6[:3] - skew(r) @ J6[3:]
 
+    def point_jacobians(self, frames: list[str], points: np.ndarray) -> np.ndarray:
+        """(m, 3, n_act) Jacobians of m points (base frame, m), point i rigidly attached to frames[i].
+
+        The same as stacking `point_jacobian` calls, in one batch (the pipeline calls it once per plan).
+        """
+        model, data = self.hand.model, self.data
+        ids = [self.hand.frame_id(f) for f in frames]
+        J = np.stack([pin.getFrameJacobian(model, data, i, WORLD_ALIGNED) for i in ids])  # (m, 6, nv)
+        r = np.asarray(points, dtype=float).reshape(-1, 3) - np.stack([data.oMf[i].translation for i in ids])
+        # v_p = v_o + w x r = J_lin q' - r x (J_ang q'): column-wise cross products
+        lin = J[:, :3] - np.cross(r[:, None, :], J[:, 3:].transpose(0, 2, 1)).transpose(0, 2, 1)
+        return lin @ self.hand.S
+
 
 _local = threading.local()
 

@@ -150,9 +150,8 @@ def _problem(request: GraspRequest, kin, T, contacts, ref):
         hand = kin.hand
         T_hand_world = np.linalg.inv(T)
         R = T[:3, :3]
-        J_points = [
-            R @ kin.point_jacobian(c.link, T_hand_world[:3, :3] @ c.p_world + T_hand_world[:3, 3]) for c in contacts
-        ]
+        p_hand = np.stack([c.p_world for c in contacts]) @ T_hand_world[:3, :3].T + T_hand_world[:3, 3]
+        J_points = R @ kin.point_jacobians([c.link for c in contacts], p_hand)  # (m, 3, n_act), world axes
         tau_max = hand.torque_limits if request.torque_limits is None else request.torque_limits
         tau_offset = None
         if request.hand_gravity:

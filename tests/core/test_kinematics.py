@@ -70,3 +70,14 @@ def test_bad_configurations_are_refused():
         kinematics(hand, [0.0, np.nan, 0.0])
     with pytest.raises(InvalidInputError, match="coupled"):
         hand.q_from_names({"a_dist": 0.1})
+
+
+@pytest.mark.parametrize("hand_id", hand_ids())
+def test_batched_point_jacobians_equal_single_ones(hand_id, rng):
+    hand = hand_by_id(hand_id)
+    kin = kinematics(hand, random_q(hand, rng))
+    frames = [c.link for c in hand.collisions[:8]] + [f"{f.name}/tip" for f in hand.fingers]
+    points = np.array([kin.position(f) for f in frames]) + rng.normal(size=(len(frames), 3)) * 0.01
+    batched = kin.point_jacobians(frames, points)
+    single = np.stack([kin.point_jacobian(f, p) for f, p in zip(frames, points, strict=True)])
+    assert np.allclose(batched, single, atol=1e-14)
