@@ -315,11 +315,11 @@ def _solve_socp(p: ForceProblem, objective: str, start: float) -> ForceSolution:
     run = run_socp(p, objective)
     if run.ok and (objective != "max_margin" or run.x[-1] >= -1e-9):
         return _report(p, run.f, "socp", run.iterations, start)
-    causes, joints, reason, f = _diagnose(p)
+    causes, joints, reason, f = _diagnose(p, run if objective == "min_normal" else None)
     return _report(p, f, "socp", run.iterations, start, causes, joints, reason)
 
 
-def _diagnose(p: ForceProblem):
+def _diagnose(p: ForceProblem, full: SocpRun | None = None):
     """Find the constraint family at fault by re-solving with families relaxed.
 
     Friction comes first: if the cones alone (no hand limits) cannot hold the load, the cause is
@@ -328,17 +328,20 @@ def _diagnose(p: ForceProblem):
     only relaxing both does).
     """
     hand = [fam for fam, on in (("torque", p.torque_mask.any()), ("force_cap", p.cap_mask.any())) if on]
-    if (full := run_socp(p, "min_normal")).ok:  # only max_margin's normal budget can be at fault
+    full = full if full is not None else run_socp(p, "min_normal")  # the failed main solve, when it was this one
+    if full.ok:  # only max_margin's normal budget can be at fault
         total = float(full.f.reshape(p.n_contacts, p.k)[:, 2].sum())
         reason = f"force_cap: normal_budget {p.normal_budget:.4g} N is below the least total normal force {total:.4g} N"
         return ("force_cap",), (), reason, full.f
-    if not run_socp(p, "min_normal", frozenset(hand)).ok:
+    if not (run_socp(p, "min_normal", frozenset(hand)) if hand else full).ok:
         free = run_socp(p, "min_normal", frozenset(FAMILIES))
         if not free.ok:
             reason = "geometry: the contacts cannot balance the external wrench even with free tangential forces"
             return ("geometry",), (), reason, np.full(p.G.shape[1], np.nan)
         reason = f"friction: the tightened cones (mu / lambda >= {np.min(p.mu) / p.margin:.3g}) cannot hold the load"
         return ("friction",), (), reason, free.f
+    if len(hand) == 1:  # relaxing the one hand family is what just succeeded
+        return _explain(p, tuple(hand))
     causes = tuple(fam for fam in hand if run_socp(p, "min_normal", frozenset({fam})).ok) or tuple(hand)
     return _explain(p, causes)
 
