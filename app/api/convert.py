@@ -20,27 +20,12 @@ except ImportError:  # pragma: no cover - depends on the environment
 
 from app.api.schemas import Pose
 from app.core.objects import pose_from
+from app.core.rotations import wxyz_from_matrices
 
 
 def quat_wxyz(R: np.ndarray) -> list[float]:
-    """Unit quaternion [w, x, y, z] (w >= 0) of a rotation matrix (Shepperd's method)."""
-    m = np.asarray(R, dtype=float).tolist()  # Python floats: faster scalar maths than numpy's
-    trace = m[0][0] + m[1][1] + m[2][2]
-    if trace > 0:
-        s = 2.0 * math.sqrt(1.0 + trace)
-        q = [0.25 * s, (m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s]
-    elif m[0][0] > m[1][1] and m[0][0] > m[2][2]:
-        s = 2.0 * math.sqrt(1.0 + m[0][0] - m[1][1] - m[2][2])
-        q = [(m[2][1] - m[1][2]) / s, 0.25 * s, (m[0][1] + m[1][0]) / s, (m[0][2] + m[2][0]) / s]
-    elif m[1][1] > m[2][2]:
-        s = 2.0 * math.sqrt(1.0 + m[1][1] - m[0][0] - m[2][2])
-        q = [(m[0][2] - m[2][0]) / s, (m[0][1] + m[1][0]) / s, 0.25 * s, (m[1][2] + m[2][1]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2][2] - m[0][0] - m[1][1])
-        q = [(m[1][0] - m[0][1]) / s, (m[0][2] + m[2][0]) / s, (m[1][2] + m[2][1]) / s, 0.25 * s]
-    norm = math.sqrt(sum(c * c for c in q))
-    sign = -1.0 if q[0] < 0 else 1.0
-    return [sign * c / norm for c in q]
+    """Unit quaternion [w, x, y, z] (w >= 0) of a rotation matrix, as a JSON list."""
+    return wxyz_from_matrices(R)[0].tolist()
 
 
 def transform(pose: Pose) -> np.ndarray:

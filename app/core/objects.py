@@ -25,6 +25,7 @@ import trimesh
 from app.core.errors import InvalidInputError, MeshError, ObjectNotFoundError
 from app.core.geometry import convex_hull
 from app.core.geometry import primitive as primitive_geometry
+from app.core.rotations import matrices_from_wxyz
 
 KINDS = ("sphere", "cylinder", "box", "capsule", "mesh")
 MESH_FORMATS = ("stl", "obj", "ply", "glb")
@@ -129,14 +130,7 @@ def pose_from(position=(0.0, 0.0, 0.0), quat_wxyz=(1.0, 0.0, 0.0, 0.0)) -> np.nd
     norm = np.linalg.norm(q)
     if abs(norm - 1.0) > 1e-6:
         raise InvalidInputError(f"quaternion (w, x, y, z) must have unit norm, got norm {norm:.6g}", field="quat_wxyz")
-    w, x, y, z = q / norm
-    R = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    R = matrices_from_wxyz(q)[0]
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, p
     return T

@@ -20,8 +20,9 @@ import viser
 from app.core.geometry import load_mesh_file
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
+from app.core.rotations import wxyz_from_matrices
 from app.workbench.props import set_props
-from app.workbench.shapes import UnitMesh, unit_mesh, wxyz_from_matrices
+from app.workbench.shapes import UnitMesh, unit_mesh
 
 log = logging.getLogger(__name__)
 

@@ -22,8 +22,9 @@ import numpy as np
 import viser
 
 from app.core.grasp import Contact
+from app.core.rotations import wxyz_from_matrices
 from app.workbench.props import set_props
-from app.workbench.shapes import unit_mesh, wxyz_from_matrices
+from app.workbench.shapes import unit_mesh
 
 ROOT = "/grasp"
 NEAR_USED = 0.9  # a force using more than 90 % of the friction is "near the cone's boundary"

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from app.core.kinematics import kinematics
+from app.core.rotations import matrices_from_wxyz
 from app.workbench.drawing import instance_poses, object_mesh, visual_batches, visual_links
 from app.workbench.objects import ObjectCache, ObjectInputs
 from app.workbench.session import link_poses
-from app.workbench.shapes import matrices_from_wxyz
 from tests.workbench.tinyhands import TinyLibrary
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from app.core.grasp import Contact, contact_from_normal
+from app.core.rotations import matrices_from_wxyz
 from app.workbench.overlay import (
     MARGIN_COLORS,
     arrow_points,
@@ -19,7 +20,7 @@ from app.workbench.overlay import (
     point_instances,
     scale_from_newtons_per_cm,
 )
-from app.workbench.shapes import matrices_from_wxyz, unit_mesh
+from app.workbench.shapes import unit_mesh
 
 
 def random_contacts(rng: np.random.Generator, n: int) -> list[Contact]:

@@ -6,7 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from app.workbench.shapes import matrices_from_wxyz, unit_mesh, wxyz_from_matrices
+from app.core.rotations import matrices_from_wxyz, wxyz_from_matrices
+from app.workbench.shapes import unit_mesh
 
 
 def test_quaternions_round_trip_and_match_pinocchio(rng) -> None:
