@@ -20,6 +20,8 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
+from tests.core.test_documents import planar_jacobian_002
+
 ROOT = Path(__file__).resolve().parents[2]
 HANDS = ROOT / "hands"
 IDS = ["tri8", "quad4", "tri9", "linkage3", "dhmn5"]
@@ -446,15 +448,7 @@ def test_tri9_planar_model_002():
             return chain(rz(q[f"{f}_mcp"]), tx(l1), rz(q[f"{f}_pip"]), tx(l2), rz(q[f"{f}_dip"]), tx(l3))
 
         def jac(q, T, f=f):
-            t1, t2, t3 = q[f"{f}_mcp"], q[f"{f}_pip"], q[f"{f}_dip"]
-            s1, s12, s123 = math.sin(t1), math.sin(t1 + t2), math.sin(t1 + t2 + t3)
-            c1, c12, c123 = math.cos(t1), math.cos(t1 + t2), math.cos(t1 + t2 + t3)
-            J002 = np.array(
-                [
-                    [-l1 * s1 - l2 * s12 - l3 * s123, -l2 * s12 - l3 * s123, -l3 * s123],
-                    [l1 * c1 + l2 * c12 + l3 * c123, l2 * c12 + l3 * c123, l3 * c123],
-                ]
-            )
+            J002 = planar_jacobian_002(l1, l2, l3, q[f"{f}_mcp"], q[f"{f}_pip"], q[f"{f}_dip"])
             hand.fk(q)
             fid = hand.model.getFrameId(f"{f}_tip")
             qv = hand.q(q)
