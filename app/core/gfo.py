@@ -105,16 +105,18 @@ class ForceSolution:
     status: str
     """'feasible' or 'infeasible'."""
     reason: str
-    """Empty when feasible; else which constraint family cannot be met, in words with numbers."""
+    """Empty when feasible; else which constraint family cannot be met, in words with numbers
+    (`UNDIAGNOSED` when solved with diagnose=False)."""
     causes: tuple[str, ...]
-    """Constraint families that make the problem infeasible: 'friction', 'torque', 'force_cap', 'geometry'."""
+    """Constraint families that make the problem infeasible: 'friction', 'torque', 'force_cap', 'geometry'
+    (empty when feasible or not diagnosed)."""
     limiting_joints: tuple[str, ...]
     """Joints whose limit cannot be met, when 'torque' is a cause."""
     f_contact: np.ndarray
     """(m, k) N (and N m for the soft torsion), per contact in its frame: (f_x, f_y, f_n[, m_n]).
 
     When infeasible: the forces of the least-relaxed problem that could be solved (e.g. the smallest
-    torque overload), so the limits they break can be shown; NaN if none."""
+    torque overload), so the limits they break can be shown; NaN if none or not diagnosed."""
     f_world: np.ndarray
     """(m, 3) N, the same forces in the world frame."""
     normal_force: np.ndarray
@@ -246,11 +248,17 @@ def solve(
     alpha0: float | np.ndarray = 0.3,
     beta: float = 1.2,
     max_iter: int = 200,
+    diagnose: bool = True,
 ) -> ForceSolution:
-    """Solve for contact forces. `alpha0`, `beta`, `max_iter` are the iterative method's parameters."""
+    """Solve for contact forces. `alpha0`, `beta`, `max_iter` are the iterative method's parameters.
+
+    `diagnose=False` (socp): an infeasible result skips the relaxed re-solves that name the cause —
+    status 'infeasible', reason "infeasible (cause not diagnosed)", no causes, NaN forces. Feasible
+    results are unchanged. For live paths that diagnose later.
+    """
     start = time.perf_counter()
     if method == "socp":
-        return _solve_socp(problem, objective, start)
+        return _solve_socp(problem, objective, start, diagnose)
     if method == "iterative":
         return _solve_iterative(problem, alpha0, beta, max_iter, start)
     raise InvalidInputError(f"unknown force method {method!r}; valid: {', '.join(METHODS)}", field="method")
@@ -303,7 +311,10 @@ def _indices(mask) -> str:
     return ", ".join(str(i) for i in np.flatnonzero(mask))
 
 
-def _solve_socp(p: ForceProblem, objective: str, start: float) -> ForceSolution:
+UNDIAGNOSED = "infeasible (cause not diagnosed)"
+
+
+def _solve_socp(p: ForceProblem, objective: str, start: float, diagnose: bool = True) -> ForceSolution:
     if objective not in OBJECTIVES:
         raise InvalidInputError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}", field="objective")
     if p.J_h is not None and (stuck := p.torque_mask & ~p.touched_mask & (np.abs(p.tau_offset) > p.tau_max)).any():
@@ -315,6 +326,9 @@ def _solve_socp(p: ForceProblem, objective: str, start: float) -> ForceSolution:
     run = run_socp(p, objective)
     if run.ok and (objective != "max_margin" or run.x[-1] >= -1e-9):
         return _report(p, run.f, "socp", run.iterations, start)
+    if not diagnose:
+        f = np.full(p.G.shape[1], np.nan)
+        return _report(p, f, "socp", run.iterations, start, reason=UNDIAGNOSED, status="infeasible")
     causes, joints, reason, f = _diagnose(p, run if objective == "min_normal" else None)
     return _report(p, f, "socp", run.iterations, start, causes, joints, reason)
 
@@ -362,7 +376,8 @@ def _explain(p: ForceProblem, causes: tuple[str, ...]):
     return causes, joints, "; ".join(words), f
 
 
-def _report(p: ForceProblem, f, method: str, iterations: int, start: float, causes=(), joints=(), reason=""):
+def _report(p: ForceProblem, f, method: str, iterations: int, start: float, causes=(), joints=(), reason="",
+            status: str | None = None):
     fc = np.asarray(f, dtype=float).reshape(p.n_contacts, p.k)
     margins = cone_margin(fc, p.mu, p.margin, p.torsion_mu)
     if p.J_h is not None:
@@ -375,7 +390,7 @@ def _report(p: ForceProblem, f, method: str, iterations: int, start: float, caus
     cap = np.full(p.n_contacts, np.inf) if p.f_max is None else p.f_max
     return ForceSolution(
         method=method,
-        status="infeasible" if causes else "feasible",
+        status=status or ("infeasible" if causes else "feasible"),
         reason=reason,
         causes=tuple(causes),
         limiting_joints=tuple(joints),

@@ -55,6 +55,7 @@ class GraspRequest:
     hand_gravity: bool = False  # add the hand's own gravity torques to the motor torques
     band: float = DEFAULT_BAND  # m, contact band
     quality: bool = True  # compute force closure, epsilon and maximum payload
+    diagnose: bool = True  # socp: name the cause of an infeasible result (False: skip the relaxed re-solves)
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,7 +110,9 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
         return GraspPlan("infeasible", reason, q, (), None, None, None, None, ref, timings)
     t = time.perf_counter()
     problem = _problem(request, kin, T, contacts, ref)
-    forces = solve(problem, request.method, request.objective, alpha0=request.alpha0, beta=request.beta)
+    forces = solve(
+        problem, request.method, request.objective, alpha0=request.alpha0, beta=request.beta, diagnose=request.diagnose
+    )
     timings["forces"] = time.perf_counter() - t
     t = time.perf_counter()
     closure = eps = payload = None

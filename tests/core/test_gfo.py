@@ -232,3 +232,41 @@ def test_rank_deficient_pinch_is_solved_by_both_methods():
     twist = force_problem(contacts, w + np.array([0, 0, 0, 0.01, 0, 0]), p_world_ref=np.zeros(3), mu=0.6)
     sol = solve(twist, "socp")
     assert sol.status == "infeasible" and sol.causes == ("geometry",)
+
+
+def _counting_run_socp(monkeypatch):
+    calls = []
+    real = gfo.run_socp
+
+    def counted(*args, **kw):
+        calls.append(args[1:2] + (kw,))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(gfo, "run_socp", counted)
+    return calls
+
+
+@pytest.mark.parametrize("make", [lambda: _hand(1e-4), lambda: gfo.force_problem(
+    _doc000_contacts(), gfo.object_wrench(0.5, np.zeros(3), np.zeros(3)), p_world_ref=np.zeros(3), mu=0.0)])
+def test_without_diagnosis_an_infeasible_result_skips_the_relaxed_solves(monkeypatch, make):
+    problem = make()
+    calls = _counting_run_socp(monkeypatch)
+    diagnosed = gfo.solve(problem, "socp")
+    n_diagnosed = len(calls)
+    calls.clear()
+    quick = gfo.solve(problem, "socp", diagnose=False)
+    assert diagnosed.status == quick.status == "infeasible" and diagnosed.causes
+    assert len(calls) == 1 < n_diagnosed  # the main solve only
+    assert quick.causes == () and quick.limiting_joints == () and quick.reason == gfo.UNDIAGNOSED
+    assert "not diagnosed" in quick.reason and np.all(np.isnan(quick.f_contact))
+
+
+def test_without_diagnosis_a_feasible_result_is_unchanged(monkeypatch):
+    problem = _hand(1.0)
+    diagnosed = gfo.solve(problem, "socp")
+    calls = _counting_run_socp(monkeypatch)
+    quick = gfo.solve(problem, "socp", diagnose=False)
+    assert len(calls) == 1 and quick.status == diagnosed.status == "feasible"
+    assert quick.reason == "" and quick.causes == ()
+    np.testing.assert_array_equal(quick.f_contact, diagnosed.f_contact)
+    np.testing.assert_array_equal(quick.joint_torque, diagnosed.joint_torque)
