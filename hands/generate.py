@@ -605,7 +605,10 @@ def cyl_z_link(h: Hand, name, r, z0, z1, mass, rgba, material, extra=()):
     return h.link(name, prims, mass, (0, 0, (z0 + z1) / 2), cyl_inertia(mass, r, length))
 
 
-def preset(h: Hand, name, obj, size, mass, xyz, R, open_q, fingers, note):
+def preset(h: Hand, name, obj, size, mass, xyz, R, open_q, fingers, note, *, mu, margin=1.2, gravity=(0.0, 0.0, -G)):
+    """One `[[grasp_presets]]` entry: the document's object, where it sits in the open hand, and its load
+    case — friction coefficient `mu`, cone margin `margin` (λ, document 000's 1.2 by default) and the
+    gravity vector in the hand base frame (m/s², default: fingers pointing up, weight along −z)."""
     h.presets.append(
         {
             "name": name,
@@ -616,6 +619,9 @@ def preset(h: Hand, name, obj, size, mass, xyz, R, open_q, fingers, note):
             "quat_wxyz": [float(v) for v in quat_wxyz_of(R)],
             "open_q": {k: float(v) for k, v in open_q.items()},
             "fingers": list(fingers),
+            "mu": float(mu),
+            "margin": float(margin),
+            "gravity": [float(g) for g in gravity],
             "note": note,
         }
     )
@@ -867,7 +873,8 @@ def build_tri8() -> Hand:
         "000's sphere, centred on the hand axis at the height where the fingertips touch its "
         "horizontal great circle at A = −15°, B = 45°; spreads at 60° (120° layout), open pose A = −30°, "
         "B = 30° (both ends of 000's operational ranges); closing A first touches the sphere within the "
-        "operational range. Mass = |F0|/g (assumed).",
+        "operational range. Mass = |F0|/g (assumed), weight along −z (the hand points up).",
+        mu=mu,
     )
     h.extra = {
         "planar_model": {
@@ -1008,7 +1015,13 @@ def build_quad4() -> Hand:
     cyl_r = h.p("power-grasp cylinder radius", 35, "mm", "assumed (001 gives the mass only)")
     cyl_m = h.p("power-grasp cylinder mass", 3, "kg", f"{D}: 'a 3 kg aluminum cylinder'")
     rho = h.p("aluminium density", 2700, "kg/m^3", "assumed (001: 'aluminum cylinder'; LY12 ≈ 2780)")
-    cyl_gap = h.p("cylinder clearance to the palm front in the open pose", 3, "mm", "assumed")
+    cyl_gap = h.p(
+        "cylinder clearance to the palm front in the open pose",
+        0.5,
+        "mm",
+        "assumed: resting on the palm, inside the 1 mm contact band (a power grasp loads the palm)",
+    )
+    cyl_mu = h.p("friction coefficient, phalanx pads on aluminium", 0.5, "-", "assumed (001 states no μ)")
     z_c = h.p(
         "cylinder centre height",
         100,
@@ -1064,6 +1077,15 @@ def build_quad4() -> Hand:
         "9.6 + 9.2 = 79.8 N without stating μ; holding 29.4 N needs μ ≥ 0.37 if all normals counted fully.",
         f"- The cylinder's size is not given; the preset uses r = 35 mm and L = m/(ρπr²) = "
         f"{cyl_m / (rho * math.pi * cyl_r**2) * 1000:.1f} mm for m = 3 kg, ρ = 2700 kg/m³.",
+        "- 001 does not say which way gravity points. Its text ('the frictional forces necessary to balance the "
+        "object's weight') implies the weight along the cylinder axis, tangent to every contact. Two presets "
+        "hold the two load cases (tests/core/test_presets.py): `cylinder3kg`, palm up (gravity −x): feasible, the "
+        "palm carries the weight; `cylinder3kg_friction`, axis vertical, thumb up (gravity −y): **infeasible** "
+        "within the assumed limits at μ = 0.5 — with λ = 1.2 index_mcp needs 2.7 N·m (limit 0.3), index_pip 1.3 "
+        "(0.1), thumb_mcp 3.7 (1.0); the grasp's maximum payload is 0.35 kg (0.59 kg at λ = 1). The limits "
+        "cover 001's STEP torques (0.2 / 0.07 N·m on the fingers), so either 001's contacts sit much closer to "
+        "the joints than in this assumed geometry (its 10 N at 0.2 N·m means a 20 mm lever) or its motors are "
+        "stronger than the torques it prints.",
     ]
 
     # --- palm ---
@@ -1214,6 +1236,13 @@ def build_quad4() -> Hand:
     # --- preset: 3 kg aluminium cylinder, axis along y across the palm ---
     cyl_L = cyl_m / (rho * math.pi * cyl_r**2)
     x_c = px / 2 + cyl_r + cyl_gap
+    cyl_q = {j: 0.0 for j in ("thumb_abd", "thumb_mcp", "thumb_pip", "index_mcp", "index_pip", "middle_mcp",
+                              "middle_pip", "ring_mcp", "ring_pip")}
+    cyl_place = (
+        "001's 3 kg aluminium cylinder (r = 35 mm assumed, length from m = ρπr²L), axis along y across the "
+        "palm, resting on it (0.5 mm) above the open thumb; the fingers wrap it from above, the thumb from "
+        "below (power grasp). "
+    )
     preset(
         h,
         "cylinder3kg",
@@ -1222,21 +1251,28 @@ def build_quad4() -> Hand:
         cyl_m,
         (x_c, 0.0, z_c),
         rot_x(math.pi / 2),
-        {
-            "thumb_abd": 0.0,
-            "thumb_mcp": 0.0,
-            "thumb_pip": 0.0,
-            "index_mcp": 0.0,
-            "index_pip": 0.0,
-            "middle_mcp": 0.0,
-            "middle_pip": 0.0,
-            "ring_mcp": 0.0,
-            "ring_pip": 0.0,
-        },
+        cyl_q,
         ["thumb", "index", "middle", "ring"],
-        "001's 3 kg aluminium cylinder (r = 35 mm assumed, length from m = ρπr²L), axis along y across the "
-        "palm, 3 mm in front of it and above the open thumb; the fingers wrap it from above, the thumb from "
-        "below (power grasp).",
+        cyl_place + "Load case: palm up (gravity along −x, into the palm), so the palm carries the weight and "
+        "the fingers hold the cylinder on it.",
+        mu=cyl_mu,
+        gravity=(-G, 0.0, 0.0),
+    )
+    preset(
+        h,
+        "cylinder3kg_friction",
+        "cylinder",
+        [cyl_r, cyl_L],
+        cyl_m,
+        (x_c, 0.0, z_c),
+        rot_x(math.pi / 2),
+        cyl_q,
+        ["thumb", "index", "middle", "ring"],
+        cyl_place + "Load case: 001's claim that friction balances the weight — cylinder axis vertical, thumb "
+        "up (gravity along −y, tangent to every contact). Infeasible within the assumed motor limits: "
+        "index_mcp and thumb_mcp saturate (see README).",
+        mu=cyl_mu,
+        gravity=(0.0, -G, 0.0),
     )
     h.extra = {
         "thumb_dh_001": {
@@ -1414,7 +1450,8 @@ def build_tri9() -> Hand:
         ["thumb", "index", "middle"],
         "Enveloping grasp (002): cylinder axis along y, lying 2 mm above the palm between the straight "
         "fingers; closing proximal, then middle, then distal joints wraps thumb against index + middle, "
-        "with the palm as the supporting contact. Size and mass assumed.",
+        "with the palm as the supporting contact (palm up: weight along −z). Size and mass assumed.",
+        mu=h.p("friction coefficient, phalanges on the cylinder", 0.5, "-", "assumed (002 states no μ)"),
     )
     h.extra = {
         "planar_model": {
@@ -1629,7 +1666,8 @@ def build_linkage3() -> Hand:
         ["thumb", "left", "right"],
         "003's medium sphere (R = 35 mm) for an enveloping grasp: palm at 60° (three-finger opposing), "
         "θ1 = 70° (fingers leaning out), sphere 3 mm above the palm at the 120° layout's centre; closing "
-        "θ1 brings the proximal phalanges onto it first, then θ2, θ3 wrap.",
+        "θ1 brings the proximal phalanges onto it first, then θ2, θ3 wrap. Palm up: weight along −z.",
+        mu=h.p("friction coefficient, phalanges on the sphere", 0.5, "-", "assumed (003 states no μ)"),
     )
     h.extra = {
         "four_bar_003": {
@@ -1897,7 +1935,12 @@ def build_dhmn5() -> Hand:
 
     # --- presets ---
     bd, bh = bottle
-    b_gap = h.p("bottle clearance in front of the metacarpals (open pose)", 4, "mm", "assumed")
+    b_gap = h.p(
+        "bottle clearance in front of the metacarpals (open pose)",
+        0.8,
+        "mm",
+        "assumed: the bottle rests on the metacarpals, inside the 1 mm contact band (a power grasp loads the palm)",
+    )
     z_b = h.p(
         "bottle axis height", 120, "mm", "assumed: in front of the MP joints / proximal phalanges, above the open thumb"
     )
@@ -1913,9 +1956,12 @@ def build_dhmn5() -> Hand:
         rot_x(math.pi / 2),
         q_open_b,
         names,
-        "004's empty plastic bottle, power grasp: axis along y across the palm, 4 mm in front of the "
-        "metacarpals at the MP level, above the open thumb; fingers 2–5 wrap it from above (MP, then PIP, "
-        "then DIP), the thumb from below and in front.",
+        "004's empty plastic bottle, power grasp: axis along y across the palm, touching the metacarpals "
+        "at the MP level, above the open thumb; fingers 2–5 wrap it from above (MP, then PIP, then DIP), the "
+        "thumb from below and in front. Load case: 004's lifting condition Σ f·F_ij = G — the bottle "
+        "stands upright, thumb up (gravity along −y, tangent to every contact), f = 0.2.",
+        mu=fric,
+        gravity=(0.0, -G, 0.0),
     )
     pd, pl = pencil
     srch = (
@@ -1946,7 +1992,10 @@ def build_dhmn5() -> Hand:
         ["thumb", "index"],
         "004's pencil, thumb–index precision grasp: pencil axis along y where the thumb and index "
         "fingertips meet in a relaxed pinch (thumb MP ≈30°, index MP ≈29°); the open pose backs both MP "
-        "joints off by 12°, the other fingers stay straight; closing MP brings both fingertip pads onto it.",
+        "joints off by 12°, the other fingers stay straight; closing MP brings both fingertip pads onto it. "
+        "Load case: 004's Σ f·F = G with f = 0.2 — pencil upright, weight along −y, held by friction.",
+        mu=fric,
+        gravity=(0.0, -G, 0.0),
     )
     h.extra = {
         "dh_004": {
