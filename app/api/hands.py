@@ -95,4 +95,14 @@ def _detail(store: Store, hand_id: str) -> dict:
     links = list(hand.doc.links) if hand.doc is not None else []
     return {"id": hand.id, "title": hand.title, "source": hand.source, "origin": origin,
             "actuated_joints": list(hand.actuated_names), "joints": joints, "fingers": fingers, "sensors": sensors,
-            "torque_limits": limits, "links": links, "problems": list(hand.problems)}
+            "torque_limits": limits, "links": links, "problems": list(hand.problems),
+            "grasp_presets": [_preset(hand.id, gp) for gp in hand.metadata.get("grasp_presets", [])]}
+
+
+def _preset(hand_id: str, gp: dict) -> dict:
+    """A hand.toml `[[grasp_presets]]` entry as a plan request (closing from the open pose)."""
+    obj = {"kind": gp["object"], "size": gp["size"], "mass": gp["mass"], "mu": gp["mu"],
+           "pose": {"position": gp["xyz"], "quaternion": gp["quat_wxyz"]}}
+    plan = {"hand_id": hand_id, "q": gp["open_q"], "close": True, "object": obj,
+            "friction": {"mu": gp["mu"], "margin": gp["margin"]}, "gravity": gp["gravity"]}
+    return {"name": gp["name"], "note": gp.get("note", ""), "fingers": list(gp.get("fingers", [])), "plan": plan}

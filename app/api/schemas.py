@@ -152,6 +152,8 @@ class HandDetail(Out):
     torque_limits: dict[str, float | Literal["unknown"]] = Field(description="N·m by actuated joint, or 'unknown'")
     links: list[str] = Field(description="every link name")
     problems: list[str] = Field(description="what a user should know (unknown limits, assumptions)")
+    grasp_presets: list[GraspPresetInfo] = Field(
+        description="the design document's objects placed in the open hand, each with its load case")
 
 
 # ---- kinematics, statics, dynamics, IK --------------------------------------------------------------
@@ -498,3 +500,15 @@ class GraspPlanResponse(Out):
     quality: Quality | None = Field(description="null when not asked for or without contacts")
     max_payload: Payload | None = Field(description="null without gravity or without quality")
     timings: Timings = Field(description="where the time went, s")
+
+
+class GraspPresetInfo(Out):
+    """A document's object in the open hand with its load case, as a plan request ready to POST."""
+
+    name: str = Field(description="preset name")
+    note: str = Field(description="where the object sits, how the hand closes on it, and why this load case")
+    fingers: list[str] = Field(description="the fingers the document grasps it with")
+    plan: GraspPlanRequest = Field(description="body for POST /grasp-plans: open pose, close, object, friction, gravity")
+
+
+HandDetail.model_rebuild()

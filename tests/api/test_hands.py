@@ -32,6 +32,24 @@ def test_detail_states_joints_couplings_fingers_and_limits(client):
     assert index["tip_frame"] == "index/tip" and index["links"]
 
 
+def test_grasp_presets_are_plan_requests_that_reproduce_the_document_load_cases(client):
+    """Each preset of GET /hands/{id} is a POST /grasp-plans body; posted as is, it closes the hand on the
+    document's object under the document's load case. quad4's two cases: palm up holds 3 kg, 001's
+    friction-only case does not (tests/core/test_presets.py checks the same plans in the core)."""
+    presets = {p["name"]: p for p in client.get(f"{API}/hands/quad4").json()["grasp_presets"]}
+    assert set(presets) == {"cylinder3kg", "cylinder3kg_friction"}
+    palm_up, axial = presets["cylinder3kg"], presets["cylinder3kg_friction"]
+    assert palm_up["plan"]["gravity"] == [-9.81, 0.0, 0.0] and axial["plan"]["gravity"] == [0.0, -9.81, 0.0]
+    held = client.post(f"{API}/grasp-plans", json=palm_up["plan"] | {"quality": False})
+    assert held.status_code == 200, held.text
+    assert held.json()["status"] == "feasible" and held.json()["contacts"]
+    slips = client.post(f"{API}/grasp-plans", json=axial["plan"] | {"quality": False})
+    assert slips.status_code == 200 and slips.json()["status"] == "infeasible"
+    assert "index_mcp" in slips.json()["reason"]
+    uploaded = upload_hand(client, gripper_urdf("No Presets").encode(), "g.urdf").json()["id"]
+    assert client.get(f"{API}/hands/{uploaded}").json()["grasp_presets"] == []
+
+
 def test_unknown_hand_is_404_with_the_uniform_body(client):
     r = client.get(f"{API}/hands/nope")
     assert r.status_code == 404
