@@ -9,6 +9,7 @@ viser runs in the same process; FastAPI's lifespan starts it on startup and stop
 
 from __future__ import annotations
 
+import os
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -81,19 +82,31 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
     return app
 
 
+UVICORN_OPTIONS: dict[str, object] = {
+    "ws_max_size": relay.MAX_MESSAGE_BYTES,
+    "ws_per_message_deflate": False,  # viser's frames are compact msgpack; deflate only costs CPU
+    "timeout_graceful_shutdown": 5,
+    "log_level": "info",
+}
+
+
 def uvicorn_config(app: FastAPI, host: str, port: int) -> uvicorn.Config:
     """The uvicorn settings the relay needs, shared by `handbench serve` and the tests."""
-    return uvicorn.Config(
-        app,
-        host=host,
-        port=port,
-        ws_max_size=relay.MAX_MESSAGE_BYTES,
-        ws_per_message_deflate=False,  # viser's frames are compact msgpack; deflate only costs CPU
-        timeout_graceful_shutdown=5,
-        log_level="info",
-    )
+    return uvicorn.Config(app, host=host, port=port, **UVICORN_OPTIONS)  # type: ignore[arg-type]
 
 
-def serve(settings: Settings) -> None:
-    """Run the app on `settings.host:settings.port` until interrupted."""
-    uvicorn.Server(uvicorn_config(create_app(settings), settings.host, settings.port)).run()
+def serve(settings: Settings, workers: int = 1) -> None:
+    """Run the app on `settings.host:settings.port` until interrupted.
+
+    With `workers` > 1, uvicorn's supervisor starts that many processes on the one port, each building
+    its own app from the environment, so `settings` are exported as HANDBENCH_* variables first. Each
+    process has its own compute pool and workbench (a browser tab lives in the process that took its
+    websocket); they share the data folder, whose writes are atomic.
+    """
+    if workers <= 1:
+        uvicorn.Server(uvicorn_config(create_app(settings), settings.host, settings.port)).run()
+        return
+    for name, value in settings.model_dump(exclude_none=True).items():
+        os.environ[f"HANDBENCH_{name.upper()}"] = str(value)
+    uvicorn.run("app.main:create_app", factory=True, workers=workers, host=settings.host, port=settings.port,
+                **UVICORN_OPTIONS)  # type: ignore[arg-type]

@@ -51,3 +51,68 @@ def test_check_reports_a_bad_file_and_exits_2(tmp_path):
     run = subprocess.run([sys.executable, "-m", "app.cli", "check", str(bad)], capture_output=True, text=True)
     assert run.returncode == 2
     assert "not well-formed" in run.stderr
+
+
+def test_serve_with_two_workers_shares_one_port_and_plans(tmp_path):
+    """`handbench serve --workers 2`: a supervisor and two server processes on one port; an upload is then
+    found on every fresh connection, whichever worker takes it (they share the data folder)."""
+    import json
+    import os
+    import socket
+    import time
+    import urllib.request
+
+    from tests.api.conftest import gripper_urdf
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = os.environ | {"HANDBENCH_DATA_DIR": str(tmp_path)}
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "2"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    base = f"http://127.0.0.1:{port}/api/v1"
+
+    def children() -> set[int]:
+        kids = set()
+        for stat in os.listdir("/proc"):
+            if stat.isdigit():
+                try:
+                    fields = open(f"/proc/{stat}/stat").read().rsplit(")", 1)[1].split()
+                except OSError:
+                    continue
+                if int(fields[1]) == proc.pid:
+                    kids.add(int(stat))
+        return kids
+
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                with urllib.request.urlopen(base + "/health", timeout=2) as r:
+                    assert json.load(r)["status"] == "ok"
+                if len(children()) >= 2:
+                    break
+            except OSError:
+                pass
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline, "the two workers never came up"
+            time.sleep(0.3)
+        assert len(children()) >= 2, "two worker processes under the supervisor"
+        boundary = "handbench-test"
+        body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"g.urdf\"\r\n"
+                f"Content-Type: application/xml\r\n\r\n{gripper_urdf('Two Workers')}\r\n--{boundary}--\r\n").encode()
+        up = urllib.request.Request(base + "/hands", data=body, method="POST",
+                                    headers={"Content-Type": f"multipart/form-data; boundary={boundary}"})
+        with urllib.request.urlopen(up, timeout=10) as r:
+            assert r.status == 201
+        for _ in range(6):  # fresh connections, spread over the workers by the kernel
+            with urllib.request.urlopen(base + "/hands/two-workers", timeout=10) as r:
+                assert json.load(r)["id"] == "two-workers"
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
+
+
+def test_serve_refuses_zero_workers():
+    run = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--workers", "0"], capture_output=True, text=True)
+    assert run.returncode == 2 and "--workers must be at least 1" in run.stderr
