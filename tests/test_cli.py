@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -77,7 +78,7 @@ def test_serve_with_two_workers_shares_one_port_and_plans(tmp_path):
         for stat in os.listdir("/proc"):
             if stat.isdigit():
                 try:
-                    fields = open(f"/proc/{stat}/stat").read().rsplit(")", 1)[1].split()
+                    fields = Path(f"/proc/{stat}/stat").read_text().rsplit(")", 1)[1].split()
                 except OSError:
                     continue
                 if int(fields[1]) == proc.pid:

@@ -13,6 +13,7 @@ from app.api.errors import responses as errors
 from app.api.schemas import HandDetail, HandList, HandSummary
 from app.core import library
 from app.core.hand import HandModel
+from app.core.presets import GraspPreset, grasp_presets
 from app.core.store import Store
 
 router = APIRouter(prefix="/hands", tags=["hands"])
@@ -96,13 +97,13 @@ def _detail(store: Store, hand_id: str) -> dict:
     return {"id": hand.id, "title": hand.title, "source": hand.source, "origin": origin,
             "actuated_joints": list(hand.actuated_names), "joints": joints, "fingers": fingers, "sensors": sensors,
             "torque_limits": limits, "links": links, "problems": list(hand.problems),
-            "grasp_presets": [_preset(hand.id, gp) for gp in hand.metadata.get("grasp_presets", [])]}
+            "grasp_presets": [_preset(hand.id, p) for p in grasp_presets(hand)]}
 
 
-def _preset(hand_id: str, gp: dict) -> dict:
-    """A hand.toml `[[grasp_presets]]` entry as a plan request (closing from the open pose)."""
-    obj = {"kind": gp["object"], "size": gp["size"], "mass": gp["mass"], "mu": gp["mu"],
-           "pose": {"position": gp["xyz"], "quaternion": gp["quat_wxyz"]}}
-    plan = {"hand_id": hand_id, "q": gp["open_q"], "close": True, "object": obj,
-            "friction": {"mu": gp["mu"], "margin": gp["margin"]}, "gravity": gp["gravity"]}
-    return {"name": gp["name"], "note": gp.get("note", ""), "fingers": list(gp.get("fingers", [])), "plan": plan}
+def _preset(hand_id: str, p: GraspPreset) -> dict:
+    """A grasp preset as a plan request (closing from the open pose)."""
+    obj = {"kind": p.kind, "size": list(p.size), "mass": p.mass, "mu": p.mu,
+           "pose": {"position": list(p.position), "quaternion": list(p.wxyz)}}
+    plan = {"hand_id": hand_id, "q": p.open_q, "close": True, "object": obj,
+            "friction": {"mu": p.mu, "margin": p.margin}, "gravity": list(p.gravity)}
+    return {"name": p.name, "note": p.note, "fingers": list(p.fingers), "plan": plan}

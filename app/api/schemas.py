@@ -508,7 +508,7 @@ class GraspPresetInfo(Out):
     name: str = Field(description="preset name")
     note: str = Field(description="where the object sits, how the hand closes on it, and why this load case")
     fingers: list[str] = Field(description="the fingers the document grasps it with")
-    plan: GraspPlanRequest = Field(description="body for POST /grasp-plans: open pose, close, object, friction, gravity")
+    plan: GraspPlanRequest = Field(description="body for POST /grasp-plans: open pose, close, object, μ, λ, gravity")
 
 
 HandDetail.model_rebuild()

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from app.core.contact import close_until_contact
+from app.core.errors import InvalidInputError
 from app.core.library import get_hand
-from app.core.objects import pose_from, primitive
 from app.core.plan import GraspRequest, plan_grasp
+from app.core.presets import GraspPreset, grasp_preset, grasp_presets, read_preset
 from app.core.quality import min_friction
 
 HANDS = ("tri8", "quad4", "tri9", "linkage3", "dhmn5")
@@ -25,33 +26,31 @@ EXPECTED_INFEASIBLE = {("quad4", "cylinder3kg_friction")}
 
 def presets():
     for hand_id in HANDS:
-        for gp in get_hand(hand_id).metadata["grasp_presets"]:
-            yield pytest.param(hand_id, gp, id=f"{hand_id}-{gp['name']}")
+        for p in grasp_presets(get_hand(hand_id)):
+            yield pytest.param(hand_id, p, id=f"{hand_id}-{p.name}")
 
 
-def plan_preset(hand_id: str, gp: dict, **overrides):
+def plan_preset(hand_id: str, p: GraspPreset, **overrides):
     hand = get_hand(hand_id)
-    obj = primitive(gp["object"], gp["size"], mass=gp["mass"], mu=gp["mu"],
-                    pose=pose_from(gp["xyz"], gp["quat_wxyz"]))
-    q = close_until_contact(hand, hand.q_from_names(gp["open_q"]), obj, fingers=gp["fingers"])  # the preset's fingers
-    request = GraspRequest(hand=hand, q=q, obj=obj, margin=gp["margin"], gravity=np.array(gp["gravity"], dtype=float),
-                           **overrides)
+    obj = p.grasp_object()
+    q = close_until_contact(hand, p.q_open(hand), obj, fingers=list(p.fingers))  # the preset's fingers
+    request = GraspRequest(hand=hand, q=q, obj=obj, margin=p.margin, gravity=np.array(p.gravity), **overrides)
     return hand, plan_grasp(request)
 
 
-@pytest.mark.parametrize(("hand_id", "gp"), list(presets()))
-def test_the_document_object_is_held_under_its_load_case(hand_id: str, gp: dict) -> None:
-    assert gp["mu"] > 0 and gp["margin"] >= 1.0 and np.linalg.norm(gp["gravity"]) == pytest.approx(9.81)
-    hand, plan = plan_preset(hand_id, gp)
+@pytest.mark.parametrize(("hand_id", "p"), list(presets()))
+def test_the_document_object_is_held_under_its_load_case(hand_id: str, p: GraspPreset) -> None:
+    assert p.mu > 0 and p.margin >= 1.0 and np.linalg.norm(p.gravity) == pytest.approx(9.81)
+    hand, plan = plan_preset(hand_id, p)
     f = plan.forces
     assert plan.contacts, "closing touches the object"
-    assert {c.finger for c in plan.contacts if c.finger} == set(gp["fingers"]), "every finger of the grasp touches"
-    if (hand_id, gp["name"]) in EXPECTED_INFEASIBLE:
+    assert {c.finger for c in plan.contacts if c.finger} == set(p.fingers), "every finger of the grasp touches"
+    if (hand_id, p.name) in EXPECTED_INFEASIBLE:
         assert plan.status == "infeasible" and "torque" in f.causes, plan.reason
         assert "index_mcp" in f.limiting_joints and "index_mcp" in plan.reason
         return
     assert plan.status == "feasible", plan.reason
-    weight = gp["mass"] * 9.81
+    weight = p.mass * 9.81
     # invariants of the plan, independent of its status flag
     assert f.equilibrium_residual <= 1e-6 * max(1.0, weight)
     assert np.all(f.cone_margin >= -1e-9), "every force inside its cone"
@@ -59,14 +58,15 @@ def test_the_document_object_is_held_under_its_load_case(hand_id: str, gp: dict)
     assert np.all(np.abs(f.joint_torque[finite]) <= f.torque_limit[finite] * (1 + 1e-6))
     # a second method: the smallest μ that holds the weight with these normal forces is within the
     # tightened cone μ / λ the plan was made for
-    assert min_friction(plan.contacts, np.maximum(f.normal_force, 0.0), object_weight(gp), plan.p_world_ref) <= gp["mu"] / gp["margin"] + 1e-6
+    mu_needed = min_friction(plan.contacts, np.maximum(f.normal_force, 0.0), object_weight(p), plan.p_world_ref)
+    assert mu_needed <= p.mu / p.margin + 1e-6
     # and the payload is at least the object's own mass
-    assert plan.payload is not None and plan.payload.mass >= gp["mass"] * (1 - 1e-6)
+    assert plan.payload is not None and plan.payload.mass >= p.mass * (1 - 1e-6)
 
 
-def object_weight(gp: dict) -> np.ndarray:
+def object_weight(p: GraspPreset) -> np.ndarray:
     """The object's weight as a wrench about its own centre (N, N·m)."""
-    return np.concatenate([gp["mass"] * np.asarray(gp["gravity"], dtype=float), np.zeros(3)])
+    return np.concatenate([p.mass * np.asarray(p.gravity), np.zeros(3)])
 
 
 def test_quad4_holds_3kg_on_its_palm_but_not_by_friction_alone() -> None:
@@ -74,9 +74,46 @@ def test_quad4_holds_3kg_on_its_palm_but_not_by_friction_alone() -> None:
     assumed motor limits (which cover 001's STEP torques) our model finds that infeasible while the
     same hand, palm up, holds it — the torque limits, not the friction, decide."""
     hand = get_hand("quad4")
-    by_name = {gp["name"]: gp for gp in hand.metadata["grasp_presets"]}
-    _, axial = plan_preset("quad4", by_name["cylinder3kg_friction"])
+    _, axial = plan_preset("quad4", grasp_preset(hand, "cylinder3kg_friction"))
     assert axial.payload is not None and 0 < axial.payload.mass < 3.0
-    _, relaxed = plan_preset("quad4", by_name["cylinder3kg_friction"],
+    _, relaxed = plan_preset("quad4", grasp_preset(hand, "cylinder3kg_friction"),
                              torque_limits=np.full(len(hand.actuated_names), 50.0))
     assert relaxed.status == "feasible", "with strong motors the same contacts hold the cylinder by friction"
+
+
+GOOD = {"name": "ball", "object": "sphere", "size": [0.03], "mass": 0.1, "xyz": [0.0, 0.0, 0.13],
+        "open_q": {"middle_mcp": -0.5}, "fingers": ["middle", "left"]}
+
+
+def test_a_preset_reads_back_the_values_of_its_table() -> None:
+    hand = get_hand("tri8")
+    p = read_preset(hand, GOOD | {"mu": 0.4, "gravity": [0, -9.81, 0]})
+    assert (p.mu, p.margin, p.gravity) == (0.4, 1.2, (0.0, -9.81, 0.0)), "given mu and gravity, default margin"
+    obj = p.grasp_object()
+    assert obj.kind == "sphere" and obj.size == (0.03,) and obj.mass == 0.1
+    np.testing.assert_allclose(obj.T_world_object[:3, 3], [0.0, 0.0, 0.13])
+    q = p.q_open(hand)
+    assert q[hand.actuated_names.index("middle_mcp")] == -0.5
+    T = np.eye(4)
+    T[:3, 3] = [0.1, 0.0, 0.0]
+    np.testing.assert_allclose(p.grasp_object(T).T_world_object[:3, 3], [0.1, 0.0, 0.13])
+
+
+@pytest.mark.parametrize(("change", "words"), [
+    ({"object": "torus"}, "'object' must be one of"),
+    ({"size": [0.03, 0.1]}, "sphere size must be"),
+    ({"size": [-0.03]}, "size"),
+    ({"mass": float("nan")}, "'mass' must be 1 finite numbers"),
+    ({"xyz": [0, 0]}, "'xyz' must be 3 finite numbers"),
+    ({"quat_wxyz": [1, 1, 0, 0]}, "unit norm"),
+    ({"open_q": {"nope": 0.1}}, "'nope' is not an actuated joint"),
+    ({"fingers": ["pinky"]}, "'fingers' must name fingers of the hand"),
+    ({"margin": 0.5}, "margin >= 1"),
+    ({"name": ""}, "'name' must be a non-empty string"),
+])
+def test_a_bad_preset_is_refused_naming_the_preset_and_the_field(change: dict, words: str) -> None:
+    with pytest.raises(InvalidInputError) as err:
+        read_preset(get_hand("tri8"), GOOD | change)
+    assert words in err.value.message
+    if change.get("name", "x"):
+        assert "grasp preset 'ball'" in err.value.message
