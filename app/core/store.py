@@ -27,6 +27,7 @@ import stat
 import sys
 import threading
 import time
+import tomllib
 import uuid
 import zipfile
 from collections.abc import Collection
@@ -42,9 +43,11 @@ from app.core.errors import (
     ObjectNotFoundError,
     PayloadTooLargeError,
     UnsupportedMediaError,
+    UrdfError,
 )
 from app.core.hand import HandModel, load_hand
 from app.core.objects import MESH_FORMATS, load_mesh
+from app.core.presets import grasp_presets
 
 ID_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 ID_RULE = "1 to 64 characters: lower-case letters, digits, '_' or '-', starting with a letter or digit"
@@ -122,7 +125,7 @@ class Store:
     def load_hand(self, manifest: dict) -> HandModel:
         """Build the HandModel of an uploaded hand from its manifest."""
         folder = self.hands_dir / manifest["id"]
-        return _load(folder / manifest["urdf"], folder / manifest["base_dir"], manifest)
+        return _load(folder, manifest)
 
     def object_manifests(self) -> list[dict]:
         """Manifests of every uploaded object mesh, sorted by id."""
@@ -181,7 +184,8 @@ class Store:
             else:
                 urdf = files / _safe_name(filename, ".urdf")
                 _write(urdf, data)
-            hand, base_dir = _validate_hand(urdf, files)
+            tables, toml_path = _hand_tables(urdf, files)
+            hand, base_dir = _validate_hand(urdf, files, tables)
             hid = hand_id or slug(hand.doc.name)
             if not hid:
                 raise InvalidInputError(
@@ -191,11 +195,13 @@ class Store:
             self._check_free(self.hands_dir, hid, reserved, "hand")
             manifest = {
                 "id": hid,
-                "title": hand.doc.name,
+                "title": hand.title if toml_path is not None and "title" in tables else hand.doc.name,
                 "source": f"upload: {_display_name(filename)}",
                 "urdf": urdf.relative_to(stage).as_posix(),
                 "base_dir": base_dir.relative_to(stage).as_posix(),
-                "counts": {"joints": hand.n_joints, "actuated": hand.n_act, "actuators": hand.n_act},
+                "hand_toml": toml_path.relative_to(stage).as_posix() if toml_path is not None else None,
+                "counts": {"joints": hand.n_joints, "actuated": hand.n_act,
+                           "actuators": len(tables.get("actuators", ())) or hand.n_act},
                 "finger_names": [f.name for f in hand.fingers],
                 **_provenance(data, filename),
             }
@@ -366,21 +372,54 @@ def _manifest(parent: Path, item_id: str) -> dict | None:
         return None  # unreadable: treated as absent rather than failing every listing
 
 
-def _load(urdf: Path, base_dir: Path, manifest: dict) -> HandModel:
-    meta = {"id": manifest["id"], "title": manifest["title"], "source": manifest["source"]}
-    return load_hand(urdf, base_dir=base_dir, metadata=meta, hand_id=manifest["id"])
+def _load(folder: Path, manifest: dict) -> HandModel:
+    tables = _read_tables(folder / manifest["hand_toml"]) if manifest.get("hand_toml") else {}
+    meta = tables | {"id": manifest["id"], "title": manifest["title"], "source": manifest["source"]}
+    return load_hand(folder / manifest["urdf"], base_dir=folder / manifest["base_dir"], metadata=meta,
+                     hand_id=manifest["id"])
 
 
-def _validate_hand(urdf: Path, files: Path) -> tuple[HandModel, Path]:
-    """Load the staged hand: meshes relative to the URDF's folder, else to the upload's root."""
-    meta = {"id": "upload", "title": "upload", "source": "upload"}
+HAND_TABLES = ("title", "fingers", "joints", "actuators", "sensors", "grasp_presets")  # an upload's hand.toml may set
+
+
+def _hand_tables(urdf: Path, files: Path) -> tuple[dict, Path | None]:
+    """The hand.toml uploaded with the URDF (beside it, else at the zip's root), reduced to the tables that
+    describe the hand (the library's hand.toml format, see hands/*/hand.toml); ({}, None) without one."""
+    for path in dict.fromkeys((urdf.parent / "hand.toml", files / "hand.toml")):
+        if path.is_file():
+            return _read_tables(path), path
+    return {}, None
+
+
+def _read_tables(path: Path) -> dict:
     try:
-        return load_hand(urdf, base_dir=urdf.parent, metadata=meta), urdf.parent
+        meta = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise UrdfError(f"hand.toml is not valid TOML: {exc}", field="hand.toml") from None
+    return {key: meta[key] for key in HAND_TABLES if key in meta}
+
+
+def _validate_hand(urdf: Path, files: Path, tables: dict) -> tuple[HandModel, Path]:
+    """Load the staged hand (meshes relative to the URDF's folder, else to the upload's root) with the
+    uploaded hand.toml's tables; a table that does not fit the URDF is named in a UrdfError."""
+    meta = tables | {"id": "upload", "title": str(tables.get("title", "upload")), "source": "upload"}
+
+    def load(base_dir: Path) -> HandModel:
+        try:
+            hand = load_hand(urdf, base_dir=base_dir, metadata=meta)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+            what = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
+            raise UrdfError(f"hand.toml does not describe this URDF: {what}", field="hand.toml") from None
+        grasp_presets(hand)  # every preset checked against the hand (InvalidInputError names the field)
+        return hand
+
+    try:
+        return load(urdf.parent), urdf.parent
     except MeshError:
         if urdf.parent == files:
             raise
         try:
-            return load_hand(urdf, base_dir=files, metadata=meta), files
+            return load(files), files
         except MeshError:
             pass
         raise

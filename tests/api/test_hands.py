@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import pytest
+from fastapi.testclient import TestClient
+
 from app.core import library
+from app.main import create_app
 from tests.api.conftest import API, box_stl, gripper_urdf, upload_hand, zip_bytes
 
 
@@ -81,6 +85,66 @@ def test_upload_zip_with_meshes_and_an_explicit_id(client):
     assert r.status_code == 201, r.text
     assert r.json()["id"] == "zipped"
     assert client.get(f"{API}/hands/zipped").status_code == 200
+
+
+GRIPPER_TOML = """
+title = "Gripper with metadata"
+
+[[fingers]]
+name = "upper"
+links = ["index_proximal", "index_distal"]
+tip_link = "index_tip"
+
+[[fingers]]
+name = "lower"
+links = ["thumb_proximal", "thumb_distal"]
+tip_link = "thumb_tip"
+
+[[joints]]
+name = "index_j0"
+torque_limit = 0.7
+torque_provenance = "datasheet"
+
+[[grasp_presets]]
+name = "ball"
+object = "sphere"
+size = [0.012]
+mass = 0.02
+xyz = [0.0, 0.0, 0.05]
+fingers = ["upper", "lower"]
+mu = 0.6
+gravity = [0.0, 0.0, -9.81]
+"""
+
+
+def test_a_zip_with_a_hand_toml_sets_fingers_limits_and_presets(client, settings):
+    data = zip_bytes({"g/g.urdf": gripper_urdf("meta"), "g/hand.toml": GRIPPER_TOML})
+    r = upload_hand(client, data, "g.zip")
+    assert r.status_code == 201, r.text
+    assert r.json()["title"] == "Gripper with metadata"
+    assert sorted(r.json()["fingers"]) == ["lower", "upper"], "the hand.toml's finger names, not inferred ones"
+    for app_client in (client, TestClient(create_app(settings))):  # and after a restart on the same data folder
+        hand = app_client.get(f"{API}/hands/meta").json()
+        j0 = next(j for j in hand["joints"] if j["name"] == "index_j0")
+        assert (j0["effort_limit"], j0["effort_provenance"]) == (0.7, "datasheet")
+        (ball,) = hand["grasp_presets"]
+        assert ball["plan"]["object"]["size"] == [0.012] and ball["plan"]["friction"] == {"mu": 0.6, "margin": 1.2}
+    planned = client.post(f"{API}/grasp-plans", json=ball["plan"] | {"quality": False})
+    assert planned.status_code == 200, planned.text
+
+
+@pytest.mark.parametrize(("toml", "words"), [
+    ("[[fingers]\nname = 1", "hand.toml is not valid TOML"),
+    ('[[fingers]]\nname = "x"\nlinks = ["nope"]\ntip_link = "index_tip"', "link 'nope' is not in the URDF"),
+    ('[[fingers]]\nname = "x"', "hand.toml does not describe this URDF: missing key 'links'"),
+    ('[[grasp_presets]]\nname = "p"\nobject = "sphere"\nsize = [0.01, 0.02]\nmass = 1\nxyz = [0, 0, 0.05]',
+     "grasp preset 'p': sphere size must be"),
+])
+def test_a_bad_hand_toml_is_422_naming_the_problem_and_nothing_is_stored(client, toml, words):
+    r = upload_hand(client, zip_bytes({"g.urdf": gripper_urdf("bad-meta"), "hand.toml": toml}), "g.zip")
+    assert r.status_code == 422, r.text
+    assert words in r.json()["error"]["message"]
+    assert client.get(f"{API}/hands/bad-meta").status_code == 404
 
 
 def test_duplicate_ids_are_409(client):
