@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from app.core.errors import InvalidInputError
-from app.core.grasp import Contact, frame_from_normal
+from app.core.grasp import Contact, frames_from_normals
 from app.core.hand import CollisionShape, HandModel
 from app.core.kinematics import Kinematics, finger_actuated, kinematics
 from app.core.objects import GraspObject
@@ -43,6 +43,9 @@ class ContactScene:
     A Pinocchio GeometryModel (the hand's shapes plus the object on the universe) with one collision
     pair per hand shape; `pin.computeDistances` runs every pair through coal in C++. Build one per
     (hand, object geometry) and reuse it: the object's pose is set per call, in the GeometryData.
+    Everything per shape that does not change between calls (labels, the Python handles on coal's
+    results) is read once here; per call only the distances are read, and the witness points and
+    normals of the pairs within the band, and frames are built for all contacts at once.
     Not thread-safe: one scene per thread or session.
     """
 
@@ -53,34 +56,89 @@ class ContactScene:
         for i in range(len(hand.collisions)):
             self.model.addCollisionPair(pin.CollisionPair(i, self.object_id))
         self.data = self.model.createData()
+        # handles on the results in place (the vector is never resized): reading through them is ~5x
+        # cheaper than indexing or iterating data.distanceResults on every call
+        self._results = list(self.data.distanceResults)
+        self._labels = [{"link": s.link, "finger": s.finger, "phalanx": s.phalanx} for s in hand.collisions]
+        self._T_world_object, self._M_world_object = None, pin.SE3.Identity()
+
+    def gaps(self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None) -> list[float]:
+        """Signed distance (m) of every hand shape to the object, in `hand.collisions` order."""
+        self._compute(kin, obj, T_world_hand)
+        return [r.min_distance for r in self._results]
+
+    def witnesses(
+        self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, within: float = np.inf
+    ):
+        """Shapes no farther than `within` (m) from the object, with distances and witnesses (world frame).
+
+        Returns (indices into hand.collisions, distances (k,) m, p_hand (k, 3), p_object (k, 3),
+        unit normals (k, 3) from the hand into the object).
+        """
+        M_world_hand = self._compute(kin, obj, T_world_hand)
+        results = self._results
+        dist = [r.min_distance for r in results]
+        near = [i for i, x in enumerate(dist) if not x > within]  # NaN kept: the caller filters
+        if not near:
+            return near, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
+        d = np.array([dist[i] for i in near])
+        hits = [results[i] for i in near]
+        P = np.concatenate([x for r in hits for x in (r.getNearestPoint1(), r.getNearestPoint2(), r.normal)])
+        P = P.reshape(-1, 3, 3)
+        P1, P2 = P[:, 0], P[:, 1]
+        D = P2 - P1
+        D2 = D * D
+        gap = np.sqrt(D2[:, 0] + D2[:, 1] + D2[:, 2])
+        apart = ((d > 0.0) & (gap > 1e-12))[:, None]  # apart: along the witness points; else coal's normal
+        N = np.where(apart, D / np.where(apart[:, 0], gap, 1.0)[:, None], P[:, 2])
+        N2 = N * N
+        length = np.sqrt(N2[:, 0] + N2[:, 1] + N2[:, 2])
+        if not length.min() > 1e-12:  # exactly touching and coal gave no normal: towards the object's origin
+            flat = ~(length > 1e-12)
+            N[flat] = self.data.oMg[self.object_id].translation - P1[flat]
+            length[flat] = np.sqrt(np.einsum("ij,ij->i", N[flat], N[flat]))
+            length[flat & ~(length > 0.0)] = 1.0
+        N /= length[:, None]
+        if M_world_hand is not None:
+            R, t = M_world_hand.rotation, M_world_hand.translation
+            P1, P2, N = P1 @ R.T + t, P2 @ R.T + t, N @ R.T
+        return near, d, P1, P2, N
+
+    def contacts(
+        self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, band: float = DEFAULT_BAND
+    ) -> list[Contact]:
+        """Contacts of every hand shape within `band` (m) of the object or penetrating it."""
+        near, d, _, P2, N = self.witnesses(kin, obj, T_world_hand, within=band)
+        if not math.isfinite(float(N.sum() + P2.sum() + d.sum())):  # drop pairs coal could not resolve
+            ok = np.isfinite(d) & np.isfinite(N.sum(axis=1) + P2.sum(axis=1))
+            near, d, P2, N = [i for i, keep in zip(near, ok, strict=True) if keep], d[ok], P2[ok], N[ok]
+        labels = self._labels
+        return Contact.batch(P2, frames_from_normals(N), [labels[i] for i in near], d.tolist())
 
     def distances(
-        self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray, within: float = np.inf
+        self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, within: float = np.inf
     ) -> list[ShapeDistance]:
         """Signed distance of every hand shape to the object (world frame); only those <= `within` if given."""
+        near, d, P1, P2, N = self.witnesses(kin, obj, T_world_hand, within)
+        shapes = self.hand.collisions
+        return [ShapeDistance(shapes[i], float(d[j]), P1[j], P2[j], N[j]) for j, i in enumerate(near)]
+
+    def _compute(self, kin: Kinematics, obj: GraspObject, T_world_hand) -> pin.SE3 | None:
+        """Place the shapes and the object (hand base frame) and run every pair; M_world_hand (None: identity)."""
         pin.updateGeometryPlacements(self.hand.model, kin.data, self.model, self.data)
-        identity = np.array_equal(T_world_hand, np.eye(4))
-        M_world_hand = pin.SE3.Identity() if identity else pin.SE3(T_world_hand)
-        self.data.oMg[self.object_id] = M_world_hand.actInv(pin.SE3(obj.T_world_object))
+        if obj.T_world_object is not self._T_world_object:  # poses are read-only arrays: convert each once
+            self._T_world_object, self._M_world_object = obj.T_world_object, pin.SE3(obj.T_world_object)
+        if T_world_hand is None or np.array_equal(T_world_hand, _IDENTITY):
+            M_world_hand = None
+            self.data.oMg[self.object_id] = self._M_world_object
+        else:
+            M_world_hand = pin.SE3(np.asarray(T_world_hand, dtype=float))
+            self.data.oMg[self.object_id] = M_world_hand.actInv(self._M_world_object)
         pin.computeDistances(self.model, self.data)
-        out = []
-        R, t = M_world_hand.rotation, M_world_hand.translation
-        for shape, result in zip(self.hand.collisions, self.data.distanceResults, strict=True):
-            d = result.min_distance
-            if d > within:
-                continue
-            p1, p2 = result.getNearestPoint1(), result.getNearestPoint2()
-            gap = math.dist(p1, p2)
-            n = (p2 - p1) / gap if d > 0.0 and gap > 1e-12 else np.asarray(result.normal)
-            length = math.sqrt(float(n @ n))
-            if not length > 1e-12:  # exactly touching and coal gave no normal: towards the object's origin
-                n = self.data.oMg[self.object_id].translation - p1
-                length = math.sqrt(float(n @ n)) or 1.0
-            n = n / length
-            if not identity:
-                p1, p2, n = R @ p1 + t, R @ p2 + t, R @ n
-            out.append(ShapeDistance(shape, float(d), p1, p2, n))
-        return out
+        return M_world_hand
+
+
+_IDENTITY = np.eye(4)
 
 
 _local = threading.local()
@@ -108,8 +166,7 @@ def shape_distances(
     kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, *, scene: ContactScene | None = None
 ) -> list[ShapeDistance]:
     """Signed distances of every hand shape to the object (a `scene` from an earlier call saves its setup)."""
-    T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
-    return _scene(kin.hand, obj, scene).distances(kin, obj, T)
+    return _scene(kin.hand, obj, scene).distances(kin, obj, T_world_hand)
 
 
 def detect_contacts(
@@ -121,24 +178,9 @@ def detect_contacts(
     scene: ContactScene | None = None,
 ) -> list[Contact]:
     """Contacts between every hand collision shape and the object within `band` (m) or penetrating."""
-    if not (np.isfinite(band) and band >= 0):
+    if not (math.isfinite(band) and band >= 0):
         raise InvalidInputError(f"contact band must be a finite distance >= 0 m, got {band}", field="band")
-    contacts = []
-    T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
-    for sd in _scene(kin.hand, obj, scene).distances(kin, obj, T, within=band):
-        if math.isfinite(sd.distance) and math.isfinite(float(sd.normal.sum() + sd.p_object.sum())):
-            s = sd.shape
-            contacts.append(
-                Contact.unchecked(
-                    sd.p_object,
-                    frame_from_normal(sd.normal),
-                    link=s.link,
-                    finger=s.finger,
-                    phalanx=s.phalanx,
-                    gap=sd.distance,
-                )
-            )
-    return contacts
+    return _scene(kin.hand, obj, scene).contacts(kin, obj, T_world_hand, band)
 
 
 def flexion_joints(hand: HandModel, finger: str, q: np.ndarray) -> list[int]:
@@ -200,7 +242,8 @@ def close_until_contact(
     scene = _scene(hand, obj, None)
     for finger in fingers or [f.name for f in hand.fingers]:
         for i in flexion_joints(hand, finger, q):
-            shapes = {id(s) for s in _moved_shapes(hand, finger, i)}
+            moved = {id(s) for s in _moved_shapes(hand, finger, i)}
+            shapes = [k for k, s in enumerate(hand.collisions) if id(s) in moved]
             if shapes:
                 q[i] = _close_joint(hand, q, i, shapes, obj, T, band, data, scene)
     return q
@@ -210,8 +253,8 @@ def _close_joint(hand, q, i, shapes, obj, T, band, data, scene) -> float:
     def gap(value: float) -> float:
         trial = q.copy()
         trial[i] = value
-        kin = kinematics(hand, trial, data, jacobians=False)
-        return min((d.distance for d in scene.distances(kin, obj, T) if id(d.shape) in shapes), default=np.inf)
+        gaps = scene.gaps(kinematics(hand, trial, data, jacobians=False), obj, T)
+        return min(gaps[k] for k in shapes)
 
     lo, upper = q[i], hand.upper[i]
     if gap(lo) <= band:

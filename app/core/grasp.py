@@ -21,6 +21,7 @@ import numpy as np
 from app.core.errors import InvalidInputError
 
 MODELS = ("point", "soft")
+_NO_LABELS = {"link": None, "finger": None, "phalanx": None, "gap": 0.0}
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,10 +62,23 @@ class Contact:
         For the contact detector's hot path; everything a user gives goes through the checked constructor.
         """
         contact = object.__new__(cls)
-        values = {"link": None, "finger": None, "phalanx": None, "gap": 0.0, **labels}
-        for name, value in (("p_world", p_world), ("R_world_contact", R_world_contact), *values.items()):
-            object.__setattr__(contact, name, value)
+        fields = {"p_world": p_world, "R_world_contact": R_world_contact, **_NO_LABELS, **labels}
+        contact.__dict__.update(fields)  # frozen: fill the fields directly, as object.__setattr__ would
         return contact
+
+    @classmethod
+    def batch(cls, p_world: np.ndarray, R_world_contact: np.ndarray, labels: Sequence[dict], gaps: Sequence[float]):
+        """`unchecked` contacts from stacked values: p_world (m, 3), R_world_contact (m, 3, 3), per-contact
+        labels (link, finger, phalanx) and gaps (m). The rows become the contacts' (read-only) arrays."""
+        p_world, R_world_contact = np.asarray(p_world, dtype=float), np.asarray(R_world_contact, dtype=float)
+        p_world.setflags(write=False)
+        R_world_contact.setflags(write=False)
+        out = []
+        for p, R, label, gap in zip(p_world, R_world_contact, labels, gaps, strict=True):
+            contact = object.__new__(cls)
+            contact.__dict__.update(label, p_world=p, R_world_contact=R, gap=gap)
+            out.append(contact)
+        return out
 
     @property
     def normal(self) -> np.ndarray:
@@ -113,6 +127,30 @@ def frame_from_normal(z: np.ndarray, hint: np.ndarray | None = None) -> np.ndarr
     x0, x1, x2 = x0 / n, x1 / n, x2 / n
     y0, y1, y2 = z1 * x2 - z2 * x1, z2 * x0 - z0 * x2, z0 * x1 - z1 * x0
     return np.array([[x0, y0, z0], [x1, y1, z1], [x2, y2, z2]])
+
+
+def frames_from_normals(Z: np.ndarray) -> np.ndarray:
+    """(m, 3, 3) `frame_from_normal(z)` (no hint) for each unit normal row of `Z` (m, 3), in one batch.
+
+    The same float operations as frame_from_normal, so the frames agree with it to the last bit (up to
+    the sign of exact zeros).
+    """
+    Z = np.asarray(Z, dtype=float).reshape(-1, 3)
+    m = len(Z)
+    axis = np.abs(Z).argmin(axis=1)  # the world axis least aligned with z, lowest index on ties
+    X = _EYE3[axis] - Z[np.arange(m), axis][:, None] * Z  # that axis projected on the tangent plane
+    X2 = X * X
+    X /= np.sqrt(X2[:, 0] + X2[:, 1] + X2[:, 2])[:, None]  # >= sqrt(2/3): the axis is >= 54.7 deg from z
+    R = np.empty((m, 3, 3))
+    R[:, :, 0] = X
+    C = Z[:, _CROSS_Z] * X[:, _CROSS_X]
+    np.subtract(C[:, :3], C[:, 3:], out=R[:, :, 1])  # y = z x x
+    R[:, :, 2] = Z
+    return R
+
+
+_EYE3 = np.eye(3)
+_CROSS_Z, _CROSS_X = np.array([1, 2, 0, 2, 0, 1]), np.array([2, 0, 1, 1, 2, 0])  # (z x x)_i = z_j x_k - z_k x_j
 
 
 def _check_model(model: str) -> int:

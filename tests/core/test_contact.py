@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.core.contact import DEFAULT_BAND, close_until_contact, detect_contacts, shape_distances
+from app.core.contact import DEFAULT_BAND, ContactScene, close_until_contact, detect_contacts, shape_distances
 from app.core.hand import load_hand
 from app.core.kinematics import kinematics
 from app.core.objects import pose_from, primitive
@@ -64,3 +64,86 @@ def test_close_until_contact_touches_without_penetration(finger):
         at_limit = q[i] >= finger.upper[i] - 1e-12
         assert at_limit or distances[link] <= DEFAULT_BAND or (i == 0 and distances["l1"] <= DEFAULT_BAND)
     assert len(detect_contacts(kinematics(finger, q), obj)) >= 1
+
+
+def reference_contacts(kin, obj, T_world_hand, band):
+    """Contacts the straightforward way: one coal.distance per hand shape (shape poses composed as
+    Pinocchio does, in the hand base frame), one frame per contact, then moved to the world."""
+    import coal
+    import pinocchio as pin
+
+    from app.core.grasp import Contact, frame_from_normal
+
+    def tf(M):
+        return coal.Transform3s(M.rotation.copy(), M.translation.copy())
+
+    M_world_hand = pin.SE3(T_world_hand)
+    M_hand_object = M_world_hand.actInv(pin.SE3(obj.T_world_object))
+    R, t = T_world_hand[:3, :3], T_world_hand[:3, 3]
+    out = []
+    for shape, go in zip(kin.hand.collisions, kin.hand.geometry_model.geometryObjects, strict=True):
+        M_hand_shape = kin.data.oMi[go.parentJoint] * go.placement
+        result = coal.DistanceResult()
+        d = coal.distance(
+            shape.geometry, tf(M_hand_shape), obj.geometry, tf(M_hand_object), coal.DistanceRequest(), result
+        )
+        if d > band:
+            continue
+        p1, p2 = result.getNearestPoint1(), result.getNearestPoint2()
+        apart = d > 0 and np.linalg.norm(p2 - p1) > 1e-12
+        n = (p2 - p1) / np.linalg.norm(p2 - p1) if apart else result.normal
+        n = R @ (n / np.linalg.norm(n))
+        labels = dict(link=shape.link, finger=shape.finger, phalanx=shape.phalanx, gap=d)
+        out.append(Contact(R @ p2 + t, frame_from_normal(n), **labels))
+    return out
+
+
+@pytest.mark.parametrize("kind", ["primitive", "mesh"])
+def test_fast_path_equals_a_per_pair_coal_reference(kind):
+    """The batched detector (all pairs in C++, frames in one batch) against one coal.distance per shape,
+    on dhmn5 at several configurations, a hand pose that is not the identity and a band wide enough
+    to include touching, penetrating and distant shapes.
+
+    A fresh scene per call: Pinocchio warm-starts coal's support search from the previous call (the
+    request's cached guess), which moves non-unique witness points (flat faces) between calls."""
+    import trimesh
+
+    from app.core.library import get_hand
+    from app.core.objects import mesh_object
+
+    hand = get_hand("dhmn5")
+    pose = pose_from((0.04, 0.0, 0.12), (0.707106781187, 0.707106781187, 0.0, 0.0))
+    obj = (
+        primitive("cylinder", (0.032, 0.196), mass=0.03, pose=pose)
+        if kind == "primitive"
+        else mesh_object(trimesh.creation.uv_sphere(radius=0.035, count=[22, 24]), mass=0.05, pose=pose)
+    )
+    rng = np.random.default_rng(3)
+    T_hand = pose_from((0.01, -0.02, 0.03), (0.9238795325, 0.0, 0.3826834324, 0.0))
+    for k in range(4):
+        q = hand.lower + rng.uniform(0.0, 1.0, hand.n_act) * (hand.upper - hand.lower)
+        kin = kinematics(hand, q)
+        for T in (np.eye(4), T_hand):
+            band = 0.02
+            fast = detect_contacts(kin, obj, T_world_hand=T, band=band, scene=ContactScene(hand, obj.geometry))
+            ref = reference_contacts(kin, obj, T, band)
+            assert [(c.link, c.finger, c.phalanx) for c in fast] == [(c.link, c.finger, c.phalanx) for c in ref]
+            assert k > 0 or len(fast) > 0
+            for a, b in zip(fast, ref, strict=True):
+                assert a.gap == b.gap
+                np.testing.assert_allclose(a.p_world, b.p_world, rtol=0, atol=1e-15)
+                np.testing.assert_allclose(a.R_world_contact, b.R_world_contact, rtol=0, atol=1e-15)
+
+
+def test_batched_frames_are_the_single_frames():
+    from app.core.grasp import frame_from_normal, frames_from_normals
+
+    rng = np.random.default_rng(0)
+    Z = rng.normal(size=(50, 3))
+    ties = [[0, 0, 1], [1, 1, 0], [-1, 1, 1], [0, -1, 0], [1, 1, 1], [0.6, -0.8, 0.0]]
+    Z = np.vstack([Z, ties])
+    Z /= np.linalg.norm(Z, axis=1, keepdims=True)
+    R = frames_from_normals(Z)
+    for z, batched in zip(Z, R, strict=True):
+        assert np.array_equal(batched, frame_from_normal(z))
+    assert frames_from_normals(np.zeros((0, 3))).shape == (0, 3, 3)
