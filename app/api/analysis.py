@@ -84,10 +84,11 @@ def _statics(store: Store, hand_id: str, body: StaticsRequest) -> dict:
         kin = kinematics(hand, q)
         T_base_link = kin.pose(body.load.link)
         p = T_base_link[:3, :3] @ np.asarray(body.load.point) + T_base_link[:3, 3]
-        tau = joint_torques(kin.point_jacobian(body.load.link, p), body.load.force)
+        tau = joint_torques(kin.point_jacobian(body.load.link, p), np.asarray(body.load.force))
         return {"joint_torques": dict(zip(hand.actuated_names, tau.tolist(), strict=True)), "point": p.tolist(),
                 "tip_force": None}
     spec = body.finger_torques
+    assert spec is not None  # StaticsRequest._one: exactly one of load and finger_torques
     finger = hand.finger(spec.finger)
     J, cols = finger_jacobian(hand, q, finger.name)
     names = [hand.actuated_names[i] for i in cols]
@@ -97,7 +98,7 @@ def _statics(store: Store, hand_id: str, body: StaticsRequest) -> dict:
             f"{', '.join(unknown)}: not actuated joints of finger '{finger.name}'; valid: {', '.join(names)}",
             field="finger_torques.torques",
         )
-    result = tip_force(J, [spec.torques.get(n, 0.0) for n in names])
+    result = tip_force(J, np.asarray([spec.torques.get(n, 0.0) for n in names]))
     force = result.force
     return {"joint_torques": None, "point": None, "tip_force": {
         "finger": finger.name, "force": force.tolist(), "magnitude": float(np.linalg.norm(force)),
@@ -143,7 +144,8 @@ def _inverse_dynamics(store: Store, hand_id: str, raw: bytes, max_samples: int) 
         arrays.append(np.asarray(rows, dtype=float).reshape(len(rows), hand.n_act)[:, cols])
     if not body.q:
         raise InvalidInputError("the trajectory needs at least one sample", field="q")
-    tau = inverse_dynamics(hand, *arrays, gravity=body.gravity)
+    Q, V, A = arrays
+    tau = inverse_dynamics(hand, Q, V, A, gravity=body.gravity)
     order = body.joint_names or list(hand.actuated_names)
     back = [list(hand.actuated_names).index(n) for n in order]
     return {"joint_names": order, "torques": tau[:, back].tolist()}
@@ -163,7 +165,7 @@ def _ik(store: Store, hand_id: str, body: IkRequest) -> dict:
                 "and the ratio non-zero", field="coupling")
     if not finger_actuated(hand, finger.name):
         raise InvalidInputError(f"finger '{finger.name}' has no actuated joint to move", field="finger")
-    q = solve_fingertip_ik(hand, finger.name, body.target, q0=q0, coupling=coupling, tol=body.tolerance)
+    q = solve_fingertip_ik(hand, finger.name, np.asarray(body.target), q0=q0, coupling=coupling, tol=body.tolerance)
     tip = kinematics(hand, q, jacobians=False).tip(finger.name)
     return {"q": dict(zip(hand.actuated_names, q.tolist(), strict=True)), "joints": hand.joint_values(q),
             "tip": tip.tolist(), "error": float(np.linalg.norm(tip - np.asarray(body.target)))}

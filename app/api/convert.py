@@ -16,7 +16,7 @@ from fastapi.responses import Response
 try:  # 5-10x faster than the standard library on these float-heavy bodies; optional
     import orjson
 except ImportError:  # pragma: no cover - depends on the environment
-    orjson = None
+    orjson = None  # type: ignore[assignment]  # the module or None: the usual optional-import idiom
 
 from app.api.schemas import Pose
 from app.core.objects import pose_from

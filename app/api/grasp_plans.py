@@ -84,6 +84,7 @@ def grasp_request(store: Store, body: GraspPlanRequest) -> GraspRequest:
 def _contact(c: ExplicitContact, i: int, hand: HandModel | None) -> Contact:
     labels = {}
     if c.link is not None:
+        assert hand is not None  # grasp_request refuses contacts with a link but no hand
         try:
             hand.frame_id(c.link)
         except HandbenchError as exc:
@@ -92,7 +93,7 @@ def _contact(c: ExplicitContact, i: int, hand: HandModel | None) -> Contact:
     try:
         return contact_from_normal(c.position, c.normal, c.tangent, link=c.link, **labels)
     except HandbenchError as exc:
-        field = {"tangent_hint": "tangent"}.get(exc.field, exc.field or "normal")
+        field = "tangent" if exc.field == "tangent_hint" else exc.field or "normal"
         raise InvalidInputError(exc.message, field=f"contacts.{i}.{field}") from None
 
 

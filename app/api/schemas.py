@@ -11,6 +11,7 @@ import math
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic.config import JsonDict
 
 QUAT_TOLERANCE = 1e-6  # | ||q|| - 1 | above this is refused
 
@@ -360,24 +361,26 @@ class ExplicitContact(In):
     tangent: Direction | None = Field(None, description="direction for the contact frame's x axis (projected)")
 
 
+# Friction and Iterative are default_factory targets: their defaults are given as `default=`, the only
+# spelling mypy's dataclass_transform reads (a positional default leaves the field required to it).
 class Friction(In):
     """Coulomb friction and document 000's stability margin."""
 
-    mu: float | None = Field(None, ge=0, allow_inf_nan=False,
+    mu: float | None = Field(default=None, ge=0, allow_inf_nan=False,
                              description="friction coefficient; default the object's, else 0.5")
-    margin: float = Field(1.0, ge=1, allow_inf_nan=False,
+    margin: float = Field(default=1.0, ge=1, allow_inf_nan=False,
                           description="lambda >= 1: cones tightened to |f_t| <= (mu / lambda) f_n")
 
 
 class Iterative(In):
     """Document 000's iterative method: alpha_{k+1} = beta alpha_k from alpha_0."""
 
-    alpha0: float = Field(0.3, gt=0, le=1e6, allow_inf_nan=False, description="N, initial null-space weight")
-    beta: float = Field(1.2, gt=1, le=100, allow_inf_nan=False, description="growth factor > 1")
+    alpha0: float = Field(default=0.3, gt=0, le=1e6, allow_inf_nan=False, description="N, initial null-space weight")
+    beta: float = Field(default=1.2, gt=1, le=100, allow_inf_nan=False, description="growth factor > 1")
 
 
 _C30, _S30 = math.cos(math.radians(30)), math.sin(math.radians(30))
-DOCUMENT_000 = {  # three contacts on the great circle of the 60 mm sphere, normals to the centre
+DOCUMENT_000: JsonDict = {  # three contacts on the great circle of the 60 mm sphere, normals to the centre
     "contacts": [{"position": [0.03 * _C30, 0.03 * _S30, 0.0], "normal": [-_C30, -_S30, 0.0]},
                  {"position": [-0.03 * _C30, 0.03 * _S30, 0.0], "normal": [_C30, -_S30, 0.0]},
                  {"position": [0.0, -0.03, 0.0], "normal": [0.0, 1.0, 0.0]}],

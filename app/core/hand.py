@@ -333,7 +333,7 @@ def _fingers(doc: UrdfDoc, meta: dict) -> tuple[Finger, ...]:
 
     def chain_joints(links: tuple[str, ...], tip: str) -> tuple[str, ...]:
         out, link = [], tip
-        stop = parent_joint.get(links[0]).parent if links and links[0] in parent_joint else None
+        stop = parent_joint[links[0]].parent if links and links[0] in parent_joint else None
         while link in parent_joint and link != stop:
             j = parent_joint[link]
             if j.type != "fixed":
@@ -386,7 +386,8 @@ def _infer_fingers(doc: UrdfDoc, parent_joint: dict[str, UrdfJoint]) -> tuple[Fi
         # the tip: the leaf, or the deepest fixed child chain of the last moving link
         joints = tuple(parent_joint[link].name for link in moving)
         fingers.append((chain, moving, leaf, joints))
-    out, used = [], set()
+    out: list[Finger] = []
+    used: set[str] = set()
     for k, (chain, moving, leaf, joints) in enumerate(fingers):
         name = _finger_name(chain, k, used)
         used.add(name)
@@ -422,6 +423,7 @@ def _collisions(doc: UrdfDoc, model, fingers: tuple[Finger, ...], problems: list
     for shape in doc.collisions:
         finger, phalanx = _owner_of(shape.link, owner, parent_joint)
         if shape.kind == "mesh":
+            assert shape.mesh_path is not None  # urdf._shape resolves the file of every mesh shape
             mesh = load_mesh_file(shape.mesh_path, shape.scale)
             geometry = convex_hull(mesh.vertices)
             if not mesh.is_convex:

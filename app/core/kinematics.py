@@ -151,6 +151,7 @@ def solve_fingertip_ik(
             best = (err, sol.x)
         if err <= tol:
             return full(sol.x)
+    assert best is not None  # starts is never empty
     raise UnreachableError(
         f"target {np.round(target, 6).tolist()} m is out of reach of finger '{finger}' within its joint limits "
         f"(closest tip point is {best[0] * 1e3:.3f} mm away)",

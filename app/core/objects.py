@@ -82,6 +82,7 @@ class GraspObject:
         """(3,) m, centre of mass in the object frame (uniform density; hull centroid for open meshes)."""
         if self.kind != "mesh":
             return np.zeros(3)
+        assert self.mesh is not None  # _coal_geometry refuses a 'mesh' object without its mesh
         source = self.mesh if self.mesh.is_watertight else self.mesh.convex_hull
         return np.asarray(source.center_mass, dtype=float)
 
@@ -107,6 +108,7 @@ class GraspObject:
             return r + rest[0] / 2
         if self.kind == "box":
             return 0.5 * math.sqrt(sum(s * s for s in self.size))
+        assert self.mesh is not None  # _coal_geometry refuses a 'mesh' object without its mesh
         return float(np.max(np.linalg.norm(self.mesh.vertices - self.com_object, axis=1)))
 
     def with_pose(self, T_world_object: np.ndarray) -> GraspObject:
@@ -217,7 +219,10 @@ def _mass_from(mass: float | None, density: float | None, volume: float | None) 
     if mass is not None:
         _check_positive(mass, "mass")
         return float(mass)
+    assert density is not None  # exactly one of the two, checked above
     _check_positive(density, "density")
+    if volume is None:
+        raise InvalidInputError("no volume to turn a density into a mass; give the mass instead", field="density")
     return float(density) * volume
 
 
@@ -240,7 +245,8 @@ def load_mesh(
             data = path.read_bytes()
         except OSError as e:
             raise MeshError(f"cannot read mesh file {str(path)!r}: {e.strerror}", field="file") from e
-    ext = Path(filename or "").suffix.lower().lstrip(".")
+    filename = filename or ""
+    ext = Path(filename).suffix.lower().lstrip(".")
     if ext not in MESH_FORMATS:
         raise MeshError(f"unsupported mesh format {ext or '(none)'!r}; valid: {', '.join(MESH_FORMATS)}", field="file")
     try:
@@ -285,6 +291,8 @@ def _check_mesh_geometry(mesh: trimesh.Trimesh, filename: str) -> None:
 
 def _coal_geometry(kind: str, size: tuple[float, ...], mesh: trimesh.Trimesh | None) -> coal.CollisionGeometry:
     if kind == "mesh":
+        if mesh is None:
+            raise InvalidInputError("an object of kind 'mesh' needs its mesh", field="mesh")
         return convex_hull(mesh.vertices)
     if kind not in KINDS:
         raise InvalidInputError(f"unknown object kind {kind!r}; valid: {', '.join(KINDS)}", field="kind")
@@ -301,6 +309,7 @@ def _volume(kind: str, size: tuple[float, ...], mesh: trimesh.Trimesh | None) ->
     if kind == "capsule":
         r, length = size
         return math.pi * r * r * length + 4 / 3 * math.pi * r**3
+    assert mesh is not None  # kind 'mesh': _coal_geometry refuses one without its mesh
     return float(mesh.volume) if mesh.is_watertight else None
 
 
@@ -316,6 +325,7 @@ def _inertia(kind: str, size: tuple[float, ...], m: float, mesh: trimesh.Trimesh
         return np.diag([y * y + z * z, x * x + z * z, x * x + y * y]) * m / 12
     if kind == "capsule":
         return _capsule_inertia(size[0], size[1], m)
+    assert mesh is not None  # kind 'mesh': _coal_geometry refuses one without its mesh
     if not mesh.is_watertight:
         return None
     return np.asarray(mesh.moment_inertia, dtype=float) * (m / float(mesh.volume))

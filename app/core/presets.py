@@ -127,9 +127,13 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
         raise InvalidInputError(f"{where}: 'fingers' must name fingers of the hand ({', '.join(sorted(known))}), "
                                 f"got {fingers!r}", field="fingers")
     note = entry.get("note", "")
+    size = numbers("size", None)
+    x, y, z = numbers("xyz", 3)
+    qw, qx, qy, qz = numbers("quat_wxyz", 4, (1.0, 0, 0, 0))
+    gx, gy, gz = numbers("gravity", 3, DEFAULT_GRAVITY)
     preset = GraspPreset(
-        name, kind, numbers("size", None), mass, mu, numbers("xyz", 3), numbers("quat_wxyz", 4, (1.0, 0, 0, 0)),
-        {str(k): v for k, v in open_q.items()}, tuple(fingers), margin, numbers("gravity", 3, DEFAULT_GRAVITY),
+        name, kind, size, mass, mu, (x, y, z), (qw, qx, qy, qz),
+        {str(k): v for k, v in open_q.items()}, tuple(fingers), margin, (gx, gy, gz),
         note if isinstance(note, str) else str(note),
     )
     try:  # the object and the open pose must be buildable: size count and sign, unit quaternion, joint names

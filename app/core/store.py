@@ -186,16 +186,18 @@ class Store:
                 _write(urdf, data)
             tables, toml_path = _hand_tables(urdf, files)
             hand, base_dir = _validate_hand(urdf, files, tables)
-            hid = hand_id or slug(hand.doc.name)
+            doc = hand.doc
+            assert doc is not None  # load_hand keeps the parsed URDF
+            hid = hand_id or slug(doc.name)
             if not hid:
                 raise InvalidInputError(
-                    f"cannot derive an id from the robot name {hand.doc.name!r}; give the form field 'id'", field="id"
+                    f"cannot derive an id from the robot name {doc.name!r}; give the form field 'id'", field="id"
                 )
             check_id(hid, "hand id")
             self._check_free(self.hands_dir, hid, reserved, "hand")
             manifest = {
                 "id": hid,
-                "title": hand.title if toml_path is not None and "title" in tables else hand.doc.name,
+                "title": hand.title if toml_path is not None and "title" in tables else doc.name,
                 "source": f"upload: {_display_name(filename)}",
                 "urdf": urdf.relative_to(stage).as_posix(),
                 "base_dir": base_dir.relative_to(stage).as_posix(),

@@ -151,7 +151,7 @@ def _resolve_mesh(filename: str, base_dir: Path | None, what: str) -> Path:
     raise MeshError(f"{what}: mesh file '{filename}' not found (looked in {root})", field=what)
 
 
-def _shape(link: str, node: ET.Element, base_dir: Path | None, what: str, materials: dict) -> UrdfShape | None:
+def _shape(link: str, node: ET.Element, base_dir: Path | None, what: str, materials: dict) -> UrdfShape:
     geometry = node.find("geometry")
     if geometry is None or len(geometry) == 0:
         raise UrdfError(f"{what}: <geometry> is empty", field=what)
@@ -225,11 +225,12 @@ def _joint(node: ET.Element, notes: list[str]) -> UrdfJoint:
             field=name,
         )
     parent, child = node.find("parent"), node.find("child")
-    if parent is None or child is None or not parent.get("link") or not child.get("link"):
+    parent_link = parent.get("link") if parent is not None else None
+    child_link = child.get("link") if child is not None else None
+    if not parent_link or not child_link:
         raise UrdfError(f"{what}: needs <parent link> and <child link>", field=name)
-    axis = _floats(
-        node.find("axis").get("xyz") if node.find("axis") is not None else None, 3, f"{what} axis", (1.0, 0.0, 0.0)
-    )
+    axis_node = node.find("axis")
+    axis = _floats(axis_node.get("xyz") if axis_node is not None else None, 3, f"{what} axis", (1.0, 0.0, 0.0))
     if jtype != "fixed":
         norm = float(np.linalg.norm(axis))
         if norm < 1e-9:
@@ -260,18 +261,19 @@ def _joint(node: ET.Element, notes: list[str]) -> UrdfJoint:
     mimic_node = node.find("mimic")
     mimic = None
     if mimic_node is not None and jtype != "fixed":
-        if not mimic_node.get("joint"):
+        source = mimic_node.get("joint")
+        if not source:
             raise UrdfError(f"{what}: <mimic> without joint attribute", field=name)
         mimic = UrdfMimic(
-            mimic_node.get("joint"),
+            source,
             _float(mimic_node, "multiplier", f"{what} mimic", 1.0),
             _float(mimic_node, "offset", f"{what} mimic", 0.0),
         )
     return UrdfJoint(
         name,
         jtype,
-        parent.get("link"),
-        child.get("link"),
+        parent_link,
+        child_link,
         lower,
         upper,
         effort,
@@ -298,10 +300,10 @@ def _inertial_mass(link: ET.Element, what: str) -> float | None:
     return mass
 
 
-def _pinocchio_xml(root: ET.Element, joints: tuple[UrdfJoint, ...]) -> str:
+def _pinocchio_xml(root: ET.Element, links: tuple[str, ...], joints: tuple[UrdfJoint, ...]) -> str:
     robot = ET.Element("robot", {"name": root.get("name", "hand")})
-    for link in root.findall("link"):
-        out = ET.SubElement(robot, "link", {"name": link.get("name")})
+    for name, link in zip(links, root.findall("link"), strict=True):
+        out = ET.SubElement(robot, "link", {"name": name})
         inertial = link.find("inertial")
         if inertial is not None:
             out.append(inertial)
@@ -363,8 +365,7 @@ def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None) -> U
     collisions: list[UrdfShape] = []
     visuals: list[UrdfShape] = []
     masses: dict[str, float] = {}
-    for node in link_nodes:
-        name = node.get("name")
+    for name, node in zip(links, link_nodes, strict=True):
         mass = _inertial_mass(node, f"link '{name}'")
         if mass is not None:
             masses[name] = mass
@@ -380,7 +381,7 @@ def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None) -> U
         collisions=tuple(collisions),
         visuals=tuple(visuals),
         masses=masses,
-        pinocchio_xml=_pinocchio_xml(root, joints),
+        pinocchio_xml=_pinocchio_xml(root, links, joints),
         notes=tuple(notes),
         base_dir=base_dir,
     )

@@ -96,6 +96,11 @@ def test_constructor_errors_name_the_problem():
         objects.primitive("box", (0.1, 0.0, 0.1), mass=1.0)
 
 
+def test_mesh_object_without_its_mesh_is_refused():
+    with pytest.raises(InvalidInputError, match="kind 'mesh' needs its mesh"):
+        objects.GraspObject("mesh", (0.1, 0.1, 0.1), np.eye(4), 1.0, 0.5)
+
+
 def _export(mesh, ext) -> bytes:
     data = mesh.export(file_type=ext)
     return data.encode() if isinstance(data, str) else data
