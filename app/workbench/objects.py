@@ -169,6 +169,7 @@ class ObjectCache:
         self._key: tuple | None = None
         self._obj: GraspObject | None = None
         self._placed: GraspObject | None = None  # _obj at the last pose asked for
+        self._placed_from: object = None  # the array that pose was given as
 
     def build(self, hand: HandModel, inputs: ObjectInputs, upload: Upload | None, T_world_object) -> GraspObject:
         """The object at `T_world_object` (4, 4); InvalidInputError / MeshError on bad fields."""
@@ -176,9 +177,11 @@ class ObjectCache:
         if key != self._key or self._obj is None:
             self._obj, self._placed = _build(hand, inputs, upload), None
             self._key = key
-        placed = self._placed
-        if placed is None or not np.array_equal(placed.T_world_object, T_world_object):
+        placed, placed_from = self._placed, self._placed_from
+        if placed is None or (T_world_object is not placed_from
+                              and not np.array_equal(placed.T_world_object, T_world_object)):
             placed = self._placed = self._obj.with_pose(T_world_object)
+        self._placed_from = T_world_object  # the caller passes the same array for an unchanged pose
         return placed
 
 

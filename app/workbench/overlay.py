@@ -6,7 +6,8 @@ per contact would not fit a live update):
 - force arrows: one `add_arrows` node, arrow i from contact i along f_world_i, |f| × scale long;
 - friction cones: one `add_batched_meshes_simple` of the unit cone, instance i with its apex at the
   contact, its axis the inward normal, half-angle atan(mu / lambda), coloured by the share of the
-  friction the force uses (green inside, amber near the boundary, red slipping).
+  friction the force uses (green inside, amber near the boundary, red slipping; grey while the
+  forces are unknown, e.g. an infeasible plan not yet diagnosed).
 
 The instance arithmetic lives in plain functions (tested without a browser); `ContactOverlay`
 only moves their results into viser, and re-creates a node only when its instance count changes.
@@ -30,8 +31,8 @@ ROOT = "/grasp"
 NEAR_USED = 0.9  # a force using more than 90 % of the friction is "near the cone's boundary"
 VIOLATION_TOL = 1e-6  # relative: solver tolerance on ||f_t|| <= mu f_n
 UNLOADED = 1e-6  # a contact force below this fraction of the largest one counts as none
-MARGIN_CLASSES = ("inside", "near", "violated")
-MARGIN_COLORS = {"inside": (46, 184, 92), "near": (240, 180, 30), "violated": (225, 45, 45)}
+MARGIN_CLASSES = ("inside", "near", "violated", "unknown")
+MARGIN_COLORS = {"inside": (46, 184, 92), "near": (240, 180, 30), "violated": (225, 45, 45), "unknown": (150, 150, 150)}
 _CLASS_COLORS = np.array([MARGIN_COLORS[k] for k in MARGIN_CLASSES], dtype=np.uint8)
 ARROW_COLOR = (255, 90, 0)
 POINT_COLOR = (20, 20, 20)
@@ -69,13 +70,16 @@ def friction_used(f_contact: np.ndarray, mu: float) -> np.ndarray:
 
 
 def margin_class_index(f_contact: np.ndarray, mu: float) -> np.ndarray:
-    """Per contact 0 inside (uses <= 90 % of the friction), 1 near (90 .. 100 %), 2 violated (slips).
+    """Per contact 0 inside (uses <= 90 % of the friction), 1 near (90 .. 100 %), 2 violated (slips),
+    3 unknown (no force: NaN, e.g. an infeasible plan whose relaxed forces are not computed yet).
 
     Measured against the physical cone mu, not the lambda-tightened one drawn: a minimum-force plan
     with lambda = 1.2 sits on the tightened boundary, 83 % of the friction, and is shown inside."""
-    used = friction_used(f_contact, mu)
+    f = np.asarray(f_contact, dtype=float).reshape(len(f_contact), -1)
+    used = friction_used(f, mu)
     violated = ~np.isfinite(used) | (used > 1.0 + VIOLATION_TOL)
-    return np.where(violated, 2, np.where(used > NEAR_USED, 1, 0))
+    index = np.where(violated, 2, np.where(used > NEAR_USED, 1, 0))
+    return np.where(np.isnan(f).any(axis=1), 3, index)
 
 
 def margin_classes(f_contact: np.ndarray, mu: float) -> list[str]:

@@ -48,11 +48,17 @@ def torque_bars_html(names, utilisation: np.ndarray) -> str:
     rows = [_HEAD]
     for name, u in zip(names, np.asarray(utilisation, dtype=float).tolist(), strict=True):
         known = math.isfinite(u)
-        width = min(u, 1.5) / 1.5 * 100 if known else 0.0
-        rows.append(_row_head(name) + _BAR.format(width, bar_color(u))
-                    + _ROW_TAIL.format(f"{u * 100:.0f} %" if known else "limit ?"))
+        rows.append(_row(name, round(u * 100) if known else None, bar_color(u)))
     rows.append("</div>")
     return "".join(rows)
+
+
+@lru_cache(maxsize=4096)
+def _row(name: str, percent: int | None, color: str) -> str:
+    """One joint's row; the bar shows the percentage written beside it (None: the limit is unknown)."""
+    width = min(percent, 150) / 1.5 if percent is not None else 0.0
+    return (_row_head(name) + _BAR.format(width, color)
+            + _ROW_TAIL.format(f"{percent} %" if percent is not None else "limit ?"))
 
 
 class ForcesPanel:
@@ -68,7 +74,8 @@ class ForcesPanel:
         self.scale = gui.add_number("Arrows: N per cm (0 = auto)", 0.0, min=0.0, step=0.01)
         self.plan = gui.add_button("Plan grasp forces", color="blue", hint="with quality (ε, payload)")
         gui.add_markdown("Arrows: the force each contact applies to the object. Cones: half-angle atan(μ/λ) "
-                         "(μ and the mass: Object tab); green uses ≤ 90 % of the friction, amber 90–100 %, red slips.")
+                         "(μ and the mass: Object tab); green uses ≤ 90 % of the friction, amber 90–100 %, red slips, "
+                         "grey: forces not known yet.")
         self.torques = gui.add_html("")
         self._chart: viser.GuiPlotlyHandle | None = None
         self._torques_key: tuple | None = None
@@ -86,12 +93,13 @@ class ForcesPanel:
             )
 
     def show_torques(self, names=(), utilisation: np.ndarray | None = None) -> None:
-        """The bars for these joints (nothing when `utilisation` is None); rebuilt only when a shown
-        percentage changes."""
+        """The bars for these joints (nothing when `utilisation` is None); rebuilt only when what they
+        show changes: a whole percentage or a colour (a drag mostly changes neither)."""
         key = None
         if utilisation is not None:
-            shown = np.round(np.nan_to_num(np.asarray(utilisation, dtype=float), nan=-1.0) * 1000)
-            key = (tuple(names), tuple(shown.tolist()))
+            u = np.asarray(utilisation, dtype=float)
+            shown = np.round(np.nan_to_num(u, nan=-1.0) * 100)
+            key = (tuple(names), shown.tobytes(), tuple(bar_color(x) for x in u.tolist()))
         with self._guard.lock:
             if key == self._torques_key:
                 return

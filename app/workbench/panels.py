@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 import viser
 
+from app.core.gfo import UNDIAGNOSED
 from app.core.hand import HandModel
 from app.core.plan import GraspPlan
 from app.workbench.guard import Guard
@@ -38,7 +39,8 @@ def plan_line(plan: GraspPlan | None, *, live: bool, error: str = "") -> str:
     if plan.forces is None:
         return f"○ **no contact** — {plan.reason}"
     f = plan.forces
-    head = "✓ **feasible**" if plan.status == "feasible" else f"✗ **infeasible** — {plan.reason}"
+    reason = "finding the cause…" if plan.reason == UNDIAGNOSED else plan.reason  # the quality job names it
+    head = "✓ **feasible**" if plan.status == "feasible" else f"✗ **infeasible** — {reason}"
     total = f"ΣFn = {f.total_normal_force:.3g} N" if math.isfinite(f.total_normal_force) else "ΣFn = –"
     return f"{head}  \n{len(plan.contacts)} contacts · {total} · solve {f.solve_time * 1e3:.2f} ms ({f.method})"
 
@@ -80,11 +82,13 @@ class Panels:
 
     def show_status(self, markdown: str) -> None:
         with self.guard.lock:
-            self.status.content = markdown
+            if self.status.content != markdown:  # viser re-parses the markdown on every assignment
+                self.status.content = markdown
 
     def show_quality(self, markdown: str) -> None:
         with self.guard.lock:
-            self.quality.content = markdown
+            if self.quality.content != markdown:
+                self.quality.content = markdown
 
     def show_progress(self, label: str) -> None:
         """An animated bar and what runs, while a slow job works; empty `label` hides them."""

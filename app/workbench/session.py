@@ -8,10 +8,11 @@ pass. Requests that arrive while a pass runs collapse into one more pass — nev
 stale value.
 
 A pass is the fast path (kinematics -> contacts -> forces -> redraw, a few ms): `compute` calls the
-core's one pipeline, `plan_grasp`, with `quality=False`. Everything slower runs on the session's
-worker thread (`app.workbench.jobs`): quality (ε, payload) once the inputs are quiet, closing the
-hand, the on-demand plan, plots, reading an uploaded mesh. A job's result is shown only if the
-inputs it was computed for are still the newest.
+core's one pipeline, `plan_grasp`, with `quality=False` and `diagnose=False` (an infeasible plan
+says so without the re-solves that name its cause). Everything slower runs on the session's worker
+thread (`app.workbench.jobs`): quality (ε, payload) and the cause of an infeasible plan once the
+inputs are quiet, closing the hand, the on-demand plan, plots, reading an uploaded mesh. A job's
+result is shown only if the inputs it was computed for are still the newest.
 """
 
 from __future__ import annotations
@@ -24,10 +25,12 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
+import pinocchio as pin
 
 from app.core.errors import HandbenchError
+from app.core.gfo import UNDIAGNOSED
 from app.core.hand import HandModel
-from app.core.kinematics import finger_actuated, kinematics
+from app.core.kinematics import finger_actuated
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
 from app.workbench import objects, plots
@@ -91,7 +94,7 @@ class SessionResult:
     obj: GraspObject | None = None
     settings: PlanSettings = PlanSettings()
     plan: GraspPlan | None = None  # None when live planning is off, or without an object
-    request: GraspRequest | None = None  # what `plan` answered (quality=False)
+    request: GraspRequest | None = None  # what `plan` answered (quality=False, diagnose=False)
     object_error: str = ""  # the object fields are invalid; `obj` is the last valid object
     plan_error: str = ""  # the settings are invalid (e.g. lambda < 1)
 
@@ -167,21 +170,30 @@ class SessionView(Protocol):
 
 
 def grasp_request(hand: HandModel, q: np.ndarray, obj: GraspObject, settings: PlanSettings, *,
-                  close: bool = False, quality: bool = False) -> GraspRequest:
+                  close: bool = False, quality: bool = False, diagnose: bool = True) -> GraspRequest:
     """The core request for this tab's state."""
     return GraspRequest(hand=hand, q=q, close=close, obj=obj, mu=obj.mu, margin=settings.margin,
                         gravity=np.asarray(settings.gravity, dtype=float),
                         external_wrench=np.asarray(settings.wrench, dtype=float), method=settings.method,
-                        quality=quality)
+                        quality=quality, diagnose=diagnose)
 
 
-def link_poses(hand: HandModel, q: np.ndarray) -> np.ndarray:
-    """(n_links, 4, 4) world poses of the links the drawing shows (the hand base is the world frame)."""
-    data = kinematics(hand, q, jacobians=False).data
+def undiagnosed(plan: GraspPlan | None) -> bool:
+    """An infeasible plan whose cause is not known yet (the fast path skips the diagnosis)."""
+    return plan is not None and plan.forces is not None and plan.status == "infeasible" and plan.reason == UNDIAGNOSED
+
+
+def link_poses(hand: HandModel, q: np.ndarray, data: Any = None) -> np.ndarray:
+    """(n_links, 4, 4) world poses of the links the drawing shows (the hand base is the world frame).
+
+    `data`: a `pin.Data` of `hand.model` to compute in (default a new one, ~50 µs for the 20-DOF hand).
+    Joint placements, then only the drawn frames (reading `data.oMf[i]` costs more than updating it)."""
     ids = hand.derived.get("workbench_visual_frames")
     if ids is None:
         ids = hand.derived["workbench_visual_frames"] = [hand.frame_id(name) for name in visual_links(hand)]
-    return np.array([data.oMf[i].homogeneous for i in ids]).reshape(-1, 4, 4)
+    model, data = hand.model, data if data is not None else hand.create_data()
+    pin.forwardKinematics(model, data, hand.q_joints(hand.check_q(q)))
+    return np.array([pin.updateFramePlacement(model, data, i).homogeneous for i in ids]).reshape(-1, 4, 4)
 
 
 class _PoseMemo:
@@ -190,25 +202,30 @@ class _PoseMemo:
     def __init__(self) -> None:
         self._key: tuple[int, bytes] | None = None
         self._poses = np.zeros((0, 4, 4))
+        self._data: tuple[HandModel | None, Any] = (None, None)  # the pin.Data it computes in, per hand
 
     def __call__(self, hand: HandModel, q: np.ndarray) -> np.ndarray:
         key = (id(hand), np.asarray(q, dtype=float).tobytes())
         if key != self._key:
-            self._poses, self._key = link_poses(hand, q), key
+            owner, data = self._data
+            if owner is not hand:
+                self._data = (hand, data := hand.create_data())
+            self._poses, self._key = link_poses(hand, q, data), key
         return self._poses
 
 
 def compute(hand: HandModel, q: np.ndarray, obj: GraspObject | None = None, settings: PlanSettings = PlanSettings(),
             *, object_error: str = "", pose_fn: Callable[[HandModel, np.ndarray], np.ndarray] = link_poses
             ) -> SessionResult:
-    """The per-pass computation: link poses, and (live, with an object) the fast plan without quality."""
+    """The per-pass computation: link poses, and (live, with an object) the fast plan: no quality, and
+    an infeasible plan undiagnosed (`undiagnosed(plan)`; the quality job names the cause)."""
     start = time.perf_counter()
     joint_values = hand.joint_values(q)
     poses = pose_fn(hand, q)
     plan = request = None
     plan_error = ""
     if obj is not None and settings.live:
-        request = grasp_request(hand, q, obj, settings)
+        request = grasp_request(hand, q, obj, settings, diagnose=False)
         try:
             plan = plan_grasp(request)
         except HandbenchError as exc:  # invalid settings: say so, keep drawing the hand
@@ -253,6 +270,7 @@ class Session:
         self._generation = 0  # passes shown; a quality job belongs to one generation
         self._objects = ObjectCache()
         self._poses = _PoseMemo()
+        self._pose_memo: tuple[object, np.ndarray] = (None, np.eye(4))  # (gizmo pose, its T_world_object)
         self._last_object: GraspObject | None = None
         self._upload: Upload | None = None
         self.worker = Worker(f"session-{session_id}-jobs", on_progress=view.show_progress)
@@ -325,7 +343,7 @@ class Session:
         except Exception:  # e.g. the tab closed while drawing; the next pass (if any) draws afresh
             log.exception("session %d: drawing failed", self.session_id)
             return
-        self._after_pass(result, generation)
+        self._after_pass(hand, result, generation)
 
     def _setup(self, hand: HandModel, q: np.ndarray) -> HandSetup:
         inputs = objects.default_inputs(hand)
@@ -338,8 +356,11 @@ class Session:
 
     def _object(self, hand: HandModel, inputs: SessionInputs) -> tuple[GraspObject | None, str]:
         """The object the fields describe, at the gizmo's pose; on bad fields the last valid one, and why."""
-        position, wxyz = inputs.object_pose or ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
-        T = objects.T_from_pose(position, wxyz)
+        pose = inputs.object_pose or ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
+        last_pose, T = self._pose_memo  # a slider pass leaves the pose as it was: same T, same placed object
+        if pose != last_pose:
+            T = objects.T_from_pose(*pose)
+            self._pose_memo = (pose, T)
         with self._lock:
             upload, last = self._upload, self._last_object
         if inputs.obj is None:
@@ -352,26 +373,38 @@ class Session:
             self._last_object = obj
         return obj, ""
 
-    def _after_pass(self, result: SessionResult, generation: int) -> None:
-        """Queue quality for this pass's plan, computed once the updates pause."""
+    def _after_pass(self, hand: HandModel, result: SessionResult, generation: int) -> None:
+        """Queue quality (and the cause of an infeasible plan) for this pass's plan, once the updates pause."""
         plan, request = result.plan, result.request
         if plan is None or plan.forces is None or request is None:
             self.worker.cancel("quality")
             return
-        full = replace(request, quality=True)
+        def run() -> tuple[GraspPlan, GraspRequest]:  # the request is built here, off the pass's thread
+            full = replace(request, quality=True, diagnose=True)
+            return plan_grasp(full), full
+
         self.worker.submit(Job(
-            "quality", run=lambda: plan_grasp(full), apply=lambda p: self._show_quality(p, generation),
+            "quality", run=run, apply=lambda answer: self._show_quality(hand, result, generation, *answer),
             fail=lambda exc: log.warning("session %d: quality failed: %s", self.session_id, exc),
             is_current=lambda: self._generation == generation,
         ), delay=QUALITY_DELAY_S)
 
-    def _show_quality(self, plan: GraspPlan, generation: int) -> None:
+    def _show_quality(self, hand: HandModel, result: SessionResult, generation: int, plan: GraspPlan,
+                      request: GraspRequest) -> None:
+        """Show the quality of pass `generation`'s plan; if that plan was undiagnosed, draw the diagnosed
+        one (the cause in the status line, the least-relaxed forces as arrows)."""
         with self._draw_lock:
             with self._lock:
                 if self._generation != generation or self._closed:
                     return
-                self._shown = plan
+            drawn = None
+            if undiagnosed(result.plan):
+                drawn = self._view.show_result(self.session_id, hand, replace(result, plan=plan, request=request))
             self._view.show_quality(plan)
+            with self._lock:
+                self._shown = plan
+                if drawn is not None:
+                    self._drawn = drawn
 
     # ---- actions (buttons) ---------------------------------------------------------------------
     def request_action(self, name: str, payload: Any = None) -> None:
@@ -432,7 +465,7 @@ class Session:
         if obj is None:
             self._say("object", "no object to close the hand on")
             return
-        request = grasp_request(hand, q, obj, settings, close=True)
+        request = grasp_request(hand, q, obj, settings, close=True, diagnose=False)  # only its q is used
         self.worker.submit(Job(
             "close", run=lambda: plan_grasp(request).q, apply=lambda q_closed: self._set_q(hand, q_closed),
             fail=lambda exc: self._say("object", f"closing failed: {_message(exc)}"),
@@ -498,7 +531,7 @@ class Session:
             q_closed = q
             moved = finger_actuated(hand, finger)
             if obj is not None and np.allclose(q_closed[moved], q_open[moved]):  # still open: close it first
-                q_closed = plan_grasp(grasp_request(hand, q_open, obj, settings, close=True)).q
+                q_closed = plan_grasp(grasp_request(hand, q_open, obj, settings, close=True, diagnose=False)).q
             curves = plots.trajectory_torques(hand, finger, q_open, q_closed, settings.gravity)
             return plots.torque_figure(curves, finger)
 

@@ -29,15 +29,17 @@ from app.workbench.session import HandSetup, PlanSettings, SessionInputs, Sessio
 CONE_HEIGHT_RANGE = (0.01, 0.025)  # m
 
 
-def cone_height(result: SessionResult) -> float:
-    """Cones 60 % as tall as the object's size, within 10 .. 25 mm."""
-    length = result.obj.characteristic_length if result.obj is not None else 0.03
+DEFAULT_LENGTH = 0.03  # m, the object size assumed without an object
+
+
+def cone_height(length: float) -> float:
+    """Cones 60 % as tall as the object's size (`length`, m), within 10 .. 25 mm."""
     return float(np.clip(0.6 * length, *CONE_HEIGHT_RANGE))
 
 
-def arrow_cm(result: SessionResult) -> float:
-    """How long (cm) the automatic scale draws the largest force: 80 % of the object's size, 1.5 .. 4 cm."""
-    length = result.obj.characteristic_length if result.obj is not None else 0.03
+def arrow_cm(length: float) -> float:
+    """How long (cm) the automatic scale draws the largest force: 80 % of the object's size (`length`,
+    m), 1.5 .. 4 cm."""
     return float(np.clip(80.0 * length, 1.5, 4.0))
 
 
@@ -61,6 +63,7 @@ class ClientView:
         self.drawing = HandDrawing(client)
         self.object = ObjectDrawing(client)
         self.overlay = ContactOverlay(client.scene)
+        self._length: tuple[object, float] = (None, DEFAULT_LENGTH)  # (object geometry, its size in m)
 
     def bind(self, on_change: Callable[[], None], on_action: Callable[[str, Any], None]) -> None:
         self.panels.guard.bind(on_change, on_action)
@@ -144,11 +147,23 @@ class ClientView:
             return self.overlay.clear(), None
         f, margin = plan.forces, float(result.request.margin)
         mu = float(result.request.mu if result.request.mu is not None else result.obj.mu if result.obj else 0.5)
+        length = self._object_length(result)
         contacts = ContactArrays.of(plan.contacts)
         classes = margin_class_index(f.f_contact, mu)
-        cones = cone_instances(contacts, mu, margin, classes, height=cone_height(result))
-        newtons_per_cm = result.settings.newtons_per_cm or auto_newtons_per_cm(f.f_world, arrow_cm(result))
+        cones = cone_instances(contacts, mu, margin, classes, height=cone_height(length))
+        newtons_per_cm = result.settings.newtons_per_cm or auto_newtons_per_cm(f.f_world, arrow_cm(length))
         arrows = arrow_points(contacts, f.f_world, scale_from_newtons_per_cm(newtons_per_cm))
         drawn = self.overlay.show(point_instances(contacts), cones, arrows, newtons_per_cm)
         self.panels.forces.show_torques(f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
+
+    def _object_length(self, result: SessionResult) -> float:
+        """The object's characteristic length (m), computed once per object geometry (a mesh's costs a
+        pass over its vertices; a drag only moves the object)."""
+        if result.obj is None:
+            return DEFAULT_LENGTH
+        key, length = self._length
+        if key is not result.obj.geometry:
+            length = float(result.obj.characteristic_length)
+            self._length = (result.obj.geometry, length)
+        return length

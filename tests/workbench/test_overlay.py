@@ -60,12 +60,14 @@ def test_cone_colours_follow_the_share_of_friction_used() -> None:
                   [0.0, 0.48, 1.0],  # 96 %: near
                   [0.6, 0.0, 1.0],  # 120 %: slips
                   [0.0, 0.0, -1.0],  # pulls: violated
-                  [np.nan, 0.0, 1.0]])
+                  [np.inf, 0.0, 1.0],  # unbounded: violated
+                  [np.nan, 0.0, 1.0]])  # no force known (infeasible, not diagnosed yet): unknown
     assert friction_used(f, mu)[:4] == pytest.approx([0.0, 0.8, 0.96, 1.2])
-    assert margin_classes(f, mu) == ["inside", "inside", "near", "violated", "violated", "violated"]
-    contacts = [contact_from_normal(np.zeros(3), (0, 0, 1))] * 6
+    assert margin_classes(f, mu) == ["inside", "inside", "near", "violated", "violated", "violated", "unknown"]
+    contacts = [contact_from_normal(np.zeros(3), (0, 0, 1))] * 7
     colors = cone_instances(contacts, mu, 1.0, margin_class_index(f, mu)).colors
     assert tuple(colors[0]) == MARGIN_COLORS["inside"] and tuple(colors[3]) == MARGIN_COLORS["violated"]
+    assert tuple(colors[6]) == MARGIN_COLORS["unknown"]
 
 
 def test_an_unloaded_contact_with_solver_noise_is_not_flagged() -> None:

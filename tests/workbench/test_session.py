@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 import trimesh
 
+from app.core.gfo import UNDIAGNOSED
 from app.workbench.objects import UPLOAD_CHOICE
+from app.workbench.panels import plan_line
 from app.workbench.session import Session
 from tests.workbench.fakeview import FakeView
 from tests.workbench.tinyhands import DISTAL_RATIO, OPEN_PROX, TinyLibrary
@@ -185,6 +187,43 @@ def test_the_fast_pass_skips_quality_and_a_newer_pass_drops_the_old_quality(sess
         s.request_update()
     settle(s)
     assert len(view.qualities) == shown + 1, "only the newest pass's quality is shown"
+
+
+def test_an_infeasible_live_plan_is_diagnosed_by_the_quality_job(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("close")
+    settle(s)
+    view.set_object(mu=0.0)  # frictionless: the contacts cannot hold the ball's weight
+
+    s.request_update()
+
+    live = view.last
+    assert live.request is not None and live.request.diagnose is False and live.request.quality is False
+    assert live.plan.status == "infeasible" and live.plan.reason == UNDIAGNOSED, "the fast path skips the re-solves"
+    assert "finding the cause" in plan_line(live.plan, live=True)
+    assert s.snapshot().reason == UNDIAGNOSED
+    shown = len(view.results)
+    settle(s)
+    snap = s.snapshot()
+    assert snap.status == "infeasible" and snap.reason and snap.reason != UNDIAGNOSED, "the cause is named"
+    assert snap.epsilon is not None, "and quality computed in the same job"
+    redrawn = view.results[shown:]
+    assert len(redrawn) == 1 and redrawn[0].plan.reason == snap.reason, "the diagnosed plan is drawn"
+    assert "finding the cause" not in plan_line(redrawn[0].plan, live=True)
+    assert redrawn[0].plan.forces.causes, "with the constraint family at fault"
+
+
+def test_a_feasible_live_plan_is_not_redrawn_by_the_quality_job(session) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("close")
+    settle(s)
+    shown = len(view.results)
+    view.set_inputs(f0_base=1.0)
+    s.request_update()
+    settle(s)
+    assert len(view.results) == shown + 1 and view.qualities[-1].epsilon is not None
 
 
 def test_negative_mass_is_reported_and_the_last_valid_object_is_kept(session) -> None:
