@@ -1,8 +1,9 @@
 """The object a tab grasps: what the panel offers, and the `GraspObject` its fields describe.
 
 Choices, in the picker's order:
-- the hand's own grasp presets (`[[grasp_presets]]` of its hand.toml: the document's object, its
-  size, mass and pose, and the open pose from which closing touches it), labelled "<name> (document)";
+- the hand's own grasp presets (`[[grasp_presets]]` of its hand.toml, read by `app.core.presets`:
+  the document's object, its size, mass, friction and pose, the open pose from which closing touches
+  it, and its load case — margin λ and gravity), labelled "<name> (document)";
 - the core's named presets (`app.core.objects.presets()`), at the hand's first preset pose;
 - a primitive (sphere, cylinder, box, capsule) with the size typed in the panel;
 - an uploaded mesh, once one was uploaded (its bytes are kept in the session).
@@ -13,6 +14,7 @@ object (`with_pose`), so no collision geometry is rebuilt during a drag.
 
 from __future__ import annotations
 
+import logging
 import math
 import re
 from dataclasses import dataclass
@@ -24,6 +26,9 @@ from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
 from app.core.kinematics import kinematics
 from app.core.objects import DEFAULT_MU, GraspObject, load_mesh, mesh_object, pose_from, preset, presets, primitive
+from app.core.presets import GraspPreset, grasp_presets
+
+log = logging.getLogger(__name__)
 
 PRIMITIVES = ("sphere", "cylinder", "box", "capsule")
 UPLOAD_CHOICE = "uploaded mesh"
@@ -39,18 +44,12 @@ FALLBACK_POSITION = (0.0, 0.0, 0.12)  # m, for a hand without presets or fingert
 
 
 @dataclass(frozen=True)
-class HandPreset:
-    """One `[[grasp_presets]]` entry of a hand: the document's object where the document holds it."""
+class LoadCase:
+    """The load a document preset states besides its object (whose μ is an object field): the
+    Forces tab's margin and gravity."""
 
-    name: str
-    kind: str
-    size: tuple[float, ...]  # m
-    mass: float  # kg
-    mu: float
-    position: tuple[float, float, float]  # m, world (= hand base)
-    wxyz: tuple[float, float, float, float]
-    open_q: dict[str, float]  # actuated joint -> rad
-    note: str = ""
+    margin: float  # lambda >= 1
+    gravity: tuple[float, float, float]  # m/s^2, hand base frame (= the workbench's world)
 
 
 @dataclass(frozen=True)
@@ -74,18 +73,30 @@ class Upload:
     units: str
 
 
-def hand_presets(hand: HandModel) -> list[HandPreset]:
-    """The hand's grasp presets; mu from the entry, else from the core preset of that name, else 0.5."""
-    core = set(presets())
-    out = []
-    for gp in hand.metadata.get("grasp_presets", []):
-        mu = gp.get("mu", preset(gp["name"]).mu if gp["name"] in core else DEFAULT_MU)
-        out.append(HandPreset(
-            gp["name"], gp["object"], tuple(float(s) for s in gp["size"]), float(gp["mass"]), float(mu),
-            tuple(gp.get("xyz", fallback_position(hand))), tuple(gp.get("quat_wxyz", (1.0, 0.0, 0.0, 0.0))),
-            {k: float(v) for k, v in gp.get("open_q", {}).items()}, gp.get("note", ""),
-        ))
-    return out
+def hand_presets(hand: HandModel) -> tuple[GraspPreset, ...]:
+    """The hand's grasp presets (read once per hand); a hand whose presets do not check out offers
+    none (logged), and still works."""
+    cached = hand.derived.get("workbench_presets")
+    if cached is None:
+        try:
+            cached = grasp_presets(hand)
+        except InvalidInputError as exc:
+            log.warning("hand %s: grasp presets ignored: %s", hand.id, exc.message)
+            cached = ()
+        hand.derived["workbench_presets"] = cached
+    return cached
+
+
+def own_presets(hand: HandModel) -> dict[str, GraspPreset]:
+    """The hand's presets by their picker label, "<name> (document)"."""
+    return {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+
+
+def load_case(hand: HandModel, choice: str) -> LoadCase | None:
+    """The load case of a document preset (its margin and gravity, the defaults where it states
+    none); None for other choices, which leave the Forces tab as it is."""
+    p = own_presets(hand).get(choice)
+    return LoadCase(p.margin, p.gravity) if p is not None else None
 
 
 def choices(hand: HandModel, upload: Upload | None = None) -> tuple[str, ...]:
@@ -96,7 +107,7 @@ def choices(hand: HandModel, upload: Upload | None = None) -> tuple[str, ...]:
 
 def default_inputs(hand: HandModel, choice: str | None = None) -> ObjectInputs:
     """The fields for `choice` (default: the hand's first preset, else a 30 mm sphere)."""
-    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    own = own_presets(hand)
     choice = choice or next(iter(own), "sphere")
     if choice in own:
         p = own[choice]
@@ -111,7 +122,7 @@ def default_inputs(hand: HandModel, choice: str | None = None) -> ObjectInputs:
 
 def preset_pose(hand: HandModel, choice: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Where a newly picked object goes: its own preset's pose, else the hand's first preset's."""
-    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    own = own_presets(hand)
     p = own.get(choice) or next(iter(own.values()), None)
     return (p.position, p.wxyz) if p is not None else (fallback_position(hand), (1.0, 0.0, 0.0, 0.0))
 
@@ -128,14 +139,14 @@ def fallback_position(hand: HandModel) -> tuple[float, float, float]:
 
 def open_pose(hand: HandModel, choice: str | None) -> np.ndarray:
     """The preset's open configuration (rad; the hand's first preset for other objects), else neutral."""
-    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    own = own_presets(hand)
     p = own.get(choice or "") or next(iter(own.values()), None)
     return hand.q_from_names(p.open_q) if p is not None else np.asarray(hand.q_neutral, dtype=float)
 
 
 def kind_of(hand: HandModel, choice: str) -> str:
     """The object kind a choice stands for (sphere, cylinder, box, capsule, mesh)."""
-    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    own = own_presets(hand)
     if choice in own:
         return own[choice].kind
     if choice in presets():
@@ -196,7 +207,7 @@ def _build(hand: HandModel, inputs: ObjectInputs, upload: Upload | None) -> Gras
         if upload is None:
             raise InvalidInputError("no mesh uploaded yet: use 'Upload mesh' first", field="object")
         return mesh_object(upload.mesh, mass=mass, mu=inputs.mu, name=upload.name, provenance="uploaded mesh")
-    own = {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
+    own = own_presets(hand)
     kind = kind_of(hand, choice)
     if choice in presets() and kind == "mesh":
         base = preset(choice)

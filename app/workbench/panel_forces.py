@@ -16,11 +16,10 @@ import plotly.graph_objects as go
 import viser
 
 from app.core.gfo import METHODS
+from app.core.presets import DEFAULT_GRAVITY, DEFAULT_MARGIN  # a tab's load case until a preset states one
 from app.workbench.guard import Guard
 
-DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2, world (= hand base)
 NEAR_LIMIT = 0.8
-DEFAULT_MARGIN = 1.2  # document 000's stability margin
 
 
 def bar_color(u: float) -> str:
@@ -91,6 +90,12 @@ class ForcesPanel:
                 wrench=tuple(float(v) for v in (*self.force.value, *self.moment.value)),
                 newtons_per_cm=float(self.scale.value),
             )
+
+    def set_load_case(self, margin: float, gravity: tuple[float, float, float]) -> None:
+        """A preset's λ and gravity (m/s², world), not reported as a user edit."""
+        with self._guard.muted():
+            self.margin.value = float(margin)  # type: ignore[misc]  # viser's setter
+            self.gravity.value = tuple(float(g) for g in gravity)  # type: ignore[misc]
 
     def show_torques(self, names=(), utilisation: np.ndarray | None = None) -> None:
         """The bars for these joints (nothing when `utilisation` is None); rebuilt only when what they

@@ -33,11 +33,12 @@ from app.core.hand import HandModel
 from app.core.kinematics import finger_actuated
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
+from app.core.presets import DEFAULT_GRAVITY, DEFAULT_MARGIN
 from app.workbench import objects, plots
 from app.workbench.drawing import visual_links
 from app.workbench.hands import HandLibrary
 from app.workbench.jobs import Job, Worker
-from app.workbench.objects import ObjectCache, ObjectInputs, Upload
+from app.workbench.objects import LoadCase, ObjectCache, ObjectInputs, Upload
 from app.workbench.overlay import Drawn
 
 log = logging.getLogger(__name__)
@@ -52,8 +53,8 @@ class PlanSettings:
 
     live: bool = True  # re-plan on every change (else only on "Plan grasp forces")
     method: str = "socp"  # socp | iterative
-    margin: float = 1.2  # lambda >= 1: cones tightened to mu / lambda (document 000's 1.2)
-    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)  # m/s^2, world
+    margin: float = DEFAULT_MARGIN  # lambda >= 1: cones tightened to mu / lambda (document 000's 1.2)
+    gravity: tuple[float, float, float] = DEFAULT_GRAVITY  # m/s^2, world (= hand base)
     wrench: tuple[float, ...] = (0.0,) * 6  # extra wrench on the object: N, N·m about its centre of mass
     newtons_per_cm: float = 0.0  # arrow scale; 0 = automatic
 
@@ -80,6 +81,7 @@ class HandSetup:
     object_inputs: ObjectInputs
     object_pose: tuple[tuple[float, ...], tuple[float, ...]]  # position (m), wxyz
     object_note: str = ""
+    load: LoadCase | None = None  # the object's preset's margin and gravity (None: not a preset)
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,9 @@ class SessionView(Protocol):
     def set_object(self, hand: HandModel, choices: tuple[str, ...] | None, inputs: ObjectInputs | None,
                    pose: tuple[tuple[float, ...], tuple[float, ...]] | None) -> None:
         """Update the object picker's choices / fields / gizmo pose (None: leave as is)."""
+
+    def set_load_case(self, load: LoadCase) -> None:
+        """Put the Forces tab's margin and gravity at a preset's, without it counting as a user edit."""
 
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
         """Draw a finished pass (or an on-demand plan); return what was drawn."""
@@ -352,7 +357,7 @@ class Session:
         with self._lock:
             upload = self._upload
         return HandSetup(q, link_poses(hand, q), objects.choices(hand, upload), inputs,
-                         objects.preset_pose(hand, inputs.choice), note)
+                         objects.preset_pose(hand, inputs.choice), note, objects.load_case(hand, inputs.choice))
 
     def _object(self, hand: HandModel, inputs: SessionInputs) -> tuple[GraspObject | None, str]:
         """The object the fields describe, at the gizmo's pose; on bad fields the last valid one, and why."""
@@ -415,7 +420,7 @@ class Session:
             return
         handlers: dict[str, Callable[[HandModel, Any], None]] = {
             "open": self._open, "reset": self._reset, "close": self._close, "plan": self._plan,
-            "object_picked": self._object_picked, "reset_object_pose": self._object_picked,
+            "object_picked": self._object_picked, "reset_object_pose": self._reset_object_pose,
             "upload": self._upload_mesh, "plot_torques": self._plot_torques, "plot_force_map": self._plot_force_map,
             "refresh_hands": self._refresh_hands,
         }
@@ -444,6 +449,15 @@ class Session:
         self._set_q(hand, np.asarray(hand.q_neutral, dtype=float))
 
     def _object_picked(self, hand: HandModel, _: Any) -> None:
+        """A new object (the panel filled its fields): its preset pose, and a preset's load case."""
+        inputs = self._view.read_inputs()
+        if inputs.obj is not None:
+            load = objects.load_case(hand, inputs.obj.choice)
+            if load is not None:
+                self._view.set_load_case(load)
+        self._reset_object_pose(hand, None)
+
+    def _reset_object_pose(self, hand: HandModel, _: Any) -> None:
         inputs = self._view.read_inputs()
         if inputs.obj is not None:
             self._view.set_object(hand, None, None, objects.preset_pose(hand, inputs.obj.choice))

@@ -11,7 +11,7 @@ import viser
 from app.core.hand import HandModel
 from app.core.plan import GraspPlan
 from app.workbench.drawing import HandDrawing, ObjectDrawing
-from app.workbench.objects import ObjectInputs
+from app.workbench.objects import LoadCase, ObjectInputs
 from app.workbench.overlay import (
     ContactArrays,
     ContactOverlay,
@@ -90,6 +90,8 @@ class ClientView:
         if gizmo is not gizmo_was:
             gizmo.on_update(self.panels.guard.changed)
         self.object.set_pose(*setup.object_pose)
+        if setup.load is not None:
+            self.set_load_case(setup.load)
 
     def set_hand_ids(self, hand_ids: list[str]) -> None:
         self.panels.hand.set_hand_ids(hand_ids)
@@ -104,6 +106,9 @@ class ClientView:
         if pose is not None:
             with self.panels.guard.muted():
                 self.object.set_pose(*pose)
+
+    def set_load_case(self, load: LoadCase) -> None:
+        self.panels.forces.set_load_case(load.margin, load.gravity)
 
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
         with self.client.atomic():  # the pose, the forces and the status line arrive in the same frame

@@ -42,6 +42,7 @@ class FakeView:
         self.active = 0
         self.max_active = 0
         self.fail_show_hand: set[str] = set()
+        self.loads: list[Any] = []  # load cases set by the session (preset picked)
 
     # -- what the test does -----------------------------------------------------------------------
     def set_inputs(self, hand_id: str | None = None, **q_deg: float) -> None:
@@ -62,6 +63,10 @@ class FakeView:
                 self.obj = replace(self.obj, **fields)
             if pose is not None:
                 self.pose = (tuple(pose[0]), tuple(pose[1]))
+
+    def set_load_case(self, load) -> None:
+        self.loads.append(load)
+        self.set_settings(margin=load.margin, gravity=tuple(load.gravity))
 
     def set_settings(self, **fields: Any) -> None:
         with self._lock:
@@ -89,6 +94,8 @@ class FakeView:
         with self._lock:
             self.q = dict(zip(hand.actuated_names, setup.q, strict=True))
             self.choices, self.obj, self.pose = setup.object_choices, setup.object_inputs, setup.object_pose
+        if setup.load is not None:
+            self.set_load_case(setup.load)
 
     def set_hand_ids(self, hand_ids: list[str]) -> None:
         self.hand_ids = list(hand_ids)

@@ -38,6 +38,24 @@ def test_library_presets_take_the_documents_friction() -> None:
     (sphere,) = objects.hand_presets(tri8)
     assert sphere.name == "sphere60" and sphere.kind == "sphere" and sphere.size == pytest.approx((0.03,))
     assert sphere.mu == pytest.approx(0.3), "document 000: mu = 0.3"
+    assert objects.default_inputs(tri8).mu == pytest.approx(0.3)
+
+
+def test_a_document_preset_carries_its_load_case_and_other_choices_none(hand) -> None:
+    assert objects.load_case(hand, "ball (document)") == objects.LoadCase(1.2, (0.0, 0.0, -9.81)), "defaults"
+    sideways = objects.load_case(hand, "ball sideways (document)")
+    assert sideways == objects.LoadCase(1.5, (0.0, -9.81, 0.0))
+    assert objects.default_inputs(hand, "ball sideways (document)").mu == pytest.approx(0.8)
+    assert objects.load_case(hand, "sphere") is None and objects.load_case(hand, presets()[0]) is None
+
+
+def test_presets_that_do_not_check_out_are_ignored_and_the_hand_still_works(hand) -> None:
+    from app.core.hand import load_hand
+
+    meta = {**hand.metadata, "grasp_presets": [{"name": "bad", "object": "torus", "size": [0.01], "mass": 1.0,
+                                                 "xyz": [0, 0, 0.1]}]}
+    broken = load_hand(hand.urdf_path, metadata=meta, hand_id="broken")
+    assert objects.hand_presets(broken) == () and objects.default_inputs(broken).choice == "sphere"
 
 
 def test_fields_build_the_object_at_the_gizmo_pose_and_reuse_its_geometry(hand) -> None:
@@ -100,7 +118,7 @@ def test_a_hand_without_presets_gets_a_sphere_amid_its_fingertips(tmp_path: Path
     path = tmp_path / "bare.urdf"
     path.write_text(urdf_text("bare", 3))
     bare = load_hand(path)  # no metadata: no presets, fingers inferred
-    assert objects.hand_presets(bare) == [] and objects.choices(bare)[0] == presets()[0]
+    assert objects.hand_presets(bare) == () and objects.choices(bare)[0] == presets()[0]
     inputs = objects.default_inputs(bare)
     assert inputs.choice == "sphere"
     position, _ = objects.preset_pose(bare, inputs.choice)

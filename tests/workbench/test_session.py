@@ -12,7 +12,8 @@ import pytest
 import trimesh
 
 from app.core.gfo import UNDIAGNOSED
-from app.workbench.objects import UPLOAD_CHOICE
+from app.workbench import objects
+from app.workbench.objects import UPLOAD_CHOICE, LoadCase
 from app.workbench.panels import plan_line
 from app.workbench.session import Session
 from tests.workbench.fakeview import FakeView
@@ -224,6 +225,24 @@ def test_a_feasible_live_plan_is_not_redrawn_by_the_quality_job(session) -> None
     s.request_update()
     settle(s)
     assert len(view.results) == shown + 1 and view.qualities[-1].epsilon is not None
+
+
+def test_a_document_preset_brings_its_load_case_other_objects_keep_the_forces_tab(session, library) -> None:
+    s, view = session("tiny3")
+    s.request_update()
+    assert view.loads == [LoadCase(1.2, (0.0, 0.0, -9.81))], "the hand's first preset: the default load case"
+    hand = library.get_hand("tiny3")
+
+    view.set_object(inputs=objects.default_inputs(hand, "ball sideways (document)"))  # what the panel does
+    s.request_action("object_picked")
+
+    request = view.last.request
+    assert view.loads[-1] == LoadCase(1.5, (0.0, -9.81, 0.0))
+    assert request.margin == 1.5 and tuple(request.gravity) == (0.0, -9.81, 0.0) and request.mu == 0.8
+    view.set_object(inputs=objects.default_inputs(hand, "box"))
+    s.request_action("object_picked")
+    s.request_action("reset_object_pose")
+    assert len(view.loads) == 2 and view.last.request.margin == 1.5, "a primitive keeps the load case"
 
 
 def test_negative_mass_is_reported_and_the_last_valid_object_is_kept(session) -> None:

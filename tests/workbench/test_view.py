@@ -76,3 +76,16 @@ def test_a_bad_mass_is_shown_in_the_object_tab(tab) -> None:
     session.request_update()
     assert "mass must be a positive number" in view.panels.object.message.content
     assert session.snapshot().error is None and session.snapshot().object == "ball"
+
+
+def test_picking_a_preset_sets_the_forces_tab_and_the_friction(tab) -> None:
+    session, view = tab
+    forces = view.panels.forces
+    assert forces.margin.value == 1.2 and tuple(forces.gravity.value) == (0.0, 0.0, -9.81)
+    requests = session.snapshot().requests
+    view.panels.object.picker.value = "ball sideways (document)"  # the panel's own callback runs, as on a click
+    assert forces.margin.value == 1.5 and tuple(forces.gravity.value) == (0.0, -9.81, 0.0)
+    assert view.panels.object.mu.value == 0.8
+    snap = session.snapshot()
+    assert snap.requests == requests + 1, "one pass for the new object, none for the fields set with it"
+    assert session.result.request.margin == 1.5 and session.result.obj.mu == 0.8

@@ -78,7 +78,11 @@ def metadata(hand_id: str, fingers: int) -> dict:
             "name": "ball", "object": "sphere", "size": [BALL_RADIUS], "mass": 0.02, "mu": 0.6,
             "xyz": [0.0, 0.0, BALL_Z], "quat_wxyz": [1.0, 0.0, 0.0, 0.0],
             "open_q": {f"{n}_prox": OPEN_PROX for n in names}, "note": "a test ball between the fingertips",
-        }],
+        }] + ([{  # tiny3 only: a load case of its own (margin, gravity, mu)
+            "name": "ball sideways", "object": "sphere", "size": [BALL_RADIUS], "mass": 0.02, "mu": 0.8,
+            "margin": 1.5, "gravity": [0.0, -9.81, 0.0],
+            "xyz": [0.0, 0.0, BALL_Z], "open_q": {f"{n}_prox": OPEN_PROX for n in names},
+        }] if fingers == 3 else []),
     }
 
 
