@@ -30,7 +30,8 @@ class HandPanel:
         self._gui, self._guard, self._container = gui, guard, container
         self.picker = gui.add_dropdown("Hand", tuple(hand_ids), initial_value=initial_hand_id)
         self.picker.on_update(guard.changed)
-        self.refresh = gui.add_button("Refresh hand list", icon=viser.Icon.REFRESH, hint="show hands uploaded since")
+        self.refresh = gui.add_button("Refresh hand list", icon=viser.Icon.REFRESH,
+                                      hint="hands uploaded since also appear by themselves within a second")
         self.refresh.on_click(guard.action("refresh_hands"))
         self.open = gui.add_button("Open", hint="the grasp preset's open pose (else neutral)")
         self.close = gui.add_button("Close until contact", color="green",
@@ -76,11 +77,13 @@ class HandPanel:
                     slider.value = float(np.clip(round(math.degrees(value), 1), slider.min, slider.max))  # type: ignore[misc]
 
     def set_hand_ids(self, hand_ids: Sequence[str]) -> None:
+        """Offer these hands; the one picked stays picked (and listed, even if it was just deleted:
+        the tab holds its model)."""
         with self._guard.muted():
             current = self.picker.value
-            self.picker.options = tuple(hand_ids)
-            if current in hand_ids:
-                self.picker.value = current  # type: ignore[misc]
+            options = tuple(hand_ids) + (() if current in hand_ids else (current,))
+            if options != tuple(self.picker.options):
+                self.picker.options = options
 
     def select(self, hand_id: str) -> None:
         with self._guard.muted():

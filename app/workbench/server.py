@@ -3,7 +3,9 @@
 viser binds its own websocket server on loopback (a free port unless `HANDBENCH_VISER_PORT` says
 otherwise; read back with `get_port()`, since viser silently moves to port+1 when its port is busy).
 Browsers never talk to it directly: `app.workbench.relay` forwards the public `/workbench/` websocket
-to `ws_url`. Each viser client (one per tab) gets a `Session`; a closed tab frees it.
+to `ws_url`. Each viser client (one per tab) gets a `Session`; a closed tab frees it. A
+`HandListWatcher` passes hands added or removed meanwhile (the REST API's uploads) to every session's
+hand picker.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import threading
 
 import viser
 
-from app.workbench.hands import HandLibrary, default_library, initial_hand_id
+from app.workbench.hands import HandLibrary, HandListWatcher, default_library, hand_ids, initial_hand_id
 from app.workbench.session import Session, SessionSnapshot
 from app.workbench.view import ClientView
 
@@ -32,6 +34,7 @@ class Workbench:
         self._server: viser.ViserServer | None = None
         self._lock = threading.Lock()  # guards _sessions
         self._sessions: dict[int, Session] = {}
+        self._watcher: HandListWatcher | None = None
 
     @property
     def library(self) -> HandLibrary:
@@ -47,10 +50,16 @@ class Workbench:
         server.on_client_connect(self._open_session)
         server.on_client_disconnect(self._close_session)
         self._server = server
+        self._watcher = HandListWatcher(lambda: hand_ids(self.library), self._hands_changed,
+                                        active=lambda: bool(self._sessions))
+        self._watcher.start()
         log.info("viser listening on %s", self.ws_url)
 
     def stop(self) -> None:
         """Close every session and stop viser."""
+        if self._watcher is not None:
+            self._watcher.stop()
+            self._watcher = None
         with self._lock:
             sessions = list(self._sessions.values())
             self._sessions.clear()
@@ -84,6 +93,13 @@ class Workbench:
     def session(self, session_id: int) -> Session | None:
         with self._lock:
             return self._sessions.get(session_id)
+
+    def _hands_changed(self, hand_ids: list[str]) -> None:
+        """The watcher saw the hand list change: every open tab's picker offers the new list."""
+        with self._lock:
+            sessions = list(self._sessions.values())
+        for session in sessions:
+            session.hands_changed(hand_ids)
 
     def _open_session(self, client: viser.ClientHandle) -> None:
         """viser connect callback (thread pool): build the tab's GUI and session, then its first pass."""

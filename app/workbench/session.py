@@ -36,7 +36,7 @@ from app.core.plan import GraspPlan, GraspRequest, plan_grasp
 from app.core.presets import DEFAULT_GRAVITY, DEFAULT_MARGIN
 from app.workbench import objects, plots
 from app.workbench.drawing import visual_links
-from app.workbench.hands import HandLibrary
+from app.workbench.hands import HandLibrary, hand_ids
 from app.workbench.jobs import Job, Worker
 from app.workbench.objects import LoadCase, ObjectCache, ObjectInputs, Upload
 from app.workbench.overlay import Drawn
@@ -442,8 +442,13 @@ class Session:
         self._set_q(hand, objects.open_pose(hand, inputs.obj.choice if inputs.obj else None))
 
     def _refresh_hands(self, hand: HandModel, _: Any) -> None:
-        """The picker lists the library again (hands uploaded through the API since the tab opened)."""
-        self._view.set_hand_ids([entry.id for entry in self._library.list_hands()])
+        """The picker lists the library again (the button; the server's watcher does it by itself)."""
+        self.hands_changed(hand_ids(self._library))
+
+    def hands_changed(self, ids: list[str]) -> None:
+        """The library's hands are now `ids` (one was uploaded or deleted): offer them in the picker."""
+        if not self.closed:
+            self._view.set_hand_ids(list(ids))
 
     def _reset(self, hand: HandModel, _: Any) -> None:
         self._set_q(hand, np.asarray(hand.q_neutral, dtype=float))

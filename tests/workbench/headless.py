@@ -28,7 +28,21 @@ def headless_client(timeout_s: float = 10.0) -> Iterator[tuple[viser.ViserServer
         ready.set()
 
     server.on_client_connect(on_connect)
-    ws = connect(f"ws://127.0.0.1:{server.get_port()}/", subprotocols=[f"viser-v{viser.__version__}"],
+    try:
+        with fake_browser(server.get_port(), timeout_s):
+            if not ready.wait(timeout_s):
+                raise RuntimeError("viser never saw the headless client connect")
+            yield server, connected[0]
+    finally:
+        server.stop()
+        time.sleep(0.05)
+
+
+@contextmanager
+def fake_browser(port: int, timeout_s: float = 10.0) -> Iterator[dict[str, int]]:
+    """A websocket client of the viser server on `port` that says hello and drains every frame;
+    yields its frame and byte counts. Closing it is a tab closing."""
+    ws = connect(f"ws://127.0.0.1:{port}/", subprotocols=[f"viser-v{viser.__version__}"],
                  max_size=None, compression=None, open_timeout=timeout_s)
     hello = ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.3, -0.3, 0.3), fov=1.0, near=0.01, far=100.0,
                                 image_height=600, image_width=800, look_at=(0.0, 0.0, 0.0),
@@ -47,11 +61,7 @@ def headless_client(timeout_s: float = 10.0) -> Iterator[tuple[viser.ViserServer
     reader = threading.Thread(target=drain, name="headless-client", daemon=True)
     reader.start()
     try:
-        if not ready.wait(timeout_s):
-            raise RuntimeError("viser never saw the headless client connect")
-        yield server, connected[0]
+        yield received
     finally:
         ws.close()
         reader.join(timeout=5)
-        server.stop()
-        time.sleep(0.05)

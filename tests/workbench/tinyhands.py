@@ -96,18 +96,25 @@ class TinyHandEntry:
 
 
 class TinyLibrary:
-    """`list_hands()` / `get_hand()` over two generated hands, `tiny2` and `tiny3`."""
+    """`list_hands()` / `get_hand()` over generated hands: `tiny2` and `tiny3`, and those `add_hand` writes."""
 
     def __init__(self, folder: Path):
+        self._folder = folder
         self._entries: dict[str, TinyHandEntry] = {}
         self._models: dict[str, HandModel] = {}
         for fingers in (2, 3):
-            hand_id = f"tiny{fingers}"
-            path = folder / hand_id / f"{hand_id}.urdf"
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(urdf_text(hand_id, fingers))
-            meta = metadata(hand_id, fingers)
-            self._entries[hand_id] = TinyHandEntry(hand_id, meta["title"], "test fixture", path, meta)
+            self.add_hand(f"tiny{fingers}", fingers)
+
+    def add_hand(self, hand_id: str, fingers: int) -> None:
+        """Write one more hand (as an upload would add one)."""
+        path = self._folder / hand_id / f"{hand_id}.urdf"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(urdf_text(hand_id, fingers))
+        meta = metadata(hand_id, fingers)
+        self._entries[hand_id] = TinyHandEntry(hand_id, meta["title"], "test fixture", path, meta)
+
+    def remove_hand(self, hand_id: str) -> None:
+        self._entries.pop(hand_id, None)
 
     def list_hands(self) -> list[TinyHandEntry]:
         return list(self._entries.values())
