@@ -16,10 +16,12 @@ torques, and must satisfy |tau| <= tau_max on joints with a known (finite) limit
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import clarabel
 import numpy as np
@@ -36,7 +38,10 @@ STANDARD_GRAVITY = np.array([0.0, 0.0, -9.81])  # m/s^2
 
 @dataclass(frozen=True, eq=False)
 class ForceProblem:
-    """Everything the solvers need, as plain arrays (m contacts, k = 3 point / 4 soft, n joints)."""
+    """Everything the solvers need, as plain arrays (m contacts, k = 3 point / 4 soft, n joints).
+
+    Immutable: the masks below are computed once per problem; build a new problem (`dataclasses.replace`)
+    rather than writing into its arrays."""
 
     G: np.ndarray
     """(6, k m) grasp matrix about the reference point."""
@@ -80,17 +85,34 @@ class ForceProblem:
     def n_joints(self) -> int:
         return 0 if self.J_h is None else self.J_h.shape[1]
 
-    @property
+    @cached_property
     def torque_mask(self) -> np.ndarray:
         """(n,) bool, joints with a finite limit."""
         return np.zeros(0, bool) if self.tau_max is None else np.isfinite(self.tau_max)
 
-    @property
+    @cached_property
     def touched_mask(self) -> np.ndarray:
         """(n,) bool, joints whose torque depends on the contact forces (non-zero column of J_h)."""
         return np.zeros(0, bool) if self.J_h is None else np.any(self.J_h != 0, axis=0)
 
-    @property
+    @cached_property
+    def limited_mask(self) -> np.ndarray:
+        """(n,) bool, joints with a finite limit whose torque depends on the contact forces."""
+        return self.torque_mask & self.touched_mask
+
+    @cached_property
+    def stuck_mask(self) -> np.ndarray:
+        """(n,) bool, joints over their limit whatever the contact forces (untouched, |tau_offset| > tau_max)."""
+        if self.J_h is None:
+            return np.zeros(0, bool)
+        return self.torque_mask & ~self.touched_mask & (np.abs(self.tau_offset) > self.tau_max)
+
+    @cached_property
+    def torque_limit(self) -> np.ndarray:
+        """(n,) N m, tau_max with NaN where unknown."""
+        return np.zeros(0) if self.tau_max is None else np.where(self.torque_mask, self.tau_max, np.nan)
+
+    @cached_property
     def cap_mask(self) -> np.ndarray:
         """(m,) bool, contacts with a finite normal-force cap."""
         return np.zeros(self.n_contacts, bool) if self.f_max is None else np.isfinite(self.f_max)
@@ -317,7 +339,7 @@ UNDIAGNOSED = "infeasible (cause not diagnosed)"
 def _solve_socp(p: ForceProblem, objective: str, start: float, diagnose: bool = True) -> ForceSolution:
     if objective not in OBJECTIVES:
         raise InvalidInputError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}", field="objective")
-    if p.J_h is not None and (stuck := p.torque_mask & ~p.touched_mask & (np.abs(p.tau_offset) > p.tau_max)).any():
+    if (stuck := p.stuck_mask).any():
         joints = tuple(str(j) for j in np.asarray(p.joint_names)[stuck])
         reason = _torque_words(joints, p.tau_offset[stuck], p.tau_max[stuck]) + ", whatever the contact forces"
         relaxed = run_socp(p, "min_normal", frozenset({"torque"}))
@@ -376,18 +398,30 @@ def _explain(p: ForceProblem, causes: tuple[str, ...]):
     return causes, joints, "; ".join(words), f
 
 
-def _report(p: ForceProblem, f, method: str, iterations: int, start: float, causes=(), joints=(), reason="",
-            status: str | None = None):
+def _report(
+    p: ForceProblem,
+    f,
+    method: str,
+    iterations: int,
+    start: float,
+    causes=(),
+    joints=(),
+    reason="",
+    status: str | None = None,
+):
     fc = np.asarray(f, dtype=float).reshape(p.n_contacts, p.k)
-    margins = cone_margin(fc, p.mu, p.margin, p.torsion_mu)
+    fn = fc[:, 2]
+    margins = cone_margin(fc, p.mu, p.margin, p.torsion_mu, checked=False)
     if p.J_h is not None:
         tau = p.tau_offset + p.J_h.T @ fc.reshape(-1)
-        limit = np.where(np.isfinite(p.tau_max), p.tau_max, np.nan)
+        limit = p.torque_limit
+        with np.errstate(divide="ignore", invalid="ignore"):
+            util = np.abs(tau) / limit
+        excess = float(np.max(np.abs(tau) - limit, initial=0.0, where=p.torque_mask))
     else:
-        tau, limit = np.zeros(0), np.zeros(0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        util = np.abs(tau) / limit
-    cap = np.full(p.n_contacts, np.inf) if p.f_max is None else p.f_max
+        tau = limit = util = np.zeros(0)
+        excess = 0.0
+    residual = p.G @ fc.reshape(-1) + p.w_ext
     return ForceSolution(
         method=method,
         status=status or ("infeasible" if causes else "feasible"),
@@ -396,17 +430,17 @@ def _report(p: ForceProblem, f, method: str, iterations: int, start: float, caus
         limiting_joints=tuple(joints),
         f_contact=fc,
         f_world=np.einsum("mij,mj->mi", p.R_world_contact, fc[:, :3]),
-        normal_force=fc[:, 2].copy(),
+        normal_force=fn.copy(),
         cone_margin=margins,
         joint_names=p.joint_names,
         joint_torque=tau,
         torque_limit=limit,
         torque_utilisation=util,
-        total_normal_force=float(fc[:, 2].sum()),
-        equilibrium_residual=float(np.linalg.norm(p.G @ fc.reshape(-1) + p.w_ext)),
-        cone_violation=float(max(0.0, -np.min(margins))),
-        torque_excess=float(max(0.0, np.max(np.abs(tau) - limit, initial=0.0, where=~np.isnan(limit)))),
-        force_cap_excess=float(max(0.0, np.max(fc[:, 2] - cap))),
+        total_normal_force=float(fn.sum()),
+        equilibrium_residual=math.sqrt(float(residual @ residual)),
+        cone_violation=max(0.0, -float(margins.min())),
+        torque_excess=max(0.0, excess),
+        force_cap_excess=0.0 if p.f_max is None else max(0.0, float(np.max(fn - p.f_max))),
         iterations=int(iterations),
         solve_time=time.perf_counter() - start,
     )
@@ -456,26 +490,30 @@ def run_socp(
             if len(_CACHE) >= _CACHE_SIZE:
                 _CACHE.pop(next(iter(_CACHE)))
             _CACHE[key] = entry
-        return entry.solve(program, fresh=True)
-    return entry.solve(program, fresh=False)
+    return entry.solve(program)
 
 
-def _equilibrium_basis(G: np.ndarray, w_ext: np.ndarray, load) -> tuple[np.ndarray, bool]:
-    """(6, r) orthonormal basis of G's column space, and whether the load leaves it.
+def _equilibrium_basis(G: np.ndarray, w_ext: np.ndarray, load) -> tuple[np.ndarray | None, bool]:
+    """(6, r) orthonormal basis of G's column space (None: all of R^6), and whether the load leaves it.
 
-    Equilibrium G f = -w is posed as U^T G f = -U^T w: with r = 6 this is the same system rotated; with
-    a rank-deficient G (two contacts, collinear contacts) it drops the dependent rows that would make
+    Equilibrium G f = -w is posed as U^T G f = -U^T w: with r = 6 this is the system itself; with a
+    rank-deficient G (two contacts, collinear contacts) it drops the dependent rows that would make
     clarabel's KKT system singular. The part of w outside the range must then be zero, else no force
     balances it ('inconsistent'); for the payload search, a load with such a part cannot grow.
     """
+    ev = np.linalg.eigvalsh(G @ G.T)  # sigma^2, ascending: a cheap test for the common, full-rank case
+    if ev[0] > 1e-12 * ev[-1]:  # sigma_min / sigma_max > 1e-6, far above the 1e-10 rank threshold below
+        return None, False
     U, sv, _ = np.linalg.svd(G, full_matrices=False)
     scale = max(float(sv[0]) if sv.size else 0.0, 1e-300)
     basis = U[:, sv > 1e-10 * scale]
     if basis.shape[1] == 6:
-        return np.eye(6), False
+        return None, False
+
     def outside(v):
         r = v - basis @ (basis.T @ v)
         return float(np.linalg.norm(r)) > 1e-9 * (1.0 + float(np.linalg.norm(v)))
+
     inconsistent = outside(w_ext) or (load is not None and outside(load))
     return basis, inconsistent
 
@@ -485,11 +523,23 @@ _CACHE_LOCK = threading.Lock()
 _CACHE_SIZE = 64
 
 
-class _Program:
-    """Dense assembly of min q^T x s.t. A x + s = b, s in (zero, nonnegative, second-order cones).
+def _use_torque_variables(nnz: int, k: int, n_tau: int) -> bool:
+    """Whether torque rows with `nnz` non-zeros in all get variables of their own (see _Program)."""
+    return nnz > 2 * k * n_tau  # more than two contacts' forces per joint on average
 
-    Every entry that is structurally non-zero is recorded in `mask`, whatever its value, so that the
-    CSC pattern depends only on `key()` and clarabel's data can be updated in place.
+
+class _Program:
+    """min q^T x s.t. A x + s = b, s in (zero cone, nonnegative cone, second-order cones), for one problem.
+
+    Variables: the forces f (k m), then [the limited joints' torques tau,] then the objective's extras
+    (t, s or e; last). Rows, top to bottom: equilibrium (in G's row space: rank-deficient grasps keep a
+    regular KKT system)[, tau = tau_offset + J_h^T f]; nonnegative rows: torque up, torque down
+    [, e >= 0], force caps, f_n >= 0 where the cone does not imply it, normal budget, load cap; then one
+    second-order cone per contact. The torques get variables of their own when contacts share joints
+    (`torque_variables`): each J_h^T row then appears once, not twice, and the KKT system stays sparser
+    (20 contacts on 20 joints: ~25 % less clarabel time). Which entries can be non-zero depends only on
+    `key()`: the structure is laid out once per key (`layout`, kept by `_CacheEntry`) and each solve
+    only writes its own numbers into a copy (`values`).
     """
 
     def __init__(self, p: ForceProblem, objective: str, relax: frozenset[str], load, load_cap: float | None):
@@ -498,9 +548,11 @@ class _Program:
         m, k = p.n_contacts, p.k
         self.nf = k * m
         # joints untouched by the contacts have a constant torque: checked once in _solve_socp, no rows
-        limited = p.torque_mask & p.touched_mask
+        limited = p.limited_mask
         self.torque = limited if "torque" not in relax or objective == "min_torque_excess" else limited & False
-        self.pattern = p.J_h[:, self.torque] != 0 if p.J_h is not None else np.zeros((self.nf, 0), bool)
+        self.n_tau = n_tau = int(self.torque.sum())
+        self.pattern = p.J_h[:, self.torque] != 0 if n_tau else None
+        self.torque_variables = bool(n_tau) and _use_torque_variables(int(self.pattern.sum()), k, n_tau)
         self.cap = p.cap_mask if "force_cap" not in relax else np.zeros(m, bool)
         self.friction = "friction" not in relax
         implied = self.friction and objective != "max_margin"
@@ -511,119 +563,150 @@ class _Program:
                 "objective 'max_margin' needs bounded forces: give f_max for every contact or normal_budget",
                 field="objective",
             )
-        n_extra = {"min_normal": 0, "max_margin": 1, "max_load": 1, "min_torque_excess": int(self.torque.sum())}
+        n_extra = {"min_normal": 0, "max_margin": 1, "max_load": 1, "min_torque_excess": n_tau}
         if objective not in n_extra:
             raise InvalidInputError(f"unknown program objective {objective!r}; valid: {', '.join(n_extra)}")
-        self.nx = self.nf + n_extra[objective]
+        self.extra = self.nf + (n_tau if self.torque_variables else 0)  # first extra variable
+        self.nx = self.extra + n_extra[objective]
         self.basis, self.inconsistent = _equilibrium_basis(p.G, p.w_ext, load)
-        self._build()
+        self.n_eq = 6 if self.basis is None else self.basis.shape[1]
+        # first row of each block
+        n_cap = int(self.cap.sum())
+        self.n_zero = self.n_eq + (n_tau if self.torque_variables else 0)
+        self.r_up = self.n_zero
+        self.r_down = self.r_up + n_tau
+        self.r_e = self.r_down + n_tau
+        self.r_cap = self.r_e + (n_tau if objective == "min_torque_excess" else 0)
+        self.r_unilateral = self.r_cap + n_cap
+        self.r_budget = self.r_unilateral + int(self.unilateral.sum())
+        self.r_load_cap = self.r_budget + int(self.budget)
+        self.r_cone = self.r_load_cap + int(load_cap is not None)
+        self.n_rows = self.r_cone + (self.nf if self.friction else 0)
 
     def key(self) -> tuple:
         p = self.p
-        return (self.objective, p.n_contacts, p.model, p.n_joints, self.basis.shape[1], self.torque.tobytes(),
-                self.cap.tobytes(),
-                np.packbits(self.pattern).tobytes(), self.unilateral.tobytes(),
-                self.friction, self.budget, self.load_cap is not None)
+        pattern = b"" if self.pattern is None else np.packbits(self.pattern).tobytes()
+        return (
+            self.objective,
+            p.n_contacts,
+            p.model,
+            p.n_joints,
+            self.n_eq,
+            self.torque.tobytes(),
+            self.cap.tobytes(),
+            pattern,
+            self.unilateral.tobytes(),
+            self.friction,
+            self.budget,
+            self.load_cap is not None,
+        )
 
-    def _rows(self, n: int) -> slice:
-        r = slice(self._row, self._row + n)
-        self._row += n
-        return r
+    def layout(self) -> _Layout:
+        """The structure of this program's key: every entry that can be non-zero (whatever its value in
+        this problem) and the entries that are the same for every problem of the key."""
+        nf, nx, m, k, n_tau, extra = self.nf, self.nx, self.p.n_contacts, self.p.k, self.n_tau, self.extra
+        A, mask = np.zeros((self.n_rows, nx)), np.zeros((self.n_rows, nx), bool)
 
-    def _put(self, rows, cols, values) -> None:
-        self.A[rows, cols] = values
-        self.mask[rows, cols] = True
+        def put(rows, cols, value):
+            A[rows, cols] = value
+            mask[rows, cols] = True
 
-    def _build(self) -> None:
-        p, nf, m, k = self.p, self.nf, self.p.n_contacts, self.p.k
-        n_tau, n_cap = int(self.torque.sum()), int(self.cap.sum())
-        n_eq = self.basis.shape[1]
-        n_rows = n_eq + 2 * n_tau + n_cap + int(self.unilateral.sum()) + int(self.budget)
-        n_rows += n_tau if self.objective == "min_torque_excess" else 0
-        n_rows += int(self.load_cap is not None)
-        n_rows += k * m if self.friction else 0
-        self.A, self.mask = np.zeros((n_rows, self.nx)), np.zeros((n_rows, self.nx), bool)
-        self.b, self.q = np.zeros(n_rows), np.zeros(self.nx)
         normals = np.arange(m) * k + 2
-        self._row = 0
-        eq = self._rows(n_eq)  # equilibrium in the row space of G: rank-deficient grasps keep a regular KKT system
-        U = self.basis
-        self._put(eq, slice(0, nf), U.T @ p.G)
-        self.b[eq] = -U.T @ p.w_ext
+        mask[: self.n_eq, :nf] = True
         if self.objective == "max_load":
-            self._put(eq, nf, U.T @ self.load)
-        self._nonnegative_rows(normals, n_tau, n_cap)
-        self.n_nonneg = self._row - n_eq
-        if self.friction:
-            self._cone_rows(normals)
-        self._objective(normals)
-
-    def _nonnegative_rows(self, normals, n_tau: int, n_cap: int) -> None:
-        p, nf = self.p, self.nf
-        if n_tau:
-            Jt = p.J_h.T[self.torque]
-            up, down = self._rows(n_tau), self._rows(n_tau)
-            self.A[up, :nf], self.A[down, :nf] = Jt, -Jt
-            self.mask[up, :nf] = self.mask[down, :nf] = self.pattern.T  # only J_h's structural non-zeros
-            self.b[up] = p.tau_max[self.torque] - p.tau_offset[self.torque]
-            self.b[down] = p.tau_max[self.torque] + p.tau_offset[self.torque]
-            if self.objective == "min_torque_excess":
-                e = np.arange(nf, nf + n_tau)
-                self._put(up, e, -np.eye(n_tau))
-                self._put(down, e, -np.eye(n_tau))
-                self._put(self._rows(n_tau), e, -np.eye(n_tau))  # e >= 0
-        if n_cap:
-            rows = np.arange(self._row, self._row + n_cap)
-            self._rows(n_cap)
-            self._put(rows, normals[self.cap], 1.0)
-            self.b[rows] = p.f_max[self.cap]
-        rows = np.arange(self._row, self._row + int(self.unilateral.sum()))  # f_n >= 0 where the cone
-        self._rows(rows.size)  # does not imply it (mu = 0, relaxed friction, or the max_margin shift)
-        self._put(rows, normals[self.unilateral], -1.0)
-        if self.budget:
-            r = self._rows(1).start
-            self._put(r, normals, 1.0)
-            self.b[r] = p.normal_budget
+            mask[: self.n_eq, extra] = True
+        up, down = np.arange(self.r_up, self.r_down), np.arange(self.r_down, self.r_e)
+        if n_tau and self.torque_variables:
+            tau = np.arange(nf, nf + n_tau)
+            mask[self.n_eq : self.n_zero, :nf] = self.pattern.T  # J_h^T f - tau = -tau_offset
+            put(np.arange(self.n_eq, self.n_zero), tau, -1.0)
+            put(up, tau, 1.0)  # tau <= tau_max
+            put(down, tau, -1.0)  # -tau <= tau_max
+        elif n_tau:
+            mask[up, :nf] = mask[down, :nf] = self.pattern.T  # only J_h's structural non-zeros
+        if n_tau and self.objective == "min_torque_excess":
+            e = np.arange(extra, extra + n_tau)
+            put(up, e, -1.0)
+            put(down, e, -1.0)
+            put(np.arange(self.r_e, self.r_e + n_tau), e, -1.0)  # e >= 0
+        put(np.arange(self.r_cap, self.r_unilateral), normals[self.cap], 1.0)
+        put(np.arange(self.r_unilateral, self.r_budget), normals[self.unilateral], -1.0)  # f_n >= 0 where the
+        if self.budget:  # cone does not imply it (mu = 0, relaxed friction, or the max_margin shift)
+            put(self.r_budget, normals, 1.0)
         if self.load_cap is not None:
-            r = self._rows(1).start
-            self._put(r, self.nf, 1.0)
-            self.b[r] = self.load_cap
-
-    def _cone_rows(self, normals) -> None:
-        """Per contact s = ((mu/lambda) f_n - t, f_x, f_y[, (mu/gamma) m_n]) in the second-order cone."""
-        p, k, m = self.p, self.p.k, self.p.n_contacts
-        first = self._row + k * np.arange(m)
-        self._rows(k * m)
-        self._put(first, normals, -p.mu / p.margin)
-        self._put(first + 1, normals - 2, -1.0)
-        self._put(first + 2, normals - 1, -1.0)
-        if k == 4:
-            self._put(first + 3, normals + 1, -p.mu / p.torsion_mu)
-        if self.objective == "max_margin":
-            self._put(first, self.nf, 1.0)
-
-    def _objective(self, normals) -> None:
+            put(self.r_load_cap, extra, 1.0)
+        first = self.r_cone + k * np.arange(m)
+        if self.friction:  # per contact s = ((mu/lambda) f_n - t, f_x, f_y[, (mu/gamma) m_n]) in the cone
+            mask[first, normals] = True
+            put(first + 1, normals - 2, -1.0)
+            put(first + 2, normals - 1, -1.0)
+            if k == 4:
+                mask[first + 3, normals + 1] = True
+            if self.objective == "max_margin":
+                put(first, extra, 1.0)
+        q = np.zeros(nx)
         if self.objective == "min_normal":
-            self.q[normals] = 1.0
+            q[normals] = 1.0
         elif self.objective in ("max_margin", "max_load"):
-            self.q[self.nf] = -1.0
-        else:
-            self.q[self.nf :] = 1.0 / self.p.tau_max[self.torque]
-            self.q[normals] = 1e-6 / max(1.0, float(np.linalg.norm(self.p.w_ext)))  # tie-break: smallest forces
-
-    def cones(self) -> list:
-        cones = [clarabel.ZeroConeT(self.basis.shape[1]), clarabel.NonnegativeConeT(self.n_nonneg)]
+            q[extra] = -1.0
+        cones = [clarabel.ZeroConeT(self.n_zero), clarabel.NonnegativeConeT(self.r_cone - self.n_zero)]
         if self.friction:
-            cones += [clarabel.SecondOrderConeT(self.p.k)] * self.p.n_contacts
-        return cones
+            cones += [clarabel.SecondOrderConeT(k)] * m
+        return _Layout(A, mask, q, cones, normals, first)
 
-    def csc(self) -> sp.csc_matrix:
-        rows, cols = np.nonzero(self.mask.T)  # column-major order: CSC data order
-        return sp.csc_matrix((self.A[cols, rows], (cols, rows)), shape=self.A.shape)
+    def values(self, layout: _Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """This problem's A (values in CSC order), b and q."""
+        p, nf, n_eq = self.p, self.nf, self.n_eq
+        A, b = layout.A.copy(), np.zeros(self.n_rows)
+        U = self.basis
+        A[:n_eq, :nf] = p.G if U is None else U.T @ p.G
+        b[:n_eq] = -p.w_ext if U is None else -(U.T @ p.w_ext)
+        if self.objective == "max_load":
+            A[:n_eq, self.extra] = self.load if U is None else U.T @ self.load
+        if self.n_tau:
+            Jt = p.J_h.T[self.torque]
+            tmax, toff = p.tau_max[self.torque], p.tau_offset[self.torque]
+            if self.torque_variables:
+                A[n_eq : self.n_zero, :nf] = Jt
+                b[n_eq : self.n_zero] = -toff
+                b[self.r_up : self.r_down] = b[self.r_down : self.r_e] = tmax
+            else:
+                A[self.r_up : self.r_down, :nf] = Jt
+                A[self.r_down : self.r_e, :nf] = -Jt
+                b[self.r_up : self.r_down] = tmax - toff
+                b[self.r_down : self.r_e] = tmax + toff
+        if self.r_unilateral > self.r_cap:
+            b[self.r_cap : self.r_unilateral] = p.f_max[self.cap]
+        if self.budget:
+            b[self.r_budget] = p.normal_budget
+        if self.load_cap is not None:
+            b[self.r_load_cap] = self.load_cap
+        if self.friction:
+            A[layout.first, layout.normals] = -p.mu / p.margin
+            if p.k == 4:
+                A[layout.first + 3, layout.normals + 1] = -p.mu / p.torsion_mu
+        q = layout.q
+        if self.objective == "min_torque_excess":
+            q = q.copy()
+            q[self.extra :] = 1.0 / p.tau_max[self.torque]
+            q[layout.normals] = 1e-6 / max(1.0, float(np.linalg.norm(p.w_ext)))  # tie-break: smallest forces
+        return A.ravel()[layout.order], b, q
 
-    def data(self) -> np.ndarray:
-        """Values of A in the CSC order of `csc()`."""
-        return self.A.T[self.mask.T]
+
+class _Layout:
+    """The structure shared by every program of one key: CSC pattern, constant entries, cones."""
+
+    def __init__(self, A, mask, q, cones, normals, first):
+        self.A, self.q, self.cones = A, q, cones  # A: the constant entries, zeros elsewhere (n_rows, nx)
+        self.normals, self.first = normals, first  # (m,) column of each f_n, (m,) first row of each cone
+        cols, rows = np.nonzero(mask.T)  # column-major: CSC order
+        self.order = rows * A.shape[1] + cols  # where each CSC entry sits in A.ravel()
+        self.indices = rows.astype(np.int64)
+        self.indptr = np.concatenate([[0], np.cumsum(mask.sum(axis=0))]).astype(np.int64)
+        self.shape = A.shape
+
+    def csc(self, data: np.ndarray) -> sp.csc_matrix:
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
 
 
 class _CacheEntry:
@@ -631,35 +714,36 @@ class _CacheEntry:
 
     def __init__(self, program: _Program):
         self.lock = threading.Lock()
+        self.layout = program.layout()
+        self.settings = _settings(program.torque_variables)
         self.solver = None
-        self.mask = program.mask
-        self.q = program.q
+        self.q = None
 
-    def solve(self, program: _Program, fresh: bool) -> SocpRun:
+    def solve(self, program: _Program) -> SocpRun:
+        data, b, q = program.values(self.layout)
         with self.lock:
-            if fresh or self.solver is None or not np.array_equal(program.mask, self.mask):
-                self.mask = program.mask
+            if self.solver is None:
                 P = sp.csc_matrix((program.nx, program.nx))
-                A, cones = program.csc(), program.cones()
-                self.solver = clarabel.DefaultSolver(P, program.q, A, program.b, cones, _settings())
+                self.solver = clarabel.DefaultSolver(P, q, self.layout.csc(data), b, self.layout.cones, self.settings)
+            elif q is self.q:
+                self.solver.update(A=data, b=b)
             else:
-                if np.array_equal(program.q, self.q):
-                    self.solver.update(A=program.data(), b=program.b)
-                else:
-                    self.solver.update(q=program.q, A=program.data(), b=program.b)
-            self.q = program.q
+                self.solver.update(q=q, A=data, b=b)
+            self.q = q
             sol = self.solver.solve()
         ok = sol.status in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved)
         x = np.asarray(sol.x, dtype=float)
         return SocpRun(ok, str(sol.status), x, x[: program.nf], int(sol.iterations))
 
 
-def _settings() -> clarabel.DefaultSettings:
+def _settings(torque_variables: bool = False) -> clarabel.DefaultSettings:
     s = clarabel.DefaultSettings()
     s.verbose = False
     s.presolve_enable = False  # presolve would forbid data updates
     s.chordal_decomposition_enable = False
     s.iterative_refinement_enable = False  # ~40 % faster on these small, well-scaled KKT systems; residuals stay < 1e-9
+    if torque_variables:  # that form stops ~1e-8 N inside the cones' apex at the default 1e-8: one iteration more
+        s.tol_feas = s.tol_gap_abs = s.tol_gap_rel = 1e-9
     return s
 
 

@@ -224,21 +224,23 @@ def cone_half_angle(mu: float, margin: float = 1.0) -> float:
     return math.atan(mu / margin)
 
 
-def cone_margin(f_contact, mu, margin: float = 1.0, torsion_mu: float = 0.0) -> np.ndarray:
+def cone_margin(f_contact, mu, margin: float = 1.0, torsion_mu: float = 0.0, *, checked: bool = True) -> np.ndarray:
     """N, (mu/lambda) f_n - ||f_t||, per contact (>= 0 inside the tightened cone).
 
     `f_contact` is (m, 3) point forces or (m, 4) soft-finger forces (fx, fy, fn, m_n); for the soft
     model the tangential norm is ||(fx, fy, mu m_n / torsion_mu)||, i.e. the elliptic cone
     (f_t / mu)^2 + (m_n / torsion_mu)^2 <= (f_n / lambda)^2, with torsion_mu in m.
+    `checked=False` skips validating mu and lambda (callers holding validated (m,) arrays: gfo).
     """
     f = np.atleast_2d(np.asarray(f_contact, dtype=float))
-    mu = check_friction(mu, margin, f.shape[0])
-    tangential = f[:, :2]
+    if checked:
+        mu = check_friction(mu, margin, f.shape[0])
+    tangential = np.hypot(f[:, 0], f[:, 1])
     if f.shape[1] == 4:
         if torsion_mu <= 0:
             raise InvalidInputError("soft-finger forces need torsion_mu > 0 (m)", field="torsion_mu")
-        tangential = np.column_stack([tangential, mu * f[:, 3] / torsion_mu])
-    return (mu / margin) * f[:, 2] - np.linalg.norm(tangential, axis=1)
+        tangential = np.hypot(tangential, mu * f[:, 3] / torsion_mu)
+    return (mu / margin) * f[:, 2] - tangential
 
 
 def cone_edges(mu: float, n_edges: int = 8, margin: float = 1.0) -> np.ndarray:
