@@ -26,6 +26,7 @@ from functools import cached_property
 import clarabel
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import lapack
 
 from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, check_friction, cone_margin, grasp_matrix
@@ -415,9 +416,10 @@ def _report(
     if p.J_h is not None:
         tau = p.tau_offset + p.J_h.T @ fc.reshape(-1)
         limit = p.torque_limit
+        magnitude = np.abs(tau)
         with np.errstate(divide="ignore", invalid="ignore"):
-            util = np.abs(tau) / limit
-        excess = float(np.max(np.abs(tau) - limit, initial=0.0, where=p.torque_mask))
+            util = magnitude / limit
+        excess = float(np.max(magnitude - p.tau_max, initial=0.0))  # tau_max is inf where unknown
     else:
         tau = limit = util = np.zeros(0)
         excess = 0.0
@@ -429,7 +431,7 @@ def _report(
         causes=tuple(causes),
         limiting_joints=tuple(joints),
         f_contact=fc,
-        f_world=np.einsum("mij,mj->mi", p.R_world_contact, fc[:, :3]),
+        f_world=(p.R_world_contact @ fc[:, :3, None])[:, :, 0],
         normal_force=fn.copy(),
         cone_margin=margins,
         joint_names=p.joint_names,
@@ -501,8 +503,13 @@ def _equilibrium_basis(G: np.ndarray, w_ext: np.ndarray, load) -> tuple[np.ndarr
     clarabel's KKT system singular. The part of w outside the range must then be zero, else no force
     balances it ('inconsistent'); for the payload search, a load with such a part cannot grow.
     """
-    ev = np.linalg.eigvalsh(G @ G.T)  # sigma^2, ascending: a cheap test for the common, full-rank case
-    if ev[0] > 1e-12 * ev[-1]:  # sigma_min / sigma_max > 1e-6, far above the 1e-10 rank threshold below
+    # the common, full-rank case cheaply: G G^T - delta I positive definite (a Cholesky factorisation
+    # exists) with delta = 1e-12 trace(G G^T) means sigma_min / sigma_max > ~1e-6, far above the 1e-10
+    # rank threshold of the SVD below, whose answer would then be "all of R^6" too
+    M = G @ G.T
+    diagonal = M.ravel()[::7]
+    diagonal -= 1e-12 * diagonal.sum()
+    if lapack.dpotrf(M)[1] == 0:
         return None, False
     U, sv, _ = np.linalg.svd(G, full_matrices=False)
     scale = max(float(sv[0]) if sv.size else 0.0, 1e-300)

@@ -270,3 +270,26 @@ def test_without_diagnosis_a_feasible_result_is_unchanged(monkeypatch):
     assert quick.reason == "" and quick.causes == ()
     np.testing.assert_array_equal(quick.f_contact, diagnosed.f_contact)
     np.testing.assert_array_equal(quick.joint_torque, diagnosed.joint_torque)
+
+
+@pytest.mark.parametrize("own_torque_variables", [False, True])
+def test_both_torque_forms_match_cvxpy_and_name_the_same_joints(monkeypatch, own_torque_variables):
+    """Torque limits as rows -tau_max <= tau_offset + J_h^T f <= tau_max, or with the torques as variables
+    of their own (chosen when contacts share joints): the same optimum, the same limiting joints."""
+    monkeypatch.setattr(gfo, "_use_torque_variables", lambda nnz, k, n_tau: own_torque_variables)
+    gfo.clear_cache()
+    try:
+        for seed in range(4):
+            problem = _random_instance(seed, with_caps=seed % 2 == 1)
+            sol = gfo.solve(problem, "socp")
+            assert sol.feasible and sol.equilibrium_residual <= 1e-9
+            assert np.min(sol.cone_margin) >= -1e-7 and np.min(sol.normal_force) >= -1e-9
+            known = np.isfinite(sol.torque_limit)
+            assert np.all(np.abs(sol.joint_torque[known]) <= sol.torque_limit[known] + 1e-7)
+            optimum = _cvxpy_optimum(problem, "min_normal")
+            assert math.isclose(sol.total_normal_force, optimum, rel_tol=1e-5, abs_tol=1e-7)
+        ok = gfo.solve(_hand(1.0), "socp")
+        weak = gfo.solve(_hand(0.01 * abs(ok.joint_torque[0])), "socp")
+        assert weak.causes == ("torque",) and weak.limiting_joints == ("index_mcp",)
+    finally:
+        gfo.clear_cache()
