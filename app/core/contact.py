@@ -68,47 +68,35 @@ class ContactScene:
         return [r.min_distance for r in self._results]
 
     def witnesses(
-        self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, within: float = np.inf
+        self,
+        kin: Kinematics,
+        obj: GraspObject,
+        T_world_hand: np.ndarray | None = None,
+        within: float = np.inf,
+        hand_points: bool = True,
     ):
         """Shapes no farther than `within` (m) from the object, with distances and witnesses (world frame).
 
-        Returns (indices into hand.collisions, distances (k,) m, p_hand (k, 3), p_object (k, 3),
-        unit normals (k, 3) from the hand into the object).
+        Returns (indices into hand.collisions, distances (k,) m, p_hand (k, 3) (None unless
+        `hand_points`), p_object (k, 3), unit normals (k, 3) from the hand into the object).
         """
         M_world_hand = self._compute(kin, obj, T_world_hand)
         results = self._results
         dist = [r.min_distance for r in results]
         near = [i for i, x in enumerate(dist) if not x > within]  # NaN kept: the caller filters
-        if not near:
-            return near, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3))
-        d = np.array([dist[i] for i in near])
-        hits = [results[i] for i in near]
-        P = np.concatenate([x for r in hits for x in (r.getNearestPoint1(), r.getNearestPoint2(), r.normal)])
-        P = P.reshape(-1, 3, 3)
-        P1, P2 = P[:, 0], P[:, 1]
-        D = P2 - P1
-        D2 = D * D
-        gap = np.sqrt(D2[:, 0] + D2[:, 1] + D2[:, 2])
-        apart = ((d > 0.0) & (gap > 1e-12))[:, None]  # apart: along the witness points; else coal's normal
-        N = np.where(apart, D / np.where(apart[:, 0], gap, 1.0)[:, None], P[:, 2])
-        N2 = N * N
-        length = np.sqrt(N2[:, 0] + N2[:, 1] + N2[:, 2])
-        if not length.min() > 1e-12:  # exactly touching and coal gave no normal: towards the object's origin
-            flat = ~(length > 1e-12)
-            N[flat] = self.data.oMg[self.object_id].translation - P1[flat]
-            length[flat] = np.sqrt(np.einsum("ij,ij->i", N[flat], N[flat]))
-            length[flat & ~(length > 0.0)] = 1.0
-        N /= length[:, None]
+        origin = self.data.oMg[self.object_id].translation
+        d, P1, P2, N = witness_normals([results[i] for i in near], [dist[i] for i in near], origin, hand_points)
         if M_world_hand is not None:
             R, t = M_world_hand.rotation, M_world_hand.translation
-            P1, P2, N = P1 @ R.T + t, P2 @ R.T + t, N @ R.T
+            P1 = None if P1 is None else P1 @ R.T + t
+            P2, N = P2 @ R.T + t, N @ R.T
         return near, d, P1, P2, N
 
     def contacts(
         self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, band: float = DEFAULT_BAND
     ) -> list[Contact]:
         """Contacts of every hand shape within `band` (m) of the object or penetrating it."""
-        near, d, _, P2, N = self.witnesses(kin, obj, T_world_hand, within=band)
+        near, d, _, P2, N = self.witnesses(kin, obj, T_world_hand, within=band, hand_points=False)
         if not math.isfinite(float(N.sum() + P2.sum() + d.sum())):  # drop pairs coal could not resolve
             ok = np.isfinite(d) & np.isfinite(N.sum(axis=1) + P2.sum(axis=1))
             near, d, P2, N = [i for i, keep in zip(near, ok, strict=True) if keep], d[ok], P2[ok], N[ok]
@@ -139,6 +127,40 @@ class ContactScene:
 
 
 _IDENTITY = np.eye(4)
+
+
+def witness_normals(results, distances: list[float], p_object_origin: np.ndarray, hand_points: bool = True):
+    """Distances (k,), witness points on the hand (k, 3) (None unless `hand_points`) and the object
+    (k, 3), and unit normals (k, 3) from the hand into the object, from k coal distance results.
+
+    The normal of a separated pair is along its witness points; of a touching or penetrating pair (or
+    one separated by less than 1e-12 m), coal's normal; if coal gave none (exactly touching), towards
+    the object's origin. Only what that needs is read from coal (each read is a Python call): the
+    hand's witness point where the pair is separated, coal's normal where it is not.
+    """
+    k = len(results)
+    d = np.array(distances, dtype=float).reshape(k)
+    if not k:
+        return d, (np.zeros((0, 3)) if hand_points else None), np.zeros((0, 3)), np.zeros((0, 3))
+    apart = d > 0.0
+    first = [r.getNearestPoint1() if a else r.normal for r, a in zip(results, apart.tolist(), strict=True)]
+    F, P2 = np.concatenate(first + [r.getNearestPoint2() for r in results]).reshape(2, k, 3)
+    N = np.where(apart[:, None], P2 - F, F)  # witness direction where apart, coal's normal elsewhere
+    N2 = N * N
+    length = np.sqrt(N2[:, 0] + N2[:, 1] + N2[:, 2])
+    P1 = None
+    if hand_points or not length.min() > 1e-12:
+        P1 = F.copy()
+        if not apart.all():
+            P1[~apart] = [results[i].getNearestPoint1() for i in np.flatnonzero(~apart)]
+    if not length.min() > 1e-12:
+        for i in np.flatnonzero(~(length > 1e-12)):
+            n = np.asarray(results[i].normal) if apart[i] else N[i]  # apart by < 1e-12 m: coal's normal
+            if not np.linalg.norm(n) > 1e-12:  # exactly touching and coal gave no normal
+                n = p_object_origin - P1[i]
+            N[i], length[i] = n, np.linalg.norm(n) or 1.0
+    N /= length[:, None]
+    return d, P1 if hand_points else None, P2, N
 
 
 _local = threading.local()

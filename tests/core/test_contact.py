@@ -147,3 +147,43 @@ def test_batched_frames_are_the_single_frames():
     for z, batched in zip(Z, R, strict=True):
         assert np.array_equal(batched, frame_from_normal(z))
     assert frames_from_normals(np.zeros((0, 3))).shape == (0, 3, 3)
+
+
+class FakeResult:
+    """A coal DistanceResult stand-in that counts how often its witness point on the hand is read."""
+
+    def __init__(self, p1, p2, normal):
+        self.p1, self.p2, self._normal, self.reads = np.array(p1, float), np.array(p2, float), normal, 0
+
+    def getNearestPoint1(self):  # noqa: N802 (coal's name)
+        self.reads += 1
+        return self.p1.copy()
+
+    def getNearestPoint2(self):  # noqa: N802
+        return self.p2.copy()
+
+    @property
+    def normal(self):
+        return np.array(self._normal, float)
+
+
+def test_witness_normals_in_every_case():
+    from app.core.contact import witness_normals
+
+    cases = [  # (distance, p_hand, p_object, coal normal) -> expected normal
+        (0.01, [0, 0, 0], [0, 0, 0.01], [9, 9, 9], [0, 0, 1]),  # apart: along the witness points
+        (1e-13, [1, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0]),  # apart by < 1e-12 m: coal's normal
+        (-0.001, [0, 0, 0.001], [0, 0, 0], [0, 0, -2], [0, 0, -1]),  # penetrating: coal's normal, unit
+        (0.0, [0, 0, 0.5], [0, 0, 0.5], [0, 0, 0], [0, 0, -1]),  # touching, no normal: to the object's origin
+    ]
+    results = [FakeResult(p1, p2, n) for _, p1, p2, n, _ in cases]
+    common = [results[0], results[2]]  # apart, penetrating: the hand's point is read only where apart
+    d, P1, P2, N = witness_normals(common, [cases[0][0], cases[2][0]], np.zeros(3), hand_points=False)
+    assert P1 is None and [r.reads for r in common] == [1, 0]
+    d, P1, P2, N = witness_normals(results, [c[0] for c in cases], np.zeros(3), hand_points=False)
+    np.testing.assert_allclose(N, [c[4] for c in cases], atol=1e-15)
+    np.testing.assert_array_equal(P2, [c[2] for c in cases])
+    d, P1, P2, N = witness_normals(results, [c[0] for c in cases], np.zeros(3))
+    np.testing.assert_array_equal(P1, [c[1] for c in cases])
+    empty = witness_normals([], [], np.zeros(3))
+    assert empty[0].shape == (0,) and empty[1].shape == empty[2].shape == empty[3].shape == (0, 3)
