@@ -7,6 +7,19 @@ force and torque are commensurate (default: the largest distance from p_ref to a
 GraspObject.characteristic_length for the object's largest radius). The L1 grasp wrench space (GWS)
 is the convex hull of all primitive wrenches (total normal force <= 1); epsilon is the radius of the
 largest origin-centred ball inside it (Ferrari & Canny 1992), in N per N of total normal force.
+
+Epsilon is exact (equal to the full 6-D hull's nearest facet to ~1e-15 relative in the tests; the
+value returned is always the offset of a true supporting plane of the GWS, so never below epsilon).
+It is found by an inner polytope grown from a covering seed (see `epsilon_of_wrenches`), which pays
+off when the GWS is elongated, as hand grasps are: at 10 opposed contacts it stops with ~35 of the 80
+wrenches (~1,000 facets instead of ~6,400). What it costs is qhull's work on the facets it builds
+(~1.5-3 us each, whether built at once or updated incrementally); the Python loop, the 512 support
+directions (one matrix product) and the final plane fits are ~0.5 ms. A nearly round GWS (contacts
+all around the object) cannot be fast with an exact method: epsilon is certified only by a polytope
+inside the GWS that contains the epsilon-ball, and then almost every wrench is needed (at 10 spread
+contacts, removing any one of 57 of the 80 wrenches lowers epsilon) while about half of the ~6,400
+facets lie within 1.5 epsilon of the origin. There one joggled hull of all wrenches is taken: ~2x the
+default-options hull, and that is the floor.
 """
 
 from __future__ import annotations
@@ -160,92 +173,169 @@ def epsilon(
 
 
 def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) -> EpsilonResult:
-    """Exact epsilon of the hull of (N, 6) wrenches by inner-polytope expansion (EPA-like).
+    """Exact epsilon of the hull of (N, 6) wrenches by covering seed and inner-polytope expansion.
 
-    Keep an inner polytope P = conv(S), S a subset of the wrenches. Take P's facet nearest the origin
-    (outward normal u, offset d) and the support h(u) = max_j u . w_j over ALL wrenches. If
-    h(u) <= d + tol, then P is inside the GWS, which is inside {x : u . x <= h(u)}, so epsilon lies in
-    [d, d + tol]: return d. Otherwise add the support point to S and repeat (in batches: the support
-    points of the `_BATCH` nearest facets at once). Each step adds a new vertex, so it terminates.
-    When the inner polytope would hold more than half the wrenches (a nearly round GWS, where most
-    wrenches are vertices anyway) one joggled hull of all of them is cheaper and is used instead.
-    qhull runs incrementally with joggled input ('QJ'), which avoids the wide-merge failures of
-    6-D facet merging on these degenerate point sets (each contact's wrenches span a 3-D subspace);
-    the joggle perturbs offsets by ~1e-11 relative.
+    1. Support values H = W D^T of 512 fixed unit directions D in one matrix product give the upper
+       bound min_k h(d_k) >= epsilon (h(u) = max_j u . w_j) and, by a greedy set cover, a seed S of
+       wrenches such that every sampled direction has a wrench of S at least that far along it: the
+       seed already surrounds a ball of about the right radius on all sides, with few points.
+    2. Expansion (EPA-like) on P = conv(S), a lower bound: take the `_BATCH` facets of P nearest the
+       origin and their supports over ALL wrenches; a facet whose support exceeds its offset is not a
+       GWS facet, so its support point joins S. Stop when the nearest facet's support is its offset:
+       it is then a facet of the GWS and epsilon is its offset.
+    3. The facets of P within `tol` of the nearest are recomputed from the original wrenches at their
+       vertices (the plane through 6 points, SVD) and their true supports h(u) are taken; the smallest
+       is returned, so the value is the offset of a supporting plane of the GWS itself (never below
+       epsilon) and, in all but near-ties within the joggle, epsilon to rounding.
+
+    qhull works on a copy of W joggled by 1e-11 of the largest coordinate (the primitive wrenches are
+    degenerate: each contact's lie in a 2-D plane), incrementally; a precision error rebuilds the hull
+    of S from scratch. Once S would hold more than `_FULL_HULL_FRACTION` of the wrenches (a nearly
+    round GWS, where most wrenches are needed), one joggled hull of all of them is taken instead.
+    See the module docstring for why such a GWS cannot be fast with any exact method.
     """
+    W = np.asarray(W, dtype=float)
     scale = max(float(np.abs(W).max()), 1e-300)
     zero = lambda reason, k=0, it=0: EpsilonResult(0.0, reason, np.zeros(6), length, len(W), k, it)  # noqa: E731
     rank = int(np.linalg.matrix_rank(W / scale, tol=1e-9))
     if rank < 6:
         return zero(f"degenerate grasp: the wrenches span only {rank} of 6 dimensions")
-    if len(W) <= _DIRECT_HULL_MAX:  # few wrenches (<= 6 contacts): one joggled hull is the cheapest exact answer
-        try:
-            u, d = _nearest_facet(ConvexHull(W, qhull_options="QJ"))
-        except QhullError as e:
-            return zero(f"degenerate grasp: qhull failed ({str(e).splitlines()[0]})")
-        if d <= tol * scale:
-            return zero("not force closure: the origin is not strictly inside the grasp wrench space", len(W))
-        return EpsilonResult(d, "", u, length, len(W), len(W), 0)
-    chosen = _initial_subset(W)
-    if chosen is None:
-        return zero("degenerate grasp: the wrenches lie in a hyperplane (no 6-D hull)")
+    gap = tol * scale
+    H = W @ _DIRECTIONS.T  # (N, K) support values
+    h_dir = H.max(axis=0)
+    k = int(np.argmin(h_dir))
+    upper, u_best = float(h_dir[k]), _DIRECTIONS[k]
+    if upper <= gap:  # a direction along which no wrench reaches: the origin is not inside
+        return zero("not force closure: the origin is not strictly inside the grasp wrench space")
+    seed = _cover(W, H, upper)
     try:
-        hull = ConvexHull(W[chosen], incremental=True, qhull_options="QJ")
+        hull = _InnerHull(W, seed)
+        while True:
+            d = hull.offsets
+            near = np.argsort(d)
+            lower = float(d[near[0]])
+            if hull.full:  # every wrench is in: the nearest facet is the GWS's
+                break
+            near = near[: max(1, int(np.searchsorted(d[near], upper - gap)))]  # facets below the upper bound
+            support = W @ hull.normals[near].T  # (N, facets)
+            best = np.argmax(support, axis=0)
+            h = support[best, np.arange(near.size)]
+            if h.min() < upper:
+                upper, u_best = float(h.min()), hull.normals[near[int(np.argmin(h))]]
+            if upper <= lower + gap or upper <= gap:  # the nearest facet supports the GWS, or the origin is out
+                break
+            broken = (h > d[near] + gap) & ~hull.member[best]
+            if not broken.any():  # the joggle hides the points beyond: finish on the recomputed planes
+                break
+            if hull.size + np.unique(best[broken]).size > _ROUND_FRACTION * len(W):
+                hull.add(np.flatnonzero(~hull.member))  # nearly round GWS: most wrenches are needed anyway
+                continue
+            batch = _BATCH << min(hull.rounds, 8)  # doubling per round: few rounds where many are missing
+            hull.add(np.unique(best[:batch][broken[:batch]]))
+        u, value = _polished_nearest(W, hull, lower + gap, u_best)
     except QhullError as e:
         return zero(f"degenerate grasp: qhull failed ({str(e).splitlines()[0]})")
-    in_hull = np.zeros(len(W), bool)
-    in_hull[chosen] = True
-    for iteration in range(len(W) + 1):  # noqa: B007 (iteration reported below)
-        offsets = -hull.equations[:, 6]
-        nearest = np.argsort(offsets)[:_BATCH]
-        U, d_all = hull.equations[nearest, :6], offsets[nearest]
-        support = W @ U.T  # (N, batch): supports of the batch's facet normals
-        best = np.argmax(support, axis=0)
-        h = support[best, np.arange(len(nearest))]
-        u, d = U[0], float(d_all[0])
-        if h[0] <= d + tol * scale or in_hull[best[0]]:
-            break
-        new = np.unique(best[(h > d_all + tol * scale) & ~in_hull[best]])
-        if in_hull.sum() + new.size > _FULL_HULL_FRACTION * len(W):  # nearly round GWS: one full hull is cheaper
-            hull.close()
-            hull = ConvexHull(W, qhull_options="QJ")
-            u, d = _nearest_facet(hull)
-            in_hull[:] = True
-            break
-        hull.add_points(W[new])
-        in_hull[new] = True
-    hull.close()
-    if d <= tol * scale:
+    if value <= gap:
         return zero("not force closure: the origin is not strictly inside the grasp wrench space",
-                    int(in_hull.sum()), iteration)
-    return EpsilonResult(float(d), "", u.copy(), length, len(W), int(in_hull.sum()), iteration)
+                    hull.size, hull.rounds)
+    return EpsilonResult(value, "", u, length, len(W), hull.size, hull.rounds)
 
 
-def _nearest_facet(hull: ConvexHull) -> tuple[np.ndarray, float]:
-    """(outward unit normal, offset) of the hull facet nearest the origin."""
-    j = int(np.argmin(-hull.equations[:, 6]))
-    return hull.equations[j, :6].copy(), float(-hull.equations[j, 6])
+_N_DIRECTIONS = 500  # random unit directions sampled for the upper bound and the seed (plus the 12 +-axes)
+_BATCH = 8  # facets nearest the origin whose support points are added in the first step (doubling)
+_FULL_HULL_FRACTION = 0.6  # once the inner polytope would hold more of the wrenches, hull them all at once
+_ROUND_FRACTION = 0.8  # ... or once the facets below the upper bound ask for more than this, all at once
+_JOGGLE = 1e-11  # of the largest wrench coordinate, the perturbation of qhull's copy of the wrenches
 
 
-_DIRECT_HULL_MAX = 48  # up to this many wrenches the expansion costs more than one full hull
-_BATCH = 16  # facets nearest the origin whose support points are added per step
-_FULL_HULL_FRACTION = 0.5  # once the inner polytope would hold more of the wrenches, hull them all at once
+def _unit_directions(n: int, seed: int = 0) -> np.ndarray:
+    d = np.random.default_rng(seed).normal(size=(n, 6))
+    return np.vstack([np.eye(6), -np.eye(6), d / np.linalg.norm(d, axis=1, keepdims=True)])
 
 
-def _initial_subset(W: np.ndarray) -> np.ndarray | None:
-    """Indices of support points along +-axes and +-principal directions, affinely spanning 6-D."""
-    centred = W - W.mean(axis=0)
-    _, _, Vt = np.linalg.svd(centred, full_matrices=False)
-    directions = np.vstack([np.eye(6), -np.eye(6), Vt, -Vt])
-    rng = np.random.default_rng(0)
-    for _ in range(20):
-        idx = np.unique(np.argmax(W @ directions.T, axis=0))
-        if len(idx) >= 7 and np.linalg.matrix_rank(W[idx] - W[idx].mean(axis=0), tol=1e-9 * np.abs(W).max()) == 6:
-            return idx
-        directions = np.vstack([directions, rng.normal(size=(12, 6))])
-    if np.linalg.matrix_rank(centred, tol=1e-9 * np.abs(W).max()) == 6:
-        return np.arange(len(W))
-    return None
+_DIRECTIONS = _unit_directions(_N_DIRECTIONS)
+
+
+def _cover(W: np.ndarray, H: np.ndarray, level: float) -> np.ndarray:
+    """Greedy set cover: indices of wrenches such that each direction (column of H) has one >= level."""
+    reach = (level <= H).astype(np.float32)  # every column reaches: level <= each column's maximum
+    open_ = np.ones(H.shape[1], np.float32)
+    chosen = []
+    while open_.any():
+        j = int(np.argmax(reach @ open_))
+        chosen.append(j)
+        open_ *= 1.0 - reach[j]
+    chosen = np.unique(chosen)
+    if len(chosen) < 7 or np.linalg.matrix_rank(W[chosen] - W[chosen].mean(axis=0), tol=1e-9 * level) < 6:
+        chosen = np.union1d(chosen, np.argmax(H[:, :12], axis=0))  # the +-axis supports: a 6-D start
+    return chosen
+
+
+class _InnerHull:
+    """conv(W[S]) by qhull on a joggled copy of W; grows by `add`, rebuilt from scratch on a precision error."""
+
+    def __init__(self, W: np.ndarray, seed: np.ndarray):
+        scale = float(np.abs(W).max())
+        self.points = W + np.random.default_rng(0).uniform(-1.0, 1.0, W.shape) * (_JOGGLE * scale)
+        self.member = np.zeros(len(W), bool)
+        self.order: list[int] = []
+        self.rounds = 0
+        self._add_all(seed)
+
+    @property
+    def full(self) -> bool:
+        return len(self.order) == len(self.member)
+
+    @property
+    def size(self) -> int:
+        return len(self.order)
+
+    def add(self, new: np.ndarray) -> None:
+        self.rounds += 1
+        if self.size + new.size > _FULL_HULL_FRACTION * len(self.member):
+            self.hull.close()
+            self.order, self.member[:] = [], False  # all in their own order: qhull is up to 2x slower seed-first
+            self._add_all(np.arange(len(self.member)), incremental=False)
+            return
+        try:
+            self.hull.add_points(self.points[new])
+            self.order.extend(int(j) for j in new)
+            self.member[new] = True
+        except QhullError:  # qhull precision error on the incremental update: start again from S + new
+            self.hull.close()
+            self._add_all(new)
+        self._read()
+
+    def _add_all(self, new: np.ndarray, incremental: bool = True) -> None:
+        self.order.extend(int(j) for j in new)
+        self.member[new] = True
+        self.hull = ConvexHull(self.points[self.order], incremental=incremental and not self.full,
+                               qhull_options="QJ")
+        self._read()
+
+    def _read(self) -> None:
+        self.normals, self.offsets = self.hull.equations[:, :6], -self.hull.equations[:, 6]
+        self.vertices = np.asarray(self.order)[self.hull.simplices]  # (F, 6) indices into W
+
+    def close(self) -> None:
+        self.hull.close()
+
+
+def _polished_nearest(W, hull: _InnerHull, within: float, u_best) -> tuple[np.ndarray, float]:
+    """(u, h(u)): over the facets with offset <= within, planes through their original wrenches, and the
+    best sampled direction, the one with the smallest support value (each a supporting plane of the GWS)."""
+    facets = np.flatnonzero(hull.offsets <= within)
+    hull.close()
+    A = np.concatenate([W[hull.vertices[facets]], -np.ones((facets.size, 6, 1))], axis=2)  # rows (w, -1)
+    _, sv, Vt = np.linalg.svd(A)  # the plane u . w = c through the 6 vertices: A's null vector (u, c)
+    planes = Vt[:, -1, :6]
+    planes /= np.linalg.norm(planes, axis=1, keepdims=True)
+    planes *= np.sign(np.sum(planes * hull.normals[facets], axis=1))[:, None]  # outward, as qhull's
+    well_posed = sv[:, -1] > 1e-9 * sv[:, 0]  # the 6 vertices are affinely independent
+    U = np.vstack([np.where(well_posed[:, None], planes, hull.normals[facets]), u_best])
+    h = np.max(W @ U.T, axis=0)
+    j = int(np.argmin(h))
+    return U[j].copy(), float(h[j])
 
 
 def epsilon_hull_baseline(W: np.ndarray) -> float:

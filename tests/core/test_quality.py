@@ -56,17 +56,64 @@ def test_force_closure_false_on_open_grasps():
     assert eps.value == 0.0 and eps.reason
 
 
-@pytest.mark.parametrize(("seed", "m"), [(0, 3), (1, 3), (2, 4), (3, 4), (4, 6), (5, 8)])
+@pytest.mark.parametrize(("seed", "m"), [(0, 3), (1, 3), (2, 4), (3, 4), (4, 6), (5, 8), (6, 10), (7, 12)])
 def test_epsilon_equals_full_convex_hull_baseline(seed, m):
     contacts = _random_sphere_grasp(seed, m)
     W, length = quality.primitive_wrenches(contacts, 0.5, np.zeros(3), n_edges=8)
     baseline = quality.epsilon_hull_baseline(W)
     eps = quality.epsilon(contacts, 0.5, np.zeros(3), n_edges=8)
     assert eps.length == length
-    assert abs(eps.value - baseline) <= 1e-6 * max(baseline, 1e-12) + 1e-12
+    assert abs(eps.value - baseline) <= 1e-9 * max(baseline, 1e-12) + 1e-12
     assert (eps.value > 0) == quality.closure_of_wrenches(W).closed
     if eps.value > 0:
-        assert math.isclose(np.max(W @ eps.direction), eps.value, rel_tol=1e-6)  # the facet supports the GWS
+        assert math.isclose(np.max(W @ eps.direction), eps.value, rel_tol=1e-12)  # the facet supports the GWS
+
+
+def _opposed_grasp(seed, m):
+    """Thumb-versus-fingers: alternate contacts scattered around +x and -x (tests.benchmarks.bench_quality)."""
+    rng = np.random.default_rng(seed)
+    d = np.array([[1.0 if i % 2 == 0 else -1.0, 0, 0] for i in range(m)]) + rng.normal(size=(m, 3)) * 0.45
+    return _sphere_contacts(d, radius=0.035)
+
+
+@pytest.mark.parametrize(("seed", "m", "n_edges", "mu"), [(10, 10, 8, 0.5), (11, 10, 8, 0.5), (12, 7, 16, 0.3),
+                                                          (13, 10, 4, 1.0), (14, 12, 8, 0.2)])
+def test_epsilon_of_opposed_grasps_equals_the_baseline(seed, m, n_edges, mu):
+    """Elongated wrench spaces: the expansion stops with a fraction of the wrenches in its inner polytope."""
+    W, _ = quality.primitive_wrenches(_opposed_grasp(seed, m), mu, np.zeros(3), n_edges=n_edges, length=0.035)
+    eps = quality.epsilon_of_wrenches(W)
+    baseline = quality.epsilon_hull_baseline(W)
+    assert baseline > 0 and abs(eps.value - baseline) <= 1e-9 * baseline
+    assert eps.n_hull_points <= len(W)
+
+
+def test_epsilon_survives_qhull_precision_errors_on_incremental_updates(monkeypatch):
+    """A qhull error while adding points (as unjoggled degenerate wrenches gave) rebuilds the hull: same epsilon."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    W, _ = quality.primitive_wrenches(_opposed_grasp(10, 10), 0.5, np.zeros(3), length=0.035)
+    exact = quality.epsilon_of_wrenches(W)
+    assert exact.iterations > 0  # the expansion adds points, so add_points is exercised
+    calls = []
+
+    def failing_add_points(self, points, restart=False):
+        calls.append(len(points))
+        raise QhullError("QH6297 Qhull precision error (qh_check_maxout): simulated")
+
+    monkeypatch.setattr(ConvexHull, "add_points", failing_add_points)
+    rebuilt = quality.epsilon_of_wrenches(W)
+    assert calls and rebuilt.value == pytest.approx(exact.value, rel=1e-12)
+
+
+def test_epsilon_of_a_nearly_round_wrench_space_hulls_everything():
+    """Contacts all around a sphere: most wrenches are needed, one joggled hull of all of them is taken."""
+    from tests.benchmarks.bench_gfo import spread
+
+    d = spread(10) + np.random.default_rng(10).normal(size=(10, 3)) * 0.05
+    W, _ = quality.primitive_wrenches(_sphere_contacts(d, 0.035), 0.5, np.zeros(3), length=0.035)
+    eps = quality.epsilon_of_wrenches(W)
+    assert eps.n_hull_points == len(W)
+    assert abs(eps.value - quality.epsilon_hull_baseline(W)) <= 1e-9 * eps.value
 
 
 def test_epsilon_is_zero_with_a_reason_for_degenerate_grasps():
@@ -187,3 +234,43 @@ def test_closure_lp_matches_an_independent_solver():
         else:
             assert ours.t == pytest.approx(reference, abs=1e-7)
             assert ours.closed == (reference > 1e-9)
+
+
+# --- library hands: epsilon of real grasps, no qhull output -----------------------------------------
+
+
+def _library_presets():
+    from app.core.library import list_library_hands
+
+    return [(e.id, gp["name"]) for e in list_library_hands() for gp in e.metadata.get("grasp_presets", [])]
+
+
+def _closed_plan(hand_id, preset_name, *, dx=0.0, quality_on=True, **overrides):
+    from app.core.library import get_hand
+    from app.core.objects import pose_from
+    from app.core.plan import GraspRequest, plan_grasp
+    from app.core.presets import grasp_preset
+
+    hand = get_hand(hand_id)
+    preset = grasp_preset(hand, preset_name)
+    obj = preset.grasp_object()
+    if dx:
+        position = np.asarray(preset.position) + [dx, 0.0, 0.0]
+        obj = obj.with_pose(pose_from(position, preset.wxyz))
+    request = dict(hand=hand, q=preset.q_open(hand), close=True, obj=obj, margin=preset.margin,
+                   gravity=np.asarray(preset.gravity, dtype=float), quality=quality_on)
+    request.update(overrides)
+    return hand, obj, plan_grasp(GraspRequest(**request))
+
+
+@pytest.mark.parametrize(("hand_id", "preset_name"), _library_presets())
+def test_epsilon_of_library_grasps_equals_the_baseline_and_qhull_stays_silent(hand_id, preset_name, capfd):
+    _, obj, plan = _closed_plan(hand_id, preset_name)  # quality on: closure, epsilon and payload
+    out, err = capfd.readouterr()
+    assert "qhull" not in (out + err).lower() and "precision" not in (out + err).lower()
+    if not plan.contacts:
+        pytest.skip("the preset does not touch")
+    W, _ = quality.primitive_wrenches(list(plan.contacts), obj.mu, plan.p_world_ref,
+                                      length=obj.characteristic_length)
+    baseline = quality.epsilon_hull_baseline(W)
+    assert abs(plan.epsilon.value - baseline) <= 1e-9 * max(baseline, 1e-12)
