@@ -13,6 +13,7 @@ by circumferential friction and the SOCP needs mu = 0.8833 (cvxpy agrees).
 """
 
 import math
+from dataclasses import replace
 
 import cvxpy as cp
 import numpy as np
@@ -274,3 +275,87 @@ def test_epsilon_of_library_grasps_equals_the_baseline_and_qhull_stays_silent(ha
                                       length=obj.characteristic_length)
     baseline = quality.epsilon_hull_baseline(W)
     assert abs(plan.epsilon.value - baseline) <= 1e-9 * max(baseline, 1e-12)
+
+
+# --- maximum payload: unbounded when free contact forces carry the load; bounded checked by bisection --------------
+
+
+def _palm_grasp(gravity):
+    """A 35 mm object on a palm contact (no joint: its force costs no torque) held by two three-joint fingers."""
+    centre = np.zeros(3)
+    palm = contact_from_normal([-0.035, 0, 0], [1, 0, 0])
+    fingers = [contact_from_normal(0.035 * np.array([math.cos(a), math.sin(a), 0.0]),
+                                   -np.array([math.cos(a), math.sin(a), 0.0])) for a in np.deg2rad([60, -60])]
+    J = np.zeros((9, 6))  # contact-frame rows (palm, finger 1, finger 2) x joints; full-rank 3x3 blocks per finger
+    rng = np.random.default_rng(3)
+    for i in (1, 2):
+        J[3 * i : 3 * i + 3, 3 * (i - 1) : 3 * i] = 0.04 * (np.eye(3) + 0.3 * rng.normal(size=(3, 3)))
+    problem = gfo.force_problem([palm, *fingers], np.zeros(6), p_world_ref=centre, mu=0.5, margin=1.2, J_h=J,
+                                tau_max=np.full(6, 0.2), joint_names=[f"j{k}" for k in range(6)])
+    return problem, centre, np.asarray(gravity, dtype=float)
+
+
+def _largest_feasible_weight(problem, com, gravity, hi):
+    """Bisection on the weight with the grasp-force SOCP (gfo.solve) at each weight: (largest feasible, lo, hi)."""
+    g = np.linalg.norm(gravity)
+
+    def holds(weight):
+        loaded = replace(problem, w_ext=gfo.object_wrench(weight / g, com, problem.p_world_ref, gravity))
+        return gfo.solve(loaded, "socp", diagnose=False).status == "feasible"
+
+    lo = 0.0
+    assert holds(lo) and not holds(hi)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if holds(mid) else (lo, mid)
+    return lo, holds
+
+
+def test_payload_carried_by_a_palm_contact_is_unbounded():
+    problem, com, g = _palm_grasp([-9.81, 0, 0])  # the weight presses the object onto the palm
+    result = quality.max_payload(problem, com, g)
+    assert result.status == "unbounded" and result.weight == math.inf and result.mass == math.inf
+    assert "palm" in result.reason
+
+
+def test_payload_bounded_by_torque_limits_agrees_with_bisection_on_the_force_socp():
+    problem, com, g = _palm_grasp([0, 0, -9.81])  # sideways to the palm: the fingers must squeeze, torque binds
+    result = quality.max_payload(problem, com, g)
+    assert result.status == "bounded" and "torque" in result.limiting and result.limiting_joints
+    weight, holds = _largest_feasible_weight(problem, com, g, hi=4 * result.weight)
+    assert result.weight == pytest.approx(weight, rel=1e-5)
+    assert holds(0.999 * result.weight) and not holds(1.001 * result.weight)
+
+
+def test_payload_of_quad4_pressed_onto_its_palm_is_unbounded():
+    """The issue's case: quad4's 3 kg cylinder 3 mm toward the palm, gravity -x (into the palm), margin 1.2."""
+    _, _, plan = _closed_plan("quad4", "cylinder3kg", dx=-0.003, gravity=np.array([-9.81, 0, 0]), margin=1.2)
+    assert "palm" in [c.link for c in plan.contacts]
+    assert plan.payload.status == "unbounded" and plan.payload.weight == math.inf
+
+
+def test_payload_of_library_grasps_agrees_with_bisection_on_the_pipeline():
+    """tri8's document grasp (torque-limited): just below the payload the plan is feasible, just above it is not."""
+    from app.core.plan import GraspRequest, plan_grasp
+    from app.core.presets import grasp_preset
+
+    hand, obj, plan = _closed_plan("tri8", "sphere60")
+    preset = grasp_preset(hand, "sphere60")
+    payload = plan.payload
+    assert payload.status == "bounded" and "torque" in payload.limiting
+
+    def feasible(mass):
+        request = GraspRequest(hand=hand, q=plan.q, obj=replace(obj, mass=mass), margin=preset.margin,
+                               gravity=np.asarray(preset.gravity, dtype=float), quality=False)
+        return plan_grasp(request).status == "feasible"
+
+    assert feasible(0.999 * payload.mass) and not feasible(1.001 * payload.mass)
+
+
+def test_exact_unboundedness_test_sees_a_26_micron_lever_as_bounded():
+    """position_tolerance=0: a palm contact 26 um off the line under the centre 'bounds' the payload (at ~1e5 N)."""
+    problem, com, g = _palm_grasp([-9.81, 0, 0])
+    com_off = com + [0.0, 0.0, 26e-6]
+    exact = quality.max_payload(problem, com_off, g, position_tolerance=0.0)
+    assert exact.status == "bounded" and exact.weight > 1e3
+    assert quality.max_payload(problem, com_off, g).status == "unbounded"
