@@ -184,7 +184,8 @@ def object_wrench(mass, p_world_com, p_world_ref, gravity=STANDARD_GRAVITY, dist
     """
     force = float(mass) * np.asarray(gravity, dtype=float).reshape(3)
     r = np.asarray(p_world_com, dtype=float).reshape(3) - np.asarray(p_world_ref, dtype=float).reshape(3)
-    w = np.concatenate([force, np.cross(r, force)])
+    moment = [r[1] * force[2] - r[2] * force[1], r[2] * force[0] - r[0] * force[2], r[0] * force[1] - r[1] * force[0]]
+    w = np.concatenate([force, moment])
     return w if disturbance is None else w + _vector(disturbance, 6, "disturbance")
 
 

@@ -167,14 +167,21 @@ def grasp_matrix(contacts: Sequence[Contact], p_world_ref, model: str = "point")
     """
     k = _check_model(model)
     ref = np.asarray(p_world_ref, dtype=float).reshape(3)
-    G = np.zeros((6, k * len(contacts)))
-    for i, c in enumerate(contacts):
-        R = c.R_world_contact
-        G[:3, k * i : k * i + 3] = R
-        G[3:, k * i : k * i + 3] = _skew(c.p_world - ref) @ R
-        if k == 4:
-            G[3:, k * i + 3] = R[:, 2]
-    return G
+    m = len(contacts)
+    if not m:
+        return np.zeros((6, 0))
+    R = np.stack([c.R_world_contact for c in contacts])  # (m, 3, 3)
+    r = np.stack([c.p_world for c in contacts]) - ref  # (m, 3)
+    blocks = np.zeros((6, m, k))
+    blocks[:3, :, :3] = R.transpose(1, 0, 2)
+    r0, r1, r2 = r[:, 0, None], r[:, 1, None], r[:, 2, None]
+    R0, R1, R2 = R[:, 0], R[:, 1], R[:, 2]  # rows of each frame, (m, 3)
+    blocks[3, :, :3] = r1 * R2 - r2 * R1  # r x (each column of R): skew(r) @ R
+    blocks[4, :, :3] = r2 * R0 - r0 * R2
+    blocks[5, :, :3] = r0 * R1 - r1 * R0
+    if k == 4:
+        blocks[3:, :, 3] = R[:, :, 2].T
+    return blocks.reshape(6, k * m)
 
 
 def hand_jacobian(contacts: Sequence[Contact], J_points, J_angular=None) -> np.ndarray:
@@ -184,17 +191,31 @@ def hand_jacobian(contacts: Sequence[Contact], J_points, J_angular=None) -> np.n
     coordinates. With `J_angular` (the (3, n) angular Jacobians of the touching links) a fourth row per
     contact, n_i^T J_angular[i], maps the soft-finger torsional moment: the result is (4m, n).
     """
-    J_points = [np.asarray(J, dtype=float) for J in J_points]
-    if len(J_points) != len(contacts) or any(J.ndim != 2 or J.shape[0] != 3 for J in J_points):
-        raise InvalidInputError(
-            f"J_points must hold one (3, n) Jacobian per contact ({len(contacts)})", field="J_points"
-        )
-    n = J_points[0].shape[1] if J_points else 0
-    if any(J.shape[1] != n for J in J_points):
-        raise InvalidInputError("all J_points must have the same number of columns (actuated joints)", field="J_points")
-    blocks = [c.R_world_contact.T @ J for c, J in zip(contacts, J_points, strict=True)]
+    if isinstance(J_points, np.ndarray) and J_points.ndim == 3:  # already stacked (m, 3, n)
+        J_stack = J_points.astype(float, copy=False)
+        if J_stack.shape[:2] != (len(contacts), 3):
+            raise InvalidInputError(
+                f"J_points must hold one (3, n) Jacobian per contact ({len(contacts)})", field="J_points"
+            )
+        n = J_stack.shape[2]
+    else:
+        J_points = [np.asarray(J, dtype=float) for J in J_points]
+        if len(J_points) != len(contacts) or any(J.ndim != 2 or J.shape[0] != 3 for J in J_points):
+            raise InvalidInputError(
+                f"J_points must hold one (3, n) Jacobian per contact ({len(contacts)})", field="J_points"
+            )
+        n = J_points[0].shape[1] if J_points else 0
+        if any(J.shape[1] != n for J in J_points):
+            raise InvalidInputError(
+                "all J_points must have the same number of columns (actuated joints)", field="J_points"
+            )
+        J_stack = np.stack(J_points) if J_points else np.zeros((0, 3, n))
+    if not contacts:
+        return np.zeros((0, n))
+    R = np.stack([c.R_world_contact for c in contacts])
+    blocks = R.transpose(0, 2, 1) @ J_stack  # (m, 3, n): R_i^T J_i, one batched product
     if J_angular is None:
-        return np.vstack(blocks) if blocks else np.zeros((0, n))
+        return blocks.reshape(-1, n)
     J_angular = [np.asarray(J, dtype=float).reshape(3, n) for J in J_angular]
     rows = [np.vstack([b, c.normal @ Jw]) for b, c, Jw in zip(blocks, contacts, J_angular, strict=True)]
     return np.vstack(rows)
