@@ -111,7 +111,9 @@ class ForceProblem:
     @cached_property
     def torque_limit(self) -> np.ndarray:
         """(n,) N m, tau_max with NaN where unknown."""
-        return np.zeros(0) if self.tau_max is None else np.where(self.torque_mask, self.tau_max, np.nan)
+        limit = np.zeros(0) if self.tau_max is None else np.where(self.torque_mask, self.tau_max, np.nan)
+        limit.setflags(write=False)  # shared by every solution of this problem
+        return limit
 
     @cached_property
     def cap_mask(self) -> np.ndarray:
