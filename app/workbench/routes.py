@@ -2,7 +2,8 @@
 
 For debugging and for the browser tests, which check through it that a slider moved the server-side
 state of exactly one tab. It shows what the tab's own panel shows (joint values, the object, the
-plan's status, contact count, and how many force arrows and friction cones are drawn), nothing more.
+plan's status, contact count, and how many force arrows and friction cones are drawn) and where its
+object and camera are, nothing more.
 """
 
 from __future__ import annotations
@@ -13,6 +14,18 @@ from fastapi import APIRouter, HTTPException, Request
 from pydantic import BaseModel
 
 router = APIRouter(prefix="/workbench", tags=["workbench"])
+
+
+class SceneInfo(BaseModel):
+    """The tab's camera (OpenCV convention: +z forward, +y down) and object gizmo."""
+
+    camera_position: tuple[float, float, float]  # m, world
+    camera_wxyz: tuple[float, float, float, float]  # R_world_camera
+    fov: float  # rad, vertical
+    image_size: tuple[int, int]  # px, canvas width and height
+    gizmo_position: tuple[float, float, float]  # m, world
+    gizmo_wxyz: tuple[float, float, float, float]
+    gizmo_scale: float  # m, arrow length
 
 
 class SessionInfo(BaseModel):
@@ -37,6 +50,9 @@ class SessionInfo(BaseModel):
     message: str  # the input problem the panel shows, if any
     busy: list[str]  # background jobs running or waiting
     upload: str | None  # uploaded mesh kept by the session
+    object_position: tuple[float, float, float] | None  # m, world: where the last pass placed the object
+    object_wxyz: tuple[float, float, float, float] | None
+    scene: SceneInfo | None  # camera and gizmo, to aim a mouse at the gizmo
 
 
 class SessionList(BaseModel):

@@ -34,6 +34,7 @@ from app.core.kinematics import finger_actuated
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
 from app.core.presets import DEFAULT_GRAVITY, DEFAULT_MARGIN
+from app.core.rotations import wxyz_from_matrices
 from app.workbench import objects, plots
 from app.workbench.drawing import visual_links
 from app.workbench.hands import HandLibrary, hand_ids
@@ -102,6 +103,20 @@ class SessionResult:
 
 
 @dataclass(frozen=True)
+class SceneState:
+    """Where a tab's 3-D view looks from and where its object gizmo is: enough to aim a mouse at the
+    gizmo (the browser tests drag it)."""
+
+    camera_position: tuple[float, float, float]  # m, world
+    camera_wxyz: tuple[float, float, float, float]  # R_world_camera, OpenCV convention: +z forward, +y down
+    fov: float  # rad, vertical field of view
+    image_size: tuple[int, int]  # px, width and height of the canvas
+    gizmo_position: tuple[float, float, float]  # m, world
+    gizmo_wxyz: tuple[float, float, float, float]
+    gizmo_scale: float  # m, length of its arrows
+
+
+@dataclass(frozen=True)
 class SessionSnapshot:
     """A read-only copy of a session's state, e.g. for `GET /api/v1/workbench/sessions`."""
 
@@ -124,6 +139,9 @@ class SessionSnapshot:
     message: str = ""  # the last input problem shown in the panel (object fields, upload, plots)
     busy: tuple[str, ...] = ()  # background jobs running or waiting
     upload: str | None = None  # name of the uploaded mesh the session keeps
+    object_position: tuple[float, ...] | None = None  # m, world: where the last pass placed the object
+    object_wxyz: tuple[float, ...] | None = None
+    scene: SceneState | None = None  # the tab's camera and gizmo, as the browser last reported them
 
 
 class SessionView(Protocol):
@@ -172,6 +190,9 @@ class SessionView(Protocol):
 
     def show_plot(self, key: str, figure: Any) -> None:
         """Show a plotly figure: 'torques', 'force_map' (Plots tab) or 'utilisation' (Forces tab)."""
+
+    def scene_state(self) -> SceneState | None:
+        """The tab's camera and gizmo (None before the browser reported its camera)."""
 
 
 def grasp_request(hand: HandModel, q: np.ndarray, obj: GraspObject, settings: PlanSettings, *,
@@ -587,10 +608,11 @@ class Session:
     # ---- state --------------------------------------------------------------------------------
     def snapshot(self) -> SessionSnapshot:
         """A consistent copy of the state."""
-        busy = self.worker.busy
+        busy, scene = self.worker.busy, self._view.scene_state()
         with self._lock:
             hand, plan, result = self._hand, self._shown, self._result
             f = plan.forces if plan is not None else None
+            T = None if result is None or result.obj is None else result.obj.T_world_object
             return SessionSnapshot(
                 session_id=self.session_id,
                 hand_id=None if hand is None else hand.id,
@@ -611,6 +633,9 @@ class Session:
                 message=next((m for m in self._messages.values() if m), ""),
                 busy=busy,
                 upload=None if self._upload is None else self._upload.name,
+                object_position=None if T is None else tuple(map(float, T[:3, 3])),
+                object_wxyz=None if T is None else tuple(map(float, wxyz_from_matrices(T[None, :3, :3])[0])),
+                scene=scene,
             )
 
     @property

@@ -24,7 +24,7 @@ from app.workbench.overlay import (
     scale_from_newtons_per_cm,
 )
 from app.workbench.panels import Panels, plan_line, quality_line, status_markdown
-from app.workbench.session import HandSetup, PlanSettings, SessionInputs, SessionResult
+from app.workbench.session import HandSetup, PlanSettings, SceneState, SessionInputs, SessionResult
 
 CONE_HEIGHT_RANGE = (0.01, 0.025)  # m
 
@@ -141,6 +141,16 @@ class ClientView:
             self.panels.forces.show_chart(figure)
         else:
             self.panels.plots.show_plot(key, figure)
+
+    def scene_state(self) -> SceneState | None:
+        camera, gizmo = self.client.camera, self.object.gizmo
+        with self.panels.guard.lock:
+            if gizmo is None or camera.update_timestamp == 0.0 or camera.image_width <= 0:  # no camera yet
+                return None
+            return SceneState(tuple(map(float, camera.position)), tuple(map(float, camera.wxyz)),  # type: ignore[arg-type]
+                              float(camera.fov), (int(camera.image_width), int(camera.image_height)),
+                              tuple(map(float, gizmo.position)), tuple(map(float, gizmo.wxyz)),  # type: ignore[arg-type]
+                              float(gizmo.scale))
 
     def _show_object(self, result: SessionResult) -> None:
         self.object.show_object(result.obj)

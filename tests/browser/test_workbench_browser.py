@@ -1,8 +1,11 @@
 """The workbench as a person uses it, in real Chromium: landing page -> workbench -> pick a hand ->
-drag a joint slider -> close the hand on the document's object -> see contacts, forces, cones.
+drag a joint slider -> close the hand on the document's object -> see contacts, forces, cones; drag
+the object's gizmo with the mouse; pick a hand uploaded over HTTP while the tab is open.
 
 Server-side state is read through `GET /api/v1/workbench/sessions`; each tab shows its session id
-in its status line ("Session <id>"), which is how a tab is matched to its session.
+in its status line ("Session <id>"), which is how a tab is matched to its session. The same endpoint
+gives the tab's camera (as the browser reported it) and the gizmo's pose, from which the test
+projects the gizmo's arrows to pixels to aim the mouse at one.
 """
 
 from __future__ import annotations
@@ -57,10 +60,31 @@ def open_workbench(context: Any, base: str) -> tuple[Any, int]:
     return page, session_id_of(page)
 
 
-def control(page: Any, label: str) -> Any:
-    """The input a viser GUI row labels `label` (the row's <label for=...> points at it)."""
-    row_label = page.locator("label", has_text=re.compile(rf"^{re.escape(label)}$")).first
-    return page.locator(f'[id="{row_label.get_attribute("for")}"]')
+def pause_rendering(page: Any) -> None:
+    """Stop a tab's WebGL render loop (its websocket and its panel stay live). Two software-rendered
+    (SwiftShader) viser scenes bring each other down to ~1 frame/s on a 2-core machine, and every input
+    event waits for a frame: the tab the test does not drive is paused."""
+    page.evaluate("() => { window.requestAnimationFrame = () => 0; }")
+
+
+def control(page: Any, label: str, timeout_s: float = 15.0) -> Any:
+    """The input a viser GUI row labels `label` (the row's <label for=...> points at it). Retried:
+    right after a hand is picked, the label found may belong to the folder being replaced."""
+    labels = page.locator("label", has_text=re.compile(rf"^{re.escape(label)}$"))
+    deadline = time.monotonic() + timeout_s
+    while True:
+        labels.first.wait_for(timeout=timeout_s * 1000)
+        target = page.locator(f'[id="{labels.last.get_attribute("for")}"]')  # the newest row
+        if target.count() == 1:
+            return target
+        if time.monotonic() > deadline:
+            raise AssertionError(f"no input labelled {label!r}")
+        time.sleep(0.1)
+
+
+def wait_for_hand(page: Any, hand_id: str) -> None:
+    """Wait until the page's status line names `hand_id` (sent after the hand's sliders were rebuilt)."""
+    page.locator("code", has_text=re.compile(rf"^{re.escape(hand_id)}$")).first.wait_for(timeout=CONNECT_TIMEOUT_MS)
 
 
 def pick(page: Any, label: str, option: str) -> None:
@@ -113,14 +137,18 @@ def test_landing_page_opens_the_workbench(context: Any, live_server: str) -> Non
     page.close()
 
 
-def test_pick_a_hand_move_a_joint_close_it_and_see_the_forces(context: Any, live_server: str, tmp_path: Any) -> None:
+def test_pick_a_hand_move_a_joint_close_it_see_the_forces_and_drag_the_object(
+    context: Any, live_server: str, tmp_path: Any
+) -> None:
     page_b, id_b = open_workbench(context, live_server)  # the second tab: must stay as it is
+    pause_rendering(page_b)
     page_a, id_a = open_workbench(context, live_server)
     assert id_a != id_b
     before_b = sessions(live_server)[id_b]
 
     pick(page_a, "Hand", HAND)
     wait_until(lambda: sessions(live_server)[id_a]["hand_id"] == HAND, what=f"session {id_a} to load {HAND}")
+    wait_for_hand(page_a, HAND)
     state = sessions(live_server)[id_a]
     assert state["object"] == "sphere60" and state["q"][JOINT] == pytest.approx(math.radians(-30.0))
     assert state["contacts"] == 0, "open: the fingers do not touch the sphere yet"
@@ -153,6 +181,16 @@ def test_pick_a_hand_move_a_joint_close_it_and_see_the_forces(context: Any, live
     page_a.wait_for_timeout(800)  # let the scene render the grasp
     png = page_a.screenshot(path=str(tmp_path / "workbench.png"))
     assert image_std(png) > 5.0, "the workbench screenshot looks blank"
+
+    # drag the sphere with the mouse on the gizmo (viser's transform controls, in the WebGL canvas)
+    before, after, direction = drag_the_gizmo(page_a, live_server, id_a)
+    shift = np.subtract(after["object_position"], before["object_position"])
+    assert abs(shift @ direction) > 0.9 * np.linalg.norm(shift), "the object moved along the dragged arrow"
+    assert after["scene"]["gizmo_position"] == pytest.approx(after["object_position"]), "planned where the gizmo is"
+    assert (after["contacts"], after["total_normal_force"]) != (before["contacts"], before["total_normal_force"]), \
+        "contacts and forces recomputed at the new pose"
+    assert after["cones"] == after["contacts"]
+    assert sessions(live_server)[id_b]["passes"] == before_b["passes"], "the other tab still untouched"
     page_a.close()
     page_b.close()
 
@@ -172,6 +210,7 @@ def test_an_impossible_mass_is_reported_in_the_panel(context: Any, live_server: 
 
 def test_closed_tab_frees_its_session(context: Any, live_server: str) -> None:
     page_a, id_a = open_workbench(context, live_server)
+    pause_rendering(page_a)
     page_b, id_b = open_workbench(context, live_server)
     assert {id_a, id_b} <= set(sessions(live_server))
 
@@ -181,3 +220,116 @@ def test_closed_tab_frees_its_session(context: Any, live_server: str) -> None:
     assert id_a in sessions(live_server), "the other tab keeps its session"
     page_a.close()
     wait_until(lambda: id_a not in sessions(live_server), what=f"session {id_a} to be freed")
+
+
+def close_on_the_preset(page: Any, base: str, session_id: int, hand_id: str) -> dict[str, Any]:
+    """Pick `hand_id` in the page (it comes with its first document preset), close it, wait for quality."""
+    pick(page, "Hand", hand_id)
+    wait_until(lambda: sessions(base)[session_id]["hand_id"] == hand_id, what=f"session {session_id} to load {hand_id}")
+    wait_for_hand(page, hand_id)
+    page.get_by_role("button", name="Close until contact").click()
+    wait_until(lambda: sessions(base)[session_id]["contacts"] > 0 and not sessions(base)[session_id]["busy"]
+               and sessions(base)[session_id]["epsilon"] is not None, timeout_s=40.0,
+               what=f"session {session_id} to close {hand_id} and compute quality")
+    return sessions(base)[session_id]
+
+
+def test_the_20_dof_hand_closes_on_its_bottle_under_its_load_case(context: Any, live_server: str) -> None:
+    page, session_id = open_workbench(context, live_server)
+    state = close_on_the_preset(page, live_server, session_id, "dhmn5")
+    assert state["object"] == "bottle", "dhmn5's first document preset"
+    assert state["status"] == "feasible", state["reason"]
+    assert state["contacts"] >= 5 and state["arrows"] > 0 and state["cones"] == state["contacts"]
+    page.get_by_text(re.compile("✓ feasible")).first.wait_for(timeout=10_000)
+    page.get_by_role("tab", name="Forces").click()
+    assert control(page, "Margin λ").input_value() == "1.2"
+    gx = control(page, "Gravity (m/s²)")  # a vector's label points at its first input; y and z follow it
+    gravity = [gx, gx.locator("xpath=following::input[1]"), gx.locator("xpath=following::input[2]")]
+    assert [float(g.input_value()) for g in gravity] == [0.0, -9.81, 0.0], "the bottle's load case"
+    page.close()
+
+
+def R_world_camera(wxyz: list[float]) -> np.ndarray:
+    w, x, y, z = wxyz
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def to_pixels(scene: dict[str, Any], p_world: np.ndarray) -> np.ndarray:
+    """Canvas pixel (x right, y down) of a world point: viser's camera is OpenCV's (+z forward, +y down)
+    with a vertical field of view."""
+    p = R_world_camera(scene["camera_wxyz"]).T @ (np.asarray(p_world) - np.asarray(scene["camera_position"]))
+    width, height = scene["image_size"]
+    f = height / 2 / math.tan(scene["fov"] / 2)
+    assert p[2] > 0, "the point is in front of the camera"
+    return np.array([width / 2 + f * p[0] / p[2], height / 2 + f * p[1] / p[2]])
+
+
+def steady_scene(base: str, session_id: int) -> dict[str, Any]:
+    """The tab's camera and gizmo once the browser has stopped moving the camera (it reports it throttled)."""
+    last: list[Any] = [None]
+
+    def steady() -> bool:
+        scene = sessions(base)[session_id]["scene"]
+        same = scene is not None and scene == last[0]
+        last[0] = scene
+        return same
+
+    wait_until(lambda: (time.sleep(0.3), steady())[1], what="the camera to settle")
+    return last[0]
+
+
+def drag_the_gizmo(page: Any, base: str, session_id: int, pixels: float = 40.0) -> tuple[dict, dict, np.ndarray]:
+    """Drag one arrow of the object's gizmo `pixels` along itself with the mouse; returns the session's
+    state before and after (re-planned) and the arrow's world direction."""
+    before = sessions(base)[session_id]
+    scene = steady_scene(base, session_id)
+    canvas = page.locator("canvas").first.bounding_box()
+    origin = np.asarray(scene["gizmo_position"])
+    R_gizmo = R_world_camera(scene["gizmo_wxyz"])  # the same quaternion -> matrix
+    offset = np.array([canvas["x"], canvas["y"]])
+    o = to_pixels(scene, origin) + offset
+
+    def on_canvas(xy: np.ndarray) -> bool:  # not under the panel or a notification
+        tag = page.evaluate("([x, y]) => document.elementFromPoint(x, y)?.tagName ?? null", xy.tolist())
+        return tag == "CANVAS"
+
+    # aim 85 % along an arrow (its hit cylinder spans the whole arrow; the rotation arcs cross the axes
+    # at 65 %): the axis drawn longest on screen among those the panel does not cover
+    grips = {k: to_pixels(scene, origin + 0.85 * scene["gizmo_scale"] * R_gizmo[:, k]) + offset for k in range(3)}
+    axis = max((k for k in grips if on_canvas(grips[k])), key=lambda k: np.linalg.norm(grips[k] - o))
+    along = (grips[axis] - o) / np.linalg.norm(grips[axis] - o)
+    start = grips[axis]
+    page.mouse.move(*start)
+    page.mouse.down()
+    for step in range(1, 9):  # slower than the client's 50 ms throttle
+        page.mouse.move(*(start + along * pixels * step / 8))
+        page.wait_for_timeout(60)
+    page.mouse.up()
+
+    def replanned() -> bool:
+        s = sessions(base)[session_id]
+        return s["passes"] > before["passes"] and not s["busy"] and s["epsilon"] is not None and \
+            np.linalg.norm(np.subtract(s["object_position"], before["object_position"])) > 2e-3
+    wait_until(replanned, what="the dragged object to be re-planned")
+    return before, sessions(base)[session_id], R_gizmo[:, axis]
+
+
+def test_a_hand_uploaded_while_the_tab_is_open_can_be_picked_there(context: Any, live_server: str) -> None:
+    from tests.workbench.tinyhands import urdf_text
+
+    page, session_id = open_workbench(context, live_server)
+    hand_id = "browser-upload"
+    r = httpx.post(f"{live_server}/api/v1/hands", files={"file": ("tiny.urdf", urdf_text("tiny", 3).encode())},
+                   data={"id": hand_id}, timeout=30)
+    assert r.status_code == 201, r.text
+    try:
+        pick(page, "Hand", hand_id)  # no "Refresh hand list": the picker offers it by itself
+        wait_until(lambda: sessions(live_server)[session_id]["hand_id"] == hand_id, what="the uploaded hand to load")
+        wait_for_hand(page, hand_id)
+        state = sessions(live_server)[session_id]
+        assert state["error"] is None and len(state["q"]) == 6 and state["object"] == "sphere"
+    finally:
+        assert httpx.delete(f"{live_server}/api/v1/hands/{hand_id}", timeout=10).status_code == 204
+    page.close()

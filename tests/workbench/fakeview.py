@@ -134,3 +134,6 @@ class FakeView:
 
     def show_plot(self, key: str, figure: Any) -> None:
         self.plots[key] = figure
+
+    def scene_state(self) -> None:
+        return None
