@@ -52,6 +52,8 @@ def test_a_session_closes_each_hand_on_its_first_preset_feasibly(hand_id: str) -
         assert snap.status == "feasible", snap.reason
         assert request.margin == first.margin and np.allclose(request.gravity, first.gravity)
         assert request.mu == pytest.approx(first.mu)
-        assert snap.epsilon is not None and snap.payload_kg is not None, "quality follows"
+        quality = view.qualities[-1]
+        assert quality.epsilon is not None and quality.payload is not None, "quality follows"  # payload may be inf
+        assert snap.epsilon is not None
     finally:
         session.close()
