@@ -6,9 +6,12 @@ A real viser server and a real `Session` + `ClientView`; the client is a headles
 (tests/workbench/headless.py) that receives everything a browser would, so every drawing call is
 serialised and sent. Each update first changes an input the way viser's message handlers do when
 the browser sends one (a slider's value, the gizmo's position: the handle's server-side state), then
-times `Session.request_update()`, i.e. one pass: read inputs, `plan_grasp(quality=False)`, redraw.
-Updates alternate a flexion joint (±0.2°) and the object (±0.1 mm) about the closed grasp, so the
-contacts stay. Quality is not in the pass (it waits, on the worker, for the updates to pause).
+times `Session.request_update()`, i.e. one pass: read inputs, `plan_grasp(quality=False,
+diagnose=False)`, redraw. Each hand holds its first document preset under that preset's load case
+(μ, λ, gravity); quad4's `cylinder3kg_friction` is the infeasible case (the fast path does not
+re-solve for the cause: its pass draws no arrows, grey cones). Updates alternate a flexion joint
+(±0.2°) and the object (±0.1 mm) about the closed grasp, so the contacts stay. Quality and the cause
+of an infeasible plan are not in the pass (they wait, on the worker, for the updates to pause).
 
 Run: python -m tests.benchmarks.bench_update
 """
@@ -56,6 +59,13 @@ def use_mesh(session: Session, view: ClientView, mesh: trimesh.Trimesh) -> None:
     session.request_action("upload", ("capsule2000.stl", mesh.export(file_type="stl"), "m"))
     settle(session)
     assert view.panels.object.picker.value == UPLOAD_CHOICE, view.panels.object.notice.content
+
+
+def use_preset(session: Session, view: ClientView, choice: str) -> None:
+    """Pick a document preset the way the object picker does (its load case comes with it)."""
+    view.panels.object.picker.value = choice  # runs the panel's callback, as a click does
+    settle(session)
+    assert session.snapshot().object == choice.removesuffix(" (document)")
 
 
 def measure(session: Session, view: ClientView, updates: int = UPDATES) -> dict:
@@ -151,6 +161,9 @@ def main() -> None:
             session, view = open_tab(client, entry.id)
             hand = session._hand
             rows.append(row(entry.id, view.panels.object.picker.value, hand.n_act, measure(session, view)))
+            if entry.id == "quad4":
+                use_preset(session, view, "cylinder3kg_friction (document)")
+                rows.append(row(entry.id, view.panels.object.picker.value, hand.n_act, measure(session, view)))
             if entry.id == "dhmn5":
                 mesh = trimesh.creation.capsule(height=0.15, radius=0.032, count=[32, 32])
                 use_mesh(session, view, mesh)
@@ -162,7 +175,8 @@ def main() -> None:
         urdf_ms = viser_urdf_pose_cost(client, "dhmn5") * 1e3
     print_table(["hand", "object", "DOF", "contacts", "status", "arrows/cones", "compute ms", "pass cpu ms",
                  "median ms", "p99 ms"], rows,
-                title=f"one live update (pass = read inputs + plan_grasp(quality=False) + redraw), {UPDATES} updates "
+                title=f"one live update (pass = read inputs + plan_grasp(quality=False, diagnose=False) + redraw), "
+                      f"{UPDATES} updates "
                       f"each; wall clock median / p99 (budget {BUDGET_MEDIAN_MS:g} / {BUDGET_P99_MS:g} ms); "
                       "compute = the pass's plan_grasp + link poses; cpu = the pass thread's CPU time")
     print(f"\ndhmn5 + mesh, redraw alone (show_result: hand, object, 16 contacts, arrows, cones, torque bars, "
