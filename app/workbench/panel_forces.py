@@ -95,7 +95,8 @@ class ForcesPanel:
         """A preset's λ and gravity (m/s², world), not reported as a user edit."""
         with self._guard.muted():
             self.margin.value = float(margin)  # type: ignore[misc]  # viser's setter
-            self.gravity.value = tuple(float(g) for g in gravity)  # type: ignore[misc]
+            gx, gy, gz = (float(g) for g in gravity)
+            self.gravity.value = (gx, gy, gz)  # type: ignore[misc]
 
     def show_torques(self, names=(), utilisation: np.ndarray | None = None) -> None:
         """The bars for these joints (nothing when `utilisation` is None); rebuilt only when what they
