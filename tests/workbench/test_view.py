@@ -93,3 +93,18 @@ def test_picking_a_preset_sets_the_forces_tab_and_the_friction(tab) -> None:
     snap = session.snapshot()
     assert snap.requests == requests + 1, "one pass for the new object, none for the fields set with it"
     assert session.result.request.margin == 1.5 and session.result.obj.mu == 0.8
+
+
+def test_an_infeasible_plan_says_it_is_finding_the_cause_then_names_it(tab) -> None:
+    session, view = tab
+    session.request_action("close")
+    settle(session)
+    view.panels.object.mu.value = 0.0  # frictionless: the ball slips
+    session.request_update()
+    assert "infeasible** — finding the cause…" in view.panels.status.content
+    assert np.all(view.overlay._nodes["cones"].batched_colors[:3] == (150, 150, 150)), "grey: forces unknown yet"
+    settle(session)
+    status = view.panels.status.content
+    assert "infeasible" in status and "finding the cause" not in status
+    assert session.snapshot().reason in status, "the cause, as the session reports it"
+    assert "ε =" in view.panels.quality.content
