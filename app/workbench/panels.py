@@ -15,6 +15,7 @@ import viser
 from app.core.gfo import UNDIAGNOSED
 from app.core.hand import HandModel
 from app.core.plan import GraspPlan
+from app.core.quality import PayloadResult
 from app.workbench.guard import Guard
 from app.workbench.panel_forces import ForcesPanel
 from app.workbench.panel_hand import HandPanel
@@ -55,8 +56,17 @@ def quality_line(plan: GraspPlan | None) -> str:
     if plan.closure is not None:
         parts.append("force closure ✓" if plan.closure.closed else "no force closure")
     if plan.payload is not None:
-        parts.append(f"max payload {plan.payload.mass:.3g} kg" if math.isfinite(plan.payload.mass) else "payload –")
+        parts.append(payload_text(plan.payload))
     return " · ".join(parts)
+
+
+def payload_text(payload: PayloadResult) -> str:
+    """The maximum payload in words: its mass, unlimited (no limit binds, e.g. the palm carries it), or none."""
+    if payload.status == "bounded":
+        return f"max payload {payload.mass:.3g} kg"
+    if payload.status == "unbounded":
+        return "max payload unlimited (no friction, torque or force limit binds)"
+    return f"no payload: {payload.reason}"
 
 
 class Panels:

@@ -6,6 +6,9 @@ import math
 
 import numpy as np
 
+from app.core.library import get_hand
+from app.core.plan import GraspRequest, plan_grasp
+from app.core.presets import grasp_preset
 from app.workbench.panel_forces import bar_color, torque_bars_html
 from app.workbench.panels import plan_line, quality_line
 
@@ -23,3 +26,18 @@ def test_status_lines_without_a_plan() -> None:
     assert "Plan grasp forces" in plan_line(None, live=False)
     assert "cannot plan" in plan_line(None, live=True, error="margin lambda must be >= 1")
     assert quality_line(None) == ""
+
+
+def test_the_quality_line_says_how_much_the_grasp_holds() -> None:
+    """quad4 palm up: the palm carries the 3 kg, no limit binds ("unlimited"); tri8 on its sphere: a mass."""
+    lines = {}
+    for hand_id, name in (("quad4", "cylinder3kg"), ("tri8", "sphere60")):
+        hand = get_hand(hand_id)
+        p = grasp_preset(hand, name)
+        plan = plan_grasp(GraspRequest(hand=hand, q=p.q_open(hand), close=True, obj=p.grasp_object(),
+                                       margin=p.margin, gravity=np.array(p.gravity)))
+        lines[hand_id] = (quality_line(plan), plan.payload)
+    assert lines["quad4"][1].status == "unbounded" and "max payload unlimited" in lines["quad4"][0]
+    tri8_line, tri8_payload = lines["tri8"]
+    assert tri8_payload.status == "bounded" and f"max payload {tri8_payload.mass:.3g} kg" in tri8_line
+    assert "ε = " in tri8_line and "force closure ✓" in tri8_line
