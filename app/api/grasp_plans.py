@@ -62,6 +62,7 @@ def grasp_request(store: Store, body: GraspPlanRequest) -> GraspRequest:
         hand=hand,
         q=hand.q_from_names(body.q) if hand is not None else None,
         close=body.close,
+        close_fingers=None if body.close_fingers is None else tuple(body.close_fingers),
         T_world_hand=transform(body.hand_pose),
         obj=grasp_object(body.object, store) if body.object is not None else None,
         contacts=contacts,

@@ -104,6 +104,6 @@ def _preset(hand_id: str, p: GraspPreset) -> dict:
     """A grasp preset as a plan request (closing from the open pose)."""
     obj = {"kind": p.kind, "size": list(p.size), "mass": p.mass, "mu": p.mu,
            "pose": {"position": list(p.position), "quaternion": list(p.wxyz)}}
-    plan = {"hand_id": hand_id, "q": p.open_q, "close": True, "object": obj,
+    plan = {"hand_id": hand_id, "q": p.open_q, "close": True, "close_fingers": list(p.fingers), "object": obj,
             "friction": {"mu": p.mu, "margin": p.margin}, "gravity": list(p.gravity)}
     return {"name": p.name, "note": p.note, "fingers": list(p.fingers), "plan": plan}

@@ -401,6 +401,8 @@ class GraspPlanRequest(In):
     hand_id: Name | None = Field(None, description="hand id; optional with explicit contacts without links")
     q: JointValues = Field(default_factory=dict)
     close: bool = Field(False, description="close the fingers from `q` until they touch the object")
+    close_fingers: list[Name] | None = Field(
+        None, min_length=1, description="the fingers `close` flexes, e.g. a pinch's two; default all fingers")
     hand_pose: Pose = Field(default_factory=Pose, description="hand base in the world")
     object: ObjectSpec | None = Field(None, description="primitive, preset or uploaded mesh, with pose and mass")
     contacts: list[ExplicitContact] | None = Field(

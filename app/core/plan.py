@@ -37,6 +37,7 @@ class GraspRequest:
     hand: HandModel | None = None
     q: np.ndarray | None = None  # (n_act,) rad; None = the hand's neutral configuration
     close: bool = False  # close the fingers until contact first (from `q`)
+    close_fingers: tuple[str, ...] | None = None  # the fingers `close` flexes (None: all; e.g. a preset's pinch)
     T_world_hand: np.ndarray = field(default_factory=lambda: np.eye(4))  # (4, 4) hand base pose
     obj: GraspObject | None = None
     contacts: tuple[Contact, ...] | None = None  # explicit contacts (links optional)
@@ -81,6 +82,14 @@ def _check(request: GraspRequest) -> None:
         raise InvalidInputError("give an object or explicit contacts", field="object")
     if request.close and (request.hand is None or request.obj is None):
         raise InvalidInputError("closing the hand needs a hand and an object", field="close")
+    if request.close_fingers is not None:
+        if not request.close:
+            raise InvalidInputError("close_fingers is for closing the hand: set close as well", field="close_fingers")
+        if not request.close_fingers:
+            raise InvalidInputError("close_fingers names no finger (leave it out to close all)", field="close_fingers")
+        if request.hand is not None:
+            for name in request.close_fingers:
+                request.hand.finger(name)  # InvalidInputError listing the hand's fingers
     if not request.margin >= 1.0:
         raise InvalidInputError(f"margin lambda must be >= 1, got {request.margin}", field="margin")
 
@@ -95,7 +104,8 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
     if hand is not None:
         q = hand.q_neutral if request.q is None else hand.check_q(request.q)
         if request.close:
-            q = close_until_contact(hand, q, request.obj, T_world_hand=T, band=request.band)
+            fingers = list(request.close_fingers) if request.close_fingers is not None else None
+            q = close_until_contact(hand, q, request.obj, T_world_hand=T, band=request.band, fingers=fingers)
         kin = kinematics(hand, q, scratch_data(hand.model))
     timings["kinematics"] = time.perf_counter() - t0
     t = time.perf_counter()

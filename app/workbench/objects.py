@@ -99,6 +99,13 @@ def load_case(hand: HandModel, choice: str) -> LoadCase | None:
     return LoadCase(p.margin, p.gravity) if p is not None else None
 
 
+def closing_fingers(hand: HandModel, choice: str) -> tuple[str, ...] | None:
+    """The fingers "Close until contact" flexes: a document preset's own (e.g. the thumb and index of a
+    pinch), all (None) for other objects."""
+    p = own_presets(hand).get(choice)
+    return p.fingers if p is not None else None
+
+
 def choices(hand: HandModel, upload: Upload | None = None) -> tuple[str, ...]:
     """The object picker's entries for `hand`."""
     own = tuple(p.name + DOCUMENT_SUFFIX for p in hand_presets(hand))

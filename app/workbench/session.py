@@ -475,12 +475,14 @@ class Session:
         self._set_q(hand, np.asarray(hand.q_neutral, dtype=float))
 
     def _object_picked(self, hand: HandModel, _: Any) -> None:
-        """A new object (the panel filled its fields): its preset pose, and a preset's load case."""
+        """A new object (the panel filled its fields): its preset pose; a document preset also brings its
+        load case and opens the hand to its own open pose (a pinch's pre-grasp, say)."""
         inputs = self._view.read_inputs()
         if inputs.obj is not None:
             load = objects.load_case(hand, inputs.obj.choice)
             if load is not None:
                 self._view.set_load_case(load)
+                self._set_q(hand, objects.open_pose(hand, inputs.obj.choice))
         self._reset_object_pose(hand, None)
 
     def _reset_object_pose(self, hand: HandModel, _: Any) -> None:
@@ -505,7 +507,10 @@ class Session:
         if obj is None:
             self._say("object", "no object to close the hand on")
             return
-        request = grasp_request(hand, q, obj, settings, close=True, diagnose=False)  # only its q is used
+        inputs = self._view.read_inputs().obj
+        fingers = objects.closing_fingers(hand, inputs.choice) if inputs is not None else None
+        request = replace(grasp_request(hand, q, obj, settings, close=True, diagnose=False),  # only its q is used
+                          close_fingers=fingers)
         self.worker.submit(Job(
             "close", run=lambda: plan_grasp(request).q, apply=lambda q_closed: self._set_q(hand, q_closed),
             fail=lambda exc: self._say("object", f"closing failed: {_message(exc)}"),

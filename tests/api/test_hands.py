@@ -50,6 +50,12 @@ def test_grasp_presets_are_plan_requests_that_reproduce_the_document_load_cases(
     slips = client.post(f"{API}/grasp-plans", json=axial["plan"] | {"quality": False})
     assert slips.status_code == 200 and slips.json()["status"] == "infeasible"
     assert "index_mcp" in slips.json()["reason"]
+    pencil = next(p for p in client.get(f"{API}/hands/dhmn5").json()["grasp_presets"] if p["name"] == "pencil")
+    assert pencil["plan"]["close_fingers"] == ["thumb", "index"] == pencil["fingers"]
+    pinch = client.post(f"{API}/grasp-plans", json=pencil["plan"] | {"quality": False}).json()
+    assert pinch["status"] == "feasible" and {c["finger"] for c in pinch["contacts"]} == {"thumb", "index"}
+    bad = client.post(f"{API}/grasp-plans", json=pencil["plan"] | {"close_fingers": ["pinky"]})
+    assert bad.status_code == 422 and "finger 'pinky' not found" in bad.json()["error"]["message"]
     uploaded = upload_hand(client, gripper_urdf("No Presets").encode(), "g.urdf").json()["id"]
     assert client.get(f"{API}/hands/{uploaded}").json()["grasp_presets"] == []
 

@@ -58,7 +58,8 @@ def test_no_server_error_and_every_response_as_documented(case):
     case.call_and_validate(checks=CHECKS)
 
 
-OTHERS = {"Health", "SessionInfo", "SceneInfo", "SessionList", "HTTPValidationError", "ValidationError"}  # not this API's models
+OTHERS = {"Health", "SessionInfo", "SceneInfo", "SessionList", "HTTPValidationError",  # not this API's models
+          "ValidationError"}
 
 
 def test_every_field_and_parameter_is_described():

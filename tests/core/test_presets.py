@@ -10,6 +10,8 @@ torque limits, naming the saturated joints.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -117,3 +119,21 @@ def test_a_bad_preset_is_refused_naming_the_preset_and_the_field(change: dict, w
     assert words in err.value.message
     if change.get("name", "x"):
         assert "grasp preset 'ball'" in err.value.message
+
+
+def test_close_fingers_closes_only_the_named_fingers_and_names_bad_ones() -> None:
+    """plan_grasp's own closing with close_fingers gives the pinch that close_until_contact(fingers=...) gives;
+    all fingers closing on the long pencil also touch it with the middle, ring and little fingers."""
+    hand = get_hand("dhmn5")
+    pencil = grasp_preset(hand, "pencil")
+    base = GraspRequest(hand=hand, q=pencil.q_open(hand), close=True, obj=pencil.grasp_object(), quality=False,
+                        margin=pencil.margin, gravity=np.array(pencil.gravity))
+    pinch = plan_grasp(replace(base, close_fingers=pencil.fingers))
+    _, reference = plan_preset("dhmn5", pencil, quality=False)
+    np.testing.assert_allclose(pinch.q, reference.q, atol=1e-12)
+    assert {c.finger for c in pinch.contacts} == {"thumb", "index"} and pinch.status == "feasible"
+    assert {c.finger for c in plan_grasp(base).contacts} > {"thumb", "index"}
+    with pytest.raises(InvalidInputError, match="finger 'pinky' not found; available: thumb"):
+        plan_grasp(replace(base, close_fingers=("thumb", "pinky")))
+    with pytest.raises(InvalidInputError, match="set close as well"):
+        plan_grasp(replace(base, close=False, close_fingers=("thumb",)))

@@ -11,6 +11,7 @@ import pytest
 
 from app.core import library
 from app.core.presets import grasp_presets
+from app.workbench import objects
 from app.workbench.session import Session
 from tests.workbench.fakeview import FakeView
 
@@ -55,5 +56,36 @@ def test_a_session_closes_each_hand_on_its_first_preset_feasibly(hand_id: str) -
         quality = view.qualities[-1]
         assert quality.epsilon is not None and quality.payload is not None, "quality follows"  # payload may be inf
         assert snap.epsilon is not None
+    finally:
+        session.close()
+
+
+def test_picking_the_pencil_opens_the_pinch_and_closing_moves_only_thumb_and_index() -> None:
+    """004's pencil is a thumb-index precision grasp: picking it sets its pre-pinch pose and load case,
+    and "Close until contact" flexes only the preset's two fingers; the other three stay straight."""
+    view = FakeView("dhmn5")
+    session = Session(1, library, view)
+    try:
+        session.request_update()
+        settle(session)
+        hand = library.get_hand("dhmn5")
+        pencil = next(p for p in grasp_presets(hand) if p.name == "pencil")
+        view.set_object(inputs=objects.default_inputs(hand, "pencil (document)"))  # what the picker does
+        session.request_action("object_picked")
+        settle(session)
+        opened = session.snapshot().q
+        np.testing.assert_allclose([opened[n] for n in hand.actuated_names], pencil.q_open(hand), atol=1e-12)
+        session.request_action("close")
+        settle(session)
+        snap = session.snapshot()
+        assert snap.status == "feasible", snap.reason
+        fingers = {c.finger for c in view.last.plan.contacts}
+        assert fingers == {"thumb", "index"}, fingers
+        q = np.array([snap.q[n] for n in hand.actuated_names])
+        others = [i for i, n in enumerate(hand.actuated_names) if not n.startswith(("thumb", "index"))]
+        np.testing.assert_allclose(q[others], pencil.q_open(hand)[others], atol=1e-12)
+        moved = [n for n in hand.actuated_names if n.startswith(("thumb", "index"))
+                 and abs(snap.q[n] - pencil.q_open(hand)[hand.actuated_names.index(n)]) > 1e-6]
+        assert moved, "thumb and index flexed onto the pencil"
     finally:
         session.close()
