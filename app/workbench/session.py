@@ -449,14 +449,15 @@ class Session:
             raise ValueError(f"unknown action {name!r}; valid: {', '.join(handlers)}")
         handlers[name](hand, payload)
 
-    def _set_q(self, hand: HandModel, q: np.ndarray) -> None:
+    def _set_q(self, hand: HandModel, q: np.ndarray, *, update: bool = True) -> None:
         q = np.clip(np.asarray(q, dtype=float), hand.lower, hand.upper)
         with self._lock:
             if self._hand is not hand:
                 return
             self._q = q
         self._view.set_joints(hand, q)
-        self.request_update()
+        if update:
+            self.request_update()
 
     def _open(self, hand: HandModel, _: Any) -> None:
         inputs = self._view.read_inputs()
@@ -482,8 +483,8 @@ class Session:
             load = objects.load_case(hand, inputs.obj.choice)
             if load is not None:
                 self._view.set_load_case(load)
-                self._set_q(hand, objects.open_pose(hand, inputs.obj.choice))
-        self._reset_object_pose(hand, None)
+                self._set_q(hand, objects.open_pose(hand, inputs.obj.choice), update=False)
+        self._reset_object_pose(hand, None)  # one pass for all of it
 
     def _reset_object_pose(self, hand: HandModel, _: Any) -> None:
         inputs = self._view.read_inputs()
