@@ -411,9 +411,13 @@ class Session:
 
         self.worker.submit(Job(
             "quality", run=run, apply=lambda answer: self._show_quality(hand, result, generation, *answer),
-            fail=lambda exc: log.warning("session %d: quality failed: %s", self.session_id, exc),
+            fail=lambda exc: self._quality_failed(exc),
             is_current=lambda: self._generation == generation,
         ), delay=QUALITY_DELAY_S)
+
+    def _quality_failed(self, exc: Exception) -> None:
+        log.warning("session %d: quality failed: %s", self.session_id, exc)
+        self._say("object", f"grasp quality (ε, payload, an infeasible plan's cause) failed: {_message(exc)}")
 
     def _show_quality(self, hand: HandModel, result: SessionResult, generation: int, plan: GraspPlan,
                       request: GraspRequest) -> None:

@@ -379,3 +379,27 @@ def test_a_drawing_failure_does_not_kill_the_session(session) -> None:
     view.set_inputs(f0_prox=4.0)
     s.request_update()
     assert s.snapshot().q["f0_prox"] == pytest.approx(math.radians(4.0)) and s.snapshot().passes == 3
+
+
+def test_a_failing_quality_job_says_so_in_the_panel_and_the_session_keeps_working(session, monkeypatch) -> None:
+    """Fault injection: the quality step raises. The panel names the failure; the next pass still plans."""
+    from app.workbench import session as session_module
+
+    real = session_module.plan_grasp
+
+    def quality_breaks(request):
+        if request.quality:
+            raise RuntimeError("qhull exploded")
+        return real(request)
+
+    monkeypatch.setattr(session_module, "plan_grasp", quality_breaks)
+    s, view = session("tiny3")
+    s.request_update()
+    s.request_action("close")
+    settle(s)
+    assert "grasp quality (ε, payload, an infeasible plan's cause) failed" in view.messages["object"]
+    assert "qhull exploded" in view.messages["object"]
+    passes = s.snapshot().passes
+    view.set_inputs(f0_prox=math.degrees(s.snapshot().q["f0_prox"]) + 1.0)
+    s.request_update()
+    assert s.snapshot().passes > passes and s.snapshot().status is not None, "the session keeps planning"
