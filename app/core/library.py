@@ -45,10 +45,29 @@ def read_metadata(folder: Path) -> dict:
     return meta
 
 
+_cache: dict[tuple, HandModel] = {}  # (hands_dir, id) for library hands, (store root, id, revision) for uploads
+_lock = threading.Lock()
+_listed: dict[Path, tuple[tuple, list[HandEntry]]] = {}  # hands_dir -> (its hand.toml files' stat, entries)
+
+
 def list_library_hands(hands_dir: Path = HANDS_DIR) -> list[HandEntry]:
-    """Every hand folder with a hand.toml, sorted by id."""
+    """Every hand folder with a hand.toml, sorted by id. Read again only when a hand.toml appears,
+    disappears or changes (size, mtime): listing is polled while workbench tabs are open."""
+    paths = sorted(hands_dir.glob("*/hand.toml"))
+    stamp = tuple((p, st.st_mtime_ns, st.st_size) for p in paths for st in (p.stat(),))
+    with _lock:
+        known = _listed.get(hands_dir)
+    if known is not None and known[0] == stamp:
+        return list(known[1])
+    entries = _read_library(paths)
+    with _lock:
+        _listed[hands_dir] = (stamp, entries)
+    return list(entries)
+
+
+def _read_library(paths: list[Path]) -> list[HandEntry]:
     entries = []
-    for meta_path in sorted(hands_dir.glob("*/hand.toml")):
+    for meta_path in paths:
         meta = read_metadata(meta_path.parent)
         counts = meta["counts"]
         entries.append(
@@ -90,8 +109,6 @@ def list_hands(hands_dir: Path = HANDS_DIR, *, store: Store | None = None) -> li
     return library + [uploaded_entry(store, m) for m in store.hand_manifests() if m["id"] not in taken]
 
 
-_cache: dict[tuple, HandModel] = {}  # (hands_dir, id) for library hands, (store root, id, revision) for uploads
-_lock = threading.Lock()
 
 
 def get_hand(hand_id: str, hands_dir: Path = HANDS_DIR, *, store: Store | None = None) -> HandModel:

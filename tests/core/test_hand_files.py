@@ -715,3 +715,22 @@ def test_preset_open_pose_is_clear_and_closing_makes_contact(hid, name):
         assert p["xyz"][0] > 0  # held in front of the palm
     else:
         assert p["xyz"][2] > 0.03  # held above the palm
+
+
+def test_the_library_listing_is_read_again_only_when_a_hand_toml_changes(tmp_path) -> None:
+    """Listing is polled while workbench tabs are open: an unchanged folder is not parsed again, and an
+    edited, added or removed hand.toml is seen at once."""
+    import shutil
+
+    from app.core import library
+
+    for hid in ("tri8", "quad4"):
+        shutil.copytree(library.HANDS_DIR / hid, tmp_path / hid)
+    first = library.list_library_hands(tmp_path)
+    again = library.list_library_hands(tmp_path)
+    assert [e.id for e in first] == ["quad4", "tri8"] and all(a is b for a, b in zip(first, again, strict=True))
+    toml = tmp_path / "tri8" / "hand.toml"
+    toml.write_text(toml.read_text().replace('title = "', 'title = "Edited: ', 1))
+    assert next(e for e in library.list_library_hands(tmp_path) if e.id == "tri8").title.startswith("Edited: ")
+    shutil.rmtree(tmp_path / "quad4")
+    assert [e.id for e in library.list_library_hands(tmp_path)] == ["tri8"]
