@@ -60,7 +60,8 @@ class ContactScene:
         # cheaper than indexing or iterating data.distanceResults on every call
         self._results = list(self.data.distanceResults)
         self._labels = [{"link": s.link, "finger": s.finger, "phalanx": s.phalanx} for s in hand.collisions]
-        self._T_world_object, self._M_world_object = None, pin.SE3.Identity()
+        self._T_world_object: np.ndarray | None = None  # the object pose _M_world_object was made from
+        self._M_world_object = pin.SE3.Identity()
 
     def gaps(self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None) -> list[float]:
         """Signed distance (m) of every hand shape to the object, in `hand.collisions` order."""
@@ -148,12 +149,13 @@ def witness_normals(results, distances: list[float], p_object_origin: np.ndarray
     N = np.where(apart[:, None], P2 - F, F)  # witness direction where apart, coal's normal elsewhere
     N2 = N * N
     length = np.sqrt(N2[:, 0] + N2[:, 1] + N2[:, 2])
-    P1 = None
+    P1: np.ndarray | None = None
     if hand_points or not length.min() > 1e-12:
         P1 = F.copy()
         if not apart.all():
             P1[~apart] = [results[i].getNearestPoint1() for i in np.flatnonzero(~apart)]
     if not length.min() > 1e-12:
+        assert P1 is not None  # filled above under the same condition
         for i in np.flatnonzero(~(length > 1e-12)):
             n = np.asarray(results[i].normal) if apart[i] else N[i]  # apart by < 1e-12 m: coal's normal
             if not np.linalg.norm(n) > 1e-12:  # exactly touching and coal gave no normal
@@ -214,27 +216,30 @@ def flexion_joints(hand: HandModel, finger: str, q: np.ndarray) -> list[int]:
     f = hand.finger(finger)
     kin = kinematics(hand, q)
     model = hand.model
+    doc = hand.doc
+    assert doc is not None  # load_hand keeps the parsed URDF
     axes = {}
     for name in f.joints:
         jid = model.getJointId(name)
-        joint = hand.doc.joint(name)
+        joint = doc.joint(name)
         axes[name] = kin.data.oMi[jid].rotation @ joint.axis
     last = axes[f.joints[-1]]
     cols = finger_actuated(hand, finger)
     chain = [n for n in f.joints if abs(axes[n] @ last) > 0.9]
-    order = {}
+    order: dict[int, int] = {}  # actuated index -> position of its first flexion joint in the finger
     for name in chain:
         row = hand.joint_names.index(name)
         for i in cols:
             if hand.S[row, i] != 0.0:
                 order.setdefault(i, f.joints.index(name))
-    return sorted(order, key=order.get)
+    return sorted(order, key=order.__getitem__)
 
 
 def _moved_shapes(hand: HandModel, finger: str, actuated_index: int) -> list[CollisionShape]:
     """The finger's shapes that an actuated joint moves (its link and everything distal)."""
     f = hand.finger(finger)
     first = len(f.links)
+    assert hand.doc is not None  # load_hand keeps the parsed URDF
     for k, link in enumerate(f.links):
         parent = next(j for j in hand.doc.joints if j.child == link)
         if parent.type != "fixed":

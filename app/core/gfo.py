@@ -106,6 +106,7 @@ class ForceProblem:
         """(n,) bool, joints over their limit whatever the contact forces (untouched, |tau_offset| > tau_max)."""
         if self.J_h is None:
             return np.zeros(0, bool)
+        assert self.tau_offset is not None and self.tau_max is not None  # force_problem sets them with J_h
         return self.torque_mask & ~self.touched_mask & (np.abs(self.tau_offset) > self.tau_max)
 
     @cached_property
@@ -313,8 +314,11 @@ def _in_cones(p: ForceProblem, f: np.ndarray) -> bool:
 
 def _limit_check(p: ForceProblem, f: np.ndarray):
     """Causes, limiting joints and reason for a force set that meets the cones (iterative method)."""
-    causes, joints, words = [], (), []
+    causes: list[str] = []
+    joints: tuple[str, ...] = ()
+    words: list[str] = []
     if p.J_h is not None:
+        assert p.tau_offset is not None and p.tau_max is not None  # force_problem sets them with J_h
         tau = p.tau_offset + p.J_h.T @ f
         over = np.abs(tau) > p.tau_max
         if over.any():
@@ -345,6 +349,7 @@ def _solve_socp(p: ForceProblem, objective: str, start: float, diagnose: bool = 
         raise InvalidInputError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}", field="objective")
     if (stuck := p.stuck_mask).any():
         joints = tuple(str(j) for j in np.asarray(p.joint_names)[stuck])
+        assert p.tau_offset is not None and p.tau_max is not None  # a stuck joint has J_h, so these too
         reason = _torque_words(joints, p.tau_offset[stuck], p.tau_max[stuck]) + ", whatever the contact forces"
         relaxed = run_socp(p, "min_normal", frozenset({"torque"}))
         f = relaxed.f if relaxed.ok else np.full(p.G.shape[1], np.nan)
@@ -387,10 +392,13 @@ def _diagnose(p: ForceProblem, full: SocpRun | None = None):
 
 
 def _explain(p: ForceProblem, causes: tuple[str, ...]):
-    joints, words = (), []
+    joints: tuple[str, ...] = ()
+    words: list[str] = []
     others = frozenset(causes) - {"torque"}
     if "torque" in causes and (elastic := run_socp(p, "min_torque_excess", others)).ok:
         f = elastic.f
+        # 'torque' is a cause only when some joint has a limit: J_h, tau_max and tau_offset are given
+        assert p.J_h is not None and p.tau_max is not None and p.tau_offset is not None
         tau = p.tau_offset + p.J_h.T @ f
         over = np.abs(tau) > p.tau_max * (1 + 1e-6) + 1e-9
         joints = tuple(str(j) for j in np.asarray(p.joint_names)[over])
@@ -561,8 +569,12 @@ class _Program:
         limited = p.limited_mask
         self.torque = limited if "torque" not in relax or objective == "min_torque_excess" else limited & False
         self.n_tau = n_tau = int(self.torque.sum())
-        self.pattern = p.J_h[:, self.torque] != 0 if n_tau else None
-        self.torque_variables = bool(n_tau) and _use_torque_variables(int(self.pattern.sum()), k, n_tau)
+        self.pattern: np.ndarray | None = None  # (k m, n_tau) bool, J_h's structural non-zeros
+        self.torque_variables = False
+        if n_tau:
+            assert p.J_h is not None  # a limited joint needs J_h
+            self.pattern = pattern = p.J_h[:, self.torque] != 0
+            self.torque_variables = _use_torque_variables(int(pattern.sum()), k, n_tau)
         self.cap = p.cap_mask if "force_cap" not in relax else np.zeros(m, bool)
         self.friction = "friction" not in relax
         implied = self.friction and objective != "max_margin"
@@ -626,14 +638,17 @@ class _Program:
         if self.objective == "max_load":
             mask[: self.n_eq, extra] = True
         up, down = np.arange(self.r_up, self.r_down), np.arange(self.r_down, self.r_e)
+        pattern = self.pattern
         if n_tau and self.torque_variables:
+            assert pattern is not None  # set whenever n_tau > 0
             tau = np.arange(nf, nf + n_tau)
-            mask[self.n_eq : self.n_zero, :nf] = self.pattern.T  # J_h^T f - tau = -tau_offset
+            mask[self.n_eq : self.n_zero, :nf] = pattern.T  # J_h^T f - tau = -tau_offset
             put(np.arange(self.n_eq, self.n_zero), tau, -1.0)
             put(up, tau, 1.0)  # tau <= tau_max
             put(down, tau, -1.0)  # -tau <= tau_max
         elif n_tau:
-            mask[up, :nf] = mask[down, :nf] = self.pattern.T  # only J_h's structural non-zeros
+            assert pattern is not None
+            mask[up, :nf] = mask[down, :nf] = pattern.T  # only J_h's structural non-zeros
         if n_tau and self.objective == "min_torque_excess":
             e = np.arange(extra, extra + n_tau)
             put(up, e, -1.0)
@@ -674,6 +689,7 @@ class _Program:
         if self.objective == "max_load":
             A[:n_eq, self.extra] = self.load if U is None else U.T @ self.load
         if self.n_tau:
+            assert p.J_h is not None and p.tau_max is not None and p.tau_offset is not None  # limited joints
             Jt = p.J_h.T[self.torque]
             tmax, toff = p.tau_max[self.torque], p.tau_offset[self.torque]
             if self.torque_variables:
@@ -686,6 +702,7 @@ class _Program:
                 b[self.r_up : self.r_down] = tmax - toff
                 b[self.r_down : self.r_e] = tmax + toff
         if self.r_unilateral > self.r_cap:
+            assert p.f_max is not None  # capped contacts only with f_max
             b[self.r_cap : self.r_unilateral] = p.f_max[self.cap]
         if self.budget:
             b[self.r_budget] = p.normal_budget
@@ -698,6 +715,7 @@ class _Program:
         q = layout.q
         if self.objective == "min_torque_excess":
             q = q.copy()
+            assert p.tau_max is not None  # only asked for with 'torque' a cause: a joint has a limit
             q[self.extra :] = 1.0 / p.tau_max[self.torque]
             q[layout.normals] = 1e-6 / max(1.0, float(np.linalg.norm(p.w_ext)))  # tie-break: smallest forces
         return A.ravel()[layout.order], b, q
@@ -726,8 +744,8 @@ class _CacheEntry:
         self.lock = threading.Lock()
         self.layout = program.layout()
         self.settings = _settings(program.torque_variables)
-        self.solver = None
-        self.q = None
+        self.solver: clarabel.DefaultSolver | None = None
+        self.q: np.ndarray | None = None  # the q of the last solve: unchanged (same object) needs no update
 
     def solve(self, program: _Program) -> SocpRun:
         data, b, q = program.values(self.layout)

@@ -104,6 +104,7 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
     if hand is not None:
         q = hand.q_neutral if request.q is None else hand.check_q(request.q)
         if request.close:
+            assert request.obj is not None  # _check: closing the hand needs an object
             fingers = list(request.close_fingers) if request.close_fingers is not None else None
             q = close_until_contact(hand, q, request.obj, T_world_hand=T, band=request.band, fingers=fingers)
         kin = kinematics(hand, q, scratch_data(hand.model))

@@ -260,12 +260,12 @@ def _cover(W: np.ndarray, H: np.ndarray, level: float) -> np.ndarray:
     """Greedy set cover: indices of wrenches such that each direction (column of H) has one >= level."""
     reach = (level <= H).astype(np.float32)  # every column reaches: level <= each column's maximum
     open_ = np.ones(H.shape[1], np.float32)
-    chosen = []
+    picked: list[int] = []
     while open_.any():
         j = int(np.argmax(reach @ open_))
-        chosen.append(j)
+        picked.append(j)
         open_ *= 1.0 - reach[j]
-    chosen = np.unique(chosen)
+    chosen = np.unique(picked)
     if len(chosen) < 7 or np.linalg.matrix_rank(W[chosen] - W[chosen].mean(axis=0), tol=1e-9 * level) < 6:
         chosen = np.union1d(chosen, np.argmax(H[:, :12], axis=0))  # the +-axis supports: a 6-D start
     return chosen
@@ -378,8 +378,7 @@ def max_payload(
     direction = g / g_norm
     r = np.asarray(p_world_com, dtype=float).reshape(3) - problem.p_world_ref
     unit = np.concatenate([direction, np.cross(r, direction)])
-    if problem.J_h is not None and np.any(problem.torque_mask & ~problem.touched_mask
-                                          & (np.abs(problem.tau_offset) > problem.tau_max)):
+    if problem.stuck_mask.any():  # untouched joints over their limit
         return PayloadResult("infeasible", math.nan, math.nan, ("torque",), (),
                              "a joint no contact force acts on is over its torque limit", None)
     run = run_socp(problem, "max_load", load=unit)
