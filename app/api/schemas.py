@@ -492,7 +492,7 @@ class GraspPlanResponse(Out):
 
     status: Literal["feasible", "infeasible"] = Field(description="whether forces exist within every limit")
     reason: str = Field(description="empty when feasible; else which limit cannot be met, in words")
-    causes: list[str] = Field(description="friction, torque, force_cap, geometry")
+    causes: list[str] = Field(description="friction, torque, force_cap, geometry (solver: a numerical failure)")
     limiting_joints: list[str] = Field(description="joints whose torque limit cannot be met")
     method: str = Field(description="socp or iterative; empty without contacts")
     hand_id: str | None = Field(description="the hand planned with, or null")

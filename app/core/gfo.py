@@ -376,6 +376,10 @@ def _diagnose(p: ForceProblem, full: SocpRun | None = None):
     full = full if full is not None else run_socp(p, "min_normal")  # the failed main solve, when it was this one
     if full.ok:  # only max_margin's normal budget can be at fault
         total = float(full.f.reshape(p.n_contacts, p.k)[:, 2].sum())
+        if p.normal_budget is None:  # max_margin failed inside the solver although forces exist
+            reason = (f"solver: the max-margin program did not converge, although forces within every limit exist "
+                      f"(min-normal solution shown, total normal force {total:.4g} N)")
+            return ("solver",), (), reason, full.f
         reason = f"force_cap: normal_budget {p.normal_budget:.4g} N is below the least total normal force {total:.4g} N"
         return ("force_cap",), (), reason, full.f
     if not (run_socp(p, "min_normal", frozenset(hand)) if hand else full).ok:

@@ -293,3 +293,15 @@ def test_both_torque_forms_match_cvxpy_and_name_the_same_joints(monkeypatch, own
         assert weak.causes == ("torque",) and weak.limiting_joints == ("index_mcp",)
     finally:
         gfo.clear_cache()
+
+
+def test_a_max_margin_solver_failure_with_min_normal_forces_existing_is_reported_not_raised():
+    """If clarabel fails on max_margin (bounded by force caps, no normal budget) while min-normal forces
+    exist, the diagnosis says 'solver' and shows those forces (it used to raise a TypeError formatting the
+    absent budget). Drive the diagnosis directly: real solver failures are not reproducible on demand."""
+    problem = _random_instance(7, with_caps=True)
+    assert problem.normal_budget is None
+    causes, joints, reason, f = gfo._diagnose(problem)
+    assert causes == ("solver",) and joints == () and "did not converge" in reason
+    reference = gfo.solve(problem, "socp")
+    np.testing.assert_allclose(f.reshape(-1, 3)[:, 2].sum(), reference.total_normal_force, rtol=1e-6)
