@@ -1243,37 +1243,15 @@ def build_quad4() -> Hand:
         "palm, resting on it (0.5 mm) above the open thumb; the fingers wrap it from above, the thumb from "
         "below (power grasp). "
     )
-    preset(
-        h,
-        "cylinder3kg",
-        "cylinder",
-        [cyl_r, cyl_L],
-        cyl_m,
-        (x_c, 0.0, z_c),
-        rot_x(math.pi / 2),
-        cyl_q,
-        ["thumb", "index", "middle", "ring"],
-        cyl_place + "Load case: palm up (gravity along −x, into the palm), so the palm carries the weight and "
-        "the fingers hold the cylinder on it.",
-        mu=cyl_mu,
-        gravity=(-G, 0.0, 0.0),
-    )
-    preset(
-        h,
-        "cylinder3kg_friction",
-        "cylinder",
-        [cyl_r, cyl_L],
-        cyl_m,
-        (x_c, 0.0, z_c),
-        rot_x(math.pi / 2),
-        cyl_q,
-        ["thumb", "index", "middle", "ring"],
-        cyl_place + "Load case: 001's claim that friction balances the weight — cylinder axis vertical, thumb "
-        "up (gravity along −y, tangent to every contact). Infeasible within the assumed motor limits: "
-        "index_mcp and thumb_mcp saturate (see README).",
-        mu=cyl_mu,
-        gravity=(0.0, -G, 0.0),
-    )
+    for name, load, gravity in (
+        ("cylinder3kg", "Load case: palm up (gravity along −x, into the palm), so the palm carries the weight and "
+         "the fingers hold the cylinder on it.", (-G, 0.0, 0.0)),
+        ("cylinder3kg_friction", "Load case: 001's claim that friction balances the weight — cylinder axis "
+         "vertical, thumb up (gravity along −y, tangent to every contact). Infeasible within the assumed motor "
+         "limits: index_mcp and thumb_mcp saturate (see README).", (0.0, -G, 0.0)),
+    ):
+        preset(h, name, "cylinder", [cyl_r, cyl_L], cyl_m, (x_c, 0.0, z_c), rot_x(math.pi / 2), cyl_q,
+               ["thumb", "index", "middle", "ring"], cyl_place + load, mu=cyl_mu, gravity=gravity)
     h.extra = {
         "thumb_dh_001": {
             "convention": "standard D-H (a_i, alpha_i per row); "
