@@ -7,8 +7,8 @@ them to the core's one pipeline, and the drawing reads their parsed URDF visuals
 
 Hands come and go while tabs are open (`POST /api/v1/hands`, a delete, another process sharing the
 data folder). The library announces nothing, so `HandListWatcher` asks it: one thread per server
-lists the hands every second while a tab is open (a few ms of TOML reading) and passes the new ids on
-when they changed; every tab's picker then offers them.
+lists the hands every second while a tab is open (~0.1 ms: the core re-reads a hand.toml only when it
+changed) and passes the new ids on when they changed; every tab's picker then offers them.
 """
 
 from __future__ import annotations
