@@ -27,6 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
+from app.core.contact import close_until_contact
 from app.core.errors import HandbenchError
 from app.core.gfo import UNDIAGNOSED
 from app.core.hand import HandModel
@@ -196,9 +197,9 @@ class SessionView(Protocol):
 
 
 def grasp_request(hand: HandModel, q: np.ndarray, obj: GraspObject, settings: PlanSettings, *,
-                  close: bool = False, quality: bool = False, diagnose: bool = True) -> GraspRequest:
+                  quality: bool = False, diagnose: bool = True) -> GraspRequest:
     """The core request for this tab's state."""
-    return GraspRequest(hand=hand, q=q, close=close, obj=obj, mu=obj.mu, margin=settings.margin,
+    return GraspRequest(hand=hand, q=q, obj=obj, mu=obj.mu, margin=settings.margin,
                         gravity=np.asarray(settings.gravity, dtype=float),
                         external_wrench=np.asarray(settings.wrench, dtype=float), method=settings.method,
                         quality=quality, diagnose=diagnose)
@@ -514,10 +515,9 @@ class Session:
             return
         inputs = self._view.read_inputs().obj
         fingers = objects.closing_fingers(hand, inputs.choice) if inputs is not None else None
-        request = replace(grasp_request(hand, q, obj, settings, close=True, diagnose=False),  # only its q is used
-                          close_fingers=fingers)
-        self.worker.submit(Job(
-            "close", run=lambda: plan_grasp(request).q, apply=lambda q_closed: self._set_q(hand, q_closed),
+        self.worker.submit(Job(  # the closed q only: the pass it triggers plans the forces
+            "close", run=lambda: close_until_contact(hand, q, obj, fingers=None if fingers is None else list(fingers)),
+            apply=lambda q_closed: self._set_q(hand, q_closed),
             fail=lambda exc: self._say("object", f"closing failed: {_message(exc)}"),
             is_current=self._unchanged(hand, requests), label="Closing the hand until contact…",
         ))
@@ -581,7 +581,7 @@ class Session:
             q_closed = q
             moved = finger_actuated(hand, finger)
             if obj is not None and np.allclose(q_closed[moved], q_open[moved]):  # still open: close it first
-                q_closed = plan_grasp(grasp_request(hand, q_open, obj, settings, close=True, diagnose=False)).q
+                q_closed = close_until_contact(hand, q_open, obj)
             curves = plots.trajectory_torques(hand, finger, q_open, q_closed, settings.gravity)
             return plots.torque_figure(curves, finger)
 
