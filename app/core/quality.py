@@ -8,18 +8,15 @@ GraspObject.characteristic_length for the object's largest radius). The L1 grasp
 is the convex hull of all primitive wrenches (total normal force <= 1); epsilon is the radius of the
 largest origin-centred ball inside it (Ferrari & Canny 1992), in N per N of total normal force.
 
-Epsilon is exact (equal to the full 6-D hull's nearest facet to ~1e-15 relative in the tests; the
+Epsilon is exact (equal to the full 6-D hull's nearest facet to ~1e-14 relative in the tests; the
 value returned is always the offset of a true supporting plane of the GWS, so never below epsilon).
-It is found by an inner polytope grown from a covering seed (see `epsilon_of_wrenches`), which pays
-off when the GWS is elongated, as hand grasps are: at 10 opposed contacts it stops with ~35 of the 80
-wrenches (~1,000 facets instead of ~6,400). What it costs is qhull's work on the facets it builds
-(~1.5-3 us each, whether built at once or updated incrementally); the Python loop, the 512 support
-directions (one matrix product) and the final plane fits are ~0.5 ms. A nearly round GWS (contacts
-all around the object) cannot be fast with an exact method: epsilon is certified only by a polytope
-inside the GWS that contains the epsilon-ball, and then almost every wrench is needed (at 10 spread
-contacts, removing any one of 57 of the 80 wrenches lowers epsilon) while about half of the ~6,400
-facets lie within 1.5 epsilon of the origin. There one joggled hull of all wrenches is taken: ~2x the
-default-options hull, and that is the floor.
+It is found by expanding an inner polytope toward the origin (EPA, see `epsilon_of_wrenches`), which
+hulls only the wrenches the nearest facets ask for: at 10 opposed contacts ~25 of the 80 wrenches
+(~1,000 facets built instead of qhull's ~6,400). The hull it grows is our own (`_epa.c`, compiled C):
+through scipy's qhull the same expansion cost ~3 us a facet plus an array rebuild per added point, a
+third of the full hull; ours builds a facet in ~0.3 us. A nearly round GWS (contacts all around the
+object) still needs most wrenches (at 10 spread contacts ~70 of 80, ~14,000 facets built), so there
+it is only about 10x the full hull, not 60x.
 """
 
 from __future__ import annotations
@@ -33,6 +30,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import ConvexHull, QhullError
 
+from app.core import _epa
 from app.core.errors import InvalidInputError
 from app.core.gfo import FAMILIES, STANDARD_GRAVITY, ForceProblem, ForceSolution, _report, run_socp
 from app.core.grasp import Contact, check_friction, cone_edges, grasp_matrix
@@ -173,79 +171,51 @@ def epsilon(
 
 
 def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) -> EpsilonResult:
-    """Exact epsilon of the hull of (N, 6) wrenches by covering seed and inner-polytope expansion.
+    """Exact epsilon of the hull of (N, 6) wrenches by expansion of an inner polytope toward the origin.
 
-    1. Support values H = W D^T of 512 fixed unit directions D in one matrix product give the upper
-       bound min_k h(d_k) >= epsilon (h(u) = max_j u . w_j) and, by a greedy set cover, a seed S of
-       wrenches such that every sampled direction has a wrench of S at least that far along it: the
-       seed already surrounds a ball of about the right radius on all sides, with few points.
-    2. Expansion (EPA-like) on P = conv(S), a lower bound: take the `_BATCH` facets of P nearest the
-       origin and their supports over ALL wrenches; a facet whose support exceeds its offset is not a
-       GWS facet, so its support point joins S. Stop when the nearest facet's support is its offset:
-       it is then a facet of the GWS and epsilon is its offset.
-    3. The facets of P within `tol` of the nearest are recomputed from the original wrenches at their
-       vertices (the plane through 6 points, SVD) and their true supports h(u) are taken; the smallest
-       is returned, so the value is the offset of a supporting plane of the GWS itself (never below
-       epsilon) and, in all but near-ties within the joggle, epsilon to rounding.
+    1. An upper bound: support values H = W D^T of 512 fixed unit directions D in one matrix product,
+       min_k h(d_k) >= epsilon (h(u) = max_j u . w_j). A bound at or below 0 means the origin is out.
+    2. Expansion (EPA, in the compiled `_epa`): from a simplex of the wrenches, take the inner
+       polytope's facet nearest the origin and its support over ALL wrenches; if the support exceeds
+       the facet's offset by more than `tol` (of the largest wrench coordinate), the support point joins
+       the polytope, else that facet supports the GWS and its offset is epsilon. Only the wrenches the
+       nearest facets ask for are ever hulled.
+    3. Polish: the facets within `tol` of the nearest are refitted to the original wrenches at their
+       vertices (the plane through 6 points, SVD) and their true supports h(u) taken; the smallest, or
+       the sampled bound if smaller, is returned: the offset of a supporting plane of the GWS itself
+       (never below epsilon), and epsilon to rounding but for near-ties within the joggle.
 
-    qhull works on a copy of W joggled by 1e-11 of the largest coordinate (the primitive wrenches are
-    degenerate: each contact's lie in a 2-D plane), incrementally; a precision error rebuilds the hull
-    of S from scratch. Once S would hold more than `_FULL_HULL_FRACTION` of the wrenches (a nearly
-    round GWS, where most wrenches are needed), one joggled hull of all of them is taken instead.
-    See the module docstring for why such a GWS cannot be fast with any exact method.
+    The expansion works on a copy of W joggled by `_JOGGLE` of the largest coordinate (primitive
+    wrenches are degenerate: each contact's lie in a 2-D plane). If it meets a floating-point
+    inconsistency, one qhull hull (QJ) of all joggled wrenches is taken instead.
     """
     W = np.asarray(W, dtype=float)
     scale = max(float(np.abs(W).max()), 1e-300)
-    zero = lambda reason, k=0, it=0: EpsilonResult(0.0, reason, np.zeros(6), length, len(W), k, it)  # noqa: E731
     rank = int(np.linalg.matrix_rank(W / scale, tol=1e-9))
     if rank < 6:
-        return zero(f"degenerate grasp: the wrenches span only {rank} of 6 dimensions")
+        return EpsilonResult(0.0, f"degenerate grasp: the wrenches span only {rank} of 6 dimensions",
+                             np.zeros(6), length, len(W), 0, 0)
     gap = tol * scale
-    H = W @ _DIRECTIONS.T  # (N, K) support values
-    h_dir = H.max(axis=0)
+    h_dir = (W @ _DIRECTIONS.T).max(axis=0)
     k = int(np.argmin(h_dir))
-    upper, u_best = float(h_dir[k]), _DIRECTIONS[k]
-    if upper <= gap:  # a direction along which no wrench reaches: the origin is not inside
-        return zero("not force closure: the origin is not strictly inside the grasp wrench space")
-    seed = _cover(W, H, upper)
-    try:
-        hull = _InnerHull(W, seed)
-        while True:
-            d = hull.offsets
-            near = np.argsort(d)
-            lower = float(d[near[0]])
-            if hull.full:  # every wrench is in: the nearest facet is the GWS's
-                break
-            near = near[: max(1, int(np.searchsorted(d[near], upper - gap)))]  # facets below the upper bound
-            support = W @ hull.normals[near].T  # (N, facets)
-            best = np.argmax(support, axis=0)
-            h = support[best, np.arange(near.size)]
-            if h.min() < upper:
-                upper, u_best = float(h.min()), hull.normals[near[int(np.argmin(h))]]
-            if upper <= lower + gap or upper <= gap:  # the nearest facet supports the GWS, or the origin is out
-                break
-            broken = (h > d[near] + gap) & ~hull.member[best]
-            if not broken.any():  # the joggle hides the points beyond: finish on the recomputed planes
-                break
-            if hull.size + np.unique(best[broken]).size > _ROUND_FRACTION * len(W):
-                hull.add(np.flatnonzero(~hull.member))  # nearly round GWS: most wrenches are needed anyway
-                continue
-            batch = _BATCH << min(hull.rounds, 8)  # doubling per round: few rounds where many are missing
-            hull.add(np.unique(best[:batch][broken[:batch]]))
-        u, value = _polished_nearest(W, hull, lower + gap, u_best)
-    except QhullError as e:
-        return zero(f"degenerate grasp: qhull failed ({str(e).splitlines()[0]})")
-    if value <= gap:
-        return zero("not force closure: the origin is not strictly inside the grasp wrench space",
-                    hull.size, hull.rounds)
-    return EpsilonResult(value, "", u, length, len(W), hull.size, hull.rounds)
+    upper, u_best, members, iterations = float(h_dir[k]), _DIRECTIONS[k], 0, 0
+    if upper > gap:
+        P = W + np.random.default_rng(0).uniform(-1.0, 1.0, W.shape) * (_JOGGLE * scale)
+        status, lower, upper, u, V, N, _, members, iterations = _epa.expand(P, upper, u_best, gap, gap)
+        u_best = np.frombuffer(u)
+        vertices, normals = np.frombuffer(V, np.int32).reshape(-1, 6), np.frombuffer(N).reshape(-1, 6)
+        if status == _EPA_ERROR:
+            vertices, normals, members = _nearest_facets_of_hull(P, gap)
+        u_best, upper = _polished_nearest(W, vertices, normals, u_best)
+    if upper <= gap:
+        return EpsilonResult(0.0, "not force closure: the origin is not strictly inside the grasp wrench space",
+                             np.zeros(6), length, len(W), members, iterations)
+    return EpsilonResult(upper, "", u_best, length, len(W), members, iterations)
 
 
-_N_DIRECTIONS = 500  # random unit directions sampled for the upper bound and the seed (plus the 12 +-axes)
-_BATCH = 8  # facets nearest the origin whose support points are added in the first step (doubling)
-_FULL_HULL_FRACTION = 0.6  # once the inner polytope would hold more of the wrenches, hull them all at once
-_ROUND_FRACTION = 0.8  # ... or once the facets below the upper bound ask for more than this, all at once
-_JOGGLE = 1e-11  # of the largest wrench coordinate, the perturbation of qhull's copy of the wrenches
+_N_DIRECTIONS = 500  # random unit directions sampled for the upper bound (plus the 12 +-axes)
+_JOGGLE = 1e-9  # of the largest wrench coordinate, the perturbation of the expansion's copy of the wrenches
+_EPA_ERROR = 2  # _epa.expand's status when floating point broke the hull's topology
 
 
 def _unit_directions(n: int, seed: int = 0) -> np.ndarray:
@@ -256,83 +226,28 @@ def _unit_directions(n: int, seed: int = 0) -> np.ndarray:
 _DIRECTIONS = _unit_directions(_N_DIRECTIONS)
 
 
-def _cover(W: np.ndarray, H: np.ndarray, level: float) -> np.ndarray:
-    """Greedy set cover: indices of wrenches such that each direction (column of H) has one >= level."""
-    reach = (level <= H).astype(np.float32)  # every column reaches: level <= each column's maximum
-    open_ = np.ones(H.shape[1], np.float32)
-    picked: list[int] = []
-    while open_.any():
-        j = int(np.argmax(reach @ open_))
-        picked.append(j)
-        open_ *= 1.0 - reach[j]
-    chosen = np.unique(picked)
-    if len(chosen) < 7 or np.linalg.matrix_rank(W[chosen] - W[chosen].mean(axis=0), tol=1e-9 * level) < 6:
-        chosen = np.union1d(chosen, np.argmax(H[:, :12], axis=0))  # the +-axis supports: a 6-D start
-    return chosen
+def _nearest_facets_of_hull(P: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """(vertices, normals, points hulled) of the facets within `within` of the nearest, by one qhull hull."""
+    try:
+        hull = ConvexHull(P, qhull_options="QJ")
+    except QhullError:
+        return np.zeros((0, 6), np.int32), np.zeros((0, 6)), len(P)
+    offsets = -hull.equations[:, 6]
+    near = offsets <= offsets.min() + within
+    return hull.simplices[near], hull.equations[near, :6], len(P)
 
 
-class _InnerHull:
-    """conv(W[S]) by qhull on a joggled copy of W; grows by `add`, rebuilt from scratch on a precision error."""
-
-    def __init__(self, W: np.ndarray, seed: np.ndarray):
-        scale = float(np.abs(W).max())
-        self.points = W + np.random.default_rng(0).uniform(-1.0, 1.0, W.shape) * (_JOGGLE * scale)
-        self.member = np.zeros(len(W), bool)
-        self.order: list[int] = []
-        self.rounds = 0
-        self._add_all(seed)
-
-    @property
-    def full(self) -> bool:
-        return len(self.order) == len(self.member)
-
-    @property
-    def size(self) -> int:
-        return len(self.order)
-
-    def add(self, new: np.ndarray) -> None:
-        self.rounds += 1
-        if self.size + new.size > _FULL_HULL_FRACTION * len(self.member):
-            self.hull.close()
-            self.order, self.member[:] = [], False  # all in their own order: qhull is up to 2x slower seed-first
-            self._add_all(np.arange(len(self.member)), incremental=False)
-            return
-        try:
-            self.hull.add_points(self.points[new])
-            self.order.extend(int(j) for j in new)
-            self.member[new] = True
-        except QhullError:  # qhull precision error on the incremental update: start again from S + new
-            self.hull.close()
-            self._add_all(new)
-        self._read()
-
-    def _add_all(self, new: np.ndarray, incremental: bool = True) -> None:
-        self.order.extend(int(j) for j in new)
-        self.member[new] = True
-        self.hull = ConvexHull(self.points[self.order], incremental=incremental and not self.full,
-                               qhull_options="QJ")
-        self._read()
-
-    def _read(self) -> None:
-        self.normals, self.offsets = self.hull.equations[:, :6], -self.hull.equations[:, 6]
-        self.vertices = np.asarray(self.order)[self.hull.simplices]  # (F, 6) indices into W
-
-    def close(self) -> None:
-        self.hull.close()
-
-
-def _polished_nearest(W, hull: _InnerHull, within: float, u_best) -> tuple[np.ndarray, float]:
-    """(u, h(u)): over the facets with offset <= within, planes through their original wrenches, and the
-    best sampled direction, the one with the smallest support value (each a supporting plane of the GWS)."""
-    facets = np.flatnonzero(hull.offsets <= within)
-    hull.close()
-    A = np.concatenate([W[hull.vertices[facets]], -np.ones((facets.size, 6, 1))], axis=2)  # rows (w, -1)
+def _polished_nearest(W, vertices: np.ndarray, normals: np.ndarray, u_best) -> tuple[np.ndarray, float]:
+    """(u, h(u)): over the planes through the original wrenches at each facet's vertices (the facet's own
+    normal where those are not affinely independent) and the best sampled direction, the one with the
+    smallest support value (each a supporting plane of the GWS)."""
+    A = np.concatenate([W[vertices], -np.ones((len(vertices), 6, 1))], axis=2)  # rows (w, -1)
     _, sv, Vt = np.linalg.svd(A)  # the plane u . w = c through the 6 vertices: A's null vector (u, c)
     planes = Vt[:, -1, :6]
     planes /= np.linalg.norm(planes, axis=1, keepdims=True)
-    planes *= np.sign(np.sum(planes * hull.normals[facets], axis=1))[:, None]  # outward, as qhull's
-    well_posed = sv[:, -1] > 1e-9 * sv[:, 0]  # the 6 vertices are affinely independent
-    U = np.vstack([np.where(well_posed[:, None], planes, hull.normals[facets]), u_best])
+    planes *= np.sign(np.sum(planes * normals, axis=1))[:, None]  # outward, as the facet's
+    well_posed = sv[:, -1] > 1e-9 * sv[:, 0]
+    U = np.vstack([np.where(well_posed[:, None], planes, normals), u_best])
     h = np.max(W @ U.T, axis=0)
     j = int(np.argmin(h))
     return U[j].copy(), float(h[j])

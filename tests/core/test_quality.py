@@ -88,33 +88,108 @@ def test_epsilon_of_opposed_grasps_equals_the_baseline(seed, m, n_edges, mu):
     assert eps.n_hull_points <= len(W)
 
 
-def test_epsilon_survives_qhull_precision_errors_on_incremental_updates(monkeypatch):
-    """A qhull error while adding points (as unjoggled degenerate wrenches gave) rebuilds the hull: same epsilon."""
-    from scipy.spatial import ConvexHull, QhullError
-
+def test_epsilon_falls_back_to_one_qhull_hull_when_the_expansion_breaks(monkeypatch):
+    """A floating-point inconsistency in the expansion (status ERROR) gives the same epsilon by one hull."""
     W, _ = quality.primitive_wrenches(_opposed_grasp(10, 10), 0.5, np.zeros(3), length=0.035)
     exact = quality.epsilon_of_wrenches(W)
-    assert exact.iterations > 0  # the expansion adds points, so add_points is exercised
-    calls = []
+    assert exact.iterations > 0 and exact.n_hull_points < len(W)  # the expansion stopped early
+    real_expand, calls = quality._epa.expand, []
 
-    def failing_add_points(self, points, restart=False):
-        calls.append(len(points))
-        raise QhullError("QH6297 Qhull precision error (qh_check_maxout): simulated")
+    def broken_expand(*args):
+        calls.append(1)
+        return (quality._EPA_ERROR, *real_expand(*args)[1:])
 
-    monkeypatch.setattr(ConvexHull, "add_points", failing_add_points)
+    monkeypatch.setattr(quality._epa, "expand", broken_expand)
     rebuilt = quality.epsilon_of_wrenches(W)
-    assert calls and rebuilt.value == pytest.approx(exact.value, rel=1e-12)
+    assert calls and rebuilt.n_hull_points == len(W)  # the fallback hulled every wrench
+    assert rebuilt.value == pytest.approx(exact.value, rel=1e-12)
+    assert rebuilt.value == pytest.approx(quality.epsilon_hull_baseline(W), rel=1e-9)
 
 
-def test_epsilon_of_a_nearly_round_wrench_space_hulls_everything():
-    """Contacts all around a sphere: most wrenches are needed, one joggled hull of all of them is taken."""
+def test_epsilon_of_a_nearly_round_wrench_space():
+    """Contacts all around a sphere: most wrenches are needed, the value is still the baseline's."""
     from tests.benchmarks.bench_gfo import spread
 
     d = spread(10) + np.random.default_rng(10).normal(size=(10, 3)) * 0.05
     W, _ = quality.primitive_wrenches(_sphere_contacts(d, 0.035), 0.5, np.zeros(3), length=0.035)
     eps = quality.epsilon_of_wrenches(W)
-    assert eps.n_hull_points == len(W)
+    assert len(W) // 2 < eps.n_hull_points <= len(W)
     assert abs(eps.value - quality.epsilon_hull_baseline(W)) <= 1e-9 * eps.value
+
+
+def _stress_grasp(rng, kind):
+    """Random grasps of 3-8 contacts: anywhere on a sphere, opposed, on the equator (planar) or on a box's faces."""
+    m = int(rng.integers(3, 9))
+    if kind == "sphere":
+        d = rng.normal(size=(m, 3))
+    elif kind == "opposed":
+        d = np.array([[1.0 if i % 2 == 0 else -1.0, 0, 0] for i in range(m)]) + rng.normal(size=(m, 3)) * 0.45
+    elif kind == "equator":
+        a = rng.uniform(0, 2 * np.pi, m)
+        d = np.c_[np.cos(a), np.sin(a), np.zeros(m)]
+    else:
+        d = np.zeros((m, 3))
+        d[np.arange(m), rng.integers(0, 3, m)] = rng.choice([-1.0, 1.0], m)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    p = 0.03 * d + (1 - np.abs(d)) * rng.uniform(-0.02, 0.02, (m, 3)) if kind == "box" else 0.035 * d
+    return [contact_from_normal(pi, -di) for pi, di in zip(p, d, strict=True)]
+
+
+@pytest.mark.parametrize("kind", ["sphere", "opposed", "equator", "box"])
+def test_epsilon_equals_the_baseline_on_random_and_degenerate_grasps(kind, monkeypatch):
+    """40 random grasps per kind (mu 0.1-1, 4-16 cone edges): the value is the full hull's, never below it, and
+    the expansion never needed its qhull fallback. Planar grasps and box faces give coplanar wrenches."""
+    rng = np.random.default_rng(["sphere", "opposed", "equator", "box"].index(kind))
+    real_expand, statuses = quality._epa.expand, []
+
+    def spy(*args):
+        out = real_expand(*args)
+        statuses.append(out[0])
+        return out
+
+    monkeypatch.setattr(quality._epa, "expand", spy)
+    for _ in range(40):
+        mu, n_edges = float(rng.choice([0.1, 0.3, 0.5, 1.0])), int(rng.choice([4, 8, 16]))
+        W, length = quality.primitive_wrenches(_stress_grasp(rng, kind), mu, np.zeros(3), n_edges=n_edges,
+                                               length=0.035)
+        eps, baseline = quality.epsilon_of_wrenches(W, length).value, quality.epsilon_hull_baseline(W)
+        assert abs(eps - baseline) <= 1e-9 * baseline + 1e-12
+        assert eps >= baseline * (1 - 1e-12) - 1e-15  # the offset of a true supporting plane: never below epsilon
+    assert statuses and quality._EPA_ERROR not in statuses
+
+
+def test_expansion_keeps_a_true_convex_hull():
+    """The inner polytope `_epa.expand` leaves (every facet returned with an unlimited band) is the convex hull
+    of its vertices: the same facets as qhull's hull of those points, each plane through its vertices."""
+    from scipy.spatial import ConvexHull
+
+    P = np.random.default_rng(3).normal(size=(60, 6))  # general position: qhull's hull is simplicial
+    P[:, 0] *= 3.0  # elongated, so the expansion stops with part of the points
+    h = P @ quality._DIRECTIONS.T
+    k = int(np.argmin(h.max(axis=0)))
+    status, lower, upper, _, V, N, O, members, _ = quality._epa.expand(P, float(h.max(axis=0)[k]),
+                                                                       quality._DIRECTIONS[k], 1e-12, np.inf)
+    V, N, O = np.frombuffer(V, np.int32).reshape(-1, 6), np.frombuffer(N).reshape(-1, 6), np.frombuffer(O)
+    used = np.unique(V)
+    assert status == 0 and len(used) == members < len(P)
+    hull = ConvexHull(P[used])
+    assert {frozenset(used[s]) for s in hull.simplices} == {frozenset(v) for v in V}
+    assert np.abs(np.einsum("fk,fvk->fv", N, P[V]) - O[:, None]).max() < 1e-12  # planes through their vertices
+    assert np.all(P[used] @ N.T <= O + 1e-12)  # every vertex below every plane: convex
+    assert lower == pytest.approx(O.min()) and upper <= lower + 1e-12
+    assert lower == pytest.approx(float(np.min(-ConvexHull(P).equations[:, 6])), rel=1e-12)  # the full hull's
+
+
+def test_expansion_rejects_bad_input_and_reports_flat_points():
+    with pytest.raises(ValueError, match="7 or more points"):
+        quality._epa.expand(np.zeros((5, 6)), 1.0, np.ones(6) / 6**0.5, 1e-12, 0.0)
+    bad = np.random.default_rng(0).normal(size=(20, 6))
+    bad[3, 2] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        quality._epa.expand(bad, 1.0, np.eye(6)[0], 1e-12, 0.0)
+    flat = np.random.default_rng(0).normal(size=(20, 6))
+    flat[:, 5] = 0.0  # rank 5: no first simplex
+    assert quality._epa.expand(flat, 1.0, np.eye(6)[0], 1e-12, 0.0)[0] == quality._EPA_ERROR
 
 
 def test_epsilon_is_zero_with_a_reason_for_degenerate_grasps():
