@@ -16,7 +16,7 @@ RUN apt-get update -q \
 WORKDIR /app
 
 # Dependencies first, from pyproject.toml alone, so editing the source does not reinstall them.
-# Wheels only: the image has no compilers.
+# Wheels only.
 COPY pyproject.toml ./
 RUN python -c "import tomllib; deps = tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']; \
 open('/tmp/requirements.txt', 'w').write('\n'.join(deps))" \
@@ -29,7 +29,18 @@ COPY README.md ./
 COPY app ./app
 COPY hands ./hands
 COPY static ./static
-RUN pip install --no-deps --only-binary=:all: -e . \
+# Building handbench compiles its one C file (app/core/_epa.c): gcc, and Python's headers where the base
+# image lacks them (python:3.11-slim has them; an image of Debian's python3.11 needs python3.11-dev).
+# They are removed in the same layer.
+RUN build_deps="gcc libc6-dev" \
+ && { python -c "import os, sysconfig; assert os.path.exists(sysconfig.get_path('include') + '/Python.h')" \
+      || build_deps="$build_deps python3.11-dev"; } \
+ && apt-get update -q \
+ && apt-get install -y -q --no-install-recommends $build_deps \
+ && pip install --no-deps --only-binary=:all: -e . \
+ && apt-get purge -y -q --auto-remove $build_deps \
+ && rm -rf /var/lib/apt/lists/* \
+ && python -c "import app.core._epa" \
  && useradd --create-home --uid 10001 handbench \
  && mkdir -p /data && chown handbench /data
 

@@ -1,4 +1,4 @@
-"""Epsilon benchmark: covering seed + inner-polytope expansion (ours) vs the full 6-D scipy ConvexHull of all wrenches.
+"""Epsilon benchmark: inner-polytope expansion (ours, app/core/_epa.c) vs the full 6-D scipy ConvexHull of all wrenches.
 
 Synthetic rows: contacts on a 35 mm sphere, mu = 0.5, 8 cone edges per contact (16 in one row), torques
 scaled by the sphere radius. Two layouts: 'spread' (Fibonacci sphere, jittered: a nearly round wrench
@@ -9,15 +9,13 @@ epsilon of the closed grasp's primitive wrenches (8 edges, the object's mu, torq
 characteristic length), exactly as plan_grasp computes it.
 
 Columns: 'hulled' is how many wrenches the inner polytope held when ours stopped; 'QJ hull' is one
-joggled qhull of all wrenches (the floor of any method that must hull them all); 'rel. diff' is
+joggled qhull of all wrenches (what ours falls back to if its floating point breaks); 'rel. diff' is
 |ours - baseline| / baseline. The baseline (ConvexHull(W), qhull's default options, merged facets) is
 skipped for a size once one run takes more than 10 s.
 
-Why a nearly round wrench space ('spread') stays at about 2x: epsilon is certified only by an inner
-polytope that contains the epsilon-ball, and when the wrench space is nearly round almost every
-wrench is needed for that (at 10 spread contacts, removing any one of 57 of the 80 wrenches lowers
-epsilon), and about half of its ~6,400 facets lie within 1.5 epsilon. qhull spends ~2 us per facet,
-so the joggled hull of all wrenches (what ours then takes) is the floor: ~2x the default options.
+The 'spread' rows are the hard case for any exact method: a nearly round wrench space needs most
+wrenches as vertices of the certifying inner polytope (at 10 spread contacts ~70 of 80, and ~14,000
+facets built on the way), so ours is ~10x there, against ~60x on opposed layouts and hand grasps.
 Run: flock /tmp/bench.lock python -m tests.benchmarks.bench_quality
 """
 
@@ -94,7 +92,7 @@ def main() -> None:
     headers = ["case", "contacts", "edges", "wrenches", "hulled", "epsilon", "ours med ms", "ours p99 ms",
                "QJ hull med ms", "hull med ms", "speed-up", "rel. diff"]
     print_table(headers, rows,
-                title="Epsilon: covering seed + inner-polytope expansion (ours) vs scipy ConvexHull of all wrenches")
+                title="Epsilon: inner-polytope expansion (ours) vs scipy ConvexHull of all wrenches")
 
 
 if __name__ == "__main__":
