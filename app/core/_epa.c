@@ -16,13 +16,19 @@
  * in exact arithmetic. An inconsistency that floating point makes (a horizon that is not a closed
  * manifold, a singular plane) is reported as status ERROR and the caller falls back to qhull.
  *
- * expand(points, upper, u_upper, gap, within): points a C-contiguous (N, 6) float64 buffer; upper and
- * u_upper (6 float64) a known upper bound on the nearest facet's offset (a sampled support value) and
- * its direction; gap the stopping tolerance; within the band above the nearest offset of the facets to
- * return. Returns (status, lower, upper, u_upper, vertices, normals, offsets, n_members, iterations):
- * status OK / STALLED (a support point was a vertex already: rounding) / ERROR, the nearest offset
- * `lower`, the best upper bound and its direction, then (k, 6) int32 vertex indices, (k, 6) float64
- * normals and (k,) offsets of the facets with offset <= lower + within, as bytes.
+ * Then the polish: the facets within `within` of the nearest are refitted to the original (unjoggled)
+ * wrenches at their vertices and their true supports over the wrenches taken, with that of the best
+ * sampled direction; the smallest is the value returned, the offset of a supporting plane of the true
+ * hull, so never below its nearest facet, and equal to it but for near-ties within the joggle.
+ *
+ * expand(points, wrenches, upper, u_upper, gap, within): points the joggled wrenches, both C-contiguous
+ * (N, 6) float64; upper and u_upper (6 float64) a known upper bound on the nearest facet's offset (a
+ * sampled support value) and its direction; gap the stopping tolerance; within the band above the
+ * nearest offset of the facets polished and returned. Returns (status, lower, value, direction,
+ * vertices, normals, offsets, n_members, iterations): status OK / STALLED (a support point was a vertex
+ * already: rounding) / ERROR (then only status means anything), the nearest offset `lower` of the
+ * inner polytope, the polished value and its unit direction (6 float64), then (k, 6) int32 vertex
+ * indices, (k, 6) float64 normals and (k,) offsets of the facets in the band, as bytes.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -121,18 +127,21 @@ static int heap_min_alive(Hull *h) { /* the nearest alive facet, left on the hea
 
 /* --- facets --- */
 
-static int set_plane(Hull *h, Facet *f) { /* solve (v_k - c) . m = 1 by Gaussian elimination */
+/* The plane through the points X[v[0..5]]: solve (x_k - c) . m = 1 by Gaussian elimination with partial
+ * pivoting (c is interior, so m points outward whatever the vertex order); n = m / |m|, d = n . c + 1 / |m|.
+ * -1 if a pivot is at most `tiny` (the points are affinely dependent to that scale). */
+static int fit_plane(const double *X, const int *v, const double *c, double tiny, double *n, double *d) {
     double A[D][D + 1];
     for (int k = 0; k < D; k++) {
-        const double *p = h->P + (size_t)f->v[k] * D;
-        for (int j = 0; j < D; j++) A[k][j] = p[j] - h->c[j];
+        const double *p = X + (size_t)v[k] * D;
+        for (int j = 0; j < D; j++) A[k][j] = p[j] - c[j];
         A[k][D] = 1.0;
     }
     for (int k = 0; k < D; k++) {
         int piv = k;
         for (int i = k + 1; i < D; i++)
             if (fabs(A[i][k]) > fabs(A[piv][k])) piv = i;
-        if (fabs(A[piv][k]) <= 1e-13 * h->scale) return -1;
+        if (fabs(A[piv][k]) <= tiny) return -1;
         if (piv != k)
             for (int j = k; j <= D; j++) {
                 double t = A[k][j];
@@ -153,8 +162,8 @@ static int set_plane(Hull *h, Facet *f) { /* solve (v_k - c) . m = 1 by Gaussian
     }
     norm = sqrt(norm);
     if (!(norm > 0.0) || !isfinite(norm)) return -1;
-    for (int j = 0; j < D; j++) f->n[j] = m[j] / norm;
-    f->d = dot(f->n, h->c) + 1.0 / norm;
+    for (int j = 0; j < D; j++) n[j] = m[j] / norm;
+    *d = dot(n, c) + 1.0 / norm;
     return 0;
 }
 
@@ -172,8 +181,9 @@ static int pivot_plane(Hull *h, int nf, int f, int g, const double *p) {
     }
     norm = sqrt(norm);
     if (!(norm > 1e-13) || !isfinite(norm)) return -1;
-    for (int j = 0; j < D; j++) F->n[j] /= norm;
-    F->d = (a * B->d - b * A->d) / norm;
+    double inv = 1.0 / norm;
+    for (int j = 0; j < D; j++) F->n[j] *= inv;
+    F->d = (a * B->d - b * A->d) * inv;
     return 0;
 }
 
@@ -207,11 +217,11 @@ static int match_ridge(Hull *h, int f, int pos, uint64_t key) {
         if (h->hstamp[i] != h->hgen) { /* empty: wait here */
             h->hstamp[i] = h->hgen;
             h->hkey[i] = key;
-            h->hval[i] = f * D + pos;
+            h->hval[i] = f << 3 | pos; /* facet and position, no division to undo */
             return 1;
         }
         if (h->hkey[i] == key && h->hval[i] >= 0) {
-            int g = h->hval[i] / D, gpos = h->hval[i] % D;
+            int g = h->hval[i] >> 3, gpos = h->hval[i] & 7;
             h->F[f].nb[pos] = g;
             h->F[g].nb[gpos] = f;
             h->hval[i] = -1; /* matched: keep the slot so later probes pass over it */
@@ -250,7 +260,7 @@ static int insert(Hull *h, int j, int f0) {
         }
     }
     int need = 16;
-    while (need < 8 * ridges * (D - 1)) need *= 2;
+    while (need < 2 * ridges * (D - 1)) need *= 2; /* at most half full */
     if (need > h->hcap) {
         free(h->hkey), free(h->hval), free(h->hstamp);
         h->hkey = malloc((size_t)need * sizeof(uint64_t));
@@ -341,7 +351,7 @@ static int build(Hull *h) {
                 h->F[f].nb[pos] = b;
                 pos++;
             }
-        if (set_plane(h, &h->F[f])) return h->error = 1, 0;
+        if (fit_plane(h->P, h->F[f].v, h->c, 1e-13 * h->scale, h->F[f].n, &h->F[f].d)) return h->error = 1, 0;
         if (heap_push(h, f)) return -1;
     }
     for (int k = 0; k <= D; k++) h->member[S[k]] = 1;
@@ -375,23 +385,48 @@ static int search(Hull *h, double *lower, double *upper, double *u_upper, double
     return ERROR;
 }
 
+static double support(const double *X, int N, const double *u) { /* max_j u . x_j */
+    double best = -INFINITY;
+    for (int j = 0; j < N; j++) best = fmax(best, dot(u, X + (size_t)j * D));
+    return best;
+}
+
+/* The polish: each facet within `within` of `lower` refitted to the original points W at its vertices (its
+ * own normal where those are affinely dependent to 1e-9 of the scale), and u_upper, each with its true
+ * support over W; the smallest, a supporting plane of conv(W), goes to value / u. */
+static void polish(const Hull *h, const double *W, double lower, double within, const double *u_upper,
+                   double *value, double *u) {
+    memcpy(u, u_upper, D * sizeof(double));
+    *value = support(W, h->N, u);
+    for (int f = 0; f < h->nF; f++) {
+        const Facet *F = &h->F[f];
+        if (!F->alive || F->d > lower + within) continue;
+        double n[D], d;
+        if (fit_plane(W, F->v, h->c, 1e-9 * h->scale, n, &d)) memcpy(n, F->n, sizeof n);
+        double s = support(W, h->N, n);
+        if (s < *value) *value = s, memcpy(u, n, sizeof n);
+    }
+}
+
 static PyObject *expand(PyObject *self, PyObject *args) {
-    Py_buffer pts, ub;
+    Py_buffer pts, wr, ub;
     double upper, gap, within;
-    if (!PyArg_ParseTuple(args, "y*dy*dd", &pts, &upper, &ub, &gap, &within)) return NULL;
+    if (!PyArg_ParseTuple(args, "y*y*dy*dd", &pts, &wr, &upper, &ub, &gap, &within)) return NULL;
     PyObject *result = NULL;
     Hull h;
     memset(&h, 0, sizeof h);
     h.P = pts.buf;
     h.N = (int)(pts.len / (D * sizeof(double)));
     double u_upper[D];
-    if (h.N < D + 1 || pts.len != (Py_ssize_t)h.N * D * (Py_ssize_t)sizeof(double) || ub.len != D * sizeof(double)) {
-        PyErr_SetString(PyExc_ValueError, "expand: need 7 or more points of 6 float64 coordinates");
+    if (h.N < D + 1 || pts.len != (Py_ssize_t)h.N * D * (Py_ssize_t)sizeof(double) || wr.len != pts.len ||
+        ub.len != D * sizeof(double)) {
+        PyErr_SetString(PyExc_ValueError, "expand: need 7 or more points of 6 float64 coordinates, and as many wrenches");
         goto done;
     }
     memcpy(u_upper, ub.buf, sizeof u_upper);
+    const double *W = wr.buf;
     for (Py_ssize_t i = 0; i < (Py_ssize_t)h.N * D; i++) {
-        if (!isfinite(h.P[i])) {
+        if (!isfinite(h.P[i]) || !isfinite(W[i])) {
             PyErr_SetString(PyExc_ValueError, "expand: the points must be finite");
             goto done;
         }
@@ -408,13 +443,16 @@ static PyObject *expand(PyObject *self, PyObject *args) {
     status = search(&h, &lower, &upper, u_upper, gap, &iterations);
     Py_END_ALLOW_THREADS;
     if (status < 0) goto nomem;
+    double value = upper, u[D];
+    memcpy(u, u_upper, sizeof u);
+    if (status != ERROR) polish(&h, W, lower, within, u_upper, &value, u);
     int k = 0;
     for (int f = 0; f < h.nF; f++) k += h.F[f].alive && h.F[f].d <= lower + within;
     PyObject *verts = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)k * D * sizeof(int));
     PyObject *normals = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)k * D * sizeof(double));
     PyObject *offsets = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)k * sizeof(double));
-    PyObject *u = PyBytes_FromStringAndSize((const char *)u_upper, sizeof u_upper);
-    if (verts && normals && offsets && u) {
+    PyObject *direction = PyBytes_FromStringAndSize((const char *)u, sizeof u);
+    if (verts && normals && offsets && direction) {
         int *V = (int *)PyBytes_AS_STRING(verts);
         double *Nn = (double *)PyBytes_AS_STRING(normals), *O = (double *)PyBytes_AS_STRING(offsets);
         for (int f = 0, r = 0; f < h.nF; f++)
@@ -423,17 +461,17 @@ static PyObject *expand(PyObject *self, PyObject *args) {
                 memcpy(Nn + (size_t)r * D, h.F[f].n, D * sizeof(double));
                 O[r++] = h.F[f].d;
             }
-        result = Py_BuildValue("iddNNNNii", status, lower, upper, u, verts, normals, offsets, h.n_members,
+        result = Py_BuildValue("iddNNNNii", status, lower, value, direction, verts, normals, offsets, h.n_members,
                                iterations);
     } else {
-        Py_XDECREF(verts), Py_XDECREF(normals), Py_XDECREF(offsets), Py_XDECREF(u);
+        Py_XDECREF(verts), Py_XDECREF(normals), Py_XDECREF(offsets), Py_XDECREF(direction);
     }
     goto done;
 nomem:
     PyErr_NoMemory();
 done:
     free(h.F), free(h.heap), free(h.member), free(h.tag), free(h.list), free(h.hkey), free(h.hval), free(h.hstamp);
-    PyBuffer_Release(&pts), PyBuffer_Release(&ub);
+    PyBuffer_Release(&pts), PyBuffer_Release(&wr), PyBuffer_Release(&ub);
     return result;
 }
 

@@ -3,6 +3,6 @@
 import numpy as np
 
 def expand(
-    points: np.ndarray, upper: float, u_upper: np.ndarray, gap: float, within: float
+    points: np.ndarray, wrenches: np.ndarray, upper: float, u_upper: np.ndarray, gap: float, within: float
 ) -> tuple[int, float, float, bytes, bytes, bytes, bytes, int, int]:
-    """(status, lower, upper, u_upper, vertices, normals, offsets, n_members, iterations); see _epa.c."""
+    """(status, lower, value, direction, vertices, normals, offsets, n_members, iterations); see _epa.c."""

@@ -173,23 +173,23 @@ def epsilon(
 def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) -> EpsilonResult:
     """Exact epsilon of the hull of (N, 6) wrenches by expansion of an inner polytope toward the origin.
 
-    1. An upper bound: support values H = W D^T of 512 fixed unit directions D in one matrix product,
+    1. An upper bound: support values of 512 fixed unit directions D in one matrix product,
        min_k h(d_k) >= epsilon (h(u) = max_j u . w_j). A bound at or below 0 means the origin is out.
     2. Expansion (EPA, in the compiled `_epa`): from a simplex of the wrenches, take the inner
        polytope's facet nearest the origin and its support over ALL wrenches; if the support exceeds
        the facet's offset by more than `tol` (of the largest wrench coordinate), the support point joins
        the polytope, else that facet supports the GWS and its offset is epsilon. Only the wrenches the
        nearest facets ask for are ever hulled.
-    3. Polish: the facets within `tol` of the nearest are refitted to the original wrenches at their
-       vertices (the plane through 6 points, SVD) and their true supports h(u) taken; the smallest, or
-       the sampled bound if smaller, is returned: the offset of a supporting plane of the GWS itself
-       (never below epsilon), and epsilon to rounding but for near-ties within the joggle.
+    3. Polish (also in `_epa`): the facets within `tol` of the nearest are refitted to the original
+       wrenches at their vertices and their true supports h(u) taken; the smallest, or the sampled bound
+       if smaller, is returned: the offset of a supporting plane of the GWS itself (never below
+       epsilon), and epsilon to rounding but for near-ties within the joggle.
 
     The expansion works on a copy of W joggled by `_JOGGLE` of the largest coordinate (primitive
     wrenches are degenerate: each contact's lie in a 2-D plane). If it meets a floating-point
-    inconsistency, one qhull hull (QJ) of all joggled wrenches is taken instead.
+    inconsistency, the full qhull hull of W (the baseline) is taken instead.
     """
-    W = np.asarray(W, dtype=float)
+    W = np.ascontiguousarray(W, dtype=float)
     scale = max(float(np.abs(W).max()), 1e-300)
     rank = int(np.linalg.matrix_rank(W / scale, tol=1e-9))
     if rank < 6:
@@ -198,19 +198,17 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
     gap = tol * scale
     h_dir = (W @ _DIRECTIONS.T).max(axis=0)
     k = int(np.argmin(h_dir))
-    upper, u_best, members, iterations = float(h_dir[k]), _DIRECTIONS[k], 0, 0
-    if upper > gap:
-        P = W + np.random.default_rng(0).uniform(-1.0, 1.0, W.shape) * (_JOGGLE * scale)
-        status, lower, upper, u, V, N, _, members, iterations = _epa.expand(P, upper, u_best, gap, gap)
-        u_best = np.frombuffer(u)
-        vertices, normals = np.frombuffer(V, np.int32).reshape(-1, 6), np.frombuffer(N).reshape(-1, 6)
+    value, u, members, iterations = float(h_dir[k]), _DIRECTIONS[k], 0, 0
+    if value > gap:
+        P = W + _joggle(W.shape) * (_JOGGLE * scale)
+        status, _, value, direction, _, _, _, members, iterations = _epa.expand(P, W, value, u, gap, gap)
+        u = np.frombuffer(direction)
         if status == _EPA_ERROR:
-            vertices, normals, members = _nearest_facets_of_hull(P, gap)
-        u_best, upper = _polished_nearest(W, vertices, normals, u_best)
-    if upper <= gap:
+            value, u, members = *_nearest_facet_of_hull(W), len(W)
+    if value <= gap:
         return EpsilonResult(0.0, "not force closure: the origin is not strictly inside the grasp wrench space",
                              np.zeros(6), length, len(W), members, iterations)
-    return EpsilonResult(upper, "", u_best, length, len(W), members, iterations)
+    return EpsilonResult(value, "", u.copy(), length, len(W), members, iterations)
 
 
 _N_DIRECTIONS = 500  # random unit directions sampled for the upper bound (plus the 12 +-axes)
@@ -224,42 +222,27 @@ def _unit_directions(n: int, seed: int = 0) -> np.ndarray:
 
 
 _DIRECTIONS = _unit_directions(_N_DIRECTIONS)
+_JOGGLES = np.random.default_rng(0).uniform(-1.0, 1.0, (4096, 6))  # fixed, so epsilon is deterministic
 
 
-def _nearest_facets_of_hull(P: np.ndarray, within: float) -> tuple[np.ndarray, np.ndarray, int]:
-    """(vertices, normals, points hulled) of the facets within `within` of the nearest, by one qhull hull."""
+def _joggle(shape: tuple[int, ...]) -> np.ndarray:
+    """A fixed uniform [-1, 1] perturbation of the given (N, 6) shape."""
+    return _JOGGLES[: shape[0]] if shape[0] <= len(_JOGGLES) else np.random.default_rng(0).uniform(-1, 1, shape)
+
+
+def _nearest_facet_of_hull(W: np.ndarray) -> tuple[float, np.ndarray]:
+    """(offset, outward unit normal) of the full qhull hull's facet nearest the origin; (0, zeros) if qhull fails."""
     try:
-        hull = ConvexHull(P, qhull_options="QJ")
+        hull = ConvexHull(W)
     except QhullError:
-        return np.zeros((0, 6), np.int32), np.zeros((0, 6)), len(P)
-    offsets = -hull.equations[:, 6]
-    near = offsets <= offsets.min() + within
-    return hull.simplices[near], hull.equations[near, :6], len(P)
-
-
-def _polished_nearest(W, vertices: np.ndarray, normals: np.ndarray, u_best) -> tuple[np.ndarray, float]:
-    """(u, h(u)): over the planes through the original wrenches at each facet's vertices (the facet's own
-    normal where those are not affinely independent) and the best sampled direction, the one with the
-    smallest support value (each a supporting plane of the GWS)."""
-    A = np.concatenate([W[vertices], -np.ones((len(vertices), 6, 1))], axis=2)  # rows (w, -1)
-    _, sv, Vt = np.linalg.svd(A)  # the plane u . w = c through the 6 vertices: A's null vector (u, c)
-    planes = Vt[:, -1, :6]
-    planes /= np.linalg.norm(planes, axis=1, keepdims=True)
-    planes *= np.sign(np.sum(planes * normals, axis=1))[:, None]  # outward, as the facet's
-    well_posed = sv[:, -1] > 1e-9 * sv[:, 0]
-    U = np.vstack([np.where(well_posed[:, None], planes, normals), u_best])
-    h = np.max(W @ U.T, axis=0)
-    j = int(np.argmin(h))
-    return U[j].copy(), float(h[j])
+        return 0.0, np.zeros(6)
+    j = int(np.argmin(-hull.equations[:, 6]))
+    return float(-hull.equations[j, 6]), hull.equations[j, :6].copy()
 
 
 def epsilon_hull_baseline(W: np.ndarray) -> float:
     """Reference epsilon: the full 6-D qhull of all wrenches, nearest facet (0 if the origin is outside)."""
-    try:
-        hull = ConvexHull(W)
-    except QhullError:
-        return 0.0
-    return max(0.0, float(np.min(-hull.equations[:, 6])))
+    return max(0.0, _nearest_facet_of_hull(W)[0])
 
 
 # --- maximum payload ------------------------------------------------------------------------------

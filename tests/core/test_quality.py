@@ -167,7 +167,7 @@ def test_expansion_keeps_a_true_convex_hull():
     P[:, 0] *= 3.0  # elongated, so the expansion stops with part of the points
     h = P @ quality._DIRECTIONS.T
     k = int(np.argmin(h.max(axis=0)))
-    status, lower, upper, _, V, N, O, members, _ = quality._epa.expand(P, float(h.max(axis=0)[k]),
+    status, lower, value, _, V, N, O, members, _ = quality._epa.expand(P, P, float(h.max(axis=0)[k]),
                                                                        quality._DIRECTIONS[k], 1e-12, np.inf)
     V, N, O = np.frombuffer(V, np.int32).reshape(-1, 6), np.frombuffer(N).reshape(-1, 6), np.frombuffer(O)
     used = np.unique(V)
@@ -176,20 +176,20 @@ def test_expansion_keeps_a_true_convex_hull():
     assert {frozenset(used[s]) for s in hull.simplices} == {frozenset(v) for v in V}
     assert np.abs(np.einsum("fk,fvk->fv", N, P[V]) - O[:, None]).max() < 1e-12  # planes through their vertices
     assert np.all(P[used] @ N.T <= O + 1e-12)  # every vertex below every plane: convex
-    assert lower == pytest.approx(O.min()) and upper <= lower + 1e-12
+    assert lower == pytest.approx(O.min()) and value <= lower + 1e-12
     assert lower == pytest.approx(float(np.min(-ConvexHull(P).equations[:, 6])), rel=1e-12)  # the full hull's
 
 
 def test_expansion_rejects_bad_input_and_reports_flat_points():
     with pytest.raises(ValueError, match="7 or more points"):
-        quality._epa.expand(np.zeros((5, 6)), 1.0, np.ones(6) / 6**0.5, 1e-12, 0.0)
+        quality._epa.expand(np.zeros((5, 6)), np.zeros((5, 6)), 1.0, np.ones(6) / 6**0.5, 1e-12, 0.0)
     bad = np.random.default_rng(0).normal(size=(20, 6))
     bad[3, 2] = np.nan
     with pytest.raises(ValueError, match="finite"):
-        quality._epa.expand(bad, 1.0, np.eye(6)[0], 1e-12, 0.0)
+        quality._epa.expand(bad, bad, 1.0, np.eye(6)[0], 1e-12, 0.0)
     flat = np.random.default_rng(0).normal(size=(20, 6))
     flat[:, 5] = 0.0  # rank 5: no first simplex
-    assert quality._epa.expand(flat, 1.0, np.eye(6)[0], 1e-12, 0.0)[0] == quality._EPA_ERROR
+    assert quality._epa.expand(flat, flat, 1.0, np.eye(6)[0], 1e-12, 0.0)[0] == quality._EPA_ERROR
 
 
 def test_epsilon_is_zero_with_a_reason_for_degenerate_grasps():
