@@ -204,7 +204,11 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
         status, _, value, direction, _, _, _, members, iterations = _epa.expand(P, W, value, u, gap, gap)
         u = np.frombuffer(direction)
         if status == _EPA_ERROR:
-            value, u, members = *_nearest_facet_of_hull(W), len(W)
+            try:
+                value, u, members = *_nearest_facet_of_hull(W), len(W)
+            except QhullError as e:
+                return EpsilonResult(0.0, f"degenerate grasp: qhull failed ({str(e).splitlines()[0]})", np.zeros(6),
+                                     length, len(W), len(W), iterations)
     if value <= gap:
         return EpsilonResult(0.0, "not force closure: the origin is not strictly inside the grasp wrench space",
                              np.zeros(6), length, len(W), members, iterations)
@@ -231,18 +235,18 @@ def _joggle(shape: tuple[int, ...]) -> np.ndarray:
 
 
 def _nearest_facet_of_hull(W: np.ndarray) -> tuple[float, np.ndarray]:
-    """(offset, outward unit normal) of the full qhull hull's facet nearest the origin; (0, zeros) if qhull fails."""
-    try:
-        hull = ConvexHull(W)
-    except QhullError:
-        return 0.0, np.zeros(6)
+    """(offset, outward unit normal) of the full qhull hull's facet nearest the origin (raises QhullError)."""
+    hull = ConvexHull(W)
     j = int(np.argmin(-hull.equations[:, 6]))
     return float(-hull.equations[j, 6]), hull.equations[j, :6].copy()
 
 
 def epsilon_hull_baseline(W: np.ndarray) -> float:
     """Reference epsilon: the full 6-D qhull of all wrenches, nearest facet (0 if the origin is outside)."""
-    return max(0.0, _nearest_facet_of_hull(W)[0])
+    try:
+        return max(0.0, _nearest_facet_of_hull(W)[0])
+    except QhullError:
+        return 0.0
 
 
 # --- maximum payload ------------------------------------------------------------------------------

@@ -106,6 +106,21 @@ def test_epsilon_falls_back_to_one_qhull_hull_when_the_expansion_breaks(monkeypa
     assert rebuilt.value == pytest.approx(quality.epsilon_hull_baseline(W), rel=1e-9)
 
 
+def test_epsilon_is_zero_with_qhulls_message_when_both_hulls_fail(monkeypatch):
+    from scipy.spatial import QhullError
+
+    W, _ = quality.primitive_wrenches(_opposed_grasp(10, 10), 0.5, np.zeros(3), length=0.035)
+    real_expand = quality._epa.expand
+    monkeypatch.setattr(quality._epa, "expand", lambda *a: (quality._EPA_ERROR, *real_expand(*a)[1:]))
+
+    def failing_hull(*args, **kwargs):
+        raise QhullError("QH6154 Qhull precision error: initial simplex is flat (simulated)")
+
+    monkeypatch.setattr(quality, "ConvexHull", failing_hull)
+    eps = quality.epsilon_of_wrenches(W)
+    assert eps.value == 0.0 and "qhull failed (QH6154" in eps.reason
+
+
 def test_epsilon_of_a_nearly_round_wrench_space():
     """Contacts all around a sphere: most wrenches are needed, the value is still the baseline's."""
     from tests.benchmarks.bench_gfo import spread
