@@ -52,7 +52,8 @@ def test_force_closure_false_on_open_grasps():
     frictionless = quality.force_closure(antipodal, 0.0, np.zeros(3))
     assert not frictionless.closed and frictionless.rank < 6 and "span only" in frictionless.reason
     one_side = _sphere_contacts([[0.2, 0, -1], [-0.2, 0.1, -1], [0, -0.2, -1], [0.1, 0.2, -1]])
-    assert not quality.force_closure(one_side, 0.5, np.zeros(3)).closed
+    open_ = quality.force_closure(one_side, 0.5, np.zeros(3))
+    assert not open_.closed and open_.t < 0 and "outside" in open_.reason  # every force pushes the object one way
     eps = quality.epsilon(one_side, 0.5, np.zeros(3))
     assert eps.value == 0.0 and eps.reason
 
@@ -295,7 +296,7 @@ def _cvxpy_min_friction(contacts, fn, w):
 
 
 def _closure_t_highs(W):
-    """The same LP solved independently with scipy's HiGHS: max t s.t. W^T l = 0, sum l = 1, l >= t, l >= 0."""
+    """The same LP solved independently with scipy's HiGHS: max t s.t. W^T l = 0, sum l = 1, l >= t."""
     from scipy.optimize import linprog
 
     W = W / np.abs(W).max()
@@ -305,7 +306,7 @@ def _closure_t_highs(W):
     A_ub = np.hstack([-np.eye(n), np.ones((n, 1))])
     c = np.zeros(n + 1)
     c[-1] = -1.0
-    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(n), A_eq=A_eq, b_eq=b_eq, bounds=[(0, None)] * n + [(None, None)],
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(n), A_eq=A_eq, b_eq=b_eq, bounds=[(None, None)] * (n + 1),
                   method="highs")
     return -res.fun if res.status == 0 else None
 
