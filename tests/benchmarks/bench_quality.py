@@ -8,14 +8,14 @@ app.core.presets), closed from their open pose by `plan_grasp(..., close=True, q
 epsilon of the closed grasp's primitive wrenches (8 edges, the object's mu, torques over the object's
 characteristic length), exactly as plan_grasp computes it.
 
-Columns: 'hulled' is how many wrenches the inner polytope held when ours stopped; 'QJ hull' is one
-joggled qhull of all wrenches (what ours falls back to if its floating point breaks); 'rel. diff' is
-|ours - baseline| / baseline. The baseline (ConvexHull(W), qhull's default options, merged facets) is
-skipped for a size once one run takes more than 10 s.
+Columns: 'hulled' is how many wrenches the inner polytope held when ours stopped; 'rel. diff' is
+|ours - baseline| / baseline. The baseline (ConvexHull(W), qhull's default options, merged facets; also
+what ours falls back to if its floating point ever breaks) is skipped for a size once one run takes
+more than 10 s.
 
 The 'spread' rows are the hard case for any exact method: a nearly round wrench space needs most
 wrenches as vertices of the certifying inner polytope (at 10 spread contacts ~70 of 80, and ~14,000
-facets built on the way), so ours is ~10x there, against ~60x on opposed layouts and hand grasps.
+facets built on the way), so ours is ~10x there, against ~50-500x on opposed layouts and most hand grasps.
 Run: flock /tmp/bench.lock python -m tests.benchmarks.bench_quality
 """
 
@@ -24,7 +24,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from app.core import quality
 from app.core.grasp import contact_from_normal
@@ -74,7 +73,6 @@ def hand_cases():
 def row(label, m, n_edges, W, length):
     eps = quality.epsilon_of_wrenches(W, length)
     ours = time_call(lambda: quality.epsilon_of_wrenches(W, length), repeats=200, warmup=3, budget=5.0)
-    joggled = time_call(lambda: ConvexHull(W, qhull_options="QJ"), repeats=30, warmup=1, budget=5.0)
     t0 = time.perf_counter()
     base_value = quality.epsilon_hull_baseline(W)
     if time.perf_counter() - t0 > BASELINE_CAP:
@@ -84,13 +82,13 @@ def row(label, m, n_edges, W, length):
         note = f"{abs(eps.value - base_value) / max(base_value, 1e-300):.1e}"
     base_med = base.median if base else None
     return [label, m, n_edges, len(W), eps.n_hull_points, f"{eps.value:.5f}", ms(ours.median), ms(ours.p99),
-            ms(joggled.median), ms(base_med), ratio(base_med, ours.median), note]
+            ms(base_med), ratio(base_med, ours.median), note]
 
 
 def main() -> None:
     rows = [row(*case) for case in synthetic_cases()] + [row(*case) for case in hand_cases()]
     headers = ["case", "contacts", "edges", "wrenches", "hulled", "epsilon", "ours med ms", "ours p99 ms",
-               "QJ hull med ms", "hull med ms", "speed-up", "rel. diff"]
+               "hull med ms", "speed-up", "rel. diff"]
     print_table(headers, rows,
                 title="Epsilon: inner-polytope expansion (ours) vs scipy ConvexHull of all wrenches")
 
