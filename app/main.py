@@ -10,6 +10,10 @@ viser runs in the same process; FastAPI's lifespan starts it on startup and stop
 from __future__ import annotations
 
 import os
+import sys
+import threading
+import time
+import urllib.request
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -95,6 +99,40 @@ def uvicorn_config(app: FastAPI, host: str, port: int) -> uvicorn.Config:
     return uvicorn.Config(app, host=host, port=port, **UVICORN_OPTIONS)  # type: ignore[arg-type]
 
 
+def public_url(host: str, port: int) -> str:
+    """The base URL a user opens for a server bound to `host:port` (any-address binds: this machine's loopback)."""
+    shown = "localhost" if host in ("0.0.0.0", "::", "") else (f"[{host}]" if ":" in host else host)
+    return f"http://{shown}:{port}"
+
+
+def announce_when_ready(host: str, port: int, *, timeout_s: float = 120.0) -> threading.Thread:
+    """Print the one URL to open once the server answers its health check, after uvicorn's own lines.
+
+    A daemon thread polls `GET /api/v1/health` on loopback (the supervisor's, for several workers), so the
+    line comes last whatever the number of workers; it says nothing if the server never comes up."""
+    base = public_url(host, port)
+    probe = f"http://127.0.0.1:{port}" if host in ("0.0.0.0", "::", "") else base
+
+    def run() -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                with urllib.request.urlopen(f"{probe}{API_PREFIX}/health", timeout=2) as response:
+                    if response.status == 200:
+                        break
+            except OSError:
+                time.sleep(0.2)
+        else:
+            return
+        sys.stdout.write(f"\nhandbench is ready: open {base}/workbench/ in your browser\n"
+                     f"  (landing page {base}/ · API documentation {base}/docs)\n")
+        sys.stdout.flush()
+
+    thread = threading.Thread(target=run, name="announce", daemon=True)
+    thread.start()
+    return thread
+
+
 def serve(settings: Settings, workers: int = 1) -> None:
     """Run the app on `settings.host:settings.port` until interrupted.
 
@@ -103,6 +141,7 @@ def serve(settings: Settings, workers: int = 1) -> None:
     process has its own compute pool and workbench (a browser tab lives in the process that took its
     websocket); they share the data folder, whose writes are atomic.
     """
+    announce_when_ready(settings.host, settings.port)
     if workers <= 1:
         uvicorn.Server(uvicorn_config(create_app(settings), settings.host, settings.port)).run()
         return

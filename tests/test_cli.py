@@ -117,3 +117,40 @@ def test_serve_with_two_workers_shares_one_port_and_plans(tmp_path):
 def test_serve_refuses_zero_workers():
     run = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--workers", "0"], capture_output=True, text=True)
     assert run.returncode == 2 and "--workers must be at least 1" in run.stderr
+
+
+def test_serve_prints_the_one_url_to_open_last_and_never_viser_s_own_port():
+    """`handbench serve`: the last URL on the terminal is the public port's workbench, and it answers; viser's
+    internal loopback port (its banner) appears nowhere in the output."""
+    import re
+    import socket
+    import time
+    import urllib.request
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    try:
+        deadline = time.monotonic() + 90
+        assert proc.stdout is not None
+        while not any("handbench is ready" in line for line in lines):
+            line = proc.stdout.readline()
+            assert line or proc.poll() is None, "".join(lines)
+            lines.append(line)
+            assert time.monotonic() < deadline, "no ready line: " + "".join(lines)
+        lines.append(proc.stdout.readline())  # the ready message's second line
+        urls = re.findall(r"(?:https?|wss?)://[^\s)]+", "".join(lines))
+        ports = {int(p) for p in re.findall(r"://[^/\s:]+:(\d+)", "".join(lines))}
+        assert ports == {port}, f"only the public port is shown, got {ports}: {''.join(lines)}"
+        ready = next(line for line in lines if "handbench is ready" in line)
+        opened = re.search(r"open (\S+)", ready)
+        assert opened is not None and opened.group(1) == f"http://127.0.0.1:{port}/workbench/"
+        assert urls.index(opened.group(1)) >= len(urls) - 3, "the URL to open comes last (its line, then a hint)"
+        with urllib.request.urlopen(opened.group(1), timeout=10) as r:
+            assert r.status == 200 and b"<html" in r.read().lower()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)

@@ -10,6 +10,8 @@ hand picker.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 import threading
 
@@ -45,7 +47,11 @@ class Workbench:
     def start(self) -> None:
         """Start viser on loopback and register the per-client callbacks (blocks until it listens)."""
         assert self._server is None, "workbench already started"
-        server = viser.ViserServer(host=VISER_HOST, port=self._viser_port, label="handbench", verbose=False)
+        # viser prints a banner with its own loopback port (rich.print, whatever `verbose` says); users must
+        # never open that port (the workbench is relayed through the public one), so the banner is swallowed
+        # and `handbench serve` prints the one URL to open (app.main.announce_when_ready).
+        with contextlib.redirect_stdout(io.StringIO()):
+            server = viser.ViserServer(host=VISER_HOST, port=self._viser_port, label="handbench", verbose=False)
         server.gui.configure_theme(control_width="medium", show_share_button=False, show_logo=False)
         server.on_client_connect(self._open_session)
         server.on_client_disconnect(self._close_session)

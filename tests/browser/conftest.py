@@ -109,6 +109,7 @@ def browser() -> Iterator[object]:
 def context(browser: object) -> Iterator[object]:
     """A fresh browser context (own cookies and storage) per test."""
     ctx = browser.new_context(viewport=VIEWPORT)  # type: ignore[attr-defined]
+    ctx.set_default_timeout(90_000)  # clicks and fills wait for a loaded machine (test_workbench_browser.PATIENCE_S)
     try:
         yield ctx
     finally:

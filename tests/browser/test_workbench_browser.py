@@ -23,20 +23,25 @@ import pytest
 
 from tests.browser.conftest import DEFAULT_HAND
 
-pytestmark = pytest.mark.timeout(150)
+pytestmark = pytest.mark.timeout(400)
 
-CONNECT_TIMEOUT_MS = 30_000
+# How long a wait for a state may take on a loaded 2-core machine (software WebGL, the rest of the suite or
+# other processes competing). Every wait below polls the state it needs (the sessions endpoint, or the page's
+# text for what it shows) and returns as soon as it holds, so patience costs nothing on a fast machine; no
+# test sleeps a fixed time to let something happen.
+PATIENCE_S = 90.0
+PATIENCE_MS = PATIENCE_S * 1000
 HAND = "tri8"  # document 000's hand; its grasp preset is the 60 mm sphere
 JOINT = "middle_mcp"  # limits -45 .. 90 deg; open pose -30 deg
 
 
 def sessions(base: str) -> dict[int, dict[str, Any]]:
-    response = httpx.get(f"{base}/api/v1/workbench/sessions", timeout=5)
+    response = httpx.get(f"{base}/api/v1/workbench/sessions", timeout=PATIENCE_S)
     assert response.status_code == 200
     return {s["session_id"]: s for s in response.json()["sessions"]}
 
 
-def wait_until(condition: Callable[[], bool], timeout_s: float = 15.0, what: str = "condition") -> None:
+def wait_until(condition: Callable[[], bool], timeout_s: float = PATIENCE_S, what: str = "condition") -> None:
     deadline = time.monotonic() + timeout_s
     while not condition():
         if time.monotonic() > deadline:
@@ -47,8 +52,8 @@ def wait_until(condition: Callable[[], bool], timeout_s: float = 15.0, what: str
 def session_id_of(page: Any) -> int:
     """Wait until the tab's viser scene is connected and has drawn its status line; read its id."""
     status = page.get_by_text(re.compile(r"Session \d+")).first
-    status.wait_for(timeout=CONNECT_TIMEOUT_MS)
-    page.get_by_text(re.compile("updated in")).first.wait_for(timeout=CONNECT_TIMEOUT_MS)
+    status.wait_for(timeout=PATIENCE_MS)
+    page.get_by_text(re.compile("updated in")).first.wait_for(timeout=PATIENCE_MS)
     match = re.search(r"Session (\d+)", status.inner_text())
     assert match is not None
     return int(match.group(1))
@@ -67,7 +72,7 @@ def pause_rendering(page: Any) -> None:
     page.evaluate("() => { window.requestAnimationFrame = () => 0; }")
 
 
-def control(page: Any, label: str, timeout_s: float = 15.0) -> Any:
+def control(page: Any, label: str, timeout_s: float = PATIENCE_S) -> Any:
     """The input a viser GUI row labels `label` (the row's <label for=...> points at it). Retried:
     right after a hand is picked, the label found may belong to the folder being replaced."""
     labels = page.locator("label", has_text=re.compile(rf"^{re.escape(label)}$"))
@@ -84,13 +89,25 @@ def control(page: Any, label: str, timeout_s: float = 15.0) -> Any:
 
 def wait_for_hand(page: Any, hand_id: str) -> None:
     """Wait until the page's status line names `hand_id` (sent after the hand's sliders were rebuilt)."""
-    page.locator("code", has_text=re.compile(rf"^{re.escape(hand_id)}$")).first.wait_for(timeout=CONNECT_TIMEOUT_MS)
+    page.locator("code", has_text=re.compile(rf"^{re.escape(hand_id)}$")).first.wait_for(timeout=PATIENCE_MS)
 
 
 def pick(page: Any, label: str, option: str) -> None:
-    """Choose `option` in the dropdown `label` (a Mantine Select: click it, then the option)."""
-    control(page, label).click()
-    page.get_by_role("option", name=option, exact=True).click()
+    """Choose `option` in the dropdown `label` (a Mantine Select: click it, then the option). An option the
+    server adds while the list is open (an upload reaching the tab) appears in it; if the list closed
+    meanwhile (the panel re-rendered), it is opened again."""
+    deadline = time.monotonic() + PATIENCE_S
+    choice = page.get_by_role("option", name=option, exact=True)
+    while True:
+        control(page, label).click()
+        try:
+            choice.wait_for(timeout=5000)
+            choice.click()
+            return
+        except Exception:  # playwright's TimeoutError: not offered yet, or the list was re-rendered
+            if time.monotonic() > deadline:
+                raise AssertionError(f"the {label!r} list never offered {option!r}") from None
+            page.keyboard.press("Escape")
 
 
 def slider_thumb(page: Any, joint: str) -> Any:
@@ -125,7 +142,7 @@ def test_landing_page_opens_the_workbench(context: Any, live_server: str) -> Non
     page.goto(live_server + "/")
     assert "handbench" in page.title()
     assert page.get_by_role("link", name="API documentation").get_attribute("href") == "/docs"
-    page.get_by_text(re.compile("server ok")).wait_for(timeout=5000)
+    page.get_by_text(re.compile("server ok")).wait_for(timeout=PATIENCE_MS)
 
     page.get_by_role("link", name="Open the workbench").click()
     page.wait_for_url(re.compile(r"/workbench/$"))
@@ -168,7 +185,7 @@ def test_pick_a_hand_move_a_joint_close_it_see_the_forces_and_drag_the_object(
     assert state["arrows"] == state["contacts"] and state["cones"] == state["contacts"]
     assert state["total_normal_force"] > 0
     assert state["q"][JOINT] > math.radians(-30.0), "the slider's joint flexed onto the sphere"
-    page_a.get_by_text(re.compile("feasible")).first.wait_for(timeout=10_000)
+    page_a.get_by_text(re.compile("feasible")).first.wait_for(timeout=PATIENCE_MS)
     wait_until(lambda: sessions(live_server)[id_a]["epsilon"] is not None, what="quality after the fast pass")
     assert float(slider_thumb(page_a, JOINT).get_attribute("aria-valuenow")) == pytest.approx(
         math.degrees(state["q"][JOINT]), abs=0.1), "the page's slider shows the closed angle"
@@ -201,7 +218,7 @@ def test_an_impossible_mass_is_reported_in_the_panel(context: Any, live_server: 
     mass = control(page, "Mass (g)")
     mass.fill("-5")
     mass.press("Enter")
-    page.get_by_text(re.compile("mass must be a positive number of grams")).first.wait_for(timeout=10_000)
+    page.get_by_text(re.compile("mass must be a positive number of grams")).first.wait_for(timeout=PATIENCE_MS)
     state = sessions(live_server)[session_id]
     assert "mass" in state["message"] and state["error"] is None
     assert state["object"] == "cylinder_envelope", "the session keeps the last valid object"
@@ -229,7 +246,7 @@ def close_on_the_preset(page: Any, base: str, session_id: int, hand_id: str) -> 
     wait_for_hand(page, hand_id)
     page.get_by_role("button", name="Close until contact").click()
     wait_until(lambda: sessions(base)[session_id]["contacts"] > 0 and not sessions(base)[session_id]["busy"]
-               and sessions(base)[session_id]["epsilon"] is not None, timeout_s=40.0,
+               and sessions(base)[session_id]["epsilon"] is not None,
                what=f"session {session_id} to close {hand_id} and compute quality")
     return sessions(base)[session_id]
 
@@ -240,7 +257,7 @@ def test_the_20_dof_hand_closes_on_its_bottle_under_its_load_case(context: Any, 
     assert state["object"] == "bottle", "dhmn5's first document preset"
     assert state["status"] == "feasible", state["reason"]
     assert state["contacts"] >= 5 and state["arrows"] > 0 and state["cones"] == state["contacts"]
-    page.get_by_text(re.compile("✓ feasible")).first.wait_for(timeout=10_000)
+    page.get_by_text(re.compile("✓ feasible")).first.wait_for(timeout=PATIENCE_MS)
     page.get_by_role("tab", name="Forces").click()
     assert control(page, "Margin λ").input_value() == "1.2"
     gx = control(page, "Gravity (m/s²)")  # a vector's label points at its first input; y and z follow it
