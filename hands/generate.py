@@ -33,16 +33,23 @@ def builders(hands_dir: Path = HANDS) -> dict[str, Callable[[], Hand]]:
     return found
 
 
-def main(argv: list[str]) -> int:
-    out = Path(argv[1]) if len(argv) > 1 else HANDS
-    for folder, build in builders().items():
+def generate(out: Path, hands_dir: Path = HANDS) -> list[Hand]:
+    """Build every hand found in `hands_dir` and write its files under `out`; returns the hands."""
+    hands = []
+    for folder, build in builders(hands_dir).items():
         h = build()
         if h.id != folder:
-            raise ValueError(f"hands/{folder}/build.py builds hand {h.id!r}; the id must be the folder name")
-        d = h.write(out)
-        print(f"wrote {d}/ ({len(h.movable())} joints)")
-    return 0
+            raise ValueError(f"{hands_dir.name}/{folder}/build.py builds hand {h.id!r}; the id must be the folder name")
+        h.write(out)
+        hands.append(h)
+    return hands
 
+
+def main(argv: list[str]) -> int:
+    out = Path(argv[1]) if len(argv) > 1 else HANDS
+    for h in generate(out):
+        print(f"wrote {out / h.id}/ ({len(h.movable())} joints)")
+    return 0
 
 if __name__ == "__main__":
     raise SystemExit(main(sys.argv))

@@ -157,33 +157,10 @@ def _fingers(h: Hand, d: SimpleNamespace) -> None:
         ("theta1", "theta2", "theta3"), ("proximal", "medial", "distal"), tuple(d.Ls), tuple(d.rad), tuple(d.ms),
         (d.t1, d.t2, d.t3), (d.T, d.T, d.T), d.vel, start=0.1,
     )
-
-    fr, T = "document 003: 70° ≤ θ1 ≤ 120°", d.T
-
-    def linkage_finger(name, parent, T_base, knuckles):
-        planar_finger(h, name, parent, T_base, design, HUES[name], knuckles)
-        h.meta(
-            f"{name}_theta1",
-            "motor",
-            fr,
-            T,
-            "document 003: T_o1p1 = 1000 N·mm (through the linkage; modelled as acting on θ1)",
-        )
-        h.meta(
-            f"{name}_theta2",
-            "passive",
-            "document 003: 0° ≤ θ2 ≤ 90°",
-            torque_provenance="passive, spring-loaded (003: spring 2 = 0.7 N/mm); URDF effort = T_o1p1 bound",
-        )
-        h.meta(
-            f"{name}_theta3",
-            "passive",
-            "document 003: 0° ≤ θ3 ≤ 90°",
-            torque_provenance="passive, spring-loaded (003: spring 3 = 1.2 N/mm); URDF effort = T_o1p1 bound",
-        )
-
     # base frames: x = outward in the palm plane, y = +z (palm normal), z = x × y (flexion axis)
-    linkage_finger("thumb", "palm", T_of(axes([-1, 0, 0], [0, 0, 1], [0, 1, 0]), (-d.xo, 0, d.z_pt + d.pivot)), [])
+    T_thumb = T_of(axes([-1, 0, 0], [0, 0, 1], [0, 1, 0]), (-d.xo, 0, d.z_pt + d.pivot))
+    planar_finger(h, "thumb", "palm", T_thumb, design, HUES["thumb"])
+    _finger_meta(h, "thumb", d.T)
     R_turn = axes([1, 0, 0], [0, 0, 1], [0, -1, 0])
     pr = d.pr
     for name, sy, mim in (("left", 1.0, None), ("right", -1.0, ("palm_left", -1.0, 0.0))):
@@ -192,7 +169,8 @@ def _fingers(h: Hand, d: SimpleNamespace) -> None:
         lim = pr if mim is None else (-pr[1], -pr[0])  # the mimic's range is the image of palm_left's
         T_turn = T_of(None, (d.xo, sy * d.s, d.z_pt))
         h.revolute(f"palm_{name}", "palm", mt, T_turn, lim[0], lim[1], d.t_palm, d.vel, mimic=mim)
-        linkage_finger(name, mt, T_of(R_turn, (0, 0, d.pivot)), [mt])
+        planar_finger(h, name, mt, T_of(R_turn, (0, 0, d.pivot)), design, HUES[name], [mt])
+        _finger_meta(h, name, d.T)
     h.meta("palm_left", "motor", "assumed (003 gives no palm turning range)", d.t_palm, "assumed")
     h.meta(
         "palm_right",
@@ -200,6 +178,24 @@ def _fingers(h: Hand, d: SimpleNamespace) -> None:
         "= −palm_left (one palm actuator turns both fingers oppositely)",
         torque_provenance="no motor of its own; URDF effort = the palm actuator's limit",
     )
+
+
+def _finger_meta(h: Hand, name: str, T: float) -> None:
+    """θ1 motor-driven (003's T_o1p1 = `T` N·m), θ2 and θ3 passive and spring-loaded."""
+    h.meta(
+        f"{name}_theta1",
+        "motor",
+        "document 003: 70° ≤ θ1 ≤ 120°",
+        T,
+        "document 003: T_o1p1 = 1000 N·mm (through the linkage; modelled as acting on θ1)",
+    )
+    for k, spring in ((2, "0.7"), (3, "1.2")):
+        h.meta(
+            f"{name}_theta{k}",
+            "passive",
+            f"document 003: 0° ≤ θ{k} ≤ 90°",
+            torque_provenance=f"passive, spring-loaded (003: spring {k} = {spring} N/mm); URDF effort = T_o1p1 bound",
+        )
 
 
 def _preset(h: Hand, d: SimpleNamespace) -> None:

@@ -145,6 +145,74 @@ def test_generator_is_deterministic(tmp_path):
             assert (tmp_path / "a" / hid / name).read_bytes() == (tmp_path / "b" / hid / name).read_bytes()
 
 
+def test_every_hand_folder_has_its_builder():
+    """Discovery is by folder: the folders with a build.py are exactly the library's hands, and each builds its id."""
+    from hands.generate import builders
+
+    with_toml = {p.parent.name for p in HANDS.glob("*/hand.toml")}
+    found = builders()
+    assert set(found) == with_toml == set(IDS)
+    assert {hid: found[hid]().id for hid in IDS} == {hid: hid for hid in IDS}
+
+
+def test_generator_rejects_a_builder_whose_id_is_not_its_folder(tmp_path):
+    from hands.generate import generate
+
+    folder = tmp_path / "hands" / "alpha"
+    folder.mkdir(parents=True)
+    (folder / "build.py").write_text(
+        "from hands._build import Hand\n\ndef build():\n    return Hand('beta', 'B', 'none.txt', 'a hand')\n"
+    )
+    with pytest.raises(ValueError, match="alpha/build.py builds hand 'beta'"):
+        generate(tmp_path / "out", tmp_path / "hands")
+    assert not (tmp_path / "out").exists()
+
+
+def _as_toml_data(row) -> dict:
+    """A spec dataclass as tomllib would read it back: None fields left out, tuples as lists."""
+    from dataclasses import fields, is_dataclass
+
+    def plain(v):
+        if is_dataclass(v):
+            return {f.name: plain(getattr(v, f.name)) for f in fields(v) if getattr(v, f.name) is not None}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        return v
+
+    return plain(row)
+
+
+def _close(a, b, path="") -> None:
+    """Equal structure; floats equal to the 12 significant digits the files keep."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), path
+        for k in a:
+            _close(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _close(x, y, f"{path}[{i}]")
+    elif isinstance(a, float) or isinstance(b, float):
+        assert a == pytest.approx(b, rel=1e-11, abs=1e-12), path
+    else:
+        assert a == b, path
+
+
+@pytest.mark.parametrize("hid", IDS)
+def test_hand_toml_reads_back_as_its_typed_spec(hid):
+    """tomllib (an independent parser) reads each written hand.toml back as the builder's typed spec."""
+    from hands._build import toml_text
+    from hands.generate import builders
+
+    spec = builders()[hid]().spec()
+    parsed = tomllib.loads(toml_text(spec))
+    expected = {k: v for k, v in _as_toml_data(spec).items() if v not in ([], {})}  # empty tables are not written
+    _close(parsed, expected)
+    assert parsed["counts"]["joints"] == len(parsed["joints"])
+
+
 # --------------------------------------------------------------------------- (b) URDF rules and counts
 
 
