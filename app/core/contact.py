@@ -235,18 +235,34 @@ def flexion_joints(hand: HandModel, finger: str, q: np.ndarray) -> list[int]:
     return sorted(order, key=order.__getitem__)
 
 
-def _moved_shapes(hand: HandModel, finger: str, actuated_index: int) -> list[CollisionShape]:
-    """The finger's shapes that an actuated joint moves (its link and everything distal)."""
-    f = hand.finger(finger)
-    first = len(f.links)
-    assert hand.doc is not None  # load_hand keeps the parsed URDF
-    for k, link in enumerate(f.links):
-        parent = next(j for j in hand.doc.joints if j.child == link)
-        if parent.type != "fixed":
-            row = hand.joint_names.index(parent.name)
-            if hand.S[row, actuated_index] != 0.0:
-                first = min(first, k)
-    return [c for c in hand.collisions if c.finger == finger and c.phalanx is not None and c.phalanx >= first]
+def moved_shapes(hand: HandModel, actuated_index: int) -> list[int]:
+    """Indices into `hand.collisions` of every shape an actuator moves (GraspIt!'s rule): the shapes on
+    links distal to ANY joint whose column of the actuation map `hand.S` is nonzero for it, across all
+    fingers (a gripper's one motor moves both jaws and their linkages)."""
+    cache = hand.derived.setdefault("moved_shapes", {})
+    if actuated_index not in cache:
+        assert hand.doc is not None  # load_hand keeps the parsed URDF
+        children: dict[str, list[str]] = {}
+        for j in hand.doc.joints:
+            children.setdefault(j.parent, []).append(j.child)
+        driven = {hand.doc.joint(n).child for n, s in zip(hand.joint_names, hand.S[:, actuated_index], strict=True)
+                  if s != 0.0}
+        links, todo = set(), list(driven)
+        while todo:
+            link = todo.pop()
+            if link not in links:
+                links.add(link)
+                todo += children.get(link, [])
+        cache[actuated_index] = [k for k, c in enumerate(hand.collisions) if c.link in links]
+    return cache[actuated_index]
+
+
+def closing_order(hand: HandModel, fingers: list[str], q: np.ndarray) -> list[int]:
+    """The actuators closing flexes, each once: finger by finger, proximal to distal within a finger."""
+    order: list[int] = []
+    for finger in fingers:
+        order += [i for i in flexion_joints(hand, finger, q) if i not in order]
+    return order
 
 
 def close_until_contact(
@@ -259,45 +275,60 @@ def close_until_contact(
     fingers: list[str] | None = None,
 ) -> np.ndarray:
     """Flex each finger's joints in order (proximal, then middle, then distal; documents 002 and 004)
-    until the phalanges they move touch the object (gap within [0, band]) or the joint reaches its limit.
+    until any shape they move touches the object (gap within [0, band]) or the joint reaches its limit.
 
-    Returns the closed actuated configuration; the object does not move.
+    Each actuator moves in its closing direction (`app.core.closing.closing_directions`: +1 toward the
+    upper limit, −1 toward the lower) and is closed once, even when it drives several fingers, and it
+    stops when ANY shape it moves touches (`moved_shapes`). An actuator whose direction is ambiguous is
+    tried both ways when its first way touches nothing. Returns the closed actuated configuration; the
+    object does not move.
     """
+    from app.core.closing import closing_directions  # closing imports this module: import here
+
     T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
     q = hand.check_q(q_start, clip=True).copy()
     data = hand.create_data()
     scene = _scene(hand, obj, None)
-    for finger in fingers or [f.name for f in hand.fingers]:
-        for i in flexion_joints(hand, finger, q):
-            moved = {id(s) for s in _moved_shapes(hand, finger, i)}
-            shapes = [k for k, s in enumerate(hand.collisions) if id(s) in moved]
-            if shapes:
-                q[i] = _close_joint(hand, q, i, shapes, obj, T, band, data, scene)
+    directions = closing_directions(hand)
+    for i in closing_order(hand, fingers or [f.name for f in hand.fingers], q):
+        shapes = moved_shapes(hand, i)
+        if not shapes:
+            continue
+        sign = directions[i].direction or 1
+        value, touched = _close_joint(hand, q, i, sign, shapes, obj, T, band, data, scene)
+        if not touched and directions[i].ambiguous:
+            other, touched_other = _close_joint(hand, q, i, -sign, shapes, obj, T, band, data, scene)
+            value = other if touched_other else value
+        q[i] = value
     return q
 
 
-def _close_joint(hand, q, i, shapes, obj, T, band, data, scene) -> float:
+def _close_joint(hand, q, i, sign, shapes, obj, T, band, data, scene) -> tuple[float, bool]:
+    """Joint i's value where its moved `shapes` first touch the object, moving by `sign` from q[i], and
+    whether they touched (False: it reached its limit). The value returned never has a moved shape
+    penetrating (the smallest gap is > 0 or within [0, band]), unless the start already does."""
     def gap(value: float) -> float:
         trial = q.copy()
         trial[i] = value
         gaps = scene.gaps(kinematics(hand, trial, data, jacobians=False), obj, T)
-        return min(gaps[k] for k in shapes)
+        return min((gaps[k] for k in shapes if not math.isnan(gaps[k])), default=math.inf)
 
-    lo, upper = q[i], hand.upper[i]
+    lo = q[i]
+    limit = hand.upper[i] if sign > 0 else hand.lower[i]
     if gap(lo) <= band:
-        return lo  # already touching (or penetrating): leave it
-    while lo < upper:
-        hi = min(lo + CLOSE_STEP, upper)
+        return lo, True  # already touching (or penetrating): leave it
+    while (limit - lo) * sign > 0:
+        hi = min(lo + CLOSE_STEP, limit) if sign > 0 else max(lo - CLOSE_STEP, limit)
         g = gap(hi)
         if g <= band:
             if g >= 0.0:
-                return hi
-            for _ in range(40):  # bisection: largest angle with gap >= 0 ... within the band
+                return hi, True
+            for _ in range(40):  # bisection: the first angle with gap >= 0 ... within the band
                 mid = 0.5 * (lo + hi)
                 gm = gap(mid)
                 if 0.0 <= gm <= band:
-                    return mid
+                    return mid, True
                 lo, hi = (mid, hi) if gm > band else (lo, mid)
-            return lo
+            return lo, True  # gap(lo) > band: clear of the object, within 2^-40 of the touch
         lo = hi
-    return upper
+    return limit, False
