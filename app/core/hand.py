@@ -221,6 +221,9 @@ def load_hand(
     meta_joints = {j["name"]: j for j in meta.get("joints", [])}
     sources = _resolve_mimic(doc, movable)
     actuated = tuple(n for n in movable if n not in sources)
+    from app.core.closing import read_stated  # closing imports this module
+
+    read_stated(list(meta_joints.values()), actuated)  # a bad `closing` entry names its joint
     infos = tuple(_joint_info(joints_by_name[n], sources.get(n), meta_joints.get(n), problems) for n in movable)
     S, offset = _actuation_map(movable, actuated, sources)
     path = _source_path(source)

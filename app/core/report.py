@@ -11,6 +11,23 @@ def _limit(value: float | None) -> str:
     return "unknown" if value is None else f"{value:.4g} N·m"
 
 
+def closing_lines(hand: HandModel) -> list[str]:
+    """The closing direction of each actuated joint and the evidence that decided it (app.core.closing)."""
+    from app.core.closing import closing_directions
+
+    lines = ["", "closing directions (+1: toward the upper limit, -1: toward the lower, 0: held while closing):"]
+    for d in closing_directions(hand):
+        clues = []
+        if d.geometry is not None:
+            clues.append(f"tip toward grasp centre {d.geometry:+.2f}")
+        if d.range_asymmetry is not None and d.direction:
+            clues.append(f"range asymmetry {d.range_asymmetry:+.2f}")
+        detail = f"  ({'; '.join(clues)})" if clues and d.direction else ""
+        sign = {1: "+1", -1: "-1"}.get(d.direction, "0")
+        lines.append(f"  {d.joint:24s} {sign:>2s}  {d.evidence}{detail}")
+    return lines
+
+
 def describe(hand: HandModel) -> str:
     lines = [
         f"hand: {hand.id} — {hand.title}",
@@ -31,6 +48,7 @@ def describe(hand: HandModel) -> str:
     lines.append(f"collision shapes: {len(hand.collisions)} ({', '.join(sorted({c.kind for c in hand.collisions}))})")
     if hand.sensors:
         lines.append(f"sensor sites: {len(hand.sensors)}")
+    lines += closing_lines(hand)
     lines += ["", f"problems found: {len(hand.problems)}"]
     lines += [f"  - {p}" for p in hand.problems]
     return "\n".join(lines)
