@@ -22,10 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from app.core.errors import InvalidInputError
+from app.core.errors import HandbenchError, InvalidInputError
 from app.core.hand import HandModel
-from app.core.kinematics import kinematics
 from app.core.objects import DEFAULT_MU, GraspObject, load_mesh, mesh_object, pose_from, preset, presets, primitive
+from app.core.placement import clear_placement
 from app.core.presets import GraspPreset, grasp_presets
 
 log = logging.getLogger(__name__)
@@ -127,21 +127,42 @@ def default_inputs(hand: HandModel, choice: str | None = None) -> ObjectInputs:
     return ObjectInputs(choice, sizes.get(choice, ()), 100.0, DEFAULT_MU)
 
 
-def preset_pose(hand: HandModel, choice: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Where a newly picked object goes: its own preset's pose, else the hand's first preset's."""
+def preset_pose(hand: HandModel, choice: str, inputs: ObjectInputs | None = None,
+                upload: Upload | None = None) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Where a newly picked object goes: its own preset's pose, else the hand's first preset's; in a hand
+    without presets, clear of the hand (`fallback_position`) for the object `inputs` (default: the
+    choice's default fields) and `upload` describe."""
     own = own_presets(hand)
     p = own.get(choice) or next(iter(own.values()), None)
-    return (p.position, p.wxyz) if p is not None else (fallback_position(hand), (1.0, 0.0, 0.0, 0.0))
+    if p is not None:
+        return p.position, p.wxyz
+    return fallback_position(hand, inputs or default_inputs(hand, choice), upload), (1.0, 0.0, 0.0, 0.0)
 
 
-def fallback_position(hand: HandModel) -> tuple[float, float, float]:
-    """Where an object goes in a hand without presets (e.g. an uploaded one): amid its fingertips at
-    the neutral pose."""
+_PLACEMENTS_PER_HAND = 16
+
+
+def fallback_position(hand: HandModel, inputs: ObjectInputs | None = None,
+                      upload: Upload | None = None) -> tuple[float, float, float]:
+    """Where an object goes in a hand without presets (e.g. an uploaded one): the fingertips' centroid
+    at the neutral pose, moved along the side the fingers close toward until the object clears every
+    link (`app.core.placement.clear_placement`), so a session never starts in penetration. Fields that
+    do not describe an object place the default 30 mm sphere. Cached per hand and fields."""
     if not hand.fingers:
         return FALLBACK_POSITION
-    kin = kinematics(hand, hand.q_neutral, jacobians=False)
-    x, y, z = np.array([kin.tip(f.name) for f in hand.fingers]).mean(axis=0)
-    return float(x), float(y), float(z)
+    inputs = inputs or default_inputs(hand, "sphere")
+    cache = hand.derived.setdefault("workbench_placements", {})
+    key = (inputs, id(upload.mesh) if upload is not None else None)
+    if key not in cache:
+        try:
+            obj = _build(hand, inputs, upload)
+        except HandbenchError:
+            obj = _build(hand, default_inputs(hand, "sphere"), None)
+        if len(cache) >= _PLACEMENTS_PER_HAND:
+            cache.pop(next(iter(cache)))
+        x, y, z = clear_placement(hand, obj, hand.q_neutral)
+        cache[key] = (float(x), float(y), float(z))
+    return cache[key]
 
 
 def open_pose(hand: HandModel, choice: str | None) -> np.ndarray:

@@ -379,7 +379,8 @@ class Session:
         with self._lock:
             upload = self._upload
         return HandSetup(q, link_poses(hand, q), objects.choices(hand, upload), inputs,
-                         objects.preset_pose(hand, inputs.choice), note, objects.load_case(hand, inputs.choice))
+                         objects.preset_pose(hand, inputs.choice, inputs, upload), note,
+                         objects.load_case(hand, inputs.choice))
 
     def _object(self, hand: HandModel, inputs: SessionInputs) -> tuple[GraspObject | None, str]:
         """The object the fields describe, at the gizmo's pose; on bad fields the last valid one, and why."""
@@ -494,7 +495,9 @@ class Session:
     def _reset_object_pose(self, hand: HandModel, _: Any) -> None:
         inputs = self._view.read_inputs()
         if inputs.obj is not None:
-            self._view.set_object(hand, None, None, objects.preset_pose(hand, inputs.obj.choice))
+            with self._lock:
+                upload = self._upload
+            self._view.set_object(hand, None, None, objects.preset_pose(hand, inputs.obj.choice, inputs.obj, upload))
         self.request_update()
 
     def _snapshot_state(self, hand: HandModel) -> tuple[np.ndarray, GraspObject | None, PlanSettings, int]:
@@ -558,7 +561,7 @@ class Session:
             inputs = ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, objects.DEFAULT_MU, units)
             self._say("object", "")
             self._view.set_object(hand, objects.choices(hand, upload), inputs,
-                                  objects.preset_pose(hand, objects.UPLOAD_CHOICE))
+                                  objects.preset_pose(hand, objects.UPLOAD_CHOICE, inputs, upload))
             self.request_update()
 
         self.worker.submit(Job(

@@ -9,7 +9,7 @@ import pytest
 import trimesh
 
 from app.core.errors import InvalidInputError, MeshError
-from app.core.objects import presets
+from app.core.objects import presets, primitive
 from app.workbench import objects
 from app.workbench.objects import ObjectCache, ObjectInputs, parse_sizes
 from tests.workbench.tinyhands import BALL_RADIUS, BALL_Z, OPEN_PROX, TinyLibrary
@@ -110,9 +110,14 @@ def test_a_non_mesh_upload_is_a_mesh_error() -> None:
         objects.read_upload("notes.txt", b"hello", "mm")
 
 
-def test_a_hand_without_presets_gets_a_sphere_amid_its_fingertips(tmp_path: Path) -> None:
+def test_a_hand_without_presets_gets_a_sphere_above_its_fingertips_clear_of_the_hand(tmp_path: Path) -> None:
+    """Amid the fingertips (their centroid at the neutral pose), moved up the hand's axis (the fingers close
+    onto it) until the 30 mm sphere clears every link by the placement clearance: the old centroid was
+    closer than that. Closing from the open (neutral) pose reaches it."""
+    from app.core.contact import close_until_contact, detect_contacts, shape_distances
     from app.core.hand import load_hand
     from app.core.kinematics import kinematics
+    from app.core.placement import CLEARANCE
     from tests.workbench.tinyhands import urdf_text
 
     path = tmp_path / "bare.urdf"
@@ -121,8 +126,35 @@ def test_a_hand_without_presets_gets_a_sphere_amid_its_fingertips(tmp_path: Path
     assert objects.hand_presets(bare) == () and objects.choices(bare)[0] == presets()[0]
     inputs = objects.default_inputs(bare)
     assert inputs.choice == "sphere"
-    position, _ = objects.preset_pose(bare, inputs.choice)
+    position, wxyz = objects.preset_pose(bare, inputs.choice)
     kin = kinematics(bare, bare.q_neutral)
     tips = np.mean([kin.tip(f.name) for f in bare.fingers], axis=0)
-    assert np.allclose(position, tips)
+    assert np.allclose(position[:2], tips[:2]) and position[2] > tips[2]
+    sphere = primitive("sphere", (inputs.size_mm[0] * 1e-3,), mass=0.1)
+    gaps = [d.distance for d in shape_distances(kin, sphere.with_pose(objects.T_from_pose(position, wxyz)))]
+    assert min(gaps) >= CLEARANCE - 1e-9
+    assert min(d.distance for d in shape_distances(kin, sphere.with_pose(objects.T_from_pose(tips, wxyz)))) < CLEARANCE
     assert np.allclose(objects.open_pose(bare, None), bare.q_neutral)
+    obj = sphere.with_pose(objects.T_from_pose(position, wxyz))
+    assert len(detect_contacts(kinematics(bare, close_until_contact(bare, bare.q_neutral, obj)), obj)) >= 2
+
+
+@pytest.mark.parametrize(("choice", "size_mm"), [("sphere", (20.0,)), ("box", (60.0, 40.0, 30.0)),
+                                                 ("cylinder", (15.0, 80.0))])
+def test_a_flat_hand_gets_the_chosen_object_in_front_of_its_palm(choice, size_mm) -> None:
+    """The flat starfish hand: its fingertips' centroid is inside the palm; the object actually chosen
+    (its own size) is placed clear of every link at the neutral pose, above the palm."""
+    from app.core.contact import shape_distances
+    from app.core.hand import load_hand
+    from app.core.kinematics import kinematics
+    from app.core.placement import CLEARANCE
+    from tests.core.test_placement import flat_hand
+
+    flat = load_hand(flat_hand())
+    inputs = objects.ObjectInputs(choice, size_mm, 100.0, 0.5)
+    position, wxyz = objects.preset_pose(flat, choice, inputs)
+    obj = objects.ObjectCache().build(flat, inputs, None, objects.T_from_pose(position, wxyz))
+    kin = kinematics(flat, flat.q_neutral)
+    assert min(d.distance for d in shape_distances(kin, obj)) >= CLEARANCE - 1e-9
+    assert min(d.distance for d in shape_distances(kin, obj.with_pose(objects.T_from_pose((0, 0, 0.01), wxyz)))) < 0
+    assert position[2] > 0.02  # on the palm's front (+z), where the fingers flex to
