@@ -16,3 +16,9 @@ ALPHA0 = 0.3  # document 000's iterative method: initial normal-force scaling
 BETA = 1.2  # document 000's iterative method: growth factor of alpha per iteration
 CONTACT_BAND = 1e-3  # m: a hand shape closer than this to the object counts as touching
 PENETRATION_TOLERANCE = 1e-3  # m: a plan whose hand is deeper than this inside the object is not feasible
+
+# Plausibility of a hand file (app.core.plausibility): values beyond these are flagged, never refused.
+MAX_FINGERTIP_FORCE = 300.0  # N: an effort limit pushing harder than this at its farthest lever is a placeholder
+INERTIA_SIZE_FACTOR = 2.0  # a principal moment above this * m * r^2 (r: the link's geometry about its COM) is flagged
+MIMIC_RANGE_TOLERANCE = 0.01  # rad (revolute; 1e-4 m for prismatic): a coupled joint driven past its limits by more
+MIMIC_RANGE_TOLERANCE_M = 1e-4  # m, the prismatic counterpart of MIMIC_RANGE_TOLERANCE

@@ -8,7 +8,6 @@ on a single path (J_act = J @ S, tau_act = S.T @ tau, M_act = S.T @ M @ S).
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,10 +16,10 @@ import numpy as np
 import pinocchio as pin
 
 from app.core.errors import InvalidInputError, UrdfError
+from app.core.fingers import Finger, infer_fingers
 from app.core.geometry import bounding_radius, convex_hull, load_mesh_file, primitive
+from app.core.plausibility import Flag, hand_flags
 from app.core.urdf import UrdfDoc, UrdfJoint, parse_urdf
-
-FINGER_WORDS = ("thumb", "index", "middle", "ring", "little", "pinky")
 
 
 @dataclass(frozen=True)
@@ -38,17 +37,6 @@ class JointInfo:
     multiplier: float = 1.0
     offset: float = 0.0
     drive: str = "motor"  # motor | coupled | passive (metadata), or "motor"/"coupled" from the URDF
-
-
-@dataclass(frozen=True)
-class Finger:
-    """One finger: its moving links from base to tip and the fixed fingertip frame."""
-
-    name: str
-    links: tuple[str, ...]
-    tip_link: str
-    joints: tuple[str, ...]  # movable joints along the chain, base to tip
-    tip_xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)  # fingertip point in tip_link frame, m
 
 
 @dataclass(frozen=True)
@@ -98,6 +86,17 @@ class HandModel:
     frame_ids: dict[str, int] = field(default_factory=dict, repr=False)  # every frame name -> Pinocchio id
     geometry_model: Any = field(default=None, repr=False)  # pin.GeometryModel: collisions[i] is object i
     derived: dict = field(default_factory=dict, repr=False)  # lazily built helpers (e.g. per-gravity models)
+    thumb: str | None = None  # name of the finger that is the thumb (see app.core.fingers), None: no thumb
+    flags: tuple[Flag, ...] = ()  # implausible values of the file (placeholder limits, inertias, mimic ranges)
+
+    # ---- plausibility -------------------------------------------------------------------------------------------
+    def flagged_joints(self, kind: str = "effort") -> set[str]:
+        """Joints with a flag of `kind` (effort: a placeholder-like effort limit; mimic_range)."""
+        return {f.joint for f in self.flags if f.kind == kind and f.joint is not None}
+
+    def flags_for(self, name: str) -> tuple[Flag, ...]:
+        """The flags about joint or link `name`."""
+        return tuple(f for f in self.flags if name in (f.joint, f.link))
 
     # ---- sizes and limits in actuated order -------------------------------------------------
     @property
@@ -200,9 +199,13 @@ def load_hand(
     base_dir: Path | None = None,
     metadata: dict | None = None,
     hand_id: str | None = None,
+    mesh_root: Path | None = None,
 ) -> HandModel:
-    """Load any URDF (path or text) as a HandModel; `metadata` (a hand.toml table) overrides inference."""
-    doc = parse_urdf(source, base_dir=base_dir)
+    """Load any URDF (path or text) as a HandModel; `metadata` (a hand.toml table) overrides inference.
+
+    Meshes are read relative to `base_dir` (default the URDF's folder), never outside `mesh_root` (an upload's
+    root; default the URDF's ROS package root, see `app.core.urdf.MeshResolver`)."""
+    doc = parse_urdf(source, base_dir=base_dir, mesh_root=mesh_root)
     meta = metadata or {}
     problems = list(doc.notes)
     try:
@@ -224,7 +227,7 @@ def load_hand(
     infos = tuple(_joint_info(joints_by_name[n], sources.get(n), meta_joints.get(n), problems) for n in movable)
     S, offset = _actuation_map(movable, actuated, sources)
     path = _source_path(source)
-    fingers = _fingers(doc, meta)
+    fingers, thumb = _fingers(doc, meta, sources)
     _add_tip_frames(model, fingers)
     collisions = _collisions(doc, model, fingers, problems)
     sensors = _sensors(model, meta)
@@ -256,6 +259,8 @@ def load_hand(
         metadata=meta,
         frame_ids=_frame_ids(model),
         geometry_model=_geometry_model(model, collisions),
+        thumb=thumb,
+        flags=hand_flags(doc, infos, collisions),
     )
 
 
@@ -328,7 +333,8 @@ def _tree(doc: UrdfDoc) -> dict[str, list[UrdfJoint]]:
     return children
 
 
-def _fingers(doc: UrdfDoc, meta: dict) -> tuple[Finger, ...]:
+def _fingers(doc: UrdfDoc, meta: dict, sources: dict) -> tuple[tuple[Finger, ...], str | None]:
+    """The fingers and the name of the thumb (None: no thumb): from hand.toml's [[fingers]], else inferred."""
     parent_joint = {j.child: j for j in doc.joints}
 
     def chain_joints(links: tuple[str, ...], tip: str) -> tuple[str, ...]:
@@ -357,50 +363,13 @@ def _fingers(doc: UrdfDoc, meta: dict) -> tuple[Finger, ...]:
                     tuple(f.get("tip_xyz", (0.0, 0.0, 0.0))),
                 )
             )
-        return tuple(fingers)
-    return _infer_fingers(doc, parent_joint)
-
-
-def _infer_fingers(doc: UrdfDoc, parent_joint: dict[str, UrdfJoint]) -> tuple[Finger, ...]:
-    """A finger per leaf chain with movable joints, starting below the last branching link (the palm)."""
-    children = _tree(doc)
-
-    def movable_below(link: str) -> bool:
-        return any(j.type != "fixed" or movable_below(j.child) for j in children[link])
-
-    fingers = []
-    leaves = [link for link in doc.links if not children[link]]
-    for leaf in leaves:
-        path = [leaf]
-        while path[-1] in parent_joint:
-            path.append(parent_joint[path[-1]].parent)
-        path.reverse()  # root .. leaf
-        start = 0
-        for i, link in enumerate(path[:-1]):
-            if sum(movable_below(j.child) or j.type != "fixed" for j in children[link]) >= 2:
-                start = i + 1
-        chain = path[start:]
-        moving = tuple(link for link in chain if link in parent_joint and parent_joint[link].type != "fixed")
-        if not moving:
-            continue
-        # the tip: the leaf, or the deepest fixed child chain of the last moving link
-        joints = tuple(parent_joint[link].name for link in moving)
-        fingers.append((chain, moving, leaf, joints))
-    out: list[Finger] = []
-    used: set[str] = set()
-    for k, (chain, moving, leaf, joints) in enumerate(fingers):
-        name = _finger_name(chain, k, used)
-        used.add(name)
-        out.append(Finger(name, moving, leaf, joints))
-    return tuple(out)
-
-
-def _finger_name(chain: list[str], k: int, used: set[str]) -> str:
-    text = " ".join(chain).lower()
-    for word in FINGER_WORDS:
-        if re.search(word, text) and word not in used:
-            return word
-    return f"finger{k}"
+        names = [f.name for f in fingers]
+        thumb = meta.get("thumb", "thumb" if "thumb" in names else "")
+        if thumb != "" and thumb not in names:
+            raise UrdfError(f"hand.toml: thumb {thumb!r} is not a finger; fingers: {', '.join(names)} "
+                            "(or \"\" for none)", field="thumb")
+        return tuple(fingers), (thumb or None)
+    return infer_fingers(doc, sources, thumb=meta.get("thumb"))
 
 
 def _add_tip_frames(model, fingers: tuple[Finger, ...]) -> None:
@@ -418,6 +387,8 @@ def _collisions(doc: UrdfDoc, model, fingers: tuple[Finger, ...], problems: list
         for k, link in enumerate(f.links):
             owner[link] = (f.name, k)
         owner.setdefault(f.tip_link, (f.name, len(f.links) - 1))
+        for link in f.linkage_links:  # a gripper's knuckle: it moves with the finger's base
+            owner.setdefault(link, (f.name, 0))
     parent_joint = {j.child: j for j in doc.joints}
     shapes = []
     for shape in doc.collisions:

@@ -66,6 +66,15 @@ class UrdfShape:
 
 
 @dataclass(frozen=True)
+class UrdfInertial:
+    """A link's `<inertial>`: mass, centre of mass and inertia tensor about it."""
+
+    mass: float  # kg
+    T_link_com: np.ndarray = field(repr=False)  # (4, 4) pose of the inertial frame in the link frame
+    inertia: np.ndarray = field(repr=False)  # (3, 3) kg·m², about the COM, in the inertial frame's axes
+
+
+@dataclass(frozen=True)
 class UrdfDoc:
     """A parsed, validated URDF."""
 
@@ -79,6 +88,7 @@ class UrdfDoc:
     pinocchio_xml: str = field(repr=False)  # links + joints only, no mimic, no geometry
     notes: tuple[str, ...] = ()  # what was changed or assumed while reading
     base_dir: Path | None = None
+    inertials: dict[str, UrdfInertial] = field(default_factory=dict, repr=False)  # link -> its <inertial>
 
     def joint(self, name: str) -> UrdfJoint:
         for joint in self.joints:
@@ -129,29 +139,103 @@ def _origin(element: ET.Element, what: str) -> np.ndarray:
     return T
 
 
-def _resolve_mesh(filename: str, base_dir: Path | None, what: str) -> Path:
+PACKAGE_SEARCH_LEVELS = 4  # parent folders of a URDF searched for its ROS package when no root is given
+
+
+@dataclass(frozen=True)
+class MeshResolver:
+    """Where a URDF's mesh references point: one rule for `handbench check` and for uploads.
+
+    Relative paths are read against `base_dir` (the URDF's folder). `package://<pkg>/<rest>` is read in the
+    package folder: the nearest folder from `base_dir` up to the boundary whose `package.xml` names <pkg> or
+    which is itself called <pkg>; failing that, <boundary>/<pkg>/<rest>, <boundary>/<rest> or <base_dir>/<rest>.
+    The boundary is `root` when given (an upload's root folder); otherwise (a file on disk) the package root:
+    the nearest parent (at most PACKAGE_SEARCH_LEVELS up) with a package.xml or called <pkg>, else `base_dir`.
+    No file outside the boundary is read; messages name the reference as written, never a folder.
+    """
+
+    base_dir: Path  # folder relative mesh paths are read against (resolved)
+    root: Path | None = None  # outermost folder meshes may come from; None: the package root found
+
+    def resolve(self, filename: str, what: str) -> Path:
+        package, rest = _split_package(filename)
+        boundary = self._boundary(package)
+        if package is not None:
+            candidates = [d / rest for d in self._package_dirs(package, boundary)]
+            candidates += [boundary / package / rest, boundary / rest, self.base_dir / rest]
+        elif filename.startswith("file://"):
+            candidates = [Path(filename[len("file://") :])]
+        else:
+            candidates = [Path(filename) if Path(filename).is_absolute() else self.base_dir / filename]
+        for candidate in dict.fromkeys(candidates):
+            resolved = candidate.resolve()
+            if not resolved.is_relative_to(boundary):
+                raise MeshError(f"{what}: mesh path '{filename}' leaves the hand's folder", field=what)
+            if resolved.is_file():
+                return resolved
+        where = f"in package '{package}' or " if package is not None else ""
+        raise MeshError(
+            f"{what}: mesh file '{filename}' not found among the hand's files ({where}relative to the URDF)",
+            field=what,
+        )
+
+    def _boundary(self, package: str | None) -> Path:
+        if self.root is not None:
+            return self.root
+        parents = [self.base_dir, *self.base_dir.parents][: PACKAGE_SEARCH_LEVELS + 1]
+        if package is not None:
+            named = [d for d in parents if d.name == package or _package_name(d) == package]
+            if named:
+                return named[0]
+        return next((d for d in parents if (d / "package.xml").is_file()), self.base_dir)
+
+    def _package_dirs(self, package: str, boundary: Path) -> list[Path]:
+        """Folders from base_dir up to `boundary` that are package <package> (by package.xml or by name)."""
+        out, folder = [], self.base_dir
+        while folder.is_relative_to(boundary):
+            if folder.name == package or _package_name(folder) == package:
+                out.append(folder)
+            if folder == boundary or folder.parent == folder:
+                break
+            folder = folder.parent
+        return out
+
+
+def mesh_resolver(base_dir: Path | None, root: Path | None = None) -> MeshResolver | None:
+    """The resolver of a URDF read from `base_dir` (None: text without a folder, meshes cannot be read)."""
     if base_dir is None:
+        return None
+    return MeshResolver(Path(base_dir).resolve(), None if root is None else Path(root).resolve())
+
+
+def _split_package(filename: str) -> tuple[str | None, str]:
+    """('pkg', 'rest/of/path') for package://pkg/rest/of/path, else (None, filename)."""
+    if not filename.startswith("package://"):
+        return None, filename
+    parts = filename[len("package://") :].split("/", 1)
+    return (parts[0], parts[1]) if len(parts) == 2 and parts[0] else (None, filename[len("package://") :])
+
+
+def _package_name(folder: Path) -> str | None:
+    """The <name> in folder/package.xml (a ROS package manifest), or None."""
+    path = folder / "package.xml"
+    try:
+        if not path.is_file() or path.stat().st_size > 1 << 20:
+            return None
+        node = safe_fromstring(path.read_bytes(), forbid_dtd=True, forbid_entities=True, forbid_external=True)
+    except (OSError, ET.ParseError, DefusedXmlException):
+        return None
+    name = node.find("name")
+    return name.text.strip() if name is not None and name.text else None
+
+
+def _resolve_mesh(filename: str, resolver: MeshResolver | None, what: str) -> Path:
+    if resolver is None:
         raise MeshError(f"{what}: mesh '{filename}' needs the hand's folder; load the URDF from a file", field=what)
-    root = base_dir.resolve()
-    if filename.startswith("package://"):
-        rest = filename[len("package://") :]
-        parts = Path(rest).parts
-        # package://<pkg>/<path>: the package is the hand's folder itself, or a folder inside it.
-        candidates = [root.joinpath(*parts), root.joinpath(*parts[1:])] if len(parts) > 1 else [root / rest]
-    elif filename.startswith("file://"):
-        candidates = [Path(filename[len("file://") :])]
-    else:
-        candidates = [Path(filename) if Path(filename).is_absolute() else root / filename]
-    for candidate in candidates:
-        resolved = candidate.resolve()
-        if not resolved.is_relative_to(root):
-            raise MeshError(f"{what}: mesh path '{filename}' leaves the hand's folder", field=what)
-        if resolved.is_file():
-            return resolved
-    raise MeshError(f"{what}: mesh file '{filename}' not found (looked in {root})", field=what)
+    return resolver.resolve(filename, what)
 
 
-def _shape(link: str, node: ET.Element, base_dir: Path | None, what: str, materials: dict) -> UrdfShape:
+def _shape(link: str, node: ET.Element, resolver: MeshResolver | None, what: str, materials: dict) -> UrdfShape:
     geometry = node.find("geometry")
     if geometry is None or len(geometry) == 0:
         raise UrdfError(f"{what}: <geometry> is empty", field=what)
@@ -169,7 +253,7 @@ def _shape(link: str, node: ET.Element, base_dir: Path | None, what: str, materi
         if not name:
             raise UrdfError(f"{what}: <mesh> without filename", field=what)
         scale = tuple(_floats(g.get("scale"), 3, f"{what} mesh scale", (1.0, 1.0, 1.0)))
-        path = _resolve_mesh(name, base_dir, what)
+        path = _resolve_mesh(name, resolver, what)
         return UrdfShape(link, "mesh", (), T, path, scale, rgba)  # type: ignore[arg-type]
     else:
         raise UrdfError(f"{what}: unknown geometry <{g.tag}>; valid: {', '.join(SHAPE_KINDS)}", field=what)
@@ -284,24 +368,29 @@ def _joint(node: ET.Element, notes: list[str]) -> UrdfJoint:
     )
 
 
-def _inertial_mass(link: ET.Element, what: str) -> float | None:
+def _inertial(link: ET.Element, what: str) -> UrdfInertial | None:
     inertial = link.find("inertial")
     if inertial is None:
         return None
-    _origin(inertial, f"{what} inertial")
+    T = _origin(inertial, f"{what} inertial")
     mass_node = inertial.find("mass")
     mass = _float(mass_node, "value", f"{what} mass") if mass_node is not None else 0.0
-    inertia = inertial.find("inertia")
-    if inertia is not None:
-        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-            _float(inertia, key, f"{what} inertia", 0.0)
+    node = inertial.find("inertia")
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    v = dict.fromkeys(keys, 0.0)
+    if node is not None:
+        v = {key: _float(node, key, f"{what} inertia", 0.0) for key in keys}
     if mass < 0.0:
         raise UrdfError(f"{what}: negative mass {mass}", field=what)
-    return mass
+    inertia = np.array(
+        [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
+    )
+    return UrdfInertial(mass, T, inertia)
 
 
 def _pinocchio_xml(root: ET.Element, links: tuple[str, ...], joints: tuple[UrdfJoint, ...]) -> str:
     robot = ET.Element("robot", {"name": root.get("name", "hand")})
+    joint_nodes = {n.get("name"): n for n in root.findall("joint")}  # one lookup per joint: linear in joints
     for name, link in zip(links, root.findall("link"), strict=True):
         out = ET.SubElement(robot, "link", {"name": name})
         inertial = link.find("inertial")
@@ -310,7 +399,7 @@ def _pinocchio_xml(root: ET.Element, links: tuple[str, ...], joints: tuple[UrdfJ
     for j in joints:
         out = ET.SubElement(robot, "joint", {"name": j.name, "type": j.type})
         xyz = " ".join(repr(float(v)) for v in j.origin[:3, 3])
-        node = next(n for n in root.findall("joint") if n.get("name") == j.name).find("origin")
+        node = joint_nodes[j.name].find("origin")
         rpy = node.get("rpy", "0 0 0") if node is not None else "0 0 0"
         ET.SubElement(out, "origin", {"xyz": xyz, "rpy": rpy})
         ET.SubElement(out, "parent", {"link": j.parent})
@@ -330,10 +419,14 @@ def _pinocchio_xml(root: ET.Element, links: tuple[str, ...], joints: tuple[UrdfJ
     return ET.tostring(robot, encoding="unicode")
 
 
-def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None) -> UrdfDoc:
-    """Read a URDF file (path) or text; meshes are resolved against `base_dir` or the file's folder."""
+def parse_urdf(
+    source: str | bytes | Path, *, base_dir: Path | None = None, mesh_root: Path | None = None
+) -> UrdfDoc:
+    """Read a URDF file (path) or text; meshes are resolved against `base_dir` or the file's folder, inside
+    `mesh_root` (an upload's root folder) or, without one, inside the URDF's ROS package (see MeshResolver)."""
     data, folder = _read_source(source)
     base_dir = Path(base_dir) if base_dir is not None else folder
+    resolver = mesh_resolver(base_dir, mesh_root)
     root = _parse_xml(data)
     notes: list[str] = []
     materials = {}
@@ -365,14 +458,16 @@ def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None) -> U
     collisions: list[UrdfShape] = []
     visuals: list[UrdfShape] = []
     masses: dict[str, float] = {}
+    inertials: dict[str, UrdfInertial] = {}
     for name, node in zip(links, link_nodes, strict=True):
-        mass = _inertial_mass(node, f"link '{name}'")
-        if mass is not None:
-            masses[name] = mass
+        inertial = _inertial(node, f"link '{name}'")
+        if inertial is not None:
+            masses[name] = inertial.mass
+            inertials[name] = inertial
         for k, c in enumerate(node.findall("collision")):
-            collisions.append(_shape(name, c, base_dir, f"link '{name}' collision {k}", materials))
+            collisions.append(_shape(name, c, resolver, f"link '{name}' collision {k}", materials))
         for k, v in enumerate(node.findall("visual")):
-            visuals.append(_shape(name, v, base_dir, f"link '{name}' visual {k}", materials))
+            visuals.append(_shape(name, v, resolver, f"link '{name}' visual {k}", materials))
     return UrdfDoc(
         name=root.get("name", "hand"),
         links=links,
@@ -384,4 +479,5 @@ def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None) -> U
         pinocchio_xml=_pinocchio_xml(root, links, joints),
         notes=tuple(notes),
         base_dir=base_dir,
+        inertials=inertials,
     )
