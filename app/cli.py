@@ -46,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("hands", help="list the hand library").set_defaults(func=_cmd_hands)
     check = sub.add_parser("check", help="load any URDF and print what the workbench sees")
-    check.add_argument("path", help="a URDF file (meshes next to it)")
+    check.add_argument("path", help="a URDF file (meshes next to it, or in its ROS package: package://<name>/...)")
     check.set_defaults(func=_cmd_check)
     serve = sub.add_parser("serve", help="run the web server: API, landing page and workbench on one port")
     serve.add_argument("--host", help="interface to bind (env HANDBENCH_HOST, default 127.0.0.1)")

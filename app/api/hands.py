@@ -10,7 +10,7 @@ from fastapi.responses import Response
 from app.api.convert import frame_pose, json_response
 from app.api.deps import ApiDep, HandId
 from app.api.errors import responses as errors
-from app.api.schemas import HandDetail, HandList, HandSummary
+from app.api.schemas import HandDetail, HandList, HandUploaded
 from app.core import library
 from app.core.hand import HandModel
 from app.core.presets import GraspPreset, grasp_presets
@@ -31,18 +31,19 @@ async def get_hand(hand_id: HandId, api: ApiDep) -> Response:
     return json_response(await api.run(_detail, api.store, hand_id))
 
 
-@router.post("", status_code=201, response_model=HandSummary, responses=errors(400, 409, 413, 415, 422, 503))
+@router.post("", status_code=201, response_model=HandUploaded, responses=errors(400, 409, 413, 415, 422, 503))
 async def upload_hand(
     file: Annotated[UploadFile, File(description="a .urdf, or a .zip of one URDF and its meshes")],
     api: ApiDep,
     id: Annotated[str | None, Form(description="id of the new hand; default derived from the robot name")] = None,
 ) -> Response:
-    """Add a hand from an uploaded URDF or zip; 409 if the id is taken."""
+    """Add a hand from an uploaded URDF or zip (answer: its summary, problems and flags); 409 if the id is taken."""
     data = await file.read(api.settings.max_upload_bytes + 1)
     reserved = {e.id for e in library.list_library_hands()}
     manifest = await api.run(lambda: api.store.add_hand(data, file.filename or "", id or None,
                                                         reserved=reserved, limits=api.limits))
     summary = _summary(library.uploaded_entry(api.store, manifest), api.store)
+    summary |= {"problems": manifest.get("problems", []), "flags": manifest.get("flags", [])}
     return json_response(summary, 201, {"Location": f"/api/v1/hands/{manifest['id']}"})
 
 
@@ -88,7 +89,8 @@ def _detail(store: Store, hand_id: str) -> dict:
     ]
     fingers = [
         {"name": f.name, "links": list(f.links), "joints": list(f.joints), "tip_link": f.tip_link,
-         "tip_frame": f"{f.name}/tip", "tip_offset": [float(x) for x in f.tip_xyz]}
+         "tip_frame": f"{f.name}/tip", "tip_offset": [float(x) for x in f.tip_xyz],
+         "linkage_links": list(f.linkage_links)}
         for f in hand.fingers
     ]
     sensors = [{"name": s.name, "link": s.link, "pose": frame_pose(s.T_link_site)} for s in hand.sensors]
@@ -97,6 +99,7 @@ def _detail(store: Store, hand_id: str) -> dict:
     return {"id": hand.id, "title": hand.title, "source": hand.source, "origin": origin,
             "actuated_joints": list(hand.actuated_names), "joints": joints, "fingers": fingers, "sensors": sensors,
             "torque_limits": limits, "links": links, "problems": list(hand.problems),
+            "flags": [f.as_dict() for f in hand.flags], "thumb": hand.thumb,
             "grasp_presets": [_preset(hand.id, p) for p in grasp_presets(hand)]}
 
 

@@ -92,6 +92,28 @@ class HandSummary(Out):
     actuated_count: int = Field(description="independent (actuated) joint coordinates")
 
 
+class HandFlag(Out):
+    """An implausible value of the hand file (flagged, not refused): see app.core.plausibility."""
+
+    kind: Literal["effort", "inertia", "mass", "mimic_range"] = Field(
+        description="effort: an effort limit pushing more than the plausible fingertip force at its largest lever; "
+                    "inertia: principal moments no body of the link's mass and size can have; mass: a massless "
+                    "link with inertia; mimic_range: a coupled joint its source's range drives past its limits")
+    joint: str | None = Field(description="the joint it is about (effort, mimic_range), else null")
+    link: str | None = Field(description="the link it is about (inertia, mass), else null")
+    value: float = Field(description="what was found, in `unit` (N at the lever, kg·m², rad or m past the limit)")
+    limit: float = Field(description="the threshold it passes, in `unit`")
+    unit: str = Field(description="N, kg·m², rad or m")
+    message: str = Field(description="one sentence: the value, the criterion and what it makes meaningless")
+
+
+class HandUploaded(HandSummary):
+    """Answer to an upload: the new hand, and what its file holds that a user should know."""
+
+    problems: list[str] = Field(description="what a user should know (unknown limits, assumptions)")
+    flags: list[HandFlag] = Field(description="implausible values of the file (placeholder limits, mimic ranges)")
+
+
 class HandList(Out):
     """Every hand."""
 
@@ -129,6 +151,8 @@ class FingerInfo(Out):
     tip_link: str = Field(description="link carrying the fingertip")
     tip_frame: str = Field(description="name of the fingertip frame ('<finger>/tip'), usable as a link name")
     tip_offset: list[float] = Field(description="m, fingertip point in the tip link's frame")
+    linkage_links: list[str] = Field(
+        description="moving links of one-joint branches driven with this finger (a gripper's inner knuckle)")
 
 
 class SensorInfo(Out):
@@ -153,6 +177,8 @@ class HandDetail(Out):
     torque_limits: dict[str, float | Literal["unknown"]] = Field(description="N·m by actuated joint, or 'unknown'")
     links: list[str] = Field(description="every link name")
     problems: list[str] = Field(description="what a user should know (unknown limits, assumptions)")
+    flags: list[HandFlag] = Field(description="implausible values of the file (placeholder limits, mimic ranges)")
+    thumb: str | None = Field(description="name of the finger that is the thumb, null: none found")
     grasp_presets: list[GraspPresetInfo] = Field(
         description="the design document's objects placed in the open hand, each with its load case")
 

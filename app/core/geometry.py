@@ -63,7 +63,8 @@ def load_mesh_file(path: Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.
     try:
         loaded = trimesh.load(str(path), force="mesh", process=False)
     except Exception as exc:
-        raise MeshError(f"cannot read mesh '{path.name}': {exc}", field=str(path.name)) from None
+        reason = str(exc).replace(str(path.parent), "")  # the message names the file, never a server folder
+        raise MeshError(f"cannot read mesh '{path.name}': {reason}", field=str(path.name)) from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise MeshError(f"'{path.name}' contains no triangles", field=str(path.name))
     loaded.apply_scale(np.asarray(scale, dtype=float))

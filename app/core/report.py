@@ -28,9 +28,21 @@ def describe(hand: HandModel) -> str:
     for f in hand.fingers:
         shapes = sum(c.finger == f.name for c in hand.collisions)
         lines.append(f"  {f.name}: joints {', '.join(f.joints)}; tip '{f.tip_link}'; {shapes} collision shape(s)")
+    lines.append(_thumb_line(hand))
     lines.append(f"collision shapes: {len(hand.collisions)} ({', '.join(sorted({c.kind for c in hand.collisions}))})")
     if hand.sensors:
         lines.append(f"sensor sites: {len(hand.sensors)}")
     lines += ["", f"problems found: {len(hand.problems)}"]
     lines += [f"  - {p}" for p in hand.problems]
+    lines += _flag_lines(hand)
     return "\n".join(lines)
+
+
+def _thumb_line(hand: HandModel) -> str:
+    return f"thumb: {hand.thumb}" if hand.thumb else "thumb: none found"
+
+
+def _flag_lines(hand: HandModel) -> list[str]:
+    """The implausible values of the file (app.core.plausibility), one line each: kind, then the message."""
+    lines = ["", f"implausible values flagged: {len(hand.flags)}"]
+    return lines + [f"  - [{f.kind}] {f.message}" for f in hand.flags]

@@ -2,7 +2,7 @@
 
 Layout under the data folder (`HANDBENCH_DATA_DIR`, default the user data folder, see `default_data_dir`):
 
-    hands/<id>/manifest.json     id, title, source, urdf, base_dir, counts, finger_names, revision, ...
+    hands/<id>/manifest.json     id, title, source, urdf, base_dir, counts, finger_names, problems, flags, ...
     hands/<id>/files/...         the URDF and its meshes as uploaded (a zip's one common top folder stripped)
     objects/<id>/manifest.json   id, name, format, file, scale, faces, vertices, revision, ...
     objects/<id>/mesh.<ext>      the mesh file as uploaded
@@ -205,6 +205,8 @@ class Store:
                 "counts": {"joints": hand.n_joints, "actuated": hand.n_act,
                            "actuators": len(tables.get("actuators", ())) or hand.n_act},
                 "finger_names": [f.name for f in hand.fingers],
+                "problems": list(hand.problems),
+                "flags": [f.as_dict() for f in hand.flags],
                 **_provenance(data, filename),
             }
             _write(stage / "manifest.json", json.dumps(manifest, indent=1).encode())
@@ -377,11 +379,13 @@ def _manifest(parent: Path, item_id: str) -> dict | None:
 def _load(folder: Path, manifest: dict) -> HandModel:
     tables = _read_tables(folder / manifest["hand_toml"]) if manifest.get("hand_toml") else {}
     meta = tables | {"id": manifest["id"], "title": manifest["title"], "source": manifest["source"]}
+    root = folder / PurePosixPath(manifest["urdf"]).parts[0]  # the upload's files/ folder: meshes stay inside
     return load_hand(folder / manifest["urdf"], base_dir=folder / manifest["base_dir"], metadata=meta,
-                     hand_id=manifest["id"])
+                     hand_id=manifest["id"], mesh_root=root)
 
 
-HAND_TABLES = ("title", "fingers", "joints", "actuators", "sensors", "grasp_presets")  # an upload's hand.toml may set
+# the tables an upload's hand.toml may set
+HAND_TABLES = ("title", "fingers", "thumb", "joints", "actuators", "sensors", "grasp_presets")
 
 
 def _hand_tables(urdf: Path, files: Path) -> tuple[dict, Path | None]:
@@ -402,13 +406,14 @@ def _read_tables(path: Path) -> dict:
 
 
 def _validate_hand(urdf: Path, files: Path, tables: dict) -> tuple[HandModel, Path]:
-    """Load the staged hand (meshes relative to the URDF's folder, else to the upload's root) with the
+    """Load the staged hand (meshes relative to the URDF's folder, else to the upload's root; `package://`
+    in the package folder found inside the upload, see MeshResolver; never outside the upload) with the
     uploaded hand.toml's tables; a table that does not fit the URDF is named in a UrdfError."""
     meta = tables | {"id": "upload", "title": str(tables.get("title", "upload")), "source": "upload"}
 
     def load(base_dir: Path) -> HandModel:
         try:
-            hand = load_hand(urdf, base_dir=base_dir, metadata=meta)
+            hand = load_hand(urdf, base_dir=base_dir, metadata=meta, mesh_root=files)
         except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
             what = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
             raise UrdfError(f"hand.toml does not describe this URDF: {what}", field="hand.toml") from None
