@@ -103,11 +103,13 @@ def odd_names_hand() -> str:
 
 
 def deep_chain(n: int) -> str:
-    """One finger of n revolute joints (a tree n links deep)."""
+    """A mount n fixed links deep (an adapter stack, sensor frames) carrying one revolute joint and a tip."""
     body, parent = [], "palm"
     for k in range(n):
-        body += [_link(f"c{k}", 0.001), _joint(f"q{k}", parent, f"c{k}", (0, 0, 0.001))]
+        body += [_link(f"c{k}", 0.001), _joint(f"q{k}", parent, f"c{k}", (0, 0, 0.001), jtype="fixed")]
         parent = f"c{k}"
+    body += [_link("moving", 0.02), _joint("hinge", parent, "moving", (0, 0, 0.001)),
+             _link("tip", mass=None), _joint("tip_fixed", "moving", "tip", (0, 0, 0.02), jtype="fixed")]
     return robot("deep", body)
 
 

@@ -125,12 +125,13 @@ def test_hand_toml_thumb_overrides_the_inference():
 
 
 def test_finger_inference_is_one_pass_on_a_deep_tree():
-    # 3000 links deep: the old recursive `movable_below` passed the recursion limit (and was quadratic)
+    # a hinge below 3000 fixed links: the old recursive `movable_below` walked the fixed chain again from every
+    # link of the path (quadratic) and passed the recursion limit
     n = 3000
     assert n > sys.getrecursionlimit()
     doc = parse_urdf(deep_chain(n))
     fingers, thumb = infer_fingers(doc, {})
-    assert len(fingers) == 1 and len(fingers[0].joints) == n and thumb is None
+    assert [(f.joints, f.tip_link) for f in fingers] == [(("hinge",), "tip")] and thumb is None
 
 
 # ---- public hands ------------------------------------------------------------------------------------------
