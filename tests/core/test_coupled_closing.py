@@ -40,7 +40,8 @@ def close_on(gripper, centre):
 
 def test_the_model_is_one_motor_and_five_mimic_joints(gripper) -> None:
     assert gripper.actuated_names == ("finger_joint",) and gripper.n_joints == 6
-    assert len(gripper.fingers) == 4  # two knuckle-finger-pad branches, two inner knuckles
+    # four branches, two jaws: each inner knuckle (one joint, the same motor) joins the jaw beside it
+    assert len(gripper.fingers) == 2 and all(len(f.linkage_links) == 1 for f in gripper.fingers)
     moving = [k for k, c in enumerate(gripper.collisions) if c.link != "base"]
     assert moved_shapes(gripper, 0) == moving  # the one motor moves every shape but the base's
     ((direction, evidence),) = [(d.direction, d.evidence) for d in closing_directions(gripper)]
