@@ -17,16 +17,22 @@ def _cmd_hands(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from app.core.errors import HandbenchError
     from app.core.hand import load_hand
     from app.core.report import describe
+    from app.core.store import hand_tables
 
+    urdf = Path(args.path)
     try:
-        hand = load_hand(args.path)
+        tables, toml_path = hand_tables(urdf, urdf.parent)  # a hand.toml beside the URDF, read as an upload's
+        hand = load_hand(urdf, metadata=tables or None)
     except HandbenchError as exc:
         print(f"error: {exc.message}", file=sys.stderr)
         return 2
     print(describe(hand))
+    print(f"\nhand.toml: {toml_path if toml_path else 'none beside the URDF (fingers and limits inferred)'}")
     return 0
 
 

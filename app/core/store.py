@@ -184,7 +184,7 @@ class Store:
             else:
                 urdf = files / _safe_name(filename, ".urdf")
                 _write(urdf, data)
-            tables, toml_path = _hand_tables(urdf, files)
+            tables, toml_path = hand_tables(urdf, files)
             hand, base_dir = _validate_hand(urdf, files, tables)
             doc = hand.doc
             assert doc is not None  # load_hand keeps the parsed URDF
@@ -388,7 +388,7 @@ def _load(folder: Path, manifest: dict) -> HandModel:
 HAND_TABLES = ("title", "fingers", "thumb", "joints", "actuators", "sensors", "grasp_presets")
 
 
-def _hand_tables(urdf: Path, files: Path) -> tuple[dict, Path | None]:
+def hand_tables(urdf: Path, files: Path) -> tuple[dict, Path | None]:
     """The hand.toml uploaded with the URDF (beside it, else at the zip's root), reduced to the tables that
     describe the hand (the library's hand.toml format, see hands/*/hand.toml); ({}, None) without one."""
     for path in dict.fromkeys((urdf.parent / "hand.toml", files / "hand.toml")):

@@ -206,3 +206,14 @@ def test_check_prints_the_closing_directions(tri8, tmp_path, capsys) -> None:
         assert re.search(rf"^  {name}\s+\+1  geometry", plain, re.M), plain
     for name in SPREADS:
         assert re.search(rf"^  {name}\s+0  held", mirror, re.M)
+
+
+def test_check_reads_the_hand_toml_beside_the_urdf(tri8, tmp_path, capsys) -> None:
+    """`handbench check` reads a hand.toml beside the URDF as an upload would: a stated closing shows."""
+    (tmp_path / "mirror.urdf").write_text(mirror_urdf(tri8.urdf_path.read_text(), FLEXION))
+    (tmp_path / "hand.toml").write_text("".join(f'[[joints]]\nname = "{n}"\nclosing = 1\n\n' for n in FLEXION))
+    assert main(["check", str(tmp_path / "mirror.urdf")]) == 0
+    out = capsys.readouterr().out
+    for name in FLEXION:
+        assert re.search(rf"^  {name}\s+\+1  hand.toml", out, re.M), out
+    assert f"hand.toml: {tmp_path / 'hand.toml'}" in out
