@@ -54,6 +54,13 @@ def closing_side(kin: Kinematics) -> np.ndarray:
     return away / length if length > 1e-9 else np.array([0.0, 0.0, 1.0])
 
 
+def min_gap(hand: HandModel, obj: GraspObject, q: np.ndarray | None = None) -> float:
+    """m, the smallest signed distance of any hand shape to `obj` at `q` (default neutral); < 0 penetrating."""
+    kin = kinematics(hand, hand.q_neutral if q is None else hand.check_q(q, clip=True))
+    gaps = [g for g in ContactScene(hand, obj.geometry).gaps(kin, obj) if not math.isnan(g)]
+    return min(gaps, default=math.inf)
+
+
 def clear_placement(
     hand: HandModel,
     obj: GraspObject,

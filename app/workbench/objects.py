@@ -25,7 +25,7 @@ import trimesh
 from app.core.errors import HandbenchError, InvalidInputError
 from app.core.hand import HandModel
 from app.core.objects import DEFAULT_MU, GraspObject, load_mesh, mesh_object, pose_from, preset, presets, primitive
-from app.core.placement import clear_placement
+from app.core.placement import clear_placement, min_gap
 from app.core.presets import GraspPreset, grasp_presets
 
 log = logging.getLogger(__name__)
@@ -134,9 +134,20 @@ def preset_pose(hand: HandModel, choice: str, inputs: ObjectInputs | None = None
     choice's default fields) and `upload` describe."""
     own = own_presets(hand)
     p = own.get(choice) or next(iter(own.values()), None)
-    if p is not None:
+    if p is None:
+        return fallback_position(hand, inputs or default_inputs(hand, choice), upload), (1.0, 0.0, 0.0, 0.0)
+    if choice in own:
         return p.position, p.wxyz
-    return fallback_position(hand, inputs or default_inputs(hand, choice), upload), (1.0, 0.0, 0.0, 0.0)
+    # another object in the first preset's place: kept there only if it clears the hand's open pose (a big
+    # box would start inside the fingers), else moved clear along the closing side
+    try:
+        obj = _build(hand, inputs or default_inputs(hand, choice), upload).with_pose(pose_from(p.position, p.wxyz))
+    except HandbenchError:
+        return p.position, p.wxyz  # fields that describe no object: the pass reports them
+    q_open = hand.q_from_names(p.open_q)
+    if min_gap(hand, obj, q_open) >= 0.0:
+        return p.position, p.wxyz
+    return tuple(float(x) for x in clear_placement(hand, obj, q_open)), p.wxyz
 
 
 _PLACEMENTS_PER_HAND = 16

@@ -158,3 +158,23 @@ def test_a_flat_hand_gets_the_chosen_object_in_front_of_its_palm(choice, size_mm
     assert min(d.distance for d in shape_distances(kin, obj)) >= CLEARANCE - 1e-9
     assert min(d.distance for d in shape_distances(kin, obj.with_pose(objects.T_from_pose((0, 0, 0.01), wxyz)))) < 0
     assert position[2] > 0.02  # on the palm's front (+z), where the fingers flex to
+
+
+def test_a_big_object_picked_in_a_hand_with_presets_starts_clear_of_the_open_hand() -> None:
+    """tri8's first preset puts its 60 mm sphere between the open fingers; a 120 mm box picked instead would
+    start inside them there: it is moved clear (its gaps measured by coal), a small ball stays put."""
+    from app.core.library import get_hand
+    from app.core.objects import pose_from
+    from app.core.placement import min_gap
+
+    tri8 = get_hand("tri8")
+    (p,) = objects.own_presets(tri8).values()
+    q_open = tri8.q_from_names(p.open_q)
+    box = ObjectInputs("box", (120.0, 120.0, 60.0), 100.0, 0.5)
+    at_preset = objects._build(tri8, box, None).with_pose(pose_from(p.position, p.wxyz))
+    assert min_gap(tri8, at_preset, q_open) < -0.01, "the reason for the test: the box would start inside"
+    position, wxyz = objects.preset_pose(tri8, "box", box)
+    placed = objects._build(tri8, box, None).with_pose(pose_from(position, wxyz))
+    assert min_gap(tri8, placed, q_open) >= 0.0
+    ball = ObjectInputs("sphere", (10.0,), 10.0, 0.5)
+    assert objects.preset_pose(tri8, "sphere", ball) == (p.position, p.wxyz), "a small ball keeps the preset place"
