@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from app.core import gfo
-from app.core.grasp import cone_margin, contact_from_normal, grasp_matrix
+from app.core.grasp import Contact, cone_margin, contact_from_normal, grasp_matrix
 
 DOC000_PRINTED = np.array([[-0.025, 0.1, 0.59], [0.075, 0.1, 0.54], [-0.05, 0.1, 0.46]])  # N, contact frames
 DOC000_F0 = np.array([0.15, 0.173, 0.3, 0.0, 0.0, 0.0])  # N, N m
@@ -51,9 +51,68 @@ def test_document_000_iterative_meets_equilibrium_and_tightened_cones():
     # minimality: one scaling fewer leaves some force outside its tightened cone
     G = problem.G
     G_pinv = np.linalg.pinv(G)
-    f_prev = -G_pinv @ DOC000_F0 + (np.eye(9) - G_pinv @ G) @ (0.3 * 1.2 ** (sol.iterations - 1) * np.ones(9))
+    on_normals = np.tile([0.0, 0.0, 1.0], 3)  # document 000: alpha weights the normal components
+    f_prev = -G_pinv @ DOC000_F0 + (np.eye(9) - G_pinv @ G) @ (0.3 * 1.2 ** (sol.iterations - 1) * on_normals)
     assert np.min(cone_margin(f_prev.reshape(3, 3), 0.3, 1.2)) < 0
-    assert sol.iterations >= 1
+    assert sol.iterations == 3  # alpha = 0.3 * 1.2^3
+
+
+def _rotated_about_normals(contacts, angles):
+    """The same contacts with each frame turned by angles[i] (rad) about its normal: another tangent choice."""
+    out = []
+    for c, a in zip(contacts, angles, strict=True):
+        Rz = np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
+        out.append(Contact(c.p_world, c.R_world_contact @ Rz))
+    return out
+
+
+def test_iterative_forces_do_not_depend_on_the_tangent_convention():
+    """alpha weights the normals, so turning the tangents x, y about each normal leaves the world forces alone
+    (weighting every component would add alpha (x_i + y_i) along tangents that differ between conventions)."""
+    corners = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / math.sqrt(3)  # a tetrahedron's
+    contacts = [contact_from_normal(0.03 * d, -d) for d in corners]
+    w = gfo.object_wrench(0.1, [0.002, 0, 0], np.zeros(3), disturbance=[0.1, 0, 0, 0, 0.001, 0])
+    problem = gfo.force_problem(contacts, w, p_world_ref=np.zeros(3), mu=0.5, margin=1.2)
+    turned = gfo.force_problem(_rotated_about_normals(contacts, [0.4, 2.0, -1.1, 0.7]), w, p_world_ref=np.zeros(3),
+                               mu=0.5, margin=1.2)
+    a, b = gfo.solve(problem, "iterative"), gfo.solve(turned, "iterative")
+    assert a.feasible and b.feasible and a.iterations == b.iterations
+    assert np.allclose(a.f_world, b.f_world, atol=1e-12)
+    assert np.allclose(a.normal_force, b.normal_force, atol=1e-12)
+
+
+def test_document_000_example_is_the_same_whether_alpha_weights_the_normals_or_every_component():
+    """In 000's symmetric example the tangential parts of alpha = 0.3 * 1 (equal forces along -z and a pure
+    moment about z) lie in G's row space: the projector removes them, so both readings give the same forces."""
+    G = grasp_matrix(_doc000_contacts(), np.zeros(3))
+    null = np.eye(9) - np.linalg.pinv(G) @ G
+    assert np.allclose(null @ np.tile([1.0, 1.0, 0.0], 3), 0.0, atol=1e-12)
+    every = -np.linalg.pinv(G) @ DOC000_F0 + null @ (0.3 * 1.2**3 * np.ones(9))
+    assert np.allclose(gfo.solve(_doc000_problem(), "iterative").f_contact.reshape(-1), every, atol=1e-12)
+
+
+def test_iterative_method_stops_when_scaling_only_pushes_a_contact_out():
+    """Contacts at 0, 90 and 225 degrees on a sphere's equator, mu = 0.1, holding 0.1 N along -z. Equal normal
+    weights are not an internal force (the normals sum to (-0.29, -0.29, 0)): their projection onto G's null
+    space tilts contacts 0 and 1 outside their cones, so large alphas fail. The method stops once scaling makes
+    them worse and names them; weights (1, 1, sqrt 2), a true internal squeeze, succeed, as does the socp."""
+    a = math.radians(225)
+    contacts = [contact_from_normal([0.03, 0, 0], [-1, 0, 0]), contact_from_normal([0, 0.03, 0], [0, -1, 0]),
+                contact_from_normal([0.03 * math.cos(a), 0.03 * math.sin(a), 0], [-math.cos(a), -math.sin(a), 0])]
+    problem = gfo.force_problem(contacts, [0, 0, -0.1, 0, 0, 0], p_world_ref=np.zeros(3), mu=0.1, margin=1.0)
+    G = problem.G
+    d = (np.eye(9) - np.linalg.pinv(G) @ G)[:, [2, 5, 8]] @ np.ones(3)  # the direction the method scales
+    out = cone_margin(d.reshape(3, 3), 0.1, 1.0) < 0
+    assert list(np.flatnonzero(out)) == [0, 1]  # independent check that no large alpha can succeed
+    sol = gfo.solve(problem, "iterative", max_iter=200)
+    assert sol.status == "infeasible" and sol.causes == ("friction",)
+    assert 1 <= sol.iterations < 200 and "document 000's iterative method cannot reach" in sol.reason
+    assert "contact(s) 0, 1 " in sol.reason
+    assert gfo.solve(problem, "socp").feasible
+    squeeze = gfo.solve(problem, "iterative", alpha0=[1.0, 1.0, math.sqrt(2)])
+    assert squeeze.feasible and squeeze.equilibrium_residual < 1e-12 and squeeze.cone_margin.min() >= 0
+    with pytest.raises(gfo.InvalidInputError, match="alpha0 must be one positive number or one per contact"):
+        gfo.solve(problem, "iterative", alpha0=[1.0, 1.0])
 
 
 def test_document_000_printed_forces_against_its_equations():
