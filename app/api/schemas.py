@@ -13,6 +13,8 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic.config import JsonDict
 
+from app.core import defaults
+
 QUAT_TOLERANCE = 1e-6  # | ||q|| - 1 | above this is refused
 
 # Bounded numbers: beyond these magnitudes a request is a mistake, and the solvers would overflow.
@@ -246,7 +248,7 @@ class TrajectoryRequest(In):
     q: list[list[Finite]] = Field(description="(T, n) rad (m)")
     v: list[list[Finite]] = Field(description="(T, n) rad/s (m/s)")
     a: list[list[Finite]] = Field(description="(T, n) rad/s^2 (m/s^2)")
-    gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="m/s^2, hand base frame")
+    gravity: Vec3 = Field(default=list(defaults.GRAVITY), description="m/s^2, hand base frame")
 
 
 class InverseDynamicsResponse(Out):
@@ -367,16 +369,18 @@ class Friction(In):
     """Coulomb friction and document 000's stability margin."""
 
     mu: float | None = Field(default=None, ge=0, allow_inf_nan=False,
-                             description="friction coefficient; default the object's, else 0.5")
-    margin: float = Field(default=1.0, ge=1, allow_inf_nan=False,
-                          description="lambda >= 1: cones tightened to |f_t| <= (mu / lambda) f_n")
+                             description=f"friction coefficient; default the object's, else {defaults.MU}")
+    margin: float = Field(default=defaults.MARGIN, ge=1, allow_inf_nan=False,
+                          description="lambda >= 1: cones tightened to |f_t| <= (mu / lambda) f_n "
+                                      "(document 000's 1.2)")
 
 
 class Iterative(In):
     """Document 000's iterative method: alpha_{k+1} = beta alpha_k from alpha_0."""
 
-    alpha0: float = Field(default=0.3, gt=0, le=1e6, allow_inf_nan=False, description="N, initial null-space weight")
-    beta: float = Field(default=1.2, gt=1, le=100, allow_inf_nan=False, description="growth factor > 1")
+    alpha0: float = Field(default=defaults.ALPHA0, gt=0, le=1e6, allow_inf_nan=False,
+                          description="N, initial weight of every contact normal in the null-space term")
+    beta: float = Field(default=defaults.BETA, gt=1, le=100, allow_inf_nan=False, description="growth factor > 1")
 
 
 _C30, _S30 = math.cos(math.radians(30)), math.sin(math.radians(30))
@@ -414,13 +418,14 @@ class GraspPlanRequest(In):
     mass: float = Field(0.0, ge=0, le=1e4, allow_inf_nan=False,
                         description="kg, weight of an object given only through explicit contacts")
     friction: Friction = Field(default_factory=Friction, description="friction coefficient and margin")
-    gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="m/s^2, world frame")
+    gravity: Vec3 = Field(default=list(defaults.GRAVITY), description="m/s^2, world frame")
     external_wrench: Wrench = Field(
         default_factory=lambda: [0.0] * 6,
         description="[fx, fy, fz, mx, my, mz] on the object, N and N·m about the reference point, "
                     "added to the weight",
     )
-    method: Literal["socp", "iterative"] = Field("socp", description="socp (clarabel) or document 000's iterative")
+    method: Literal["socp", "iterative"] = Field(defaults.METHOD,
+                                                 description="socp (clarabel) or document 000's iterative")
     iterative: Iterative = Field(default_factory=Iterative,
                                  description="parameters of the iterative method (document 000: 0.3 and 1.2)")
     torque_limits: dict[Name, Annotated[float, Field(ge=0, allow_inf_nan=False)] | None] = Field(

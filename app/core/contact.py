@@ -16,13 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from app.core.defaults import CONTACT_BAND
 from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, frames_from_normals
 from app.core.hand import CollisionShape, HandModel
 from app.core.kinematics import Kinematics, finger_actuated, kinematics
 from app.core.objects import GraspObject
 
-DEFAULT_BAND = 1e-3  # m: a pair closer than this counts as touching
 CLOSE_STEP = np.radians(2.0)  # rad: coarse step while closing, refined by bisection
 
 
@@ -94,7 +94,7 @@ class ContactScene:
         return near, d, P1, P2, N
 
     def contacts(
-        self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, band: float = DEFAULT_BAND
+        self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, band: float = CONTACT_BAND
     ) -> list[Contact]:
         """Contacts of every hand shape within `band` (m) of the object or penetrating it."""
         near, d, _, P2, N = self.witnesses(kin, obj, T_world_hand, within=band, hand_points=False)
@@ -198,7 +198,7 @@ def detect_contacts(
     obj: GraspObject,
     *,
     T_world_hand: np.ndarray | None = None,
-    band: float = DEFAULT_BAND,
+    band: float = CONTACT_BAND,
     scene: ContactScene | None = None,
 ) -> list[Contact]:
     """Contacts between every hand collision shape and the object within `band` (m) or penetrating."""
@@ -255,7 +255,7 @@ def close_until_contact(
     obj: GraspObject,
     *,
     T_world_hand: np.ndarray | None = None,
-    band: float = DEFAULT_BAND,
+    band: float = CONTACT_BAND,
     fingers: list[str] | None = None,
 ) -> np.ndarray:
     """Flex each finger's joints in order (proximal, then middle, then distal; documents 002 and 004)

@@ -16,3 +16,13 @@ ALPHA0 = 0.3  # document 000's iterative method: initial normal-force scaling
 BETA = 1.2  # document 000's iterative method: growth factor of alpha per iteration
 CONTACT_BAND = 1e-3  # m: a hand shape closer than this to the object counts as touching
 PENETRATION_TOLERANCE = 1e-3  # m: a plan whose hand is deeper than this inside the object is not feasible
+
+
+def mu_for(request_mu: float | None, object_mu: float | None = None) -> float:
+    """The friction coefficient a plan uses: the request's μ, else the object's, else `MU`.
+
+    The one statement of this rule: the planner, the REST API and the workbench's drawing all call it.
+    """
+    if request_mu is not None:
+        return float(request_mu)
+    return float(object_mu) if object_mu is not None else MU

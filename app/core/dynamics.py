@@ -10,11 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from app.core.defaults import GRAVITY
 from app.core.errors import InvalidInputError, SingularConfigurationError
 from app.core.hand import HandModel
 from app.core.kinematics import scratch_data as _data
-
-STANDARD_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2 in the hand base frame (fingers up)
 
 
 def _model(hand: HandModel, gravity) -> pin.Model:
@@ -37,13 +36,13 @@ def _vec(hand: HandModel, x, what: str) -> np.ndarray:
     return v
 
 
-def gravity_torques(hand: HandModel, q: np.ndarray, gravity=STANDARD_GRAVITY) -> np.ndarray:
+def gravity_torques(hand: HandModel, q: np.ndarray, gravity=GRAVITY) -> np.ndarray:
     """(n_act,) N·m the motors must deliver to hold the hand still against gravity."""
     model = _model(hand, gravity)
     return hand.S.T @ pin.computeGeneralizedGravity(model, _data(model), hand.q_joints(hand.check_q(q)))
 
 
-def inverse_dynamics(hand: HandModel, Q, V, A, gravity=STANDARD_GRAVITY) -> np.ndarray:
+def inverse_dynamics(hand: HandModel, Q, V, A, gravity=GRAVITY) -> np.ndarray:
     """(T, n_act) motor torques along a sampled trajectory (each argument (T, n_act): rad, rad/s, rad/s^2)."""
     Q, V, A = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (Q, V, A))
     if not (Q.shape == V.shape == A.shape) or Q.shape[1] != hand.n_act:
@@ -67,7 +66,7 @@ def mass_matrix(hand: HandModel, q: np.ndarray) -> np.ndarray:
     return hand.S.T @ M @ hand.S
 
 
-def forward_dynamics(hand: HandModel, q, v, tau, gravity=STANDARD_GRAVITY) -> np.ndarray:
+def forward_dynamics(hand: HandModel, q, v, tau, gravity=GRAVITY) -> np.ndarray:
     """(n_act,) accelerations rad/s^2 for motor torques tau, couplings respected."""
     q, v, tau = _vec(hand, q, "q"), _vec(hand, v, "v"), _vec(hand, tau, "tau")
     model = _model(hand, gravity)

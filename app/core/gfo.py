@@ -31,13 +31,13 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import lapack
 
+from app.core import defaults
 from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, check_friction, cone_margin, grasp_matrix
 
 METHODS = ("socp", "iterative")
 OBJECTIVES = ("min_normal", "max_margin")
 FAMILIES = ("friction", "torque", "force_cap")
-STANDARD_GRAVITY = np.array([0.0, 0.0, -9.81])  # m/s^2
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,7 +183,7 @@ class ForceSolution:
 # --- building problems ------------------------------------------------------------------------------
 
 
-def object_wrench(mass, p_world_com, p_world_ref, gravity=STANDARD_GRAVITY, disturbance=None) -> np.ndarray:
+def object_wrench(mass, p_world_com, p_world_ref, gravity=defaults.GRAVITY, disturbance=None) -> np.ndarray:
     """(6,) external wrench on the object about p_world_ref: weight m g at the centre of mass + disturbance.
 
     `gravity` (3,) m/s^2 sets the direction (and g); `disturbance` (6,) N, N m about p_world_ref.
@@ -272,11 +272,11 @@ def _vector(v, n: int, name: str, finite: bool = True) -> np.ndarray:
 
 def solve(
     problem: ForceProblem,
-    method: str = "socp",
-    objective: str = "min_normal",
+    method: str = defaults.METHOD,
+    objective: str = defaults.OBJECTIVE,
     *,
-    alpha0: float | np.ndarray = 0.3,
-    beta: float = 1.2,
+    alpha0: float | np.ndarray = defaults.ALPHA0,
+    beta: float = defaults.BETA,
     max_iter: int = 200,
     diagnose: bool = True,
 ) -> ForceSolution:

@@ -22,6 +22,7 @@ import coal
 import numpy as np
 import trimesh
 
+from app.core import defaults
 from app.core.errors import InvalidInputError, MeshError, ObjectNotFoundError
 from app.core.geometry import convex_hull
 from app.core.geometry import primitive as primitive_geometry
@@ -30,8 +31,6 @@ from app.core.rotations import matrices_from_wxyz
 KINDS = ("sphere", "cylinder", "box", "capsule", "mesh")
 MESH_FORMATS = ("stl", "obj", "ply", "glb")
 DEFAULT_MAX_FACES = 200_000
-DEFAULT_MU = 0.5
-GRAVITY = 9.81  # m/s^2, used to turn documents' kg into N
 
 SIZE_DOC = {
     "sphere": "(radius,)",
@@ -170,7 +169,7 @@ def primitive(
     *,
     mass: float | None = None,
     density: float | None = None,
-    mu: float = DEFAULT_MU,
+    mu: float = defaults.MU,
     pose: np.ndarray | None = None,
     name: str = "",
     provenance: str = "",
@@ -194,7 +193,7 @@ def mesh_object(
     *,
     mass: float | None = None,
     density: float | None = None,
-    mu: float = DEFAULT_MU,
+    mu: float = defaults.MU,
     pose: np.ndarray | None = None,
     name: str = "mesh",
     provenance: str = "",

@@ -11,10 +11,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from app.core.contact import DEFAULT_BAND, close_until_contact, detect_contacts
+from app.core import defaults
+from app.core.contact import close_until_contact, detect_contacts
 from app.core.dynamics import gravity_torques
 from app.core.errors import InvalidInputError
-from app.core.gfo import METHODS, STANDARD_GRAVITY, ForceSolution, force_problem, object_wrench, solve
+from app.core.gfo import METHODS, ForceSolution, force_problem, object_wrench, solve
 from app.core.grasp import Contact, hand_jacobian
 from app.core.hand import HandModel
 from app.core.kinematics import kinematics, scratch_data
@@ -43,18 +44,18 @@ class GraspRequest:
     contacts: tuple[Contact, ...] | None = None  # explicit contacts (links optional)
     object_center: np.ndarray | None = None  # (3,) m, wrench reference without an object (default centroid)
     mass: float = 0.0  # kg, weight of an object given only through explicit contacts
-    mu: float | None = None  # friction coefficient; default the object's, else 0.5
-    margin: float = 1.0  # lambda >= 1 (document 000)
-    gravity: np.ndarray = field(default_factory=lambda: STANDARD_GRAVITY.copy())  # (3,) m/s^2, world
+    mu: float | None = None  # friction coefficient; default the object's, else defaults.MU (defaults.mu_for)
+    margin: float = defaults.MARGIN  # lambda >= 1 (document 000's 1.2)
+    gravity: np.ndarray = field(default_factory=lambda: np.array(defaults.GRAVITY))  # (3,) m/s^2, world
     external_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))  # (6,) N, N·m on the object
-    method: str = "socp"
-    objective: str = "min_normal"
-    alpha0: float = 0.3  # iterative method (document 000)
-    beta: float = 1.2
+    method: str = defaults.METHOD  # socp | iterative
+    objective: str = defaults.OBJECTIVE
+    alpha0: float = defaults.ALPHA0  # N, iterative method (document 000): weight of every contact normal
+    beta: float = defaults.BETA  # iterative method: growth factor of alpha per scaling
     torque_limits: np.ndarray | None = None  # (n_act,) N·m overriding the hand's; NaN = unknown
     force_cap: float | None = None  # N, maximum normal force per contact
     hand_gravity: bool = False  # add the hand's own gravity torques to the motor torques
-    band: float = DEFAULT_BAND  # m, contact band
+    band: float = defaults.CONTACT_BAND  # m, contact band
     quality: bool = True  # compute force closure, epsilon and maximum payload
     diagnose: bool = True  # socp: name the cause of an infeasible result (False: skip the relaxed re-solves)
 
@@ -157,7 +158,7 @@ def _mass(request: GraspRequest) -> float:
 
 
 def _problem(request: GraspRequest, kin, T, contacts, ref):
-    mu = request.mu if request.mu is not None else (request.obj.mu if request.obj is not None else 0.5)
+    mu = defaults.mu_for(request.mu, request.obj.mu if request.obj is not None else None)
     w_ext = object_wrench(_mass(request), _com(request, ref), ref, request.gravity, request.external_wrench)
     joint = {}
     if kin is not None and all(c.link is not None for c in contacts):

@@ -16,9 +16,9 @@ or from a user's upload, so every field is checked and a bad one is named in an 
     quat_wxyz = [1, 0, 0, 0]     # object orientation
     open_q = { middle_mcp = -0.52 }  # rad, actuated joints (unnamed: neutral)
     fingers = ["middle", "left", "right"]
-    mu = 0.3                     # default 0.5
-    margin = 1.2                 # λ >= 1, default 1.2
-    gravity = [0, 0, -9.81]      # m/s², default −z
+    mu = 0.3                     # default app.core.defaults.MU
+    margin = 1.2                 # λ >= 1, default app.core.defaults.MARGIN
+    gravity = [0, 0, -9.81]      # m/s², default app.core.defaults.GRAVITY (−z)
     note = "..."
 """
 
@@ -29,12 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.core import defaults
 from app.core.errors import HandbenchError, InvalidInputError
 from app.core.hand import HandModel
-from app.core.objects import DEFAULT_MU, KINDS, GraspObject, pose_from, primitive
-
-DEFAULT_MARGIN = 1.2  # document 000's stability margin
-DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
+from app.core.objects import KINDS, GraspObject, pose_from, primitive
 
 
 @dataclass(frozen=True)
@@ -50,8 +48,8 @@ class GraspPreset:
     wxyz: tuple[float, float, float, float]
     open_q: dict[str, float]  # actuated joint -> rad
     fingers: tuple[str, ...]
-    margin: float = DEFAULT_MARGIN
-    gravity: tuple[float, float, float] = DEFAULT_GRAVITY
+    margin: float = defaults.MARGIN
+    gravity: tuple[float, float, float] = defaults.GRAVITY
     note: str = ""
 
     def grasp_object(self, T_world_hand: np.ndarray | None = None) -> GraspObject:
@@ -113,8 +111,8 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
         raise InvalidInputError(f"{where}: 'object' must be one of {', '.join(KINDS[:-1])}, got {kind!r}",
                                 field="object")
     (mass,) = numbers("mass", 1)
-    (mu,) = numbers("mu", 1, DEFAULT_MU)
-    (margin,) = numbers("margin", 1, DEFAULT_MARGIN)
+    (mu,) = numbers("mu", 1, defaults.MU)
+    (margin,) = numbers("margin", 1, defaults.MARGIN)
     if not mu >= 0 or not margin >= 1:
         raise InvalidInputError(f"{where}: need mu >= 0 and margin >= 1, got mu = {mu}, margin = {margin}",
                                 field="mu" if not mu >= 0 else "margin")
@@ -130,7 +128,7 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
     size = numbers("size", None)
     x, y, z = numbers("xyz", 3)
     qw, qx, qy, qz = numbers("quat_wxyz", 4, (1.0, 0, 0, 0))
-    gx, gy, gz = numbers("gravity", 3, DEFAULT_GRAVITY)
+    gx, gy, gz = numbers("gravity", 3, defaults.GRAVITY)
     preset = GraspPreset(
         name, kind, size, mass, mu, (x, y, z), (qw, qx, qy, qz),
         {str(k): v for k, v in open_q.items()}, tuple(fingers), margin, (gx, gy, gz),

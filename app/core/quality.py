@@ -31,8 +31,9 @@ import scipy.sparse as sp
 from scipy.spatial import ConvexHull, QhullError
 
 from app.core import _epa
+from app.core.defaults import GRAVITY
 from app.core.errors import InvalidInputError
-from app.core.gfo import FAMILIES, STANDARD_GRAVITY, ForceProblem, ForceSolution, _report, run_socp
+from app.core.gfo import FAMILIES, ForceProblem, ForceSolution, _report, run_socp
 from app.core.grasp import Contact, check_friction, cone_edges, grasp_matrix
 
 
@@ -260,7 +261,7 @@ POSITION_TOLERANCE = 1e-4  # m, how far from the detected contact point a force 
 
 
 def max_payload(
-    problem: ForceProblem, p_world_com, gravity=STANDARD_GRAVITY, *, position_tolerance: float = POSITION_TOLERANCE
+    problem: ForceProblem, p_world_com, gravity=GRAVITY, *, position_tolerance: float = POSITION_TOLERANCE
 ) -> PayloadResult:
     """Largest weight s (N) along gravity, acting at p_world_com, that the grasp holds within its limits.
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.core.defaults import STANDARD_G
 from app.core.errors import InvalidInputError, SingularConfigurationError
 from app.core.hand import HandModel
 from app.core.kinematics import finger_actuated, kinematics
@@ -85,7 +86,7 @@ def fingertip_force_map(
     return out
 
 
-def required_normal_force(mass: float, mu: float, g: float = 9.81) -> float:
+def required_normal_force(mass: float, mu: float, g: float = STANDARD_G) -> float:
     """Total normal force (N) whose friction lifts a weight: F_q = G / f (document 004), G = m g."""
     if not (mass > 0 and mu > 0 and g > 0) or not all(map(np.isfinite, (mass, mu, g))):
         raise InvalidInputError("mass, friction coefficient and g must be positive finite numbers", field="mass")

@@ -22,10 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from app.core import defaults
 from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
 from app.core.kinematics import kinematics
-from app.core.objects import DEFAULT_MU, GraspObject, load_mesh, mesh_object, pose_from, preset, presets, primitive
+from app.core.objects import GraspObject, load_mesh, mesh_object, pose_from, preset, presets, primitive
 from app.core.presets import GraspPreset, grasp_presets
 
 log = logging.getLogger(__name__)
@@ -124,7 +125,7 @@ def default_inputs(hand: HandModel, choice: str | None = None) -> ObjectInputs:
         size = obj.size if obj.kind != "mesh" else ()
         return ObjectInputs(choice, tuple(s * 1e3 for s in size), obj.mass * 1e3, obj.mu)
     sizes = {"sphere": (30.0,), "cylinder": (30.0, 100.0), "box": (60.0, 40.0, 30.0), "capsule": (25.0, 60.0)}
-    return ObjectInputs(choice, sizes.get(choice, ()), 100.0, DEFAULT_MU)
+    return ObjectInputs(choice, sizes.get(choice, ()), 100.0, defaults.MU)
 
 
 def preset_pose(hand: HandModel, choice: str) -> tuple[tuple[float, ...], tuple[float, ...]]:

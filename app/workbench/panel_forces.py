@@ -15,8 +15,8 @@ import numpy as np
 import plotly.graph_objects as go
 import viser
 
+from app.core import defaults  # a tab's load case until a preset states one
 from app.core.gfo import METHODS
-from app.core.presets import DEFAULT_GRAVITY, DEFAULT_MARGIN  # a tab's load case until a preset states one
 from app.workbench.guard import Guard
 
 NEAR_LIMIT = 0.8
@@ -64,10 +64,10 @@ class ForcesPanel:
     def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle):
         self._gui, self._guard, self._container = gui, guard, container
         self.live = gui.add_checkbox("Live", True, hint="re-plan the forces on every joint or object change")
-        self.method = gui.add_dropdown("Method", METHODS, initial_value="socp")
-        self.margin = gui.add_number("Margin λ", DEFAULT_MARGIN, step=0.05,
+        self.method = gui.add_dropdown("Method", METHODS, initial_value=defaults.METHOD)
+        self.margin = gui.add_number("Margin λ", defaults.MARGIN, step=0.05,
                                      hint="friction cones tightened to μ/λ (document 000: 1.2)")
-        self.gravity = gui.add_vector3("Gravity (m/s²)", DEFAULT_GRAVITY, step=0.01)
+        self.gravity = gui.add_vector3("Gravity (m/s²)", defaults.GRAVITY, step=0.01)
         self.force = gui.add_vector3("Extra force (N)", (0.0, 0.0, 0.0), step=0.01)
         self.moment = gui.add_vector3("Extra moment (N·m)", (0.0, 0.0, 0.0), step=0.001)
         self.scale = gui.add_number("Arrows: N per cm (0 = auto)", 0.0, min=0.0, step=0.01)

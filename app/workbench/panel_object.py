@@ -11,6 +11,7 @@ import math
 
 import viser
 
+from app.core import defaults
 from app.core.errors import HandbenchError
 from app.core.hand import HandModel
 from app.core.objects import MESH_FORMATS
@@ -30,7 +31,7 @@ class ObjectPanel:
         self.size = gui.add_text("Size (mm)", "30")
         self.size_hint = gui.add_markdown("")
         self.mass = gui.add_number("Mass (g)", 100.0, step=0.01)
-        self.mu = gui.add_number("Friction μ", 0.5, step=0.01)
+        self.mu = gui.add_number("Friction μ", defaults.MU, step=0.01)
         self.reset_pose = gui.add_button("Reset object pose", hint="back to where the preset holds it")
         formats = ", ".join(f.upper() for f in MESH_FORMATS)
         self.upload = gui.add_upload_button(f"Upload mesh ({formats})", icon=viser.Icon.UPLOAD)
@@ -73,7 +74,7 @@ class ObjectPanel:
         self.size.disabled = not inputs.size_mm
         self.size_hint.content = f"size: {hint} (mm)" if hint and inputs.size_mm else ""
         self.mass.value = round(inputs.mass_g, 4)  # type: ignore[misc]
-        self.mu.value = round(inputs.mu, 4) if math.isfinite(inputs.mu) else 0.5  # type: ignore[misc]
+        self.mu.value = round(inputs.mu, 4) if math.isfinite(inputs.mu) else defaults.MU  # type: ignore[misc]
 
     def _picked(self, _: object) -> None:
         """A new choice: its own size, mass and friction, and (through the session) its preset pose."""

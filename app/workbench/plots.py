@@ -17,6 +17,7 @@ import numpy as np
 import plotly.graph_objects as go
 
 from app.core.contact import flexion_joints
+from app.core.defaults import GRAVITY
 from app.core.dynamics import inverse_dynamics, step
 from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
@@ -51,7 +52,7 @@ class ForceMap:
 
 
 def trajectory_torques(hand: HandModel, finger: str, q_open: np.ndarray, q_closed: np.ndarray,
-                       gravity=(0.0, 0.0, -9.81)) -> TorqueCurves:
+                       gravity=GRAVITY) -> TorqueCurves:
     """Torques of `finger`'s joints along STEP(t, 0, q_open, 3 s, q_closed); other joints stay at q_closed."""
     cols = finger_actuated(hand, finger)
     if not cols:

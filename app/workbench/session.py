@@ -27,6 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
+from app.core import defaults
 from app.core.contact import close_until_contact
 from app.core.errors import HandbenchError
 from app.core.gfo import UNDIAGNOSED
@@ -34,7 +35,6 @@ from app.core.hand import HandModel
 from app.core.kinematics import finger_actuated
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
-from app.core.presets import DEFAULT_GRAVITY, DEFAULT_MARGIN
 from app.core.rotations import wxyz_from_matrices
 from app.workbench import objects, plots
 from app.workbench.drawing import visual_links
@@ -54,9 +54,9 @@ class PlanSettings:
     """How forces are planned (the Forces tab)."""
 
     live: bool = True  # re-plan on every change (else only on "Plan grasp forces")
-    method: str = "socp"  # socp | iterative
-    margin: float = DEFAULT_MARGIN  # lambda >= 1: cones tightened to mu / lambda (document 000's 1.2)
-    gravity: tuple[float, float, float] = DEFAULT_GRAVITY  # m/s^2, world (= hand base)
+    method: str = defaults.METHOD  # socp | iterative
+    margin: float = defaults.MARGIN  # lambda >= 1: cones tightened to mu / lambda (document 000's 1.2)
+    gravity: tuple[float, float, float] = defaults.GRAVITY  # m/s^2, world (= hand base)
     wrench: tuple[float, ...] = (0.0,) * 6  # extra wrench on the object: N, N·m about its centre of mass
     newtons_per_cm: float = 0.0  # arrow scale; 0 = automatic
 
@@ -555,7 +555,7 @@ class Session:
         def apply(upload: Upload) -> None:
             with self._lock:
                 self._upload = upload
-            inputs = ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, objects.DEFAULT_MU, units)
+            inputs = ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, defaults.MU, units)
             self._say("object", "")
             self._view.set_object(hand, objects.choices(hand, upload), inputs,
                                   objects.preset_pose(hand, objects.UPLOAD_CHOICE))

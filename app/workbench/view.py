@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import viser
 
+from app.core.defaults import mu_for
 from app.core.hand import HandModel
 from app.core.plan import GraspPlan
 from app.workbench.drawing import HandDrawing, ObjectDrawing
@@ -161,7 +162,7 @@ class ClientView:
             self.panels.forces.show_torques()
             return self.overlay.clear(), None
         f, margin = plan.forces, float(result.request.margin)
-        mu = float(result.request.mu if result.request.mu is not None else result.obj.mu if result.obj else 0.5)
+        mu = mu_for(result.request.mu, result.obj.mu if result.obj else None)
         length = self._object_length(result)
         contacts = ContactArrays.of(plan.contacts)
         classes = margin_class_index(f.f_contact, mu)

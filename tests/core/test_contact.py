@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.core.contact import DEFAULT_BAND, ContactScene, close_until_contact, detect_contacts, shape_distances
+from app.core.contact import ContactScene, close_until_contact, detect_contacts, shape_distances
+from app.core.defaults import CONTACT_BAND
 from app.core.hand import load_hand
 from app.core.kinematics import kinematics
 from app.core.objects import pose_from, primitive
@@ -62,7 +63,7 @@ def test_close_until_contact_touches_without_penetration(finger):
     assert min(distances.values()) >= 0.0
     for i, link in enumerate(("l0", "l1")):
         at_limit = q[i] >= finger.upper[i] - 1e-12
-        assert at_limit or distances[link] <= DEFAULT_BAND or (i == 0 and distances["l1"] <= DEFAULT_BAND)
+        assert at_limit or distances[link] <= CONTACT_BAND or (i == 0 and distances["l1"] <= CONTACT_BAND)
     assert len(detect_contacts(kinematics(finger, q), obj)) >= 1
 
 

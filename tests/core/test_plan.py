@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from app.core.contact import DEFAULT_BAND
+from app.core.defaults import CONTACT_BAND
 from app.core.errors import InvalidInputError
 from app.core.gfo import object_wrench
 from app.core.grasp import contact_from_normal, grasp_matrix
@@ -56,7 +56,7 @@ def test_closing_on_the_documents_object_gives_a_checked_plan(hand_id, name):
     plan = plan_grasp(request)
     hand = request.hand
     assert len(plan.contacts) >= 3, "closing the hand must touch the object with several phalanges"
-    assert min(c.gap for c in plan.contacts) >= -1e-9 and max(c.gap for c in plan.contacts) <= DEFAULT_BAND
+    assert min(c.gap for c in plan.contacts) >= -1e-9 and max(c.gap for c in plan.contacts) <= CONTACT_BAND
     f = plan.forces
     G = grasp_matrix(plan.contacts, plan.p_world_ref)
     w = object_wrench(request.obj.mass, request.obj.com_world, plan.p_world_ref, request.gravity)
