@@ -360,7 +360,8 @@ class ExplicitContact(In):
     position: Vec3 = Field(description="m, world frame")
     normal: Direction = Field(description="inward surface normal (into the object), world frame; normalised")
     link: Name | None = Field(None, description="hand link touching here (needs hand_id): gives joint torques")
-    tangent: Direction | None = Field(None, description="direction for the contact frame's x axis (projected)")
+    tangent: Direction | None = Field(None, description="direction for the contact frame's x axis (projected); "
+                                                          "default the rule described at `ContactOut.force_local`")
 
 
 # Friction and Iterative are default_factory targets: their defaults are given as `default=`, the only
@@ -436,6 +437,14 @@ class GraspPlanRequest(In):
     quality: bool = Field(True, description="compute force closure, epsilon and the maximum payload")
 
 
+CONTACT_FRAME = (
+    "N, [f_x, f_y, f_n] in the contact frame: z = the inward normal, f_n = f_z; unless the contact's `tangent` "
+    "set x, x = z × a / |z × a| with a the world axis least aligned with z (on ties z before y before x) and "
+    "y = z × x. For normals within 54.7° of horizontal a = world z: x is the horizontal tangent and y the "
+    "downward one (document 000's frames: on its great circle x = the counter-clockwise tangent, y = −world z)"
+)
+
+
 class ContactOut(Out):
     """One contact and the force the hand applies there."""
 
@@ -446,7 +455,7 @@ class ContactOut(Out):
     finger: str | None = Field(description="finger of that link, or null")
     phalanx: int | None = Field(description="phalanx index along the finger, 0 = proximal")
     gap: float = Field(description="m, signed distance: > 0 separation, < 0 penetration")
-    force_local: list[float | None] = Field(description="N, [f_x, f_y, f_n] in the contact frame")
+    force_local: list[float | None] = Field(description=CONTACT_FRAME)
     force_world: list[float | None] = Field(description="N, world frame")
     normal_force: float | None = Field(description="N")
     cone_margin: float | None = Field(description="N, (mu/lambda) f_n - |f_t|: < 0 slips")

@@ -2,6 +2,11 @@
 
 Conventions.
 - A contact frame has columns x, y (tangents) and z = the inward surface normal, pointing INTO the object.
+  Without a tangent hint the tangents follow one deterministic rule (`frame_from_normal`): a = the world
+  axis least aligned with z (on ties the later axis: z before y before x), x = z × a / |z × a|, y = z × x.
+  For a normal within 54.7° of horizontal a is world z, so x is the horizontal tangent and y the tangent
+  pointing down (−world z projected on the tangent plane): on document 000's great circle x is the in-plane
+  tangent (counter-clockwise seen from +z) and y = −world z, the frames its printed forces are written in.
 - The contact force f_i (contact frame, N) is the force the hand applies to the object; with the
   soft-finger model a fourth component m_i (N m) is the torsional moment about the normal.
 - G f is the wrench (force N, moment N m about `p_world_ref`) the contacts apply to the object, so
@@ -89,8 +94,8 @@ class Contact:
 def contact_from_normal(p_world, n_inward, tangent_hint=None, **labels) -> Contact:
     """A contact at `p_world` whose z axis is `n_inward` (normalised).
 
-    x is `tangent_hint` projected on the tangent plane; without a hint, the world axis least aligned
-    with the normal (lowest index on ties), so the frame is deterministic. y = z x x (right-handed).
+    x is `tangent_hint` projected on the tangent plane; without a hint, the deterministic rule of
+    `frame_from_normal`. y = z x x (right-handed).
     `labels` are passed to Contact (link, finger, phalanx, gap).
     """
     z = np.asarray(n_inward, dtype=float).reshape(-1)
@@ -107,20 +112,23 @@ def contact_from_normal(p_world, n_inward, tangent_hint=None, **labels) -> Conta
 
 
 def frame_from_normal(z: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray | None:
-    """(3, 3) right-handed frame with z = the unit normal `z`, x = `hint` (default: the world axis least
-    aligned with z, lowest index on ties) projected on the tangent plane; None if `hint` is parallel to z.
+    """(3, 3) right-handed frame with z = the unit normal `z` and y = z x x; None if `hint` is parallel to z.
 
+    x = `hint` projected on the tangent plane; without a hint x = z x a / |z x a|, a = the world axis least
+    aligned with z, the later axis on ties (z before y before x), so y = -a projected on the tangent plane:
+    a horizontal x and a downward y whenever a is world z (see the module docstring).
     Plain float arithmetic: the contact detector calls this for every contact of every live update.
     """
     z0, z1, z2 = float(z[0]), float(z[1]), float(z[2])
     if hint is None:
         a = (abs(z0), abs(z1), abs(z2))
-        i = 0 if a[0] <= a[1] and a[0] <= a[2] else (1 if a[1] <= a[2] else 2)
+        i = 2 if a[2] <= a[0] and a[2] <= a[1] else (1 if a[1] <= a[0] else 0)
         h0, h1, h2 = (1.0 if i == 0 else 0.0), (1.0 if i == 1 else 0.0), (1.0 if i == 2 else 0.0)
+        x0, x1, x2 = z1 * h2 - z2 * h1, z2 * h0 - z0 * h2, z0 * h1 - z1 * h0  # z x a
     else:
         h0, h1, h2 = float(hint[0]), float(hint[1]), float(hint[2])
-    d = h0 * z0 + h1 * z1 + h2 * z2
-    x0, x1, x2 = h0 - d * z0, h1 - d * z1, h2 - d * z2
+        d = h0 * z0 + h1 * z1 + h2 * z2
+        x0, x1, x2 = h0 - d * z0, h1 - d * z1, h2 - d * z2
     n = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
     if n < 1e-9:
         return None
@@ -137,8 +145,10 @@ def frames_from_normals(Z: np.ndarray) -> np.ndarray:
     """
     Z = np.asarray(Z, dtype=float).reshape(-1, 3)
     m = len(Z)
-    axis = np.abs(Z).argmin(axis=1)  # the world axis least aligned with z, lowest index on ties
-    X = _EYE3[axis] - Z[np.arange(m), axis][:, None] * Z  # that axis projected on the tangent plane
+    axis = 2 - np.abs(Z[:, ::-1]).argmin(axis=1)  # the world axis least aligned with z, the later one on ties
+    A = _EYE3[axis]
+    C = Z[:, _CROSS_Z] * A[:, _CROSS_X]
+    X = C[:, :3] - C[:, 3:]  # z x a
     X2 = X * X
     X /= np.sqrt(X2[:, 0] + X2[:, 1] + X2[:, 2])[:, None]  # >= sqrt(2/3): the axis is >= 54.7 deg from z
     R = np.empty((m, 3, 3))

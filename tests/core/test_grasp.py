@@ -35,6 +35,32 @@ def test_contact_frame_is_right_handed_and_deterministic():
     assert np.allclose(hinted.R_world_contact[:, 0], [math.sqrt(0.5), math.sqrt(0.5), 0])
 
 
+def test_the_default_tangents_are_document_000s_frames_on_its_great_circle():
+    """Document 000's contacts at 30, 150, 270 deg: x = the counter-clockwise in-plane tangent, y = -world z
+    (the frames in which its printed forces hold), built here from the angle, not from the rule."""
+    for deg in (30.0, 150.0, 270.0):
+        a = math.radians(deg)
+        p = 0.03 * np.array([math.cos(a), math.sin(a), 0.0])
+        R = contact_from_normal(p, -p).R_world_contact
+        assert np.allclose(R[:, 0], [-math.sin(a), math.cos(a), 0.0], atol=1e-15)
+        assert np.allclose(R[:, 1], [0.0, 0.0, -1.0], atol=1e-15)
+
+
+def test_the_default_tangents_are_horizontal_and_downward_for_normals_near_horizontal():
+    """Whenever world z is the axis least aligned with the normal, x is horizontal and y = -z projected."""
+    rng = np.random.default_rng(3)
+    seen = 0
+    for n in rng.normal(size=(200, 3)):
+        n /= np.linalg.norm(n)
+        if abs(n[2]) > min(abs(n[0]), abs(n[1])):
+            continue
+        seen += 1
+        R = contact_from_normal([0, 0, 0], n).R_world_contact
+        down = np.array([0.0, 0.0, -1.0]) - (-n[2]) * n  # -z projected on the tangent plane
+        assert abs(R[2, 0]) < 1e-15 and np.allclose(R[:, 1], down / np.linalg.norm(down), atol=1e-12)
+    assert seen > 30
+
+
 def test_contact_rejects_bad_input():
     with pytest.raises(InvalidInputError, match="non-zero"):
         contact_from_normal([0, 0, 0], [0, 0, 0])
