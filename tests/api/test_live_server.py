@@ -5,10 +5,11 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import io
-import json
+import re
 import socket
 import threading
 import time
+from pathlib import Path
 
 import httpx
 import pytest
@@ -18,31 +19,24 @@ from app.main import create_app
 from app.settings import Settings
 from tests.api.conftest import API, document_000_body
 
-# The README's example, verbatim: it is run below against the live server.
-README_EXAMPLE = '''
-import math
+README = Path(__file__).resolve().parents[2] / "README.md"
+NUMBER = re.compile(r"[-−]?\d+\.\d+")
 
-import httpx
 
-contacts = []
-for deg in (30, 150, 270):  # three contacts on a great circle of the 60 mm sphere (document 000)
-    a = math.radians(deg)
-    p = [0.03 * math.cos(a), 0.03 * math.sin(a), 0.0]  # m
-    contacts.append({"position": p, "normal": [-x / 0.03 for x in p]})  # inward normal, to the centre
-body = {
-    "contacts": contacts,
-    "object_center": [0.0, 0.0, 0.0],
-    "friction": {"mu": 0.3, "margin": 1.2},
-    "external_wrench": [0.15, 0.173, 0.3, 0.0, 0.0, 0.0],  # N, N·m: document 000's F0
-    "gravity": [0.0, 0.0, 0.0],  # F0 already is the whole external wrench
-    "method": "iterative",
-    "iterative": {"alpha0": 0.3, "beta": 1.2},
-}
-plan = httpx.post("http://127.0.0.1:8000/api/v1/grasp-plans", json=body).raise_for_status().json()
-print(plan["status"], "force closure:", plan["quality"]["force_closure"], "epsilon:", plan["quality"]["epsilon"])
-for i, c in enumerate(plan["contacts"]):
-    print(f"contact {i}: f_n = {c['normal_force']:.4f} N, contact frame {c['force_local']}, world {c['force_world']}")
-'''
+def readme_example() -> tuple[str, list[str]]:
+    """The README's document 000 snippet (the first python block after its heading) and the output it states
+    (the text block after that)."""
+    text = README.read_text(encoding="utf-8")
+    after = text[text.index("Document 000's grasp through the API") :]
+    code = re.search(r"```python\n(.*?)```", after, re.S)
+    assert code is not None, "the README lost its document 000 snippet"
+    output = re.search(r"```text\n(.*?)```", after[code.end() :], re.S)
+    assert output is not None, "the README lost the output of its document 000 snippet"
+    return code.group(1), output.group(1).splitlines()
+
+
+def numbers(line: str) -> list[float]:
+    return [float(x.replace("−", "-")) for x in NUMBER.findall(line)]
 
 
 def free_port() -> int:
@@ -124,15 +118,26 @@ def test_a_slow_request_does_not_stall_the_others(live_url):
     assert sum(t < done["slow"] for t in finished) >= 3  # plans are answered while the trajectory is computed
 
 
-def test_the_readme_example_runs_against_the_server(live_url):
-    code = README_EXAMPLE.replace("http://127.0.0.1:8000", live_url)
-    assert code != README_EXAMPLE
+def test_the_readme_example_runs_against_the_server_and_prints_what_the_readme_states(live_url):
+    snippet, stated = readme_example()
+    code = snippet.replace("http://127.0.0.1:8000", live_url)
+    assert code != snippet
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         exec(compile(code, "README example", "exec"), {})
     lines = out.getvalue().splitlines()
-    assert lines[0].startswith("feasible force closure: True epsilon:")
-    assert len(lines) == 4 and all(line.startswith(f"contact {i}: f_n = ") for i, line in enumerate(lines[1:]))
-    # the same request through the test helper gives the same forces
+    assert len(lines) == len(stated) == 4
+    assert lines[0].startswith("feasible force closure: True epsilon:") and stated[0].startswith(lines[0][:36])
+    for printed, claimed in zip(lines, stated, strict=True):  # every number as printed (4 decimals)
+        assert printed.replace(" ", "") == claimed.replace(" ", ""), (printed, claimed)
+    # the 000 bullet of "Where the documents' printed values are off" quotes the same contact-frame forces
+    text = README.read_text(encoding="utf-8")
+    bullet = text[text.index("- **000, final grasp forces.**") :].split("\n- ")[0]
+    for i, line in enumerate(lines[1:]):
+        quoted = re.search(rf"F{i + 1} = \[([^\]]*)\]", bullet)
+        assert quoted is not None, f"the 000 bullet does not quote F{i + 1}"
+        assert numbers(quoted.group(1)) == pytest.approx(numbers(line)[:3], abs=1e-12)
+    # the same request through the test helper gives the same forces, in the frame force_local's description states
     plan = httpx.post(f"{live_url}{API}/grasp-plans", json=document_000_body("iterative")).json()
-    assert json.dumps(plan["contacts"][0]["force_local"]) in lines[1]
+    for line, c in zip(lines[1:], plan["contacts"], strict=True):
+        assert numbers(line)[:3] == pytest.approx(c["force_local"], abs=5e-5)
