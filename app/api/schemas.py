@@ -13,6 +13,8 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic.config import JsonDict
 
+from app.core import defaults
+
 QUAT_TOLERANCE = 1e-6  # | ||q|| - 1 | above this is refused
 
 # Bounded numbers: beyond these magnitudes a request is a mistake, and the solvers would overflow.
@@ -272,7 +274,7 @@ class TrajectoryRequest(In):
     q: list[list[Finite]] = Field(description="(T, n) rad (m)")
     v: list[list[Finite]] = Field(description="(T, n) rad/s (m/s)")
     a: list[list[Finite]] = Field(description="(T, n) rad/s^2 (m/s^2)")
-    gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="m/s^2, hand base frame")
+    gravity: Vec3 = Field(default=list(defaults.GRAVITY), description="m/s^2, hand base frame")
 
 
 class InverseDynamicsResponse(Out):
@@ -384,7 +386,8 @@ class ExplicitContact(In):
     position: Vec3 = Field(description="m, world frame")
     normal: Direction = Field(description="inward surface normal (into the object), world frame; normalised")
     link: Name | None = Field(None, description="hand link touching here (needs hand_id): gives joint torques")
-    tangent: Direction | None = Field(None, description="direction for the contact frame's x axis (projected)")
+    tangent: Direction | None = Field(None, description="direction for the contact frame's x axis (projected); "
+                                                          "default the rule described at `ContactOut.force_local`")
 
 
 # Friction and Iterative are default_factory targets: their defaults are given as `default=`, the only
@@ -393,16 +396,18 @@ class Friction(In):
     """Coulomb friction and document 000's stability margin."""
 
     mu: float | None = Field(default=None, ge=0, allow_inf_nan=False,
-                             description="friction coefficient; default the object's, else 0.5")
-    margin: float = Field(default=1.0, ge=1, allow_inf_nan=False,
-                          description="lambda >= 1: cones tightened to |f_t| <= (mu / lambda) f_n")
+                             description=f"friction coefficient; default the object's, else {defaults.MU}")
+    margin: float = Field(default=defaults.MARGIN, ge=1, allow_inf_nan=False,
+                          description="lambda >= 1: cones tightened to |f_t| <= (mu / lambda) f_n "
+                                      "(document 000's 1.2)")
 
 
 class Iterative(In):
     """Document 000's iterative method: alpha_{k+1} = beta alpha_k from alpha_0."""
 
-    alpha0: float = Field(default=0.3, gt=0, le=1e6, allow_inf_nan=False, description="N, initial null-space weight")
-    beta: float = Field(default=1.2, gt=1, le=100, allow_inf_nan=False, description="growth factor > 1")
+    alpha0: float = Field(default=defaults.ALPHA0, gt=0, le=1e6, allow_inf_nan=False,
+                          description="N, initial weight of every contact normal in the null-space term")
+    beta: float = Field(default=defaults.BETA, gt=1, le=100, allow_inf_nan=False, description="growth factor > 1")
 
 
 _C30, _S30 = math.cos(math.radians(30)), math.sin(math.radians(30))
@@ -440,13 +445,14 @@ class GraspPlanRequest(In):
     mass: float = Field(0.0, ge=0, le=1e4, allow_inf_nan=False,
                         description="kg, weight of an object given only through explicit contacts")
     friction: Friction = Field(default_factory=Friction, description="friction coefficient and margin")
-    gravity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, -9.81], description="m/s^2, world frame")
+    gravity: Vec3 = Field(default=list(defaults.GRAVITY), description="m/s^2, world frame")
     external_wrench: Wrench = Field(
         default_factory=lambda: [0.0] * 6,
         description="[fx, fy, fz, mx, my, mz] on the object, N and N·m about the reference point, "
                     "added to the weight",
     )
-    method: Literal["socp", "iterative"] = Field("socp", description="socp (clarabel) or document 000's iterative")
+    method: Literal["socp", "iterative"] = Field(defaults.METHOD,
+                                                 description="socp (clarabel) or document 000's iterative")
     iterative: Iterative = Field(default_factory=Iterative,
                                  description="parameters of the iterative method (document 000: 0.3 and 1.2)")
     torque_limits: dict[Name, Annotated[float, Field(ge=0, allow_inf_nan=False)] | None] = Field(
@@ -455,6 +461,14 @@ class GraspPlanRequest(In):
     force_cap: float | None = Field(None, gt=0, allow_inf_nan=False, description="N, maximum normal force per contact")
     hand_gravity: bool = Field(False, description="add the hand's own gravity torques to the motor torques")
     quality: bool = Field(True, description="compute force closure, epsilon and the maximum payload")
+
+
+CONTACT_FRAME = (
+    "N, [f_x, f_y, f_n] in the contact frame: z = the inward normal, f_n = f_z; unless the contact's `tangent` "
+    "set x, x = z × a / |z × a| with a the world axis least aligned with z (on ties z before y before x) and "
+    "y = z × x. For normals within 54.7° of horizontal a = world z: x is the horizontal tangent and y the "
+    "downward one (document 000's frames: on its great circle x = the counter-clockwise tangent, y = −world z)"
+)
 
 
 class ContactOut(Out):
@@ -467,7 +481,7 @@ class ContactOut(Out):
     finger: str | None = Field(description="finger of that link, or null")
     phalanx: int | None = Field(description="phalanx index along the finger, 0 = proximal")
     gap: float = Field(description="m, signed distance: > 0 separation, < 0 penetration")
-    force_local: list[float | None] = Field(description="N, [f_x, f_y, f_n] in the contact frame")
+    force_local: list[float | None] = Field(description=CONTACT_FRAME)
     force_world: list[float | None] = Field(description="N, world frame")
     normal_force: float | None = Field(description="N")
     cone_margin: float | None = Field(description="N, (mu/lambda) f_n - |f_t|: < 0 slips")

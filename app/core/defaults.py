@@ -22,3 +22,12 @@ MAX_FINGERTIP_FORCE = 300.0  # N: an effort limit pushing harder than this at it
 INERTIA_SIZE_FACTOR = 2.0  # a principal moment above this * m * r^2 (r: the link's geometry about its COM) is flagged
 MIMIC_RANGE_TOLERANCE = 0.01  # rad (revolute; 1e-4 m for prismatic): a coupled joint driven past its limits by more
 MIMIC_RANGE_TOLERANCE_M = 1e-4  # m, the prismatic counterpart of MIMIC_RANGE_TOLERANCE
+
+def mu_for(request_mu: float | None, object_mu: float | None = None) -> float:
+    """The friction coefficient a plan uses: the request's μ, else the object's, else `MU`.
+
+    The one statement of this rule: the planner, the REST API and the workbench's drawing all call it.
+    """
+    if request_mu is not None:
+        return float(request_mu)
+    return float(object_mu) if object_mu is not None else MU

@@ -15,7 +15,8 @@ import pytest
 
 from app.cli import main
 from app.core.closing import closing_directions
-from app.core.contact import DEFAULT_BAND, close_until_contact, detect_contacts, shape_distances
+from app.core.contact import close_until_contact, detect_contacts, shape_distances
+from app.core.defaults import CONTACT_BAND
 from app.core.errors import UrdfError
 from app.core.hand import load_hand
 from app.core.kinematics import kinematics
@@ -128,7 +129,7 @@ def test_the_mirror_closes_from_a_pre_flexed_pose_instead_of_opening(tri8, mirro
     q_open = p.q_open(tri8)
     q = close_until_contact(tri8, q_open, obj)
     q_pre = q_open + 0.5 * (q - q_open)  # half way closed: still clear of the object
-    assert min(d.distance for d in shape_distances(kinematics(tri8, q_pre), obj)) > DEFAULT_BAND
+    assert min(d.distance for d in shape_distances(kinematics(tri8, q_pre), obj)) > CONTACT_BAND
     qm = close_until_contact(mirrored, mirror_q(tri8, q_pre), obj)
     assert np.allclose(qm, mirror_q(tri8, close_until_contact(tri8, q_pre, obj)), atol=1e-6)
     assert np.allclose(qm, mirror_q(tri8, q), atol=0.01)  # the same touch, bisected from another start

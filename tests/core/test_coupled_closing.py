@@ -13,7 +13,8 @@ import itertools
 import pytest
 
 from app.core.closing import closing_directions
-from app.core.contact import DEFAULT_BAND, close_until_contact, detect_contacts, moved_shapes, shape_distances
+from app.core.contact import close_until_contact, detect_contacts, moved_shapes, shape_distances
+from app.core.defaults import CONTACT_BAND
 from app.core.hand import load_hand
 from app.core.kinematics import kinematics
 from app.core.objects import pose_from, primitive
@@ -52,11 +53,11 @@ def test_the_sphere_centred_between_the_jaws_is_touched_by_both_pads_unpenetrate
     for centre in CENTRED:
         obj, q, gaps = close_on(gripper, centre)
         assert min(gaps.values()) >= 0.0, (centre, gaps)
-        assert touch_angle(RADIUS + DEFAULT_BAND) - 1e-9 <= q[0] <= touch_angle(RADIUS) + 1e-9, centre
+        assert touch_angle(RADIUS + CONTACT_BAND) - 1e-9 <= q[0] <= touch_angle(RADIUS) + 1e-9, centre
         lo, hi = pad_z_range(q[0])
         assert lo < centre[2] < hi, "the placement is reachable: its equator is on the pads"
         for pad in PADS:
-            assert 0.0 <= gaps[pad] <= DEFAULT_BAND, (centre, pad, gaps[pad])
+            assert 0.0 <= gaps[pad] <= CONTACT_BAND, (centre, pad, gaps[pad])
         assert gaps[PADS[0]] == pytest.approx(gaps[PADS[1]], abs=1e-9)  # mirror symmetry
         touching = {c.link for c in detect_contacts(kinematics(gripper, q), obj)}
         assert touching == set(PADS)
@@ -68,9 +69,9 @@ def test_off_centre_the_nearer_pad_stops_the_motor(gripper) -> None:
         assert min(gaps.values()) >= 0.0, (centre, gaps)
         dx = centre[0]
         near, far = (PADS[1], PADS[0]) if dx > 0 else PADS
-        assert 0.0 <= gaps[near] <= DEFAULT_BAND, (centre, gaps)
+        assert 0.0 <= gaps[near] <= CONTACT_BAND, (centre, gaps)
         assert gaps[far] == pytest.approx(gaps[near] + 2 * abs(dx), abs=1e-6)
-        assert touch_angle(RADIUS + DEFAULT_BAND, dx) - 1e-9 <= q[0] <= touch_angle(RADIUS, dx) + 1e-9
+        assert touch_angle(RADIUS + CONTACT_BAND, dx) - 1e-9 <= q[0] <= touch_angle(RADIUS, dx) + 1e-9
 
 
 def test_25_placements_none_penetrates(gripper) -> None:
@@ -79,4 +80,4 @@ def test_25_placements_none_penetrates(gripper) -> None:
     placements = CENTRED + OFF_CENTRE
     assert len(placements) == 25
     worst = min(min(close_on(gripper, c)[2].values()) for c in placements)
-    assert worst >= -DEFAULT_BAND
+    assert worst >= -CONTACT_BAND
