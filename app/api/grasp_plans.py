@@ -1,7 +1,7 @@
 """`POST /api/v1/grasp-plans`: the main call. Builds a `GraspRequest`, runs `plan_grasp`, reports the plan.
 
-An infeasible plan is a normal 200 answer (`status: infeasible` with the reason); 4xx are for requests
-that cannot be planned at all (unknown ids, invalid values).
+An infeasible or penetrating plan is a normal 200 answer (`status: infeasible` or `penetrating`, with the
+reason); 4xx are for requests that cannot be planned at all (unknown ids, invalid values).
 """
 
 from __future__ import annotations
@@ -79,6 +79,7 @@ def grasp_request(store: Store, body: GraspPlanRequest) -> GraspRequest:
         force_cap=body.force_cap,
         hand_gravity=body.hand_gravity,
         quality=body.quality,
+        penetration_tolerance=body.penetration_tolerance,
     )
 
 
@@ -156,9 +157,13 @@ def plan_answer(p: GraspPlan, hand: HandModel | None) -> dict:
     q = None if p.q is None or hand is None else dict(zip(hand.actuated_names, p.q.tolist(), strict=True))
     timings = dict.fromkeys(("kinematics", "contacts", "forces", "quality", "total"), 0.0)
     timings.update((k, float(v)) for k, v in p.timings.items())
+    causes = list(f.causes) if f is not None else ["geometry"]
     return {
-        "status": p.status, "reason": p.reason,
-        "causes": list(f.causes) if f is not None else ["geometry"],
+        "status": p.status, "reason": p.reason, "warnings": list(p.warnings),
+        "max_penetration": float(p.max_penetration),
+        "penetrating_links": [{"link": d.link, "finger": d.finger, "depth": float(d.depth),
+                               "position": d.p_world.tolist()} for d in p.penetrations],
+        "causes": ["penetration", *causes] if p.status == "penetrating" else causes,
         "limiting_joints": list(f.limiting_joints) if f is not None else [],
         "method": f.method if f is not None else "",
         "hand_id": None if hand is None else hand.id, "q": q, "reference_point": p.p_world_ref.tolist(),

@@ -13,6 +13,8 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic.config import JsonDict
 
+from app.core.defaults import PENETRATION_TOLERANCE
+
 QUAT_TOLERANCE = 1e-6  # | ||q|| - 1 | above this is refused
 
 # Bounded numbers: beyond these magnitudes a request is a mistake, and the solvers would overflow.
@@ -429,6 +431,10 @@ class GraspPlanRequest(In):
     force_cap: float | None = Field(None, gt=0, allow_inf_nan=False, description="N, maximum normal force per contact")
     hand_gravity: bool = Field(False, description="add the hand's own gravity torques to the motor torques")
     quality: bool = Field(True, description="compute force closure, epsilon and the maximum payload")
+    penetration_tolerance: float = Field(
+        PENETRATION_TOLERANCE, ge=0, allow_inf_nan=False,
+        description=f"m: a plan whose hand is deeper than this inside the object is `penetrating`, not feasible "
+                    f"(default {PENETRATION_TOLERANCE * 1e3:g} mm)")
 
 
 class ContactOut(Out):
@@ -487,12 +493,32 @@ class Timings(Out):
     request: float = Field(0.0, description="s, the request's whole numerical work (objects, plan, answer)")
 
 
+class PenetrationOut(Out):
+    """A hand link deeper inside the object than the request's penetration tolerance."""
+
+    link: str = Field(description="hand link")
+    finger: str | None = Field(description="finger of that link, or null")
+    depth: float = Field(description="m, > 0: how far the link reaches inside the object")
+    position: list[float] = Field(description="m, world frame: the link's point deepest inside the object")
+
+
 class GraspPlanResponse(Out):
     """Where the hand touches, which forces hold the object, whether the motors can, how good it is."""
 
-    status: Literal["feasible", "infeasible"] = Field(description="whether forces exist within every limit")
-    reason: str = Field(description="empty when feasible; else which limit cannot be met, in words")
-    causes: list[str] = Field(description="friction, torque, force_cap, geometry (solver: a numerical failure)")
+    status: Literal["feasible", "infeasible", "penetrating"] = Field(
+        description="penetrating: a hand link is deeper inside the object than `penetration_tolerance` (checked "
+                    "first: the forces are still reported, quality is not computed); infeasible: no forces within "
+                    "every limit hold the load (or no contact); feasible: they do. Read `warnings` beside it")
+    reason: str = Field(description="empty when feasible; else why not, in words (penetrating: the deepest link, "
+                                    "its depth and the tolerance; infeasible: which limit cannot be met)")
+    warnings: list[str] = Field(description="what to read beside the result, e.g. a feasible plan without force "
+                                            "closure holds this load only")
+    max_penetration: float = Field(description="m >= 0: how deep the hand's deepest link is inside the object "
+                                               "(0: not inside; explicit contacts have no depth)")
+    penetrating_links: list[PenetrationOut] = Field(
+        description="links deeper than the tolerance, deepest first (non-empty iff status is penetrating)")
+    causes: list[str] = Field(description="penetration, friction, torque, force_cap, geometry (solver: a numerical "
+                                          "failure)")
     limiting_joints: list[str] = Field(description="joints whose torque limit cannot be met")
     method: str = Field(description="socp or iterative; empty without contacts")
     hand_id: str | None = Field(description="the hand planned with, or null")
@@ -502,8 +528,8 @@ class GraspPlanResponse(Out):
     joint_torques: dict[str, JointTorque] = Field(description="by actuated joint (with links and a hand)")
     total_normal_force: float | None = Field(description="N")
     equilibrium_residual: float | None = Field(description="|G f + w_ext| (N and N·m)")
-    quality: Quality | None = Field(description="null when not asked for or without contacts")
-    max_payload: Payload | None = Field(description="null without gravity or without quality")
+    quality: Quality | None = Field(description="null when not asked for, without contacts, or penetrating")
+    max_payload: Payload | None = Field(description="null without gravity, without quality, or penetrating")
     timings: Timings = Field(description="where the time went, s")
 
 

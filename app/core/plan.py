@@ -2,16 +2,30 @@
 
 kinematics -> contacts -> hand Jacobian -> grasp forces -> quality. The REST API and the workbench
 both call `plan_grasp`; neither orchestrates these steps itself.
+
+A plan's status is one of `STATUSES`, decided in this order:
+- `penetrating`: a hand link is deeper inside the object than `GraspRequest.penetration_tolerance`
+  (default `defaults.PENETRATION_TOLERANCE`, 1 mm). The geometry is impossible, so whatever the forces
+  say, the plan is not feasible. The forces are still solved (the workbench draws them), but the quality
+  step is skipped: closure, ε and payload would describe contacts no real hand makes. Only contacts the
+  geometry found have a depth; explicit contacts are never penetrating.
+- `infeasible`: no forces within the friction, torque and force limits hold the load (or no contact).
+- `feasible`: otherwise.
+`GraspPlan.warnings` lists what the user must read beside a result (e.g. a feasible plan without force
+closure); every warning is built in `_WARNINGS`, the one place to add one.
 """
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from app.core.contact import DEFAULT_BAND, close_until_contact, detect_contacts
+from app.core.defaults import PENETRATION_TOLERANCE
 from app.core.dynamics import gravity_torques
 from app.core.errors import InvalidInputError
 from app.core.gfo import METHODS, STANDARD_GRAVITY, ForceSolution, force_problem, object_wrench, solve
@@ -57,14 +71,29 @@ class GraspRequest:
     band: float = DEFAULT_BAND  # m, contact band
     quality: bool = True  # compute force closure, epsilon and maximum payload
     diagnose: bool = True  # socp: name the cause of an infeasible result (False: skip the relaxed re-solves)
+    penetration_tolerance: float = PENETRATION_TOLERANCE  # m >= 0: a link deeper inside the object is penetrating
+
+
+STATUSES = ("feasible", "infeasible", "penetrating")
+REPORTED_DEPTH = 1e-6  # m: a link less deep than this inside the object is touching it, not worth a warning
+
+
+@dataclass(frozen=True, eq=False)
+class Penetration:
+    """A hand link inside the object (the deepest of the link's collision shapes)."""
+
+    link: str  # the hand link
+    finger: str | None  # its finger, if it belongs to one
+    depth: float  # m, > 0: how far the link reaches inside the object (coal's signed distance, negated)
+    p_world: np.ndarray  # (3,) m, world: the link's point deepest inside the object
 
 
 @dataclass(frozen=True, eq=False)
 class GraspPlan:
     """Where the hand touches, which forces hold the object, whether the motors can, how good it is."""
 
-    status: str  # feasible | infeasible
-    reason: str  # empty when feasible
+    status: str  # feasible | infeasible | penetrating (`STATUSES`; see the module docstring for the order)
+    reason: str  # empty when feasible; else why not, in words (penetrating: the deepest link and its depth)
     q: np.ndarray | None  # (n_act,) rad, the configuration planned at (after closing)
     contacts: tuple[Contact, ...]
     forces: ForceSolution | None  # None when there is no contact
@@ -73,6 +102,9 @@ class GraspPlan:
     payload: PayloadResult | None
     p_world_ref: np.ndarray  # (3,) m, the point wrenches are taken about
     timings: dict[str, float]  # s: kinematics, contacts, forces, quality, total
+    warnings: tuple[str, ...] = ()  # what the user must read beside the result, in words (see `_WARNINGS`)
+    max_penetration: float = 0.0  # m >= 0: deepest hand link inside the object (0: none inside)
+    penetrations: tuple[Penetration, ...] = ()  # links deeper than the request's tolerance, deepest first
 
 
 def _check(request: GraspRequest) -> None:
@@ -92,6 +124,10 @@ def _check(request: GraspRequest) -> None:
                 request.hand.finger(name)  # InvalidInputError listing the hand's fingers
     if not request.margin >= 1.0:
         raise InvalidInputError(f"margin lambda must be >= 1, got {request.margin}", field="margin")
+    tol = request.penetration_tolerance
+    if not (math.isfinite(tol) and tol >= 0.0):
+        raise InvalidInputError(f"penetration tolerance must be a finite distance >= 0 m, got {tol}",
+                                field="penetration_tolerance")
 
 
 def plan_grasp(request: GraspRequest) -> GraspPlan:
@@ -111,10 +147,15 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
     timings["kinematics"] = time.perf_counter() - t0
     t = time.perf_counter()
     contacts = list(request.contacts or ())
+    found: list[Contact] = []
     if request.obj is not None and kin is not None:
-        contacts += detect_contacts(kin, request.obj, T_world_hand=T, band=request.band)
+        found = detect_contacts(kin, request.obj, T_world_hand=T, band=request.band)
+        contacts += found
     timings["contacts"] = time.perf_counter() - t
     ref = _reference_point(request, contacts)
+    depths = _link_depths(found)
+    deepest = max((d.depth for d in depths), default=0.0)
+    penetrations = tuple(d for d in depths if d.depth > request.penetration_tolerance)
     if not contacts:
         timings["total"] = time.perf_counter() - t0
         reason = "no contacts: the hand does not touch the object (close the hand or move the object)"
@@ -127,7 +168,7 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
     timings["forces"] = time.perf_counter() - t
     t = time.perf_counter()
     closure = eps = payload = None
-    if request.quality:
+    if request.quality and not penetrations:  # a hand inside the object: no closure, ε or payload to claim
         mu = problem.mu
         length = request.obj.characteristic_length if request.obj is not None else None
         W, length = primitive_wrenches(contacts, mu, ref, length=length)  # one set for both measures
@@ -136,8 +177,75 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
             disturbance_only = replace(problem, w_ext=np.asarray(request.external_wrench, dtype=float).reshape(6))
             payload = max_payload(disturbance_only, _com(request, ref), request.gravity)
     timings["quality"] = time.perf_counter() - t
+    status, reason = forces.status, forces.reason
+    if penetrations:
+        status, reason = "penetrating", penetration_reason(penetrations, request.penetration_tolerance)
+    plan = GraspPlan(status, reason, q, tuple(contacts), forces, closure, eps, payload, ref, timings,
+                     max_penetration=deepest, penetrations=penetrations)
+    plan = replace(plan, warnings=_warnings(request, plan, depths))
     timings["total"] = time.perf_counter() - t0
-    return GraspPlan(forces.status, forces.reason, q, tuple(contacts), forces, closure, eps, payload, ref, timings)
+    return plan
+
+
+def _link_depths(found: list[Contact]) -> list[Penetration]:
+    """Every link of the found contacts that is inside the object, with its deepest shape's depth, deepest first.
+
+    A contact's point is the object's witness point (the object's point deepest inside the link); the
+    link's point deepest inside the object lies `depth` further along the inward normal."""
+    deepest: dict[str, Contact] = {}
+    for c in found:
+        if c.link is not None and c.gap < 0.0 and (c.link not in deepest or c.gap < deepest[c.link].gap):
+            deepest[c.link] = c
+    out = [Penetration(c.link, c.finger, -c.gap, c.p_world - c.gap * c.normal) for c in deepest.values()]
+    return sorted(out, key=lambda d: -d.depth)
+
+
+def penetration_reason(penetrations: tuple[Penetration, ...], tolerance: float) -> str:
+    """Why a plan is penetrating: the deepest link, its depth, the tolerance, how many other links are too deep."""
+    first = penetrations[0]
+    reason = f"link '{first.link}' is {first.depth * 1e3:.1f} mm inside the object (tolerance {tolerance * 1e3:.1f} mm)"
+    others = len(penetrations) - 1
+    if others:
+        reason += f", and {others} other link{'s' if others > 1 else ''} deeper than the tolerance"
+    return reason
+
+
+# ---- warnings: each function returns the warnings it finds (none: empty); add new ones to _WARNINGS -----
+
+
+def _no_force_closure(request: GraspRequest, plan: GraspPlan, depths: list[Penetration]) -> list[str]:
+    """A feasible plan whose contacts cannot resist every wrench: it holds this load, nothing else."""
+    if plan.status != "feasible" or plan.closure is None or plan.closure.closed:
+        return []
+    eps = plan.epsilon.value if plan.epsilon is not None else 0.0
+    return [f"holds this load only: no force closure (ε = {eps:.3g})"]
+
+
+def _shallow_penetration(request: GraspRequest, plan: GraspPlan, depths: list[Penetration]) -> list[str]:
+    """Links inside the object, but no deeper than the tolerance (the plan may still be feasible)."""
+    tol = request.penetration_tolerance
+    return [f"link '{d.link}' is {d.depth * 1e3:.2f} mm inside the object (within the {tol * 1e3:.1f} mm tolerance)"
+            for d in depths if REPORTED_DEPTH < d.depth <= tol]
+
+
+def _quality_skipped(request: GraspRequest, plan: GraspPlan, depths: list[Penetration]) -> list[str]:
+    """Quality was asked for but not computed, because the hand is inside the object."""
+    if request.quality and plan.status == "penetrating" and plan.forces is not None:
+        return ["grasp quality not computed: the hand is inside the object (force closure, ε and payload "
+                "would describe contacts no real hand makes)"]
+    return []
+
+
+_WARNINGS: tuple[Callable[[GraspRequest, GraspPlan, list[Penetration]], list[str]], ...] = (
+    _no_force_closure,
+    _shallow_penetration,
+    _quality_skipped,
+)
+
+
+def _warnings(request: GraspRequest, plan: GraspPlan, depths: list[Penetration]) -> tuple[str, ...]:
+    """Every warning of a finished plan, in `_WARNINGS` order."""
+    return tuple(w for check in _WARNINGS for w in check(request, plan, depths))
 
 
 def _reference_point(request: GraspRequest, contacts) -> np.ndarray:
