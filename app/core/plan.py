@@ -228,18 +228,9 @@ def _shallow_penetration(request: GraspRequest, plan: GraspPlan, depths: list[Pe
             for d in depths if REPORTED_DEPTH < d.depth <= tol]
 
 
-def _quality_skipped(request: GraspRequest, plan: GraspPlan, depths: list[Penetration]) -> list[str]:
-    """Quality was asked for but not computed, because the hand is inside the object."""
-    if request.quality and plan.status == "penetrating" and plan.forces is not None:
-        return ["grasp quality not computed: the hand is inside the object (force closure, ε and payload "
-                "would describe contacts no real hand makes)"]
-    return []
-
-
 _WARNINGS: tuple[Callable[[GraspRequest, GraspPlan, list[Penetration]], list[str]], ...] = (
     _no_force_closure,
     _shallow_penetration,
-    _quality_skipped,
 )
 
 

@@ -1,13 +1,17 @@
-"""What a grasp plan looks like in the scene: contact points, force arrows, friction cones.
+"""What a grasp plan looks like in the scene: contact points, force arrows, friction cones, and red
+markers where the hand is inside the object.
 
-Three batched nodes, whatever the number of contacts (each handle update costs ~50 µs, so one node
+Four batched nodes, whatever the number of contacts (each handle update costs ~50 µs, so one node
 per contact would not fit a live update):
 - contact points: one `add_batched_meshes_simple` of small spheres;
 - force arrows: one `add_arrows` node, arrow i from contact i along f_world_i, |f| × scale long;
 - friction cones: one `add_batched_meshes_simple` of the unit cone, instance i with its apex at the
   contact, its axis the inward normal, half-angle atan(mu / lambda), coloured by the share of the
   friction the force uses (green inside, amber near the boundary, red slipping; grey while the
-  forces are unknown, e.g. an infeasible plan not yet diagnosed).
+  forces are unknown, e.g. an infeasible plan not yet diagnosed);
+- penetration markers: one `add_batched_meshes_simple` of red spheres, one per link deeper inside the
+  object than the plan's tolerance, centred on the link's point deepest inside the object (inside the
+  translucent object, so the marker shows even where the link hides the contact point).
 
 The instance arithmetic lives in plain functions (tested without a browser); `ContactOverlay`
 only moves their results into viser, and re-creates a node only when its instance count changes.
@@ -23,6 +27,7 @@ import numpy as np
 import viser
 
 from app.core.grasp import Contact
+from app.core.plan import Penetration
 from app.core.rotations import wxyz_from_matrices
 from app.workbench.props import set_props
 from app.workbench.shapes import unit_mesh
@@ -38,6 +43,8 @@ ARROW_COLOR = (255, 90, 0)
 POINT_COLOR = (20, 20, 20)
 DEFAULT_CONE_HEIGHT = 0.015  # m
 POINT_RADIUS = 0.0025  # m
+PENETRATION_COLOR = (230, 0, 0)
+PENETRATION_RADIUS = 0.004  # m, the red marker at a penetrating link's deepest point
 NICE_STEPS = (1.0, 2.0, 5.0)
 MIN_CAPACITY = 8  # instances a batched node starts with; it doubles when more contacts appear
 
@@ -130,6 +137,14 @@ def point_instances(contacts: Sequence[Contact] | ContactArrays, radius: float =
                      np.tile(np.array(POINT_COLOR, np.uint8), (n, 1)))
 
 
+def penetration_instances(penetrations: Sequence[Penetration], radius: float = PENETRATION_RADIUS) -> Instances:
+    """Red spheres at each penetrating link's point deepest inside the object."""
+    n = len(penetrations)
+    positions = np.array([d.p_world for d in penetrations], dtype=float).reshape(n, 3)
+    return Instances(positions, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), np.full((n, 3), radius),
+                     np.tile(np.array(PENETRATION_COLOR, np.uint8), (n, 1)))
+
+
 def arrow_points(contacts: Sequence[Contact] | ContactArrays, f_world: np.ndarray, scale: float) -> np.ndarray:
     """(k, 2, 3) arrow start and end points: from each contact along its force, |f| × `scale` (m/N) long.
 
@@ -176,6 +191,10 @@ class Drawn:
     arrows: int = 0
     cones: int = 0
     newtons_per_cm: float | None = None
+    penetrations: int = 0  # red penetration markers
+
+
+_EMPTY = Instances(np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 3)), np.zeros((0, 3), np.uint8))
 
 
 class ContactOverlay:
@@ -187,17 +206,19 @@ class ContactOverlay:
         self._arrows: viser.ArrowsHandle | None = None
         self.drawn = Drawn()
 
-    def show(self, points: Instances, cones: Instances, arrows: np.ndarray, newtons_per_cm: float | None) -> Drawn:
-        """Draw these instances (in place when the counts are unchanged)."""
+    def show(self, points: Instances, cones: Instances, arrows: np.ndarray, newtons_per_cm: float | None,
+             markers: Instances | None = None) -> Drawn:
+        """Draw these instances (in place when the counts are unchanged); `markers`: penetration markers."""
+        markers = _EMPTY if markers is None else markers
         self._batched("points", "sphere", points, opacity=None)
         self._batched("cones", "cone", cones, opacity=0.75)
+        self._batched("penetrations", "sphere", markers, opacity=None)
         self._show_arrows(arrows)
-        self.drawn = Drawn(len(points), len(arrows), len(cones), newtons_per_cm)
+        self.drawn = Drawn(len(points), len(arrows), len(cones), newtons_per_cm, len(markers))
         return self.drawn
 
     def clear(self) -> Drawn:
-        empty = Instances(np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 3)), np.zeros((0, 3), np.uint8))
-        return self.show(empty, empty, np.zeros((0, 2, 3)), None)
+        return self.show(_EMPTY, _EMPTY, np.zeros((0, 2, 3)), None)
 
     def remove(self) -> None:
         for node in self._nodes.values():

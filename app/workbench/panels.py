@@ -32,7 +32,8 @@ def status_markdown(session_id: int, hand: HandModel | None, detail: str) -> str
 
 
 def plan_line(plan: GraspPlan | None, *, live: bool, error: str = "") -> str:
-    """Feasible or not (with the reason), contacts, total normal force, solve time."""
+    """The status line: status and reason first (✓ feasible, ⚠ feasible with warnings, ✗ infeasible or
+    penetrating), then one ⚠ line per warning, then contacts, total normal force and solve time."""
     if error:
         return f"✗ **cannot plan:** {error}"
     if plan is None:
@@ -40,23 +41,38 @@ def plan_line(plan: GraspPlan | None, *, live: bool, error: str = "") -> str:
     if plan.forces is None:
         return f"○ **no contact** — {plan.reason}"
     f = plan.forces
-    reason = "finding the cause…" if plan.reason == UNDIAGNOSED else plan.reason  # the quality job names it
-    head = "✓ **feasible**" if plan.status == "feasible" else f"✗ **infeasible** — {reason}"
+    lines = [status_head(plan), *(f"⚠ {w}" for w in plan.warnings)]
     total = f"ΣFn = {f.total_normal_force:.3g} N" if math.isfinite(f.total_normal_force) else "ΣFn = –"
-    return f"{head}  \n{len(plan.contacts)} contacts · {total} · solve {f.solve_time * 1e3:.2f} ms ({f.method})"
+    lines.append(f"{len(plan.contacts)} contacts · {total} · solve {f.solve_time * 1e3:.2f} ms ({f.method})")
+    return "  \n".join(lines)
+
+
+def status_head(plan: GraspPlan) -> str:
+    """The plan's status and reason in one line; a green tick only for a feasible plan without warnings."""
+    if plan.status == "feasible":
+        return "⚠ **feasible**, with warnings:" if plan.warnings else "✓ **feasible**"
+    reason = "finding the cause…" if plan.reason == UNDIAGNOSED else plan.reason  # the quality job names it
+    return f"✗ **{plan.status}** — {reason}"
 
 
 def quality_line(plan: GraspPlan | None) -> str:
-    """ε, force closure and maximum payload, once computed."""
+    """ε, force closure and maximum payload, once computed, in words that agree with the status: closure
+    of an infeasible plan is the contacts' geometry only; a penetrating plan has no quality."""
     if plan is None or plan.forces is None:
         return ""
+    if plan.status == "penetrating":
+        return "quality not assessed: the hand is inside the object"
     if plan.epsilon is None:
         return "ε, payload: computing…"
-    parts = [f"ε = {plan.epsilon.value:.3g}"]
-    if plan.closure is not None:
-        parts.append("force closure ✓" if plan.closure.closed else "no force closure")
-    if plan.payload is not None:
-        parts.append(payload_text(plan.payload))
+    closed = plan.closure is not None and plan.closure.closed
+    eps = f"ε = {plan.epsilon.value:.3g}"
+    if plan.status == "infeasible":
+        closure = "the contacts' geometry has force closure" if closed else "the contacts have no force closure"
+        parts = [f"{closure} ({eps}), {'but' if closed else 'and'} no forces within the limits hold this load"]
+    else:
+        parts = [eps, "force closure ✓" if closed else "no force closure"]
+    if plan.payload is not None and not (plan.status == "infeasible" and plan.payload.status == "infeasible"):
+        parts.append(payload_text(plan.payload))  # an infeasible plan's "cannot hold even zero load" says it twice
     return " · ".join(parts)
 
 

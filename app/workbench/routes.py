@@ -40,8 +40,12 @@ class SessionInfo(BaseModel):
     object: str | None  # name of the object in the hand
     live: bool  # live re-planning on
     contacts: int  # contacts of the plan shown
-    status: str | None  # feasible | infeasible | None (no plan shown)
+    status: str | None  # feasible | infeasible | penetrating | None (no plan shown)
     reason: str
+    warnings: list[str]  # the plan's warnings, as the status line shows them
+    max_penetration: float  # m, deepest hand link inside the object (0: none)
+    penetrating_links: list[str]  # links deeper than the tolerance, deepest first
+    penetration_markers: int  # red markers drawn at the penetrating links
     total_normal_force: float | None  # N
     epsilon: float | None  # grasp quality, once computed
     payload_kg: float | None  # maximum payload, once computed

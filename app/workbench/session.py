@@ -130,8 +130,12 @@ class SessionSnapshot:
     object: str | None = None  # name of the object in the hand
     live: bool = True
     contacts: int = 0  # contacts of the plan shown
-    status: str | None = None  # feasible | infeasible | None (no plan shown)
+    status: str | None = None  # feasible | infeasible | penetrating | None (no plan shown)
     reason: str = ""
+    warnings: tuple[str, ...] = ()  # the plan's warnings, as the status line shows them
+    max_penetration: float = 0.0  # m, deepest hand link inside the object
+    penetrating_links: tuple[str, ...] = ()  # links deeper than the tolerance, deepest first
+    penetration_markers: int = 0  # red markers drawn at the penetrating links
     total_normal_force: float | None = None  # N
     epsilon: float | None = None  # once quality is computed
     payload_kg: float | None = None
@@ -208,6 +212,13 @@ def grasp_request(hand: HandModel, q: np.ndarray, obj: GraspObject, settings: Pl
 def undiagnosed(plan: GraspPlan | None) -> bool:
     """An infeasible plan whose cause is not known yet (the fast path skips the diagnosis)."""
     return plan is not None and plan.forces is not None and plan.status == "infeasible" and plan.reason == UNDIAGNOSED
+
+
+def status_changed(live: GraspPlan | None, full: GraspPlan) -> bool:
+    """The full plan (quality, diagnosis) says something the fast one's status line did not: its cause, or
+    a warning only quality finds (no force closure)."""
+    return live is None or undiagnosed(live) or (live.status, live.reason, live.warnings) != (
+        full.status, full.reason, full.warnings)
 
 
 def link_poses(hand: HandModel, q: np.ndarray, data: Any = None) -> np.ndarray:
@@ -401,10 +412,11 @@ class Session:
         return obj, ""
 
     def _after_pass(self, hand: HandModel, result: SessionResult, generation: int) -> None:
-        """Queue quality (and the cause of an infeasible plan) for this pass's plan, once the updates pause."""
+        """Queue quality (and the cause of an infeasible plan) for this pass's plan, once the updates pause
+        (not for a penetrating plan: its status line is final)."""
         plan, request = result.plan, result.request
-        if plan is None or plan.forces is None or request is None:
-            self.worker.cancel("quality")
+        if plan is None or plan.forces is None or request is None or plan.status == "penetrating":
+            self.worker.cancel("quality")  # a penetrating plan has no quality (plan_grasp skips it)
             return
         def run() -> tuple[GraspPlan, GraspRequest]:  # the request is built here, off the pass's thread
             full = replace(request, quality=True, diagnose=True)
@@ -422,14 +434,14 @@ class Session:
 
     def _show_quality(self, hand: HandModel, result: SessionResult, generation: int, plan: GraspPlan,
                       request: GraspRequest) -> None:
-        """Show the quality of pass `generation`'s plan; if that plan was undiagnosed, draw the diagnosed
-        one (the cause in the status line, the least-relaxed forces as arrows)."""
+        """Show the quality of pass `generation`'s plan; if the full plan's status line differs (an undiagnosed
+        plan's cause, the least-relaxed forces as arrows; a warning only quality finds), draw the full one."""
         with self._draw_lock:
             with self._lock:
                 if self._generation != generation or self._closed:
                     return
             drawn = None
-            if undiagnosed(result.plan):
+            if status_changed(result.plan, plan):
                 drawn = self._view.show_result(self.session_id, hand, replace(result, plan=plan, request=request))
             self._view.show_quality(plan)
             with self._lock:
@@ -635,6 +647,10 @@ class Session:
                 contacts=0 if plan is None else len(plan.contacts),
                 status=None if plan is None else plan.status,
                 reason="" if plan is None else plan.reason,
+                warnings=() if plan is None else plan.warnings,
+                max_penetration=0.0 if plan is None else float(plan.max_penetration),
+                penetrating_links=() if plan is None else tuple(d.link for d in plan.penetrations),
+                penetration_markers=self._drawn.penetrations,
                 total_normal_force=None if f is None else _finite(f.total_normal_force),
                 epsilon=None if plan is None or plan.epsilon is None else _finite(plan.epsilon.value),
                 payload_kg=None if plan is None or plan.payload is None else _finite(plan.payload.mass),

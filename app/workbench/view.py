@@ -20,6 +20,7 @@ from app.workbench.overlay import (
     auto_newtons_per_cm,
     cone_instances,
     margin_class_index,
+    penetration_instances,
     point_instances,
     scale_from_newtons_per_cm,
 )
@@ -168,7 +169,8 @@ class ClientView:
         cones = cone_instances(contacts, mu, margin, classes, height=cone_height(length))
         newtons_per_cm = result.settings.newtons_per_cm or auto_newtons_per_cm(f.f_world, arrow_cm(length))
         arrows = arrow_points(contacts, f.f_world, scale_from_newtons_per_cm(newtons_per_cm))
-        drawn = self.overlay.show(point_instances(contacts), cones, arrows, newtons_per_cm)
+        markers = penetration_instances(plan.penetrations)
+        drawn = self.overlay.show(point_instances(contacts), cones, arrows, newtons_per_cm, markers)
         self.panels.forces.show_torques(f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
 
