@@ -100,7 +100,10 @@ def test_well_formed_plans_never_fail_on_the_server(client, request):
     assert r.status_code in (200, 422), r.text
     if r.status_code == 200:
         plan = GraspPlanResponse.model_validate(r.json())
-        assert plan.status in ("feasible", "infeasible") and (plan.status == "feasible") == (plan.reason == "")
+        assert plan.status in ("feasible", "infeasible", "penetrating")
+        assert (plan.status == "feasible") == (plan.reason == "")
+        assert plan.max_penetration >= 0.0 and (plan.status == "penetrating") == bool(plan.penetrating_links)
+        assert all(d.depth <= plan.max_penetration for d in plan.penetrating_links)
     else:
         assert set(r.json()["error"]) == {"code", "message", "field"}
 
