@@ -4,13 +4,16 @@ The hand's URDF visuals (as the core parsed them: kind, size, origin, colour) be
 batched nodes, one per primitive kind (spheres, cylinders, boxes; a capsule is a cylinder and two
 spheres), each instance one visual with its URDF colour. A new pose is then 2 messages per kind —
 positions and orientations — whatever the number of links (ViserUrdf sends 2 per link, ~1.3 ms for
-the 20-DOF hand). Mesh visuals get one node each. The object hangs under its transform gizmo, so
-the browser moves it while the user drags, before the server answers.
+the 20-DOF hand). Mesh visuals get one node each. A link deeper inside the object than the plan's
+tolerance is drawn red (`highlight`: one colour message per batch, only when the set changes). The
+object hangs under its transform gizmo, so the browser moves it while the user drags, before the
+server answers.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +34,7 @@ OBJECT_GIZMO = "/object"  # transform controls; the object mesh is its child
 DEFAULT_RGB = (0.7, 0.7, 0.72)
 OBJECT_COLOR = (140, 175, 225)
 OBJECT_OPACITY = 0.35
+PENETRATING_RGB = (230, 0, 0)  # a hand link deeper inside the object than the plan's tolerance
 
 
 @dataclass(frozen=True)
@@ -137,6 +141,13 @@ def _concatenated(batches: list[VisualBatch]) -> VisualBatch:
     return VisualBatch("mixed", links, T_link, scales, colors)
 
 
+def highlighted_colors(batch: VisualBatch, links: frozenset[int]) -> np.ndarray:
+    """(n, 3) uint8: the batch's URDF colours, PENETRATING_RGB for the instances on `links`."""
+    colors = batch.colors.copy()
+    colors[np.isin(batch.links, list(links))] = PENETRATING_RGB
+    return colors
+
+
 def instance_poses(link_poses: np.ndarray, batch: VisualBatch) -> tuple[np.ndarray, np.ndarray]:
     """World positions (n, 3) and orientations (n, 4, wxyz) of a batch's instances."""
     T = link_poses[batch.links] @ batch.T_link
@@ -153,6 +164,8 @@ class HandDrawing:
         self._nodes: list[viser.BatchedMeshHandle] = []
         self._grid: viser.SceneNodeHandle | None = None
         self._last_poses: np.ndarray | None = None
+        self._link_index: dict[str, int] = {}  # visual link name -> index into `visual_links(hand)`
+        self._highlighted: frozenset[int] = frozenset()  # links drawn in PENETRATING_RGB
         self.size = 0.2  # m, the drawn hand's extent
 
     def show_hand(self, hand: HandModel, link_poses: np.ndarray, focus: np.ndarray | None = None) -> None:
@@ -163,6 +176,8 @@ class HandDrawing:
         scene.add_frame(HAND_ROOT, show_axes=False)
         self._batches = visual_batches(hand)
         self._all = _concatenated(self._batches)
+        self._link_index = {name: i for i, name in enumerate(visual_links(hand))}
+        self._highlighted = frozenset()
         for k, batch in enumerate(self._batches):
             geometry = batch.geometry
             positions, wxyzs = instance_poses(link_poses, batch)
@@ -193,6 +208,21 @@ class HandDrawing:
                 set_props(node, batched_positions=positions[start:end], batched_wxyzs=wxyzs[start:end])
                 start = end
 
+    def highlight(self, links: Sequence[str]) -> None:
+        """Draw these links' visuals in red (penetrating links), every other one in its URDF colour; nothing
+        is sent when the set is unchanged. Links without visuals are ignored."""
+        wanted = frozenset(self._link_index[name] for name in links if name in self._link_index)
+        if wanted == self._highlighted:
+            return
+        self._highlighted = wanted
+        for batch, node in zip(self._batches, self._nodes, strict=True):
+            set_props(node, batched_colors=highlighted_colors(batch, wanted))
+
+    @property
+    def highlighted(self) -> tuple[int, ...]:
+        """Indices (into `visual_links(hand)`) of the links drawn red."""
+        return tuple(sorted(self._highlighted))
+
     @property
     def instance_count(self) -> int:
         return sum(len(b.links) for b in self._batches)
@@ -202,6 +232,7 @@ class HandDrawing:
         for node in self._nodes:
             node.remove()
         self._nodes, self._batches, self._all = [], [], _concatenated([])
+        self._link_index, self._highlighted = {}, frozenset()
         if self._grid is not None:
             self._grid.remove()
             self._grid = None

@@ -114,6 +114,8 @@ class ClientView:
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
         with self.client.atomic():  # the pose, the forces and the status line arrive in the same frame
             self.drawing.show_pose(result.link_poses)
+            plan = result.plan
+            self.drawing.highlight([] if plan is None else [d.link for d in plan.penetrations])
             self._show_object(result)
             drawn, newtons_per_cm = self._show_forces(result)
             self.panels.show_status(status_markdown(session_id, hand, status_detail(result, newtons_per_cm)))

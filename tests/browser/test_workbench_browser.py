@@ -249,6 +249,37 @@ def test_the_20_dof_hand_closes_on_its_bottle_under_its_load_case(context: Any, 
     page.close()
 
 
+
+def red_pixels(png: bytes) -> int:
+    """Pixels of a screenshot that are pure red, shaded (a penetrating link and its marker; arrows are orange)."""
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
+    return int(np.sum((rgb[..., 0] > 100) & (rgb[..., 1] < 0.15 * rgb[..., 0]) & (rgb[..., 2] < 0.15 * rgb[..., 0])))
+
+
+def test_a_finger_dragged_through_the_sphere_is_penetrating_and_marked(context: Any, live_server: str,
+                                                                      tmp_path: Any) -> None:
+    """Issue 10: a slider flexing tri8's middle fingertip into the sphere was a green "✓ feasible"."""
+    page, session_id = open_workbench(context, live_server)
+    state = close_on_the_preset(page, live_server, session_id, HAND)
+    assert state["status"] == "feasible" and state["penetration_markers"] == 0, state["reason"]
+    page.wait_for_timeout(800)
+    before = red_pixels(page.screenshot())
+
+    drag_slider(page, "middle_ip", 0.8)  # 0 .. 90 deg: ~72 deg, the fingertip ~12 mm inside the sphere
+    wait_until(lambda: sessions(live_server)[session_id]["status"] == "penetrating" and
+               sessions(live_server)[session_id]["penetration_markers"] >= 1, what="the live status to say so")
+    state = sessions(live_server)[session_id]
+    assert state["penetrating_links"][0] == "middle_distal" and state["max_penetration"] > 5e-3
+    assert "middle_distal" in state["reason"] and state["epsilon"] is None
+    page.get_by_text(re.compile("✗ penetrating")).first.wait_for(timeout=10_000)
+    page.get_by_text(re.compile("quality not assessed")).first.wait_for(timeout=10_000)
+    page.wait_for_timeout(800)
+    png = page.screenshot(path=str(tmp_path / "penetrating.png"))
+    assert red_pixels(png) > before + 200, "the fingertip drawn red shows in the scene"
+    page.close()
+
 def R_world_camera(wxyz: list[float]) -> np.ndarray:
     w, x, y, z = wxyz
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],

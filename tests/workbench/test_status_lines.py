@@ -20,6 +20,7 @@ from app.core.kinematics import kinematics
 from app.core.library import get_hand
 from app.core.plan import GraspRequest, plan_grasp
 from app.core.presets import grasp_preset
+from app.workbench.drawing import PENETRATING_RGB, visual_links
 from app.workbench.overlay import PENETRATION_COLOR
 from app.workbench.panels import plan_line, quality_line
 from app.workbench.session import Session
@@ -149,7 +150,14 @@ def test_the_object_moved_into_a_finger_in_a_session_is_penetrating() -> None:
 # ---- a real viser tab (headless websocket client): the red markers -----------------------------------
 
 
-def test_a_tab_marks_the_penetrating_link_with_a_red_sphere(tmp_path: Path) -> None:
+def link_colors(view: ClientView, link_index: int) -> np.ndarray:
+    """The colours the tab's hand nodes hold for one link's visual instances."""
+    rows = [node.batched_colors[batch.links == link_index]
+            for batch, node in zip(view.drawing._batches, view.drawing._nodes, strict=True)]
+    return np.concatenate(rows)
+
+
+def test_a_tab_marks_the_penetrating_link_red_with_a_red_sphere(tmp_path: Path) -> None:
     tiny = TinyLibrary(tmp_path)
     with headless_client() as (_, client):
         view = ClientView(client, ["tiny2", "tiny3"], "tiny3")
@@ -171,10 +179,18 @@ def test_a_tab_marks_the_penetrating_link_with_a_red_sphere(tmp_path: Path) -> N
             assert np.all(node.batched_colors[:n] == PENETRATION_COLOR) and np.all(node.batched_scales[:n] > 0)
             assert "✗ **penetrating** — link 'f0_" in view.panels.status.content
             assert view.panels.quality.content == "quality not assessed: the hand is inside the object"
+            names = visual_links(tiny.get_hand("tiny3"))
+            red = {names.index(d.link) for d in plan.penetrations}
+            assert set(view.drawing.highlighted) == red
+            for i, name in enumerate(names):
+                colors = link_colors(view, i)
+                assert np.all(colors == PENETRATING_RGB) == (i in red), f"{name} red iff it penetrates"
 
             slider.value = float(slider.value) - 10.0  # back out
             session.request_update()
             settle(session)
             assert session.snapshot().penetration_markers == 0 and node.visible is False
+            assert view.drawing.highlighted == () and not np.any(np.all(link_colors(view, min(red)) ==
+                                                                        PENETRATING_RGB, axis=1))
         finally:
             session.close()
