@@ -251,11 +251,11 @@ def test_the_20_dof_hand_closes_on_its_bottle_under_its_load_case(context: Any, 
 
 
 def red_pixels(png: bytes) -> int:
-    """Pixels of a screenshot that are pure red, shaded (a penetrating link and its marker; arrows are orange)."""
+    """Pixels of a screenshot that are clearly red (red exceeds green and blue by 90 of 255)."""
     from PIL import Image
 
     rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
-    return int(np.sum((rgb[..., 0] > 100) & (rgb[..., 1] < 0.15 * rgb[..., 0]) & (rgb[..., 2] < 0.15 * rgb[..., 0])))
+    return int(np.sum(rgb[..., 0] - np.maximum(rgb[..., 1], rgb[..., 2]) > 90))
 
 
 def test_a_finger_dragged_through_the_sphere_is_penetrating_and_marked(context: Any, live_server: str,
@@ -265,7 +265,7 @@ def test_a_finger_dragged_through_the_sphere_is_penetrating_and_marked(context: 
     state = close_on_the_preset(page, live_server, session_id, HAND)
     assert state["status"] == "feasible" and state["penetration_markers"] == 0, state["reason"]
     page.wait_for_timeout(800)
-    before = red_pixels(page.screenshot())
+    before = red_pixels(page.screenshot(path=str(tmp_path / "closed.png")))
 
     drag_slider(page, "middle_ip", 0.8)  # 0 .. 90 deg: ~72 deg, the fingertip ~12 mm inside the sphere
     wait_until(lambda: sessions(live_server)[session_id]["status"] == "penetrating" and
@@ -277,7 +277,7 @@ def test_a_finger_dragged_through_the_sphere_is_penetrating_and_marked(context: 
     page.get_by_text(re.compile("quality not assessed")).first.wait_for(timeout=10_000)
     page.wait_for_timeout(800)
     png = page.screenshot(path=str(tmp_path / "penetrating.png"))
-    assert red_pixels(png) > before + 200, "the fingertip drawn red shows in the scene"
+    assert red_pixels(png) > before + 200, f"the fingertip drawn red shows in the scene ({before} red pixels before)"
     page.close()
 
 def R_world_camera(wxyz: list[float]) -> np.ndarray:
