@@ -21,6 +21,7 @@ from app.workbench.overlay import (
     auto_newtons_per_cm,
     cone_instances,
     margin_class_index,
+    penetration_instances,
     point_instances,
     scale_from_newtons_per_cm,
 )
@@ -114,6 +115,8 @@ class ClientView:
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
         with self.client.atomic():  # the pose, the forces and the status line arrive in the same frame
             self.drawing.show_pose(result.link_poses)
+            plan = result.plan
+            self.drawing.highlight([] if plan is None else [d.link for d in plan.penetrations])
             self._show_object(result)
             drawn, newtons_per_cm = self._show_forces(result)
             self.panels.show_status(status_markdown(session_id, hand, status_detail(result, newtons_per_cm)))
@@ -169,7 +172,8 @@ class ClientView:
         cones = cone_instances(contacts, mu, margin, classes, height=cone_height(length))
         newtons_per_cm = result.settings.newtons_per_cm or auto_newtons_per_cm(f.f_world, arrow_cm(length))
         arrows = arrow_points(contacts, f.f_world, scale_from_newtons_per_cm(newtons_per_cm))
-        drawn = self.overlay.show(point_instances(contacts), cones, arrows, newtons_per_cm)
+        markers = penetration_instances(plan.penetrations)
+        drawn = self.overlay.show(point_instances(contacts), cones, arrows, newtons_per_cm, markers)
         self.panels.forces.show_torques(f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
 
