@@ -71,7 +71,7 @@ class GraspRequest:
     band: float = defaults.CONTACT_BAND  # m, contact band
     quality: bool = True  # compute force closure, epsilon and maximum payload
     diagnose: bool = True  # socp: name the cause of an infeasible result (False: skip the relaxed re-solves)
-    penetration_tolerance: float = defaults.PENETRATION_TOLERANCE  # m >= 0: a link deeper inside the object is penetrating
+    penetration_tolerance: float = defaults.PENETRATION_TOLERANCE  # m >= 0: a deeper link is penetrating
 
 
 STATUSES = ("feasible", "infeasible", "penetrating")
@@ -228,9 +228,38 @@ def _shallow_penetration(request: GraspRequest, plan: GraspPlan, depths: list[Pe
             for d in depths if REPORTED_DEPTH < d.depth <= tol]
 
 
+def _placeholder_limits(request: GraspRequest, plan: GraspPlan, depths: list[Penetration]) -> list[str]:
+    """Results that rest on a torque limit the hand file's plausibility check flagged (`HandModel.flags`):
+    the payload it bounds, the infeasibility it causes, or the joints of the touching fingers it limits."""
+    hand = request.hand
+    if hand is None or request.torque_limits is not None or plan.forces is None:
+        return []  # no hand limits in play: explicit contacts, or the request's own limits
+    flagged = hand.flagged_joints("effort") & set(hand.actuated_names)
+    if not flagged:
+        return []
+
+    def names(joints) -> str:
+        return ", ".join(j for j in hand.actuated_names if j in joints)
+
+    binding = flagged & set(plan.payload.limiting_joints if plan.payload is not None else ())
+    if binding:
+        return [f"maximum payload bounded by a placeholder torque limit on {names(binding)} "
+                "(see the hand's flags): with the real limit it may be far smaller"]
+    binding = flagged & set(plan.forces.limiting_joints)
+    if plan.status == "infeasible" and binding:
+        return [f"infeasible at a placeholder torque limit on {names(binding)} (see the hand's flags)"]
+    touching = {c.finger for c in plan.contacts if c.finger is not None}
+    in_use = {j for f in hand.fingers if f.name in touching for j in f.joints} & flagged
+    if in_use:
+        return [f"rests on torque limits that look like placeholders: {names(in_use)} (see the hand's flags); "
+                "feasibility and payload may change with the real limits"]
+    return []
+
+
 _WARNINGS: tuple[Callable[[GraspRequest, GraspPlan, list[Penetration]], list[str]], ...] = (
     _no_force_closure,
     _shallow_penetration,
+    _placeholder_limits,
 )
 
 
