@@ -24,6 +24,22 @@ def coupling_lines(hand: HandModel) -> list[str]:
     return lines
 
 
+FLAG_LINES_SHOWN = 3  # flags listed in the panel; `handbench check` and GET /hands/{id} list them all
+
+
+def flag_lines(hand: HandModel) -> list[str]:
+    """The hand file's implausible values (`HandModel.flags`), for the Hand tab: a count, the first few."""
+    if not hand.flags:
+        return []
+    lines = [f"⚠ {len(hand.flags)} implausible value{'s' if len(hand.flags) > 1 else ''} in the hand file "
+             "(results that use them are marked):"]
+    lines += [f"- {f.message}" for f in hand.flags[:FLAG_LINES_SHOWN]]
+    if len(hand.flags) > FLAG_LINES_SHOWN:
+        more = len(hand.flags) - FLAG_LINES_SHOWN
+        lines.append(f"- … and {more} more (`handbench check`, `GET /api/v1/hands/{hand.id}`)")
+    return lines
+
+
 class HandPanel:
     def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle, hand_ids: Sequence[str],
                  initial_hand_id: str):
@@ -57,6 +73,9 @@ class HandPanel:
             self.picker.value = hand.id  # type: ignore[misc]  # viser's setter, hidden by its typing
             with self._container, self._gui.add_folder("Joints (deg)") as folder:  # back into the Hand tab
                 self._folder = folder
+                flags = flag_lines(hand)
+                if flags:
+                    self._gui.add_markdown("  \n".join(flags))
                 for name, lo, hi, value in zip(hand.actuated_names, hand.lower, hand.upper, q, strict=True):
                     slider = self._gui.add_slider(
                         name, min=round(math.degrees(lo), 1), max=round(math.degrees(hi), 1), step=SLIDER_STEP_DEG,

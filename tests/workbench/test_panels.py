@@ -41,3 +41,23 @@ def test_the_quality_line_says_how_much_the_grasp_holds() -> None:
     tri8_line, tri8_payload = lines["tri8"]
     assert tri8_payload.status == "bounded" and f"max payload {tri8_payload.mass:.3g} kg" in tri8_line
     assert "ε = " in tri8_line and "force closure ✓" in tri8_line
+
+
+def test_the_hand_tab_lists_a_hand_file_s_flagged_values() -> None:
+    """A hand with placeholder efforts (100 N·m on tri8's finger joints) lists its flags; tri8 itself none."""
+    import copy
+
+    from app.core.hand import load_hand
+    from app.workbench.panel_hand import FLAG_LINES_SHOWN, flag_lines
+
+    tri8 = get_hand("tri8")
+    meta = copy.deepcopy(tri8.metadata)
+    for joint in meta["joints"]:
+        if "torque_limit" in joint:
+            joint["torque_limit"] = 100.0
+    fake = load_hand(tri8.urdf_path, metadata=meta, hand_id="fake")
+    assert flag_lines(tri8) == []
+    lines = flag_lines(fake)
+    assert lines[0].startswith(f"⚠ {len(fake.flags)} implausible values") and len(fake.flags) > FLAG_LINES_SHOWN
+    assert lines[1:1 + FLAG_LINES_SHOWN] == [f"- {f.message}" for f in fake.flags[:FLAG_LINES_SHOWN]]
+    assert f"{len(fake.flags) - FLAG_LINES_SHOWN} more" in lines[-1]
