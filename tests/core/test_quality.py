@@ -419,9 +419,16 @@ def test_payload_bounded_by_torque_limits_agrees_with_bisection_on_the_force_soc
 
 
 def test_payload_of_quad4_pressed_onto_its_palm_is_unbounded():
-    """The issue's case: quad4's 3 kg cylinder 3 mm toward the palm, gravity -x (into the palm), margin 1.2."""
-    _, _, plan = _closed_plan("quad4", "cylinder3kg", dx=-0.003, gravity=np.array([-9.81, 0, 0]), margin=1.2)
+    """The issue's case: quad4's 3 kg cylinder 3 mm toward the palm, gravity -x (into the palm), margin 1.2.
+
+    The cylinder then sits 2.5 mm inside the palm, beyond the default penetration tolerance (such a plan is
+    `penetrating` and claims no quality); the case is about the palm's torque-free contact, so the test
+    allows 3 mm and checks that the plan says how deep the palm is."""
+    _, _, plan = _closed_plan("quad4", "cylinder3kg", dx=-0.003, gravity=np.array([-9.81, 0, 0]), margin=1.2,
+                              penetration_tolerance=0.003)
     assert "palm" in [c.link for c in plan.contacts]
+    palm = min(c.gap for c in plan.contacts if c.link == "palm")
+    assert any(f"link 'palm' is {-palm * 1e3:.2f} mm inside" in w for w in plan.warnings), plan.warnings
     assert plan.payload.status == "unbounded" and plan.payload.weight == math.inf
 
 
