@@ -1,10 +1,12 @@
-"""Where to put an object in a hand that has no preset for it: clear of every link, on the closing side.
+"""Where to put an object in a hand that has no preset for it: clear of every link, where closing reaches it.
 
 The grasp centre (the fingertips' centroid) is where an object belongs between closing fingers, but in a
-flat open hand it lies inside the palm. `clear_placement` starts there and moves the object along the
-side the fingers close toward (`closing_side`) until every hand shape is at least `clearance` away, so a
-session never starts in penetration and closing from that pose reaches the object.
-All positions are in the hand base frame (m).
+flat open hand it lies inside the palm, and between two opposed fingers it may touch them. `clear_placement`
+tries a few places clear of every hand shape by at least CLEARANCE: the grasp centre moved out along each of
+`closing_sides`, the clear points of the line from the palm to the grasp centre (between the fingers), and
+points of that line moved out along the first side (in front of a flat palm, nearer to it than the tips).
+It closes the hand from each and keeps the one the most fingers touch, so a session never starts in
+penetration and "Close until contact" grasps the object. All positions are in the hand base frame (m).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import math
 import numpy as np
 
 from app.core.closing import closing_directions
-from app.core.contact import ContactScene, flexion_joints
+from app.core.contact import ContactScene, close_until_contact, flexion_joints
 from app.core.hand import HandModel
 from app.core.kinematics import Kinematics, kinematics
 from app.core.objects import GraspObject
@@ -22,6 +24,7 @@ from app.core.objects import GraspObject
 CLEARANCE = 0.003  # m, smallest gap between the placed object and any hand shape
 MIN_STEP = 5e-4  # m, smallest move while clearing
 MAX_TRAVEL = 1.0  # m, give up (and return the last position) after moving this far
+BETWEEN = (0.4, 0.55, 0.7, 0.85)  # fractions of the way from the palm to the grasp centre tried as places
 BALANCED = 0.3  # |Σ v| / Σ |v| below which the fingers' closing motions cancel (they close onto an axis)
 
 
@@ -31,12 +34,13 @@ def grasp_centre(kin: Kinematics) -> np.ndarray:
     return np.mean(tips, axis=0) if tips else np.zeros(3)
 
 
-def closing_side(kin: Kinematics) -> np.ndarray:
-    """(3,) unit direction the fingertips move in as the fingers close (the palm's front), hand base frame.
+def closing_sides(kin: Kinematics) -> list[np.ndarray]:
+    """Unit directions (hand base frame) the object may be moved along, out of the hand, to clear it.
 
-    The sum of every flexion joint's fingertip velocity in its closing direction. Where those motions
-    cancel (fingers around a circle closing onto its axis), the direction from the palm — the hand base
-    origin — to the grasp centre, which for such hands is the side the fingers stand on.
+    First the fingertips' net closing motion (every flexion joint's fingertip velocity in its closing
+    direction, summed: the palm's front for a flat hand), when it does not cancel; then the direction from
+    the palm (the hand base origin) to the grasp centre (fingers around a circle, or opposed fingers, close
+    onto that line); then the base's +z. `clear_placement` keeps the one from which closing touches most.
     """
     hand = kin.hand
     signs = [d.direction for d in closing_directions(hand)]
@@ -47,11 +51,18 @@ def closing_side(kin: Kinematics) -> np.ndarray:
             v = signs[i] * J[:, i]
             total += v
             size += float(np.linalg.norm(v))
+    candidates = []
     if size > 0.0 and np.linalg.norm(total) >= BALANCED * size:
-        return total / np.linalg.norm(total)
+        candidates.append(total / np.linalg.norm(total))
     away = grasp_centre(kin)
-    length = float(np.linalg.norm(away))
-    return away / length if length > 1e-9 else np.array([0.0, 0.0, 1.0])
+    if np.linalg.norm(away) > 1e-9:
+        candidates.append(away / np.linalg.norm(away))
+    candidates.append(np.array([0.0, 0.0, 1.0]))
+    unique: list[np.ndarray] = []
+    for n in candidates:
+        if all(float(n @ m) < 0.999 for m in unique):
+            unique.append(n)
+    return unique
 
 
 def min_gap(hand: HandModel, obj: GraspObject, q: np.ndarray | None = None) -> float:
@@ -61,28 +72,48 @@ def min_gap(hand: HandModel, obj: GraspObject, q: np.ndarray | None = None) -> f
     return min(gaps, default=math.inf)
 
 
-def clear_placement(
-    hand: HandModel,
-    obj: GraspObject,
-    q: np.ndarray | None = None,
-    *,
-    clearance: float = CLEARANCE,
-    scene: ContactScene | None = None,
-) -> np.ndarray:
-    """(3,) a position for `obj` (its orientation kept) with every hand shape at least `clearance` (m) away
-    at configuration `q` (default neutral): the grasp centre, moved along the closing side until clear."""
+def clear_placement(hand: HandModel, obj: GraspObject, q: np.ndarray | None = None) -> np.ndarray:
+    """(3,) a position for `obj` (its orientation kept) with every hand shape at least CLEARANCE away at
+    configuration `q` (default neutral): the grasp centre, moved out along one of `closing_sides` until
+    clear. Of those, the one from which closing the hand touches the object with the most fingers wins
+    (ties: the nearest to the grasp centre); the object never starts inside the hand."""
     q = hand.q_neutral if q is None else hand.check_q(q, clip=True)
     kin = kinematics(hand, q)
-    if scene is None or scene.hand is not hand or scene.geometry is not obj.geometry:
-        scene = ContactScene(hand, obj.geometry)
-    p, n = grasp_centre(kin), closing_side(kin)
+    scene = ContactScene(hand, obj.geometry)
+    centre = grasp_centre(kin)
+    sides = closing_sides(kin)
+    places = [_clear_along(scene, kin, obj, centre, n) for n in sides]
+    places += [t * centre for t in BETWEEN if _gap(scene, kin, obj, t * centre) >= CLEARANCE]
+    places += [_clear_along(scene, kin, obj, t * centre, sides[0]) for t in BETWEEN]  # nearer the palm
+    best: tuple[tuple[int, float], np.ndarray] | None = None
+    for p in places:
+        placed = obj.with_pose(_at(obj, p))
+        closed = close_until_contact(hand, q, placed)
+        touching = {c.finger for c in scene.contacts(kinematics(hand, closed), placed) if c.finger is not None}
+        score = (len(touching), -float(np.linalg.norm(p - centre)))
+        if best is None or score > best[0]:
+            best = (score, p)
+    assert best is not None  # closing_sides always offers +z
+    return best[1]
+
+
+def _at(obj: GraspObject, p: np.ndarray) -> np.ndarray:
     T = np.array(obj.T_world_object, dtype=float)
+    T[:3, 3] = p
+    return T
+
+
+def _clear_along(scene: ContactScene, kin: Kinematics, obj: GraspObject, p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """From `p`, step along `n` until every hand shape is CLEARANCE away (or MAX_TRAVEL is used up)."""
     travelled = 0.0
     while True:
-        T[:3, 3] = p
-        gaps = [g for g in scene.gaps(kin, obj.with_pose(T)) if not math.isnan(g)]
-        shortfall = clearance - min(gaps, default=math.inf)
+        shortfall = CLEARANCE - _gap(scene, kin, obj, p)
         if shortfall <= 0.0 or travelled >= MAX_TRAVEL:
             return p
         step = max(shortfall, MIN_STEP)
         p, travelled = p + step * n, travelled + step
+
+
+def _gap(scene: ContactScene, kin: Kinematics, obj: GraspObject, p: np.ndarray) -> float:
+    """m, the smallest gap between any hand shape and `obj` placed at `p`."""
+    return min((g for g in scene.gaps(kin, obj.with_pose(_at(obj, p))) if not math.isnan(g)), default=math.inf)

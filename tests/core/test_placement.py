@@ -102,3 +102,29 @@ def test_public_hands_get_a_clear_reachable_object(folder, urdf) -> None:
     old = sphere().with_pose(pose_from(grasp_centre(kin)))
     assert min(d.distance for d in shape_distances(kin, old)) < 0.0, "the centroid penetrates the fingers"
     check_placement(hand)
+
+
+def _fingers_touching(hand, obj, p) -> set[str]:
+    placed = obj.with_pose(pose_from(p))
+    q = close_until_contact(hand, hand.q_neutral, placed)
+    return {c.finger for c in detect_contacts(kinematics(hand, q), placed) if c.finger is not None}
+
+
+def test_the_place_kept_is_one_several_fingers_close_on() -> None:
+    """Of the clear places tried, the one kept is grasped by many fingers: tri8's URDF alone (three fingers on a
+    circle) closes all three on a 30 mm ball, dhmn5's all five (thumb included)."""
+    from app.core.library import get_hand
+
+    ball = primitive("sphere", (0.03,), mass=0.1)
+    for hand_id, fingers in (("tri8", 3), ("dhmn5", 5)):
+        hand = load_hand(get_hand(hand_id).urdf_path.read_text())  # no hand.toml: no presets, names inferred
+        p = clear_placement(hand, ball)
+        assert min(d.distance for d in shape_distances(kinematics(hand, hand.q_neutral), ball.with_pose(pose_from(p)))) \
+            >= CLEARANCE - 1e-9
+        assert len(_fingers_touching(hand, ball, p)) == fingers, hand_id
+
+
+def test_leap_closes_index_middle_and_thumb_on_its_placed_ball() -> None:
+    leap = load_hand(public_hand("leap_right", "leap_hand_right.urdf"))
+    ball = primitive("sphere", (0.03,), mass=0.1)
+    assert {"index", "middle", "thumb"} <= _fingers_touching(leap, ball, clear_placement(leap, ball))
