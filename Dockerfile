@@ -29,7 +29,7 @@ COPY README.md ./
 COPY app ./app
 COPY hands ./hands
 COPY static ./static
-# Building handbench compiles its one C file (app/core/_epa.c): gcc, and Python's headers where the base
+# Building handbench compiles its one C file (app/core/quality/_epa.c): gcc, and Python's headers where the base
 # image lacks them (python:3.11-slim has them; an image of Debian's python3.11 needs python3.11-dev).
 # They are removed in the same layer.
 RUN build_deps="gcc libc6-dev" \
@@ -40,7 +40,7 @@ RUN build_deps="gcc libc6-dev" \
  && pip install --no-deps --only-binary=:all: -e . \
  && apt-get purge -y -q --auto-remove $build_deps \
  && rm -rf /var/lib/apt/lists/* \
- && python -c "import app.core._epa" \
+ && python -c "import app.core.quality._epa" \
  && useradd --create-home --uid 10001 handbench \
  && mkdir -p /data && chown handbench /data
 

@@ -1,4 +1,4 @@
-"""Epsilon benchmark: inner-polytope expansion (ours, app/core/_epa.c) vs the full 6-D scipy ConvexHull of all wrenches.
+"""Epsilon benchmark: inner-polytope expansion (ours, app/core/quality/_epa.c) vs the full 6-D scipy hull.
 
 Synthetic rows: contacts on a 35 mm sphere, mu = 0.5, 8 cone edges per contact (16 in one row), torques
 scaled by the sphere radius. Two layouts: 'spread' (Fibonacci sphere, jittered: a nearly round wrench

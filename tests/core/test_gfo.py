@@ -24,6 +24,9 @@ import numpy as np
 import pytest
 
 from app.core import gfo
+from app.core.errors import InvalidInputError
+from app.core.gfo import socp
+from app.core.gfo.diagnose import diagnose
 from app.core.grasp import Contact, cone_margin, contact_from_normal, grasp_matrix
 
 DOC000_PRINTED = np.array([[-0.025, 0.1, 0.59], [0.075, 0.1, 0.54], [-0.05, 0.1, 0.46]])  # N, contact frames
@@ -111,7 +114,7 @@ def test_iterative_method_stops_when_scaling_only_pushes_a_contact_out():
     assert gfo.solve(problem, "socp").feasible
     squeeze = gfo.solve(problem, "iterative", alpha0=[1.0, 1.0, math.sqrt(2)])
     assert squeeze.feasible and squeeze.equilibrium_residual < 1e-12 and squeeze.cone_margin.min() >= 0
-    with pytest.raises(gfo.InvalidInputError, match="alpha0 must be one positive number or one per contact"):
+    with pytest.raises(InvalidInputError, match="alpha0 must be one positive number or one per contact"):
         gfo.solve(problem, "iterative", alpha0=[1.0, 1.0])
 
 
@@ -197,7 +200,7 @@ def test_max_margin_matches_cvxpy():
     sol = gfo.solve(problem, "socp", objective="max_margin")
     assert sol.feasible and sol.equilibrium_residual <= 1e-6
     assert math.isclose(np.min(sol.cone_margin), _cvxpy_optimum(problem, "max_margin"), rel_tol=1e-5)
-    with pytest.raises(gfo.InvalidInputError, match="needs bounded forces"):
+    with pytest.raises(InvalidInputError, match="needs bounded forces"):
         gfo.solve(_random_instance(7), "socp", objective="max_margin")
 
 
@@ -206,7 +209,7 @@ def test_cached_solver_update_gives_the_same_answer_as_a_fresh_solver():
     gfo.clear_cache()
     gfo.solve(a, "socp")
     updated = gfo.solve(b, "socp")  # same structure: data update in place
-    assert len(gfo._CACHE) == 1
+    assert len(socp._CACHE) == 1
     gfo.clear_cache()
     fresh = gfo.solve(b, "socp")
     assert updated.equilibrium_residual <= 1e-6 and np.min(updated.cone_margin) >= -1e-7
@@ -266,9 +269,9 @@ def test_soft_finger_resists_torque_about_the_contact_axis():
 def test_object_wrench_moment_and_input_errors():
     w = gfo.object_wrench(2.0, [0.1, 0, 0], np.zeros(3))
     assert np.allclose(w, [0, 0, -19.62, 0, 19.62 * 0.1, 0])
-    with pytest.raises(gfo.InvalidInputError, match="valid: socp, iterative"):
+    with pytest.raises(InvalidInputError, match="valid: socp, iterative"):
         gfo.solve(_doc000_problem(), "magic")
-    with pytest.raises(gfo.InvalidInputError, match="valid: min_normal, max_margin"):
+    with pytest.raises(InvalidInputError, match="valid: min_normal, max_margin"):
         gfo.solve(_doc000_problem(), "socp", objective="fast")
 
 
@@ -295,13 +298,13 @@ def test_rank_deficient_pinch_is_solved_by_both_methods():
 
 def _counting_run_socp(monkeypatch):
     calls = []
-    real = gfo.run_socp
+    real = socp.run_socp
 
     def counted(*args, **kw):
         calls.append(args[1:2] + (kw,))
         return real(*args, **kw)
 
-    monkeypatch.setattr(gfo, "run_socp", counted)
+    monkeypatch.setattr(socp, "run_socp", counted)
     return calls
 
 
@@ -335,7 +338,7 @@ def test_without_diagnosis_a_feasible_result_is_unchanged(monkeypatch):
 def test_both_torque_forms_match_cvxpy_and_name_the_same_joints(monkeypatch, own_torque_variables):
     """Torque limits as rows -tau_max <= tau_offset + J_h^T f <= tau_max, or with the torques as variables
     of their own (chosen when contacts share joints): the same optimum, the same limiting joints."""
-    monkeypatch.setattr(gfo, "_use_torque_variables", lambda nnz, k, n_tau: own_torque_variables)
+    monkeypatch.setattr(socp, "_use_torque_variables", lambda nnz, k, n_tau: own_torque_variables)
     gfo.clear_cache()
     try:
         for seed in range(4):
@@ -360,7 +363,7 @@ def test_a_max_margin_solver_failure_with_min_normal_forces_existing_is_reported
     absent budget). Drive the diagnosis directly: real solver failures are not reproducible on demand."""
     problem = _random_instance(7, with_caps=True)
     assert problem.normal_budget is None
-    causes, joints, reason, f = gfo._diagnose(problem)
+    causes, joints, reason, f = diagnose(problem)
     assert causes == ("solver",) and joints == () and "did not converge" in reason
     reference = gfo.solve(problem, "socp")
     np.testing.assert_allclose(f.reshape(-1, 3)[:, 2].sum(), reference.total_normal_force, rtol=1e-6)

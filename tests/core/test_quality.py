@@ -22,6 +22,7 @@ from scipy.optimize import brentq
 
 from app.core import gfo, quality
 from app.core.grasp import contact_from_normal, grasp_matrix
+from app.core.quality import epsilon_metric
 
 DOC001_NORMALS = np.array([30.0, 21.0, 10.0, 9.6, 9.2])  # N: thumb proximal, thumb medial, index, middle, ring
 DOC001_WEIGHT = 3.0 * 9.81  # N
@@ -94,13 +95,13 @@ def test_epsilon_falls_back_to_one_qhull_hull_when_the_expansion_breaks(monkeypa
     W, _ = quality.primitive_wrenches(_opposed_grasp(10, 10), 0.5, np.zeros(3), length=0.035)
     exact = quality.epsilon_of_wrenches(W)
     assert exact.iterations > 0 and exact.n_hull_points < len(W)  # the expansion stopped early
-    real_expand, calls = quality._epa.expand, []
+    real_expand, calls = epsilon_metric._epa.expand, []
 
     def broken_expand(*args):
         calls.append(1)
-        return (quality._EPA_ERROR, *real_expand(*args)[1:])
+        return (epsilon_metric._EPA_ERROR, *real_expand(*args)[1:])
 
-    monkeypatch.setattr(quality._epa, "expand", broken_expand)
+    monkeypatch.setattr(epsilon_metric._epa, "expand", broken_expand)
     rebuilt = quality.epsilon_of_wrenches(W)
     assert calls and rebuilt.n_hull_points == len(W)  # the fallback hulled every wrench
     assert rebuilt.value == pytest.approx(exact.value, rel=1e-12)
@@ -111,13 +112,13 @@ def test_epsilon_is_zero_with_qhulls_message_when_both_hulls_fail(monkeypatch):
     from scipy.spatial import QhullError
 
     W, _ = quality.primitive_wrenches(_opposed_grasp(10, 10), 0.5, np.zeros(3), length=0.035)
-    real_expand = quality._epa.expand
-    monkeypatch.setattr(quality._epa, "expand", lambda *a: (quality._EPA_ERROR, *real_expand(*a)[1:]))
+    real_expand = epsilon_metric._epa.expand
+    monkeypatch.setattr(epsilon_metric._epa, "expand", lambda *a: (epsilon_metric._EPA_ERROR, *real_expand(*a)[1:]))
 
     def failing_hull(*args, **kwargs):
         raise QhullError("QH6154 Qhull precision error: initial simplex is flat (simulated)")
 
-    monkeypatch.setattr(quality, "ConvexHull", failing_hull)
+    monkeypatch.setattr(epsilon_metric, "ConvexHull", failing_hull)
     eps = quality.epsilon_of_wrenches(W)
     assert eps.value == 0.0 and "qhull failed (QH6154" in eps.reason
 
@@ -156,14 +157,14 @@ def test_epsilon_equals_the_baseline_on_random_and_degenerate_grasps(kind, monke
     """40 random grasps per kind (mu 0.1-1, 4-16 cone edges): the value is the full hull's, never below it, and
     the expansion never needed its qhull fallback. Planar grasps and box faces give coplanar wrenches."""
     rng = np.random.default_rng(["sphere", "opposed", "equator", "box"].index(kind))
-    real_expand, statuses = quality._epa.expand, []
+    real_expand, statuses = epsilon_metric._epa.expand, []
 
     def spy(*args):
         out = real_expand(*args)
         statuses.append(out[0])
         return out
 
-    monkeypatch.setattr(quality._epa, "expand", spy)
+    monkeypatch.setattr(epsilon_metric._epa, "expand", spy)
     for _ in range(40):
         mu, n_edges = float(rng.choice([0.1, 0.3, 0.5, 1.0])), int(rng.choice([4, 8, 16]))
         W, length = quality.primitive_wrenches(_stress_grasp(rng, kind), mu, np.zeros(3), n_edges=n_edges,
@@ -171,7 +172,7 @@ def test_epsilon_equals_the_baseline_on_random_and_degenerate_grasps(kind, monke
         eps, baseline = quality.epsilon_of_wrenches(W, length).value, quality.epsilon_hull_baseline(W)
         assert abs(eps - baseline) <= 1e-9 * baseline + 1e-12
         assert eps >= baseline * (1 - 1e-12) - 1e-15  # the offset of a true supporting plane: never below epsilon
-    assert statuses and quality._EPA_ERROR not in statuses
+    assert statuses and epsilon_metric._EPA_ERROR not in statuses
 
 
 def test_expansion_keeps_a_true_convex_hull():
@@ -181,10 +182,11 @@ def test_expansion_keeps_a_true_convex_hull():
 
     P = np.random.default_rng(3).normal(size=(60, 6))  # general position: qhull's hull is simplicial
     P[:, 0] *= 3.0  # elongated, so the expansion stops with part of the points
-    h = P @ quality._DIRECTIONS.T
+    h = P @ epsilon_metric._DIRECTIONS.T
     k = int(np.argmin(h.max(axis=0)))
-    status, lower, value, _, V, N, O, members, _ = quality._epa.expand(P, P, float(h.max(axis=0)[k]),
-                                                                       quality._DIRECTIONS[k], 1e-12, np.inf)
+    status, lower, value, _, V, N, O, members, _ = epsilon_metric._epa.expand(P, P, float(h.max(axis=0)[k]),
+                                                                              epsilon_metric._DIRECTIONS[k], 1e-12,
+                                                                              np.inf)
     V, N, O = np.frombuffer(V, np.int32).reshape(-1, 6), np.frombuffer(N).reshape(-1, 6), np.frombuffer(O)
     used = np.unique(V)
     assert status == 0 and len(used) == members < len(P)
@@ -198,14 +200,14 @@ def test_expansion_keeps_a_true_convex_hull():
 
 def test_expansion_rejects_bad_input_and_reports_flat_points():
     with pytest.raises(ValueError, match="7 or more points"):
-        quality._epa.expand(np.zeros((5, 6)), np.zeros((5, 6)), 1.0, np.ones(6) / 6**0.5, 1e-12, 0.0)
+        epsilon_metric._epa.expand(np.zeros((5, 6)), np.zeros((5, 6)), 1.0, np.ones(6) / 6**0.5, 1e-12, 0.0)
     bad = np.random.default_rng(0).normal(size=(20, 6))
     bad[3, 2] = np.nan
     with pytest.raises(ValueError, match="finite"):
-        quality._epa.expand(bad, bad, 1.0, np.eye(6)[0], 1e-12, 0.0)
+        epsilon_metric._epa.expand(bad, bad, 1.0, np.eye(6)[0], 1e-12, 0.0)
     flat = np.random.default_rng(0).normal(size=(20, 6))
     flat[:, 5] = 0.0  # rank 5: no first simplex
-    assert quality._epa.expand(flat, flat, 1.0, np.eye(6)[0], 1e-12, 0.0)[0] == quality._EPA_ERROR
+    assert epsilon_metric._epa.expand(flat, flat, 1.0, np.eye(6)[0], 1e-12, 0.0)[0] == epsilon_metric._EPA_ERROR
 
 
 def test_epsilon_is_zero_with_a_reason_for_degenerate_grasps():

@@ -1,16 +1,16 @@
 /* _epa: the facet of a 6-D convex hull nearest the origin, by expansion (EPA) of an inner polytope
- * kept as an incremental beneath-beyond hull. The engine of quality.epsilon_of_wrenches (its docstring
- * gives the method and the measurements).
+ * kept as an incremental beneath-beyond hull. The engine of quality.epsilon_metric.epsilon_of_wrenches (its
+ * docstring gives the method; tests/benchmarks/bench_quality.py measures it).
  *
  * Start from a simplex of the points; then repeatedly take the inner polytope's facet nearest the
  * origin (a heap by offset) and its support point over ALL points: if the support is within `gap` of
  * the facet's offset the facet supports the whole hull and the search ends; otherwise the support point
  * is inserted (the facets it sees are removed and the horizon is coned to it).
  *
- * Why it is not scipy: qhull costs ~3 us per facet and scipy rebuilds its arrays on every incremental
- * add_points, so growing an inner polytope through scipy cost a third of the full hull. Here a facet
- * costs ~0.3 us: a new facet's plane is pivoted about its horizon ridge (30 flops, no solve), its
- * ridges are matched by hashing vertex tags (no sorting), and nothing else is kept.
+ * Why it is not scipy: qhull's facets are several times dearer and scipy rebuilds its arrays on every
+ * incremental add_points, so growing an inner polytope through scipy cost a sizeable part of the full
+ * hull. Here a facet is cheap: a new facet's plane is pivoted about its horizon ridge (30 flops, no
+ * solve), its ridges are matched by hashing vertex tags (no sorting), and nothing else is kept.
  *
  * The points are a joggled copy of the wrenches (the caller adds the joggle), so the hull is simplicial
  * in exact arithmetic. An inconsistency that floating point makes (a horizon that is not a closed

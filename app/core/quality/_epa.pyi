@@ -1,4 +1,4 @@
-"""Types of the compiled expansion (app/core/_epa.c, whose header comment documents it)."""
+"""Types of the compiled expansion (app/core/quality/_epa.c, whose header comment documents it)."""
 
 import numpy as np
 

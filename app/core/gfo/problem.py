@@ -1,0 +1,190 @@
+"""The grasp-force problem: contacts, external wrench and hand limits as plain arrays (`ForceProblem`).
+
+Sign conventions (see grasp.py): f is the force the hand applies to the object, in contact frames;
+equilibrium is G f = -w_ext, w_ext the external wrench on the object (weight + disturbance) about
+`p_world_ref`; the motor torques are tau = tau_offset + J_h^T f, tau_offset e.g. the hand's own gravity
+torques, and must satisfy |tau| <= tau_max on joints with a known (finite) limit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from app.core import defaults
+from app.core.errors import InvalidInputError
+from app.core.grasp import Contact, check_friction, grasp_matrix
+
+
+@dataclass(frozen=True, eq=False)
+class ForceProblem:
+    """Everything the solvers need, as plain arrays (m contacts, k = 3 point / 4 soft, n joints).
+
+    Immutable: the masks below are computed once per problem; build a new problem (`dataclasses.replace`)
+    rather than writing into its arrays."""
+
+    G: np.ndarray
+    """(6, k m) grasp matrix about the reference point."""
+    w_ext: np.ndarray
+    """(6,) external wrench on the object (N, N m about the reference point); equilibrium G f = -w_ext."""
+    mu: np.ndarray
+    """(m,) friction coefficients."""
+    R_world_contact: np.ndarray
+    """(m, 3, 3) contact frames, to report forces in the world frame."""
+    p_world_ref: np.ndarray
+    """(3,) m, the point moments are taken about."""
+    margin: float = 1.0
+    """lambda >= 1: cones tightened to ||f_t|| <= (mu / lambda) f_n."""
+    model: str = "point"
+    """'point' (k = 3) or 'soft' (k = 4, torsional moment about the normal)."""
+    torsion_mu: float = 0.0
+    """m, soft model: |m_n| <= torsion_mu f_n (elliptic cone with the tangential force)."""
+    J_h: np.ndarray | None = None
+    """(k m, n) hand Jacobian in contact frames, or None (no torque limits)."""
+    tau_max: np.ndarray | None = None
+    """(n,) N m; NaN or inf = unknown, unconstrained."""
+    tau_offset: np.ndarray | None = None
+    """(n,) N m added to J_h^T f (e.g. the hand's gravity torques); zeros if None."""
+    f_max: np.ndarray | None = None
+    """(m,) N, maximum normal force per contact (inf = none)."""
+    normal_budget: float | None = None
+    """N, bound on the total normal force; needed by 'max_margin' unless every contact has f_max."""
+    joint_names: tuple[str, ...] = ()
+    """Names of the n actuated joints (defaults to q0, q1, ...)."""
+
+    @property
+    def n_contacts(self) -> int:
+        return self.mu.size
+
+    @property
+    def k(self) -> int:
+        """Force components per contact: 3 point, 4 soft."""
+        return 3 if self.model == "point" else 4
+
+    @property
+    def n_joints(self) -> int:
+        return 0 if self.J_h is None else self.J_h.shape[1]
+
+    @cached_property
+    def torque_mask(self) -> np.ndarray:
+        """(n,) bool, joints with a finite limit."""
+        return np.zeros(0, bool) if self.tau_max is None else np.isfinite(self.tau_max)
+
+    @cached_property
+    def touched_mask(self) -> np.ndarray:
+        """(n,) bool, joints whose torque depends on the contact forces (non-zero column of J_h)."""
+        return np.zeros(0, bool) if self.J_h is None else np.any(self.J_h != 0, axis=0)
+
+    @cached_property
+    def limited_mask(self) -> np.ndarray:
+        """(n,) bool, joints with a finite limit whose torque depends on the contact forces."""
+        return self.torque_mask & self.touched_mask
+
+    @cached_property
+    def stuck_mask(self) -> np.ndarray:
+        """(n,) bool, joints over their limit whatever the contact forces (untouched, |tau_offset| > tau_max)."""
+        if self.J_h is None:
+            return np.zeros(0, bool)
+        assert self.tau_offset is not None and self.tau_max is not None  # force_problem sets them with J_h
+        return self.torque_mask & ~self.touched_mask & (np.abs(self.tau_offset) > self.tau_max)
+
+    @cached_property
+    def torque_limit(self) -> np.ndarray:
+        """(n,) N m, tau_max with NaN where unknown."""
+        limit = np.zeros(0) if self.tau_max is None else np.where(self.torque_mask, self.tau_max, np.nan)
+        limit.setflags(write=False)  # shared by every solution of this problem
+        return limit
+
+    @cached_property
+    def cap_mask(self) -> np.ndarray:
+        """(m,) bool, contacts with a finite normal-force cap."""
+        return np.zeros(self.n_contacts, bool) if self.f_max is None else np.isfinite(self.f_max)
+
+
+
+def object_wrench(mass, p_world_com, p_world_ref, gravity=defaults.GRAVITY, disturbance=None) -> np.ndarray:
+    """(6,) external wrench on the object about p_world_ref: weight m g at the centre of mass + disturbance.
+
+    `gravity` (3,) m/s^2 sets the direction (and g); `disturbance` (6,) N, N m about p_world_ref.
+    """
+    force = float(mass) * np.asarray(gravity, dtype=float).reshape(3)
+    r = np.asarray(p_world_com, dtype=float).reshape(3) - np.asarray(p_world_ref, dtype=float).reshape(3)
+    moment = [r[1] * force[2] - r[2] * force[1], r[2] * force[0] - r[0] * force[2], r[0] * force[1] - r[1] * force[0]]
+    w = np.concatenate([force, moment])
+    return w if disturbance is None else w + _vector(disturbance, 6, "disturbance")
+
+
+def force_problem(
+    contacts: Sequence[Contact],
+    w_ext,
+    *,
+    p_world_ref,
+    mu,
+    margin: float = 1.0,
+    model: str = "point",
+    torsion_mu: float = 0.0,
+    J_h=None,
+    tau_max=None,
+    tau_offset=None,
+    f_max=None,
+    normal_budget: float | None = None,
+    joint_names: Sequence[str] | None = None,
+) -> ForceProblem:
+    """Validate inputs and build a ForceProblem from contacts (see ForceProblem for the fields)."""
+    m = len(contacts)
+    if m == 0:
+        raise InvalidInputError("no contacts: a grasp needs at least one contact", field="contacts")
+    G = grasp_matrix(contacts, p_world_ref, model)
+    if model == "soft" and not torsion_mu > 0:
+        raise InvalidInputError("the soft-finger model needs torsion_mu > 0 (m)", field="torsion_mu")
+    J, tmax, toff, names = _joint_data(J_h, tau_max, tau_offset, joint_names, G.shape[1])
+    fcap = None if f_max is None else np.broadcast_to(np.asarray(f_max, dtype=float), (m,)).copy()
+    if fcap is not None and np.any(fcap < 0):
+        raise InvalidInputError("f_max must be >= 0 (N)", field="f_max")
+    return ForceProblem(
+        G=G,
+        w_ext=_vector(w_ext, 6, "w_ext"),
+        mu=check_friction(mu, margin, m),
+        R_world_contact=np.stack([c.R_world_contact for c in contacts]),
+        p_world_ref=_vector(p_world_ref, 3, "p_world_ref"),
+        margin=float(margin),
+        model=model,
+        torsion_mu=float(torsion_mu),
+        J_h=J,
+        tau_max=tmax,
+        tau_offset=toff,
+        f_max=fcap,
+        normal_budget=normal_budget,
+        joint_names=names,
+    )
+
+
+def _joint_data(J_h, tau_max, tau_offset, joint_names, n_rows: int):
+    if J_h is None:
+        if tau_max is not None:
+            raise InvalidInputError("tau_max needs the hand Jacobian J_h", field="J_h")
+        return None, None, None, ()
+    J = np.asarray(J_h, dtype=float)
+    if J.ndim != 2 or J.shape[0] != n_rows or not np.all(np.isfinite(J)):
+        raise InvalidInputError(f"J_h must be a finite ({n_rows}, n) matrix, got shape {J.shape}", field="J_h")
+    n = J.shape[1]
+    tmax = np.full(n, np.inf) if tau_max is None else _vector(tau_max, n, "tau_max", finite=False)
+    tmax = np.where(np.isnan(tmax), np.inf, tmax)
+    if np.any(tmax < 0):
+        raise InvalidInputError("tau_max must be >= 0 (N m); use NaN or inf for unknown", field="tau_max")
+    toff = np.zeros(n) if tau_offset is None else _vector(tau_offset, n, "tau_offset")
+    names = tuple(joint_names) if joint_names is not None else tuple(f"q{j}" for j in range(n))
+    if len(names) != n:
+        raise InvalidInputError(f"joint_names must name all {n} joints, got {len(names)}", field="joint_names")
+    return J, tmax, toff, names
+
+
+def _vector(v, n: int, name: str, finite: bool = True) -> np.ndarray:
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.shape != (n,) or (finite and not np.all(np.isfinite(a))):
+        raise InvalidInputError(f"{name} must be {n} finite numbers, got shape {a.shape}", field=name)
+    return a
+

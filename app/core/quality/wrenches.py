@@ -1,0 +1,41 @@
+"""Primitive wrenches: each contact's friction cone as `n_edges` edges of unit normal force.
+
+The cones are replaced by grasp.cone_edges (inscribed, so conservative); edge j of contact i gives the
+wrench w = (f, (p_i - p_ref) x f / L), f = R_i e_j, with torques divided by a characteristic length L (m)
+so force and torque are commensurate (default: the largest distance from p_ref to a contact; pass
+GraspObject.characteristic_length for the object's largest radius). The L1 grasp wrench space (GWS) is
+the convex hull of all primitive wrenches (total normal force <= 1).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from app.core.errors import InvalidInputError
+from app.core.grasp import Contact, check_friction, cone_edges
+
+
+def primitive_wrenches(
+    contacts: Sequence[Contact], mu, p_world_ref, *, n_edges: int = 8, length: float | None = None, margin=1.0
+) -> tuple[np.ndarray, float]:
+    """((m n_edges, 6) wrenches, length L in m): unit-normal-force cone edges, torques divided by L."""
+    if not contacts:
+        raise InvalidInputError("no contacts: quality needs at least one contact", field="contacts")
+    mu = check_friction(mu, margin, len(contacts))
+    ref = np.asarray(p_world_ref, dtype=float).reshape(3)
+    if length is None:
+        length = max(float(np.max([np.linalg.norm(c.p_world - ref) for c in contacts])), 1e-9)
+    if not (math.isfinite(length) and length > 0):
+        raise InvalidInputError(f"characteristic length must be > 0 (m), got {length}", field="length")
+    R = np.stack([c.R_world_contact for c in contacts])  # (m, 3, 3)
+    r = np.stack([c.p_world for c in contacts]) - ref  # (m, 3) lever arms
+    if np.all(mu == mu[0]):
+        edges = np.broadcast_to(cone_edges(mu[0], n_edges, margin), (len(contacts), n_edges, 3))
+    else:
+        edges = np.stack([cone_edges(mu_i, n_edges, margin) for mu_i in mu])
+    f = np.einsum("mij,mkj->mki", R, edges)  # (m, n_edges, 3) world forces
+    moments = np.cross(np.broadcast_to(r[:, None, :], f.shape), f) / length
+    return np.concatenate([f, moments], axis=2).reshape(-1, 6), float(length)
