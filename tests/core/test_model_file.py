@@ -13,8 +13,7 @@ import trimesh
 
 from app.core.defaults import MAX_FINGERTIP_FORCE
 from app.core.errors import MeshError, UrdfError
-from app.core.fingers import infer_fingers
-from app.core.hand import load_hand
+from app.core.hand import infer_fingers, load_hand
 from app.core.urdf import parse_urdf
 from tests.conftest import public_hand
 from tests.core.hand_file_builders import (
