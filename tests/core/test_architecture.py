@@ -21,7 +21,7 @@ def imported_modules(path: Path) -> set[str]:
     return names
 
 
-@pytest.mark.parametrize("module", sorted(p.name for p in CORE.glob("*.py")))
+@pytest.mark.parametrize("module", sorted(str(p.relative_to(CORE)) for p in CORE.rglob("*.py")))
 def test_core_module_imports_no_web_package(module):
     bad = {m for m in imported_modules(CORE / module) if m.split(".")[0] in FORBIDDEN or m.startswith(FORBIDDEN)}
     assert not bad, f"app/core/{module} imports {sorted(bad)}"
