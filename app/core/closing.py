@@ -75,11 +75,6 @@ def closing_directions(hand: HandModel) -> tuple[ClosingDirection, ...]:
     return cached
 
 
-def direction_signs(hand: HandModel) -> np.ndarray:
-    """(n_act,) the closing sign of each actuated joint (+1 for held joints, which closing never moves)."""
-    return np.array([d.direction or 1 for d in closing_directions(hand)], dtype=float)
-
-
 def _decide_all(hand: HandModel) -> tuple[ClosingDirection, ...]:
     from app.core.contact import flexion_joints  # contact imports this module lazily: no cycle
 

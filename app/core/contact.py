@@ -56,7 +56,7 @@ class ContactScene:
         for i in range(len(hand.collisions)):
             self.model.addCollisionPair(pin.CollisionPair(i, self.object_id))
         self.data = self.model.createData()
-        # handles on the results in place (the vector is never resized): reading through them is ~5x
+        # handles on the results in place (the vector is never resized): reading through them is
         # cheaper than indexing or iterating data.distanceResults on every call
         self._results = list(self.data.distanceResults)
         self._labels = [{"link": s.link, "finger": s.finger, "phalanx": s.phalanx} for s in hand.collisions]

@@ -287,6 +287,3 @@ def cone_edges(mu: float, n_edges: int = 8, margin: float = 1.0) -> np.ndarray:
     s = mu / margin
     return np.column_stack([s * np.cos(theta), s * np.sin(theta), np.ones(n_edges)])
 
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])

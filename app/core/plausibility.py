@@ -32,7 +32,6 @@ from app.core.urdf import UrdfDoc, UrdfShape
 if TYPE_CHECKING:
     from app.core.hand import CollisionShape, JointInfo
 
-FLAG_KINDS = ("effort", "inertia", "mass", "mimic_range")
 MIN_LEVER = 1e-3  # m: a joint moving less than this (no geometry below it) has no lever to judge
 TRIANGLE_TOLERANCE = 1e-3  # relative to the largest principal moment: rounding in the file's digits
 

@@ -115,7 +115,7 @@ class _Program:
     [, e >= 0], force caps, f_n >= 0 where the cone does not imply it, normal budget, load cap; then one
     second-order cone per contact. The torques get variables of their own when contacts share joints
     (`torque_variables`): each J_h^T row then appears once, not twice, and the KKT system stays sparser
-    (20 contacts on 20 joints: ~25 % less clarabel time). Which entries can be non-zero depends only on
+    (less clarabel time on many contacts sharing joints, see bench_gfo). Which entries can be non-zero depends only on
     `key()`: the structure is laid out once per key (`layout`, kept by `_CacheEntry`) and each solve
     only writes its own numbers into a copy (`values`).
     """
@@ -329,7 +329,7 @@ def _settings(torque_variables: bool = False) -> clarabel.DefaultSettings:
     s.verbose = False
     s.presolve_enable = False  # presolve would forbid data updates
     s.chordal_decomposition_enable = False
-    s.iterative_refinement_enable = False  # ~40 % faster on these small, well-scaled KKT systems; residuals stay < 1e-9
+    s.iterative_refinement_enable = False  # faster on these small, well-scaled KKT systems; residuals stay < 1e-9
     if torque_variables:  # that form stops ~1e-8 N inside the cones' apex at the default 1e-8: one iteration more
         s.tol_feas = s.tol_gap_abs = s.tol_gap_rel = 1e-9
     return s
