@@ -196,7 +196,7 @@ def _link_depths(found: list[Contact]) -> list[Penetration]:
     for c in found:
         if c.link is not None and c.gap < 0.0 and (c.link not in deepest or c.gap < deepest[c.link].gap):
             deepest[c.link] = c
-    out = [Penetration(c.link, c.finger, -c.gap, c.p_world - c.gap * c.normal) for c in deepest.values()]
+    out = [Penetration(link, c.finger, -c.gap, c.p_world - c.gap * c.normal) for link, c in deepest.items()]
     return sorted(out, key=lambda d: -d.depth)
 
 
