@@ -119,8 +119,8 @@ def test_the_place_kept_is_one_several_fingers_close_on() -> None:
     for hand_id, fingers in (("tri8", 3), ("dhmn5", 5)):
         hand = load_hand(get_hand(hand_id).urdf_path.read_text())  # no hand.toml: no presets, names inferred
         p = clear_placement(hand, ball)
-        assert min(d.distance for d in shape_distances(kinematics(hand, hand.q_neutral), ball.with_pose(pose_from(p)))) \
-            >= CLEARANCE - 1e-9
+        gaps = shape_distances(kinematics(hand, hand.q_neutral), ball.with_pose(pose_from(p)))
+        assert min(d.distance for d in gaps) >= CLEARANCE - 1e-9
         assert len(_fingers_touching(hand, ball, p)) == fingers, hand_id
 
 
