@@ -7,8 +7,8 @@ per contact would not fit a live update):
 - force arrows: one `add_arrows` node, arrow i from contact i along f_world_i, |f| × scale long;
 - friction cones: one `add_batched_meshes_simple` of the unit cone, instance i with its apex at the
   contact, its axis the inward normal, half-angle atan(mu / lambda), coloured by the share of the
-  friction the force uses (green inside, amber near the boundary, red slipping; grey while the
-  forces are unknown, e.g. an infeasible plan not yet diagnosed);
+  friction the force uses (`app.core.analyses.margin_class_index`: green inside, amber near the
+  boundary, red slipping; grey while the forces are unknown, e.g. an infeasible plan not yet diagnosed);
 - penetration markers: one `add_batched_meshes_simple` of red spheres, one per link deeper inside the
   object than the plan's tolerance, centred on the link's point deepest inside the object (inside the
   translucent object, so the marker shows even where the link hides the contact point).
@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from app.core.analyses import MARGIN_CLASSES
 from app.core.grasp import Contact
 from app.core.plan import Penetration
 from app.core.rotations import wxyz_from_matrices
@@ -33,10 +34,6 @@ from app.workbench.props import set_props
 from app.workbench.shapes import unit_mesh
 
 ROOT = "/grasp"
-NEAR_USED = 0.9  # a force using more than 90 % of the friction is "near the cone's boundary"
-VIOLATION_TOL = 1e-6  # relative: solver tolerance on ||f_t|| <= mu f_n
-UNLOADED = 1e-6  # a contact force below this fraction of the largest one counts as none
-MARGIN_CLASSES = ("inside", "near", "violated", "unknown")
 MARGIN_COLORS = {"inside": (46, 184, 92), "near": (240, 180, 30), "violated": (225, 45, 45), "unknown": (150, 150, 150)}
 _CLASS_COLORS = np.array([MARGIN_COLORS[k] for k in MARGIN_CLASSES], dtype=np.uint8)
 ARROW_COLOR = (255, 90, 0)
@@ -60,38 +57,6 @@ class Instances:
 
     def __len__(self) -> int:
         return len(self.positions)
-
-
-def friction_used(f_contact: np.ndarray, mu: float) -> np.ndarray:
-    """||f_t|| / (mu f_n) per contact: the share of the available (untightened) friction a force uses."""
-    f = np.asarray(f_contact, dtype=float).reshape(len(f_contact), -1)
-    tangential, normal = np.linalg.norm(f[:, :2], axis=1), f[:, 2]
-    magnitude = np.hypot(tangential, normal)
-    finite = magnitude[np.isfinite(magnitude)]
-    negligible = UNLOADED * (finite.max() if finite.size else 0.0)  # solver noise on an unloaded contact
-    with np.errstate(divide="ignore", invalid="ignore"):
-        used = tangential / (mu * normal)
-    used = np.where(magnitude <= negligible, 0.0, used)  # no force (or only noise): nothing to slip
-    used = np.where((tangential == 0.0) & (normal >= 0.0), 0.0, used)  # a purely normal force
-    return np.where((normal < -negligible), np.inf, used)  # pulling on the object: never allowed
-
-
-def margin_class_index(f_contact: np.ndarray, mu: float) -> np.ndarray:
-    """Per contact 0 inside (uses <= 90 % of the friction), 1 near (90 .. 100 %), 2 violated (slips),
-    3 unknown (no force: NaN, e.g. an infeasible plan whose relaxed forces are not computed yet).
-
-    Measured against the physical cone mu, not the lambda-tightened one drawn: a minimum-force plan
-    with lambda = 1.2 sits on the tightened boundary, 83 % of the friction, and is shown inside."""
-    f = np.asarray(f_contact, dtype=float).reshape(len(f_contact), -1)
-    used = friction_used(f, mu)
-    violated = ~np.isfinite(used) | (used > 1.0 + VIOLATION_TOL)
-    index = np.where(violated, 2, np.where(used > NEAR_USED, 1, 0))
-    return np.where(np.isnan(f).any(axis=1), 3, index)
-
-
-def margin_classes(f_contact: np.ndarray, mu: float) -> list[str]:
-    """The names of `margin_class_index`: 'inside', 'near' or 'violated' per contact."""
-    return [MARGIN_CLASSES[i] for i in margin_class_index(f_contact, mu)]
 
 
 @dataclass(frozen=True)
@@ -120,7 +85,8 @@ def cone_instances(
     height: float = DEFAULT_CONE_HEIGHT,
 ) -> Instances:
     """Friction cones: apex at each contact point, axis along its inward normal (the contact frame's z),
-    half-angle atan(mu / lambda), `height` m tall; coloured by margin class index (default all inside)."""
+    half-angle atan(mu / lambda), `height` m tall; coloured by margin class index (`margin_class_index`,
+    default all inside)."""
     c = _arrays(contacts)
     n = len(c)
     radius = height * mu / margin  # tan(atan(mu / lambda)); mu and lambda were checked by the plan

@@ -8,9 +8,11 @@ from typing import Any
 import numpy as np
 import viser
 
+from app.core.analyses import margin_class_index
 from app.core.defaults import mu_for
 from app.core.hand import HandModel
 from app.core.plan import GraspPlan
+from app.workbench.contract import HandSetup, PlanSettings, SceneState, SessionInputs, SessionResult
 from app.workbench.drawing import HandDrawing, ObjectDrawing
 from app.workbench.objects import LoadCase, ObjectInputs
 from app.workbench.overlay import (
@@ -20,13 +22,11 @@ from app.workbench.overlay import (
     arrow_points,
     auto_newtons_per_cm,
     cone_instances,
-    margin_class_index,
     penetration_instances,
     point_instances,
     scale_from_newtons_per_cm,
 )
 from app.workbench.panels import Panels, plan_line, quality_line, status_markdown
-from app.workbench.session import HandSetup, PlanSettings, SceneState, SessionInputs, SessionResult
 
 CONE_HEIGHT_RANGE = (0.01, 0.025)  # m
 

@@ -73,8 +73,8 @@ def measure(session: Session, view: ClientView, updates: int = UPDATES) -> dict:
     session.request_action("close")
     settle(session)
     snap = session.snapshot()
-    hand = session._hand
-    joint = hand.actuated_names[flexion_joints(hand, hand.fingers[0].name, session._q)[0]]
+    hand = session.state.hand
+    joint = hand.actuated_names[flexion_joints(hand, hand.fingers[0].name, session.state.q)[0]]
     slider = view.panels.hand.sliders[joint]
     gizmo = view.object.gizmo
     base_deg, base_pos = float(slider.value), np.array(gizmo.position, dtype=float)
@@ -104,7 +104,7 @@ def redraw_cost(client, session: Session, view: ClientView, repeats: int = 300) 
     alone (our batched nodes), on the closed grasp."""
     result = session.result
     moved = replace(result, link_poses=result.link_poses + 1e-4)
-    hand = session._hand
+    hand = session.state.hand
     redraw, pose = [], []
     for i in range(repeats):
         r = result if i % 2 else moved
@@ -159,7 +159,7 @@ def main() -> None:
             if entry.origin != "library" or not entry.metadata.get("grasp_presets"):
                 continue
             session, view = open_tab(client, entry.id)
-            hand = session._hand
+            hand = session.state.hand
             rows.append(row(entry.id, view.panels.object.picker.value, hand.n_act, measure(session, view)))
             if entry.id == "quad4":
                 use_preset(session, view, "cylinder3kg_friction (document)")

@@ -13,9 +13,9 @@ import numpy as np
 
 from app.core.hand import HandModel
 from app.core.plan import GraspPlan
+from app.workbench.contract import HandSetup, PlanSettings, SessionInputs, SessionResult
 from app.workbench.objects import ObjectInputs
 from app.workbench.overlay import Drawn
-from app.workbench.session import HandSetup, PlanSettings, SessionInputs, SessionResult
 
 
 class FakeView:

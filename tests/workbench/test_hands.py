@@ -69,7 +69,7 @@ def test_a_hand_added_while_a_tab_is_open_appears_in_its_picker(library: TinyLib
         with fake_browser(workbench.port):
             wait_until(lambda: workbench.sessions() and workbench.sessions()[0].passes > 0, what="the tab's session")
             session = workbench.session(workbench.sessions()[0].session_id)
-            picker = session._view.panels.hand.picker
+            picker = session.view.panels.hand.picker
             assert picker.options == ("tiny2", "tiny3")
 
             library.add_hand("tiny4", 4)  # e.g. POST /api/v1/hands

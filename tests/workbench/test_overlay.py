@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from app.core.analyses import friction_use as friction_used
+from app.core.analyses import margin_class_index, margin_classes
 from app.core.grasp import Contact, contact_from_normal
 from app.core.rotations import matrices_from_wxyz
 from app.workbench.overlay import (
@@ -14,9 +16,6 @@ from app.workbench.overlay import (
     arrow_points,
     auto_newtons_per_cm,
     cone_instances,
-    friction_used,
-    margin_class_index,
-    margin_classes,
     point_instances,
     scale_from_newtons_per_cm,
 )

@@ -288,7 +288,7 @@ def test_an_uploaded_mesh_becomes_the_object_and_its_bytes_are_kept(session) -> 
     snap = s.snapshot()
     assert snap.upload == "ball.stl" and UPLOAD_CHOICE in view.choices
     assert view.last.obj.kind == "mesh" and view.last.obj.size[0] == pytest.approx(0.036, rel=0.01)
-    assert s._upload is not None and s._upload.data == data
+    assert s.state.upload is not None and s.state.upload.data == data
 
     s.request_action("close")
     settle(s)
@@ -383,7 +383,7 @@ def test_a_drawing_failure_does_not_kill_the_session(session) -> None:
 
 def test_a_failing_quality_job_says_so_in_the_panel_and_the_session_keeps_working(session, monkeypatch) -> None:
     """Fault injection: the quality step raises. The panel names the failure; the next pass still plans."""
-    from app.workbench import session as session_module
+    from app.workbench.actions import grasp as session_module  # where the quality job calls plan_grasp
 
     real = session_module.plan_grasp
 

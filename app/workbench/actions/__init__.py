@@ -1,0 +1,28 @@
+"""What the tab's buttons do: one module per family, each a few handlers `(session, hand, payload) -> None`.
+
+Quick actions set inputs and ask for a pass; slow ones become jobs on the session's worker
+(`app.workbench.jobs`), whose results are shown only if the inputs they were computed for are still
+the newest. A new tab adds its module and its names to `ACTIONS`; `Session` itself does not change.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any
+
+from app.workbench.actions import grasp, joints, plots, scene_object
+
+if TYPE_CHECKING:
+    from app.core.hand import HandModel
+    from app.workbench.session import Session
+
+Action = Callable[["Session", "HandModel", Any], None]
+
+ACTIONS: Mapping[str, Action] = {
+    "open": joints.open_hand, "reset": joints.reset, "close": grasp.close, "plan": grasp.plan,
+    "object_picked": scene_object.object_picked, "reset_object_pose": scene_object.reset_pose,
+    "upload": scene_object.upload_mesh, "plot_torques": plots.plot_torques, "plot_force_map": plots.plot_force_map,
+    "refresh_hands": joints.refresh_hands,
+}
+
+__all__ = ["ACTIONS", "Action"]
