@@ -1,4 +1,5 @@
-"""`/api/v1/hands/{hand_id}/...`: kinematics, statics, inverse dynamics and fingertip IK of one hand."""
+"""`/api/v1/hands/{hand_id}/...`: kinematics, statics, inverse dynamics, fingertip IK, and document 000's
+STEP-torque and fingertip-force-map analyses (`app.core.analyses`) of one hand."""
 
 from __future__ import annotations
 
@@ -8,10 +9,12 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import Response
 from pydantic import BaseModel, ValidationError
 
-from app.api.convert import frame_pose, json_response, num, transform
+from app.api.convert import frame_pose, json_response, num, nums, transform
 from app.api.deps import ApiDep, HandId
 from app.api.errors import responses as errors
 from app.api.schemas import (
+    ForceMapRequest,
+    ForceMapResponse,
     IkRequest,
     IkResponse,
     InverseDynamicsResponse,
@@ -19,9 +22,11 @@ from app.api.schemas import (
     KinematicsResponse,
     StaticsRequest,
     StaticsResponse,
+    StepTorquesRequest,
+    StepTorquesResponse,
     TrajectoryRequest,
 )
-from app.core import library
+from app.core import analyses, library
 from app.core.dynamics import inverse_dynamics
 from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
@@ -169,3 +174,60 @@ def _ik(store: Store, hand_id: str, body: IkRequest) -> dict:
     tip = kinematics(hand, q, jacobians=False).tip(finger.name)
     return {"q": dict(zip(hand.actuated_names, q.tolist(), strict=True)), "joints": hand.joint_values(q),
             "tip": tip.tolist(), "error": float(np.linalg.norm(tip - np.asarray(body.target)))}
+
+
+# ---- document 000's analyses -------------------------------------------------------------------------
+
+
+@router.post("/{hand_id}/step-torques", response_model=StepTorquesResponse, responses=ERRORS)
+async def step_torques(hand_id: HandId, body: StepTorquesRequest, api: ApiDep) -> Response:
+    """A finger's motor torques along document 000's 3 s STEP motion from an open to a closed pose."""
+    return json_response(await api.run(_step_torques, api.store, hand_id, body))
+
+
+@router.post("/{hand_id}/force-map", response_model=ForceMapResponse, responses=ERRORS)
+async def force_map(hand_id: HandId, body: ForceMapRequest, api: ApiDep) -> Response:
+    """|F| at a fingertip for fixed motor torques over two joints' operating ranges (document 000's statics)."""
+    return json_response(await api.run(_force_map, api.store, hand_id, body))
+
+
+def _finger(hand: HandModel, name: str) -> str:
+    """The finger's name, or a 422 on the `finger` field listing the hand's fingers."""
+    try:
+        return hand.finger(name).name
+    except InvalidInputError as exc:
+        raise InvalidInputError(exc.message, field="finger") from None
+
+
+def _step_torques(store: Store, hand_id: str, body: StepTorquesRequest) -> dict:
+    hand = library.get_hand(hand_id, store=store)
+    finger = _finger(hand, body.finger)
+    q_open, q_closed = hand.q_from_names(body.q_open), hand.q_from_names(body.q_closed)
+    result = analyses.step_torques(hand, finger, q_open, q_closed, body.gravity, duration=body.duration,
+                                   samples=body.samples)
+    return {"finger": finger, "joint_names": list(result.joints), "t": result.t.tolist(), "q": result.q.tolist(),
+            "torques": result.tau.tolist(),
+            "limits": {n: num(x) for n, x in zip(result.joints, result.limits, strict=True)}}
+
+
+def _map_torques(hand: HandModel, finger: str, torques: dict[str, float] | None) -> np.ndarray | None:
+    """(k,) N·m in the finger's actuated order from torques by name (unnamed 0); None: the core's default."""
+    if torques is None:
+        return None
+    names = [hand.actuated_names[i] for i in finger_actuated(hand, finger)]
+    unknown = sorted(set(torques) - set(names))
+    if unknown:
+        raise InvalidInputError(
+            f"{', '.join(unknown)}: not actuated joints of finger '{finger}'; valid: {', '.join(names)}",
+            field="torques")
+    return np.array([torques.get(n, 0.0) for n in names])
+
+
+def _force_map(store: Store, hand_id: str, body: ForceMapRequest) -> dict:
+    hand = library.get_hand(hand_id, store=store)
+    finger = _finger(hand, body.finger)
+    q = hand.q_from_names(body.q)
+    fmap = analyses.force_map(hand, finger, _map_torques(hand, finger, body.torques), q, grid=body.grid)
+    return {"finger": finger, "joint_a": fmap.joint_a, "joint_b": fmap.joint_b, "a": fmap.a.tolist(),
+            "b": fmap.b.tolist(), "force": [nums(row) for row in fmap.force],
+            "torques": dict(zip(fmap.joints, fmap.tau.tolist(), strict=True)), "ranges_from": fmap.ranges_from}

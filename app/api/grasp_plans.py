@@ -17,7 +17,8 @@ from app.api.deps import ApiDep
 from app.api.errors import responses as errors
 from app.api.objects import grasp_object
 from app.api.schemas import ExplicitContact, GraspPlanRequest, GraspPlanResponse
-from app.core import library
+from app.core import defaults, library
+from app.core.analyses import friction_use
 from app.core.errors import HandbenchError, InvalidInputError
 from app.core.grasp import Contact, contact_from_normal
 from app.core.hand import HandModel
@@ -41,7 +42,8 @@ def plan(store: Store, body: GraspPlanRequest) -> dict:
     """Build the core request, plan, and answer as plain data (runs on the compute pool)."""
     t0 = time.perf_counter()
     request = grasp_request(store, body)
-    answer = plan_answer(plan_grasp(request), request.hand)
+    mu = defaults.mu_for(request.mu, request.obj.mu if request.obj is not None else None)
+    answer = plan_answer(plan_grasp(request), request.hand, mu)
     answer["timings"]["request"] = time.perf_counter() - t0
     return answer
 
@@ -126,9 +128,11 @@ def _torque_limits(hand: HandModel | None, overrides: dict[str, float | None]) -
 # ---- the answer ----------------------------------------------------------------------------------------
 
 
-def plan_answer(p: GraspPlan, hand: HandModel | None) -> dict:
-    """The response body of a plan, as plain dicts and lists."""
+def plan_answer(p: GraspPlan, hand: HandModel | None, mu: float | None = None) -> dict:
+    """The response body of a plan, as plain dicts and lists (`mu`: the plan's friction coefficient, for each
+    contact's friction use; None: not reported)."""
     f = p.forces
+    use = friction_use(f.f_contact, mu) if f is not None and mu is not None else None
     contacts = []
     for i, c in enumerate(p.contacts):
         contacts.append({
@@ -138,6 +142,7 @@ def plan_answer(p: GraspPlan, hand: HandModel | None) -> dict:
             "force_world": nums(f.f_world[i]) if f is not None else [None] * 3,
             "normal_force": num(f.normal_force[i]) if f is not None else None,
             "cone_margin": num(f.cone_margin[i]) if f is not None else None,
+            "friction_use": num(use[i]) if use is not None else None,
         })
     torques = {}
     if f is not None:

@@ -13,7 +13,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic.config import JsonDict
 
-from app.core import defaults
+from app.core import analyses, defaults
 
 QUAT_TOLERANCE = 1e-6  # | ||q|| - 1 | above this is refused
 
@@ -489,6 +489,9 @@ class ContactOut(Out):
     force_world: list[float | None] = Field(description="N, world frame")
     normal_force: float | None = Field(description="N")
     cone_margin: float | None = Field(description="N, (mu/lambda) f_n - |f_t|: < 0 slips")
+    friction_use: float | None = Field(
+        None, description="|f_t| / (mu f_n), dimensionless: the share of the physical (untightened) friction the "
+                          "force uses; > 1 slips, 0 for no force; null when the force is unknown or pulls")
 
 
 class JointTorque(Out):
@@ -581,3 +584,62 @@ class GraspPresetInfo(Out):
 
 
 HandDetail.model_rebuild()
+
+
+# ---- document 000's analyses: STEP torques, fingertip force map ------------------------------------------
+
+
+class StepTorquesRequest(In):
+    """Document 000's dynamic analysis: a finger moves from `q_open` to `q_closed` along ADAMS STEP profiles."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"finger": "middle", "q_open": {"middle_mcp": -0.5236, "middle_ip": 0.5236},
+         "q_closed": {"middle_mcp": -0.2618, "middle_ip": 0.7854}}]})
+
+    finger: Name = Field(description="finger that moves (GET /hands/{hand_id}); the other joints stay at q_closed")
+    q_open: JointValues = Field(default_factory=dict)
+    q_closed: JointValues = Field(default_factory=dict)
+    gravity: Vec3 = Field(default=list(defaults.GRAVITY), description="m/s^2, hand base frame")
+    duration: float = Field(analyses.STEP_DURATION_S, gt=0, le=600, allow_inf_nan=False,
+                            description="s, the motion's length (document 000: 3 s)")
+    samples: int = Field(analyses.STEP_SAMPLES, ge=2, le=5001, description="samples along the motion, ends included")
+
+
+class StepTorquesResponse(Out):
+    """Motor torques of the finger's joints along the motion."""
+
+    finger: str = Field(description="finger name")
+    joint_names: list[str] = Field(description="the finger's actuated joints: the columns of q and torques")
+    t: list[float] = Field(description="(T,) s, from 0 to the duration")
+    q: list[list[float]] = Field(description="(T, k) rad (m), STEP(t, 0, q_open, duration, q_closed)")
+    torques: list[list[float]] = Field(description="(T, k) N·m (N), what each motor delivers (inverse dynamics)")
+    limits: dict[str, float | None] = Field(description="N·m (N) by joint, null = unknown / unlimited")
+
+
+class ForceMapRequest(In):
+    """Document 000's static analysis: |F| at a fingertip for fixed motor torques, over two joints' ranges."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"finger": "middle", "torques": {"middle_mcp": 0.05, "middle_ip": 0.02}, "grid": 31}]})
+
+    finger: Name = Field(description="finger name (GET /hands/{hand_id})")
+    q: JointValues = Field(default_factory=dict)
+    torques: dict[Name, Finite] | None = Field(
+        None, description="N·m by actuated joint of the finger, unnamed joints 0; null: the motors' limits "
+                          f"({analyses.DEFAULT_MAP_TORQUE:g} N·m where a limit is unknown)")
+    grid: int = Field(analyses.FORCE_MAP_GRID, ge=2, le=61, description="angles per swept joint")
+
+
+class ForceMapResponse(Out):
+    """|F| over the grid: rows follow joint_a, columns joint_b."""
+
+    finger: str = Field(description="finger name")
+    joint_a: str = Field(description="the rows' joint: the first flexion joint, or the document's A joint")
+    joint_b: str = Field(description="the columns' joint: the next flexion (or spread) joint, or the document's B")
+    a: list[float] = Field(description="rad, joint_a's angles")
+    b: list[float] = Field(description="rad, joint_b's angles")
+    force: list[list[float | None]] = Field(description="N, |F| = |(J^T)^+ tau|, (len(a), len(b)); null where the "
+                                                        "tip Jacobian is singular")
+    torques: dict[str, float] = Field(description="N·m by the finger's actuated joint, the torques mapped")
+    ranges_from: str = Field(description="where the angle ranges come from (the document's operating ranges, or "
+                                         "the joint limits)")
