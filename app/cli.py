@@ -7,9 +7,10 @@ import sys
 
 
 def _cmd_hands(args: argparse.Namespace) -> int:
-    from app.core.library import list_hands
+    from app.main import build_catalogue
+    from app.settings import get_settings
 
-    for entry in list_hands():
+    for entry in build_catalogue(get_settings()).list_hands():
         print(
             f"{entry.id:10s} {entry.actuated:3d} actuated / {entry.joints:3d} joints  {entry.title}  [{entry.source}]"
         )
@@ -22,7 +23,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from app.core.errors import HandbenchError
     from app.core.hand import load_hand
     from app.core.report import describe
-    from app.core.store import hand_tables
+    from app.storage.handfiles import hand_tables
 
     urdf = Path(args.path)
     try:

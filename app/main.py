@@ -5,6 +5,11 @@
     /               the landing page (static/)
 
 viser runs in the same process; FastAPI's lifespan starts it on startup and stops it on shutdown.
+
+This is the composition root: `build_parts` makes the long-lived objects (the store of uploads, the hand
+catalogue, the compute pool) once per app, and `create_app` hands them to the API (`app.state.api`,
+read by `app.api.deps.ApiDep`) and to the workbench (`Workbench(library=...)`). Nothing below imports
+this module (only `app.cli` does), and there is no process-wide default of any of them.
 """
 
 from __future__ import annotations
@@ -26,11 +31,13 @@ from starlette.concurrency import run_in_threadpool
 
 from app import __version__
 from app.api import analysis, grasp_plans, hands, health, objects
-from app.api.deps import init_api
+from app.api.compute import ComputePool
+from app.api.deps import Api
 from app.api.errors import register_error_handlers
 from app.api.keepalive import KeepAliveRecycleMiddleware
 from app.api.limits import BodyLimitMiddleware
 from app.settings import Settings, get_settings
+from app.storage import HandCatalogue, Store, default_data_dir
 from app.workbench import relay, routes
 from app.workbench.hands import HandLibrary
 from app.workbench.server import Workbench
@@ -46,13 +53,33 @@ def static_dir(settings: Settings) -> Path:
     return beside_package if beside_package.is_dir() else Path.cwd() / "static"
 
 
+def build_store(settings: Settings) -> Store:
+    """The uploads under `settings.data_dir` (default: `default_data_dir()`)."""
+    return Store(settings.data_dir or default_data_dir())
+
+
+def build_catalogue(settings: Settings) -> HandCatalogue:
+    """The hand catalogue (seed hands + the uploads of `settings`' data folder), e.g. for `handbench hands`."""
+    return HandCatalogue(build_store(settings))
+
+
+def build_api(settings: Settings) -> Api:
+    """The API's long-lived parts: the store (its crash leftovers cleaned), its catalogue, the compute pool."""
+    store = build_store(settings)
+    store.clean_staging()
+    return Api(settings, store, HandCatalogue(store), ComputePool(settings.compute_threads, settings.compute_timeout))
+
+
 def create_app(settings: Settings | None = None, *, library: HandLibrary | None = None) -> FastAPI:
-    """Build the app; `library` replaces `app.core.library` (tests use a tiny one)."""
+    """Build the app and its parts. The workbench lists the API's hand catalogue, unless `library` replaces it
+    (tests give the workbench a tiny one; the REST API keeps the catalogue)."""
     settings = settings or get_settings()
+    parts = build_api(settings)
+    workbench_library: HandLibrary = library if library is not None else parts.hands
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        workbench = Workbench(settings.hand, library=library, viser_port=settings.viser_port)
+        workbench = Workbench(settings.hand, library=workbench_library, viser_port=settings.viser_port)
         await run_in_threadpool(workbench.start)
         app.state.workbench = workbench
         try:
@@ -68,6 +95,8 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
         lifespan=lifespan,
     )
     app.state.settings = settings
+    app.state.api = parts
+    app.state.workbench_library = workbench_library
     app.state.workbench = None
     app.add_middleware(GZipMiddleware, minimum_size=1024)
     app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes,
@@ -75,7 +104,6 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
                        upload_paths=(f"{API_PREFIX}/hands", f"{API_PREFIX}/objects"))
     app.add_middleware(KeepAliveRecycleMiddleware, every=settings.keepalive_requests)
     register_error_handlers(app)
-    init_api(app, settings)
     app.include_router(health.router, prefix=API_PREFIX)
     for api in (grasp_plans, hands, analysis, objects):  # the hot route first: routes are matched in order
         app.include_router(api.router, prefix=API_PREFIX)

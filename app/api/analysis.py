@@ -21,13 +21,12 @@ from app.api.schemas import (
     StaticsResponse,
     TrajectoryRequest,
 )
-from app.core import library
 from app.core.dynamics import inverse_dynamics
 from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
 from app.core.kinematics import finger_actuated, kinematics, solve_fingertip_ik
 from app.core.statics import finger_jacobian, joint_torques, tip_force
-from app.core.store import Store
+from app.storage import HandCatalogue
 
 router = APIRouter(prefix="/hands", tags=["analysis"])
 ERRORS = errors(404, 413, 422, 503)
@@ -36,13 +35,13 @@ ERRORS = errors(404, 413, 422, 503)
 @router.post("/{hand_id}/kinematics", response_model=KinematicsResponse, responses=ERRORS)
 async def forward_kinematics(hand_id: HandId, body: KinematicsRequest, api: ApiDep) -> Response:
     """Poses of every link and fingertip for joint values given by name."""
-    return json_response(await api.run(_kinematics, api.store, hand_id, body))
+    return json_response(await api.run(_kinematics, api.hands, hand_id, body))
 
 
 @router.post("/{hand_id}/statics", response_model=StaticsResponse, responses=ERRORS)
 async def statics(hand_id: HandId, body: StaticsRequest, api: ApiDep) -> Response:
     """A force at a point of a link -> joint torques; or a finger's joint torques -> fingertip force."""
-    return json_response(await api.run(_statics, api.store, hand_id, body))
+    return json_response(await api.run(_statics, api.hands, hand_id, body))
 
 
 # A trajectory body can be megabytes: it is parsed and validated on the compute pool, not on the event loop.
@@ -55,20 +54,20 @@ _TRAJECTORY_BODY = {"requestBody": {"required": True, "content": {
 async def dynamics(hand_id: HandId, request: Request, api: ApiDep) -> Response:
     """Motor torques along a sampled trajectory (positions, velocities, accelerations)."""
     raw = await request.body()
-    return json_response(await api.run(_inverse_dynamics, api.store, hand_id, raw, api.settings.max_samples))
+    return json_response(await api.run(_inverse_dynamics, api.hands, hand_id, raw, api.settings.max_samples))
 
 
 @router.post("/{hand_id}/ik", response_model=IkResponse, responses=ERRORS)
 async def inverse_kinematics(hand_id: HandId, body: IkRequest, api: ApiDep) -> Response:
     """Joint values that put a fingertip at a target point (422 `unreachable` if none within the limits)."""
-    return json_response(await api.run(_ik, api.store, hand_id, body))
+    return json_response(await api.run(_ik, api.hands, hand_id, body))
 
 
 # ---- the work ----------------------------------------------------------------------------------------
 
 
-def _kinematics(store: Store, hand_id: str, body: KinematicsRequest) -> dict:
-    hand = library.get_hand(hand_id, store=store)
+def _kinematics(hands: HandCatalogue, hand_id: str, body: KinematicsRequest) -> dict:
+    hand = hands.get_hand(hand_id)
     q = hand.q_from_names(body.q)
     kin = kinematics(hand, q, jacobians=False)
     T = transform(body.hand_pose)
@@ -77,8 +76,8 @@ def _kinematics(store: Store, hand_id: str, body: KinematicsRequest) -> dict:
     return {"q": hand.joint_values(q), "links": links, "fingertips": tips}
 
 
-def _statics(store: Store, hand_id: str, body: StaticsRequest) -> dict:
-    hand = library.get_hand(hand_id, store=store)
+def _statics(hands: HandCatalogue, hand_id: str, body: StaticsRequest) -> dict:
+    hand = hands.get_hand(hand_id)
     q = hand.q_from_names(body.q)
     if body.load is not None:
         kin = kinematics(hand, q)
@@ -127,11 +126,11 @@ def parse(model: type[BaseModel], raw: bytes):
         raise RequestValidationError(errors) from None
 
 
-def _inverse_dynamics(store: Store, hand_id: str, raw: bytes, max_samples: int) -> dict:
+def _inverse_dynamics(hands: HandCatalogue, hand_id: str, raw: bytes, max_samples: int) -> dict:
     body = parse(TrajectoryRequest, raw)
     if len(body.q) > max_samples:
         raise InvalidInputError(f"trajectory has {len(body.q)} samples, more than the cap of {max_samples}", field="q")
-    hand = library.get_hand(hand_id, store=store)
+    hand = hands.get_hand(hand_id)
     cols = _columns(hand, body.joint_names)
     arrays = []
     for name in ("q", "v", "a"):
@@ -151,8 +150,8 @@ def _inverse_dynamics(store: Store, hand_id: str, raw: bytes, max_samples: int) 
     return {"joint_names": order, "torques": tau[:, back].tolist()}
 
 
-def _ik(store: Store, hand_id: str, body: IkRequest) -> dict:
-    hand = library.get_hand(hand_id, store=store)
+def _ik(hands: HandCatalogue, hand_id: str, body: IkRequest) -> dict:
+    hand = hands.get_hand(hand_id)
     finger = hand.finger(body.finger)
     q0 = hand.q_from_names(body.q0)
     coupling = {c.joint: (c.source, c.ratio) for c in body.coupling}

@@ -1,15 +1,16 @@
-"""What the routers share: the per-app `Api` state (settings, store, compute pool) as one `Annotated` dependency."""
+"""What the routers share: the per-app `Api` state (settings, store, hand catalogue, compute pool), built by
+the composition root (`app.main`) and handed to every handler as one `Annotated` dependency."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Annotated
 
-from fastapi import Depends, FastAPI, Path, Request
+from fastapi import Depends, Path, Request
 
 from app.api.compute import ComputePool
-from app.core.store import Store, UploadLimits, default_data_dir, set_default_store
 from app.settings import Settings
+from app.storage import HandCatalogue, Store, UploadLimits
 
 
 @dataclass(frozen=True)
@@ -18,6 +19,9 @@ class Api:
 
     settings: Settings
     store: Store
+    """The uploads' files (object meshes are read from it directly)."""
+    hands: HandCatalogue
+    """id -> HandModel for library and uploaded hands (the same catalogue the workbench lists)."""
     compute: ComputePool
 
     async def run(self, fn, *args):
@@ -29,18 +33,6 @@ class Api:
         """The store's upload caps from the settings."""
         s = self.settings
         return UploadLimits(s.max_upload_bytes, s.max_unzipped_bytes, s.max_zip_files, s.max_mesh_faces)
-
-
-def init_api(app: FastAPI, settings: Settings) -> None:
-    """Attach the `Api` state to `app.state.api`: the store (uploads under `settings.data_dir`), the compute pool.
-
-    The store also becomes the process's default, so that `app.core.library` (and with it the
-    workbench's hand picker) lists the same uploads.
-    """
-    store = Store(settings.data_dir or default_data_dir())
-    store.clean_staging()
-    set_default_store(store)
-    app.state.api = Api(settings, store, ComputePool(settings.compute_threads, settings.compute_timeout))
 
 
 async def get_api(request: Request) -> Api:

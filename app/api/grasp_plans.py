@@ -17,12 +17,11 @@ from app.api.deps import ApiDep
 from app.api.errors import responses as errors
 from app.api.objects import grasp_object
 from app.api.schemas import ExplicitContact, GraspPlanRequest, GraspPlanResponse
-from app.core import library
 from app.core.errors import HandbenchError, InvalidInputError
 from app.core.grasp import Contact, contact_from_normal
 from app.core.hand import HandModel
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
-from app.core.store import Store
+from app.storage import HandCatalogue, Store
 
 router = APIRouter(tags=["grasp plans"])
 
@@ -34,21 +33,21 @@ async def create_grasp_plan(body: GraspPlanRequest, api: ApiDep) -> Response:
         raise InvalidInputError(
             f"{len(body.contacts)} contacts, more than the cap of {api.settings.max_contacts}", field="contacts"
         )
-    return json_response(await api.run(plan, api.store, body))
+    return json_response(await api.run(plan, api.hands, api.store, body))
 
 
-def plan(store: Store, body: GraspPlanRequest) -> dict:
+def plan(hands: HandCatalogue, store: Store, body: GraspPlanRequest) -> dict:
     """Build the core request, plan, and answer as plain data (runs on the compute pool)."""
     t0 = time.perf_counter()
-    request = grasp_request(store, body)
+    request = grasp_request(hands, store, body)
     answer = plan_answer(plan_grasp(request), request.hand)
     answer["timings"]["request"] = time.perf_counter() - t0
     return answer
 
 
-def grasp_request(store: Store, body: GraspPlanRequest) -> GraspRequest:
-    """The core's GraspRequest for a request body."""
-    hand = library.get_hand(body.hand_id, store=store) if body.hand_id is not None else None
+def grasp_request(hands: HandCatalogue, store: Store, body: GraspPlanRequest) -> GraspRequest:
+    """The core's GraspRequest for a request body (the hand from `hands`, an uploaded mesh from `store`)."""
+    hand = hands.get_hand(body.hand_id) if body.hand_id is not None else None
     if hand is None:
         needs = [name for name, used in (("q", body.q), ("close", body.close), ("torque_limits", body.torque_limits),
                                          ("hand_gravity", body.hand_gravity)) if used]

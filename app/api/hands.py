@@ -11,10 +11,10 @@ from app.api.convert import frame_pose, json_response
 from app.api.deps import ApiDep, HandId
 from app.api.errors import responses as errors
 from app.api.schemas import HandDetail, HandList, HandUploaded
-from app.core import library
 from app.core.hand import HandModel
+from app.core.library import HandEntry
 from app.core.presets import GraspPreset, grasp_presets
-from app.core.store import Store
+from app.storage import HandCatalogue
 
 router = APIRouter(prefix="/hands", tags=["hands"])
 
@@ -22,13 +22,13 @@ router = APIRouter(prefix="/hands", tags=["hands"])
 @router.get("", response_model=HandList, responses=errors(503))
 async def list_hands(api: ApiDep) -> Response:
     """Every hand: the library's, then the uploaded ones."""
-    return json_response({"hands": await api.run(_summaries, api.store)})
+    return json_response({"hands": await api.run(_summaries, api.hands)})
 
 
 @router.get("/{hand_id}", response_model=HandDetail, responses=errors(404, 422, 503))
 async def get_hand(hand_id: HandId, api: ApiDep) -> Response:
     """A hand's joints (limits, couplings), fingers, sensor sites and torque limits."""
-    return json_response(await api.run(_detail, api.store, hand_id))
+    return json_response(await api.run(_detail, api.hands, hand_id))
 
 
 @router.post("", status_code=201, response_model=HandUploaded, responses=errors(400, 409, 413, 415, 422, 503))
@@ -39,10 +39,8 @@ async def upload_hand(
 ) -> Response:
     """Add a hand from an uploaded URDF or zip (answer: its summary, problems and flags); 409 if the id is taken."""
     data = await file.read(api.settings.max_upload_bytes + 1)
-    reserved = {e.id for e in library.list_library_hands()}
-    manifest = await api.run(lambda: api.store.add_hand(data, file.filename or "", id or None,
-                                                        reserved=reserved, limits=api.limits))
-    summary = _summary(library.uploaded_entry(api.store, manifest), api.store)
+    manifest = await api.run(lambda: api.hands.add_hand(data, file.filename or "", id or None, limits=api.limits))
+    summary = _summary(api.hands.uploaded_entry(manifest), api.hands)
     summary |= {"problems": manifest.get("problems", []), "flags": manifest.get("flags", [])}
     return json_response(summary, 201, {"Location": f"/api/v1/hands/{manifest['id']}"})
 
@@ -50,26 +48,25 @@ async def upload_hand(
 @router.delete("/{hand_id}", status_code=204, response_class=Response, responses=errors(403, 404, 422))
 async def delete_hand(hand_id: HandId, api: ApiDep) -> Response:
     """Remove an uploaded hand (library hands: 403)."""
-    reserved = {e.id for e in library.list_library_hands()}
-    await api.run(lambda: api.store.delete_hand(hand_id, reserved=reserved))
+    await api.run(api.hands.delete_hand, hand_id)
     return Response(status_code=204)
 
 
 # ---- building the answers ----------------------------------------------------------------------------
 
 
-def _summaries(store: Store) -> list[dict]:
-    return [_summary(entry, store) for entry in library.list_hands(store=store)]
+def _summaries(hands: HandCatalogue) -> list[dict]:
+    return [_summary(entry, hands) for entry in hands.list_hands()]
 
 
-def _summary(entry: library.HandEntry, store: Store) -> dict:
+def _summary(entry: HandEntry, hands: HandCatalogue) -> dict:
     meta = entry.metadata
     if entry.origin == "upload":
         fingers = list(meta.get("finger_names", []))
     elif meta.get("fingers"):
         fingers = [f["name"] for f in meta["fingers"]]
     else:
-        fingers = [f.name for f in library.get_hand(entry.id, store=store).fingers]
+        fingers = [f.name for f in hands.get_hand(entry.id).fingers]
     return {"id": entry.id, "title": entry.title, "source": entry.source, "origin": entry.origin,
             "fingers": fingers, "joint_count": entry.joints, "actuated_count": entry.actuated}
 
@@ -78,9 +75,9 @@ def _limit(value: float | None) -> float | str:
     return "unknown" if value is None else float(value)
 
 
-def _detail(store: Store, hand_id: str) -> dict:
-    hand: HandModel = library.get_hand(hand_id, store=store)
-    origin = "library" if (library.HANDS_DIR / hand_id / "hand.toml").is_file() else "upload"
+def _detail(hands: HandCatalogue, hand_id: str) -> dict:
+    hand: HandModel = hands.get_hand(hand_id)
+    origin = hands.origin(hand_id)
     joints = [
         {"name": j.name, "type": j.type, "lower": j.lower, "upper": j.upper, "effort_limit": _limit(j.effort_limit),
          "effort_provenance": j.effort_provenance, "actuated": j.actuated, "drive": j.drive,

@@ -15,7 +15,7 @@ from app.api.errors import responses as errors
 from app.api.schemas import MeshObject, ObjectInfo, ObjectList, ObjectSpec, PresetObject
 from app.core.errors import InvalidInputError
 from app.core.objects import GraspObject, mesh_object, preset, presets, primitive
-from app.core.store import Store
+from app.storage import Store
 
 router = APIRouter(prefix="/objects", tags=["objects"])
 

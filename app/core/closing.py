@@ -28,6 +28,7 @@ import numpy as np
 from app.core.errors import UrdfError
 from app.core.hand import HandModel
 from app.core.kinematics import kinematics
+from app.core.memo import PerHand
 
 GEOMETRY_MIN = 0.2  # velocity-weighted cosine below which the geometry is weak evidence
 RANGE_MIN = 0.2  # range asymmetry below which the joint range is weak evidence
@@ -68,11 +69,8 @@ def read_stated(joints_meta: list[dict], actuated_names: tuple[str, ...]) -> dic
 
 
 def closing_directions(hand: HandModel) -> tuple[ClosingDirection, ...]:
-    """Every actuated joint's closing direction, in the hand's actuated order (cached on the hand)."""
-    cached = hand.derived.get("closing_directions")
-    if cached is None:
-        cached = hand.derived["closing_directions"] = _decide_all(hand)
-    return cached
+    """Every actuated joint's closing direction, in the hand's actuated order (decided once per hand)."""
+    return _directions(hand)
 
 
 def direction_signs(hand: HandModel) -> np.ndarray:
@@ -103,6 +101,9 @@ def _decide_all(hand: HandModel) -> tuple[ClosingDirection, ...]:
         else:
             out.append(ClosingDirection(name, *_decide(g, r), g, r))
     return tuple(out)
+
+
+_directions: PerHand[tuple[ClosingDirection, ...]] = PerHand(_decide_all)  # hand -> its closing directions
 
 
 def _decide(g: float | None, r: float | None) -> tuple[int, str]:

@@ -21,6 +21,7 @@ from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, frames_from_normals
 from app.core.hand import CollisionShape, HandModel
 from app.core.kinematics import Kinematics, finger_actuated, kinematics
+from app.core.memo import PerHand
 from app.core.objects import GraspObject
 
 CLOSE_STEP = np.radians(2.0)  # rad: coarse step while closing, refined by bisection
@@ -235,11 +236,14 @@ def flexion_joints(hand: HandModel, finger: str, q: np.ndarray) -> list[int]:
     return sorted(order, key=order.__getitem__)
 
 
+_moved_shapes: PerHand[dict[int, list[int]]] = PerHand(lambda hand: {})  # hand -> actuator -> shape indices
+
+
 def moved_shapes(hand: HandModel, actuated_index: int) -> list[int]:
     """Indices into `hand.collisions` of every shape an actuator moves (GraspIt!'s rule): the shapes on
     links distal to ANY joint whose column of the actuation map `hand.S` is nonzero for it, across all
     fingers (a gripper's one motor moves both jaws and their linkages)."""
-    cache = hand.derived.setdefault("moved_shapes", {})
+    cache = _moved_shapes(hand)
     if actuated_index not in cache:
         assert hand.doc is not None  # load_hand keeps the parsed URDF
         children: dict[str, list[str]] = {}

@@ -14,19 +14,24 @@ from app.core.defaults import GRAVITY
 from app.core.errors import InvalidInputError, SingularConfigurationError
 from app.core.hand import HandModel
 from app.core.kinematics import scratch_data as _data
+from app.core.memo import Bounded, PerHand
+
+GRAVITY_MODELS_PER_HAND = 8  # distinct gravity vectors kept per hand (a REST client may send any)
+_gravity_models: PerHand[Bounded[pin.Model]] = PerHand(lambda hand: Bounded(GRAVITY_MODELS_PER_HAND))
 
 
 def _model(hand: HandModel, gravity) -> pin.Model:
-    """A copy of the hand's model with this gravity vector (cached per vector)."""
+    """A copy of the hand's model with this gravity vector (kept for the last few vectors of each hand)."""
     g = tuple(float(x) for x in np.asarray(gravity, dtype=float).reshape(-1))
     if len(g) != 3 or not all(np.isfinite(g)):
         raise InvalidInputError("gravity must be 3 finite numbers (m/s^2)", field="gravity")
-    cache = hand.derived.setdefault("gravity_models", {})
-    if g not in cache:
-        model = pin.Model(hand.model)
-        model.gravity = pin.Motion(np.array(g), np.zeros(3))
-        cache[g] = model
-    return cache[g]
+    return _gravity_models(hand).get(g, lambda: _with_gravity(hand.model, g))
+
+
+def _with_gravity(model: pin.Model, g: tuple[float, ...]) -> pin.Model:
+    copy = pin.Model(model)
+    copy.gravity = pin.Motion(np.array(g), np.zeros(3))
+    return copy
 
 
 def _vec(hand: HandModel, x, what: str) -> np.ndarray:

@@ -85,7 +85,6 @@ class HandModel:
     metadata: dict = field(default_factory=dict, repr=False)
     frame_ids: dict[str, int] = field(default_factory=dict, repr=False)  # every frame name -> Pinocchio id
     geometry_model: Any = field(default=None, repr=False)  # pin.GeometryModel: collisions[i] is object i
-    derived: dict = field(default_factory=dict, repr=False)  # lazily built helpers (e.g. per-gravity models)
     thumb: str | None = None  # name of the finger that is the thumb (see app.core.fingers), None: no thumb
     flags: tuple[Flag, ...] = ()  # implausible values of the file (placeholder limits, inertias, mimic ranges)
 

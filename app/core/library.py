@@ -1,8 +1,13 @@
-"""The hand library: the seed hands in `hands/<id>/` (URDF + hand.toml) and the uploaded hands of the
-store (`app.core.store`), listed and loaded by id. Library ids are never shadowed: uploads cannot take them."""
+"""The seed hands: the folders `hands/<id>/` (URDF + hand.toml) shipped with handbench, listed and loaded.
+
+Pure files, no storage: the uploaded hands, and the one catalogue that answers "id -> HandModel" for
+both kinds with its caches, are `app.storage.catalogue.HandCatalogue`'s, built by the composition root
+(`app.main`). `get_hand` / `list_hands` below are for scripts, tests and benchmarks that want a seed
+hand by id; the app never calls them (tests/core/test_architecture.py checks)."""
 
 from __future__ import annotations
 
+import functools
 import threading
 import tomllib
 from dataclasses import dataclass
@@ -10,7 +15,6 @@ from pathlib import Path
 
 from app.core.errors import HandNotFoundError, UrdfError
 from app.core.hand import HandModel, load_hand
-from app.core.store import Store, default_store
 
 HANDS_DIR = Path(__file__).resolve().parents[2] / "hands"
 
@@ -45,24 +49,60 @@ def read_metadata(folder: Path) -> dict:
     return meta
 
 
-_cache: dict[tuple, HandModel] = {}  # (hands_dir, id) for library hands, (store root, id, revision) for uploads
-_lock = threading.Lock()
-_listed: dict[Path, tuple[tuple, list[HandEntry]]] = {}  # hands_dir -> (its hand.toml files' stat, entries)
+class LibraryFolder:
+    """The seed hands of one `hands/` folder. Listing is polled while workbench tabs are open, so the
+    folder's hand.toml files are parsed again only when one appears, disappears or changes (size, mtime)."""
+
+    def __init__(self, hands_dir: Path = HANDS_DIR):
+        self.hands_dir = Path(hands_dir)
+        self._lock = threading.Lock()
+        self._listed: tuple[tuple, list[HandEntry]] | None = None  # (the hand.toml files' stat, entries)
+
+    def entries(self) -> list[HandEntry]:
+        """Every hand folder with a hand.toml, sorted by id."""
+        paths = sorted(self.hands_dir.glob("*/hand.toml"))
+        stamp = tuple((p, st.st_mtime_ns, st.st_size) for p in paths for st in (p.stat(),))
+        with self._lock:
+            known = self._listed
+        if known is not None and known[0] == stamp:
+            return list(known[1])
+        entries = _read_library(paths)
+        with self._lock:
+            self._listed = (stamp, entries)
+        return list(entries)
+
+    def entry(self, hand_id: str) -> HandEntry | None:
+        """The listing row of seed hand `hand_id`, or None."""
+        return next((e for e in self.entries() if e.id == hand_id), None)
 
 
 def list_library_hands(hands_dir: Path = HANDS_DIR) -> list[HandEntry]:
-    """Every hand folder with a hand.toml, sorted by id. Read again only when a hand.toml appears,
-    disappears or changes (size, mtime): listing is polled while workbench tabs are open."""
-    paths = sorted(hands_dir.glob("*/hand.toml"))
-    stamp = tuple((p, st.st_mtime_ns, st.st_size) for p in paths for st in (p.stat(),))
-    with _lock:
-        known = _listed.get(hands_dir)
-    if known is not None and known[0] == stamp:
-        return list(known[1])
-    entries = _read_library(paths)
-    with _lock:
-        _listed[hands_dir] = (stamp, entries)
-    return list(entries)
+    """The seed hands of `hands_dir`, sorted by id (read now; `LibraryFolder` keeps the listing)."""
+    return _read_library(sorted(Path(hands_dir).glob("*/hand.toml")))
+
+
+def load_library_hand(entry: HandEntry) -> HandModel:
+    """Build the HandModel of a seed hand from its listing row (every call builds a new one)."""
+    return load_hand(entry.urdf_path, metadata=entry.metadata, hand_id=entry.id)
+
+
+def list_hands(hands_dir: Path = HANDS_DIR) -> list[HandEntry]:
+    """The seed hands, sorted by id: `list_library_hands`, under the name scripts and tests use."""
+    return list_library_hands(hands_dir)
+
+
+def get_hand(hand_id: str, hands_dir: Path = HANDS_DIR) -> HandModel:
+    """Seed hand `hand_id`, built once per folder and id for scripts, tests and benchmarks (HandNotFoundError
+    listing the seed hands). The app looks hands up through its `HandCatalogue` instead."""
+    return _seed_hand(hand_id, Path(hands_dir))
+
+
+@functools.lru_cache(maxsize=32)
+def _seed_hand(hand_id: str, hands_dir: Path) -> HandModel:
+    entries = {e.id: e for e in list_library_hands(hands_dir)}
+    if hand_id not in entries:
+        raise HandNotFoundError(f"hand '{hand_id}' not found; available: {', '.join(entries)}", field="hand_id")
+    return load_library_hand(entries[hand_id])
 
 
 def _read_library(paths: list[Path]) -> list[HandEntry]:
@@ -83,62 +123,3 @@ def _read_library(paths: list[Path]) -> list[HandEntry]:
             )
         )
     return entries
-
-
-def uploaded_entry(store: Store, manifest: dict) -> HandEntry:
-    """The listing row of an uploaded hand, from its store manifest."""
-    counts = manifest["counts"]
-    return HandEntry(
-        manifest["id"],
-        manifest["title"],
-        manifest["source"],
-        counts["joints"],
-        counts["actuated"],
-        counts["actuators"],
-        store.hands_dir / manifest["id"] / manifest["urdf"],
-        manifest,
-        "upload",
-    )
-
-
-def list_hands(hands_dir: Path = HANDS_DIR, *, store: Store | None = None) -> list[HandEntry]:
-    """The library hands sorted by id, then the uploaded hands of `store` (default: the process's store)."""
-    store = store if store is not None else default_store()
-    library = list_library_hands(hands_dir)
-    taken = {e.id for e in library}
-    return library + [uploaded_entry(store, m) for m in store.hand_manifests() if m["id"] not in taken]
-
-
-
-
-def get_hand(hand_id: str, hands_dir: Path = HANDS_DIR, *, store: Store | None = None) -> HandModel:
-    """The hand `hand_id` (library first, then uploads), loaded once and cached (HandModel is immutable)."""
-    key = (hands_dir, hand_id)
-    with _lock:
-        if key in _cache:
-            return _cache[key]
-    store = store if store is not None else default_store()
-    manifest = store.hand_manifest(hand_id)
-    if manifest is None or (hands_dir / hand_id / "hand.toml").is_file():
-        entries = {e.id: e for e in list_library_hands(hands_dir)}
-        if hand_id in entries:
-            entry = entries[hand_id]
-            hand = load_hand(entry.urdf_path, metadata=entry.metadata, hand_id=hand_id)
-            with _lock:
-                return _cache.setdefault(key, hand)
-        if manifest is None:
-            available = [*entries, *(m["id"] for m in store.hand_manifests())]
-            raise HandNotFoundError(f"hand '{hand_id}' not found; available: {', '.join(available)}", field="hand_id")
-    return _uploaded_hand(store, manifest)
-
-
-def _uploaded_hand(store: Store, manifest: dict) -> HandModel:
-    key = (store.root, manifest["id"], manifest["revision"])
-    with _lock:
-        if key in _cache:
-            return _cache[key]
-    hand = store.load_hand(manifest)
-    with _lock:
-        for old in [k for k in _cache if len(k) == 3 and k[:2] == key[:2]]:
-            del _cache[old]  # an earlier upload under the same id, since deleted
-        return _cache.setdefault(key, hand)

@@ -13,41 +13,39 @@ file and folder fsynced, then the folder is renamed to `hands/<id>` in one `os.r
 the target exists. A crash leaves at most a staging folder (removed later), never a half hand; of two
 concurrent uploads of one id (threads or processes) exactly one rename wins, the other gets ConflictError.
 A delete renames the folder into `staging/` first, so readers see the whole upload or none of it.
+
+The store only reads and writes files (zip safety in `app.storage.zipsafe`, a hand upload's check in
+`app.storage.handfiles`); which hand an id names, and keeping the built models, is the catalogue's
+(`app.storage.catalogue`).
 """
 
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import os
 import re
 import shutil
-import stat
 import sys
 import threading
 import time
-import tomllib
 import uuid
-import zipfile
 from collections.abc import Collection
 from dataclasses import dataclass
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 
 from app.core.errors import (
     ConflictError,
     ForbiddenError,
     HandNotFoundError,
     InvalidInputError,
-    MeshError,
     ObjectNotFoundError,
     PayloadTooLargeError,
     UnsupportedMediaError,
-    UrdfError,
 )
-from app.core.hand import HandModel, load_hand
 from app.core.objects import MESH_FORMATS, load_mesh
-from app.core.presets import grasp_presets
+from app.storage.handfiles import hand_tables, validate_hand
+from app.storage.zipsafe import display_name, extract_zip, safe_name
 
 ID_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 ID_RULE = "1 to 64 characters: lower-case letters, digits, '_' or '-', starting with a letter or digit"
@@ -122,10 +120,9 @@ class Store:
         """The manifest of uploaded hand `hand_id`, or None."""
         return _manifest(self.hands_dir, hand_id)
 
-    def load_hand(self, manifest: dict) -> HandModel:
-        """Build the HandModel of an uploaded hand from its manifest."""
-        folder = self.hands_dir / manifest["id"]
-        return _load(folder, manifest)
+    def hand_folder(self, hand_id: str) -> Path:
+        """The folder of uploaded hand `hand_id` (`hands/<id>/`; its manifest's paths are relative to it)."""
+        return self.hands_dir / hand_id
 
     def object_manifests(self) -> list[dict]:
         """Manifests of every uploaded object mesh, sorted by id."""
@@ -180,12 +177,13 @@ class Store:
         try:
             files = stage / "files"
             if kind == "zip":
-                urdf = _extract_zip(data, files, limits)
+                urdf = extract_zip(data, files, max_files=limits.max_files,
+                                   max_unzipped_bytes=limits.max_unzipped_bytes)
             else:
-                urdf = files / _safe_name(filename, ".urdf")
+                urdf = files / safe_name(filename, ".urdf")
                 _write(urdf, data)
             tables, toml_path = hand_tables(urdf, files)
-            hand, base_dir = _validate_hand(urdf, files, tables)
+            hand, base_dir = validate_hand(urdf, files, tables)
             doc = hand.doc
             assert doc is not None  # load_hand keeps the parsed URDF
             hid = hand_id or slug(doc.name)
@@ -198,7 +196,7 @@ class Store:
             manifest = {
                 "id": hid,
                 "title": hand.title if toml_path is not None and "title" in tables else doc.name,
-                "source": f"upload: {_display_name(filename)}",
+                "source": f"upload: {display_name(filename)}",
                 "urdf": urdf.relative_to(stage).as_posix(),
                 "base_dir": base_dir.relative_to(stage).as_posix(),
                 "hand_toml": toml_path.relative_to(stage).as_posix() if toml_path is not None else None,
@@ -242,7 +240,7 @@ class Store:
         ext = Path(filename or "").suffix.lower().lstrip(".")
         if ext not in MESH_FORMATS:
             raise UnsupportedMediaError(
-                f"unsupported mesh file {_display_name(filename)!r}; valid: {', '.join(MESH_FORMATS)}", field="file"
+                f"unsupported mesh file {display_name(filename)!r}; valid: {', '.join(MESH_FORMATS)}", field="file"
             )
         provenance = _provenance(data, filename)
         oid = object_id or (slug(Path(filename).stem)[:55].strip("-_") or "mesh") + "-" + provenance["sha256"][:8]
@@ -254,7 +252,7 @@ class Store:
             _write(stage / f"mesh.{ext}", data)
             manifest = {
                 "id": oid,
-                "name": Path(_display_name(filename)).stem,
+                "name": Path(display_name(filename)).stem,
                 "format": ext,
                 "file": f"mesh.{ext}",
                 "scale": float(scale),
@@ -333,28 +331,6 @@ class Store:
         return True
 
 
-# ---- the process's store ----------------------------------------------------------------------------
-
-_default: Store | None = None
-_default_lock = threading.Lock()
-
-
-def default_store() -> Store:
-    """The store `app.core.library` lists uploads from: set by `set_default_store`, else `default_data_dir()`."""
-    global _default
-    with _default_lock:
-        if _default is None:
-            _default = Store(default_data_dir())
-        return _default
-
-
-def set_default_store(store: Store | None) -> None:
-    """Make `store` the process's store (the server does so for its configured data folder)."""
-    global _default
-    with _default_lock:
-        _default = store
-
-
 # ---- helpers ------------------------------------------------------------------------------------------
 
 
@@ -376,62 +352,6 @@ def _manifest(parent: Path, item_id: str) -> dict | None:
         return None  # unreadable: treated as absent rather than failing every listing
 
 
-def _load(folder: Path, manifest: dict) -> HandModel:
-    tables = _read_tables(folder / manifest["hand_toml"]) if manifest.get("hand_toml") else {}
-    meta = tables | {"id": manifest["id"], "title": manifest["title"], "source": manifest["source"]}
-    root = folder / PurePosixPath(manifest["urdf"]).parts[0]  # the upload's files/ folder: meshes stay inside
-    return load_hand(folder / manifest["urdf"], base_dir=folder / manifest["base_dir"], metadata=meta,
-                     hand_id=manifest["id"], mesh_root=root)
-
-
-# the tables an upload's hand.toml may set
-HAND_TABLES = ("title", "fingers", "thumb", "joints", "actuators", "sensors", "grasp_presets")
-
-
-def hand_tables(urdf: Path, files: Path) -> tuple[dict, Path | None]:
-    """The hand.toml uploaded with the URDF (beside it, else at the zip's root), reduced to the tables that
-    describe the hand (the library's hand.toml format, see hands/*/hand.toml); ({}, None) without one."""
-    for path in dict.fromkeys((urdf.parent / "hand.toml", files / "hand.toml")):
-        if path.is_file():
-            return _read_tables(path), path
-    return {}, None
-
-
-def _read_tables(path: Path) -> dict:
-    try:
-        meta = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise UrdfError(f"hand.toml is not valid TOML: {exc}", field="hand.toml") from None
-    return {key: meta[key] for key in HAND_TABLES if key in meta}
-
-
-def _validate_hand(urdf: Path, files: Path, tables: dict) -> tuple[HandModel, Path]:
-    """Load the staged hand (meshes relative to the URDF's folder, else to the upload's root; `package://`
-    in the package folder found inside the upload, see MeshResolver; never outside the upload) with the
-    uploaded hand.toml's tables; a table that does not fit the URDF is named in a UrdfError."""
-    meta = tables | {"id": "upload", "title": str(tables.get("title", "upload")), "source": "upload"}
-
-    def load(base_dir: Path) -> HandModel:
-        try:
-            hand = load_hand(urdf, base_dir=base_dir, metadata=meta, mesh_root=files)
-        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
-            what = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
-            raise UrdfError(f"hand.toml does not describe this URDF: {what}", field="hand.toml") from None
-        grasp_presets(hand)  # every preset checked against the hand (InvalidInputError names the field)
-        return hand
-
-    try:
-        return load(urdf.parent), urdf.parent
-    except MeshError:
-        if urdf.parent == files:
-            raise
-        try:
-            return load(files), files
-        except MeshError:
-            pass
-        raise
-
-
 def _check_size(data: bytes, limits: UploadLimits) -> None:
     if len(data) > limits.max_bytes:
         raise PayloadTooLargeError(f"upload of {len(data)} bytes is over the cap of {limits.max_bytes} bytes",
@@ -448,94 +368,14 @@ def _hand_file_kind(data: bytes, filename: str) -> str:
     if ext in (".urdf", ".xml") or head.startswith((b"<?xml", b"<robot")):
         return "urdf"
     raise UnsupportedMediaError(
-        f"unsupported hand file {_display_name(filename)!r}: upload a .urdf or a .zip of the URDF and its meshes",
+        f"unsupported hand file {display_name(filename)!r}: upload a .urdf or a .zip of the URDF and its meshes",
         field="file",
     )
 
 
-def _member_path(info: zipfile.ZipInfo) -> PurePosixPath | None:
-    """The member's relative path, or None for a folder; InvalidInputError for unsafe members."""
-    name = info.filename
-    mode = info.external_attr >> 16
-    if stat.S_ISLNK(mode):
-        raise InvalidInputError(f"zip member {name!r} is a symbolic link; links are not allowed", field="file")
-    if "\\" in name or "\x00" in name or name.startswith("/") or re.match(r"^[A-Za-z]:", name):
-        raise InvalidInputError(f"zip member {name!r} has an absolute or non-portable path", field="file")
-    parts = PurePosixPath(name).parts
-    if ".." in parts:
-        raise InvalidInputError(f"zip member {name!r} leaves the archive ('..' in its path)", field="file")
-    if info.flag_bits & 0x1:
-        raise InvalidInputError(f"zip member {name!r} is encrypted", field="file")
-    if info.is_dir():
-        return None
-    if mode and not stat.S_ISREG(mode) and stat.S_IFMT(mode):
-        raise InvalidInputError(f"zip member {name!r} is not a regular file", field="file")
-    parts = tuple(p for p in parts if p not in ("", "."))
-    return PurePosixPath(*parts) if parts else None
-
-
-def _extract_zip(data: bytes, dest: Path, limits: UploadLimits) -> Path:
-    """Extract a checked zip into `dest`; returns the path of its one URDF."""
-    try:
-        archive = zipfile.ZipFile(io.BytesIO(data))
-        infos = archive.infolist()
-    except (zipfile.BadZipFile, ValueError, EOFError) as exc:
-        raise InvalidInputError(f"the upload is not a readable zip file: {exc}", field="file") from None
-    members = [(info, p) for info in infos if (p := _member_path(info)) is not None]
-    if len(members) > limits.max_files:
-        raise PayloadTooLargeError(f"zip holds {len(members)} files, more than the cap of {limits.max_files}",
-                                   field="file")
-    declared = sum(info.file_size for info, _ in members)
-    if declared > limits.max_unzipped_bytes:
-        raise PayloadTooLargeError(
-            f"zip unpacks to {declared} bytes, more than the cap of {limits.max_unzipped_bytes}", field="file"
-        )
-    if len({str(p).lower() for _, p in members}) != len(members):
-        raise InvalidInputError("zip holds two members with the same path", field="file")
-    paths = [p for _, p in members]
-    top = {p.parts[0] for p in paths}
-    strip = 1 if len(top) == 1 and all(len(p.parts) > 1 for p in paths) else 0
-    budget = limits.max_unzipped_bytes
-    root = dest.resolve()
-    for info, path in members:
-        target = dest.joinpath(*path.parts[strip:])
-        if not target.resolve().is_relative_to(root):
-            raise InvalidInputError(f"zip member {info.filename!r} leaves the archive", field="file")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            with archive.open(info) as src, open(target, "xb") as out:
-                while chunk := src.read(1 << 16):
-                    budget -= len(chunk)
-                    if budget < 0:
-                        raise PayloadTooLargeError(
-                            f"zip unpacks to more than the cap of {limits.max_unzipped_bytes} bytes", field="file"
-                        )
-                    out.write(chunk)
-                out.flush()
-                os.fsync(out.fileno())
-        except (zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError, EOFError) as exc:
-            raise InvalidInputError(f"zip member {info.filename!r} cannot be read: {exc}", field="file") from None
-        except FileExistsError:
-            raise InvalidInputError(f"zip member {info.filename!r} clashes with another member", field="file") from None
-    urdfs = sorted(p for p in dest.rglob("*") if p.suffix.lower() == ".urdf" and p.is_file())
-    if len(urdfs) != 1:
-        found = ", ".join(p.relative_to(dest).as_posix() for p in urdfs) or "none"
-        raise InvalidInputError(f"the zip must hold exactly one .urdf file, found: {found}", field="file")
-    return urdfs[0]
-
-
-def _safe_name(filename: str, default_ext: str) -> str:
-    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", Path(_display_name(filename)).stem).strip("._") or "hand"
-    return stem[:64] + default_ext
-
-
-def _display_name(filename: str | None) -> str:
-    return PurePosixPath((filename or "upload").replace("\\", "/")).name[:200] or "upload"
-
-
 def _provenance(data: bytes, filename: str) -> dict:
     return {
-        "filename": _display_name(filename),
+        "filename": display_name(filename),
         "bytes": len(data),
         "sha256": hashlib.sha256(data).hexdigest(),
         "revision": uuid.uuid4().hex,

@@ -1,19 +1,19 @@
-"""The hand library as the workbench sees it: the two functions it calls in `app.core.library`, and
-a watcher that tells the open tabs when the list of hands changes.
+"""The hand library as the workbench sees it: the two methods it calls, and a watcher that tells the
+open tabs when the list of hands changes.
 
-The protocol below is exactly what the workbench uses, so tests can hand it a library of their own
-(tests/workbench/tinyhands.py). The hands themselves are the core's `HandModel`s: the session hands
-them to the core's one pipeline, and the drawing reads their parsed URDF visuals.
+The protocol below is exactly what the workbench uses: the composition root (`app.main`) passes the
+app's `HandCatalogue` (`app.storage`), tests a library of their own (tests/workbench/tinyhands.py).
+The hands themselves are the core's `HandModel`s: the session hands them to the core's one pipeline, and
+the drawing reads their parsed URDF visuals.
 
 Hands come and go while tabs are open (`POST /api/v1/hands`, a delete, another process sharing the
 data folder). The library announces nothing, so `HandListWatcher` asks it: one thread per server
-lists the hands every second while a tab is open (~0.1 ms: the core re-reads a hand.toml only when it
+lists the hands every second while a tab is open (the catalogue re-reads a hand.toml only when it
 changed) and passes the new ids on when they changed; every tab's picker then offers them.
 """
 
 from __future__ import annotations
 
-import importlib
 import logging
 import threading
 from collections.abc import Callable, Sequence
@@ -27,23 +27,21 @@ HAND_LIST_POLL_S = 1.0  # how often the watcher lists the hands while a tab is o
 
 
 class HandEntry(Protocol):
-    """One row of `list_hands()`."""
+    """One row of `list_hands()` (read-only: the catalogue's rows are frozen dataclasses)."""
 
-    id: str
-    title: str
+    @property
+    def id(self) -> str: ...
+
+    @property
+    def title(self) -> str: ...
 
 
 class HandLibrary(Protocol):
-    """`app.core.library`, or a stand-in with the same two functions."""
+    """The app's `HandCatalogue`, or a stand-in with the same two methods."""
 
     def list_hands(self) -> Sequence[HandEntry]: ...
 
     def get_hand(self, hand_id: str) -> HandModel: ...
-
-
-def default_library() -> HandLibrary:
-    """The project's hand library, imported on first use (the workbench starts even if it fails to)."""
-    return importlib.import_module("app.core.library")  # type: ignore[return-value]
 
 
 def initial_hand_id(library: HandLibrary, preferred: str) -> tuple[list[str], str]:

@@ -25,6 +25,7 @@ import trimesh
 from app.core import defaults
 from app.core.errors import HandbenchError, InvalidInputError
 from app.core.hand import HandModel
+from app.core.memo import PerHand
 from app.core.objects import GraspObject, load_mesh, mesh_object, pose_from, preset, presets, primitive
 from app.core.placement import clear_placement, min_gap
 from app.core.presets import GraspPreset, grasp_presets
@@ -77,15 +78,18 @@ class Upload:
 def hand_presets(hand: HandModel) -> tuple[GraspPreset, ...]:
     """The hand's grasp presets (read once per hand); a hand whose presets do not check out offers
     none (logged), and still works."""
-    cached = hand.derived.get("workbench_presets")
-    if cached is None:
-        try:
-            cached = grasp_presets(hand)
-        except InvalidInputError as exc:
-            log.warning("hand %s: grasp presets ignored: %s", hand.id, exc.message)
-            cached = ()
-        hand.derived["workbench_presets"] = cached
-    return cached
+    return _presets(hand)
+
+
+def _read_presets(hand: HandModel) -> tuple[GraspPreset, ...]:
+    try:
+        return grasp_presets(hand)
+    except InvalidInputError as exc:
+        log.warning("hand %s: grasp presets ignored: %s", hand.id, exc.message)
+        return ()
+
+
+_presets: PerHand[tuple[GraspPreset, ...]] = PerHand(_read_presets)  # hand -> its checked presets
 
 
 def own_presets(hand: HandModel) -> dict[str, GraspPreset]:
@@ -152,6 +156,7 @@ def preset_pose(hand: HandModel, choice: str, inputs: ObjectInputs | None = None
 
 
 _PLACEMENTS_PER_HAND = 16
+_placements: PerHand[dict[tuple, tuple[float, float, float]]] = PerHand(lambda hand: {})  # (fields, mesh) -> xyz
 
 
 def fallback_position(hand: HandModel, inputs: ObjectInputs | None = None,
@@ -163,7 +168,7 @@ def fallback_position(hand: HandModel, inputs: ObjectInputs | None = None,
     if not hand.fingers:
         return FALLBACK_POSITION
     inputs = inputs or default_inputs(hand, "sphere")
-    cache = hand.derived.setdefault("workbench_placements", {})
+    cache = _placements(hand)
     key = (inputs, id(upload.mesh) if upload is not None else None)
     if key not in cache:
         try:

@@ -17,7 +17,7 @@ import threading
 
 import viser
 
-from app.workbench.hands import HandLibrary, HandListWatcher, default_library, hand_ids, initial_hand_id
+from app.workbench.hands import HandLibrary, HandListWatcher, hand_ids, initial_hand_id
 from app.workbench.session import Session, SessionSnapshot
 from app.workbench.view import ClientView
 
@@ -27,9 +27,10 @@ VISER_HOST = "127.0.0.1"  # never exposed: the relay is the only way in
 
 
 class Workbench:
-    """Owns the `viser.ViserServer` and maps its client ids to `Session`s."""
+    """Owns the `viser.ViserServer` and maps its client ids to `Session`s; lists and loads hands from
+    `library` (the app's hand catalogue, given by the composition root)."""
 
-    def __init__(self, default_hand: str, *, library: HandLibrary | None = None, viser_port: int = 0):
+    def __init__(self, default_hand: str, *, library: HandLibrary, viser_port: int = 0):
         self.default_hand = default_hand
         self._library = library
         self._viser_port = viser_port
@@ -40,8 +41,6 @@ class Workbench:
 
     @property
     def library(self) -> HandLibrary:
-        if self._library is None:
-            self._library = default_library()
         return self._library
 
     def start(self) -> None:

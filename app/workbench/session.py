@@ -33,6 +33,7 @@ from app.core.errors import HandbenchError
 from app.core.gfo import UNDIAGNOSED
 from app.core.hand import HandModel
 from app.core.kinematics import finger_actuated
+from app.core.memo import PerHand
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
 from app.core.rotations import wxyz_from_matrices
@@ -221,14 +222,15 @@ def status_changed(live: GraspPlan | None, full: GraspPlan) -> bool:
         full.status, full.reason, full.warnings)
 
 
+_visual_frames: PerHand[list[int]] = PerHand(lambda hand: [hand.frame_id(name) for name in visual_links(hand)])
+
+
 def link_poses(hand: HandModel, q: np.ndarray, data: Any = None) -> np.ndarray:
     """(n_links, 4, 4) world poses of the links the drawing shows (the hand base is the world frame).
 
     `data`: a `pin.Data` of `hand.model` to compute in (default a new one, ~50 µs for the 20-DOF hand).
     Joint placements, then only the drawn frames (reading `data.oMf[i]` costs more than updating it)."""
-    ids = hand.derived.get("workbench_visual_frames")
-    if ids is None:
-        ids = hand.derived["workbench_visual_frames"] = [hand.frame_id(name) for name in visual_links(hand)]
+    ids = _visual_frames(hand)
     model, data = hand.model, data if data is not None else hand.create_data()
     pin.forwardKinematics(model, data, hand.q_joints(hand.check_q(q)))
     return np.array([pin.updateFramePlacement(model, data, i).homogeneous for i in ids]).reshape(-1, 4, 4)
