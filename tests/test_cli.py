@@ -13,7 +13,8 @@ from app.core.library import list_hands
 from tests.conftest import public_hand
 
 
-def test_hands_lists_the_library(capsys):
+def test_hands_lists_the_library(capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("HANDBENCH_DATA_DIR", str(tmp_path))  # no uploads: the command lists them after the library
     assert main(["hands"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert len(out) == len(list_hands()) == 5

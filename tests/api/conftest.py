@@ -10,19 +10,10 @@ import pytest
 import trimesh
 from fastapi.testclient import TestClient
 
-from app.core import store as store_module
 from app.main import create_app
 from app.settings import Settings
 
 API = "/api/v1"
-
-
-@pytest.fixture(autouse=True)
-def _restore_default_store():
-    """create_app makes its store the process default; put the previous one back after each test."""
-    previous = store_module._default
-    yield
-    store_module.set_default_store(previous)
 
 
 @pytest.fixture

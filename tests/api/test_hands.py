@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 from fastapi.testclient import TestClient
 
-from app.core import library
 from app.main import create_app
 from tests.api.conftest import API, box_stl, gripper_urdf, upload_hand, zip_bytes
 
@@ -79,9 +78,10 @@ def test_upload_urdf_then_list_get_and_use_it(client, settings):
     assert detail.status_code == 200 and detail.json()["origin"] == "upload"
     kin = client.post(f"{API}/hands/my-gripper/kinematics", json={"q": {"index_j0": 0.3}})
     assert kin.status_code == 200 and set(kin.json()["fingertips"]) == {"index", "thumb"}
-    # the core library (and with it the workbench's hand picker) sees the upload too
-    assert "my-gripper" in [e.id for e in library.list_hands()]
-    assert library.get_hand("my-gripper").n_act == 4
+    # the workbench's hand picker lists the API's own catalogue, so it sees the upload too
+    assert client.app.state.workbench_library is client.app.state.api.hands
+    assert "my-gripper" in [e.id for e in client.app.state.workbench_library.list_hands()]
+    assert client.app.state.workbench_library.get_hand("my-gripper").n_act == 4
 
 
 def test_upload_zip_with_meshes_and_an_explicit_id(client):

@@ -16,15 +16,12 @@ from hypothesis import HealthCheck, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from schemathesis import checks  # noqa: E402
 
-from app.core import store as store_module  # noqa: E402
 from app.main import create_app  # noqa: E402
 from app.settings import Settings  # noqa: E402
 
 MAX_EXAMPLES = 30  # per operation and generation phase; keeps the whole run well under a minute
 
-_previous = store_module._default
 app = create_app(Settings(data_dir=tempfile.mkdtemp(prefix="handbench-fuzz-"), compute_timeout=20.0))
-store_module.set_default_store(_previous)  # the app keeps its store; the process default is left alone
 
 schema = schemathesis.openapi.from_asgi("/openapi.json", app).exclude(path_regex="^/api/v1/workbench")
 

@@ -14,9 +14,9 @@ import pytest
 from fastapi.testclient import TestClient
 
 from app.core.errors import ConflictError
-from app.core.store import Store, default_data_dir
 from app.main import create_app
 from app.settings import Settings
+from app.storage import HandCatalogue, Store, default_data_dir
 from tests.api.conftest import API, box_stl, gripper_urdf, upload_hand
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -77,7 +77,7 @@ def test_concurrent_uploads_of_one_id_exactly_one_wins(tmp_path):
     assert stored["sha256"] == winners[0]["sha256"]  # the folder holds the winner's files, whole
     urdf = tmp_path / "hands" / "same" / stored["urdf"]
     assert urdf.read_bytes().decode() == gripper_urdf("same", effort=float(stored["filename"][4:-5]) + 1.0)
-    assert store.load_hand(stored).n_act == 4
+    assert HandCatalogue(store).get_hand("same").n_act == 4
 
 
 def test_concurrent_api_uploads_201_and_409(tmp_path):
@@ -100,7 +100,7 @@ def test_concurrent_api_uploads_201_and_409(tmp_path):
 
 CRASH = """
 import os, sys
-import app.core.store as store
+import app.storage.store as store
 store._fsync_tree = lambda root: os._exit(3)   # die hard right before the commit rename
 store.Store(sys.argv[1]).add_hand(open(sys.argv[2], 'rb').read(), 'crash.urdf')
 """
@@ -130,7 +130,7 @@ def test_a_failure_before_the_commit_leaves_nothing(tmp_path, monkeypatch):
     def broken(*args):
         raise OSError("disk full")
 
-    monkeypatch.setattr("app.core.store.os.rename", broken)
+    monkeypatch.setattr("app.storage.store.os.rename", broken)
     with pytest.raises(OSError):
         store.add_hand(gripper_urdf().encode(), "g.urdf")
     monkeypatch.undo()

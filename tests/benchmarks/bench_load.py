@@ -235,9 +235,10 @@ def time_plan_grasp(quality: bool):
     from app.api.grasp_plans import grasp_request
     from app.api.schemas import GraspPlanRequest
     from app.core.plan import plan_grasp
-    from app.core.store import Store
+    from app.storage import HandCatalogue, Store
 
-    request = grasp_request(Store(tempfile.mkdtemp()), GraspPlanRequest.model_validate(document_000_body(quality)))
+    store = Store(tempfile.mkdtemp())
+    request = grasp_request(HandCatalogue(store), store, GraspPlanRequest.model_validate(document_000_body(quality)))
     return time_call(lambda: plan_grasp(request), repeats=300, warmup=20, budget=10.0)
 
 

@@ -18,7 +18,6 @@ import httpx
 import pytest
 import uvicorn
 
-from app.core.store import set_default_store
 from app.main import create_app, uvicorn_config
 from app.settings import Settings
 
@@ -87,7 +86,6 @@ def live_server() -> Iterator[str]:
         yield server.start()
     finally:
         server.stop()
-        set_default_store(None)  # the app made its data folder the process's store; forget it
         shutil.rmtree(folder, ignore_errors=True)
 
 

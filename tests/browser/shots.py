@@ -14,7 +14,6 @@ import tempfile
 import time
 from pathlib import Path
 
-from app.core.store import set_default_store
 from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS, LiveServer
 from tests.browser.test_workbench_browser import close_on_the_preset, open_workbench, sessions
 
@@ -47,7 +46,6 @@ def main(folder: Path) -> None:
             browser.close()
     finally:
         server.stop()
-        set_default_store(None)
         shutil.rmtree(data, ignore_errors=True)
 
 

@@ -794,11 +794,12 @@ def test_the_library_listing_is_read_again_only_when_a_hand_toml_changes(tmp_pat
 
     for hid in ("tri8", "quad4"):
         shutil.copytree(library.HANDS_DIR / hid, tmp_path / hid)
-    first = library.list_library_hands(tmp_path)
-    again = library.list_library_hands(tmp_path)
+    folder = library.LibraryFolder(tmp_path)
+    first = folder.entries()
+    again = folder.entries()
     assert [e.id for e in first] == ["quad4", "tri8"] and all(a is b for a, b in zip(first, again, strict=True))
     toml = tmp_path / "tri8" / "hand.toml"
     toml.write_text(toml.read_text().replace('title = "', 'title = "Edited: ', 1))
-    assert next(e for e in library.list_library_hands(tmp_path) if e.id == "tri8").title.startswith("Edited: ")
+    assert next(e for e in folder.entries() if e.id == "tri8").title.startswith("Edited: ")
     shutil.rmtree(tmp_path / "quad4")
-    assert [e.id for e in library.list_library_hands(tmp_path)] == ["tri8"]
+    assert [e.id for e in folder.entries()] == ["tri8"]
