@@ -234,10 +234,16 @@ def hand_jacobian(contacts: Sequence[Contact], J_points, J_angular=None) -> np.n
 # --- friction cones -------------------------------------------------------------------------------
 
 
+def check_margin(margin: float, where: str = "") -> float:
+    """Document 000's stability margin lambda: a finite number >= 1 (the one statement of that rule)."""
+    if not (math.isfinite(margin) and margin >= 1.0):
+        raise InvalidInputError(f"{where}margin lambda must be >= 1, got {margin}", field="margin")
+    return float(margin)
+
+
 def check_friction(mu, margin: float = 1.0, n_contacts: int | None = None) -> np.ndarray:
     """Validate mu (scalar or one per contact, >= 0) and lambda >= 1; return mu as an (m,) array."""
-    if not (math.isfinite(margin) and margin >= 1.0):
-        raise InvalidInputError(f"stability margin lambda must be >= 1, got {margin}", field="margin")
+    check_margin(margin)
     mu = np.asarray(mu, dtype=float).reshape(-1)
     if n_contacts is not None:
         if mu.size == 1:

@@ -29,7 +29,7 @@ from app.core.contact import close_until_contact, detect_contacts
 from app.core.dynamics import gravity_torques
 from app.core.errors import InvalidInputError
 from app.core.gfo import METHODS, ForceSolution, force_problem, object_wrench, solve
-from app.core.grasp import Contact, hand_jacobian
+from app.core.grasp import Contact, check_margin, hand_jacobian
 from app.core.hand import HandModel
 from app.core.kinematics import kinematics, scratch_data
 from app.core.objects import GraspObject
@@ -122,8 +122,7 @@ def _check(request: GraspRequest) -> None:
         if request.hand is not None:
             for name in request.close_fingers:
                 request.hand.finger(name)  # InvalidInputError listing the hand's fingers
-    if not request.margin >= 1.0:
-        raise InvalidInputError(f"margin lambda must be >= 1, got {request.margin}", field="margin")
+    check_margin(request.margin)
     tol = request.penetration_tolerance
     if not (math.isfinite(tol) and tol >= 0.0):
         raise InvalidInputError(f"penetration tolerance must be a finite distance >= 0 m, got {tol}",

@@ -31,6 +31,7 @@ import numpy as np
 
 from app.core import defaults
 from app.core.errors import HandbenchError, InvalidInputError
+from app.core.grasp import check_margin
 from app.core.hand import HandModel
 from app.core.objects import KINDS, GraspObject, pose_from, primitive
 
@@ -113,9 +114,9 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
     (mass,) = numbers("mass", 1)
     (mu,) = numbers("mu", 1, defaults.MU)
     (margin,) = numbers("margin", 1, defaults.MARGIN)
-    if not mu >= 0 or not margin >= 1:
-        raise InvalidInputError(f"{where}: need mu >= 0 and margin >= 1, got mu = {mu}, margin = {margin}",
-                                field="mu" if not mu >= 0 else "margin")
+    if not mu >= 0:
+        raise InvalidInputError(f"{where}: need mu >= 0, got mu = {mu}", field="mu")
+    check_margin(margin, where=f"{where}: ")
     open_q = entry.get("open_q", {})
     if not isinstance(open_q, dict):
         raise InvalidInputError(f"{where}: 'open_q' must be a table of joint = rad", field="open_q")
