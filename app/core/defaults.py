@@ -6,12 +6,14 @@ writes a default μ, λ, gravity, method, contact band or tolerance down a secon
 
 from __future__ import annotations
 
+from typing import Final
+
 STANDARD_G = 9.81  # m/s^2, magnitude of gravity; turns the documents' kg into N
 GRAVITY = (0.0, 0.0, -STANDARD_G)  # m/s^2, world frame (= hand base frame unless posed): fingers up
 MU = 0.5  # friction coefficient when neither the request nor the object states one
 MARGIN = 1.2  # lambda >= 1: friction cones tightened to mu / lambda (document 000's stability margin)
-METHOD = "socp"  # grasp-force method: socp | iterative (document 000)
-OBJECTIVE = "min_normal"  # socp objective
+METHOD: Final = "socp"  # grasp-force method: socp | iterative (document 000)
+OBJECTIVE: Final = "min_normal"  # socp objective
 ALPHA0 = 0.3  # document 000's iterative method: initial normal-force scaling
 BETA = 1.2  # document 000's iterative method: growth factor of alpha per iteration
 CONTACT_BAND = 1e-3  # m: a hand shape closer than this to the object counts as touching
