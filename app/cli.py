@@ -59,8 +59,12 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--host", help="interface to bind (env HANDBENCH_HOST, default 127.0.0.1)")
     serve.add_argument("--port", type=int, help="port (env HANDBENCH_PORT, default 8000)")
     serve.add_argument("--hand", help="hand id new tabs start with (env HANDBENCH_HAND, default tri8)")
-    serve.add_argument("--workers", type=int, default=1,
-                       help="server processes sharing the port (default 1; each has its own workbench sessions)")
+    serve.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="server processes sharing the port (default 1; each has its own workbench sessions)",
+    )
     serve.set_defaults(func=_cmd_serve)
     return parser
 

@@ -99,9 +99,12 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
     app.state.workbench_library = workbench_library
     app.state.workbench = None
     app.add_middleware(GZipMiddleware, minimum_size=1024)
-    app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes,
-                       max_upload_bytes=settings.max_upload_bytes,
-                       upload_paths=(f"{API_PREFIX}/hands", f"{API_PREFIX}/objects"))
+    app.add_middleware(
+        BodyLimitMiddleware,
+        max_body_bytes=settings.max_body_bytes,
+        max_upload_bytes=settings.max_upload_bytes,
+        upload_paths=(f"{API_PREFIX}/hands", f"{API_PREFIX}/objects"),
+    )
     app.add_middleware(KeepAliveRecycleMiddleware, every=settings.keepalive_requests)
     register_error_handlers(app)
     app.include_router(health.router, prefix=API_PREFIX)
@@ -152,8 +155,10 @@ def announce_when_ready(host: str, port: int, *, timeout_s: float = 120.0) -> th
                 time.sleep(0.2)
         else:
             return
-        sys.stdout.write(f"\nhandbench is ready: open {base}/workbench/ in your browser\n"
-                     f"  (landing page {base}/ · API documentation {base}/docs)\n")
+        sys.stdout.write(
+            f"\nhandbench is ready: open {base}/workbench/ in your browser\n"
+            f"  (landing page {base}/ · API documentation {base}/docs)\n"
+        )
         sys.stdout.flush()
 
     thread = threading.Thread(target=run, name="announce", daemon=True)
@@ -175,5 +180,11 @@ def serve(settings: Settings, workers: int = 1) -> None:
         return
     for name, value in settings.model_dump(exclude_none=True).items():
         os.environ[f"HANDBENCH_{name.upper()}"] = str(value)
-    uvicorn.run("app.main:create_app", factory=True, workers=workers, host=settings.host, port=settings.port,
-                **UVICORN_OPTIONS)  # type: ignore[arg-type]
+    uvicorn.run(
+        "app.main:create_app",
+        factory=True,
+        workers=workers,
+        host=settings.host,
+        port=settings.port,
+        **UVICORN_OPTIONS,  # type: ignore[arg-type]
+    )

@@ -36,8 +36,9 @@ class Settings(BaseSettings):
     )
     compute_threads: int = Field(8, gt=0, le=64, description="threads per process running numerical work")
     keepalive_requests: int = Field(
-        100, ge=0, description="responses per keep-alive connection before it is closed (spreads clients over "
-                               "workers); 0 = never"
+        100,
+        ge=0,
+        description="responses per keep-alive connection before it is closed (spreads clients over workers); 0 = never",
     )
 
 

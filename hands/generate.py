@@ -51,5 +51,6 @@ def main(argv: list[str]) -> int:
         print(f"wrote {out / h.id}/ ({len(h.movable())} joints)")
     return 0
 
+
 if __name__ == "__main__":
     raise SystemExit(main(sys.argv))

@@ -70,8 +70,13 @@ def test_serve_with_two_workers_shares_one_port_and_plans(tmp_path):
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     env = os.environ | {"HANDBENCH_DATA_DIR": str(tmp_path)}
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "2"],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--workers", "2"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     base = f"http://127.0.0.1:{port}/api/v1"
 
     def children() -> set[int]:
@@ -101,10 +106,16 @@ def test_serve_with_two_workers_shares_one_port_and_plans(tmp_path):
             time.sleep(0.3)
         assert len(children()) >= 2, "two worker processes under the supervisor"
         boundary = "handbench-test"
-        body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"g.urdf\"\r\n"
-                f"Content-Type: application/xml\r\n\r\n{gripper_urdf('Two Workers')}\r\n--{boundary}--\r\n").encode()
-        up = urllib.request.Request(base + "/hands", data=body, method="POST",
-                                    headers={"Content-Type": f"multipart/form-data; boundary={boundary}"})
+        body = (
+            f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="g.urdf"\r\n'
+            f"Content-Type: application/xml\r\n\r\n{gripper_urdf('Two Workers')}\r\n--{boundary}--\r\n"
+        ).encode()
+        up = urllib.request.Request(
+            base + "/hands",
+            data=body,
+            method="POST",
+            headers={"Content-Type": f"multipart/form-data; boundary={boundary}"},
+        )
         with urllib.request.urlopen(up, timeout=10) as r:
             assert r.status == 201
         for _ in range(6):  # fresh connections, spread over the workers by the kernel
@@ -131,8 +142,12 @@ def test_serve_prints_the_one_url_to_open_last_and_never_viser_s_own_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     lines: list[str] = []
     try:
         deadline = time.monotonic() + 90

@@ -58,8 +58,11 @@ def gravity_defaults(node) -> list:
 
 def test_rest_defaults_are_the_core_defaults(openapi) -> None:
     schemas = openapi["components"]["schemas"]
-    friction, iterative, plan = schemas["Friction"]["properties"], schemas["Iterative"]["properties"], \
-        schemas["GraspPlanRequest"]["properties"]
+    friction, iterative, plan = (
+        schemas["Friction"]["properties"],
+        schemas["Iterative"]["properties"],
+        schemas["GraspPlanRequest"]["properties"],
+    )
     assert friction["margin"]["default"] == defaults.MARGIN
     assert f"else {defaults.MU}" in friction["mu"]["description"]  # mu: the request's, else the object's, else MU
     assert iterative["alpha0"]["default"] == defaults.ALPHA0 and iterative["beta"]["default"] == defaults.BETA

@@ -51,12 +51,20 @@ async def statics(hand_id: HandId, body: StaticsRequest, api: ApiDep) -> Respons
 
 
 # A trajectory body can be megabytes: it is parsed and validated on the compute pool, not on the event loop.
-_TRAJECTORY_BODY = {"requestBody": {"required": True, "content": {
-    "application/json": {"schema": TrajectoryRequest.model_json_schema()}}}}
+_TRAJECTORY_BODY = {
+    "requestBody": {
+        "required": True,
+        "content": {"application/json": {"schema": TrajectoryRequest.model_json_schema()}},
+    }
+}
 
 
-@router.post("/{hand_id}/inverse-dynamics", response_model=InverseDynamicsResponse, responses=ERRORS,
-             openapi_extra=_TRAJECTORY_BODY)
+@router.post(
+    "/{hand_id}/inverse-dynamics",
+    response_model=InverseDynamicsResponse,
+    responses=ERRORS,
+    openapi_extra=_TRAJECTORY_BODY,
+)
 async def dynamics(hand_id: HandId, request: Request, api: ApiDep) -> Response:
     """Motor torques along a sampled trajectory (positions, velocities, accelerations)."""
     raw = await request.body()
@@ -90,8 +98,11 @@ def _statics(hands: HandCatalogue, hand_id: str, body: StaticsRequest) -> dict:
         T_base_link = kin.pose(body.load.link)
         p = T_base_link[:3, :3] @ np.asarray(body.load.point) + T_base_link[:3, 3]
         tau = joint_torques(kin.point_jacobian(body.load.link, p), np.asarray(body.load.force))
-        return {"joint_torques": dict(zip(hand.actuated_names, tau.tolist(), strict=True)), "point": p.tolist(),
-                "tip_force": None}
+        return {
+            "joint_torques": dict(zip(hand.actuated_names, tau.tolist(), strict=True)),
+            "point": p.tolist(),
+            "tip_force": None,
+        }
     spec = body.finger_torques
     assert spec is not None  # StaticsRequest._one: exactly one of load and finger_torques
     finger = hand.finger(spec.finger)
@@ -105,10 +116,19 @@ def _statics(hands: HandCatalogue, hand_id: str, body: StaticsRequest) -> dict:
         )
     result = tip_force(J, np.asarray([spec.torques.get(n, 0.0) for n in names]))
     force = result.force
-    return {"joint_torques": None, "point": None, "tip_force": {
-        "finger": finger.name, "force": force.tolist(), "magnitude": float(np.linalg.norm(force)),
-        "residual": dict(zip(names, result.residual.tolist(), strict=True)), "sigma_min": result.sigma_min,
-        "condition": num(result.condition), "singular": bool(result.singular)}}
+    return {
+        "joint_torques": None,
+        "point": None,
+        "tip_force": {
+            "finger": finger.name,
+            "force": force.tolist(),
+            "magnitude": float(np.linalg.norm(force)),
+            "residual": dict(zip(names, result.residual.tolist(), strict=True)),
+            "sigma_min": result.sigma_min,
+            "condition": num(result.condition),
+            "singular": bool(result.singular),
+        },
+    }
 
 
 def _columns(hand: HandModel, joint_names: list[str] | None) -> list[int]:
@@ -167,13 +187,19 @@ def _ik(hands: HandCatalogue, hand_id: str, body: IkRequest) -> dict:
         if source in coupling or joint == source or ratio == 0.0:
             raise InvalidInputError(
                 f"coupling {joint} = {ratio:g} * {source}: the source must be a free joint, another joint, "
-                "and the ratio non-zero", field="coupling")
+                "and the ratio non-zero",
+                field="coupling",
+            )
     if not finger_actuated(hand, finger.name):
         raise InvalidInputError(f"finger '{finger.name}' has no actuated joint to move", field="finger")
     q = solve_fingertip_ik(hand, finger.name, np.asarray(body.target), q0=q0, coupling=coupling, tol=body.tolerance)
     tip = kinematics(hand, q, jacobians=False).tip(finger.name)
-    return {"q": dict(zip(hand.actuated_names, q.tolist(), strict=True)), "joints": hand.joint_values(q),
-            "tip": tip.tolist(), "error": float(np.linalg.norm(tip - np.asarray(body.target)))}
+    return {
+        "q": dict(zip(hand.actuated_names, q.tolist(), strict=True)),
+        "joints": hand.joint_values(q),
+        "tip": tip.tolist(),
+        "error": float(np.linalg.norm(tip - np.asarray(body.target))),
+    }
 
 
 # ---- document 000's analyses -------------------------------------------------------------------------
@@ -203,11 +229,17 @@ def _step_torques(hands: HandCatalogue, hand_id: str, body: StepTorquesRequest) 
     hand = hands.get_hand(hand_id)
     finger = _finger(hand, body.finger)
     q_open, q_closed = hand.q_from_names(body.q_open), hand.q_from_names(body.q_closed)
-    result = analyses.step_torques(hand, finger, q_open, q_closed, body.gravity, duration=body.duration,
-                                   samples=body.samples)
-    return {"finger": finger, "joint_names": list(result.joints), "t": result.t.tolist(), "q": result.q.tolist(),
-            "torques": result.tau.tolist(),
-            "limits": {n: num(x) for n, x in zip(result.joints, result.limits, strict=True)}}
+    result = analyses.step_torques(
+        hand, finger, q_open, q_closed, body.gravity, duration=body.duration, samples=body.samples
+    )
+    return {
+        "finger": finger,
+        "joint_names": list(result.joints),
+        "t": result.t.tolist(),
+        "q": result.q.tolist(),
+        "torques": result.tau.tolist(),
+        "limits": {n: num(x) for n, x in zip(result.joints, result.limits, strict=True)},
+    }
 
 
 def _map_torques(hand: HandModel, finger: str, torques: dict[str, float] | None) -> np.ndarray | None:
@@ -219,7 +251,8 @@ def _map_torques(hand: HandModel, finger: str, torques: dict[str, float] | None)
     if unknown:
         raise InvalidInputError(
             f"{', '.join(unknown)}: not actuated joints of finger '{finger}'; valid: {', '.join(names)}",
-            field="torques")
+            field="torques",
+        )
     return np.array([torques.get(n, 0.0) for n in names])
 
 
@@ -228,6 +261,13 @@ def _force_map(hands: HandCatalogue, hand_id: str, body: ForceMapRequest) -> dic
     finger = _finger(hand, body.finger)
     q = hand.q_from_names(body.q)
     fmap = analyses.force_map(hand, finger, _map_torques(hand, finger, body.torques), q, grid=body.grid)
-    return {"finger": finger, "joint_a": fmap.joint_a, "joint_b": fmap.joint_b, "a": fmap.a.tolist(),
-            "b": fmap.b.tolist(), "force": [nums(row) for row in fmap.force],
-            "torques": dict(zip(fmap.joints, fmap.tau.tolist(), strict=True)), "ranges_from": fmap.ranges_from}
+    return {
+        "finger": finger,
+        "joint_a": fmap.joint_a,
+        "joint_b": fmap.joint_b,
+        "a": fmap.a.tolist(),
+        "b": fmap.b.tolist(),
+        "force": [nums(row) for row in fmap.force],
+        "torques": dict(zip(fmap.joints, fmap.tau.tolist(), strict=True)),
+        "ranges_from": fmap.ranges_from,
+    }

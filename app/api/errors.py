@@ -54,9 +54,17 @@ STATUS_BY_ERROR: dict[type[HandbenchError], int] = {
     ServiceBusyError: 503,
 }
 
-HTTP_CODES = {400: "bad_request", 403: "forbidden", 404: "not_found", 405: "method_not_allowed",
-              409: "conflict", 413: "payload_too_large", 415: "unsupported_media_type", 422: "invalid_input",
-              503: "service_unavailable"}
+HTTP_CODES = {
+    400: "bad_request",
+    403: "forbidden",
+    404: "not_found",
+    405: "method_not_allowed",
+    409: "conflict",
+    413: "payload_too_large",
+    415: "unsupported_media_type",
+    422: "invalid_input",
+    503: "service_unavailable",
+}
 
 
 class ErrorDetail(BaseModel):
@@ -73,9 +81,16 @@ class ErrorResponse(BaseModel):
     error: ErrorDetail = Field(description="the one error")
 
 
-_MEANING = {400: "malformed multipart body", 403: "not allowed", 404: "unknown id", 409: "id already taken",
-            413: "body or upload over a cap", 415: "file type not accepted", 422: "invalid input",
-            503: "computation timed out or server busy"}
+_MEANING = {
+    400: "malformed multipart body",
+    403: "not allowed",
+    404: "unknown id",
+    409: "id already taken",
+    413: "body or upload over a cap",
+    415: "file type not accepted",
+    422: "invalid input",
+    503: "computation timed out or server busy",
+}
 
 
 def responses(*codes: int) -> dict:
@@ -103,8 +118,11 @@ def error_response(status: int, code: str, message: str, field: str | None = Non
 
 
 def _field(loc: tuple) -> str | None:
-    parts = [str(p) for p in loc[1:]] if loc and loc[0] in ("body", "path", "query", "header", "cookie") else \
-        [str(p) for p in loc]
+    parts = (
+        [str(p) for p in loc[1:]]
+        if loc and loc[0] in ("body", "path", "query", "header", "cookie")
+        else [str(p) for p in loc]
+    )
     return ".".join(parts) or (str(loc[0]) if loc else None)
 
 

@@ -52,8 +52,16 @@ def grasp_request(hands: HandCatalogue, store: Store, body: GraspPlanRequest) ->
     """The core's GraspRequest for a request body (the hand from `hands`, an uploaded mesh from `store`)."""
     hand = hands.get_hand(body.hand_id) if body.hand_id is not None else None
     if hand is None:
-        needs = [name for name, used in (("q", body.q), ("close", body.close), ("torque_limits", body.torque_limits),
-                                         ("hand_gravity", body.hand_gravity)) if used]
+        needs = [
+            name
+            for name, used in (
+                ("q", body.q),
+                ("close", body.close),
+                ("torque_limits", body.torque_limits),
+                ("hand_gravity", body.hand_gravity),
+            )
+            if used
+        ]
         needs += ["contacts.link"] if any(c.link for c in body.contacts or ()) else []
         if needs:
             raise InvalidInputError(f"{', '.join(needs)} need a hand: give hand_id", field=needs[0])
@@ -135,47 +143,71 @@ def plan_answer(p: GraspPlan, hand: HandModel | None, mu: float | None = None) -
     use = friction_use(f.f_contact, mu) if f is not None and mu is not None else None
     contacts = []
     for i, c in enumerate(p.contacts):
-        contacts.append({
-            "position": c.p_world.tolist(), "normal": c.normal.tolist(), "quaternion": quat_wxyz(c.R_world_contact),
-            "link": c.link, "finger": c.finger, "phalanx": c.phalanx, "gap": float(c.gap),
-            "force_local": nums(f.f_contact[i]) if f is not None else [None] * 3,
-            "force_world": nums(f.f_world[i]) if f is not None else [None] * 3,
-            "normal_force": num(f.normal_force[i]) if f is not None else None,
-            "cone_margin": num(f.cone_margin[i]) if f is not None else None,
-            "friction_use": num(use[i]) if use is not None else None,
-        })
+        contacts.append(
+            {
+                "position": c.p_world.tolist(),
+                "normal": c.normal.tolist(),
+                "quaternion": quat_wxyz(c.R_world_contact),
+                "link": c.link,
+                "finger": c.finger,
+                "phalanx": c.phalanx,
+                "gap": float(c.gap),
+                "force_local": nums(f.f_contact[i]) if f is not None else [None] * 3,
+                "force_world": nums(f.f_world[i]) if f is not None else [None] * 3,
+                "normal_force": num(f.normal_force[i]) if f is not None else None,
+                "cone_margin": num(f.cone_margin[i]) if f is not None else None,
+                "friction_use": num(use[i]) if use is not None else None,
+            }
+        )
     torques = {}
     if f is not None:
-        for name, tau, limit, use in zip(f.joint_names, f.joint_torque, f.torque_limit, f.torque_utilisation,
-                                         strict=True):
+        for name, tau, limit, use in zip(
+            f.joint_names, f.joint_torque, f.torque_limit, f.torque_utilisation, strict=True
+        ):
             torques[name] = {"torque": num(tau), "limit": num(limit), "utilisation": num(use)}
     quality = None
     if p.closure is not None and p.epsilon is not None:
-        quality = {"force_closure": bool(p.closure.closed), "epsilon": float(p.epsilon.value),
-                   "closure_reason": p.closure.reason, "epsilon_reason": p.epsilon.reason,
-                   "length": float(p.epsilon.length)}
+        quality = {
+            "force_closure": bool(p.closure.closed),
+            "epsilon": float(p.epsilon.value),
+            "closure_reason": p.closure.reason,
+            "epsilon_reason": p.epsilon.reason,
+            "length": float(p.epsilon.length),
+        }
     payload = None
     if p.payload is not None:
-        payload = {"status": p.payload.status, "weight": num(p.payload.weight), "mass": num(p.payload.mass),
-                   "limiting": list(p.payload.limiting), "limiting_joints": list(p.payload.limiting_joints),
-                   "reason": p.payload.reason}
+        payload = {
+            "status": p.payload.status,
+            "weight": num(p.payload.weight),
+            "mass": num(p.payload.mass),
+            "limiting": list(p.payload.limiting),
+            "limiting_joints": list(p.payload.limiting_joints),
+            "reason": p.payload.reason,
+        }
     q = None if p.q is None or hand is None else dict(zip(hand.actuated_names, p.q.tolist(), strict=True))
     timings = dict.fromkeys(("kinematics", "contacts", "forces", "quality", "total"), 0.0)
     timings.update((k, float(v)) for k, v in p.timings.items())
     causes = list(f.causes) if f is not None else ["geometry"]
     return {
-        "status": p.status, "reason": p.reason, "warnings": list(p.warnings),
+        "status": p.status,
+        "reason": p.reason,
+        "warnings": list(p.warnings),
         "max_penetration": float(p.max_penetration),
-        "penetrating_links": [{"link": d.link, "finger": d.finger, "depth": float(d.depth),
-                               "position": d.p_world.tolist()} for d in p.penetrations],
+        "penetrating_links": [
+            {"link": d.link, "finger": d.finger, "depth": float(d.depth), "position": d.p_world.tolist()}
+            for d in p.penetrations
+        ],
         "causes": ["penetration", *causes] if p.status == "penetrating" else causes,
         "limiting_joints": list(f.limiting_joints) if f is not None else [],
         "method": f.method if f is not None else "",
-        "hand_id": None if hand is None else hand.id, "q": q, "reference_point": p.p_world_ref.tolist(),
-        "contacts": contacts, "joint_torques": torques,
+        "hand_id": None if hand is None else hand.id,
+        "q": q,
+        "reference_point": p.p_world_ref.tolist(),
+        "contacts": contacts,
+        "joint_torques": torques,
         "total_normal_force": num(f.total_normal_force) if f is not None else None,
         "equilibrium_residual": num(f.equilibrium_residual) if f is not None else None,
-        "quality": quality, "max_payload": payload,
+        "quality": quality,
+        "max_payload": payload,
         "timings": timings,
     }
-

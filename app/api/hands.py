@@ -67,8 +67,15 @@ def _summary(entry: HandEntry, hands: HandCatalogue) -> dict:
         fingers = [f["name"] for f in meta["fingers"]]
     else:
         fingers = [f.name for f in hands.get_hand(entry.id).fingers]
-    return {"id": entry.id, "title": entry.title, "source": entry.source, "origin": entry.origin,
-            "fingers": fingers, "joint_count": entry.joints, "actuated_count": entry.actuated}
+    return {
+        "id": entry.id,
+        "title": entry.title,
+        "source": entry.source,
+        "origin": entry.origin,
+        "fingers": fingers,
+        "joint_count": entry.joints,
+        "actuated_count": entry.actuated,
+    }
 
 
 def _limit(value: float | None) -> float | str:
@@ -79,31 +86,68 @@ def _detail(hands: HandCatalogue, hand_id: str) -> dict:
     hand: HandModel = hands.get_hand(hand_id)
     origin = hands.origin(hand_id)
     joints = [
-        {"name": j.name, "type": j.type, "lower": j.lower, "upper": j.upper, "effort_limit": _limit(j.effort_limit),
-         "effort_provenance": j.effort_provenance, "actuated": j.actuated, "drive": j.drive,
-         "coupling": None if j.actuated else {"source": j.source, "multiplier": j.multiplier, "offset": j.offset}}
+        {
+            "name": j.name,
+            "type": j.type,
+            "lower": j.lower,
+            "upper": j.upper,
+            "effort_limit": _limit(j.effort_limit),
+            "effort_provenance": j.effort_provenance,
+            "actuated": j.actuated,
+            "drive": j.drive,
+            "coupling": None if j.actuated else {"source": j.source, "multiplier": j.multiplier, "offset": j.offset},
+        }
         for j in hand.joints
     ]
     fingers = [
-        {"name": f.name, "links": list(f.links), "joints": list(f.joints), "tip_link": f.tip_link,
-         "tip_frame": f"{f.name}/tip", "tip_offset": [float(x) for x in f.tip_xyz],
-         "linkage_links": list(f.linkage_links)}
+        {
+            "name": f.name,
+            "links": list(f.links),
+            "joints": list(f.joints),
+            "tip_link": f.tip_link,
+            "tip_frame": f"{f.name}/tip",
+            "tip_offset": [float(x) for x in f.tip_xyz],
+            "linkage_links": list(f.linkage_links),
+        }
         for f in hand.fingers
     ]
     sensors = [{"name": s.name, "link": s.link, "pose": frame_pose(s.T_link_site)} for s in hand.sensors]
     limits = {name: _limit(hand.joint(name).effort_limit) for name in hand.actuated_names}
     links = list(hand.doc.links) if hand.doc is not None else []
-    return {"id": hand.id, "title": hand.title, "source": hand.source, "origin": origin,
-            "actuated_joints": list(hand.actuated_names), "joints": joints, "fingers": fingers, "sensors": sensors,
-            "torque_limits": limits, "links": links, "problems": list(hand.problems),
-            "flags": [f.as_dict() for f in hand.flags], "thumb": hand.thumb,
-            "grasp_presets": [_preset(hand.id, p) for p in grasp_presets(hand)]}
+    return {
+        "id": hand.id,
+        "title": hand.title,
+        "source": hand.source,
+        "origin": origin,
+        "actuated_joints": list(hand.actuated_names),
+        "joints": joints,
+        "fingers": fingers,
+        "sensors": sensors,
+        "torque_limits": limits,
+        "links": links,
+        "problems": list(hand.problems),
+        "flags": [f.as_dict() for f in hand.flags],
+        "thumb": hand.thumb,
+        "grasp_presets": [_preset(hand.id, p) for p in grasp_presets(hand)],
+    }
 
 
 def _preset(hand_id: str, p: GraspPreset) -> dict:
     """A grasp preset as a plan request (closing from the open pose)."""
-    obj = {"kind": p.kind, "size": list(p.size), "mass": p.mass, "mu": p.mu,
-           "pose": {"position": list(p.position), "quaternion": list(p.wxyz)}}
-    plan = {"hand_id": hand_id, "q": p.open_q, "close": True, "close_fingers": list(p.fingers), "object": obj,
-            "friction": {"mu": p.mu, "margin": p.margin}, "gravity": list(p.gravity)}
+    obj = {
+        "kind": p.kind,
+        "size": list(p.size),
+        "mass": p.mass,
+        "mu": p.mu,
+        "pose": {"position": list(p.position), "quaternion": list(p.wxyz)},
+    }
+    plan = {
+        "hand_id": hand_id,
+        "q": p.open_q,
+        "close": True,
+        "close_fingers": list(p.fingers),
+        "object": obj,
+        "friction": {"mu": p.mu, "margin": p.margin},
+        "gravity": list(p.gravity),
+    }
     return {"name": p.name, "note": p.note, "fingers": list(p.fingers), "plan": plan}

@@ -33,9 +33,13 @@ class BodyLimitMiddleware:
         what = "upload" if upload else "request body"
         declared = _content_length(scope)
         if declared is not None and declared > cap:
-            response = error_response(413, "payload_too_large",
-                                      f"{what} of {declared} bytes is over the cap of {cap} bytes", "body",
-                                      headers={"Connection": "close"})
+            response = error_response(
+                413,
+                "payload_too_large",
+                f"{what} of {declared} bytes is over the cap of {cap} bytes",
+                "body",
+                headers={"Connection": "close"},
+            )
             await response(scope, receive, send)
             return
         seen = 0

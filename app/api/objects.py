@@ -37,13 +37,17 @@ async def upload_object(
     file: Annotated[UploadFile, File(description="an STL, OBJ, PLY or GLB mesh")],
     api: ApiDep,
     id: Annotated[str | None, Form(description="id of the new mesh; default <file stem>-<8 hex of SHA-256>")] = None,
-    scale: Annotated[float, Form(gt=0, le=1e3, allow_inf_nan=False,
-                                 description="file units -> m, e.g. 0.001 for a file in mm")] = 1.0,
+    scale: Annotated[
+        float, Form(gt=0, le=1e3, allow_inf_nan=False, description="file units -> m, e.g. 0.001 for a file in mm")
+    ] = 1.0,
 ) -> Response:
     """Add a mesh object; 409 if the id is taken."""
     data = await file.read(api.settings.max_upload_bytes + 1)
-    manifest = await api.run(lambda: api.store.add_object(data, file.filename or "", id or None, scale=scale,
-                                                          reserved=presets(), limits=api.limits))
+    manifest = await api.run(
+        lambda: api.store.add_object(
+            data, file.filename or "", id or None, scale=scale, reserved=presets(), limits=api.limits
+        )
+    )
     return json_response(_upload_info(manifest), 201, {"Location": f"/api/v1/objects/{manifest['id']}"})
 
 
@@ -61,15 +65,31 @@ async def delete_object(object_id: ObjectId, api: ApiDep) -> Response:
 def _preset_info(name: str) -> dict:
     obj = preset(name)
     mesh = obj.mesh
-    return {"id": name, "origin": "preset", "kind": obj.kind, "size": list(obj.size), "mass": obj.mass,
-            "mu": obj.mu, "faces": None if mesh is None else len(mesh.faces),
-            "watertight": None if mesh is None else bool(mesh.is_watertight), "provenance": obj.provenance}
+    return {
+        "id": name,
+        "origin": "preset",
+        "kind": obj.kind,
+        "size": list(obj.size),
+        "mass": obj.mass,
+        "mu": obj.mu,
+        "faces": None if mesh is None else len(mesh.faces),
+        "watertight": None if mesh is None else bool(mesh.is_watertight),
+        "provenance": obj.provenance,
+    }
 
 
 def _upload_info(m: dict) -> dict:
-    return {"id": m["id"], "origin": "upload", "kind": "mesh", "size": m["extents"], "mass": None, "mu": None,
-            "faces": m["faces"], "watertight": m["watertight"],
-            "provenance": f"upload: {m['filename']} (scale {m['scale']:g} to m)"}
+    return {
+        "id": m["id"],
+        "origin": "upload",
+        "kind": "mesh",
+        "size": m["extents"],
+        "mass": None,
+        "mu": None,
+        "faces": m["faces"],
+        "watertight": m["watertight"],
+        "provenance": f"upload: {m['filename']} (scale {m['scale']:g} to m)",
+    }
 
 
 def _all(store: Store) -> list[dict]:

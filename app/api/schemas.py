@@ -28,8 +28,10 @@ Wrench = Annotated[list[Finite], Field(min_length=6, max_length=6)]
 Name = Annotated[str, Field(min_length=1, max_length=200)]
 JointValues = Annotated[
     dict[Name, Angle],
-    Field(description="values by actuated joint name: rad (revolute) or m (prismatic); unnamed joints keep "
-                      "their neutral value"),
+    Field(
+        description="values by actuated joint name: rad (revolute) or m (prismatic); unnamed joints keep "
+        "their neutral value"
+    ),
 ]
 
 
@@ -99,8 +101,9 @@ class HandFlag(Out):
 
     kind: Literal["effort", "inertia", "mass", "mimic_range"] = Field(
         description="effort: an effort limit pushing more than the plausible fingertip force at its largest lever; "
-                    "inertia: principal moments no body of the link's mass and size can have; mass: a massless "
-                    "link with inertia; mimic_range: a coupled joint its source's range drives past its limits")
+        "inertia: principal moments no body of the link's mass and size can have; mass: a massless "
+        "link with inertia; mimic_range: a coupled joint its source's range drives past its limits"
+    )
     joint: str | None = Field(description="the joint it is about (effort, mimic_range), else null")
     link: str | None = Field(description="the link it is about (inertia, mass), else null")
     value: float = Field(description="what was found, in `unit` (N at the lever, kg·m², rad or m past the limit)")
@@ -154,7 +157,8 @@ class FingerInfo(Out):
     tip_frame: str = Field(description="name of the fingertip frame ('<finger>/tip'), usable as a link name")
     tip_offset: list[float] = Field(description="m, fingertip point in the tip link's frame")
     linkage_links: list[str] = Field(
-        description="moving links of one-joint branches driven with this finger (a gripper's inner knuckle)")
+        description="moving links of one-joint branches driven with this finger (a gripper's inner knuckle)"
+    )
 
 
 class SensorInfo(Out):
@@ -182,7 +186,8 @@ class HandDetail(Out):
     flags: list[HandFlag] = Field(description="implausible values of the file (placeholder limits, mimic ranges)")
     thumb: str | None = Field(description="name of the finger that is the thumb, null: none found")
     grasp_presets: list[GraspPresetInfo] = Field(
-        description="the design document's objects placed in the open hand, each with its load case")
+        description="the design document's objects placed in the open hand, each with its load case"
+    )
 
 
 # ---- kinematics, statics, dynamics, IK --------------------------------------------------------------
@@ -223,11 +228,17 @@ class FingerTorques(In):
 class StaticsRequest(In):
     """Give `load` (force -> joint torques, tau = J^T F) or `finger_torques` (torques -> tip force)."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [
-        {"q": {"index_mcp": 0.5, "index_pip": 0.4}, "load": {"link": "index/tip", "force": [0.0, 0.0, -1.0]}},
-        {"q": {"index_mcp": 0.5, "index_pip": 0.4}, "finger_torques": {"finger": "index",
-                                                                       "torques": {"index_pip": 0.1}}},
-    ]})
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {"q": {"index_mcp": 0.5, "index_pip": 0.4}, "load": {"link": "index/tip", "force": [0.0, 0.0, -1.0]}},
+                {
+                    "q": {"index_mcp": 0.5, "index_pip": 0.4},
+                    "finger_torques": {"finger": "index", "torques": {"index_pip": 0.1}},
+                },
+            ]
+        }
+    )
 
     q: JointValues = Field(default_factory=dict)
     load: PointLoad | None = Field(None, description="a force at a point of a link -> joint torques")
@@ -263,10 +274,29 @@ class StaticsResponse(Out):
 class TrajectoryRequest(In):
     """Sampled joint trajectory: T samples of positions, velocities and accelerations."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [
-        {"joint_names": ["index_mcp", "index_pip", "index_dip", "middle_mcp", "middle_pip", "middle_dip",
-                         "thumb_mcp", "thumb_pip", "thumb_dip", "wrist"],
-         "q": [[0.1] * 10, [0.2] * 10], "v": [[0.5] * 10, [0.5] * 10], "a": [[0.0] * 10, [1.0] * 10]}]})
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "joint_names": [
+                        "index_mcp",
+                        "index_pip",
+                        "index_dip",
+                        "middle_mcp",
+                        "middle_pip",
+                        "middle_dip",
+                        "thumb_mcp",
+                        "thumb_pip",
+                        "thumb_dip",
+                        "wrist",
+                    ],
+                    "q": [[0.1] * 10, [0.2] * 10],
+                    "v": [[0.5] * 10, [0.5] * 10],
+                    "a": [[0.0] * 10, [1.0] * 10],
+                }
+            ]
+        }
+    )
 
     joint_names: list[Name] | None = Field(
         None, description="column order, a permutation of the actuated joints; default the hand's actuated order"
@@ -295,15 +325,24 @@ class IkCoupling(In):
 class IkRequest(In):
     """Place a fingertip at a target point."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [
-        {"finger": "index", "target": [0.02, 0.0, 0.15],
-         "coupling": [{"joint": "index_dip", "source": "index_pip", "ratio": 0.6666666666666666}]}]})
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "finger": "index",
+                    "target": [0.02, 0.0, 0.15],
+                    "coupling": [{"joint": "index_dip", "source": "index_pip", "ratio": 0.6666666666666666}],
+                }
+            ]
+        }
+    )
 
     finger: Name = Field(description="finger whose tip is placed")
     target: Vec3 = Field(description="m, fingertip target, hand base frame")
     q0: JointValues = Field(default_factory=dict)
-    coupling: list[IkCoupling] = Field(default_factory=list, max_length=16,
-                                       description="extra couplings for this solve only")
+    coupling: list[IkCoupling] = Field(
+        default_factory=list, max_length=16, description="extra couplings for this solve only"
+    )
     tolerance: float = Field(1e-7, gt=0, le=1e-2, allow_inf_nan=False, description="m, accepted tip error")
 
 
@@ -325,8 +364,9 @@ class ObjectInfo(Out):
     id: str = Field(description="preset name or uploaded mesh id")
     origin: Literal["preset", "upload"] = Field(description="presets are read-only; uploads can be deleted")
     kind: str = Field(description="sphere, cylinder, box, capsule or mesh")
-    size: list[float] = Field(description="m: sphere (r), cylinder / capsule (r, length), box (x, y, z), "
-                                          "mesh: bounding-box extents")
+    size: list[float] = Field(
+        description="m: sphere (r), cylinder / capsule (r, length), box (x, y, z), mesh: bounding-box extents"
+    )
     mass: float | None = Field(description="kg (presets; null for uploads: give it per plan)")
     mu: float | None = Field(description="friction coefficient (presets)")
     faces: int | None = Field(description="triangles (meshes)")
@@ -373,8 +413,9 @@ class MeshObject(_ObjectBase):
 
     kind: Literal["mesh"] = Field(description="an uploaded mesh")
     mesh_id: Name = Field(description="id returned by POST /objects")
-    density: float | None = Field(None, gt=0, allow_inf_nan=False, description="kg/m^3, instead of mass "
-                                                                                 "(watertight meshes)")
+    density: float | None = Field(
+        None, gt=0, allow_inf_nan=False, description="kg/m^3, instead of mass (watertight meshes)"
+    )
 
 
 ObjectSpec = Annotated[PrimitiveObject | PresetObject | MeshObject, Field(discriminator="kind")]
@@ -386,8 +427,11 @@ class ExplicitContact(In):
     position: Vec3 = Field(description="m, world frame")
     normal: Direction = Field(description="inward surface normal (into the object), world frame; normalised")
     link: Name | None = Field(None, description="hand link touching here (needs hand_id): gives joint torques")
-    tangent: Direction | None = Field(None, description="direction for the contact frame's x axis (projected); "
-                                                          "default the rule described at `ContactOut.force_local`")
+    tangent: Direction | None = Field(
+        None,
+        description="direction for the contact frame's x axis (projected); "
+        "default the rule described at `ContactOut.force_local`",
+    )
 
 
 # Friction and Iterative are default_factory targets: their defaults are given as `default=`, the only
@@ -395,45 +439,80 @@ class ExplicitContact(In):
 class Friction(In):
     """Coulomb friction and document 000's stability margin."""
 
-    mu: float | None = Field(default=None, ge=0, allow_inf_nan=False,
-                             description=f"friction coefficient; default the object's, else {defaults.MU}")
-    margin: float = Field(default=defaults.MARGIN, ge=1, allow_inf_nan=False,
-                          description="lambda >= 1: cones tightened to |f_t| <= (mu / lambda) f_n "
-                                      "(document 000's 1.2)")
+    mu: float | None = Field(
+        default=None,
+        ge=0,
+        allow_inf_nan=False,
+        description=f"friction coefficient; default the object's, else {defaults.MU}",
+    )
+    margin: float = Field(
+        default=defaults.MARGIN,
+        ge=1,
+        allow_inf_nan=False,
+        description="lambda >= 1: cones tightened to |f_t| <= (mu / lambda) f_n (document 000's 1.2)",
+    )
 
 
 class Iterative(In):
     """Document 000's iterative method: alpha_{k+1} = beta alpha_k from alpha_0."""
 
-    alpha0: float = Field(default=defaults.ALPHA0, gt=0, le=1e6, allow_inf_nan=False,
-                          description="N, initial weight of every contact normal in the null-space term")
+    alpha0: float = Field(
+        default=defaults.ALPHA0,
+        gt=0,
+        le=1e6,
+        allow_inf_nan=False,
+        description="N, initial weight of every contact normal in the null-space term",
+    )
     beta: float = Field(default=defaults.BETA, gt=1, le=100, allow_inf_nan=False, description="growth factor > 1")
 
 
 _C30, _S30 = math.cos(math.radians(30)), math.sin(math.radians(30))
 DOCUMENT_000: JsonDict = {  # three contacts on the great circle of the 60 mm sphere, normals to the centre
-    "contacts": [{"position": [0.03 * _C30, 0.03 * _S30, 0.0], "normal": [-_C30, -_S30, 0.0]},
-                 {"position": [-0.03 * _C30, 0.03 * _S30, 0.0], "normal": [_C30, -_S30, 0.0]},
-                 {"position": [0.0, -0.03, 0.0], "normal": [0.0, 1.0, 0.0]}],
-    "object_center": [0.0, 0.0, 0.0], "friction": {"mu": 0.3, "margin": 1.2},
-    "external_wrench": [0.15, 0.173, 0.3, 0.0, 0.0, 0.0], "gravity": [0.0, 0.0, 0.0], "method": "iterative",
+    "contacts": [
+        {"position": [0.03 * _C30, 0.03 * _S30, 0.0], "normal": [-_C30, -_S30, 0.0]},
+        {"position": [-0.03 * _C30, 0.03 * _S30, 0.0], "normal": [_C30, -_S30, 0.0]},
+        {"position": [0.0, -0.03, 0.0], "normal": [0.0, 1.0, 0.0]},
+    ],
+    "object_center": [0.0, 0.0, 0.0],
+    "friction": {"mu": 0.3, "margin": 1.2},
+    "external_wrench": [0.15, 0.173, 0.3, 0.0, 0.0, 0.0],
+    "gravity": [0.0, 0.0, 0.0],
+    "method": "iterative",
 }
 
 
 class GraspPlanRequest(In):
     """What to plan: a hand and an object (contacts found by geometry) and/or explicit contacts."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [DOCUMENT_000, {
-        "hand_id": "tri8", "close": True,
-        "q": {"middle_mcp": -0.5236, "middle_ip": 0.5236, "left_spread": 1.0472, "left_mcp": -0.5236,
-              "left_ip": 0.5236, "right_spread": 1.0472, "right_mcp": -0.5236, "right_ip": 0.5236},
-        "object": {"kind": "preset", "name": "sphere60", "pose": {"position": [0.0, 0.0, 0.1345]}}}]})
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                DOCUMENT_000,
+                {
+                    "hand_id": "tri8",
+                    "close": True,
+                    "q": {
+                        "middle_mcp": -0.5236,
+                        "middle_ip": 0.5236,
+                        "left_spread": 1.0472,
+                        "left_mcp": -0.5236,
+                        "left_ip": 0.5236,
+                        "right_spread": 1.0472,
+                        "right_mcp": -0.5236,
+                        "right_ip": 0.5236,
+                    },
+                    "object": {"kind": "preset", "name": "sphere60", "pose": {"position": [0.0, 0.0, 0.1345]}},
+                },
+            ]
+        }
+    )
 
     hand_id: Name | None = Field(None, description="hand id; optional with explicit contacts without links")
     q: JointValues = Field(default_factory=dict)
     close: bool = Field(False, description="close the fingers from `q` until they touch the object")
     close_fingers: list[Name] | None = Field(
-        None, min_length=1, description="the fingers `close` flexes, e.g. a pinch's two; default all fingers")
+        None, min_length=1, description="the fingers `close` flexes, e.g. a pinch's two; default all fingers"
+    )
     hand_pose: Pose = Field(default_factory=Pose, description="hand base in the world")
     object: ObjectSpec | None = Field(None, description="primitive, preset or uploaded mesh, with pose and mass")
     contacts: list[ExplicitContact] | None = Field(
@@ -442,19 +521,25 @@ class GraspPlanRequest(In):
     object_center: Vec3 | None = Field(
         None, description="m, point wrenches are taken about without an object; default the contacts' centroid"
     )
-    mass: float = Field(0.0, ge=0, le=1e4, allow_inf_nan=False,
-                        description="kg, weight of an object given only through explicit contacts")
+    mass: float = Field(
+        0.0,
+        ge=0,
+        le=1e4,
+        allow_inf_nan=False,
+        description="kg, weight of an object given only through explicit contacts",
+    )
     friction: Friction = Field(default_factory=Friction, description="friction coefficient and margin")
     gravity: Vec3 = Field(default=list(defaults.GRAVITY), description="m/s^2, world frame")
     external_wrench: Wrench = Field(
         default_factory=lambda: [0.0] * 6,
-        description="[fx, fy, fz, mx, my, mz] on the object, N and N·m about the reference point, "
-                    "added to the weight",
+        description="[fx, fy, fz, mx, my, mz] on the object, N and N·m about the reference point, added to the weight",
     )
-    method: Literal["socp", "iterative"] = Field(defaults.METHOD,
-                                                 description="socp (clarabel) or document 000's iterative")
-    iterative: Iterative = Field(default_factory=Iterative,
-                                 description="parameters of the iterative method (document 000: 0.3 and 1.2)")
+    method: Literal["socp", "iterative"] = Field(
+        defaults.METHOD, description="socp (clarabel) or document 000's iterative"
+    )
+    iterative: Iterative = Field(
+        default_factory=Iterative, description="parameters of the iterative method (document 000: 0.3 and 1.2)"
+    )
     torque_limits: dict[Name, Annotated[float, Field(ge=0, allow_inf_nan=False)] | None] = Field(
         default_factory=dict, description="N·m by actuated joint, overriding the hand's; null = no limit"
     )
@@ -462,9 +547,12 @@ class GraspPlanRequest(In):
     hand_gravity: bool = Field(False, description="add the hand's own gravity torques to the motor torques")
     quality: bool = Field(True, description="compute force closure, epsilon and the maximum payload")
     penetration_tolerance: float = Field(
-        defaults.PENETRATION_TOLERANCE, ge=0, allow_inf_nan=False,
+        defaults.PENETRATION_TOLERANCE,
+        ge=0,
+        allow_inf_nan=False,
         description=f"m: a plan whose hand is deeper than this inside the object is `penetrating`, not feasible "
-                    f"(default {defaults.PENETRATION_TOLERANCE * 1e3:g} mm)")
+        f"(default {defaults.PENETRATION_TOLERANCE * 1e3:g} mm)",
+    )
 
 
 CONTACT_FRAME = (
@@ -490,8 +578,10 @@ class ContactOut(Out):
     normal_force: float | None = Field(description="N")
     cone_margin: float | None = Field(description="N, (mu/lambda) f_n - |f_t|: < 0 slips")
     friction_use: float | None = Field(
-        None, description="|f_t| / (mu f_n), dimensionless: the share of the physical (untightened) friction the "
-                          "force uses; > 1 slips, 0 for no force; null when the force is unknown or pulls")
+        None,
+        description="|f_t| / (mu f_n), dimensionless: the share of the physical (untightened) friction the "
+        "force uses; > 1 slips, 0 for no force; null when the force is unknown or pulls",
+    )
 
 
 class JointTorque(Out):
@@ -548,18 +638,26 @@ class GraspPlanResponse(Out):
 
     status: Literal["feasible", "infeasible", "penetrating"] = Field(
         description="penetrating: a hand link is deeper inside the object than `penetration_tolerance` (checked "
-                    "first: the forces are still reported, quality is not computed); infeasible: no forces within "
-                    "every limit hold the load (or no contact); feasible: they do. Read `warnings` beside it")
-    reason: str = Field(description="empty when feasible; else why not, in words (penetrating: the deepest link, "
-                                    "its depth and the tolerance; infeasible: which limit cannot be met)")
-    warnings: list[str] = Field(description="what to read beside the result, e.g. a feasible plan without force "
-                                            "closure holds this load only")
-    max_penetration: float = Field(description="m >= 0: how deep the hand's deepest link is inside the object "
-                                               "(0: not inside; explicit contacts have no depth)")
+        "first: the forces are still reported, quality is not computed); infeasible: no forces within "
+        "every limit hold the load (or no contact); feasible: they do. Read `warnings` beside it"
+    )
+    reason: str = Field(
+        description="empty when feasible; else why not, in words (penetrating: the deepest link, "
+        "its depth and the tolerance; infeasible: which limit cannot be met)"
+    )
+    warnings: list[str] = Field(
+        description="what to read beside the result, e.g. a feasible plan without force closure holds this load only"
+    )
+    max_penetration: float = Field(
+        description="m >= 0: how deep the hand's deepest link is inside the object "
+        "(0: not inside; explicit contacts have no depth)"
+    )
     penetrating_links: list[PenetrationOut] = Field(
-        description="links deeper than the tolerance, deepest first (non-empty iff status is penetrating)")
-    causes: list[str] = Field(description="penetration, friction, torque, force_cap, geometry (solver: a numerical "
-                                          "failure)")
+        description="links deeper than the tolerance, deepest first (non-empty iff status is penetrating)"
+    )
+    causes: list[str] = Field(
+        description="penetration, friction, torque, force_cap, geometry (solver: a numerical failure)"
+    )
     limiting_joints: list[str] = Field(description="joints whose torque limit cannot be met")
     method: str = Field(description="socp or iterative; empty without contacts")
     hand_id: str | None = Field(description="the hand planned with, or null")
@@ -592,16 +690,29 @@ HandDetail.model_rebuild()
 class StepTorquesRequest(In):
     """Document 000's dynamic analysis: a finger moves from `q_open` to `q_closed` along ADAMS STEP profiles."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [
-        {"finger": "middle", "q_open": {"middle_mcp": -0.5236, "middle_ip": 0.5236},
-         "q_closed": {"middle_mcp": -0.2618, "middle_ip": 0.7854}}]})
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "finger": "middle",
+                    "q_open": {"middle_mcp": -0.5236, "middle_ip": 0.5236},
+                    "q_closed": {"middle_mcp": -0.2618, "middle_ip": 0.7854},
+                }
+            ]
+        }
+    )
 
     finger: Name = Field(description="finger that moves (GET /hands/{hand_id}); the other joints stay at q_closed")
     q_open: JointValues = Field(default_factory=dict)
     q_closed: JointValues = Field(default_factory=dict)
     gravity: Vec3 = Field(default=list(defaults.GRAVITY), description="m/s^2, hand base frame")
-    duration: float = Field(analyses.STEP_DURATION_S, gt=0, le=600, allow_inf_nan=False,
-                            description="s, the motion's length (document 000: 3 s)")
+    duration: float = Field(
+        analyses.STEP_DURATION_S,
+        gt=0,
+        le=600,
+        allow_inf_nan=False,
+        description="s, the motion's length (document 000: 3 s)",
+    )
     samples: int = Field(analyses.STEP_SAMPLES, ge=2, le=5001, description="samples along the motion, ends included")
 
 
@@ -619,14 +730,19 @@ class StepTorquesResponse(Out):
 class ForceMapRequest(In):
     """Document 000's static analysis: |F| at a fingertip for fixed motor torques, over two joints' ranges."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [
-        {"finger": "middle", "torques": {"middle_mcp": 0.05, "middle_ip": 0.02}, "grid": 31}]})
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [{"finger": "middle", "torques": {"middle_mcp": 0.05, "middle_ip": 0.02}, "grid": 31}]
+        }
+    )
 
     finger: Name = Field(description="finger name (GET /hands/{hand_id})")
     q: JointValues = Field(default_factory=dict)
     torques: dict[Name, Finite] | None = Field(
-        None, description="N·m by actuated joint of the finger, unnamed joints 0; null: the motors' limits "
-                          f"({analyses.DEFAULT_MAP_TORQUE:g} N·m where a limit is unknown)")
+        None,
+        description="N·m by actuated joint of the finger, unnamed joints 0; null: the motors' limits "
+        f"({analyses.DEFAULT_MAP_TORQUE:g} N·m where a limit is unknown)",
+    )
     grid: int = Field(analyses.FORCE_MAP_GRID, ge=2, le=61, description="angles per swept joint")
 
 
@@ -638,8 +754,10 @@ class ForceMapResponse(Out):
     joint_b: str = Field(description="the columns' joint: the next flexion (or spread) joint, or the document's B")
     a: list[float] = Field(description="rad, joint_a's angles")
     b: list[float] = Field(description="rad, joint_b's angles")
-    force: list[list[float | None]] = Field(description="N, |F| = |(J^T)^+ tau|, (len(a), len(b)); null where the "
-                                                        "tip Jacobian is singular")
+    force: list[list[float | None]] = Field(
+        description="N, |F| = |(J^T)^+ tau|, (len(a), len(b)); null where the tip Jacobian is singular"
+    )
     torques: dict[str, float] = Field(description="N·m by the finger's actuated joint, the torques mapped")
-    ranges_from: str = Field(description="where the angle ranges come from (the document's operating ranges, or "
-                                         "the joint limits)")
+    ranges_from: str = Field(
+        description="where the angle ranges come from (the document's operating ranges, or the joint limits)"
+    )

@@ -53,8 +53,16 @@ class StepTorques:
     limits: np.ndarray  # (k,) N·m (N), the motors' limits; NaN or inf where unknown
 
 
-def step_torques(hand: HandModel, finger: str, q_open: np.ndarray, q_closed: np.ndarray, gravity=GRAVITY, *,
-                 duration: float = STEP_DURATION_S, samples: int = STEP_SAMPLES) -> StepTorques:
+def step_torques(
+    hand: HandModel,
+    finger: str,
+    q_open: np.ndarray,
+    q_closed: np.ndarray,
+    gravity=GRAVITY,
+    *,
+    duration: float = STEP_DURATION_S,
+    samples: int = STEP_SAMPLES,
+) -> StepTorques:
     """Torques of `finger`'s joints along STEP(t, 0, q_open, duration, q_closed); other joints stay at q_closed.
 
     `q_open`, `q_closed`: (n_act,) rad in the hand's actuated order; `gravity`: m/s^2, hand base frame."""
@@ -112,8 +120,13 @@ def _planar_ranges(hand: HandModel, finger: str, grid: int) -> SweptJoints | Non
     if a_name not in hand.actuated_names or b_name not in hand.actuated_names:
         return None
     (a0, a1), (b0, b1) = planar["A_operational"], planar["B_operational"]
-    return SweptJoints(hand.actuated_names.index(a_name), hand.actuated_names.index(b_name),
-                       np.linspace(a0, a1, grid), np.linspace(b0, b1, grid), "the document's operating ranges")
+    return SweptJoints(
+        hand.actuated_names.index(a_name),
+        hand.actuated_names.index(b_name),
+        np.linspace(a0, a1, grid),
+        np.linspace(b0, b1, grid),
+        "the document's operating ranges",
+    )
 
 
 def swept_joints(hand: HandModel, finger: str, q: np.ndarray, grid: int = FORCE_MAP_GRID) -> SweptJoints:
@@ -136,8 +149,9 @@ def default_map_torques(hand: HandModel, finger: str) -> np.ndarray:
     return np.where(np.isfinite(limits), limits, DEFAULT_MAP_TORQUE)
 
 
-def force_map(hand: HandModel, finger: str, tau: np.ndarray | tuple[float, ...] | None, q: np.ndarray,
-              grid: int = FORCE_MAP_GRID) -> ForceMap:
+def force_map(
+    hand: HandModel, finger: str, tau: np.ndarray | tuple[float, ...] | None, q: np.ndarray, grid: int = FORCE_MAP_GRID
+) -> ForceMap:
     """|F| over the swept joints for motor torques `tau` (N·m, the finger's actuated joints; default their
     limits), the hand's other joints at `q` (rad)."""
     cols = finger_actuated(hand, finger)
@@ -151,8 +165,9 @@ def force_map(hand: HandModel, finger: str, tau: np.ndarray | tuple[float, ...] 
     names = hand.actuated_names
     name_a, name_b = names[swept.index_a], names[swept.index_b]
     force = fingertip_force_map(hand, finger, tau, {name_a: swept.a, name_b: swept.b}, q_base=q)
-    return ForceMap(finger, name_a, name_b, swept.a, swept.b, force, tau, tuple(names[i] for i in cols),
-                    swept.ranges_from)
+    return ForceMap(
+        finger, name_a, name_b, swept.a, swept.b, force, tau, tuple(names[i] for i in cols), swept.ranges_from
+    )
 
 
 # ---- friction use of contact forces ------------------------------------------------------------------

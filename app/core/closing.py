@@ -59,11 +59,16 @@ def read_stated(joints_meta: list[dict], actuated_names: tuple[str, ...]) -> dic
             continue
         name, value = entry.get("name", "?"), entry["closing"]
         if isinstance(value, bool) or value not in (1, -1):
-            raise UrdfError(f"joint '{name}': closing must be 1 or -1 (the sign of the joint value that closes "
-                            f"the finger), got {value!r}", field=f"joints.{name}.closing")
+            raise UrdfError(
+                f"joint '{name}': closing must be 1 or -1 (the sign of the joint value that closes "
+                f"the finger), got {value!r}",
+                field=f"joints.{name}.closing",
+            )
         if name not in actuated_names:
-            raise UrdfError(f"joint '{name}': closing is stated on actuated joints only; actuated: "
-                            f"{', '.join(actuated_names)}", field=f"joints.{name}.closing")
+            raise UrdfError(
+                f"joint '{name}': closing is stated on actuated joints only; actuated: {', '.join(actuated_names)}",
+                field=f"joints.{name}.closing",
+            )
         stated[name] = int(value)
     return stated
 

@@ -249,8 +249,11 @@ def moved_shapes(hand: HandModel, actuated_index: int) -> list[int]:
         children: dict[str, list[str]] = {}
         for j in hand.doc.joints:
             children.setdefault(j.parent, []).append(j.child)
-        driven = {hand.doc.joint(n).child for n, s in zip(hand.joint_names, hand.S[:, actuated_index], strict=True)
-                  if s != 0.0}
+        driven = {
+            hand.doc.joint(n).child
+            for n, s in zip(hand.joint_names, hand.S[:, actuated_index], strict=True)
+            if s != 0.0
+        }
         links, todo = set(), list(driven)
         while todo:
             link = todo.pop()
@@ -311,6 +314,7 @@ def _close_joint(hand, q, i, sign, shapes, obj, T, band, data, scene) -> tuple[f
     """Joint i's value where its moved `shapes` first touch the object, moving by `sign` from q[i], and
     whether they touched (False: it reached its limit). The value returned never has a moved shape
     penetrating (the smallest gap is > 0 or within [0, band]), unless the start already does."""
+
     def gap(value: float) -> float:
         trial = q.copy()
         trial[i] = value

@@ -25,6 +25,7 @@ INERTIA_SIZE_FACTOR = 2.0  # a principal moment above this * m * r^2 (r: the lin
 MIMIC_RANGE_TOLERANCE = 0.01  # rad (revolute; 1e-4 m for prismatic): a coupled joint driven past its limits by more
 MIMIC_RANGE_TOLERANCE_M = 1e-4  # m, the prismatic counterpart of MIMIC_RANGE_TOLERANCE
 
+
 def mu_for(request_mu: float | None, object_mu: float | None = None) -> float:
     """The friction coefficient a plan uses: the request's μ, else the object's, else `MU`.
 

@@ -292,4 +292,3 @@ def cone_edges(mu: float, n_edges: int = 8, margin: float = 1.0) -> np.ndarray:
     theta = 2 * np.pi * np.arange(n_edges) / n_edges
     s = mu / margin
     return np.column_stack([s * np.cos(theta), s * np.sin(theta), np.ones(n_edges)])
-

@@ -125,8 +125,9 @@ def _check(request: GraspRequest) -> None:
     check_margin(request.margin)
     tol = request.penetration_tolerance
     if not (math.isfinite(tol) and tol >= 0.0):
-        raise InvalidInputError(f"penetration tolerance must be a finite distance >= 0 m, got {tol}",
-                                field="penetration_tolerance")
+        raise InvalidInputError(
+            f"penetration tolerance must be a finite distance >= 0 m, got {tol}", field="penetration_tolerance"
+        )
 
 
 def plan_grasp(request: GraspRequest) -> GraspPlan:
@@ -179,8 +180,20 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
     status, reason = forces.status, forces.reason
     if penetrations:
         status, reason = "penetrating", penetration_reason(penetrations, request.penetration_tolerance)
-    plan = GraspPlan(status, reason, q, tuple(contacts), forces, closure, eps, payload, ref, timings,
-                     max_penetration=deepest, penetrations=penetrations)
+    plan = GraspPlan(
+        status,
+        reason,
+        q,
+        tuple(contacts),
+        forces,
+        closure,
+        eps,
+        payload,
+        ref,
+        timings,
+        max_penetration=deepest,
+        penetrations=penetrations,
+    )
     plan = replace(plan, warnings=_warnings(request, plan, depths))
     timings["total"] = time.perf_counter() - t0
     return plan
@@ -223,8 +236,11 @@ def _no_force_closure(request: GraspRequest, plan: GraspPlan, depths: list[Penet
 def _shallow_penetration(request: GraspRequest, plan: GraspPlan, depths: list[Penetration]) -> list[str]:
     """Links inside the object, but no deeper than the tolerance (the plan may still be feasible)."""
     tol = request.penetration_tolerance
-    return [f"link '{d.link}' is {d.depth * 1e3:.2f} mm inside the object (within the {tol * 1e3:.1f} mm tolerance)"
-            for d in depths if REPORTED_DEPTH < d.depth <= tol]
+    return [
+        f"link '{d.link}' is {d.depth * 1e3:.2f} mm inside the object (within the {tol * 1e3:.1f} mm tolerance)"
+        for d in depths
+        if REPORTED_DEPTH < d.depth <= tol
+    ]
 
 
 def _placeholder_limits(request: GraspRequest, plan: GraspPlan, depths: list[Penetration]) -> list[str]:
@@ -242,16 +258,20 @@ def _placeholder_limits(request: GraspRequest, plan: GraspPlan, depths: list[Pen
 
     binding = flagged & set(plan.payload.limiting_joints if plan.payload is not None else ())
     if binding:
-        return [f"maximum payload bounded by a placeholder torque limit on {names(binding)} "
-                "(see the hand's flags): with the real limit it may be far smaller"]
+        return [
+            f"maximum payload bounded by a placeholder torque limit on {names(binding)} "
+            "(see the hand's flags): with the real limit it may be far smaller"
+        ]
     binding = flagged & set(plan.forces.limiting_joints)
     if plan.status == "infeasible" and binding:
         return [f"infeasible at a placeholder torque limit on {names(binding)} (see the hand's flags)"]
     touching = {c.finger for c in plan.contacts if c.finger is not None}
     in_use = {j for f in hand.fingers if f.name in touching for j in f.joints} & flagged
     if in_use:
-        return [f"rests on torque limits that look like placeholders: {names(in_use)} (see the hand's flags); "
-                "feasibility and payload may change with the real limits"]
+        return [
+            f"rests on torque limits that look like placeholders: {names(in_use)} (see the hand's flags); "
+            "feasibility and payload may change with the real limits"
+        ]
     return []
 
 

@@ -50,8 +50,15 @@ class Flag:
 
     def as_dict(self) -> dict:
         """JSON form (the API's `flags` entries and the upload manifest)."""
-        return {"kind": self.kind, "joint": self.joint, "link": self.link, "value": float(self.value),
-                "limit": float(self.limit), "unit": self.unit, "message": self.message}
+        return {
+            "kind": self.kind,
+            "joint": self.joint,
+            "link": self.link,
+            "value": float(self.value),
+            "limit": float(self.limit),
+            "unit": self.unit,
+            "message": self.message,
+        }
 
 
 def hand_flags(doc: UrdfDoc, joints: Sequence[JointInfo], collisions: Sequence[CollisionShape]) -> tuple[Flag, ...]:
@@ -86,10 +93,14 @@ def _effort_message(j: JointInfo, force: float, lever: float | None) -> str:
     if lever is None:
         what = f"effort limit {j.effort_limit:g} N is a jaw force of {force:.0f} N"
     else:
-        what = (f"effort limit {j.effort_limit:g} N·m pushes at least {force:.0f} N even at the farthest point "
-                f"it moves ({lever * 1e3:.0f} mm away)")
-    return (f"joint '{j.name}': {what}, above {MAX_FINGERTIP_FORCE:g} N — likely a placeholder; "
-            f"payloads and torque checks bounded by it are not meaningful")
+        what = (
+            f"effort limit {j.effort_limit:g} N·m pushes at least {force:.0f} N even at the farthest point "
+            f"it moves ({lever * 1e3:.0f} mm away)"
+        )
+    return (
+        f"joint '{j.name}': {what}, above {MAX_FINGERTIP_FORCE:g} N — likely a placeholder; "
+        f"payloads and torque checks bounded by it are not meaningful"
+    )
 
 
 def _reach(doc: UrdfDoc, spheres: dict[str, list]) -> dict[str, float]:
@@ -122,26 +133,50 @@ def inertia_flags(doc: UrdfDoc, spheres: dict[str, list]) -> list[Flag]:
         biggest = float(np.max(np.abs(moments)))
         if inertial.mass <= 0.0:
             if biggest > 0.0:
-                flags.append(Flag("mass", None, link, biggest, 0.0, "kg·m²",
-                                  f"link '{link}' has no mass but an inertia of {biggest:.3g} kg·m²; "
-                                  f"its dynamics are inconsistent"))
+                flags.append(
+                    Flag(
+                        "mass",
+                        None,
+                        link,
+                        biggest,
+                        0.0,
+                        "kg·m²",
+                        f"link '{link}' has no mass but an inertia of {biggest:.3g} kg·m²; "
+                        f"its dynamics are inconsistent",
+                    )
+                )
             continue
         if flag := _inertia_flag(doc, link, inertial.mass, moments, inertial.T_link_com[:3, 3], spheres):
             flags.append(flag)
     return flags
 
 
-def _inertia_flag(doc: UrdfDoc, link: str, mass: float, moments: np.ndarray, com: np.ndarray,
-                  spheres: dict[str, list]) -> Flag | None:
+def _inertia_flag(
+    doc: UrdfDoc, link: str, mass: float, moments: np.ndarray, com: np.ndarray, spheres: dict[str, list]
+) -> Flag | None:
     i1, i2, i3 = (float(m) for m in moments)
     tol = TRIANGLE_TOLERANCE * abs(i3)
     if i1 < -tol:
-        return Flag("inertia", None, link, i1, 0.0, "kg·m²",
-                    f"link '{link}': principal moment {i1:.3g} kg·m² is negative; no body has it")
+        return Flag(
+            "inertia",
+            None,
+            link,
+            i1,
+            0.0,
+            "kg·m²",
+            f"link '{link}': principal moment {i1:.3g} kg·m² is negative; no body has it",
+        )
     if i1 + i2 < i3 - tol:
-        return Flag("inertia", None, link, i3, i1 + i2, "kg·m²",
-                    f"link '{link}': principal moments {i1:.3g}, {i2:.3g}, {i3:.3g} kg·m² break the triangle "
-                    f"inequality (I1 + I2 >= I3); no body has them")
+        return Flag(
+            "inertia",
+            None,
+            link,
+            i3,
+            i1 + i2,
+            "kg·m²",
+            f"link '{link}': principal moments {i1:.3g}, {i2:.3g}, {i3:.3g} kg·m² break the triangle "
+            f"inequality (I1 + I2 >= I3); no body has them",
+        )
     if not spheres.get(link):
         return None  # no geometry: its size is unknown
     r = _radius_about(com, spheres[link])
@@ -151,10 +186,17 @@ def _inertia_flag(doc: UrdfDoc, link: str, mass: float, moments: np.ndarray, com
     bound = INERTIA_SIZE_FACTOR * mass * r**2
     if i3 <= bound:
         return None
-    return Flag("inertia", None, link, i3, bound, "kg·m²",
-                f"link '{link}': principal moment {i3:.3g} kg·m² is more than {INERTIA_SIZE_FACTOR:g} m r² = "
-                f"{bound:.3g} kg·m² for its {mass * 1e3:.4g} g within {r * 1e3:.0f} mm of its COM — likely a "
-                f"placeholder; dynamics (inverse-dynamics torques, gravity loads) are not meaningful")
+    return Flag(
+        "inertia",
+        None,
+        link,
+        i3,
+        bound,
+        "kg·m²",
+        f"link '{link}': principal moment {i3:.3g} kg·m² is more than {INERTIA_SIZE_FACTOR:g} m r² = "
+        f"{bound:.3g} kg·m² for its {mass * 1e3:.4g} g within {r * 1e3:.0f} mm of its COM — likely a "
+        f"placeholder; dynamics (inverse-dynamics torques, gravity loads) are not meaningful",
+    )
 
 
 def _radius_about(point: np.ndarray, spheres: Iterable) -> float:
@@ -215,8 +257,17 @@ def mimic_range_flags(joints: Sequence[JointInfo]) -> list[Flag]:
         tol = MIMIC_RANGE_TOLERANCE_M if j.type == "prismatic" else MIMIC_RANGE_TOLERANCE
         if excess > tol:
             unit = "m" if j.type == "prismatic" else "rad"
-            flags.append(Flag("mimic_range", j.name, None, excess, tol, unit,
-                              f"joint '{j.name}' = {j.multiplier:g} * {j.source} + {j.offset:g}: {j.source}'s range "
-                              f"[{src.lower:.4g}, {src.upper:.4g}] maps to [{a:.4g}, {b:.4g}] {unit}, outside its "
-                              f"limits [{j.lower:.4g}, {j.upper:.4g}] by {excess:.3g} {unit}"))
+            flags.append(
+                Flag(
+                    "mimic_range",
+                    j.name,
+                    None,
+                    excess,
+                    tol,
+                    unit,
+                    f"joint '{j.name}' = {j.multiplier:g} * {j.source} + {j.offset:g}: {j.source}'s range "
+                    f"[{src.lower:.4g}, {src.upper:.4g}] maps to [{a:.4g}, {b:.4g}] {unit}, outside its "
+                    f"limits [{j.lower:.4g}, {j.upper:.4g}] by {excess:.3g} {unit}",
+                )
+            )
     return flags

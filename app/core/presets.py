@@ -109,8 +109,9 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
 
     kind = entry.get("object")
     if kind not in KINDS[:-1]:
-        raise InvalidInputError(f"{where}: 'object' must be one of {', '.join(KINDS[:-1])}, got {kind!r}",
-                                field="object")
+        raise InvalidInputError(
+            f"{where}: 'object' must be one of {', '.join(KINDS[:-1])}, got {kind!r}", field="object"
+        )
     (mass,) = numbers("mass", 1)
     (mu,) = numbers("mu", 1, defaults.MU)
     (margin,) = numbers("margin", 1, defaults.MARGIN)
@@ -123,16 +124,27 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
     fingers = entry.get("fingers", [f.name for f in hand.fingers])
     known = {f.name for f in hand.fingers}
     if not isinstance(fingers, list) or not all(isinstance(f, str) and f in known for f in fingers):
-        raise InvalidInputError(f"{where}: 'fingers' must name fingers of the hand ({', '.join(sorted(known))}), "
-                                f"got {fingers!r}", field="fingers")
+        raise InvalidInputError(
+            f"{where}: 'fingers' must name fingers of the hand ({', '.join(sorted(known))}), got {fingers!r}",
+            field="fingers",
+        )
     note = entry.get("note", "")
     size = numbers("size", None)
     x, y, z = numbers("xyz", 3)
     qw, qx, qy, qz = numbers("quat_wxyz", 4, (1.0, 0, 0, 0))
     gx, gy, gz = numbers("gravity", 3, defaults.GRAVITY)
     preset = GraspPreset(
-        name, kind, size, mass, mu, (x, y, z), (qw, qx, qy, qz),
-        {str(k): v for k, v in open_q.items()}, tuple(fingers), margin, (gx, gy, gz),
+        name,
+        kind,
+        size,
+        mass,
+        mu,
+        (x, y, z),
+        (qw, qx, qy, qz),
+        {str(k): v for k, v in open_q.items()},
+        tuple(fingers),
+        margin,
+        (gx, gy, gz),
         note if isinstance(note, str) else str(note),
     )
     try:  # the object and the open pose must be buildable: size count and sign, unit quaternion, joint names

@@ -10,6 +10,7 @@ import numpy as np
 
 def _shepperd_table() -> np.ndarray:
     """(10, 16): [1, R.flat] @ table = the 4 candidate numerator rows of Shepperd's method, flattened."""
+
     def lin(const: float = 0.0, **terms: float) -> np.ndarray:
         row = np.zeros(10)
         row[0] = const
@@ -17,8 +18,12 @@ def _shepperd_table() -> np.ndarray:
             row[1 + 3 * int(name[1]) + int(name[2])] = coef
         return row
 
-    t = [lin(1, m00=1, m11=1, m22=1), lin(1, m00=1, m11=-1, m22=-1), lin(1, m00=-1, m11=1, m22=-1),
-         lin(1, m00=-1, m11=-1, m22=1)]
+    t = [
+        lin(1, m00=1, m11=1, m22=1),
+        lin(1, m00=1, m11=-1, m22=-1),
+        lin(1, m00=-1, m11=1, m22=-1),
+        lin(1, m00=-1, m11=-1, m22=1),
+    ]
     a, b, c = lin(m21=1, m12=-1), lin(m02=1, m20=-1), lin(m10=1, m01=-1)
     d, e, f = lin(m01=1, m10=1), lin(m02=1, m20=1), lin(m12=1, m21=1)
     rows = [t[0], a, b, c, a, t[1], d, e, b, d, t[2], f, c, e, f, t[3]]

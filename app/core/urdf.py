@@ -382,9 +382,7 @@ def _inertial(link: ET.Element, what: str) -> UrdfInertial | None:
         v = {key: _float(node, key, f"{what} inertia", 0.0) for key in keys}
     if mass < 0.0:
         raise UrdfError(f"{what}: negative mass {mass}", field=what)
-    inertia = np.array(
-        [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
-    )
+    inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     return UrdfInertial(mass, T, inertia)
 
 
@@ -419,9 +417,7 @@ def _pinocchio_xml(root: ET.Element, links: tuple[str, ...], joints: tuple[UrdfJ
     return ET.tostring(robot, encoding="unicode")
 
 
-def parse_urdf(
-    source: str | bytes | Path, *, base_dir: Path | None = None, mesh_root: Path | None = None
-) -> UrdfDoc:
+def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None, mesh_root: Path | None = None) -> UrdfDoc:
     """Read a URDF file (path) or text; meshes are resolved against `base_dir` or the file's folder, inside
     `mesh_root` (an upload's root folder) or, without one, inside the URDF's ROS package (see MeshResolver)."""
     data, folder = _read_source(source)

@@ -50,7 +50,7 @@ class HandCatalogue:
         return {e.id for e in self.library.entries()}
 
     def origin(self, hand_id: str) -> str:
-        """"library" or "upload" (HandNotFoundError listing the hands if neither)."""
+        """ "library" or "upload" (HandNotFoundError listing the hands if neither)."""
         if self.library.entry(hand_id) is not None:
             return "library"
         if self.store.hand_manifest(hand_id) is not None:
@@ -60,9 +60,17 @@ class HandCatalogue:
     def uploaded_entry(self, manifest: dict) -> HandEntry:
         """The listing row of an uploaded hand, from its store manifest."""
         counts = manifest["counts"]
-        return HandEntry(manifest["id"], manifest["title"], manifest["source"], counts["joints"], counts["actuated"],
-                         counts["actuators"], self.store.hand_folder(manifest["id"]) / manifest["urdf"], manifest,
-                         "upload")
+        return HandEntry(
+            manifest["id"],
+            manifest["title"],
+            manifest["source"],
+            counts["joints"],
+            counts["actuated"],
+            counts["actuators"],
+            self.store.hand_folder(manifest["id"]) / manifest["urdf"],
+            manifest,
+            "upload",
+        )
 
     # ---- lookup ---------------------------------------------------------------------------------
     def get_hand(self, hand_id: str) -> HandModel:
@@ -90,8 +98,14 @@ class HandCatalogue:
             return [k[0] for k in self._models]
 
     # ---- uploads --------------------------------------------------------------------------------
-    def add_hand(self, data: bytes, filename: str, hand_id: str | None = None, *,
-                 limits: UploadLimits = UploadLimits()) -> dict:  # noqa: B008 (frozen)
+    def add_hand(
+        self,
+        data: bytes,
+        filename: str,
+        hand_id: str | None = None,
+        *,
+        limits: UploadLimits = UploadLimits(),  # noqa: B008 (frozen)
+    ) -> dict:
         """Store an uploaded URDF or zip as a new hand (see `Store.add_hand`); returns its manifest."""
         manifest = self.store.add_hand(data, filename, hand_id, reserved=self.library_ids(), limits=limits)
         self.forget(manifest["id"])
@@ -121,4 +135,3 @@ class HandCatalogue:
     def _not_found(self, hand_id: str) -> HandNotFoundError:
         available = [e.id for e in self.list_hands()]
         return HandNotFoundError(f"hand '{hand_id}' not found; available: {', '.join(available)}", field="hand_id")
-

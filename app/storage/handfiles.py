@@ -69,5 +69,10 @@ def load_uploaded_hand(folder: Path, manifest: dict) -> HandModel:
     tables = read_tables(folder / manifest["hand_toml"]) if manifest.get("hand_toml") else {}
     meta = tables | {"id": manifest["id"], "title": manifest["title"], "source": manifest["source"]}
     root = folder / PurePosixPath(manifest["urdf"]).parts[0]  # the upload's files/ folder: meshes stay inside
-    return load_hand(folder / manifest["urdf"], base_dir=folder / manifest["base_dir"], metadata=meta,
-                     hand_id=manifest["id"], mesh_root=root)
+    return load_hand(
+        folder / manifest["urdf"],
+        base_dir=folder / manifest["base_dir"],
+        metadata=meta,
+        hand_id=manifest["id"],
+        mesh_root=root,
+    )

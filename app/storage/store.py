@@ -177,8 +177,9 @@ class Store:
         try:
             files = stage / "files"
             if kind == "zip":
-                urdf = extract_zip(data, files, max_files=limits.max_files,
-                                   max_unzipped_bytes=limits.max_unzipped_bytes)
+                urdf = extract_zip(
+                    data, files, max_files=limits.max_files, max_unzipped_bytes=limits.max_unzipped_bytes
+                )
             else:
                 urdf = files / safe_name(filename, ".urdf")
                 _write(urdf, data)
@@ -200,8 +201,11 @@ class Store:
                 "urdf": urdf.relative_to(stage).as_posix(),
                 "base_dir": base_dir.relative_to(stage).as_posix(),
                 "hand_toml": toml_path.relative_to(stage).as_posix() if toml_path is not None else None,
-                "counts": {"joints": hand.n_joints, "actuated": hand.n_act,
-                           "actuators": len(tables.get("actuators", ())) or hand.n_act},
+                "counts": {
+                    "joints": hand.n_joints,
+                    "actuated": hand.n_act,
+                    "actuators": len(tables.get("actuators", ())) or hand.n_act,
+                },
                 "finger_names": [f.name for f in hand.fingers],
                 "problems": list(hand.problems),
                 "flags": [f.as_dict() for f in hand.flags],
@@ -216,8 +220,9 @@ class Store:
     def delete_hand(self, hand_id: str, *, reserved: Collection[str] = ()) -> None:
         """Remove an uploaded hand (ForbiddenError for `reserved` library ids, HandNotFoundError if absent)."""
         if hand_id in reserved:
-            raise ForbiddenError(f"hand {hand_id!r} is a library hand; only uploaded hands can be deleted",
-                                 field="hand_id")
+            raise ForbiddenError(
+                f"hand {hand_id!r} is a library hand; only uploaded hands can be deleted", field="hand_id"
+            )
         if not self._remove(self.hands_dir, hand_id):
             raise HandNotFoundError(f"uploaded hand {hand_id!r} not found", field="hand_id")
 
@@ -271,8 +276,9 @@ class Store:
     def delete_object(self, object_id: str, *, reserved: Collection[str] = ()) -> None:
         """Remove an uploaded mesh (ForbiddenError for presets, ObjectNotFoundError if absent)."""
         if object_id in reserved:
-            raise ForbiddenError(f"object {object_id!r} is a preset; only uploaded meshes can be deleted",
-                                 field="object_id")
+            raise ForbiddenError(
+                f"object {object_id!r} is a preset; only uploaded meshes can be deleted", field="object_id"
+            )
         if not self._remove(self.objects_dir, object_id):
             raise ObjectNotFoundError(f"uploaded mesh {object_id!r} not found", field="object_id")
 
@@ -302,8 +308,7 @@ class Store:
         if item_id in reserved or (parent / item_id).exists():
             origin = "the library" if what == "hand" else "the presets"
             where = origin if item_id in reserved else "the uploads"
-            raise ConflictError(f"{what} id {item_id!r} is already taken (by {where}); choose another id",
-                                field="id")
+            raise ConflictError(f"{what} id {item_id!r} is already taken (by {where}); choose another id", field="id")
 
     def _commit(self, stage: Path, parent: Path, item_id: str, what: str) -> None:
         _fsync_tree(stage)
@@ -312,8 +317,9 @@ class Store:
             os.rename(stage, target)  # atomic; fails if the target exists (a non-empty folder)
         except OSError as exc:
             if target.exists():
-                raise ConflictError(f"{what} id {item_id!r} was uploaded concurrently; choose another id",
-                                    field="id") from None
+                raise ConflictError(
+                    f"{what} id {item_id!r} was uploaded concurrently; choose another id", field="id"
+                ) from None
             raise exc
         _fsync_dir(parent)
 
@@ -354,8 +360,9 @@ def _manifest(parent: Path, item_id: str) -> dict | None:
 
 def _check_size(data: bytes, limits: UploadLimits) -> None:
     if len(data) > limits.max_bytes:
-        raise PayloadTooLargeError(f"upload of {len(data)} bytes is over the cap of {limits.max_bytes} bytes",
-                                   field="file")
+        raise PayloadTooLargeError(
+            f"upload of {len(data)} bytes is over the cap of {limits.max_bytes} bytes", field="file"
+        )
     if not data:
         raise InvalidInputError("the uploaded file is empty", field="file")
 

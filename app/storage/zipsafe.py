@@ -51,8 +51,7 @@ def extract_zip(data: bytes, dest: Path, *, max_files: int, max_unzipped_bytes: 
         raise InvalidInputError(f"the upload is not a readable zip file: {exc}", field="file") from None
     members = [(info, p) for info in infos if (p := member_path(info)) is not None]
     if len(members) > max_files:
-        raise PayloadTooLargeError(f"zip holds {len(members)} files, more than the cap of {max_files}",
-                                   field="file")
+        raise PayloadTooLargeError(f"zip holds {len(members)} files, more than the cap of {max_files}", field="file")
     declared = sum(info.file_size for info, _ in members)
     if declared > max_unzipped_bytes:
         raise PayloadTooLargeError(

@@ -5,5 +5,13 @@ from app.workbench.pipeline import compute
 from app.workbench.server import Workbench
 from app.workbench.session import Session
 
-__all__ = ["PlanSettings", "Session", "SessionInputs", "SessionResult", "SessionSnapshot", "SessionView", "Workbench",
-           "compute"]
+__all__ = [
+    "PlanSettings",
+    "Session",
+    "SessionInputs",
+    "SessionResult",
+    "SessionSnapshot",
+    "SessionView",
+    "Workbench",
+    "compute",
+]

@@ -144,8 +144,13 @@ class SessionView(Protocol):
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         """Put the sliders at `q` (rad) without it counting as a user edit."""
 
-    def set_object(self, hand: HandModel, choices: tuple[str, ...] | None, inputs: ObjectInputs | None,
-                   pose: tuple[tuple[float, ...], tuple[float, ...]] | None) -> None:
+    def set_object(
+        self,
+        hand: HandModel,
+        choices: tuple[str, ...] | None,
+        inputs: ObjectInputs | None,
+        pose: tuple[tuple[float, ...], tuple[float, ...]] | None,
+    ) -> None:
         """Update the object picker's choices / fields / gizmo pose (None: leave as is)."""
 
     def set_load_case(self, load: LoadCase) -> None:

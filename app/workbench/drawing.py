@@ -90,10 +90,16 @@ def visual_batches(hand: HandModel) -> list[VisualBatch]:
             if meshes[key] is not None:
                 rows.setdefault(key, []).append((i, T, np.ones(3), color))
     return [
-        VisualBatch(kind if isinstance(kind, str) else "mesh", np.array([r[0] for r in rs], dtype=int),
-                    np.stack([r[1] for r in rs]), np.stack([r[2] for r in rs]), np.stack([r[3] for r in rs]),
-                    None if isinstance(kind, str) else meshes[kind])
-        for kind, rs in rows.items() if rs
+        VisualBatch(
+            kind if isinstance(kind, str) else "mesh",
+            np.array([r[0] for r in rs], dtype=int),
+            np.stack([r[1] for r in rs]),
+            np.stack([r[2] for r in rs]),
+            np.stack([r[3] for r in rs]),
+            None if isinstance(kind, str) else meshes[kind],
+        )
+        for kind, rs in rows.items()
+        if rs
     ]
 
 
@@ -134,10 +140,10 @@ def view_direction(points: np.ndarray | None, center: np.ndarray, focus: np.ndar
 def _concatenated(batches: list[VisualBatch]) -> VisualBatch:
     """All batches as one (kind "mixed"), to pose every instance in one matrix product."""
     if not batches:
-        return VisualBatch("mixed", np.zeros(0, int), np.zeros((0, 4, 4)), np.zeros((0, 3)),
-                           np.zeros((0, 3), np.uint8))
-    links, T_link, scales, colors = (np.concatenate([getattr(b, f) for b in batches])
-                                     for f in ("links", "T_link", "scales", "colors"))
+        return VisualBatch("mixed", np.zeros(0, int), np.zeros((0, 4, 4)), np.zeros((0, 3)), np.zeros((0, 3), np.uint8))
+    links, T_link, scales, colors = (
+        np.concatenate([getattr(b, f) for b in batches]) for f in ("links", "T_link", "scales", "colors")
+    )
     return VisualBatch("mixed", links, T_link, scales, colors)
 
 
@@ -181,16 +187,28 @@ class HandDrawing:
         for k, batch in enumerate(self._batches):
             geometry = batch.geometry
             positions, wxyzs = instance_poses(link_poses, batch)
-            self._nodes.append(scene.add_batched_meshes_simple(
-                f"{HAND_ROOT}/{batch.kind}{k}", geometry.vertices, geometry.faces, batched_wxyzs=wxyzs,
-                batched_positions=positions, batched_scales=batch.scales, batched_colors=batch.colors, lod="off",
-            ))
+            self._nodes.append(
+                scene.add_batched_meshes_simple(
+                    f"{HAND_ROOT}/{batch.kind}{k}",
+                    geometry.vertices,
+                    geometry.faces,
+                    batched_wxyzs=wxyzs,
+                    batched_positions=positions,
+                    batched_scales=batch.scales,
+                    batched_colors=batch.colors,
+                    lod="off",
+                )
+            )
         self._last_poses = None
         self.show_pose(link_poses)
         center, size, bottom = self._bounds(link_poses)
         self.size = size
         self._grid = scene.add_grid(  # a scale reference: 1 cm cells, 10 cm sections, under the hand
-            "/grid", infinite_grid=True, cell_size=0.01, section_size=0.1, fade_distance=10 * size,
+            "/grid",
+            infinite_grid=True,
+            cell_size=0.01,
+            section_size=0.1,
+            fade_distance=10 * size,
             position=(center[0], center[1], bottom),
         )
         self.frame_camera(center, size, focus, instance_poses(link_poses, self._all)[0])
@@ -237,8 +255,9 @@ class HandDrawing:
             self._grid.remove()
             self._grid = None
 
-    def frame_camera(self, center: np.ndarray, size: float, focus: np.ndarray | None = None,
-                     points: np.ndarray | None = None) -> None:
+    def frame_camera(
+        self, center: np.ndarray, size: float, focus: np.ndarray | None = None, points: np.ndarray | None = None
+    ) -> None:
         """Look at the hand and `focus` (the object) across the hand's widest horizontal spread (a row
         of fingers is seen side by side, not end-on), from the side `focus` is on, somewhat from above."""
         focus = center if focus is None else np.asarray(focus, dtype=float)
@@ -292,7 +311,11 @@ class ObjectDrawing:
             self.gizmo.scale = scale
         else:
             self.gizmo = self._client.scene.add_transform_controls(
-                OBJECT_GIZMO, scale=scale, line_width=1.5, depth_test=False, opacity=0.6,
+                OBJECT_GIZMO,
+                scale=scale,
+                line_width=1.5,
+                depth_test=False,
+                opacity=0.6,
             )
         return self.gizmo
 
@@ -309,8 +332,12 @@ class ObjectDrawing:
             return
         mesh = object_mesh(obj)
         self._mesh = self._client.scene.add_mesh_simple(
-            f"{OBJECT_GIZMO}/mesh", np.asarray(mesh.vertices, np.float32), np.asarray(mesh.faces, np.uint32),
-            color=OBJECT_COLOR, opacity=OBJECT_OPACITY, cast_shadow=False,
+            f"{OBJECT_GIZMO}/mesh",
+            np.asarray(mesh.vertices, np.float32),
+            np.asarray(mesh.faces, np.uint32),
+            color=OBJECT_COLOR,
+            opacity=OBJECT_OPACITY,
+            cast_shadow=False,
         )
 
     def set_pose(self, position, wxyz) -> None:

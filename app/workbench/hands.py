@@ -61,8 +61,14 @@ class HandListWatcher:
     """Calls `on_change(ids)` when the hand ids `list_ids()` returns change (e.g. `lambda:
     hand_ids(library)`); polls every `period` s on its own thread, only while `active()` (a tab is open)."""
 
-    def __init__(self, list_ids: Callable[[], list[str]], on_change: Callable[[list[str]], None], *,
-                 period: float = HAND_LIST_POLL_S, active: Callable[[], bool] = lambda: True):
+    def __init__(
+        self,
+        list_ids: Callable[[], list[str]],
+        on_change: Callable[[list[str]], None],
+        *,
+        period: float = HAND_LIST_POLL_S,
+        active: Callable[[], bool] = lambda: True,
+    ):
         self._list_ids, self._on_change, self._period, self._active = list_ids, on_change, period, active
         self._ids: list[str] | None = None  # the last list seen
         self._stop = threading.Event()

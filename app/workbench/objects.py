@@ -132,8 +132,9 @@ def default_inputs(hand: HandModel, choice: str | None = None) -> ObjectInputs:
     return ObjectInputs(choice, sizes.get(choice, ()), 100.0, defaults.MU)
 
 
-def preset_pose(hand: HandModel, choice: str, inputs: ObjectInputs | None = None,
-                upload: Upload | None = None) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def preset_pose(
+    hand: HandModel, choice: str, inputs: ObjectInputs | None = None, upload: Upload | None = None
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Where a newly picked object goes: its own preset's pose, else the hand's first preset's; in a hand
     without presets, clear of the hand (`fallback_position`) for the object `inputs` (default: the
     choice's default fields) and `upload` describe."""
@@ -159,8 +160,9 @@ _PLACEMENTS_PER_HAND = 16
 _placements: PerHand[dict[tuple, tuple[float, float, float]]] = PerHand(lambda hand: {})  # (fields, mesh) -> xyz
 
 
-def fallback_position(hand: HandModel, inputs: ObjectInputs | None = None,
-                      upload: Upload | None = None) -> tuple[float, float, float]:
+def fallback_position(
+    hand: HandModel, inputs: ObjectInputs | None = None, upload: Upload | None = None
+) -> tuple[float, float, float]:
     """Where an object goes in a hand without presets (e.g. an uploaded one): the fingertips' centroid
     at the neutral pose, moved along the side the fingers close toward until the object clears every
     link (`app.core.placement.clear_placement`), so a session never starts in penetration. Fields that
@@ -234,8 +236,9 @@ class ObjectCache:
             self._obj, self._placed = _build(hand, inputs, upload), None
             self._key = key
         placed, placed_from = self._placed, self._placed_from
-        if placed is None or (T_world_object is not placed_from
-                              and not np.array_equal(placed.T_world_object, T_world_object)):
+        if placed is None or (
+            T_world_object is not placed_from and not np.array_equal(placed.T_world_object, T_world_object)
+        ):
             placed = self._placed = self._obj.with_pose(T_world_object)
         self._placed_from = T_world_object  # the caller passes the same array for an unchanged pose
         return placed
@@ -264,11 +267,18 @@ def _build(hand: HandModel, inputs: ObjectInputs, upload: Upload | None) -> Gras
     n = {"sphere": 1, "cylinder": 2, "box": 3, "capsule": 2}[kind]
     if len(inputs.size_mm) != n or not all(math.isfinite(s) and s > 0 for s in inputs.size_mm):
         got = ", ".join(f"{s:g}" for s in inputs.size_mm) or "nothing"
-        raise InvalidInputError(f"{kind} size must be {n} positive number(s) in mm ({SIZE_HINTS[kind]}), got {got}",
-                                field="size")
+        raise InvalidInputError(
+            f"{kind} size must be {n} positive number(s) in mm ({SIZE_HINTS[kind]}), got {got}", field="size"
+        )
     provenance = own[choice].note if choice in own else (preset(choice).provenance if choice in presets() else "")
-    return primitive(kind, tuple(s * 1e-3 for s in inputs.size_mm), mass=mass, mu=inputs.mu,
-                     name=choice.removesuffix(DOCUMENT_SUFFIX), provenance=provenance)
+    return primitive(
+        kind,
+        tuple(s * 1e-3 for s in inputs.size_mm),
+        mass=mass,
+        mu=inputs.mu,
+        name=choice.removesuffix(DOCUMENT_SUFFIX),
+        provenance=provenance,
+    )
 
 
 def T_from_pose(position, wxyz) -> np.ndarray:

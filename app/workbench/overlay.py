@@ -69,8 +69,10 @@ class ContactArrays:
     @classmethod
     def of(cls, contacts: Sequence[Contact]) -> ContactArrays:
         n = len(contacts)
-        return cls(np.array([c.p_world for c in contacts], dtype=float).reshape(n, 3),
-                   np.array([c.R_world_contact for c in contacts], dtype=float).reshape(n, 3, 3))
+        return cls(
+            np.array([c.p_world for c in contacts], dtype=float).reshape(n, 3),
+            np.array([c.R_world_contact for c in contacts], dtype=float).reshape(n, 3, 3),
+        )
 
     def __len__(self) -> int:
         return len(self.positions)
@@ -81,7 +83,10 @@ def _arrays(contacts: Sequence[Contact] | ContactArrays) -> ContactArrays:
 
 
 def cone_instances(
-    contacts: Sequence[Contact] | ContactArrays, mu: float, margin: float, classes: np.ndarray | None = None,
+    contacts: Sequence[Contact] | ContactArrays,
+    mu: float,
+    margin: float,
+    classes: np.ndarray | None = None,
     height: float = DEFAULT_CONE_HEIGHT,
 ) -> Instances:
     """Friction cones: apex at each contact point, axis along its inward normal (the contact frame's z),
@@ -99,16 +104,24 @@ def point_instances(contacts: Sequence[Contact] | ContactArrays, radius: float =
     """Small spheres at the contact points."""
     c = _arrays(contacts)
     n = len(c)
-    return Instances(c.positions, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), np.full((n, 3), radius),
-                     np.tile(np.array(POINT_COLOR, np.uint8), (n, 1)))
+    return Instances(
+        c.positions,
+        np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
+        np.full((n, 3), radius),
+        np.tile(np.array(POINT_COLOR, np.uint8), (n, 1)),
+    )
 
 
 def penetration_instances(penetrations: Sequence[Penetration], radius: float = PENETRATION_RADIUS) -> Instances:
     """Red spheres at each penetrating link's point deepest inside the object."""
     n = len(penetrations)
     positions = np.array([d.p_world for d in penetrations], dtype=float).reshape(n, 3)
-    return Instances(positions, np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), np.full((n, 3), radius),
-                     np.tile(np.array(PENETRATION_COLOR, np.uint8), (n, 1)))
+    return Instances(
+        positions,
+        np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
+        np.full((n, 3), radius),
+        np.tile(np.array(PENETRATION_COLOR, np.uint8), (n, 1)),
+    )
 
 
 def arrow_points(contacts: Sequence[Contact] | ContactArrays, f_world: np.ndarray, scale: float) -> np.ndarray:
@@ -143,10 +156,16 @@ def _padded(inst: Instances, capacity: int) -> Instances:
     extra = capacity - len(inst)
     if extra == 0:
         return inst
+
     def pad(a: np.ndarray, fill: np.ndarray) -> np.ndarray:
         return np.concatenate([a, np.broadcast_to(fill, (extra, a.shape[1]))])
-    return Instances(pad(inst.positions, inst.positions[0]), pad(inst.wxyzs, inst.wxyzs[0]),
-                     pad(inst.scales, np.zeros(3)), pad(inst.colors, inst.colors[0]))
+
+    return Instances(
+        pad(inst.positions, inst.positions[0]),
+        pad(inst.wxyzs, inst.wxyzs[0]),
+        pad(inst.scales, np.zeros(3)),
+        pad(inst.colors, inst.colors[0]),
+    )
 
 
 @dataclass(frozen=True)
@@ -172,8 +191,14 @@ class ContactOverlay:
         self._arrows: viser.ArrowsHandle | None = None
         self.drawn = Drawn()
 
-    def show(self, points: Instances, cones: Instances, arrows: np.ndarray, newtons_per_cm: float | None,
-             markers: Instances | None = None) -> Drawn:
+    def show(
+        self,
+        points: Instances,
+        cones: Instances,
+        arrows: np.ndarray,
+        newtons_per_cm: float | None,
+        markers: Instances | None = None,
+    ) -> Drawn:
         """Draw these instances (in place when the counts are unchanged); `markers`: penetration markers."""
         markers = _EMPTY if markers is None else markers
         self._batched("points", "sphere", points, opacity=None)
@@ -213,13 +238,26 @@ class ContactOverlay:
                 node.remove()
             unit = unit_mesh(mesh)
             self._nodes[key] = self._scene.add_batched_meshes_simple(
-                f"{ROOT}/{key}", unit.vertices, unit.faces,
-                batched_wxyzs=padded.wxyzs, batched_positions=padded.positions, batched_scales=padded.scales,
-                batched_colors=padded.colors, opacity=opacity, lod="off", cast_shadow=False, receive_shadow=False,
+                f"{ROOT}/{key}",
+                unit.vertices,
+                unit.faces,
+                batched_wxyzs=padded.wxyzs,
+                batched_positions=padded.positions,
+                batched_scales=padded.scales,
+                batched_colors=padded.colors,
+                opacity=opacity,
+                lod="off",
+                cast_shadow=False,
+                receive_shadow=False,
             )
             return
-        set_props(node, batched_positions=padded.positions, batched_wxyzs=padded.wxyzs,
-                  batched_scales=padded.scales, batched_colors=padded.colors)
+        set_props(
+            node,
+            batched_positions=padded.positions,
+            batched_wxyzs=padded.wxyzs,
+            batched_scales=padded.scales,
+            batched_colors=padded.colors,
+        )
         node.visible = True
 
     def _show_arrows(self, points: np.ndarray) -> None:
@@ -229,7 +267,12 @@ class ContactOverlay:
             return
         if self._arrows is None:
             self._arrows = self._scene.add_arrows(
-                f"{ROOT}/arrows", points, ARROW_COLOR, shaft_radius=0.0012, head_radius=0.003, head_length=0.006,
+                f"{ROOT}/arrows",
+                points,
+                ARROW_COLOR,
+                shaft_radius=0.0012,
+                head_radius=0.003,
+                head_length=0.006,
             )
             return
         self._arrows.points = points

@@ -30,15 +30,19 @@ def bar_color(u: float) -> str:
 
 @lru_cache(maxsize=512)
 def _row_head(name: str) -> str:
-    return ('<div style="display:flex;align-items:center;gap:4px;margin:1px 0">'
-            '<span style="width:38%;overflow:hidden;text-overflow:ellipsis;white-space:nowrap">'
-            f"{html.escape(name)}</span>"
-            '<span style="flex:1;height:9px;background:#e8eaed;position:relative;border-radius:2px">')
+    return (
+        '<div style="display:flex;align-items:center;gap:4px;margin:1px 0">'
+        '<span style="width:38%;overflow:hidden;text-overflow:ellipsis;white-space:nowrap">'
+        f"{html.escape(name)}</span>"
+        '<span style="flex:1;height:9px;background:#e8eaed;position:relative;border-radius:2px">'
+    )
 
 
 _BAR = '<span style="position:absolute;left:0;top:0;bottom:0;width:{:.1f}%;background:{};border-radius:2px"></span>'
-_ROW_TAIL = ('<span style="position:absolute;left:66.7%;top:-2px;bottom:-2px;border-left:1px dashed #e02d2d"></span>'
-             '</span><span style="width:22%;text-align:right;font-variant-numeric:tabular-nums">{}</span></div>')
+_ROW_TAIL = (
+    '<span style="position:absolute;left:66.7%;top:-2px;bottom:-2px;border-left:1px dashed #e02d2d"></span>'
+    '</span><span style="width:22%;text-align:right;font-variant-numeric:tabular-nums">{}</span></div>'
+)
 _HEAD = '<div style="font-size:0.8em"><div style="opacity:0.7">|τ| / τ_max (dashed: 100 %)</div>'
 
 
@@ -56,8 +60,11 @@ def torque_bars_html(names, utilisation: np.ndarray) -> str:
 def _row(name: str, percent: int | None, color: str) -> str:
     """One joint's row; the bar shows the percentage written beside it (None: the limit is unknown)."""
     width = min(percent, 150) / 1.5 if percent is not None else 0.0
-    return (_row_head(name) + _BAR.format(width, color)
-            + _ROW_TAIL.format(f"{percent} %" if percent is not None else "limit ?"))
+    return (
+        _row_head(name)
+        + _BAR.format(width, color)
+        + _ROW_TAIL.format(f"{percent} %" if percent is not None else "limit ?")
+    )
 
 
 class ForcesPanel:
@@ -65,16 +72,19 @@ class ForcesPanel:
         self._gui, self._guard, self._container = gui, guard, container
         self.live = gui.add_checkbox("Live", True, hint="re-plan the forces on every joint or object change")
         self.method = gui.add_dropdown("Method", METHODS, initial_value=defaults.METHOD)
-        self.margin = gui.add_number("Margin λ", defaults.MARGIN, step=0.05,
-                                     hint="friction cones tightened to μ/λ (document 000: 1.2)")
+        self.margin = gui.add_number(
+            "Margin λ", defaults.MARGIN, step=0.05, hint="friction cones tightened to μ/λ (document 000: 1.2)"
+        )
         self.gravity = gui.add_vector3("Gravity (m/s²)", defaults.GRAVITY, step=0.01)
         self.force = gui.add_vector3("Extra force (N)", (0.0, 0.0, 0.0), step=0.01)
         self.moment = gui.add_vector3("Extra moment (N·m)", (0.0, 0.0, 0.0), step=0.001)
         self.scale = gui.add_number("Arrows: N per cm (0 = auto)", 0.0, min=0.0, step=0.01)
         self.plan = gui.add_button("Plan grasp forces", color="blue", hint="with quality (ε, payload)")
-        gui.add_markdown("Arrows: the force each contact applies to the object. Cones: half-angle atan(μ/λ) "
-                         "(μ and the mass: Object tab); green uses ≤ 90 % of the friction, amber 90–100 %, red slips, "
-                         "grey: forces not known yet.")
+        gui.add_markdown(
+            "Arrows: the force each contact applies to the object. Cones: half-angle atan(μ/λ) "
+            "(μ and the mass: Object tab); green uses ≤ 90 % of the friction, amber 90–100 %, red slips, "
+            "grey: forces not known yet."
+        )
         self.torques = gui.add_html("")
         self._chart: viser.GuiPlotlyHandle | None = None
         self._torques_key: tuple | None = None
@@ -85,7 +95,9 @@ class ForcesPanel:
     def read(self) -> dict:
         with self._guard.lock:
             return dict(
-                live=bool(self.live.value), method=self.method.value, margin=float(self.margin.value),
+                live=bool(self.live.value),
+                method=self.method.value,
+                margin=float(self.margin.value),
                 gravity=tuple(float(v) for v in self.gravity.value),
                 wrench=tuple(float(v) for v in (*self.force.value, *self.moment.value)),
                 newtons_per_cm=float(self.scale.value),

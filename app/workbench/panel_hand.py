@@ -31,8 +31,10 @@ def flag_lines(hand: HandModel) -> list[str]:
     """The hand file's implausible values (`HandModel.flags`), for the Hand tab: a count, the first few."""
     if not hand.flags:
         return []
-    lines = [f"⚠ {len(hand.flags)} implausible value{'s' if len(hand.flags) > 1 else ''} in the hand file "
-             "(results that use them are marked):"]
+    lines = [
+        f"⚠ {len(hand.flags)} implausible value{'s' if len(hand.flags) > 1 else ''} in the hand file "
+        "(results that use them are marked):"
+    ]
     lines += [f"- {f.message}" for f in hand.flags[:FLAG_LINES_SHOWN]]
     if len(hand.flags) > FLAG_LINES_SHOWN:
         more = len(hand.flags) - FLAG_LINES_SHOWN
@@ -41,17 +43,29 @@ def flag_lines(hand: HandModel) -> list[str]:
 
 
 class HandPanel:
-    def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle, hand_ids: Sequence[str],
-                 initial_hand_id: str):
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        guard: Guard,
+        container: viser.GuiTabHandle,
+        hand_ids: Sequence[str],
+        initial_hand_id: str,
+    ):
         self._gui, self._guard, self._container = gui, guard, container
         self.picker = gui.add_dropdown("Hand", tuple(hand_ids), initial_value=initial_hand_id)
         self.picker.on_update(guard.changed)
-        self.refresh = gui.add_button("Refresh hand list", icon=viser.Icon.REFRESH,
-                                      hint="hands uploaded since also appear by themselves within a second")
+        self.refresh = gui.add_button(
+            "Refresh hand list",
+            icon=viser.Icon.REFRESH,
+            hint="hands uploaded since also appear by themselves within a second",
+        )
         self.refresh.on_click(guard.action("refresh_hands"))
         self.open = gui.add_button("Open", hint="the grasp preset's open pose (else neutral)")
-        self.close = gui.add_button("Close until contact", color="green",
-                                    hint="flex each finger, proximal joint first, until it touches the object")
+        self.close = gui.add_button(
+            "Close until contact",
+            color="green",
+            hint="flex each finger, proximal joint first, until it touches the object",
+        )
         self.reset = gui.add_button("Reset", hint="every joint to neutral (0, within its limits)")
         self.open.on_click(guard.action("open"))
         self.close.on_click(guard.action("close"))
@@ -78,7 +92,10 @@ class HandPanel:
                     self._gui.add_markdown("  \n".join(flags))
                 for name, lo, hi, value in zip(hand.actuated_names, hand.lower, hand.upper, q, strict=True):
                     slider = self._gui.add_slider(
-                        name, min=round(math.degrees(lo), 1), max=round(math.degrees(hi), 1), step=SLIDER_STEP_DEG,
+                        name,
+                        min=round(math.degrees(lo), 1),
+                        max=round(math.degrees(hi), 1),
+                        step=SLIDER_STEP_DEG,
                         initial_value=round(math.degrees(value), 1),
                     )
                     slider.on_update(self._guard.changed)

@@ -52,8 +52,9 @@ class ObjectPanel:
                 sizes = parse_sizes(self.size.value)
             except HandbenchError as exc:
                 return None, exc.message
-            return ObjectInputs(self.picker.value, sizes, float(self.mass.value), float(self.mu.value),
-                                self.units.value), ""
+            return ObjectInputs(
+                self.picker.value, sizes, float(self.mass.value), float(self.mu.value), self.units.value
+            ), ""
 
     def show(self, hand: HandModel, choices: tuple[str, ...], inputs: ObjectInputs, note: str = "") -> None:
         """Offer `choices` and fill the fields from `inputs`."""

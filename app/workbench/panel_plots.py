@@ -17,8 +17,9 @@ class PlotsPanel:
         self._gui, self._guard, self._container = gui, guard, container
         self.finger = gui.add_dropdown("Finger", ("-",), initial_value="-")
         self.trajectory = gui.add_button("Plot joint torques (3 s STEP, open → closed)")
-        self.torques = gui.add_text("Motor torques (mN·m)", "",
-                                    hint="the finger's actuated joints; empty: their limits")
+        self.torques = gui.add_text(
+            "Motor torques (mN·m)", "", hint="the finger's actuated joints; empty: their limits"
+        )
         self.force_map = gui.add_button("Plot fingertip force map")
         self.message = gui.add_markdown("")
         self.trajectory.on_click(guard.action("plot_torques"))
@@ -29,8 +30,9 @@ class PlotsPanel:
         with self._guard.muted():
             names = tuple(f.name for f in hand.fingers) or ("-",)
             planar = hand.metadata.get("extra", {}).get("planar_model", {})
-            preferred = next((n for n in names if f"{n}_{planar.get('A_joint', '')}" in hand.actuated_names
-                              and planar), names[0])
+            preferred = next(
+                (n for n in names if f"{n}_{planar.get('A_joint', '')}" in hand.actuated_names and planar), names[0]
+            )
             self.finger.options = names
             self.finger.value = preferred  # type: ignore[misc]
             self.torques.value = ""  # type: ignore[misc]

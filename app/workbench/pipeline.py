@@ -29,13 +29,28 @@ SLIDER_TOLERANCE = np.radians(0.0501)  # a slider within half a step of the exac
 DEFAULT_SETTINGS = PlanSettings()
 
 
-def grasp_request(hand: HandModel, q: np.ndarray, obj: GraspObject, settings: PlanSettings, *,
-                  quality: bool = False, diagnose: bool = True) -> GraspRequest:
+def grasp_request(
+    hand: HandModel,
+    q: np.ndarray,
+    obj: GraspObject,
+    settings: PlanSettings,
+    *,
+    quality: bool = False,
+    diagnose: bool = True,
+) -> GraspRequest:
     """The core request for this tab's state."""
-    return GraspRequest(hand=hand, q=q, obj=obj, mu=obj.mu, margin=settings.margin,
-                        gravity=np.asarray(settings.gravity, dtype=float),
-                        external_wrench=np.asarray(settings.wrench, dtype=float), method=settings.method,
-                        quality=quality, diagnose=diagnose)
+    return GraspRequest(
+        hand=hand,
+        q=q,
+        obj=obj,
+        mu=obj.mu,
+        margin=settings.margin,
+        gravity=np.asarray(settings.gravity, dtype=float),
+        external_wrench=np.asarray(settings.wrench, dtype=float),
+        method=settings.method,
+        quality=quality,
+        diagnose=diagnose,
+    )
 
 
 def undiagnosed(plan: GraspPlan | None) -> bool:
@@ -46,8 +61,11 @@ def undiagnosed(plan: GraspPlan | None) -> bool:
 def status_changed(live: GraspPlan | None, full: GraspPlan) -> bool:
     """The full plan (quality, diagnosis) says something the fast one's status line did not: its cause, or
     a warning only quality finds (no force closure)."""
-    return live is None or undiagnosed(live) or (live.status, live.reason, live.warnings) != (
-        full.status, full.reason, full.warnings)
+    return (
+        live is None
+        or undiagnosed(live)
+        or (live.status, live.reason, live.warnings) != (full.status, full.reason, full.warnings)
+    )
 
 
 _visual_frames: PerHand[list[int]] = PerHand(lambda hand: [hand.frame_id(name) for name in visual_links(hand)])
@@ -82,9 +100,15 @@ class PoseMemo:
         return self._poses
 
 
-def compute(hand: HandModel, q: np.ndarray, obj: GraspObject | None = None, settings: PlanSettings = DEFAULT_SETTINGS,
-            *, object_error: str = "", pose_fn: Callable[[HandModel, np.ndarray], np.ndarray] = link_poses
-            ) -> SessionResult:
+def compute(
+    hand: HandModel,
+    q: np.ndarray,
+    obj: GraspObject | None = None,
+    settings: PlanSettings = DEFAULT_SETTINGS,
+    *,
+    object_error: str = "",
+    pose_fn: Callable[[HandModel, np.ndarray], np.ndarray] = link_poses,
+) -> SessionResult:
     """The per-pass computation: link poses, and (live, with an object) the fast plan: no quality, and
     an infeasible plan undiagnosed (`undiagnosed(plan)`; the quality job names the cause)."""
     start = time.perf_counter()
@@ -98,8 +122,19 @@ def compute(hand: HandModel, q: np.ndarray, obj: GraspObject | None = None, sett
             plan = plan_grasp(request)
         except HandbenchError as exc:  # invalid settings: say so, keep drawing the hand
             plan_error, request = exc.message, None
-    return SessionResult(hand.id, q, joint_values, time.perf_counter() - start, poses, obj, settings, plan, request,
-                         object_error, plan_error)
+    return SessionResult(
+        hand.id,
+        q,
+        joint_values,
+        time.perf_counter() - start,
+        poses,
+        obj,
+        settings,
+        plan,
+        request,
+        object_error,
+        plan_error,
+    )
 
 
 def q_from_inputs(hand: HandModel, inputs: Mapping[str, float], current: np.ndarray) -> np.ndarray:

@@ -16,8 +16,13 @@ import plotly.graph_objects as go
 
 from app.core.analyses import ForceMap, StepTorques
 
-LAYOUT = dict(margin=dict(l=50, r=10, t=56, b=40), height=300, template="plotly_white",
-              legend=dict(orientation="h", y=-0.25), font=dict(size=11))
+LAYOUT = dict(
+    margin=dict(l=50, r=10, t=56, b=40),
+    height=300,
+    template="plotly_white",
+    legend=dict(orientation="h", y=-0.25),
+    font=dict(size=11),
+)
 
 
 def torque_figure(curves: StepTorques) -> go.Figure:
@@ -25,18 +30,33 @@ def torque_figure(curves: StepTorques) -> go.Figure:
     fig = go.Figure()
     for k, name in enumerate(curves.joints):
         fig.add_trace(go.Scatter(x=curves.t, y=curves.tau[:, k] * 1e3, mode="lines", name=name))
-    fig.update_layout(title=f"τ, finger {curves.finger}, open → closed ({curves.t[-1]:g} s STEP)",
-                      xaxis_title="t (s)", yaxis_title="τ (mN·m)", **LAYOUT)
+    fig.update_layout(
+        title=f"τ, finger {curves.finger}, open → closed ({curves.t[-1]:g} s STEP)",
+        xaxis_title="t (s)",
+        yaxis_title="τ (mN·m)",
+        **LAYOUT,
+    )
     return fig
 
 
 def force_map_figure(fmap: ForceMap) -> go.Figure:
     """A heat map of |F| (N) over the two swept joints (deg)."""
     tau = ", ".join(f"{t * 1e3:.3g}" for t in fmap.tau)
-    fig = go.Figure(go.Heatmap(x=np.degrees(fmap.b), y=np.degrees(fmap.a), z=fmap.force, colorscale="Viridis",
-                               colorbar=dict(title="|F| (N)")))
-    fig.update_layout(title=f"|F| at the tip of {fmap.finger}<br><sub>τ = ({tau}) mN·m; {fmap.ranges_from}</sub>",
-                      xaxis_title=f"{fmap.joint_b} (deg)", yaxis_title=f"{fmap.joint_a} (deg)", **LAYOUT)
+    fig = go.Figure(
+        go.Heatmap(
+            x=np.degrees(fmap.b),
+            y=np.degrees(fmap.a),
+            z=fmap.force,
+            colorscale="Viridis",
+            colorbar=dict(title="|F| (N)"),
+        )
+    )
+    fig.update_layout(
+        title=f"|F| at the tip of {fmap.finger}<br><sub>τ = ({tau}) mN·m; {fmap.ranges_from}</sub>",
+        xaxis_title=f"{fmap.joint_b} (deg)",
+        yaxis_title=f"{fmap.joint_a} (deg)",
+        **LAYOUT,
+    )
     return fig
 
 

@@ -55,8 +55,9 @@ class Workbench:
         server.on_client_connect(self._open_session)
         server.on_client_disconnect(self._close_session)
         self._server = server
-        self._watcher = HandListWatcher(lambda: hand_ids(self.library), self._hands_changed,
-                                        active=lambda: bool(self._sessions))
+        self._watcher = HandListWatcher(
+            lambda: hand_ids(self.library), self._hands_changed, active=lambda: bool(self._sessions)
+        )
         self._watcher.start()
         log.info("viser listening on %s", self.ws_url)
 

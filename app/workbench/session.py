@@ -53,9 +53,24 @@ from app.workbench.pipeline import (
 )
 from app.workbench.state import SessionState
 
-__all__ = ["QUALITY_DELAY_S", "SLIDER_TOLERANCE", "HandSetup", "PlanSettings", "SceneState", "Session",
-           "SessionInputs", "SessionResult", "SessionSnapshot", "SessionView", "compute", "grasp_request",
-           "link_poses", "q_from_inputs", "status_changed", "undiagnosed"]
+__all__ = [
+    "QUALITY_DELAY_S",
+    "SLIDER_TOLERANCE",
+    "HandSetup",
+    "PlanSettings",
+    "SceneState",
+    "Session",
+    "SessionInputs",
+    "SessionResult",
+    "SessionSnapshot",
+    "SessionView",
+    "compute",
+    "grasp_request",
+    "link_poses",
+    "q_from_inputs",
+    "status_changed",
+    "undiagnosed",
+]
 
 log = logging.getLogger(__name__)
 
@@ -136,9 +151,15 @@ class Session:
         note = own[inputs.choice].note if inputs.choice in own else ""
         with self.state.lock:
             upload = self.state.upload
-        return HandSetup(q, link_poses(hand, q), objects.choices(hand, upload), inputs,
-                         objects.preset_pose(hand, inputs.choice, inputs, upload), note,
-                         objects.load_case(hand, inputs.choice))
+        return HandSetup(
+            q,
+            link_poses(hand, q),
+            objects.choices(hand, upload),
+            inputs,
+            objects.preset_pose(hand, inputs.choice, inputs, upload),
+            note,
+            objects.load_case(hand, inputs.choice),
+        )
 
     def _object(self, hand: HandModel, inputs: SessionInputs) -> tuple[GraspObject | None, str]:
         """The object the fields describe, at the gizmo's pose; on bad fields the last valid one, and why."""

@@ -43,5 +43,3 @@ def unit_mesh(kind: str) -> UnitMesh:
         cone.apply_transform(flip)  # trimesh re-orients the faces of a mirroring transform itself
         return _unit(cone)
     raise ValueError(f"unknown unit mesh {kind!r}; valid: sphere, cylinder, box, cone")
-
-

@@ -130,11 +130,15 @@ class SessionState:
                 session_id=session_id,
                 hand_id=None if hand is None else hand.id,
                 q={} if hand is None else dict(zip(hand.actuated_names, map(float, self.q), strict=True)),
-                passes=self.passes, requests=self.requests, error=self.error,
+                passes=self.passes,
+                requests=self.requests,
+                error=self.error,
                 object=None if obj is None else obj.name,
                 live=True if result is None else result.settings.live,
                 **_plan_fields(plan),
-                penetration_markers=self.drawn.penetrations, arrows=self.drawn.arrows, cones=self.drawn.cones,
+                penetration_markers=self.drawn.penetrations,
+                arrows=self.drawn.arrows,
+                cones=self.drawn.cones,
                 message=next((m for m in self.messages.values() if m), ""),
                 busy=busy,
                 upload=None if self.upload is None else self.upload.name,
@@ -149,8 +153,12 @@ def _plan_fields(plan: GraspPlan | None) -> dict:
         return {}
     f = plan.forces
     return dict(
-        contacts=len(plan.contacts), status=plan.status, reason=plan.reason, warnings=plan.warnings,
-        max_penetration=float(plan.max_penetration), penetrating_links=tuple(d.link for d in plan.penetrations),
+        contacts=len(plan.contacts),
+        status=plan.status,
+        reason=plan.reason,
+        warnings=plan.warnings,
+        max_penetration=float(plan.max_penetration),
+        penetrating_links=tuple(d.link for d in plan.penetrations),
         total_normal_force=None if f is None else _finite(f.total_normal_force),
         epsilon=None if plan.epsilon is None else _finite(plan.epsilon.value),
         payload_kg=None if plan.payload is None else _finite(plan.payload.mass),
@@ -161,8 +169,10 @@ def _pose_fields(T: np.ndarray | None) -> dict:
     """Where the last pass placed the object: position (m) and wxyz."""
     if T is None:
         return {}
-    return dict(object_position=tuple(map(float, T[:3, 3])),
-                object_wxyz=tuple(map(float, wxyz_from_matrices(T[None, :3, :3])[0])))
+    return dict(
+        object_position=tuple(map(float, T[:3, 3])),
+        object_wxyz=tuple(map(float, wxyz_from_matrices(T[None, :3, :3])[0])),
+    )
 
 
 def _finite(x: float) -> float | None:

@@ -76,8 +76,14 @@ class ClientView:
             obj, error = panels.object.read()
             gizmo = self.object.gizmo
             pose = None if gizmo is None else (tuple(gizmo.position), tuple(gizmo.wxyz))
-            return SessionInputs(hand_id=panels.hand.picker.value, q=panels.hand.read_q(), obj=obj, object_pose=pose,
-                                 settings=PlanSettings(**panels.forces.read()), input_error=error)
+            return SessionInputs(
+                hand_id=panels.hand.picker.value,
+                q=panels.hand.read_q(),
+                obj=obj,
+                object_pose=pose,
+                settings=PlanSettings(**panels.forces.read()),
+                input_error=error,
+            )
 
     def read_plot_inputs(self) -> tuple[str, tuple[float, ...] | None]:
         return self.panels.plots.read()
@@ -101,8 +107,13 @@ class ClientView:
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         self.panels.hand.set_q(hand, q)
 
-    def set_object(self, hand: HandModel, choices: tuple[str, ...] | None, inputs: ObjectInputs | None,
-                   pose: tuple[tuple[float, ...], tuple[float, ...]] | None) -> None:
+    def set_object(
+        self,
+        hand: HandModel,
+        choices: tuple[str, ...] | None,
+        inputs: ObjectInputs | None,
+        pose: tuple[tuple[float, ...], tuple[float, ...]] | None,
+    ) -> None:
         if choices is not None and inputs is not None:
             self.panels.object.show(hand, choices, inputs)
         if pose is not None:
@@ -151,10 +162,19 @@ class ClientView:
         with self.panels.guard.lock:
             if gizmo is None or camera.update_timestamp == 0.0 or camera.image_width <= 0:  # no camera yet
                 return None
-            return SceneState(tuple(map(float, camera.position)), tuple(map(float, camera.wxyz)),  # type: ignore[arg-type]
-                              float(camera.fov), (int(camera.image_width), int(camera.image_height)),
-                              tuple(map(float, gizmo.position)), tuple(map(float, gizmo.wxyz)),  # type: ignore[arg-type]
-                              float(gizmo.scale))
+            cx, cy, cz = map(float, camera.position)
+            cw, cqx, cqy, cqz = map(float, camera.wxyz)
+            gx, gy, gz = map(float, gizmo.position)
+            gw, gqx, gqy, gqz = map(float, gizmo.wxyz)
+            return SceneState(
+                (cx, cy, cz),
+                (cw, cqx, cqy, cqz),
+                float(camera.fov),
+                (int(camera.image_width), int(camera.image_height)),
+                (gx, gy, gz),
+                (gw, gqx, gqy, gqz),
+                float(gizmo.scale),
+            )
 
     def _show_object(self, result: SessionResult) -> None:
         self.object.show_object(result.obj)

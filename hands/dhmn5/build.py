@@ -226,8 +226,19 @@ def _finger(h: Hand, d: SimpleNamespace, name: str, T_base: np.ndarray) -> list[
         lo, hi = d.cmc if k == 0 else d.flex
         segs.append(
             Seg(
-                f"{name}_{JOINTS[k]}", f"{name}_{SEGMENTS[k]}", origins[k], lo, hi, d.tau, d.vel, a[k], radii[k],
-                d.ms[k], shade(hue, 0.1 + 0.25 * k), fingertip=k == 3, tip_rgba=shade(hue, 1.0),
+                f"{name}_{JOINTS[k]}",
+                f"{name}_{SEGMENTS[k]}",
+                origins[k],
+                lo,
+                hi,
+                d.tau,
+                d.vel,
+                a[k],
+                radii[k],
+                d.ms[k],
+                shade(hue, 0.1 + 0.25 * k),
+                fingertip=k == 3,
+                tip_rgba=shade(hue, 1.0),
             )
         )
     finger(h, name, "palm", T_base, segs, Tx(a[3]))

@@ -144,9 +144,7 @@ def _palm(h: Hand, d: SimpleNamespace) -> None:
     """Base, palm box and the thumb's mount."""
     bR, bH = d.base
     base_link(h, bR, bH, d.bm)
-    thumb_mount = Prim(
-        "box", (0.02, 0.024, d.pivot), (-d.xo, 0, d.z_pt + d.pivot / 2), (0, 0, 0), GREY_MOUNT, "mount"
-    )
+    thumb_mount = Prim("box", (0.02, 0.024, d.pivot), (-d.xo, 0, d.z_pt + d.pivot / 2), (0, 0, 0), GREY_MOUNT, "mount")
     box_palm(h, d.palm_box, (0.0, 0, bH + d.palm_box[2] / 2), d.pm, [thumb_mount])
     h.fixed("palm_joint", "base", "palm", np.eye(4))
 
@@ -154,8 +152,15 @@ def _palm(h: Hand, d: SimpleNamespace) -> None:
 def _fingers(h: Hand, d: SimpleNamespace) -> None:
     """The fixed thumb and the two fingers on oppositely turning palm turntables (`palm_right` mimics)."""
     design = PlanarFinger(
-        ("theta1", "theta2", "theta3"), ("proximal", "medial", "distal"), tuple(d.Ls), tuple(d.rad), tuple(d.ms),
-        (d.t1, d.t2, d.t3), (d.T, d.T, d.T), d.vel, start=0.1,
+        ("theta1", "theta2", "theta3"),
+        ("proximal", "medial", "distal"),
+        tuple(d.Ls),
+        tuple(d.rad),
+        tuple(d.ms),
+        (d.t1, d.t2, d.t3),
+        (d.T, d.T, d.T),
+        d.vel,
+        start=0.1,
     )
     # base frames: x = outward in the palm plane, y = +z (palm normal), z = x × y (flexion axis)
     T_thumb = T_of(axes([-1, 0, 0], [0, 0, 1], [0, 1, 0]), (-d.xo, 0, d.z_pt + d.pivot))

@@ -266,8 +266,16 @@ def _thumb(h: Hand, d: SimpleNamespace) -> None:
 def _fingers(h: Hand, d: SimpleNamespace) -> None:
     """Index, middle and ring: planar MCP, PIP and a DIP coupled 1:1 to the PIP."""
     design = PlanarFinger(
-        ("mcp", "pip", "dip"), ("proximal", "medial", "distal"), (), (d.f_r, d.f_r, d.f_rd), tuple(d.fm),
-        (d.r_flex, d.r_pip, d.r_pip), (d.t_fm, d.t_fp, d.t_fp), d.vel, couple_last=True, start=0.1,
+        ("mcp", "pip", "dip"),
+        ("proximal", "medial", "distal"),
+        (),
+        (d.f_r, d.f_r, d.f_rd),
+        tuple(d.fm),
+        (d.r_flex, d.r_pip, d.r_pip),
+        (d.t_fm, d.t_fp, d.t_fp),
+        d.vel,
+        couple_last=True,
+        start=0.1,
     )
     R_f = axes([0, 0, 1], [1, 0, 0], [0, 1, 0])
     hues = {"index": 0.33, "middle": 0.60, "ring": 0.11}
@@ -294,14 +302,33 @@ def _presets(h: Hand, d: SimpleNamespace) -> None:
         "below (power grasp). "
     )
     for name, load, gravity in (
-        ("cylinder3kg", "Load case: palm up (gravity along −x, into the palm), so the palm carries the weight and "
-         "the fingers hold the cylinder on it.", (-G, 0.0, 0.0)),
-        ("cylinder3kg_friction", "Load case: 001's claim that friction balances the weight — cylinder axis "
-         "vertical, thumb up (gravity along −y, tangent to every contact). Infeasible within the assumed motor "
-         "limits: index_mcp and thumb_mcp saturate (see README).", (0.0, -G, 0.0)),
+        (
+            "cylinder3kg",
+            "Load case: palm up (gravity along −x, into the palm), so the palm carries the weight and "
+            "the fingers hold the cylinder on it.",
+            (-G, 0.0, 0.0),
+        ),
+        (
+            "cylinder3kg_friction",
+            "Load case: 001's claim that friction balances the weight — cylinder axis "
+            "vertical, thumb up (gravity along −y, tangent to every contact). Infeasible within the assumed motor "
+            "limits: index_mcp and thumb_mcp saturate (see README).",
+            (0.0, -G, 0.0),
+        ),
     ):
-        h.add_preset(name, "cylinder", [d.cyl_r, cyl_L], d.cyl_m, (x_c, 0.0, d.z_c), rot_x(math.pi / 2), cyl_q,
-                     ["thumb", "index", "middle", "ring"], cyl_place + load, mu=d.cyl_mu, gravity=gravity)
+        h.add_preset(
+            name,
+            "cylinder",
+            [d.cyl_r, cyl_L],
+            d.cyl_m,
+            (x_c, 0.0, d.z_c),
+            rot_x(math.pi / 2),
+            cyl_q,
+            ["thumb", "index", "middle", "ring"],
+            cyl_place + load,
+            mu=d.cyl_mu,
+            gravity=gravity,
+        )
 
 
 def _extra(d: SimpleNamespace) -> dict:

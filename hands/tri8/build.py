@@ -187,7 +187,11 @@ def _palm(h: Hand, d: SimpleNamespace) -> None:
     """Base, palm plate and the middle finger's mount."""
     base_link(h, d.base_r, d.base_h, d.mb)
     mid_block = Prim(
-        "box", (2 * d.kn_r, 2 * d.kn_r, d.kn_h), (-d.R_b, 0, d.z_palm + d.kn_h / 2), (0, 0, 0), GREY_MOUNT,
+        "box",
+        (2 * d.kn_r, 2 * d.kn_r, d.kn_h),
+        (-d.R_b, 0, d.z_palm + d.kn_h / 2),
+        (0, 0, 0),
+        GREY_MOUNT,
         "middle_mount",
     )
     palm_r = d.R_b + d.palm_margin
@@ -198,8 +202,14 @@ def _palm(h: Hand, d: SimpleNamespace) -> None:
 def _fingers(h: Hand, d: SimpleNamespace) -> None:
     """The middle finger fixed to the palm, the outer fingers on spread knuckles; one motor per joint."""
     design = PlanarFinger(
-        ("mcp", "ip"), ("proximal", "distal"), (d.l1, d.l2), (d.r1, d.r2), (d.m1, d.m2), (d.a_lim, d.b_lim),
-        (d.tau1, d.tau2), d.vel,
+        ("mcp", "ip"),
+        ("proximal", "distal"),
+        (d.l1, d.l2),
+        (d.r1, d.r2),
+        (d.m1, d.m2),
+        (d.a_lim, d.b_lim),
+        (d.tau1, d.tau2),
+        d.vel,
     )
     flex_prov_a = f"{D}: operational A ∈ [−30°, 0] (here the joint value is A); mechanical limits assumed wider"
     flex_prov_b = f"{D}: operational B ∈ [30°, 60°] (here the joint value is B); mechanical limits assumed wider"

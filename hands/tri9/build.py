@@ -125,8 +125,9 @@ def _palm_and_wrist(h: Hand, d: SimpleNamespace) -> None:
     bR, bH = d.base
     base_link(h, bR, bH, d.bm)
     mounts = [
-        Prim("box", (0.024, 0.024, d.pivot), (sx * d.offset_x, sy, d.z_top + d.pivot / 2), (0, 0, 0), GREY_MOUNT,
-             "mount")
+        Prim(
+            "box", (0.024, 0.024, d.pivot), (sx * d.offset_x, sy, d.z_top + d.pivot / 2), (0, 0, 0), GREY_MOUNT, "mount"
+        )
         for sx, sy in ((-1, 0.0), (1, d.offset_y), (1, -d.offset_y))
     ]
     box_palm(h, d.palm, (0, 0, d.palm[2] / 2), d.pm, mounts)
@@ -137,8 +138,15 @@ def _palm_and_wrist(h: Hand, d: SimpleNamespace) -> None:
 def _fingers(h: Hand, d: SimpleNamespace) -> None:
     """The thumb at −x closing toward +x, index and middle at +x closing toward −x."""
     design = PlanarFinger(
-        ("mcp", "pip", "dip"), ("proximal", "medial", "distal"), tuple(d.Ls), tuple(d.rad), tuple(d.ms),
-        (d.rng,) * 3, tuple(d.taus), d.vel, start=0.1,
+        ("mcp", "pip", "dip"),
+        ("proximal", "medial", "distal"),
+        tuple(d.Ls),
+        tuple(d.rad),
+        tuple(d.ms),
+        (d.rng,) * 3,
+        tuple(d.taus),
+        d.vel,
+        start=0.1,
     )
     R_th = axes([0, 0, 1], [1, 0, 0], [0, 1, 0])
     R_op = axes([0, 0, 1], [-1, 0, 0], [0, -1, 0])

@@ -50,8 +50,10 @@ def gripper_urdf(name: str = "gripper", *, mesh: str | None = None, effort: floa
             )
             parent = link
         links.append(f'<link name="{side}_tip"/>')
-        joints.append(f'<joint name="{side}_tip_joint" type="fixed"><parent link="{parent}"/>'
-                      f'<child link="{side}_tip"/><origin xyz="0 0 0.04"/></joint>')
+        joints.append(
+            f'<joint name="{side}_tip_joint" type="fixed"><parent link="{parent}"/>'
+            f'<child link="{side}_tip"/><origin xyz="0 0 0.04"/></joint>'
+        )
     return f'<robot name="{name}">' + "".join(links + joints) + "</robot>"
 
 
@@ -66,7 +68,7 @@ def zip_bytes(members: dict[str, bytes | str], *, symlinks: dict[str, str] | Non
             zf.writestr(name, data)
         for name, target in (symlinks or {}).items():
             info = zipfile.ZipInfo(name)
-            info.external_attr = (0o120777 << 16)
+            info.external_attr = 0o120777 << 16
             zf.writestr(info, target)
     return buffer.getvalue()
 
@@ -82,5 +84,11 @@ def document_000_body(method: str = "iterative") -> dict:
         a = math.radians(deg)
         p = [0.03 * math.cos(a), 0.03 * math.sin(a), 0.0]
         contacts.append({"position": p, "normal": [-x / 0.03 for x in p]})
-    return {"contacts": contacts, "object_center": [0.0, 0.0, 0.0], "friction": {"mu": 0.3, "margin": 1.2},
-            "external_wrench": [0.15, 0.173, 0.3, 0.0, 0.0, 0.0], "gravity": [0.0, 0.0, 0.0], "method": method}
+    return {
+        "contacts": contacts,
+        "object_center": [0.0, 0.0, 0.0],
+        "friction": {"mu": 0.3, "margin": 1.2},
+        "external_wrench": [0.15, 0.173, 0.3, 0.0, 0.0, 0.0],
+        "gravity": [0.0, 0.0, 0.0],
+        "method": method,
+    }

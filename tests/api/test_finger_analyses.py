@@ -9,8 +9,12 @@ from app.core import analyses
 from app.core.library import get_hand
 from tests.api.conftest import API, document_000_body
 
-STEP = {"finger": "middle", "q_open": {"middle_mcp": -0.5, "middle_ip": 0.5},
-        "q_closed": {"middle_mcp": -0.2, "middle_ip": 0.8}, "gravity": [0.0, 1.0, -9.0]}
+STEP = {
+    "finger": "middle",
+    "q_open": {"middle_mcp": -0.5, "middle_ip": 0.5},
+    "q_closed": {"middle_mcp": -0.2, "middle_ip": 0.8},
+    "gravity": [0.0, 1.0, -9.0],
+}
 
 
 def test_step_torques_answer_the_cores_numbers(client):
@@ -20,8 +24,9 @@ def test_step_torques_answer_the_cores_numbers(client):
     assert set(body) == {"finger", "joint_names", "t", "q", "torques", "limits"}
     assert body["finger"] == "middle" and body["joint_names"] == ["middle_mcp", "middle_ip"]
     hand = get_hand("tri8")
-    core = analyses.step_torques(hand, "middle", hand.q_from_names(STEP["q_open"]),
-                                 hand.q_from_names(STEP["q_closed"]), STEP["gravity"])
+    core = analyses.step_torques(
+        hand, "middle", hand.q_from_names(STEP["q_open"]), hand.q_from_names(STEP["q_closed"]), STEP["gravity"]
+    )
     assert np.array_equal(body["t"], core.t) and np.array_equal(body["q"], core.q)
     assert np.array_equal(body["torques"], core.tau)
     assert body["limits"] == {"middle_mcp": 0.1, "middle_ip": 0.05}

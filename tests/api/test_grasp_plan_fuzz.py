@@ -40,24 +40,40 @@ contact = st.fixed_dictionaries(
 )
 quaternion = st.lists(unit, min_size=4, max_size=4).filter(lambda q: sum(x * x for x in q) > 0.01).map(normalised)
 primitive = st.one_of(
-    st.fixed_dictionaries({"kind": st.just("sphere"), "size": st.lists(st.floats(0.005, 0.08), min_size=1,
-                                                                           max_size=1)}),
-    st.fixed_dictionaries({"kind": st.sampled_from(["cylinder", "capsule"]),
-                           "size": st.lists(st.floats(0.005, 0.1), min_size=2, max_size=2)}),
+    st.fixed_dictionaries(
+        {"kind": st.just("sphere"), "size": st.lists(st.floats(0.005, 0.08), min_size=1, max_size=1)}
+    ),
+    st.fixed_dictionaries(
+        {
+            "kind": st.sampled_from(["cylinder", "capsule"]),
+            "size": st.lists(st.floats(0.005, 0.1), min_size=2, max_size=2),
+        }
+    ),
     st.fixed_dictionaries({"kind": st.just("box"), "size": st.lists(st.floats(0.005, 0.1), min_size=3, max_size=3)}),
-).flatmap(lambda p: st.fixed_dictionaries({
-    **{k: st.just(v) for k, v in p.items()},
-    "mass": st.floats(0.001, 5.0),
-    "pose": st.fixed_dictionaries({"position": st.tuples(small, small, st.floats(0.0, 0.2)).map(list),
-                                   "quaternion": quaternion}),
-}))
-joint_values = st.fixed_dictionaries({}, optional={
-    n: st.floats(float(lo), float(hi)) for n, lo, hi in zip(TRI8.actuated_names, TRI8.lower, TRI8.upper, strict=True)
-})
+).flatmap(
+    lambda p: st.fixed_dictionaries(
+        {
+            **{k: st.just(v) for k, v in p.items()},
+            "mass": st.floats(0.001, 5.0),
+            "pose": st.fixed_dictionaries(
+                {"position": st.tuples(small, small, st.floats(0.0, 0.2)).map(list), "quaternion": quaternion}
+            ),
+        }
+    )
+)
+joint_values = st.fixed_dictionaries(
+    {},
+    optional={
+        n: st.floats(float(lo), float(hi))
+        for n, lo, hi in zip(TRI8.actuated_names, TRI8.lower, TRI8.upper, strict=True)
+    },
+)
 body = st.fixed_dictionaries(
-    {"method": st.sampled_from(["socp", "iterative"]),
-     "friction": st.fixed_dictionaries({"mu": st.floats(0.0, 2.0), "margin": st.floats(1.0, 3.0)}),
-     "quality": st.booleans()},
+    {
+        "method": st.sampled_from(["socp", "iterative"]),
+        "friction": st.fixed_dictionaries({"mu": st.floats(0.0, 2.0), "margin": st.floats(1.0, 3.0)}),
+        "quality": st.booleans(),
+    },
     optional={
         "external_wrench": st.lists(st.floats(-5.0, 5.0), min_size=6, max_size=6),
         "gravity": st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
@@ -92,8 +108,13 @@ def client(tmp_path_factory):
     return TestClient(create_app(Settings(data_dir=tmp_path_factory.mktemp("data"), compute_timeout=30.0)))
 
 
-@settings(max_examples=80, deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@settings(
+    max_examples=80,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 @given(request=grasp_plans())
 def test_well_formed_plans_never_fail_on_the_server(client, request):
     r = client.post(f"{API}/grasp-plans", json=request)
@@ -108,15 +129,28 @@ def test_well_formed_plans_never_fail_on_the_server(client, request):
         assert set(r.json()["error"]) == {"code", "message", "field"}
 
 
-@settings(max_examples=60, deadline=None, derandomize=True, database=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(q=joint_values, link=st.sampled_from(LINKS + ["left/tip"]), point=vec3,
-       force=st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3), finger=st.sampled_from(["left", "middle"]),
-       torques=st.dictionaries(st.sampled_from(["left_mcp", "left_ip", "left_spread"]), st.floats(-1.0, 1.0)),
-       ask_load=st.booleans())
+@settings(
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    q=joint_values,
+    link=st.sampled_from(LINKS + ["left/tip"]),
+    point=vec3,
+    force=st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
+    finger=st.sampled_from(["left", "middle"]),
+    torques=st.dictionaries(st.sampled_from(["left_mcp", "left_ip", "left_spread"]), st.floats(-1.0, 1.0)),
+    ask_load=st.booleans(),
+)
 def test_well_formed_statics_never_fail_on_the_server(client, q, link, point, force, finger, torques, ask_load):
-    question = {"load": {"link": link, "point": point, "force": force}} if ask_load else \
-        {"finger_torques": {"finger": finger, "torques": torques}}
+    question = (
+        {"load": {"link": link, "point": point, "force": force}}
+        if ask_load
+        else {"finger_torques": {"finger": finger, "torques": torques}}
+    )
     r = client.post(f"{API}/hands/tri8/statics", json={"q": q, **question})
     assert r.status_code in (200, 422), r.text
     if r.status_code == 200:

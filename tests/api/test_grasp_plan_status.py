@@ -83,7 +83,8 @@ def test_explicit_contacts_are_never_penetrating(client) -> None:
 def test_the_openapi_text_documents_the_penetrating_status(client) -> None:
     schemas = client.get("/openapi.json").json()["components"]["schemas"]
     status = schemas["GraspPlanResponse"]["properties"]["status"]
-    assert status["enum"] == ["feasible", "infeasible", "penetrating"] and "penetration_tolerance" in status[
-        "description"]
+    assert (
+        status["enum"] == ["feasible", "infeasible", "penetrating"] and "penetration_tolerance" in status["description"]
+    )
     field = schemas["GraspPlanRequest"]["properties"]["penetration_tolerance"]
     assert field["minimum"] == 0 and field["default"] == 1e-3

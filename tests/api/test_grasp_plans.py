@@ -13,8 +13,16 @@ from app.main import create_app
 from app.settings import Settings
 from tests.api.conftest import API, document_000_body
 
-TRI8_OPEN = {"middle_mcp": -0.5236, "middle_ip": 0.5236, "left_spread": 1.0472, "left_mcp": -0.5236,
-             "left_ip": 0.5236, "right_spread": 1.0472, "right_mcp": -0.5236, "right_ip": 0.5236}
+TRI8_OPEN = {
+    "middle_mcp": -0.5236,
+    "middle_ip": 0.5236,
+    "left_spread": 1.0472,
+    "left_mcp": -0.5236,
+    "left_ip": 0.5236,
+    "right_spread": 1.0472,
+    "right_mcp": -0.5236,
+    "right_ip": 0.5236,
+}
 SPHERE60 = {"kind": "sphere", "size": [0.03], "mass": 0.0385, "pose": {"position": [0.0, 0.0, 0.134508606348]}}
 
 
@@ -77,8 +85,13 @@ def test_closing_tri8_on_the_sphere_gives_torques_with_limits(client):
 
 
 def test_an_infeasible_plan_is_a_200_with_the_reason(client):
-    body = {"hand_id": "tri8", "q": TRI8_OPEN, "close": True, "object": SPHERE60,
-            "torque_limits": dict.fromkeys(TRI8_OPEN, 1e-5)}
+    body = {
+        "hand_id": "tri8",
+        "q": TRI8_OPEN,
+        "close": True,
+        "object": SPHERE60,
+        "torque_limits": dict.fromkeys(TRI8_OPEN, 1e-5),
+    }
     r = client.post(f"{API}/grasp-plans", json=body)
     assert r.status_code == 200
     assert r.json()["status"] == "infeasible" and "torque" in r.json()["causes"] and r.json()["reason"]
@@ -92,20 +105,37 @@ def test_no_contact_is_an_infeasible_200(client):
 
 
 def test_presets_and_explicit_contacts_on_links(client):
-    r = client.post(f"{API}/grasp-plans", json={"hand_id": "tri8", "q": TRI8_OPEN, "close": True,
-                                                   "object": {"kind": "preset", "name": "sphere60",
-                                                              "pose": SPHERE60["pose"]}})
+    r = client.post(
+        f"{API}/grasp-plans",
+        json={
+            "hand_id": "tri8",
+            "q": TRI8_OPEN,
+            "close": True,
+            "object": {"kind": "preset", "name": "sphere60", "pose": SPHERE60["pose"]},
+        },
+    )
     assert r.status_code == 200
     closed = r.json()
     contacts = [{"position": c["position"], "normal": c["normal"], "link": c["link"]} for c in closed["contacts"]]
-    r = client.post(f"{API}/grasp-plans", json={"hand_id": "tri8", "q": closed["q"], "contacts": contacts,
-                                                   "mass": 0.1, "object_center": SPHERE60["pose"]["position"]})
+    r = client.post(
+        f"{API}/grasp-plans",
+        json={
+            "hand_id": "tri8",
+            "q": closed["q"],
+            "contacts": contacts,
+            "mass": 0.1,
+            "object_center": SPHERE60["pose"]["position"],
+        },
+    )
     assert r.status_code == 200 and set(r.json()["joint_torques"]) == set(closed["q"])
 
 
 def bad(client, body, status=422):
-    r = client.post(f"{API}/grasp-plans", json=body) if not isinstance(body, str) else \
-        client.post(f"{API}/grasp-plans", content=body, headers={"content-type": "application/json"})
+    r = (
+        client.post(f"{API}/grasp-plans", json=body)
+        if not isinstance(body, str)
+        else client.post(f"{API}/grasp-plans", content=body, headers={"content-type": "application/json"})
+    )
     assert r.status_code == status, r.text
     assert set(r.json()) == {"error"} and set(r.json()["error"]) == {"code", "message", "field"}
     return r.json()["error"]
@@ -124,11 +154,13 @@ def test_bad_input_is_422_naming_the_field(client):
     error = bad(client, {**good, "hand_pose": quat})
     assert error["field"] == "hand_pose.quaternion" and "unit norm" in error["message"]
     assert bad(client, {**good, "contacts": [{"position": [0, 0, 0], "normal": [0, 0, 0]}]})["field"].startswith(
-        "contacts.0")
+        "contacts.0"
+    )
     assert bad(client, {"hand_id": "tri8", "q": {"wrist": 0.1}, "object": SPHERE60})["field"] == "wrist"
     assert bad(client, {**good, "hand_id": "tri8", "torque_limits": {"nope": 1.0}})["field"] == "torque_limits.nope"
-    assert bad(client, {**good, "contacts": [{**good["contacts"][0], "link": "left_distal"}]})["field"] == \
-        "contacts.link"  # a link needs a hand
+    assert (
+        bad(client, {**good, "contacts": [{**good["contacts"][0], "link": "left_distal"}]})["field"] == "contacts.link"
+    )  # a link needs a hand
     assert bad(client, {})["field"] == "object"
 
 
@@ -157,7 +189,7 @@ def test_request_caps(tmp_path):
     assert error["field"] == "contacts" and "cap of 4" in error["message"]
     huge = {**body, "q": {f"j{i}": 0.0 for i in range(2000)}}
     assert bad(client, huge, 413)["code"] == "payload_too_large"
-    chunks = (json.dumps(huge).encode()[k:k + 4096] for k in range(0, 40_000, 4096))  # chunked: no length
+    chunks = (json.dumps(huge).encode()[k : k + 4096] for k in range(0, 40_000, 4096))  # chunked: no length
     r = client.post(f"{API}/grasp-plans", content=chunks, headers={"content-type": "application/json"})
     assert r.status_code == 413 and r.json()["error"]["code"] == "payload_too_large"
 

@@ -85,8 +85,12 @@ def test_upload_urdf_then_list_get_and_use_it(client, settings):
 
 
 def test_upload_zip_with_meshes_and_an_explicit_id(client):
-    data = zip_bytes({"gripper/urdf/g.urdf": gripper_urdf(mesh="package://gripper/meshes/palm.stl"),
-                      "gripper/meshes/palm.stl": box_stl()})
+    data = zip_bytes(
+        {
+            "gripper/urdf/g.urdf": gripper_urdf(mesh="package://gripper/meshes/palm.stl"),
+            "gripper/meshes/palm.stl": box_stl(),
+        }
+    )
     r = upload_hand(client, data, "gripper.zip", id="zipped")
     assert r.status_code == 201, r.text
     assert r.json()["id"] == "zipped"
@@ -139,13 +143,18 @@ def test_a_zip_with_a_hand_toml_sets_fingers_limits_and_presets(client, settings
     assert planned.status_code == 200, planned.text
 
 
-@pytest.mark.parametrize(("toml", "words"), [
-    ("[[fingers]\nname = 1", "hand.toml is not valid TOML"),
-    ('[[fingers]]\nname = "x"\nlinks = ["nope"]\ntip_link = "index_tip"', "link 'nope' is not in the URDF"),
-    ('[[fingers]]\nname = "x"', "hand.toml does not describe this URDF: missing key 'links'"),
-    ('[[grasp_presets]]\nname = "p"\nobject = "sphere"\nsize = [0.01, 0.02]\nmass = 1\nxyz = [0, 0, 0.05]',
-     "grasp preset 'p': sphere size must be"),
-])
+@pytest.mark.parametrize(
+    ("toml", "words"),
+    [
+        ("[[fingers]\nname = 1", "hand.toml is not valid TOML"),
+        ('[[fingers]]\nname = "x"\nlinks = ["nope"]\ntip_link = "index_tip"', "link 'nope' is not in the URDF"),
+        ('[[fingers]]\nname = "x"', "hand.toml does not describe this URDF: missing key 'links'"),
+        (
+            '[[grasp_presets]]\nname = "p"\nobject = "sphere"\nsize = [0.01, 0.02]\nmass = 1\nxyz = [0, 0, 0.05]',
+            "grasp preset 'p': sphere size must be",
+        ),
+    ],
+)
 def test_a_bad_hand_toml_is_422_naming_the_problem_and_nothing_is_stored(client, toml, words):
     r = upload_hand(client, zip_bytes({"g.urdf": gripper_urdf("bad-meta"), "hand.toml": toml}), "g.zip")
     assert r.status_code == 422, r.text
@@ -206,8 +215,11 @@ def test_caps_on_size_unpacked_size_and_file_count_are_413(tmp_path):
     from app.main import create_app
     from app.settings import Settings
 
-    client = TestClient(create_app(Settings(data_dir=tmp_path, max_upload_bytes=64 * 1024,
-                                            max_unzipped_bytes=256 * 1024, max_zip_files=5)))
+    client = TestClient(
+        create_app(
+            Settings(data_dir=tmp_path, max_upload_bytes=64 * 1024, max_unzipped_bytes=256 * 1024, max_zip_files=5)
+        )
+    )
     r = upload_hand(client, b"<robot>" + b" " * (100 * 1024) + b"</robot>", "big.urdf")
     assert r.status_code == 413 and r.json()["error"]["code"] == "payload_too_large"
     r = upload_hand(client, b"x" * (2 * 1024 * 1024), "huge.urdf")  # over the body cap: refused before parsing

@@ -82,9 +82,11 @@ async def burst(url: str, bodies: list[tuple[str, dict]], concurrency: int) -> l
 
 
 def test_a_bounded_burst_gets_no_errors(live_url):
-    mix = [(f"{API}/grasp-plans", document_000_body("iterative")),
-           (f"{API}/grasp-plans", {**document_000_body("socp"), "quality": False}),
-           (f"{API}/hands/tri8/kinematics", {"q": {"left_mcp": 0.2}})]
+    mix = [
+        (f"{API}/grasp-plans", document_000_body("iterative")),
+        (f"{API}/grasp-plans", {**document_000_body("socp"), "quality": False}),
+        (f"{API}/hands/tri8/kinematics", {"q": {"left_mcp": 0.2}}),
+    ]
     codes = asyncio.run(burst(live_url, [mix[k % len(mix)] for k in range(200)], concurrency=8))
     assert len(codes) == 200
     assert codes.count(200) == 200, {c: codes.count(c) for c in set(codes)}
@@ -97,6 +99,7 @@ def test_a_slow_request_does_not_stall_the_others(live_url):
 
     async def run() -> list[float]:
         async with httpx.AsyncClient(base_url=live_url, timeout=60) as client:
+
             async def slow() -> None:
                 r = await client.post(f"{API}/hands/dhmn5/inverse-dynamics", json=slow_body)
                 assert r.status_code == 200 and len(r.json()["torques"]) == 10_000

@@ -60,10 +60,22 @@ def test_face_cap(tmp_path):
 def test_plan_on_an_uploaded_mesh_then_delete_it(client):
     ball = trimesh.creation.icosphere(subdivisions=3, radius=0.03)
     assert upload(client, ball.export(file_type="stl"), "ball.stl", id="ball").status_code == 201
-    q_open = {"middle_mcp": -0.5236, "middle_ip": 0.5236, "left_spread": 1.0472, "left_mcp": -0.5236,
-              "left_ip": 0.5236, "right_spread": 1.0472, "right_mcp": -0.5236, "right_ip": 0.5236}
-    body = {"hand_id": "tri8", "q": q_open, "close": True,
-            "object": {"kind": "mesh", "mesh_id": "ball", "mass": 0.04, "pose": {"position": SPHERE_TOP}}}
+    q_open = {
+        "middle_mcp": -0.5236,
+        "middle_ip": 0.5236,
+        "left_spread": 1.0472,
+        "left_mcp": -0.5236,
+        "left_ip": 0.5236,
+        "right_spread": 1.0472,
+        "right_mcp": -0.5236,
+        "right_ip": 0.5236,
+    }
+    body = {
+        "hand_id": "tri8",
+        "q": q_open,
+        "close": True,
+        "object": {"kind": "mesh", "mesh_id": "ball", "mass": 0.04, "pose": {"position": SPHERE_TOP}},
+    }
     r = client.post(f"{API}/grasp-plans", json=body)
     assert r.status_code == 200, r.text
     assert len(r.json()["contacts"]) >= 3

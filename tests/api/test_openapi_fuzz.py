@@ -44,28 +44,48 @@ def flatmap_body(context, body):
     return st.sampled_from((body.get("hand_id"), *HANDS)).map(lambda h: {**body, "hand_id": h})
 
 
-CHECKS = [checks.not_a_server_error, checks.status_code_conformance, checks.content_type_conformance,
-          checks.response_schema_conformance]
+CHECKS = [
+    checks.not_a_server_error,
+    checks.status_code_conformance,
+    checks.content_type_conformance,
+    checks.response_schema_conformance,
+]
 
 
 @schema.parametrize()
-@settings(max_examples=MAX_EXAMPLES, deadline=None, derandomize=True, database=None,
-          suppress_health_check=list(HealthCheck))
+@settings(
+    max_examples=MAX_EXAMPLES, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck)
+)
 def test_no_server_error_and_every_response_as_documented(case):
     case.call_and_validate(checks=CHECKS)
 
 
-OTHERS = {"Health", "SessionInfo", "SceneInfo", "SessionList", "HTTPValidationError",  # not this API's models
-          "ValidationError"}
+OTHERS = {
+    "Health",
+    "SessionInfo",
+    "SceneInfo",
+    "SessionList",
+    "HTTPValidationError",  # not this API's models
+    "ValidationError",
+}
 
 
 def test_every_field_and_parameter_is_described():
     doc = app.openapi()
     ours = {name: s for name, s in doc["components"]["schemas"].items() if name not in OTHERS}
-    missing = [f"{name}.{prop}" for name, s in ours.items() for prop, p in s.get("properties", {}).items()
-               if "description" not in p]
-    missing += [f"{path} {p['name']}" for path, ops in doc["paths"].items() for op in ops.values()
-                for p in op.get("parameters", []) if "description" not in p]
+    missing = [
+        f"{name}.{prop}"
+        for name, s in ours.items()
+        for prop, p in s.get("properties", {}).items()
+        if "description" not in p
+    ]
+    missing += [
+        f"{path} {p['name']}"
+        for path, ops in doc["paths"].items()
+        for op in ops.values()
+        for p in op.get("parameters", [])
+        if "description" not in p
+    ]
     assert missing == []
     for path, ops in doc["paths"].items():
         for op in ops.values():

@@ -31,8 +31,11 @@ def main() -> None:
         n = len(detect_contacts(kin, obj))
         t = time_call(lambda obj=obj: detect_contacts(kin, obj), repeats=2000, warmup=50)
         rows.append([name, len(hand.collisions), n, f"{t.median * 1e3:.3f}", f"{t.p99 * 1e3:.3f}"])
-    print_table(["object", "hand shapes", "contacts", "median ms", "p99 ms"], rows,
-                title="contact detection, dhmn5 (20 DOF) closed on the object, median of 2000 calls")
+    print_table(
+        ["object", "hand shapes", "contacts", "median ms", "p99 ms"],
+        rows,
+        title="contact detection, dhmn5 (20 DOF) closed on the object, median of 2000 calls",
+    )
 
 
 if __name__ == "__main__":

@@ -42,8 +42,9 @@ def instance(m: int, rng: np.random.Generator, base: np.ndarray) -> gfo.ForcePro
         levers = rng.uniform(0.02, 0.08, (3, 4)) * rng.choice([-1, 1], (3, 4))  # m
         J[3 * i : 3 * i + 3, 4 * finger : 4 * finger + 4] = levers
     w = gfo.object_wrench(0.2, np.zeros(3), np.zeros(3), disturbance=[0.1, 0, 0, 0, 0.002, 0])
-    return gfo.force_problem(contacts, w, p_world_ref=np.zeros(3), mu=0.6, margin=1.2, J_h=J,
-                             tau_max=np.full(N_JOINTS, 0.6))
+    return gfo.force_problem(
+        contacts, w, p_world_ref=np.zeros(3), mu=0.6, margin=1.2, J_h=J, tau_max=np.full(N_JOINTS, 0.6)
+    )
 
 
 def cvxpy_solve(p: gfo.ForceProblem) -> float:
@@ -67,16 +68,41 @@ def main() -> None:
         problems = [instance(m, rng, base) for _ in range(20)]
         sols = [gfo.solve(p) for p in problems]
         assert all(s.feasible for s in sols), [s.reason for s in sols if not s.feasible]
-        worst = max(abs(s.total_normal_force - cvxpy_solve(p)) / s.total_normal_force
-                    for s, p in zip(sols, problems, strict=True))
+        worst = max(
+            abs(s.total_normal_force - cvxpy_solve(p)) / s.total_normal_force
+            for s, p in zip(sols, problems, strict=True)
+        )
         stream = itertools.cycle(problems)
         ours = time_call(lambda s=stream: gfo.solve(next(s)), repeats=2000, warmup=20, budget=3.0)
         theirs = time_call(lambda p=problems[0]: cvxpy_solve(p), repeats=100, warmup=2, budget=8.0)
-        rows.append([m, 3 * m, N_JOINTS, ms(ours.median), ms(ours.p99), ms(theirs.median), ms(theirs.p99),
-                     ratio(theirs.median, ours.median), f"{worst:.1e}"])
-    print_table(["contacts", "vars", "joints", "ours med ms", "ours p99 ms", "cvxpy med ms", "cvxpy p99 ms",
-                 "speed-up", "rel. diff"], rows,
-                title="GFO: clarabel with data update (ours) vs cvxpy+clarabel built fresh, min total normal force")
+        rows.append(
+            [
+                m,
+                3 * m,
+                N_JOINTS,
+                ms(ours.median),
+                ms(ours.p99),
+                ms(theirs.median),
+                ms(theirs.p99),
+                ratio(theirs.median, ours.median),
+                f"{worst:.1e}",
+            ]
+        )
+    print_table(
+        [
+            "contacts",
+            "vars",
+            "joints",
+            "ours med ms",
+            "ours p99 ms",
+            "cvxpy med ms",
+            "cvxpy p99 ms",
+            "speed-up",
+            "rel. diff",
+        ],
+        rows,
+        title="GFO: clarabel with data update (ours) vs cvxpy+clarabel built fresh, min total normal force",
+    )
 
 
 if __name__ == "__main__":

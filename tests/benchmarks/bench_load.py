@@ -123,9 +123,24 @@ class Server:
         if self.reuse_port:
             cmds = [[sys.executable, "-c", REUSEPORT_WORKER, str(self.port)]] * self.workers
         else:
-            cmds = [[sys.executable, "-m", "uvicorn", "app.main:create_app", "--factory", "--host", "127.0.0.1",
-                     "--port", str(self.port), "--workers", str(self.workers), "--no-access-log",
-                     "--log-level", "warning"]]
+            cmds = [
+                [
+                    sys.executable,
+                    "-m",
+                    "uvicorn",
+                    "app.main:create_app",
+                    "--factory",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    str(self.port),
+                    "--workers",
+                    str(self.workers),
+                    "--no-access-log",
+                    "--log-level",
+                    "warning",
+                ]
+            ]
         self.procs = [subprocess.Popen(cmd, env=env, cwd=ROOT, start_new_session=True) for cmd in cmds]
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
@@ -172,10 +187,26 @@ def run_wrk(url: str, body: dict, requests: int, concurrency: int, threads: int 
     work = Path(tempfile.mkdtemp(prefix="handbench-wrk-"))
     script = work / "plan.lua"
     script.write_text(WRK_SCRIPT)
-    env = {**os.environ, "HB_BODY": json.dumps(body), "HB_QUOTA": str(max(1, requests // threads)),
-           "HB_DONE": str(work / "done-")}
-    cmd = ["wrk", "-t", str(threads), "-c", str(concurrency), "-d", "300s", "--timeout", "10s", "-s", str(script),
-           f"{url}{PATH}"]
+    env = {
+        **os.environ,
+        "HB_BODY": json.dumps(body),
+        "HB_QUOTA": str(max(1, requests // threads)),
+        "HB_DONE": str(work / "done-"),
+    }
+    cmd = [
+        "wrk",
+        "-t",
+        str(threads),
+        "-c",
+        str(concurrency),
+        "-d",
+        "300s",
+        "--timeout",
+        "10s",
+        "-s",
+        str(script),
+        f"{url}{PATH}",
+    ]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 300
@@ -191,8 +222,13 @@ def run_wrk(url: str, body: dict, requests: int, concurrency: int, threads: int 
     if line is None:
         raise RuntimeError(f"wrk gave no result: {out[-500:]} {err[-500:]}")
     r = json.loads(line.removeprefix("HB_RESULT "))
-    return {"requests": r["requests"], "seconds": r["seconds"], "p50": r["p50_us"] / 1e6,
-            "p99": r["p99_us"] / 1e6, "errors": r["errors"]}
+    return {
+        "requests": r["requests"],
+        "seconds": r["seconds"],
+        "p50": r["p50_us"] / 1e6,
+        "p99": r["p99_us"] / 1e6,
+        "errors": r["errors"],
+    }
 
 
 async def _python_load(url: str, body: dict, requests: int, concurrency: int) -> dict:
@@ -221,8 +257,13 @@ async def _python_load(url: str, body: dict, requests: int, concurrency: int) ->
         seconds = time.perf_counter() - start
     latencies.sort()
     p = lambda q: latencies[min(len(latencies) - 1, int(q * (len(latencies) - 1)))]  # noqa: E731
-    return {"requests": len(latencies), "seconds": seconds, "p50": statistics.median(latencies), "p99": p(0.99),
-            "errors": errors}
+    return {
+        "requests": len(latencies),
+        "seconds": seconds,
+        "p50": statistics.median(latencies),
+        "p99": p(0.99),
+        "errors": errors,
+    }
 
 
 def run_python(url: str, body: dict, requests: int, concurrency: int) -> dict:
@@ -248,18 +289,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--concurrency", type=int, default=16, help="open connections (default 16)")
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts to compare")
     parser.add_argument("--client", choices=["auto", "wrk", "python"], default="auto")
-    parser.add_argument("--quality", choices=["off", "on", "both"], default="both",
-                        help="plans without / with the quality step (default both)")
-    parser.add_argument("--mode", choices=["uvicorn", "reuseport", "both"], default="both",
-                        help="several workers as `uvicorn --workers N` (one shared socket) or as N processes on "
-                             "SO_REUSEPORT sockets (default both)")
+    parser.add_argument(
+        "--quality",
+        choices=["off", "on", "both"],
+        default="both",
+        help="plans without / with the quality step (default both)",
+    )
+    parser.add_argument(
+        "--mode",
+        choices=["uvicorn", "reuseport", "both"],
+        default="both",
+        help="several workers as `uvicorn --workers N` (one shared socket) or as N processes on "
+        "SO_REUSEPORT sockets (default both)",
+    )
     args = parser.parse_args(argv)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # so that the servers are stopped on the way out
     client = args.client if args.client != "auto" else ("wrk" if shutil.which("wrk") else "python")
     load = run_wrk if client == "wrk" else run_python
     qualities = {"off": [False], "on": [True], "both": [False, True]}[args.quality]
-    print(f"load client: {client}; {args.requests} requests per run at concurrency {args.concurrency}; "
-          f"{os.cpu_count()} CPUs")
+    print(
+        f"load client: {client}; {args.requests} requests per run at concurrency {args.concurrency}; "
+        f"{os.cpu_count()} CPUs"
+    )
     rows = []
     for quality in qualities:
         t = time_plan_grasp(quality)
@@ -276,12 +327,24 @@ def main(argv: list[str] | None = None) -> int:
                     cpu = server.cpu_seconds()
                     r = load(server.url, body, args.requests, args.concurrency)
                     cpu = (server.cpu_seconds() - cpu) / r["requests"]
-                    results.append([workers, mode if workers > 1 else "-", "on" if quality else "off", r["requests"],
-                                    r["errors"], f"{r['requests'] / r['seconds']:.0f}", ms(r["p50"]), ms(r["p99"]),
-                                    ms(cpu)])
-    print_table(["workers", "mode", "quality", "requests", "errors", "plans/s", "p50 ms", "p99 ms",
-                 "server CPU ms/plan"], results,
-                title="\nPOST /api/v1/grasp-plans, document 000's 3-contact explicit-contact plan")
+                    results.append(
+                        [
+                            workers,
+                            mode if workers > 1 else "-",
+                            "on" if quality else "off",
+                            r["requests"],
+                            r["errors"],
+                            f"{r['requests'] / r['seconds']:.0f}",
+                            ms(r["p50"]),
+                            ms(r["p99"]),
+                            ms(cpu),
+                        ]
+                    )
+    print_table(
+        ["workers", "mode", "quality", "requests", "errors", "plans/s", "p50 ms", "p99 ms", "server CPU ms/plan"],
+        results,
+        title="\nPOST /api/v1/grasp-plans, document 000's 3-contact explicit-contact plan",
+    )
     return 0
 
 

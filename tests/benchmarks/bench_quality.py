@@ -60,13 +60,22 @@ def hand_cases():
         hand = get_hand(entry.id)
         for preset in grasp_presets(hand):
             obj = preset.grasp_object()
-            plan = plan_grasp(GraspRequest(hand=hand, q=preset.q_open(hand), close=True, obj=obj,
-                                           margin=preset.margin, gravity=np.asarray(preset.gravity, dtype=float),
-                                           quality=False))
+            plan = plan_grasp(
+                GraspRequest(
+                    hand=hand,
+                    q=preset.q_open(hand),
+                    close=True,
+                    obj=obj,
+                    margin=preset.margin,
+                    gravity=np.asarray(preset.gravity, dtype=float),
+                    quality=False,
+                )
+            )
             if not plan.contacts:
                 continue
-            W, length = quality.primitive_wrenches(list(plan.contacts), obj.mu, plan.p_world_ref,
-                                                   length=obj.characteristic_length)
+            W, length = quality.primitive_wrenches(
+                list(plan.contacts), obj.mu, plan.p_world_ref, length=obj.characteristic_length
+            )
             yield f"{entry.id}/{preset.name}", len(plan.contacts), 8, W, length
 
 
@@ -81,16 +90,37 @@ def row(label, m, n_edges, W, length):
         base = time_call(lambda: quality.epsilon_hull_baseline(W), repeats=50, warmup=1, budget=10.0)
         note = f"{abs(eps.value - base_value) / max(base_value, 1e-300):.1e}"
     base_med = base.median if base else None
-    return [label, m, n_edges, len(W), eps.n_hull_points, f"{eps.value:.5f}", ms(ours.median), ms(ours.p99),
-            ms(base_med), ratio(base_med, ours.median), note]
+    return [
+        label,
+        m,
+        n_edges,
+        len(W),
+        eps.n_hull_points,
+        f"{eps.value:.5f}",
+        ms(ours.median),
+        ms(ours.p99),
+        ms(base_med),
+        ratio(base_med, ours.median),
+        note,
+    ]
 
 
 def main() -> None:
     rows = [row(*case) for case in synthetic_cases()] + [row(*case) for case in hand_cases()]
-    headers = ["case", "contacts", "edges", "wrenches", "hulled", "epsilon", "ours med ms", "ours p99 ms",
-               "hull med ms", "speed-up", "rel. diff"]
-    print_table(headers, rows,
-                title="Epsilon: inner-polytope expansion (ours) vs scipy ConvexHull of all wrenches")
+    headers = [
+        "case",
+        "contacts",
+        "edges",
+        "wrenches",
+        "hulled",
+        "epsilon",
+        "ours med ms",
+        "ours p99 ms",
+        "hull med ms",
+        "speed-up",
+        "rel. diff",
+    ]
+    print_table(headers, rows, title="Epsilon: inner-polytope expansion (ours) vs scipy ConvexHull of all wrenches")
 
 
 if __name__ == "__main__":

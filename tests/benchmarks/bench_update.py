@@ -94,9 +94,15 @@ def measure(session: Session, view: ClientView, updates: int = UPDATES) -> dict:
             compute.append(session.result.elapsed_s)
     total.sort()
     last = session.snapshot()
-    return dict(contacts=snap.contacts, status=snap.status, drawn=(last.arrows, last.cones),
-                median=statistics.median(total), p99=total[min(len(total) - 1, round(0.99 * (len(total) - 1)))],
-                compute=statistics.median(compute), cpu=statistics.median(cpu))
+    return dict(
+        contacts=snap.contacts,
+        status=snap.status,
+        drawn=(last.arrows, last.cones),
+        median=statistics.median(total),
+        p99=total[min(len(total) - 1, round(0.99 * (len(total) - 1)))],
+        compute=statistics.median(compute),
+        cpu=statistics.median(cpu),
+    )
 
 
 def redraw_cost(client, session: Session, view: ClientView, repeats: int = 300) -> tuple[float, float]:
@@ -119,9 +125,14 @@ def redraw_cost(client, session: Session, view: ClientView, repeats: int = 300) 
 
 
 def load_urdf(path: Path) -> yourdfpy.URDF:
-    return yourdfpy.URDF.load(path, build_scene_graph=True, load_meshes=True, build_collision_scene_graph=False,
-                              load_collision_meshes=False,
-                              filename_handler=partial(yourdfpy.filename_handler_magic, dir=Path(path).parent))
+    return yourdfpy.URDF.load(
+        path,
+        build_scene_graph=True,
+        load_meshes=True,
+        build_collision_scene_graph=False,
+        load_collision_meshes=False,
+        filename_handler=partial(yourdfpy.filename_handler_magic, dir=Path(path).parent),
+    )
 
 
 def viser_urdf_pose_cost(client, hand_id: str, repeats: int = 300) -> float:
@@ -148,8 +159,18 @@ def viser_urdf_pose_cost(client, hand_id: str, repeats: int = 300) -> float:
 def row(hand_id: str, obj: str, dof: int, r: dict) -> list[object]:
     ms = lambda x: f"{x * 1e3:.2f}"  # noqa: E731
     arrows, cones = r["drawn"]
-    return [hand_id, obj, dof, r["contacts"], r["status"], f"{arrows}/{cones}", ms(r["compute"]), ms(r["cpu"]),
-            ms(r["median"]), ms(r["p99"])]
+    return [
+        hand_id,
+        obj,
+        dof,
+        r["contacts"],
+        r["status"],
+        f"{arrows}/{cones}",
+        ms(r["compute"]),
+        ms(r["cpu"]),
+        ms(r["median"]),
+        ms(r["p99"]),
+    ]
 
 
 def main() -> None:
@@ -173,15 +194,30 @@ def main() -> None:
             view.drawing.remove()
             view.overlay.remove()
         urdf_ms = viser_urdf_pose_cost(client, "dhmn5") * 1e3
-    print_table(["hand", "object", "DOF", "contacts", "status", "arrows/cones", "compute ms", "pass cpu ms",
-                 "median ms", "p99 ms"], rows,
-                title=f"one live update (pass = read inputs + plan_grasp(quality=False, diagnose=False) + redraw), "
-                      f"{UPDATES} updates "
-                      f"each; wall clock median / p99 (budget {BUDGET_MEDIAN_MS:g} / {BUDGET_P99_MS:g} ms); "
-                      "compute = the pass's plan_grasp + link poses; cpu = the pass thread's CPU time")
-    print(f"\ndhmn5 + mesh, redraw alone (show_result: hand, object, 16 contacts, arrows, cones, torque bars, "
-          f"status): {redraw_s * 1e3:.2f} ms median; hand pose alone (3 batched nodes): {pose_s * 1e3:.2f} ms; "
-          f"ViserUrdf.update_cfg on dhmn5 (2 messages per link), same machine, same moment: {urdf_ms:.2f} ms")
+    print_table(
+        [
+            "hand",
+            "object",
+            "DOF",
+            "contacts",
+            "status",
+            "arrows/cones",
+            "compute ms",
+            "pass cpu ms",
+            "median ms",
+            "p99 ms",
+        ],
+        rows,
+        title=f"one live update (pass = read inputs + plan_grasp(quality=False, diagnose=False) + redraw), "
+        f"{UPDATES} updates "
+        f"each; wall clock median / p99 (budget {BUDGET_MEDIAN_MS:g} / {BUDGET_P99_MS:g} ms); "
+        "compute = the pass's plan_grasp + link poses; cpu = the pass thread's CPU time",
+    )
+    print(
+        f"\ndhmn5 + mesh, redraw alone (show_result: hand, object, 16 contacts, arrows, cones, torque bars, "
+        f"status): {redraw_s * 1e3:.2f} ms median; hand pose alone (3 batched nodes): {pose_s * 1e3:.2f} ms; "
+        f"ViserUrdf.update_cfg on dhmn5 (2 messages per link), same machine, same moment: {urdf_ms:.2f} ms"
+    )
 
 
 if __name__ == "__main__":

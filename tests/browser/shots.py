@@ -41,8 +41,11 @@ def main(folder: Path) -> None:
                 time.sleep(2.0)  # let the software renderer draw the grasp
                 page.screenshot(path=str(folder / f"{hand_id}.png"))
                 state = sessions(base)[session_id]
-                print(f"{hand_id}: {state['object']}, {state['contacts']} contacts, {state['status']} "
-                      f"{state['reason']}".rstrip(), flush=True)
+                print(
+                    f"{hand_id}: {state['object']}, {state['contacts']} contacts, {state['status']} "
+                    f"{state['reason']}".rstrip(),
+                    flush=True,
+                )
             browser.close()
     finally:
         server.stop()

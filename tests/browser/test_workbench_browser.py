@@ -171,14 +171,18 @@ def test_pick_a_hand_move_a_joint_close_it_see_the_forces_and_drag_the_object(
     assert state["contacts"] == 0, "open: the fingers do not touch the sphere yet"
 
     drag_slider(page_a, JOINT, 0.05)  # towards -38 deg: more open
-    wait_until(lambda: sessions(live_server)[id_a]["q"][JOINT] < math.radians(-33.0),
-               what=f"session {id_a}'s {JOINT} to follow the slider")
+    wait_until(
+        lambda: sessions(live_server)[id_a]["q"][JOINT] < math.radians(-33.0),
+        what=f"session {id_a}'s {JOINT} to follow the slider",
+    )
     thumb = float(slider_thumb(page_a, JOINT).get_attribute("aria-valuenow"))
     assert math.radians(thumb) == pytest.approx(sessions(live_server)[id_a]["q"][JOINT], abs=math.radians(0.2))
 
     page_a.get_by_role("button", name="Close until contact").click()
-    wait_until(lambda: sessions(live_server)[id_a]["contacts"] > 0 and not sessions(live_server)[id_a]["busy"],
-               what=f"session {id_a} to close on the sphere")
+    wait_until(
+        lambda: sessions(live_server)[id_a]["contacts"] > 0 and not sessions(live_server)[id_a]["busy"],
+        what=f"session {id_a} to close on the sphere",
+    )
     state = sessions(live_server)[id_a]
     assert state["status"] == "feasible", state["reason"]
     assert state["contacts"] >= 3, "every finger touches the sphere"
@@ -188,7 +192,8 @@ def test_pick_a_hand_move_a_joint_close_it_see_the_forces_and_drag_the_object(
     page_a.get_by_text(re.compile("feasible")).first.wait_for(timeout=PATIENCE_MS)
     wait_until(lambda: sessions(live_server)[id_a]["epsilon"] is not None, what="quality after the fast pass")
     assert float(slider_thumb(page_a, JOINT).get_attribute("aria-valuenow")) == pytest.approx(
-        math.degrees(state["q"][JOINT]), abs=0.1), "the page's slider shows the closed angle"
+        math.degrees(state["q"][JOINT]), abs=0.1
+    ), "the page's slider shows the closed angle"
 
     after_b = sessions(live_server)[id_b]
     assert after_b["hand_id"] == DEFAULT_HAND and after_b["q"] == before_b["q"], "the other tab is unaffected"
@@ -204,8 +209,9 @@ def test_pick_a_hand_move_a_joint_close_it_see_the_forces_and_drag_the_object(
     shift = np.subtract(after["object_position"], before["object_position"])
     assert abs(shift @ direction) > 0.9 * np.linalg.norm(shift), "the object moved along the dragged arrow"
     assert after["scene"]["gizmo_position"] == pytest.approx(after["object_position"]), "planned where the gizmo is"
-    assert (after["contacts"], after["total_normal_force"]) != (before["contacts"], before["total_normal_force"]), \
+    assert (after["contacts"], after["total_normal_force"]) != (before["contacts"], before["total_normal_force"]), (
         "contacts and forces recomputed at the new pose"
+    )
     assert after["cones"] == after["contacts"]
     assert sessions(live_server)[id_b]["passes"] == before_b["passes"], "the other tab still untouched"
     page_a.close()
@@ -245,9 +251,14 @@ def close_on_the_preset(page: Any, base: str, session_id: int, hand_id: str) -> 
     wait_until(lambda: sessions(base)[session_id]["hand_id"] == hand_id, what=f"session {session_id} to load {hand_id}")
     wait_for_hand(page, hand_id)
     page.get_by_role("button", name="Close until contact").click()
-    wait_until(lambda: sessions(base)[session_id]["contacts"] > 0 and not sessions(base)[session_id]["busy"]
-               and sessions(base)[session_id]["epsilon"] is not None,
-               what=f"session {session_id} to close {hand_id} and compute quality")
+    wait_until(
+        lambda: (
+            sessions(base)[session_id]["contacts"] > 0
+            and not sessions(base)[session_id]["busy"]
+            and sessions(base)[session_id]["epsilon"] is not None
+        ),
+        what=f"session {session_id} to close {hand_id} and compute quality",
+    )
     return sessions(base)[session_id]
 
 
@@ -266,7 +277,6 @@ def test_the_20_dof_hand_closes_on_its_bottle_under_its_load_case(context: Any, 
     page.close()
 
 
-
 def red_pixels(png: bytes) -> int:
     """Pixels of a screenshot that are clearly red (red exceeds green and blue by 90 of 255)."""
     from PIL import Image
@@ -275,8 +285,9 @@ def red_pixels(png: bytes) -> int:
     return int(np.sum(rgb[..., 0] - np.maximum(rgb[..., 1], rgb[..., 2]) > 90))
 
 
-def test_a_finger_dragged_through_the_sphere_is_penetrating_and_marked(context: Any, live_server: str,
-                                                                      tmp_path: Any) -> None:
+def test_a_finger_dragged_through_the_sphere_is_penetrating_and_marked(
+    context: Any, live_server: str, tmp_path: Any
+) -> None:
     """Issue 10: a slider flexing tri8's middle fingertip into the sphere was a green "✓ feasible"."""
     page, session_id = open_workbench(context, live_server)
     state = close_on_the_preset(page, live_server, session_id, HAND)
@@ -285,8 +296,13 @@ def test_a_finger_dragged_through_the_sphere_is_penetrating_and_marked(context: 
     before = red_pixels(page.screenshot(path=str(tmp_path / "closed.png")))
 
     drag_slider(page, "middle_ip", 0.8)  # 0 .. 90 deg: ~72 deg, the fingertip ~12 mm inside the sphere
-    wait_until(lambda: sessions(live_server)[session_id]["status"] == "penetrating" and
-               sessions(live_server)[session_id]["penetration_markers"] >= 1, what="the live status to say so")
+    wait_until(
+        lambda: (
+            sessions(live_server)[session_id]["status"] == "penetrating"
+            and sessions(live_server)[session_id]["penetration_markers"] >= 1
+        ),
+        what="the live status to say so",
+    )
     state = sessions(live_server)[session_id]
     assert state["penetrating_links"][0] == "middle_distal" and state["max_penetration"] > 5e-3
     assert "middle_distal" in state["reason"] and state["epsilon"] is None
@@ -297,11 +313,16 @@ def test_a_finger_dragged_through_the_sphere_is_penetrating_and_marked(context: 
     assert red_pixels(png) > before + 200, f"the fingertip drawn red shows in the scene ({before} red pixels before)"
     page.close()
 
+
 def R_world_camera(wxyz: list[float]) -> np.ndarray:
     w, x, y, z = wxyz
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def to_pixels(scene: dict[str, Any], p_world: np.ndarray) -> np.ndarray:
@@ -358,8 +379,13 @@ def drag_the_gizmo(page: Any, base: str, session_id: int, pixels: float = 40.0) 
 
     def replanned() -> bool:
         s = sessions(base)[session_id]
-        return s["passes"] > before["passes"] and not s["busy"] and s["epsilon"] is not None and \
-            np.linalg.norm(np.subtract(s["object_position"], before["object_position"])) > 2e-3
+        return (
+            s["passes"] > before["passes"]
+            and not s["busy"]
+            and s["epsilon"] is not None
+            and np.linalg.norm(np.subtract(s["object_position"], before["object_position"])) > 2e-3
+        )
+
     wait_until(replanned, what="the dragged object to be re-planned")
     return before, sessions(base)[session_id], R_gizmo[:, axis]
 
@@ -369,8 +395,12 @@ def test_a_hand_uploaded_while_the_tab_is_open_can_be_picked_there(context: Any,
 
     page, session_id = open_workbench(context, live_server)
     hand_id = "browser-upload"
-    r = httpx.post(f"{live_server}/api/v1/hands", files={"file": ("tiny.urdf", urdf_text("tiny", 3).encode())},
-                   data={"id": hand_id}, timeout=30)
+    r = httpx.post(
+        f"{live_server}/api/v1/hands",
+        files={"file": ("tiny.urdf", urdf_text("tiny", 3).encode())},
+        data={"id": hand_id},
+        timeout=30,
+    )
     assert r.status_code == 201, r.text
     try:
         pick(page, "Hand", hand_id)  # no "Refresh hand list": the picker offers it by itself

@@ -31,9 +31,11 @@ def _box(name: str, size, xyz, mass: float) -> str:
     ixx, iyy, izz = (mass / 12 * (b * b + c * c), mass / 12 * (a * a + c * c), mass / 12 * (a * a + b * b))
     g = f'<geometry><box size="{a} {b} {c}"/></geometry>'
     o = f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}"/>'
-    return (f'<link name="{name}"><inertial>{o}<mass value="{mass}"/><inertia ixx="{ixx:.3e}" ixy="0" ixz="0" '
-            f'iyy="{iyy:.3e}" iyz="0" izz="{izz:.3e}"/></inertial><visual>{o}{g}</visual>'
-            f'<collision>{o}{g}</collision></link>')
+    return (
+        f'<link name="{name}"><inertial>{o}<mass value="{mass}"/><inertia ixx="{ixx:.3e}" ixy="0" ixz="0" '
+        f'iyy="{iyy:.3e}" iyz="0" izz="{izz:.3e}"/></inertial><visual>{o}{g}</visual>'
+        f"<collision>{o}{g}</collision></link>"
+    )
 
 
 def _joint(name, parent, child, xyz, axis=None, mimic=None, kind="revolute") -> str:
@@ -60,15 +62,38 @@ def _side(side: str) -> tuple[list[str], list[str]]:
     ]
     outer = f"{side}_outer_knuckle_joint" if side == "right" else src
     joints = [
-        _joint(outer, "base", f"{side}_outer_knuckle", (s * KNUCKLE_X, 0, BASE_TOP), axis,
-               None if side == "left" else (src, 1.0)),
+        _joint(
+            outer,
+            "base",
+            f"{side}_outer_knuckle",
+            (s * KNUCKLE_X, 0, BASE_TOP),
+            axis,
+            None if side == "left" else (src, 1.0),
+        ),
         _joint(f"{side}_outer_finger_joint", f"{side}_outer_knuckle", f"{side}_outer_finger", (0, 0, 0), kind="fixed"),
-        _joint(f"{side}_inner_finger_joint", f"{side}_outer_finger", f"{side}_inner_finger", (0, 0, OUTER_LEN), axis,
-               (src, -1.0)),
-        _joint(f"{side}_pad_joint", f"{side}_inner_finger", f"{side}_inner_finger_pad",
-               (-s * PAD_OFFSET[0], 0, PAD_OFFSET[1]), kind="fixed"),
-        _joint(f"{side}_inner_knuckle_joint", "base", f"{side}_inner_knuckle", (s * INNER_KNUCKLE_X, 0, BASE_TOP),
-               axis, (src, 1.0)),
+        _joint(
+            f"{side}_inner_finger_joint",
+            f"{side}_outer_finger",
+            f"{side}_inner_finger",
+            (0, 0, OUTER_LEN),
+            axis,
+            (src, -1.0),
+        ),
+        _joint(
+            f"{side}_pad_joint",
+            f"{side}_inner_finger",
+            f"{side}_inner_finger_pad",
+            (-s * PAD_OFFSET[0], 0, PAD_OFFSET[1]),
+            kind="fixed",
+        ),
+        _joint(
+            f"{side}_inner_knuckle_joint",
+            "base",
+            f"{side}_inner_knuckle",
+            (s * INNER_KNUCKLE_X, 0, BASE_TOP),
+            axis,
+            (src, 1.0),
+        ),
     ]
     return links, joints
 

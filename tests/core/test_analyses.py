@@ -128,8 +128,12 @@ def test_force_map_over_the_joint_limits_reports_singular_poses_as_nan():
     fmap = analyses.force_map(hand, "index", tau, q, grid=9)
     assert (fmap.joint_a, fmap.joint_b) == ("index_mcp", "index_pip") and fmap.ranges_from == "the joint limits"
     ia, ib = (hand.actuated_names.index(n) for n in (fmap.joint_a, fmap.joint_b))
-    assert (fmap.a[0], fmap.a[-1], fmap.b[0], fmap.b[-1]) == (hand.lower[ia], hand.upper[ia], hand.lower[ib],
-                                                              hand.upper[ib])
+    assert (fmap.a[0], fmap.a[-1], fmap.b[0], fmap.b[-1]) == (
+        hand.lower[ia],
+        hand.upper[ia],
+        hand.lower[ib],
+        hand.upper[ib],
+    )
     expected = np.empty((9, 9))
     for i, a in enumerate(fmap.a):
         for j, b in enumerate(fmap.b):
@@ -152,14 +156,16 @@ def test_force_map_refuses_the_wrong_number_of_torques_and_a_tiny_grid():
 
 def test_friction_use_is_the_tangential_over_mu_times_normal_force():
     mu = 0.5
-    f = np.array([
-        [3.0, 4.0, 10.0],  # |f_t| = 5, mu f_n = 5: on the physical cone
-        [0.6, 0.8, 4.0],  # 1 / 2 = 0.5
-        [0.0, 0.0, 7.0],  # purely normal
-        [0.0, 0.0, -1.0],  # pulls on the object
-        [1e-9, 0.0, 0.0],  # noise on an unloaded contact (< 1e-6 of the largest force)
-        [np.nan, np.nan, np.nan],  # unknown
-    ])
+    f = np.array(
+        [
+            [3.0, 4.0, 10.0],  # |f_t| = 5, mu f_n = 5: on the physical cone
+            [0.6, 0.8, 4.0],  # 1 / 2 = 0.5
+            [0.0, 0.0, 7.0],  # purely normal
+            [0.0, 0.0, -1.0],  # pulls on the object
+            [1e-9, 0.0, 0.0],  # noise on an unloaded contact (< 1e-6 of the largest force)
+            [np.nan, np.nan, np.nan],  # unknown
+        ]
+    )
     use = analyses.friction_use(f, mu)
     assert use[:3] == pytest.approx([1.0, 0.5, 0.0], abs=1e-15)
     assert use[3] == np.inf and use[4] == 0.0 and np.isnan(use[5])

@@ -88,9 +88,10 @@ def violations(path: Path, name: str | None = None) -> list[str]:
         elif me in NO_WEB and top in WEB:
             bad.append(f"line {line}: {me} imports the web package {module}")
     for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.Call) and ((isinstance(node.func, ast.Name) and node.func.id == "__import__")
-                                           or (isinstance(node.func, ast.Attribute)
-                                               and node.func.attr == "import_module")):
+        if isinstance(node, ast.Call) and (
+            (isinstance(node.func, ast.Name) and node.func.id == "__import__")
+            or (isinstance(node.func, ast.Attribute) and node.func.attr == "import_module")
+        ):
             bad.append(f"line {node.lineno}: dynamic import call")
     return bad
 
@@ -110,8 +111,12 @@ def test_imports_follow_the_arrows(path):
 
 
 def test_only_the_cli_imports_main():
-    importers = sorted(str(p.relative_to(APP.parent)) for p in MODULES if part_of(module_name(p)) not in ("cli", "main")
-                       and any(m == "app.main" or m.startswith("app.main.") for m, _, _ in imports(p)))
+    importers = sorted(
+        str(p.relative_to(APP.parent))
+        for p in MODULES
+        if part_of(module_name(p)) not in ("cli", "main")
+        and any(m == "app.main" or m.startswith("app.main.") for m, _, _ in imports(p))
+    )
     assert importers == [], f"modules importing app.main: {importers}"
     assert any(m == "app.main" for m, _, _ in imports(APP / "cli.py"))  # the check reads the one allowed arrow
 
@@ -141,15 +146,24 @@ def late():
 """
 
 
-@pytest.mark.parametrize(("name", "expected"), [
-    ("app.core.probe", ["core imports app.api", "core imports app.workbench", "web package fastapi",
-                        "dynamic import call"]),
-    ("app.storage.probe", ["storage imports app.api", "storage imports app.workbench", "web package fastapi",
-                           "dynamic import call"]),
-    ("app.workbench.probe", ["workbench imports app.api", "dynamic import call"]),
-    ("app.sim.probe", ["sim imports app.api", "sim imports app.workbench", "web package fastapi",
-                       "dynamic import call"]),
-])
+@pytest.mark.parametrize(
+    ("name", "expected"),
+    [
+        (
+            "app.core.probe",
+            ["core imports app.api", "core imports app.workbench", "web package fastapi", "dynamic import call"],
+        ),
+        (
+            "app.storage.probe",
+            ["storage imports app.api", "storage imports app.workbench", "web package fastapi", "dynamic import call"],
+        ),
+        ("app.workbench.probe", ["workbench imports app.api", "dynamic import call"]),
+        (
+            "app.sim.probe",
+            ["sim imports app.api", "sim imports app.workbench", "web package fastapi", "dynamic import call"],
+        ),
+    ],
+)
 def test_the_checker_finds_late_relative_and_dynamic_imports(tmp_path, name, expected):
     """The checker itself, on a module that breaks arrows inside a function and relatively: it must name
     each broken arrow once, and nothing else (numpy, a core import and `from . import` are fine)."""

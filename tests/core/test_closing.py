@@ -187,8 +187,9 @@ def test_an_ambiguous_joint_is_closed_the_way_that_reaches_the_object() -> None:
     assert {d.evidence for d in closing_directions(finger)} == {"ambiguous"}
     obj = primitive("sphere", (0.015,), mass=0.05, pose=pose_from((0.045, -0.035, 0.0)))
     q = close_until_contact(finger, [0.0, 0.0], obj)
-    q_up = close_until_contact(finger, [0.0, 0.0], primitive("sphere", (0.015,), mass=0.05,
-                                                               pose=pose_from((0.045, 0.035, 0.0))))
+    q_up = close_until_contact(
+        finger, [0.0, 0.0], primitive("sphere", (0.015,), mass=0.05, pose=pose_from((0.045, 0.035, 0.0)))
+    )
     assert q[0] < -0.1 and np.allclose(q, -q_up, atol=1e-6)  # the mirror image of the +y case
     assert min(d.distance for d in shape_distances(kinematics(finger, q), obj)) >= 0.0
     assert len(detect_contacts(kinematics(finger, q), obj)) >= 1

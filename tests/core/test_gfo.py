@@ -76,8 +76,9 @@ def test_iterative_forces_do_not_depend_on_the_tangent_convention():
     contacts = [contact_from_normal(0.03 * d, -d) for d in corners]
     w = gfo.object_wrench(0.1, [0.002, 0, 0], np.zeros(3), disturbance=[0.1, 0, 0, 0, 0.001, 0])
     problem = gfo.force_problem(contacts, w, p_world_ref=np.zeros(3), mu=0.5, margin=1.2)
-    turned = gfo.force_problem(_rotated_about_normals(contacts, [0.4, 2.0, -1.1, 0.7]), w, p_world_ref=np.zeros(3),
-                               mu=0.5, margin=1.2)
+    turned = gfo.force_problem(
+        _rotated_about_normals(contacts, [0.4, 2.0, -1.1, 0.7]), w, p_world_ref=np.zeros(3), mu=0.5, margin=1.2
+    )
     a, b = gfo.solve(problem, "iterative"), gfo.solve(turned, "iterative")
     assert a.feasible and b.feasible and a.iterations == b.iterations
     assert np.allclose(a.f_world, b.f_world, atol=1e-12)
@@ -100,8 +101,11 @@ def test_iterative_method_stops_when_scaling_only_pushes_a_contact_out():
     space tilts contacts 0 and 1 outside their cones, so large alphas fail. The method stops once scaling makes
     them worse and names them; weights (1, 1, sqrt 2), a true internal squeeze, succeed, as does the socp."""
     a = math.radians(225)
-    contacts = [contact_from_normal([0.03, 0, 0], [-1, 0, 0]), contact_from_normal([0, 0.03, 0], [0, -1, 0]),
-                contact_from_normal([0.03 * math.cos(a), 0.03 * math.sin(a), 0], [-math.cos(a), -math.sin(a), 0])]
+    contacts = [
+        contact_from_normal([0.03, 0, 0], [-1, 0, 0]),
+        contact_from_normal([0, 0.03, 0], [0, -1, 0]),
+        contact_from_normal([0.03 * math.cos(a), 0.03 * math.sin(a), 0], [-math.cos(a), -math.sin(a), 0]),
+    ]
     problem = gfo.force_problem(contacts, [0, 0, -0.1, 0, 0, 0], p_world_ref=np.zeros(3), mu=0.1, margin=1.0)
     G = problem.G
     d = (np.eye(9) - np.linalg.pinv(G) @ G)[:, [2, 5, 8]] @ np.ones(3)  # the direction the method scales
@@ -146,16 +150,21 @@ def _random_instance(seed, m=5, n=8, with_caps=False):
     rng = np.random.default_rng(seed)
     directions = rng.normal(size=(m, 3)) + np.array([[0, 0, 0]])
     contacts = [contact_from_normal(0.03 * d / np.linalg.norm(d), -d) for d in directions]
-    w = gfo.object_wrench(rng.uniform(0.05, 0.3), rng.normal(size=3) * 0.003, np.zeros(3),
-                          disturbance=np.concatenate([rng.normal(size=3) * 0.2, rng.normal(size=3) * 0.002]))
+    w = gfo.object_wrench(
+        rng.uniform(0.05, 0.3),
+        rng.normal(size=3) * 0.003,
+        np.zeros(3),
+        disturbance=np.concatenate([rng.normal(size=3) * 0.2, rng.normal(size=3) * 0.002]),
+    )
     J = rng.normal(size=(3 * m, n)) * 0.04
     free = gfo.solve(gfo.force_problem(contacts, w, p_world_ref=np.zeros(3), mu=0.6, J_h=J), "socp")
     tau_max = np.abs(free.joint_torque) * rng.uniform(1.0, 3.0, n) + 0.01
     tau_max[0] = np.nan  # unknown limit
     kw = {"f_max": np.max(free.normal_force) * 1.5} if with_caps else {}
     offset = rng.normal(size=n) * 0.002
-    return gfo.force_problem(contacts, w, p_world_ref=np.zeros(3), mu=0.6, margin=1.1, J_h=J, tau_max=tau_max,
-                             tau_offset=offset, **kw)
+    return gfo.force_problem(
+        contacts, w, p_world_ref=np.zeros(3), mu=0.6, margin=1.1, J_h=J, tau_max=tau_max, tau_offset=offset, **kw
+    )
 
 
 def _cvxpy_optimum(p: gfo.ForceProblem, objective: str) -> float:
@@ -259,8 +268,9 @@ def test_soft_finger_resists_torque_about_the_contact_axis():
     twist = np.array([0, 0, 0, 0.01, 0, 0])  # N m about the line through both contacts
     point = gfo.solve(gfo.force_problem(pair, twist, p_world_ref=np.zeros(3), mu=0.5), "socp")
     assert not point.feasible
-    soft = gfo.solve(gfo.force_problem(pair, twist, p_world_ref=np.zeros(3), mu=0.5, model="soft",
-                                       torsion_mu=0.005), "socp")
+    soft = gfo.solve(
+        gfo.force_problem(pair, twist, p_world_ref=np.zeros(3), mu=0.5, model="soft", torsion_mu=0.005), "socp"
+    )
     assert soft.feasible and soft.equilibrium_residual <= 1e-6 and np.min(soft.cone_margin) >= -1e-7
     # elliptic cone: |m_n| <= torsion_mu f_n, the two moments share 0.01 N m -> f_n >= 0.01 / (2 * 0.005)
     assert math.isclose(soft.total_normal_force, 2.0, rel_tol=1e-5)
@@ -308,8 +318,15 @@ def _counting_run_socp(monkeypatch):
     return calls
 
 
-@pytest.mark.parametrize("make", [lambda: _hand(1e-4), lambda: gfo.force_problem(
-    _doc000_contacts(), gfo.object_wrench(0.5, np.zeros(3), np.zeros(3)), p_world_ref=np.zeros(3), mu=0.0)])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: _hand(1e-4),
+        lambda: gfo.force_problem(
+            _doc000_contacts(), gfo.object_wrench(0.5, np.zeros(3), np.zeros(3)), p_world_ref=np.zeros(3), mu=0.0
+        ),
+    ],
+)
 def test_without_diagnosis_an_infeasible_result_skips_the_relaxed_solves(monkeypatch, make):
     problem = make()
     calls = _counting_run_socp(monkeypatch)

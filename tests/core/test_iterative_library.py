@@ -28,8 +28,18 @@ def document_grasps():
 
 def iterative_plan(hand_id: str, p: GraspPreset):
     hand = get_hand(hand_id)
-    request = GraspRequest(hand=hand, q=p.q_open(hand), close=True, close_fingers=p.fingers, obj=p.grasp_object(),
-                           mu=p.mu, margin=p.margin, gravity=np.array(p.gravity), method="iterative", quality=False)
+    request = GraspRequest(
+        hand=hand,
+        q=p.q_open(hand),
+        close=True,
+        close_fingers=p.fingers,
+        obj=p.grasp_object(),
+        mu=p.mu,
+        margin=p.margin,
+        gravity=np.array(p.gravity),
+        method="iterative",
+        quality=False,
+    )
     return request, plan_grasp(request)
 
 
@@ -57,8 +67,16 @@ def scaled_direction(contacts, ref) -> np.ndarray:
 
 def socp_without_torque_limits(plan, request, p: GraspPreset):
     """The same contacts, load and cones, planned by the SOCP with no hand (hence no torque limits)."""
-    free = GraspRequest(contacts=plan.contacts, mass=request.obj.mass, object_center=request.obj.com_world, mu=p.mu,
-                        margin=p.margin, gravity=request.gravity, method="socp", quality=False)
+    free = GraspRequest(
+        contacts=plan.contacts,
+        mass=request.obj.mass,
+        object_center=request.obj.com_world,
+        mu=p.mu,
+        margin=p.margin,
+        gravity=request.gravity,
+        method="socp",
+        quality=False,
+    )
     return plan_grasp(free)
 
 

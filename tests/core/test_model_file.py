@@ -62,8 +62,11 @@ def test_a_placeholder_inertia_on_a_small_link_is_flagged_and_a_solid_box_is_not
 def test_inertias_no_body_has_are_flagged(moments, why):
     text = placeholder_hand(effort=1.0)
     ixx, iyy, izz = moments
-    text = re.sub(r'(<link name="b"><inertial>.*?)<inertia [^>]*/>',
-                  rf'\1<inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/>', text)
+    text = re.sub(
+        r'(<link name="b"><inertial>.*?)<inertia [^>]*/>',
+        rf'\1<inertia ixx="{ixx}" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{izz}"/>',
+        text,
+    )
     flags = [f for f in load_hand(text).flags if f.link == "b"]
     assert [f.kind for f in flags] == ["inertia"] and why in flags[0].message
 
@@ -178,8 +181,9 @@ def test_public_hands_flags():
         if node is None:
             continue
         v = {k: float(node.get(k)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
-        i1, i2, i3 = np.linalg.eigvalsh([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
-                                         [v["ixz"], v["iyz"], v["izz"]]])
+        i1, i2, i3 = np.linalg.eigvalsh(
+            [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
+        )
         if i1 + i2 < i3 * (1 - 1e-3):
             broken.add(link.get("name"))
     triangle = {f.link for f in hand.flags if "triangle" in f.message}
@@ -194,13 +198,18 @@ def ros_package(root, mesh_ref: str = "package://mypkg/meshes/x.stl", *, manifes
     (pkg / "urdf").mkdir(parents=True)
     (pkg / "meshes").mkdir()
     if manifest:
-        (pkg / "package.xml").write_text('<?xml version="1.0"?><package format="2"><name>mypkg</name>'
-                                         "<version>0.1.0</version></package>")
+        (pkg / "package.xml").write_text(
+            '<?xml version="1.0"?><package format="2"><name>mypkg</name><version>0.1.0</version></package>'
+        )
     trimesh.creation.box(extents=(0.04, 0.03, 0.02)).export(pkg / "meshes" / "x.stl")
     urdf = pkg / "urdf" / "hand.urdf"
-    urdf.write_text(placeholder_hand(effort=1.0).replace(
-        '<link name="palm">', f'<link name="palm"><collision><geometry><mesh filename="{mesh_ref}"/></geometry>'
-                              '</collision>', 1))
+    urdf.write_text(
+        placeholder_hand(effort=1.0).replace(
+            '<link name="palm">',
+            f'<link name="palm"><collision><geometry><mesh filename="{mesh_ref}"/></geometry></collision>',
+            1,
+        )
+    )
     return urdf
 
 

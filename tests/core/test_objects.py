@@ -10,8 +10,13 @@ import trimesh
 from app.core import objects
 from app.core.errors import InvalidInputError, MeshError, ObjectNotFoundError
 
-COAL_TYPES = {"sphere": coal.Sphere, "cylinder": coal.Cylinder, "box": coal.Box, "capsule": coal.Capsule,
-              "mesh": coal.Convex}
+COAL_TYPES = {
+    "sphere": coal.Sphere,
+    "cylinder": coal.Cylinder,
+    "box": coal.Box,
+    "capsule": coal.Capsule,
+    "mesh": coal.Convex,
+}
 
 
 @pytest.mark.parametrize("name", objects.presets())
@@ -63,8 +68,9 @@ def test_primitive_inertia_matches_trimesh_mesh(kind, size, reference):
 def test_capsule_inertia_matches_coal():
     # trimesh's capsule mesh gives Ixx 3 % low (checked by Monte Carlo: 2.3154e-4); coal's closed form agrees
     obj = objects.primitive("capsule", (0.02, 0.1), density=1000.0)
-    assert np.allclose(obj.inertia_object, 1000.0 * coal.Capsule(0.02, 0.1).computeMomentofInertiaRelatedToCOM(),
-                       rtol=1e-12)
+    assert np.allclose(
+        obj.inertia_object, 1000.0 * coal.Capsule(0.02, 0.1).computeMomentofInertiaRelatedToCOM(), rtol=1e-12
+    )
 
 
 def test_pose_from_quaternion_and_errors():
@@ -117,8 +123,9 @@ def test_load_mesh_round_trip_with_scale(ext):
 
 def test_load_mesh_scene_is_merged():
     shifted = trimesh.transformations.translation_matrix([3, 0, 0])
-    scene = trimesh.Scene([trimesh.creation.box(extents=(1, 1, 1)),
-                           trimesh.creation.box(extents=(1, 1, 1), transform=shifted)])
+    scene = trimesh.Scene(
+        [trimesh.creation.box(extents=(1, 1, 1)), trimesh.creation.box(extents=(1, 1, 1), transform=shifted)]
+    )
     mesh = objects.load_mesh(scene.export(file_type="glb"), "two.glb")
     assert len(mesh.faces) == 24 and math.isclose(mesh.extents[0], 4.0)
 
@@ -158,7 +165,13 @@ def test_convex_mesh_signed_distance_matches_analytic_sphere():
     for rho in (0.05, 0.033, 0.031, 0.025, 0.01):  # outside, near, touching-ish, penetrating, deep
         v = rng.normal(size=3)
         centre = obj.com_world + rho * v / np.linalg.norm(v)
-        d = coal.distance(obj.geometry, obj.coal_transform(), probe, coal.Transform3s(np.eye(3), centre),
-                          request, coal.DistanceResult())
+        d = coal.distance(
+            obj.geometry,
+            obj.coal_transform(),
+            probe,
+            coal.Transform3s(np.eye(3), centre),
+            request,
+            coal.DistanceResult(),
+        )
         analytic = rho - R - r_probe
         assert analytic - 1e-9 <= d <= analytic + (R - inscribed) + 1e-9, (rho, d, analytic)

@@ -28,8 +28,10 @@ PALM_TOP = 0.02  # m
 def _box(name: str, size, xyz) -> str:
     g = f'<geometry><box size="{size[0]} {size[1]} {size[2]}"/></geometry>'
     o = f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}"/>'
-    return (f'<link name="{name}"><inertial>{o}<mass value="0.02"/><inertia ixx="2e-6" ixy="0" ixz="0" iyy="2e-6" '
-            f'iyz="0" izz="2e-6"/></inertial><visual>{o}{g}</visual><collision>{o}{g}</collision></link>')
+    return (
+        f'<link name="{name}"><inertial>{o}<mass value="0.02"/><inertia ixx="2e-6" ixy="0" ixz="0" iyy="2e-6" '
+        f'iyz="0" izz="2e-6"/></inertial><visual>{o}{g}</visual><collision>{o}{g}</collision></link>'
+    )
 
 
 def flat_hand(sign: float = 1.0) -> str:

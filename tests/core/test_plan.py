@@ -155,8 +155,14 @@ def test_bad_requests_name_the_field(kwargs, field):
 def test_without_diagnosis_the_plan_has_the_same_status_and_skips_the_cause():
     request = preset_request("tri8", "sphere60")
     closed = plan_grasp(request)
-    common = dict(hand=request.hand, q=closed.q, contacts=closed.contacts, mass=request.obj.mass,
-                  object_center=request.obj.com_world, quality=False)
+    common = dict(
+        hand=request.hand,
+        q=closed.q,
+        contacts=closed.contacts,
+        mass=request.obj.mass,
+        object_center=request.obj.com_world,
+        quality=False,
+    )
     for limits, status in ((np.full(request.hand.n_act, 1e-4), "infeasible"), (None, "feasible")):
         diagnosed = plan_grasp(GraspRequest(torque_limits=limits, **common))
         quick = plan_grasp(GraspRequest(torque_limits=limits, diagnose=False, **common))

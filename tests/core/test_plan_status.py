@@ -32,16 +32,31 @@ def tri8():
     hand = get_hand("tri8")
     preset = grasp_preset(hand, "sphere60")
     obj = preset.grasp_object()
-    closed = plan_grasp(GraspRequest(hand=hand, q=preset.q_open(hand), close=True, obj=obj, margin=preset.margin,
-                                     gravity=np.array(preset.gravity), close_fingers=preset.fingers))
+    closed = plan_grasp(
+        GraspRequest(
+            hand=hand,
+            q=preset.q_open(hand),
+            close=True,
+            obj=obj,
+            margin=preset.margin,
+            gravity=np.array(preset.gravity),
+            close_fingers=preset.fingers,
+        )
+    )
     assert closed.status == "feasible" and closed.max_penetration == 0.0 and closed.warnings == ()
     return hand, preset, obj, closed
 
 
 def request_at(tri8, q, obj=None, **overrides) -> GraspRequest:
     hand, preset, default_obj, _ = tri8
-    return GraspRequest(hand=hand, q=q, obj=default_obj if obj is None else obj, margin=preset.margin,
-                        gravity=np.array(preset.gravity), **overrides)
+    return GraspRequest(
+        hand=hand,
+        q=q,
+        obj=default_obj if obj is None else obj,
+        margin=preset.margin,
+        gravity=np.array(preset.gravity),
+        **overrides,
+    )
 
 
 def flexed(tri8, dq: float) -> np.ndarray:
@@ -71,11 +86,14 @@ def test_a_finger_flexed_through_the_sphere_is_penetrating_by_its_fingertip_dept
     assert plan.status == "penetrating" and plan.status in STATUSES
     assert plan.max_penetration == pytest.approx(depth, abs=1e-6)
     assert [d.link for d in plan.penetrations] == [FINGER_LINK]
-    assert plan.reason == (f"link '{FINGER_LINK}' is {depth * 1e3:.1f} mm inside the object "
-                           f"(tolerance {PENETRATION_TOLERANCE * 1e3:.1f} mm)")
+    assert plan.reason == (
+        f"link '{FINGER_LINK}' is {depth * 1e3:.1f} mm inside the object "
+        f"(tolerance {PENETRATION_TOLERANCE * 1e3:.1f} mm)"
+    )
     deepest = plan.penetrations[0].p_world
-    assert np.linalg.norm(deepest - obj.com_world) == pytest.approx(obj.size[0] - depth, abs=1e-6), \
+    assert np.linalg.norm(deepest - obj.com_world) == pytest.approx(obj.size[0] - depth, abs=1e-6), (
         "the marked point is the fingertip's point deepest inside the sphere"
+    )
     assert plan.forces is not None, "forces are still solved, for display"
     assert plan.closure is None and plan.epsilon is None and plan.payload is None, "no quality claimed"
 
@@ -89,8 +107,10 @@ def test_within_the_tolerance_the_plan_is_feasible_again_with_a_warning(tri8) ->
     assert plan.status == "feasible" and plan.reason == ""
     assert plan.max_penetration == pytest.approx(depth, abs=1e-6) and plan.penetrations == ()
     assert plan.closure is not None and plan.closure.closed
-    assert plan.warnings == (f"link '{FINGER_LINK}' is {depth * 1e3:.2f} mm inside the object "
-                             f"(within the {PENETRATION_TOLERANCE * 1e3:.1f} mm tolerance)",)
+    assert plan.warnings == (
+        f"link '{FINGER_LINK}' is {depth * 1e3:.2f} mm inside the object "
+        f"(within the {PENETRATION_TOLERANCE * 1e3:.1f} mm tolerance)",
+    )
 
 
 def test_the_tolerance_is_set_per_request(tri8) -> None:
@@ -142,8 +162,16 @@ def test_explicit_contacts_have_no_depth_and_never_penetrate() -> None:
         p = np.array([0.03 * math.cos(a), 0.03 * math.sin(a), 0.0])
         c = contact_from_normal(p, -p / 0.03)
         contacts.append(Contact(c.p_world, c.R_world_contact, gap=-0.01) if k == 0 else c)
-    plan = plan_grasp(GraspRequest(contacts=tuple(contacts), object_center=np.zeros(3), mu=0.3, margin=1.2,
-                                   gravity=np.zeros(3), external_wrench=np.array([0.15, 0.173, 0.3, 0, 0, 0])))
+    plan = plan_grasp(
+        GraspRequest(
+            contacts=tuple(contacts),
+            object_center=np.zeros(3),
+            mu=0.3,
+            margin=1.2,
+            gravity=np.zeros(3),
+            external_wrench=np.array([0.15, 0.173, 0.3, 0, 0, 0]),
+        )
+    )
     assert plan.status != "penetrating" and plan.max_penetration == 0.0 and plan.penetrations == ()
 
 
@@ -162,7 +190,13 @@ def test_a_feasible_plan_without_force_closure_warns_that_it_holds_this_load_onl
     assert plan.status == "feasible"
     assert plan.closure is not None and not plan.closure.closed and plan.epsilon.value == 0.0
     assert plan.warnings == ("holds this load only: no force closure (ε = 0)",)
-    with_closure = plan_grasp(GraspRequest(contacts=contacts + (contact_from_normal([0, 0.03, 0], [0, -1, 0]),
-                                                                contact_from_normal([0, -0.03, 0], [0, 1, 0])),
-                                           object_center=np.zeros(3), mu=0.5, gravity=np.zeros(3)))
+    with_closure = plan_grasp(
+        GraspRequest(
+            contacts=contacts
+            + (contact_from_normal([0, 0.03, 0], [0, -1, 0]), contact_from_normal([0, -0.03, 0], [0, 1, 0])),
+            object_center=np.zeros(3),
+            mu=0.5,
+            gravity=np.zeros(3),
+        )
+    )
     assert with_closure.status == "feasible" and with_closure.closure.closed and with_closure.warnings == ()

@@ -25,8 +25,18 @@ def placeholder_tri8():
 
 def closed_plan(hand, **overrides):
     p = grasp_preset(hand, "sphere60")
-    return plan_grasp(GraspRequest(hand=hand, q=p.q_open(hand), close=True, obj=p.grasp_object(), mu=p.mu,
-                                   margin=p.margin, gravity=p.gravity, **overrides))
+    return plan_grasp(
+        GraspRequest(
+            hand=hand,
+            q=p.q_open(hand),
+            close=True,
+            obj=p.grasp_object(),
+            mu=p.mu,
+            margin=p.margin,
+            gravity=p.gravity,
+            **overrides,
+        )
+    )
 
 
 def test_the_placeholder_limits_are_flagged_and_the_real_ones_not() -> None:

@@ -78,13 +78,21 @@ def test_quad4_holds_3kg_on_its_palm_but_not_by_friction_alone() -> None:
     hand = get_hand("quad4")
     _, axial = plan_preset("quad4", grasp_preset(hand, "cylinder3kg_friction"))
     assert axial.payload is not None and 0 < axial.payload.mass < 3.0
-    _, relaxed = plan_preset("quad4", grasp_preset(hand, "cylinder3kg_friction"),
-                             torque_limits=np.full(len(hand.actuated_names), 50.0))
+    _, relaxed = plan_preset(
+        "quad4", grasp_preset(hand, "cylinder3kg_friction"), torque_limits=np.full(len(hand.actuated_names), 50.0)
+    )
     assert relaxed.status == "feasible", "with strong motors the same contacts hold the cylinder by friction"
 
 
-GOOD = {"name": "ball", "object": "sphere", "size": [0.03], "mass": 0.1, "xyz": [0.0, 0.0, 0.13],
-        "open_q": {"middle_mcp": -0.5}, "fingers": ["middle", "left"]}
+GOOD = {
+    "name": "ball",
+    "object": "sphere",
+    "size": [0.03],
+    "mass": 0.1,
+    "xyz": [0.0, 0.0, 0.13],
+    "open_q": {"middle_mcp": -0.5},
+    "fingers": ["middle", "left"],
+}
 
 
 def test_a_preset_reads_back_the_values_of_its_table() -> None:
@@ -101,18 +109,21 @@ def test_a_preset_reads_back_the_values_of_its_table() -> None:
     np.testing.assert_allclose(p.grasp_object(T).T_world_object[:3, 3], [0.1, 0.0, 0.13])
 
 
-@pytest.mark.parametrize(("change", "words"), [
-    ({"object": "torus"}, "'object' must be one of"),
-    ({"size": [0.03, 0.1]}, "sphere size must be"),
-    ({"size": [-0.03]}, "size"),
-    ({"mass": float("nan")}, "'mass' must be 1 finite numbers"),
-    ({"xyz": [0, 0]}, "'xyz' must be 3 finite numbers"),
-    ({"quat_wxyz": [1, 1, 0, 0]}, "unit norm"),
-    ({"open_q": {"nope": 0.1}}, "'nope' is not an actuated joint"),
-    ({"fingers": ["pinky"]}, "'fingers' must name fingers of the hand"),
-    ({"margin": 0.5}, "margin lambda must be >= 1"),
-    ({"name": ""}, "'name' must be a non-empty string"),
-])
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"object": "torus"}, "'object' must be one of"),
+        ({"size": [0.03, 0.1]}, "sphere size must be"),
+        ({"size": [-0.03]}, "size"),
+        ({"mass": float("nan")}, "'mass' must be 1 finite numbers"),
+        ({"xyz": [0, 0]}, "'xyz' must be 3 finite numbers"),
+        ({"quat_wxyz": [1, 1, 0, 0]}, "unit norm"),
+        ({"open_q": {"nope": 0.1}}, "'nope' is not an actuated joint"),
+        ({"fingers": ["pinky"]}, "'fingers' must name fingers of the hand"),
+        ({"margin": 0.5}, "margin lambda must be >= 1"),
+        ({"name": ""}, "'name' must be a non-empty string"),
+    ],
+)
 def test_a_bad_preset_is_refused_naming_the_preset_and_the_field(change: dict, words: str) -> None:
     with pytest.raises(InvalidInputError) as err:
         read_preset(get_hand("tri8"), GOOD | change)
@@ -126,8 +137,15 @@ def test_close_fingers_closes_only_the_named_fingers_and_names_bad_ones() -> Non
     all fingers closing on the long pencil also touch it with the middle, ring and little fingers."""
     hand = get_hand("dhmn5")
     pencil = grasp_preset(hand, "pencil")
-    base = GraspRequest(hand=hand, q=pencil.q_open(hand), close=True, obj=pencil.grasp_object(), quality=False,
-                        margin=pencil.margin, gravity=np.array(pencil.gravity))
+    base = GraspRequest(
+        hand=hand,
+        q=pencil.q_open(hand),
+        close=True,
+        obj=pencil.grasp_object(),
+        quality=False,
+        margin=pencil.margin,
+        gravity=np.array(pencil.gravity),
+    )
     pinch = plan_grasp(replace(base, close_fingers=pencil.fingers))
     _, reference = plan_preset("dhmn5", pencil, quality=False)
     np.testing.assert_allclose(pinch.q, reference.q, atol=1e-12)

@@ -79,8 +79,10 @@ def _opposed_grasp(seed, m):
     return _sphere_contacts(d, radius=0.035)
 
 
-@pytest.mark.parametrize(("seed", "m", "n_edges", "mu"), [(10, 10, 8, 0.5), (11, 10, 8, 0.5), (12, 7, 16, 0.3),
-                                                          (13, 10, 4, 1.0), (14, 12, 8, 0.2)])
+@pytest.mark.parametrize(
+    ("seed", "m", "n_edges", "mu"),
+    [(10, 10, 8, 0.5), (11, 10, 8, 0.5), (12, 7, 16, 0.3), (13, 10, 4, 1.0), (14, 12, 8, 0.2)],
+)
 def test_epsilon_of_opposed_grasps_equals_the_baseline(seed, m, n_edges, mu):
     """Elongated wrench spaces: the expansion stops with a fraction of the wrenches in its inner polytope."""
     W, _ = quality.primitive_wrenches(_opposed_grasp(seed, m), mu, np.zeros(3), n_edges=n_edges, length=0.035)
@@ -167,8 +169,7 @@ def test_epsilon_equals_the_baseline_on_random_and_degenerate_grasps(kind, monke
     monkeypatch.setattr(epsilon_metric._epa, "expand", spy)
     for _ in range(40):
         mu, n_edges = float(rng.choice([0.1, 0.3, 0.5, 1.0])), int(rng.choice([4, 8, 16]))
-        W, length = quality.primitive_wrenches(_stress_grasp(rng, kind), mu, np.zeros(3), n_edges=n_edges,
-                                               length=0.035)
+        W, length = quality.primitive_wrenches(_stress_grasp(rng, kind), mu, np.zeros(3), n_edges=n_edges, length=0.035)
         eps, baseline = quality.epsilon_of_wrenches(W, length).value, quality.epsilon_hull_baseline(W)
         assert abs(eps - baseline) <= 1e-9 * baseline + 1e-12
         assert eps >= baseline * (1 - 1e-12) - 1e-15  # the offset of a true supporting plane: never below epsilon
@@ -184,9 +185,9 @@ def test_expansion_keeps_a_true_convex_hull():
     P[:, 0] *= 3.0  # elongated, so the expansion stops with part of the points
     h = P @ epsilon_metric._DIRECTIONS.T
     k = int(np.argmin(h.max(axis=0)))
-    status, lower, value, _, V, N, O, members, _ = epsilon_metric._epa.expand(P, P, float(h.max(axis=0)[k]),
-                                                                              epsilon_metric._DIRECTIONS[k], 1e-12,
-                                                                              np.inf)
+    status, lower, value, _, V, N, O, members, _ = epsilon_metric._epa.expand(
+        P, P, float(h.max(axis=0)[k]), epsilon_metric._DIRECTIONS[k], 1e-12, np.inf
+    )
     V, N, O = np.frombuffer(V, np.int32).reshape(-1, 6), np.frombuffer(N).reshape(-1, 6), np.frombuffer(O)
     used = np.unique(V)
     assert status == 0 and len(used) == members < len(P)
@@ -245,7 +246,12 @@ def test_max_payload_limited_by_torque_names_the_joint():
         J[3 * i : 3 * i + 3, i] = 0.05 * (R.T @ np.array([0, 0, 1.0]) + np.array([0, 0, 1.0]))
     problem = gfo.force_problem(
         [contact_from_normal([0.02, 0, 0], [-1, 0, 0]), contact_from_normal([-0.02, 0, 0], [1, 0, 0])],
-        np.zeros(6), p_world_ref=np.zeros(3), mu=0.4, J_h=J, tau_max=[0.1, 0.1], joint_names=["left", "right"],
+        np.zeros(6),
+        p_world_ref=np.zeros(3),
+        mu=0.4,
+        J_h=J,
+        tau_max=[0.1, 0.1],
+        joint_names=["left", "right"],
     )
     result = quality.max_payload(problem, p_world_com=np.zeros(3))
     fn = 0.1 / (0.05 * 1.4)
@@ -308,8 +314,7 @@ def _closure_t_highs(W):
     A_ub = np.hstack([-np.eye(n), np.ones((n, 1))])
     c = np.zeros(n + 1)
     c[-1] = -1.0
-    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(n), A_eq=A_eq, b_eq=b_eq, bounds=[(None, None)] * (n + 1),
-                  method="highs")
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(n), A_eq=A_eq, b_eq=b_eq, bounds=[(None, None)] * (n + 1), method="highs")
     return -res.fun if res.status == 0 else None
 
 
@@ -351,8 +356,15 @@ def _closed_plan(hand_id, preset_name, *, dx=0.0, quality_on=True, **overrides):
     if dx:
         position = np.asarray(preset.position) + [dx, 0.0, 0.0]
         obj = obj.with_pose(pose_from(position, preset.wxyz))
-    request = dict(hand=hand, q=preset.q_open(hand), close=True, obj=obj, margin=preset.margin,
-                   gravity=np.asarray(preset.gravity, dtype=float), quality=quality_on)
+    request = dict(
+        hand=hand,
+        q=preset.q_open(hand),
+        close=True,
+        obj=obj,
+        margin=preset.margin,
+        gravity=np.asarray(preset.gravity, dtype=float),
+        quality=quality_on,
+    )
     request.update(overrides)
     return hand, obj, plan_grasp(GraspRequest(**request))
 
@@ -364,8 +376,7 @@ def test_epsilon_of_library_grasps_equals_the_baseline_and_qhull_stays_silent(ha
     assert "qhull" not in (out + err).lower() and "precision" not in (out + err).lower()
     if not plan.contacts:
         pytest.skip("the preset does not touch")
-    W, _ = quality.primitive_wrenches(list(plan.contacts), obj.mu, plan.p_world_ref,
-                                      length=obj.characteristic_length)
+    W, _ = quality.primitive_wrenches(list(plan.contacts), obj.mu, plan.p_world_ref, length=obj.characteristic_length)
     baseline = quality.epsilon_hull_baseline(W)
     assert abs(plan.epsilon.value - baseline) <= 1e-9 * max(baseline, 1e-12)
 
@@ -377,14 +388,26 @@ def _palm_grasp(gravity):
     """A 35 mm object on a palm contact (no joint: its force costs no torque) held by two three-joint fingers."""
     centre = np.zeros(3)
     palm = contact_from_normal([-0.035, 0, 0], [1, 0, 0])
-    fingers = [contact_from_normal(0.035 * np.array([math.cos(a), math.sin(a), 0.0]),
-                                   -np.array([math.cos(a), math.sin(a), 0.0])) for a in np.deg2rad([60, -60])]
+    fingers = [
+        contact_from_normal(
+            0.035 * np.array([math.cos(a), math.sin(a), 0.0]), -np.array([math.cos(a), math.sin(a), 0.0])
+        )
+        for a in np.deg2rad([60, -60])
+    ]
     J = np.zeros((9, 6))  # contact-frame rows (palm, finger 1, finger 2) x joints; full-rank 3x3 blocks per finger
     rng = np.random.default_rng(3)
     for i in (1, 2):
         J[3 * i : 3 * i + 3, 3 * (i - 1) : 3 * i] = 0.04 * (np.eye(3) + 0.3 * rng.normal(size=(3, 3)))
-    problem = gfo.force_problem([palm, *fingers], np.zeros(6), p_world_ref=centre, mu=0.5, margin=1.2, J_h=J,
-                                tau_max=np.full(6, 0.2), joint_names=[f"j{k}" for k in range(6)])
+    problem = gfo.force_problem(
+        [palm, *fingers],
+        np.zeros(6),
+        p_world_ref=centre,
+        mu=0.5,
+        margin=1.2,
+        J_h=J,
+        tau_max=np.full(6, 0.2),
+        joint_names=[f"j{k}" for k in range(6)],
+    )
     return problem, centre, np.asarray(gravity, dtype=float)
 
 
@@ -426,8 +449,9 @@ def test_payload_of_quad4_pressed_onto_its_palm_is_unbounded():
     The cylinder then sits 2.5 mm inside the palm, beyond the default penetration tolerance (such a plan is
     `penetrating` and claims no quality); the case is about the palm's torque-free contact, so the test
     allows 3 mm and checks that the plan says how deep the palm is."""
-    _, _, plan = _closed_plan("quad4", "cylinder3kg", dx=-0.003, gravity=np.array([-9.81, 0, 0]), margin=1.2,
-                              penetration_tolerance=0.003)
+    _, _, plan = _closed_plan(
+        "quad4", "cylinder3kg", dx=-0.003, gravity=np.array([-9.81, 0, 0]), margin=1.2, penetration_tolerance=0.003
+    )
     assert "palm" in [c.link for c in plan.contacts]
     palm = min(c.gap for c in plan.contacts if c.link == "palm")
     assert any(f"link 'palm' is {-palm * 1e3:.2f} mm inside" in w for w in plan.warnings), plan.warnings
@@ -445,8 +469,14 @@ def test_payload_of_library_grasps_agrees_with_bisection_on_the_pipeline():
     assert payload.status == "bounded" and "torque" in payload.limiting
 
     def feasible(mass):
-        request = GraspRequest(hand=hand, q=plan.q, obj=replace(obj, mass=mass), margin=preset.margin,
-                               gravity=np.asarray(preset.gravity, dtype=float), quality=False)
+        request = GraspRequest(
+            hand=hand,
+            q=plan.q,
+            obj=replace(obj, mass=mass),
+            margin=preset.margin,
+            gravity=np.asarray(preset.gravity, dtype=float),
+            quality=False,
+        )
         return plan_grasp(request).status == "feasible"
 
     assert feasible(0.999 * payload.mass) and not feasible(1.001 * payload.mass)

@@ -26,8 +26,10 @@ def planar_finger(lengths, masses, *, effort: float = 1.0) -> str:
         )
         parent, x = f"l{i}", length
     links.append('<link name="tip"/>')
-    joints.append(f'<joint name="tip_joint" type="fixed"><parent link="{parent}"/><child link="tip"/>'
-                  f'<origin xyz="{x} 0 0"/></joint>')
+    joints.append(
+        f'<joint name="tip_joint" type="fixed"><parent link="{parent}"/><child link="tip"/>'
+        f'<origin xyz="{x} 0 0"/></joint>'
+    )
     return '<robot name="planar">' + "".join(links + joints) + "</robot>"
 
 

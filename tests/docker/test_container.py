@@ -116,8 +116,14 @@ def test_plan_a_grasp_through_the_containers_api(container: Running) -> None:
         a = math.radians(deg)
         p = [0.03 * math.cos(a), 0.03 * math.sin(a), 0.0]
         contacts.append({"position": p, "normal": [-x / 0.03 for x in p]})
-    body = {"contacts": contacts, "object_center": [0, 0, 0], "friction": {"mu": 0.3, "margin": 1.2},
-            "external_wrench": [0.15, 0.173, 0.3, 0, 0, 0], "gravity": [0, 0, 0], "method": "socp"}
+    body = {
+        "contacts": contacts,
+        "object_center": [0, 0, 0],
+        "friction": {"mu": 0.3, "margin": 1.2},
+        "external_wrench": [0.15, 0.173, 0.3, 0, 0, 0],
+        "gravity": [0, 0, 0],
+        "method": "socp",
+    }
     response = httpx.post(f"{container.url}/api/v1/grasp-plans", json=body, timeout=30)
     assert response.status_code == 200
     plan = response.json()

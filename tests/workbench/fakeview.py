@@ -102,8 +102,9 @@ class FakeView:
 
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         with self._lock:
-            self.q = {name: math.radians(round(math.degrees(v), 1)) for name, v in zip(hand.actuated_names, q,
-                                                                                        strict=True)}
+            self.q = {
+                name: math.radians(round(math.degrees(v), 1)) for name, v in zip(hand.actuated_names, q, strict=True)
+            }
 
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
         with self._lock:

@@ -42,11 +42,24 @@ def headless_client(timeout_s: float = 10.0) -> Iterator[tuple[viser.ViserServer
 def fake_browser(port: int, timeout_s: float = 10.0) -> Iterator[dict[str, int]]:
     """A websocket client of the viser server on `port` that says hello and drains every frame;
     yields its frame and byte counts. Closing it is a tab closing."""
-    ws = connect(f"ws://127.0.0.1:{port}/", subprotocols=[f"viser-v{viser.__version__}"],
-                 max_size=None, compression=None, open_timeout=timeout_s)
-    hello = ViewerCameraMessage(wxyz=(1.0, 0.0, 0.0, 0.0), position=(0.3, -0.3, 0.3), fov=1.0, near=0.01, far=100.0,
-                                image_height=600, image_width=800, look_at=(0.0, 0.0, 0.0),
-                                up_direction=(0.0, 0.0, 1.0))
+    ws = connect(
+        f"ws://127.0.0.1:{port}/",
+        subprotocols=[f"viser-v{viser.__version__}"],
+        max_size=None,
+        compression=None,
+        open_timeout=timeout_s,
+    )
+    hello = ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0),
+        position=(0.3, -0.3, 0.3),
+        fov=1.0,
+        near=0.01,
+        far=100.0,
+        image_height=600,
+        image_width=800,
+        look_at=(0.0, 0.0, 0.0),
+        up_direction=(0.0, 0.0, 1.0),
+    )
     ws.send(msgspec.msgpack.encode(hello.as_serializable_dict()))
     received = {"frames": 0, "bytes": 0}
 

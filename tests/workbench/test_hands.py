@@ -74,8 +74,11 @@ def test_a_hand_added_while_a_tab_is_open_appears_in_its_picker(library: TinyLib
 
             library.add_hand("tiny4", 4)  # e.g. POST /api/v1/hands
 
-            wait_until(lambda: picker.options == ("tiny2", "tiny3", "tiny4"), timeout_s=5.0,
-                       what="the picker to offer tiny4 without a refresh")
+            wait_until(
+                lambda: picker.options == ("tiny2", "tiny3", "tiny4"),
+                timeout_s=5.0,
+                what="the picker to offer tiny4 without a refresh",
+            )
             picker.value = "tiny4"  # the user picks it
             wait_until(lambda: workbench.sessions()[0].hand_id == "tiny4", what="the session to load tiny4")
 

@@ -84,8 +84,12 @@ def test_picking_the_pencil_opens_the_pinch_and_closing_moves_only_thumb_and_ind
         q = np.array([snap.q[n] for n in hand.actuated_names])
         others = [i for i, n in enumerate(hand.actuated_names) if not n.startswith(("thumb", "index"))]
         np.testing.assert_allclose(q[others], pencil.q_open(hand)[others], atol=1e-12)
-        moved = [n for n in hand.actuated_names if n.startswith(("thumb", "index"))
-                 and abs(snap.q[n] - pencil.q_open(hand)[hand.actuated_names.index(n)]) > 1e-6]
+        moved = [
+            n
+            for n in hand.actuated_names
+            if n.startswith(("thumb", "index"))
+            and abs(snap.q[n] - pencil.q_open(hand)[hand.actuated_names.index(n)]) > 1e-6
+        ]
         assert moved, "thumb and index flexed onto the pencil"
     finally:
         session.close()

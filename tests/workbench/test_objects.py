@@ -52,8 +52,10 @@ def test_a_document_preset_carries_its_load_case_and_other_choices_none(hand) ->
 def test_presets_that_do_not_check_out_are_ignored_and_the_hand_still_works(hand) -> None:
     from app.core.hand import load_hand
 
-    meta = {**hand.metadata, "grasp_presets": [{"name": "bad", "object": "torus", "size": [0.01], "mass": 1.0,
-                                                 "xyz": [0, 0, 0.1]}]}
+    meta = {
+        **hand.metadata,
+        "grasp_presets": [{"name": "bad", "object": "torus", "size": [0.01], "mass": 1.0, "xyz": [0, 0, 0.1]}],
+    }
     broken = load_hand(hand.urdf_path, metadata=meta, hand_id="broken")
     assert objects.hand_presets(broken) == () and objects.default_inputs(broken).choice == "sphere"
 
@@ -71,14 +73,17 @@ def test_fields_build_the_object_at_the_gizmo_pose_and_reuse_its_geometry(hand) 
     assert cache.build(hand, ObjectInputs("cylinder", (25.0, 80.0), 150.0, 0.4), None, T1).geometry is not a.geometry
 
 
-@pytest.mark.parametrize(("inputs", "message"), [
-    (ObjectInputs("sphere", (30.0,), -5.0, 0.5), "mass must be a positive number of grams, got -5 g"),
-    (ObjectInputs("sphere", (30.0,), 100.0, -1.0), "friction coefficient mu must be >= 0"),
-    (ObjectInputs("box", (30.0, 20.0), 100.0, 0.5), "box size must be 3 positive number(s) in mm (x, y, z edges)"),
-    (ObjectInputs("sphere", (0.0,), 100.0, 0.5), "sphere size must be 1 positive number(s)"),
-    (ObjectInputs("teapot", (), 100.0, 0.5), "unknown object 'teapot'; valid: ball (document)"),
-    (ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, 0.5), "no mesh uploaded yet"),
-])
+@pytest.mark.parametrize(
+    ("inputs", "message"),
+    [
+        (ObjectInputs("sphere", (30.0,), -5.0, 0.5), "mass must be a positive number of grams, got -5 g"),
+        (ObjectInputs("sphere", (30.0,), 100.0, -1.0), "friction coefficient mu must be >= 0"),
+        (ObjectInputs("box", (30.0, 20.0), 100.0, 0.5), "box size must be 3 positive number(s) in mm (x, y, z edges)"),
+        (ObjectInputs("sphere", (0.0,), 100.0, 0.5), "sphere size must be 1 positive number(s)"),
+        (ObjectInputs("teapot", (), 100.0, 0.5), "unknown object 'teapot'; valid: ball (document)"),
+        (ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, 0.5), "no mesh uploaded yet"),
+    ],
+)
 def test_impossible_fields_say_what_is_wrong(hand, inputs: ObjectInputs, message: str) -> None:
     with pytest.raises(InvalidInputError) as err:
         ObjectCache().build(hand, inputs, None, np.eye(4))
@@ -139,8 +144,9 @@ def test_a_hand_without_presets_gets_a_sphere_above_its_fingertips_clear_of_the_
     assert len(detect_contacts(kinematics(bare, close_until_contact(bare, bare.q_neutral, obj)), obj)) >= 2
 
 
-@pytest.mark.parametrize(("choice", "size_mm"), [("sphere", (20.0,)), ("box", (60.0, 40.0, 30.0)),
-                                                 ("cylinder", (15.0, 80.0))])
+@pytest.mark.parametrize(
+    ("choice", "size_mm"), [("sphere", (20.0,)), ("box", (60.0, 40.0, 30.0)), ("cylinder", (15.0, 80.0))]
+)
 def test_a_flat_hand_gets_the_chosen_object_in_front_of_its_palm(choice, size_mm) -> None:
     """The flat starfish hand: its fingertips' centroid is inside the palm; the object actually chosen
     (its own size) is placed clear of every link at the neutral pose, above the palm."""

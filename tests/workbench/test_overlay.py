@@ -54,13 +54,17 @@ def test_a_cone_instance_has_half_angle_atan_mu_over_lambda(rng) -> None:
 
 def test_cone_colours_follow_the_share_of_friction_used() -> None:
     mu = 0.5
-    f = np.array([[0.0, 0.0, 1.0],  # purely normal: inside
-                  [0.4, 0.0, 1.0],  # 80 %: inside
-                  [0.0, 0.48, 1.0],  # 96 %: near
-                  [0.6, 0.0, 1.0],  # 120 %: slips
-                  [0.0, 0.0, -1.0],  # pulls: violated
-                  [np.inf, 0.0, 1.0],  # unbounded: violated
-                  [np.nan, 0.0, 1.0]])  # no force known (infeasible, not diagnosed yet): unknown
+    f = np.array(
+        [
+            [0.0, 0.0, 1.0],  # purely normal: inside
+            [0.4, 0.0, 1.0],  # 80 %: inside
+            [0.0, 0.48, 1.0],  # 96 %: near
+            [0.6, 0.0, 1.0],  # 120 %: slips
+            [0.0, 0.0, -1.0],  # pulls: violated
+            [np.inf, 0.0, 1.0],  # unbounded: violated
+            [np.nan, 0.0, 1.0],
+        ]
+    )  # no force known (infeasible, not diagnosed yet): unknown
     assert friction_used(f, mu)[:4] == pytest.approx([0.0, 0.8, 0.96, 1.2])
     assert margin_classes(f, mu) == ["inside", "inside", "near", "violated", "violated", "violated", "unknown"]
     contacts = [contact_from_normal(np.zeros(3), (0, 0, 1))] * 7

@@ -34,8 +34,16 @@ def test_the_quality_line_says_how_much_the_grasp_holds() -> None:
     for hand_id, name in (("quad4", "cylinder3kg"), ("tri8", "sphere60")):
         hand = get_hand(hand_id)
         p = grasp_preset(hand, name)
-        plan = plan_grasp(GraspRequest(hand=hand, q=p.q_open(hand), close=True, obj=p.grasp_object(),
-                                       margin=p.margin, gravity=np.array(p.gravity)))
+        plan = plan_grasp(
+            GraspRequest(
+                hand=hand,
+                q=p.q_open(hand),
+                close=True,
+                obj=p.grasp_object(),
+                margin=p.margin,
+                gravity=np.array(p.gravity),
+            )
+        )
         lines[hand_id] = (quality_line(plan), plan.payload)
     assert lines["quad4"][1].status == "unbounded" and "max payload unlimited" in lines["quad4"][0]
     tri8_line, tri8_payload = lines["tri8"]
@@ -59,5 +67,5 @@ def test_the_hand_tab_lists_a_hand_file_s_flagged_values() -> None:
     assert flag_lines(tri8) == []
     lines = flag_lines(fake)
     assert lines[0].startswith(f"⚠ {len(fake.flags)} implausible values") and len(fake.flags) > FLAG_LINES_SHOWN
-    assert lines[1:1 + FLAG_LINES_SHOWN] == [f"- {f.message}" for f in fake.flags[:FLAG_LINES_SHOWN]]
+    assert lines[1 : 1 + FLAG_LINES_SHOWN] == [f"- {f.message}" for f in fake.flags[:FLAG_LINES_SHOWN]]
     assert f"{len(fake.flags) - FLAG_LINES_SHOWN} more" in lines[-1]

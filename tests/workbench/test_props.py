@@ -19,9 +19,14 @@ def client():
 
 def test_one_message_carries_every_changed_prop(client, monkeypatch) -> None:
     cone = unit_mesh("cone")
-    node = client.scene.add_batched_meshes_simple("/t/cones", cone.vertices, cone.faces,
-                                                  batched_wxyzs=np.tile([1.0, 0, 0, 0], (2, 1)),
-                                                  batched_positions=np.zeros((2, 3)), batched_scales=np.ones((2, 3)))
+    node = client.scene.add_batched_meshes_simple(
+        "/t/cones",
+        cone.vertices,
+        cone.faces,
+        batched_wxyzs=np.tile([1.0, 0, 0, 0], (2, 1)),
+        batched_positions=np.zeros((2, 3)),
+        batched_scales=np.ones((2, 3)),
+    )
     sent: list[_messages.Message] = []
     api = node._impl.api
     original = api._queue_scene_message

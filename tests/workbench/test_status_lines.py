@@ -40,8 +40,18 @@ def test_an_infeasible_plan_with_closed_geometry_does_not_claim_force_closure() 
     """quad4's friction-only cylinder: the contacts' cones close, but the index motor cannot push hard enough."""
     hand = get_hand("quad4")
     p = grasp_preset(hand, "cylinder3kg_friction")
-    plan = plan_grasp(GraspRequest(hand=hand, q=p.q_open(hand), close=True, obj=p.grasp_object(), mu=p.mu,
-                                   margin=p.margin, gravity=np.array(p.gravity), close_fingers=p.fingers))
+    plan = plan_grasp(
+        GraspRequest(
+            hand=hand,
+            q=p.q_open(hand),
+            close=True,
+            obj=p.grasp_object(),
+            mu=p.mu,
+            margin=p.margin,
+            gravity=np.array(p.gravity),
+            close_fingers=p.fingers,
+        )
+    )
     assert plan.status == "infeasible" and plan.closure.closed, "the case the line must word carefully"
     quality = quality_line(plan)
     assert quality.startswith("the contacts' geometry has force closure (ε = ")
@@ -152,8 +162,10 @@ def test_the_object_moved_into_a_finger_in_a_session_is_penetrating() -> None:
 
 def link_colors(view: ClientView, link_index: int) -> np.ndarray:
     """The colours the tab's hand nodes hold for one link's visual instances."""
-    rows = [node.batched_colors[batch.links == link_index]
-            for batch, node in zip(view.drawing._batches, view.drawing._nodes, strict=True)]
+    rows = [
+        node.batched_colors[batch.links == link_index]
+        for batch, node in zip(view.drawing._batches, view.drawing._nodes, strict=True)
+    ]
     return np.concatenate(rows)
 
 
@@ -190,7 +202,8 @@ def test_a_tab_marks_the_penetrating_link_red_with_a_red_sphere(tmp_path: Path) 
             session.request_update()
             settle(session)
             assert session.snapshot().penetration_markers == 0 and node.visible is False
-            assert view.drawing.highlighted == () and not np.any(np.all(link_colors(view, min(red)) ==
-                                                                        PENETRATING_RGB, axis=1))
+            assert view.drawing.highlighted == () and not np.any(
+                np.all(link_colors(view, min(red)) == PENETRATING_RGB, axis=1)
+            )
         finally:
             session.close()

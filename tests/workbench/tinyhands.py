@@ -41,8 +41,10 @@ def _box_link(name: str, size: tuple[float, float, float], z: float, color: str)
 def _finger(i: int, angle: float) -> str:
     color = FINGER_COLORS[i % len(FINGER_COLORS)]
     x, y = BASE_RADIUS * math.cos(angle), BASE_RADIUS * math.sin(angle)
-    links = "".join(_box_link(f"f{i}_{part}", (0.018, 0.018, length), length / 2, color)
-                    for part, length in (("knuckle", 0.01), ("proximal", 0.045), ("distal", 0.035)))
+    links = "".join(
+        _box_link(f"f{i}_{part}", (0.018, 0.018, length), length / 2, color)
+        for part, length in (("knuckle", 0.01), ("proximal", 0.045), ("distal", 0.035))
+    )
     return f"""{links}
   <link name="f{i}_tip"/>
   <joint name="f{i}_base" type="revolute"><parent link="palm"/><child link="f{i}_knuckle"/>
@@ -72,17 +74,40 @@ def metadata(hand_id: str, fingers: int) -> dict:
         "id": hand_id,
         "title": f"Tiny {fingers}-finger hand",
         "source": "test fixture",
-        "fingers": [{"name": n, "links": [f"{n}_knuckle", f"{n}_proximal", f"{n}_distal"], "tip_link": f"{n}_tip"}
-                    for n in names],
-        "grasp_presets": [{
-            "name": "ball", "object": "sphere", "size": [BALL_RADIUS], "mass": 0.02, "mu": 0.6,
-            "xyz": [0.0, 0.0, BALL_Z], "quat_wxyz": [1.0, 0.0, 0.0, 0.0],
-            "open_q": {f"{n}_prox": OPEN_PROX for n in names}, "note": "a test ball between the fingertips",
-        }] + ([{  # tiny3 only: a load case of its own (margin, gravity, mu)
-            "name": "ball sideways", "object": "sphere", "size": [BALL_RADIUS], "mass": 0.02, "mu": 0.8,
-            "margin": 1.5, "gravity": [0.0, -9.81, 0.0],
-            "xyz": [0.0, 0.0, BALL_Z], "open_q": {f"{n}_prox": OPEN_PROX for n in names},
-        }] if fingers == 3 else []),
+        "fingers": [
+            {"name": n, "links": [f"{n}_knuckle", f"{n}_proximal", f"{n}_distal"], "tip_link": f"{n}_tip"}
+            for n in names
+        ],
+        "grasp_presets": [
+            {
+                "name": "ball",
+                "object": "sphere",
+                "size": [BALL_RADIUS],
+                "mass": 0.02,
+                "mu": 0.6,
+                "xyz": [0.0, 0.0, BALL_Z],
+                "quat_wxyz": [1.0, 0.0, 0.0, 0.0],
+                "open_q": {f"{n}_prox": OPEN_PROX for n in names},
+                "note": "a test ball between the fingertips",
+            }
+        ]
+        + (
+            [
+                {  # tiny3 only: a load case of its own (margin, gravity, mu)
+                    "name": "ball sideways",
+                    "object": "sphere",
+                    "size": [BALL_RADIUS],
+                    "mass": 0.02,
+                    "mu": 0.8,
+                    "margin": 1.5,
+                    "gravity": [0.0, -9.81, 0.0],
+                    "xyz": [0.0, 0.0, BALL_Z],
+                    "open_q": {f"{n}_prox": OPEN_PROX for n in names},
+                }
+            ]
+            if fingers == 3
+            else []
+        ),
     }
 
 

@@ -23,8 +23,10 @@ def diagnose(p: ForceProblem, full: SocpRun | None = None):
     if full.ok:  # only max_margin's normal budget can be at fault
         total = float(full.f.reshape(p.n_contacts, p.k)[:, 2].sum())
         if p.normal_budget is None:  # max_margin failed inside the solver although forces exist
-            reason = (f"solver: the max-margin program did not converge, although forces within every limit exist "
-                      f"(min-normal solution shown, total normal force {total:.4g} N)")
+            reason = (
+                f"solver: the max-margin program did not converge, although forces within every limit exist "
+                f"(min-normal solution shown, total normal force {total:.4g} N)"
+            )
             return ("solver",), (), reason, full.f
         reason = f"force_cap: normal_budget {p.normal_budget:.4g} N is below the least total normal force {total:.4g} N"
         return ("force_cap",), (), reason, full.f
@@ -58,4 +60,3 @@ def _explain(p: ForceProblem, causes: tuple[str, ...]):
     if "force_cap" in causes:
         words.append("force_cap: the normal-force caps f_max are too low for the friction available")
     return causes, joints, "; ".join(words), f
-

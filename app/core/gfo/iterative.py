@@ -39,9 +39,11 @@ def solve_iterative(p: ForceProblem, alpha0, beta: float, max_iter: int, start: 
         if np.all(h >= 0):
             return force_solution(p, f, "iterative", k, start, *_limit_check(p, f))
         if previous is not None and np.any(stuck := (h < 0) & (h <= previous + 1e-12 * _scale(f))):
-            reason = (f"friction: document 000's iterative method cannot reach the tightened cones: scaling its "
-                      f"internal forces (I - G+ G) alpha along the normals pushes contact(s) {indices(stuck)} "
-                      f"further out (after {k} scalings); method 'socp' searches all internal forces")
+            reason = (
+                f"friction: document 000's iterative method cannot reach the tightened cones: scaling its "
+                f"internal forces (I - G+ G) alpha along the normals pushes contact(s) {indices(stuck)} "
+                f"further out (after {k} scalings); method 'socp' searches all internal forces"
+            )
             return force_solution(p, f, "iterative", k, start, ("friction",), (), reason)
         previous = h
     reason = f"friction: no forces inside the tightened cones after {max_iter} scalings of alpha (beta = {beta})"
@@ -57,8 +59,9 @@ def _alpha(alpha0, m: int) -> np.ndarray:
     """(m,) N, document 000's initial weights of the contact normals: a scalar for every contact or one each."""
     a = np.asarray(alpha0, dtype=float).reshape(-1)
     if a.size not in (1, m) or not np.all(np.isfinite(a)) or np.any(a <= 0):
-        raise InvalidInputError(f"alpha0 must be one positive number or one per contact ({m}), got {alpha0!r}",
-                                field="alpha0")
+        raise InvalidInputError(
+            f"alpha0 must be one positive number or one per contact ({m}), got {alpha0!r}", field="alpha0"
+        )
     return np.broadcast_to(a, (m,))
 
 
@@ -86,4 +89,3 @@ def _limit_check(p: ForceProblem, f: np.ndarray):
         causes.append("force_cap")
         words.append("force_cap: normal force above f_max at contact(s) " + indices(fn > p.f_max))
     return tuple(causes), joints, "; ".join(words)
-

@@ -104,7 +104,6 @@ class ForceProblem:
         return np.zeros(self.n_contacts, bool) if self.f_max is None else np.isfinite(self.f_max)
 
 
-
 def object_wrench(mass, p_world_com, p_world_ref, gravity=defaults.GRAVITY, disturbance=None) -> np.ndarray:
     """(6,) external wrench on the object about p_world_ref: weight m g at the centre of mass + disturbance.
 
@@ -187,4 +186,3 @@ def _vector(v, n: int, name: str, finite: bool = True) -> np.ndarray:
     if a.shape != (n,) or (finite and not np.all(np.isfinite(a))):
         raise InvalidInputError(f"{name} must be {n} finite numbers, got shape {a.shape}", field=name)
     return a
-

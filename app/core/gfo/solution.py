@@ -71,13 +71,13 @@ class ForceSolution:
 
 
 def torque_words(joints, tau, limit) -> str:
-    """"torque: j needs |tau| N m (limit tau_max N m), ...": the words of a torque cause."""
+    """ "torque: j needs |tau| N m (limit tau_max N m), ...": the words of a torque cause."""
     parts = [f"{j} needs {abs(t):.4g} N m (limit {lim:.4g} N m)" for j, t, lim in zip(joints, tau, limit, strict=True)]
     return "torque: " + ", ".join(parts)
 
 
 def indices(mask) -> str:
-    """"0, 2": the indices where `mask` is set, for a reason in words."""
+    """ "0, 2": the indices where `mask` is set, for a reason in words."""
     return ", ".join(str(i) for i in np.flatnonzero(mask))
 
 
@@ -131,4 +131,3 @@ def force_solution(
         iterations=int(iterations),
         solve_time=time.perf_counter() - start,
     )
-

@@ -65,4 +65,3 @@ def _solve_socp(p: ForceProblem, objective: str, start: float, diagnose: bool = 
         return force_solution(p, f, "socp", run.iterations, start, reason=UNDIAGNOSED, status="infeasible")
     causes, joints, reason, f = diagnose_infeasible(p, run if objective == "min_normal" else None)
     return force_solution(p, f, "socp", run.iterations, start, causes, joints, reason)
-

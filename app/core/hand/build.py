@@ -156,7 +156,6 @@ def _actuation_map(movable, actuated, sources) -> tuple[np.ndarray, np.ndarray]:
     return S, offset
 
 
-
 def _fingers(doc: UrdfDoc, meta: dict, sources: dict) -> tuple[tuple[Finger, ...], str | None]:
     """The fingers and the name of the thumb (None: no thumb): from hand.toml's [[fingers]], else inferred."""
     parent_joint = {j.child: j for j in doc.joints}
@@ -190,8 +189,10 @@ def _fingers(doc: UrdfDoc, meta: dict, sources: dict) -> tuple[tuple[Finger, ...
         names = [f.name for f in fingers]
         thumb = meta.get("thumb", "thumb" if "thumb" in names else "")
         if thumb != "" and thumb not in names:
-            raise UrdfError(f"hand.toml: thumb {thumb!r} is not a finger; fingers: {', '.join(names)} "
-                            "(or \"\" for none)", field="thumb")
+            raise UrdfError(
+                f'hand.toml: thumb {thumb!r} is not a finger; fingers: {", ".join(names)} (or "" for none)',
+                field="thumb",
+            )
         return tuple(fingers), (thumb or None)
     return infer_fingers(doc, sources, thumb=meta.get("thumb"))
 
@@ -277,8 +278,6 @@ def _owner_of(link, owner, parent_joint):
             return owner[link]
         link = parent_joint[link].parent if link in parent_joint else None
     return None, None
-
-
 
 
 def _sensors(model, meta: dict) -> tuple[SensorSite, ...]:

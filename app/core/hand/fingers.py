@@ -157,7 +157,7 @@ def _names(groups: list[tuple[_Branch, list[_Branch]]]) -> list[str]:
     used: set[str] = set()
     out = []
     for k, ((main, extra), names) in enumerate(zip(groups, link_names, strict=True)):
-        prefix = os.path.commonprefix([n[len(shared):] for n in names]).strip("_-. ").lower()
+        prefix = os.path.commonprefix([n[len(shared) :] for n in names]).strip("_-. ").lower()
         joints = [*main.joints, *(j for b in extra for j in b.joints)]
         for name in (SHADOW_PREFIXES.get(prefix), _word(names + joints, used), _prefix_word(prefix), f"finger{k}"):
             if name and name not in used:
@@ -188,8 +188,10 @@ def _with_thumb(fingers: list[Finger], groups, T_world, thumb: object) -> tuple[
         if thumb == "":
             return tuple(fingers), None
         if not isinstance(thumb, str) or thumb not in names:
-            raise UrdfError(f"hand.toml: thumb {thumb!r} is not a finger; fingers: {', '.join(names)} "
-                            "(or \"\" for none)", field="thumb")
+            raise UrdfError(
+                f'hand.toml: thumb {thumb!r} is not a finger; fingers: {", ".join(names)} (or "" for none)',
+                field="thumb",
+            )
         return _renamed(fingers, names.index(thumb)), "thumb"
     if "thumb" in names:
         return tuple(fingers), "thumb"
@@ -202,8 +204,10 @@ def _with_thumb(fingers: list[Finger], groups, T_world, thumb: object) -> tuple[
 def _renamed(fingers: list[Finger], k: int) -> tuple[Finger, ...]:
     """Finger k named "thumb"; a finger already called so takes k's old name."""
     old = fingers[k].name
-    return tuple(replace(f, name="thumb") if i == k else replace(f, name=old) if f.name == "thumb" else f
-                 for i, f in enumerate(fingers))
+    return tuple(
+        replace(f, name="thumb") if i == k else replace(f, name=old) if f.name == "thumb" else f
+        for i, f in enumerate(fingers)
+    )
 
 
 def opposed_base(bases: Sequence[np.ndarray]) -> int | None:

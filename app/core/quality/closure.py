@@ -50,8 +50,9 @@ def closure_of_wrenches(W: np.ndarray, tol: float = 1e-9) -> ClosureResult:
     # x = (lambda (n), t); A x + s = b, s in zero^7 x nonneg^n, in CSC: column j of lambda holds (w_j, 1) in
     # rows 0-6 and -1 in row 7 + j (t - lambda_j <= 0), the column of t holds 1 in rows 7 .. 7 + n - 1
     data = np.concatenate([np.column_stack([W, np.ones(n), -np.ones(n)]).ravel(), np.ones(n)])
-    rows = np.concatenate([np.column_stack([np.tile(np.arange(7), (n, 1)), 7 + np.arange(n)]).ravel(),
-                           7 + np.arange(n)])
+    rows = np.concatenate(
+        [np.column_stack([np.tile(np.arange(7), (n, 1)), 7 + np.arange(n)]).ravel(), 7 + np.arange(n)]
+    )
     A = sp.csc_matrix((data, rows, np.append(8 * np.arange(n + 1), 9 * n)), shape=(7 + n, n + 1))
     b = np.zeros(7 + n)
     b[6] = 1.0
@@ -73,4 +74,3 @@ def lp_settings() -> clarabel.DefaultSettings:
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     return settings
-

@@ -75,8 +75,9 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
     scale = max(float(np.abs(W).max()), 1e-300)
     rank = int(np.linalg.matrix_rank(W / scale, tol=1e-9))
     if rank < 6:
-        return EpsilonResult(0.0, f"degenerate grasp: the wrenches span only {rank} of 6 dimensions",
-                             np.zeros(6), length, len(W), 0, 0)
+        return EpsilonResult(
+            0.0, f"degenerate grasp: the wrenches span only {rank} of 6 dimensions", np.zeros(6), length, len(W), 0, 0
+        )
     gap = tol * scale
     h_dir = (W @ _DIRECTIONS.T).max(axis=0)
     k = int(np.argmin(h_dir))
@@ -89,11 +90,25 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
             try:
                 value, u, members = *_nearest_facet_of_hull(W), len(W)
             except QhullError as e:
-                return EpsilonResult(0.0, f"degenerate grasp: qhull failed ({str(e).splitlines()[0]})", np.zeros(6),
-                                     length, len(W), len(W), iterations)
+                return EpsilonResult(
+                    0.0,
+                    f"degenerate grasp: qhull failed ({str(e).splitlines()[0]})",
+                    np.zeros(6),
+                    length,
+                    len(W),
+                    len(W),
+                    iterations,
+                )
     if value <= gap:
-        return EpsilonResult(0.0, "not force closure: the origin is not strictly inside the grasp wrench space",
-                             np.zeros(6), length, len(W), members, iterations)
+        return EpsilonResult(
+            0.0,
+            "not force closure: the origin is not strictly inside the grasp wrench space",
+            np.zeros(6),
+            length,
+            len(W),
+            members,
+            iterations,
+        )
     return EpsilonResult(value, "", u.copy(), length, len(W), members, iterations)
 
 
@@ -129,4 +144,3 @@ def epsilon_hull_baseline(W: np.ndarray) -> float:
         return max(0.0, _nearest_facet_of_hull(W)[0])
     except QhullError:
         return 0.0
-

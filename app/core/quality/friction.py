@@ -36,8 +36,9 @@ def min_friction(contacts: Sequence[Contact], normal_forces, w_ext, p_world_ref)
     q = np.zeros(nx)
     q[-1] = 1.0
     cones = [clarabel.ZeroConeT(6)] + [clarabel.SecondOrderConeT(3)] * m
-    sol = clarabel.DefaultSolver(sp.csc_matrix((nx, nx)), q, A, np.concatenate([b_eq, np.zeros(3 * m)]), cones,
-                                 lp_settings()).solve()
+    sol = clarabel.DefaultSolver(
+        sp.csc_matrix((nx, nx)), q, A, np.concatenate([b_eq, np.zeros(3 * m)]), cones, lp_settings()
+    ).solve()
     if sol.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
         return math.inf
     return float(sol.x[-1])

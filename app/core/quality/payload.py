@@ -64,8 +64,15 @@ def max_payload(
     r = np.asarray(p_world_com, dtype=float).reshape(3) - problem.p_world_ref
     unit = np.concatenate([direction, np.cross(r, direction)])
     if problem.stuck_mask.any():  # untouched joints over their limit
-        return PayloadResult("infeasible", math.nan, math.nan, ("torque",), (),
-                             "a joint no contact force acts on is over its torque limit", None)
+        return PayloadResult(
+            "infeasible",
+            math.nan,
+            math.nan,
+            ("torque",),
+            (),
+            "a joint no contact force acts on is over its torque limit",
+            None,
+        )
     run = run_socp(problem, "max_load", load=unit)
     if run.status == "DualInfeasible":
         return PayloadResult("unbounded", math.inf, math.inf, (), (), _FREE_REASON, None)
@@ -84,8 +91,10 @@ def max_payload(
     return PayloadResult("bounded", weight, weight / g_norm, limiting, joints, reason, loaded)
 
 
-_FREE_REASON = ("no friction, torque or force limit binds: contact forces within the friction cones carry the load "
-                "without changing any limited joint torque or capped normal force (e.g. a palm contact)")
+_FREE_REASON = (
+    "no friction, torque or force limit binds: contact forces within the friction cones carry the load "
+    "without changing any limited joint torque or capped normal force (e.g. a palm contact)"
+)
 
 
 def _carried_for_free(p: ForceProblem, unit: np.ndarray, lever: float = 0.0) -> bool:
@@ -142,9 +151,12 @@ def _carried_for_free(p: ForceProblem, unit: np.ndarray, lever: float = 0.0) -> 
     fc = x.reshape(m, k)
     size = 1.0 + float(np.linalg.norm(x))
     moment_gap = np.linalg.norm(p.G[3:] @ x + unit[3:]) - lever * float(slope @ fc[:, 2])
-    return bool(np.linalg.norm(E @ x - b) <= 1e-6 * size and moment_gap <= 1e-6 * size
-                and np.max(np.linalg.norm(fc[:, :2], axis=1) - (p.mu / p.margin) * fc[:, 2]) <= 1e-6 * size
-                and fc[:, 2].min() >= -1e-6 * size)
+    return bool(
+        np.linalg.norm(E @ x - b) <= 1e-6 * size
+        and moment_gap <= 1e-6 * size
+        and np.max(np.linalg.norm(fc[:, :2], axis=1) - (p.mu / p.margin) * fc[:, 2]) <= 1e-6 * size
+        and fc[:, 2].min() >= -1e-6 * size
+    )
 
 
 def _relaxing_helps(problem: ForceProblem, unit: np.ndarray, family: str, weight: float) -> bool:
@@ -155,4 +167,3 @@ def _relaxing_helps(problem: ForceProblem, unit: np.ndarray, family: str, weight
 
 def _with_load(problem: ForceProblem, load_wrench: np.ndarray) -> ForceProblem:
     return replace(problem, w_ext=problem.w_ext + load_wrench)
-

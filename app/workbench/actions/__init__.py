@@ -19,9 +19,15 @@ if TYPE_CHECKING:
 Action = Callable[["Session", "HandModel", Any], None]
 
 ACTIONS: Mapping[str, Action] = {
-    "open": joints.open_hand, "reset": joints.reset, "close": grasp.close, "plan": grasp.plan,
-    "object_picked": scene_object.object_picked, "reset_object_pose": scene_object.reset_pose,
-    "upload": scene_object.upload_mesh, "plot_torques": plots.plot_torques, "plot_force_map": plots.plot_force_map,
+    "open": joints.open_hand,
+    "reset": joints.reset,
+    "close": grasp.close,
+    "plan": grasp.plan,
+    "object_picked": scene_object.object_picked,
+    "reset_object_pose": scene_object.reset_pose,
+    "upload": scene_object.upload_mesh,
+    "plot_torques": plots.plot_torques,
+    "plot_force_map": plots.plot_force_map,
     "refresh_hands": joints.refresh_hands,
 }
 

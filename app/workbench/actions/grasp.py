@@ -35,12 +35,16 @@ def close(session: Session, hand: HandModel, _: Any) -> None:
         return
     inputs = session.view.read_inputs().obj
     fingers = objects.closing_fingers(hand, inputs.choice) if inputs is not None else None
-    session.worker.submit(Job(  # the closed q only: the pass it triggers plans the forces
-        "close", run=lambda: close_until_contact(hand, q, obj, fingers=None if fingers is None else list(fingers)),
-        apply=lambda q_closed: session.set_q(hand, q_closed),
-        fail=lambda exc: session.say("object", f"closing failed: {error_message(exc)}"),
-        is_current=session.state.unchanged(hand, requests), label="Closing the hand until contact…",
-    ))
+    session.worker.submit(
+        Job(  # the closed q only: the pass it triggers plans the forces
+            "close",
+            run=lambda: close_until_contact(hand, q, obj, fingers=None if fingers is None else list(fingers)),
+            apply=lambda q_closed: session.set_q(hand, q_closed),
+            fail=lambda exc: session.say("object", f"closing failed: {error_message(exc)}"),
+            is_current=session.state.unchanged(hand, requests),
+            label="Closing the hand until contact…",
+        )
+    )
 
 
 def plan(session: Session, hand: HandModel, _: Any) -> None:
@@ -50,11 +54,16 @@ def plan(session: Session, hand: HandModel, _: Any) -> None:
         session.say("object", "no object to plan a grasp on")
         return
     request = grasp_request(hand, q, obj, settings, quality=True)
-    session.worker.submit(Job(
-        "plan", run=lambda: plan_grasp(request), apply=lambda answer: show_plan(session, hand, answer, request),
-        fail=lambda exc: session.say("object", f"planning failed: {error_message(exc)}"),
-        is_current=session.state.unchanged(hand, requests), label="Planning grasp forces…",
-    ))
+    session.worker.submit(
+        Job(
+            "plan",
+            run=lambda: plan_grasp(request),
+            apply=lambda answer: show_plan(session, hand, answer, request),
+            fail=lambda exc: session.say("object", f"planning failed: {error_message(exc)}"),
+            is_current=session.state.unchanged(hand, requests),
+            label="Planning grasp forces…",
+        )
+    )
 
 
 def show_plan(session: Session, hand: HandModel, answer: GraspPlan, request: GraspRequest) -> None:
@@ -70,8 +79,9 @@ def show_plan(session: Session, hand: HandModel, answer: GraspPlan, request: Gra
         session.view.show_quality(answer)
         state.record_drawn(answer, drawn)
     if answer.forces is not None:
-        session.view.show_plot("utilisation", plots.utilisation_figure(answer.forces.joint_names,
-                                                                       answer.forces.torque_utilisation))
+        session.view.show_plot(
+            "utilisation", plots.utilisation_figure(answer.forces.joint_names, answer.forces.torque_utilisation)
+        )
 
 
 def after_pass(session: Session, hand: HandModel, result: SessionResult, generation: int) -> None:
@@ -86,11 +96,16 @@ def after_pass(session: Session, hand: HandModel, result: SessionResult, generat
         full = replace(request, quality=True, diagnose=True)
         return plan_grasp(full), full
 
-    session.worker.submit(Job(
-        "quality", run=run, apply=lambda answer: show_quality(session, hand, result, generation, *answer),
-        fail=lambda exc: quality_failed(session, exc),
-        is_current=lambda: session.state.generation == generation,
-    ), delay=QUALITY_DELAY_S)
+    session.worker.submit(
+        Job(
+            "quality",
+            run=run,
+            apply=lambda answer: show_quality(session, hand, result, generation, *answer),
+            fail=lambda exc: quality_failed(session, exc),
+            is_current=lambda: session.state.generation == generation,
+        ),
+        delay=QUALITY_DELAY_S,
+    )
 
 
 def quality_failed(session: Session, exc: Exception) -> None:
@@ -98,8 +113,9 @@ def quality_failed(session: Session, exc: Exception) -> None:
     session.say("object", f"grasp quality (ε, payload, an infeasible plan's cause) failed: {error_message(exc)}")
 
 
-def show_quality(session: Session, hand: HandModel, result: SessionResult, generation: int, full: GraspPlan,
-                 request: GraspRequest) -> None:
+def show_quality(
+    session: Session, hand: HandModel, result: SessionResult, generation: int, full: GraspPlan, request: GraspRequest
+) -> None:
     """Show the quality of pass `generation`'s plan; if the full plan's status line differs (an undiagnosed
     plan's cause, the least-relaxed forces as arrows; a warning only quality finds), draw the full one."""
     state = session.state

@@ -69,7 +69,13 @@ def _plot_job(session: Session, hand: HandModel, key: str, run: Callable[[], Any
         session.say("plots", "")
         session.view.show_plot(key, figure)
 
-    session.worker.submit(Job(
-        f"plot_{key}", run=run, apply=apply, fail=lambda exc: session.say("plots", error_message(exc)),
-        is_current=lambda: session.state.hand is hand, label=label,
-    ))
+    session.worker.submit(
+        Job(
+            f"plot_{key}",
+            run=run,
+            apply=apply,
+            fail=lambda exc: session.say("plots", error_message(exc)),
+            is_current=lambda: session.state.hand is hand,
+            label=label,
+        )
+    )

@@ -46,12 +46,21 @@ def upload_mesh(session: Session, hand: HandModel, payload: Any) -> None:
             session.state.upload = upload
         inputs = ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, defaults.MU, units)
         session.say("object", "")
-        session.view.set_object(hand, objects.choices(hand, upload), inputs,
-                                objects.preset_pose(hand, objects.UPLOAD_CHOICE, inputs, upload))
+        session.view.set_object(
+            hand,
+            objects.choices(hand, upload),
+            inputs,
+            objects.preset_pose(hand, objects.UPLOAD_CHOICE, inputs, upload),
+        )
         session.request_update()
 
-    session.worker.submit(Job(
-        "upload", run=lambda: objects.read_upload(name, data, units), apply=apply,
-        fail=lambda exc: session.say("object", f"upload of {name!r} failed: {error_message(exc)}"),
-        is_current=lambda: session.state.hand is hand, label=f"Reading {name}…",
-    ))
+    session.worker.submit(
+        Job(
+            "upload",
+            run=lambda: objects.read_upload(name, data, units),
+            apply=apply,
+            fail=lambda exc: session.say("object", f"upload of {name!r} failed: {error_message(exc)}"),
+            is_current=lambda: session.state.hand is hand,
+            label=f"Reading {name}…",
+        )
+    )
