@@ -75,12 +75,6 @@ class FramePose(Out):
     quaternion: list[float] = Field(description="[w, x, y, z]")
 
 
-class Created(Out):
-    """Answer to an upload."""
-
-    id: str = Field(description="id of the new resource")
-
-
 # ---- hands ----------------------------------------------------------------------------------------
 
 
