@@ -32,17 +32,7 @@ def tri8():
     hand = get_hand("tri8")
     preset = grasp_preset(hand, "sphere60")
     obj = preset.grasp_object()
-    closed = plan_grasp(
-        GraspRequest(
-            hand=hand,
-            q=preset.q_open(hand),
-            close=True,
-            obj=obj,
-            margin=preset.margin,
-            gravity=np.array(preset.gravity),
-            close_fingers=preset.fingers,
-        )
-    )
+    closed = plan_grasp(preset.request(hand, obj=obj))
     assert closed.status == "feasible" and closed.max_penetration == 0.0 and closed.warnings == ()
     return hand, preset, obj, closed
 

@@ -8,7 +8,7 @@ import copy
 
 from app.core.hand import load_hand
 from app.core.library import get_hand
-from app.core.plan import GraspRequest, plan_grasp
+from app.core.plan import plan_grasp
 from app.core.presets import grasp_preset
 
 PLACEHOLDER = 100.0  # N·m on every finger joint: the kind of number a CAD export leaves behind
@@ -24,19 +24,7 @@ def placeholder_tri8():
 
 
 def closed_plan(hand, **overrides):
-    p = grasp_preset(hand, "sphere60")
-    return plan_grasp(
-        GraspRequest(
-            hand=hand,
-            q=p.q_open(hand),
-            close=True,
-            obj=p.grasp_object(),
-            mu=p.mu,
-            margin=p.margin,
-            gravity=p.gravity,
-            **overrides,
-        )
-    )
+    return plan_grasp(grasp_preset(hand, "sphere60").request(hand, **overrides))
 
 
 def test_the_placeholder_limits_are_flagged_and_the_real_ones_not() -> None:

@@ -40,18 +40,7 @@ def test_an_infeasible_plan_with_closed_geometry_does_not_claim_force_closure() 
     """quad4's friction-only cylinder: the contacts' cones close, but the index motor cannot push hard enough."""
     hand = get_hand("quad4")
     p = grasp_preset(hand, "cylinder3kg_friction")
-    plan = plan_grasp(
-        GraspRequest(
-            hand=hand,
-            q=p.q_open(hand),
-            close=True,
-            obj=p.grasp_object(),
-            mu=p.mu,
-            margin=p.margin,
-            gravity=np.array(p.gravity),
-            close_fingers=p.fingers,
-        )
-    )
+    plan = plan_grasp(p.request(hand))
     assert plan.status == "infeasible" and plan.closure.closed, "the case the line must word carefully"
     quality = quality_line(plan)
     assert quality.startswith("the contacts' geometry has force closure (ε = ")
