@@ -13,7 +13,7 @@ import math
 import numpy as np
 from fastapi.responses import Response
 
-try:  # 5-10x faster than the standard library on these float-heavy bodies; optional
+try:  # faster than the standard library on these float-heavy bodies (bench_load); optional
     import orjson
 except ImportError:  # pragma: no cover - depends on the environment
     orjson = None  # type: ignore[assignment]  # the module or None: the usual optional-import idiom

@@ -3,8 +3,8 @@
 The hand's URDF visuals (as the core parsed them: kind, size, origin, colour) become a handful of
 batched nodes, one per primitive kind (spheres, cylinders, boxes; a capsule is a cylinder and two
 spheres), each instance one visual with its URDF colour. A new pose is then 2 messages per kind —
-positions and orientations — whatever the number of links (ViserUrdf sends 2 per link, ~1.3 ms for
-the 20-DOF hand). Mesh visuals get one node each. A link deeper inside the object than the plan's
+positions and orientations — whatever the number of links (ViserUrdf sends 2 per link; `bench_update`
+compares the two). Mesh visuals get one node each. A link deeper inside the object than the plan's
 tolerance is drawn red (`highlight`: one colour message per batch, only when the set changes). The
 object hangs under its transform gizmo, so the browser moves it while the user drags, before the
 server answers.

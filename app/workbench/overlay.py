@@ -1,8 +1,8 @@
 """What a grasp plan looks like in the scene: contact points, force arrows, friction cones, and red
 markers where the hand is inside the object.
 
-Four batched nodes, whatever the number of contacts (each handle update costs ~50 µs, so one node
-per contact would not fit a live update):
+Four batched nodes, whatever the number of contacts (each handle update is a message and a props
+re-derivation, so one node per contact would not fit a live update; DESIGN.md's viser quirks):
 - contact points: one `add_batched_meshes_simple` of small spheres;
 - force arrows: one `add_arrows` node, arrow i from contact i along f_world_i, |f| × scale long;
 - friction cones: one `add_batched_meshes_simple` of the unit cone, instance i with its apex at the

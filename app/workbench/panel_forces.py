@@ -1,8 +1,8 @@
 """The "Forces" tab: live re-planning or plan on demand (method, λ, gravity, extra wrench), arrow scale,
 and the joint-torque utilisation bars |τ| / τ_max (red past 100 %).
 
-The bars are one HTML element rebuilt each pass (one message, ~40 µs), not a plot: a plotly figure
-costs milliseconds to build, too much for the live path. The on-demand plan adds a plotly bar chart.
+The bars are one HTML element rebuilt each pass (one message), not a plot: a plotly figure costs
+far more to build than the live path can spend (`bench_update`). The on-demand plan adds a plotly bar chart.
 """
 
 from __future__ import annotations

@@ -74,7 +74,7 @@ _visual_frames: PerHand[list[int]] = PerHand(lambda hand: [hand.frame_id(name) f
 def link_poses(hand: HandModel, q: np.ndarray, data: Any = None) -> np.ndarray:
     """(n_links, 4, 4) world poses of the links the drawing shows (the hand base is the world frame).
 
-    `data`: a `pin.Data` of `hand.model` to compute in (default a new one, ~50 µs for the 20-DOF hand).
+    `data`: a `pin.Data` of `hand.model` to compute in (default a new one, which costs more than the update).
     Joint placements, then only the drawn frames (reading `data.oMf[i]` costs more than updating it)."""
     ids = _visual_frames(hand)
     model, data = hand.model, data if data is not None else hand.create_data()

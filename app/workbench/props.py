@@ -1,7 +1,7 @@
 """Several properties of one viser scene node in ONE message.
 
 viser's property setters send one `SceneNodeUpdateMessage` per assignment and re-derive the props'
-type hints on each (~60 µs apiece here); a batched node moved every pass has 2–4 array props. The
+type hints on each (see DESIGN.md's viser quirks); a batched node moved every pass has 2–4 array props. The
 message's `updates` is a dict the client applies as a whole (`MessageHandler.tsx`:
 `propsUpdates: message.updates`), so one message can carry them all. This reaches into the handle's
 state (`_impl`), the one place the workbench does: viser 1.1's layout, checked by
