@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from app.core.contact import flexion_joints
 from app.core.defaults import GRAVITY
@@ -58,7 +59,7 @@ def step_torques(
     finger: str,
     q_open: np.ndarray,
     q_closed: np.ndarray,
-    gravity=GRAVITY,
+    gravity: npt.ArrayLike = GRAVITY,
     *,
     duration: float = STEP_DURATION_S,
     samples: int = STEP_SAMPLES,

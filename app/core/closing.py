@@ -22,12 +22,13 @@ of any finger (spread, abduction, wrist) are held while closing: direction 0, ev
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from app.core.errors import UrdfError
 from app.core.hand import HandModel
-from app.core.kinematics import kinematics
+from app.core.kinematics import Kinematics, kinematics
 from app.core.memo import PerHand
 
 GEOMETRY_MIN = 0.2  # velocity-weighted cosine below which the geometry is weak evidence
@@ -50,7 +51,7 @@ class ClosingDirection:
         return self.evidence == "ambiguous"
 
 
-def read_stated(joints_meta: list[dict], actuated_names: tuple[str, ...]) -> dict[str, int]:
+def read_stated(joints_meta: list[dict[str, Any]], actuated_names: tuple[str, ...]) -> dict[str, int]:
     """{actuated joint: ±1} from the `closing` keys of hand.toml's `[[joints]]`; UrdfError naming the joint
     for any other value, or for a `closing` on a joint that is not actuated."""
     stated: dict[str, int] = {}
@@ -121,7 +122,7 @@ def _decide(g: float | None, r: float | None) -> tuple[int, str]:
     return 1, "ambiguous"
 
 
-def _geometry(kin, tips: dict[str, np.ndarray], fingers: list[str], i: int) -> float | None:
+def _geometry(kin: Kinematics, tips: dict[str, np.ndarray], fingers: list[str], i: int) -> float | None:
     """Σ_f v_f · d̂_f / Σ_f |v_f| over the fingers joint i flexes: v_f the tip velocity per +1 rad of joint i,
     d̂_f the unit direction from the tip to the other fingertips' centroid. None without such a direction."""
     num = den = 0.0

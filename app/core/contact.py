@@ -12,7 +12,9 @@ import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -50,7 +52,7 @@ class ContactScene:
     Not thread-safe: one scene per thread or session.
     """
 
-    def __init__(self, hand: HandModel, geometry) -> None:
+    def __init__(self, hand: HandModel, geometry: coal.CollisionGeometry) -> None:
         self.hand, self.geometry = hand, geometry
         self.model = hand.geometry_model.copy()
         self.object_id = self.model.addGeometryObject(pin.GeometryObject("object", 0, 0, pin.SE3.Identity(), geometry))
@@ -76,7 +78,7 @@ class ContactScene:
         T_world_hand: np.ndarray | None = None,
         within: float = np.inf,
         hand_points: bool = True,
-    ):
+    ) -> tuple[list[int], np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
         """Shapes no farther than `within` (m) from the object, with distances and witnesses (world frame).
 
         Returns (indices into hand.collisions, distances (k,) m, p_hand (k, 3) (None unless
@@ -110,10 +112,11 @@ class ContactScene:
     ) -> list[ShapeDistance]:
         """Signed distance of every hand shape to the object (world frame); only those <= `within` if given."""
         near, d, P1, P2, N = self.witnesses(kin, obj, T_world_hand, within)
+        assert P1 is not None  # hand_points defaults to True
         shapes = self.hand.collisions
         return [ShapeDistance(shapes[i], float(d[j]), P1[j], P2[j], N[j]) for j, i in enumerate(near)]
 
-    def _compute(self, kin: Kinematics, obj: GraspObject, T_world_hand) -> pin.SE3 | None:
+    def _compute(self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None) -> pin.SE3 | None:
         """Place the shapes and the object (hand base frame) and run every pair; M_world_hand (None: identity)."""
         pin.updateGeometryPlacements(self.hand.model, kin.data, self.model, self.data)
         if obj.T_world_object is not self._T_world_object:  # poses are read-only arrays: convert each once
@@ -131,7 +134,9 @@ class ContactScene:
 _IDENTITY = np.eye(4)
 
 
-def witness_normals(results, distances: list[float], p_object_origin: np.ndarray, hand_points: bool = True):
+def witness_normals(
+    results: list[coal.DistanceResult], distances: list[float], p_object_origin: np.ndarray, hand_points: bool = True
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
     """Distances (k,), witness points on the hand (k, 3) (None unless `hand_points`) and the object
     (k, 3), and unit normals (k, 3) from the hand into the object, from k coal distance results.
 
@@ -310,7 +315,18 @@ def close_until_contact(
     return q
 
 
-def _close_joint(hand, q, i, sign, shapes, obj, T, band, data, scene) -> tuple[float, bool]:
+def _close_joint(
+    hand: HandModel,
+    q: np.ndarray,
+    i: int,
+    sign: int,
+    shapes: list[int],
+    obj: GraspObject,
+    T: np.ndarray,
+    band: float,
+    data: Any,
+    scene: ContactScene,
+) -> tuple[float, bool]:
     """Joint i's value where its moved `shapes` first touch the object, moving by `sign` from q[i], and
     whether they touched (False: it reached its limit). The value returned never has a moved shape
     penetrating (the smallest gap is > 0 or within [0, band]), unless the start already does."""

@@ -7,7 +7,10 @@ quantities. Forward dynamics uses crba + nonLinearEffects (aba refuses couplings
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
 from app.core.defaults import GRAVITY
@@ -20,7 +23,7 @@ GRAVITY_MODELS_PER_HAND = 8  # distinct gravity vectors kept per hand (a REST cl
 _gravity_models: PerHand[Bounded[pin.Model]] = PerHand(lambda hand: Bounded(GRAVITY_MODELS_PER_HAND))
 
 
-def _model(hand: HandModel, gravity) -> pin.Model:
+def _model(hand: HandModel, gravity: npt.ArrayLike) -> pin.Model:
     """A copy of the hand's model with this gravity vector (kept for the last few vectors of each hand)."""
     g = tuple(float(x) for x in np.asarray(gravity, dtype=float).reshape(-1))
     if len(g) != 3 or not all(np.isfinite(g)):
@@ -34,20 +37,24 @@ def _with_gravity(model: pin.Model, g: tuple[float, ...]) -> pin.Model:
     return copy
 
 
-def _vec(hand: HandModel, x, what: str) -> np.ndarray:
+def _vec(hand: HandModel, x: npt.ArrayLike, what: str) -> np.ndarray:
     v = np.asarray(x, dtype=float).reshape(-1)
     if v.size != hand.n_act or not np.all(np.isfinite(v)):
         raise InvalidInputError(f"{what} must be {hand.n_act} finite numbers", field=what)
     return v
 
 
-def gravity_torques(hand: HandModel, q: np.ndarray, gravity=GRAVITY) -> np.ndarray:
+def gravity_torques(hand: HandModel, q: np.ndarray, gravity: npt.ArrayLike = GRAVITY) -> np.ndarray:
     """(n_act,) N·m the motors must deliver to hold the hand still against gravity."""
     model = _model(hand, gravity)
-    return hand.S.T @ pin.computeGeneralizedGravity(model, _data(model), hand.q_joints(hand.check_q(q)))
+    return cast(
+        np.ndarray, hand.S.T @ pin.computeGeneralizedGravity(model, _data(model), hand.q_joints(hand.check_q(q)))
+    )
 
 
-def inverse_dynamics(hand: HandModel, Q, V, A, gravity=GRAVITY) -> np.ndarray:
+def inverse_dynamics(
+    hand: HandModel, Q: npt.ArrayLike, V: npt.ArrayLike, A: npt.ArrayLike, gravity: npt.ArrayLike = GRAVITY
+) -> np.ndarray:
     """(T, n_act) motor torques along a sampled trajectory (each argument (T, n_act): rad, rad/s, rad/s^2)."""
     Q, V, A = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (Q, V, A))
     if not (Q.shape == V.shape == A.shape) or Q.shape[1] != hand.n_act:
@@ -68,10 +75,12 @@ def mass_matrix(hand: HandModel, q: np.ndarray) -> np.ndarray:
     """(n_act, n_act) kg·m^2, M_a = S^T M S."""
     M = pin.crba(hand.model, _data(hand.model), hand.q_joints(hand.check_q(q)))
     M = np.triu(M) + np.triu(M, 1).T
-    return hand.S.T @ M @ hand.S
+    return cast(np.ndarray, hand.S.T @ M @ hand.S)
 
 
-def forward_dynamics(hand: HandModel, q, v, tau, gravity=GRAVITY) -> np.ndarray:
+def forward_dynamics(
+    hand: HandModel, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, gravity: npt.ArrayLike = GRAVITY
+) -> np.ndarray:
     """(n_act,) accelerations rad/s^2 for motor torques tau, couplings respected."""
     q, v, tau = _vec(hand, q, "q"), _vec(hand, v, "v"), _vec(hand, tau, "tau")
     model = _model(hand, gravity)
@@ -84,7 +93,9 @@ def forward_dynamics(hand: HandModel, q, v, tau, gravity=GRAVITY) -> np.ndarray:
     return np.linalg.solve(L.T, np.linalg.solve(L, tau - hand.S.T @ nle))
 
 
-def step(t, t0: float, h0, t1: float, h1):
+def step(
+    t: npt.ArrayLike, t0: float, h0: npt.ArrayLike, t1: float, h1: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ADAMS STEP(t, t0, h0, t1, h1): cubic blend; returns value, first and second time derivative."""
     t = np.asarray(t, dtype=float)
     h0, h1 = np.asarray(h0, dtype=float), np.asarray(h1, dtype=float)

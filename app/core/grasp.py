@@ -20,8 +20,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
+import numpy.typing as npt
 
 from app.core.errors import InvalidInputError
 
@@ -61,7 +63,7 @@ class Contact:
         object.__setattr__(self, "R_world_contact", R)
 
     @classmethod
-    def unchecked(cls, p_world: np.ndarray, R_world_contact: np.ndarray, **labels) -> Contact:
+    def unchecked(cls, p_world: np.ndarray, R_world_contact: np.ndarray, **labels: Any) -> Contact:
         """A contact from values the caller built and knows to be valid (finite p, rotation R): no checks.
 
         For the contact detector's hot path; everything a user gives goes through the checked constructor.
@@ -72,13 +74,15 @@ class Contact:
         return contact
 
     @classmethod
-    def batch(cls, p_world: np.ndarray, R_world_contact: np.ndarray, labels: Sequence[dict], gaps: Sequence[float]):
+    def batch(
+        cls, p_world: np.ndarray, R_world_contact: np.ndarray, labels: Sequence[dict[str, Any]], gaps: Sequence[float]
+    ) -> list[Contact]:
         """`unchecked` contacts from stacked values: p_world (m, 3), R_world_contact (m, 3, 3), per-contact
         labels (link, finger, phalanx) and gaps (m). The rows become the contacts' (read-only) arrays."""
         p_world, R_world_contact = np.asarray(p_world, dtype=float), np.asarray(R_world_contact, dtype=float)
         p_world.setflags(write=False)
         R_world_contact.setflags(write=False)
-        out = []
+        out: list[Contact] = []
         for p, R, label, gap in zip(p_world, R_world_contact, labels, gaps, strict=True):
             contact = object.__new__(cls)
             contact.__dict__.update(label, p_world=p, R_world_contact=R, gap=gap)
@@ -91,7 +95,9 @@ class Contact:
         return self.R_world_contact[:, 2]
 
 
-def contact_from_normal(p_world, n_inward, tangent_hint=None, **labels) -> Contact:
+def contact_from_normal(
+    p_world: npt.ArrayLike, n_inward: npt.ArrayLike, tangent_hint: npt.ArrayLike | None = None, **labels: Any
+) -> Contact:
     """A contact at `p_world` whose z axis is `n_inward` (normalised).
 
     x is `tangent_hint` projected on the tangent plane; without a hint, the deterministic rule of
@@ -108,7 +114,7 @@ def contact_from_normal(p_world, n_inward, tangent_hint=None, **labels) -> Conta
         raise InvalidInputError(
             "tangent_hint is parallel to the normal; give a direction across it", field="tangent_hint"
         )
-    return Contact(p_world, R, **labels)
+    return Contact(cast(np.ndarray, p_world), R, **labels)  # __post_init__ converts any array-like
 
 
 def frame_from_normal(z: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray | None:
@@ -169,7 +175,7 @@ def _check_model(model: str) -> int:
     return 3 if model == "point" else 4
 
 
-def grasp_matrix(contacts: Sequence[Contact], p_world_ref, model: str = "point") -> np.ndarray:
+def grasp_matrix(contacts: Sequence[Contact], p_world_ref: npt.ArrayLike, model: str = "point") -> np.ndarray:
     """(6, 3m) point contact with friction or (6, 4m) soft finger; rows force (N) then moment about p_world_ref.
 
     The torsional-friction coefficient of the soft model bounds the fourth component in the cone
@@ -194,7 +200,11 @@ def grasp_matrix(contacts: Sequence[Contact], p_world_ref, model: str = "point")
     return blocks.reshape(6, k * m)
 
 
-def hand_jacobian(contacts: Sequence[Contact], J_points, J_angular=None) -> np.ndarray:
+def hand_jacobian(
+    contacts: Sequence[Contact],
+    J_points: np.ndarray | Sequence[np.ndarray],
+    J_angular: Sequence[np.ndarray] | None = None,
+) -> np.ndarray:
     """(3m, n) hand Jacobian in contact frames: block i = R_world_contact_i^T J_points[i].
 
     J_points[i] is the (3, n) world-frame linear Jacobian of contact point i on the hand, in actuated
@@ -225,7 +235,7 @@ def hand_jacobian(contacts: Sequence[Contact], J_points, J_angular=None) -> np.n
     R = np.stack([c.R_world_contact for c in contacts])
     blocks = R.transpose(0, 2, 1) @ J_stack  # (m, 3, n): R_i^T J_i, one batched product
     if J_angular is None:
-        return blocks.reshape(-1, n)
+        return cast(np.ndarray, blocks.reshape(-1, n))
     J_angular = [np.asarray(J, dtype=float).reshape(3, n) for J in J_angular]
     rows = [np.vstack([b, c.normal @ Jw]) for b, c, Jw in zip(blocks, contacts, J_angular, strict=True)]
     return np.vstack(rows)
@@ -241,7 +251,7 @@ def check_margin(margin: float, where: str = "") -> float:
     return float(margin)
 
 
-def check_friction(mu, margin: float = 1.0, n_contacts: int | None = None) -> np.ndarray:
+def check_friction(mu: npt.ArrayLike, margin: float = 1.0, n_contacts: int | None = None) -> np.ndarray:
     """Validate mu (scalar or one per contact, >= 0) and lambda >= 1; return mu as an (m,) array."""
     check_margin(margin)
     mu = np.asarray(mu, dtype=float).reshape(-1)
@@ -261,7 +271,14 @@ def cone_half_angle(mu: float, margin: float = 1.0) -> float:
     return math.atan(mu / margin)
 
 
-def cone_margin(f_contact, mu, margin: float = 1.0, torsion_mu: float = 0.0, *, checked: bool = True) -> np.ndarray:
+def cone_margin(
+    f_contact: npt.ArrayLike,
+    mu: npt.ArrayLike,
+    margin: float = 1.0,
+    torsion_mu: float = 0.0,
+    *,
+    checked: bool = True,
+) -> np.ndarray:
     """N, (mu/lambda) f_n - ||f_t||, per contact (>= 0 inside the tightened cone).
 
     `f_contact` is (m, 3) point forces or (m, 4) soft-finger forces (fx, fy, fn, m_n); for the soft
@@ -270,14 +287,13 @@ def cone_margin(f_contact, mu, margin: float = 1.0, torsion_mu: float = 0.0, *, 
     `checked=False` skips validating mu and lambda (callers holding validated (m,) arrays: gfo).
     """
     f = np.atleast_2d(np.asarray(f_contact, dtype=float))
-    if checked:
-        mu = check_friction(mu, margin, f.shape[0])
+    mu_m = check_friction(mu, margin, f.shape[0]) if checked else cast(np.ndarray, mu)  # unchecked: (m,) arrays
     tangential = np.hypot(f[:, 0], f[:, 1])
     if f.shape[1] == 4:
         if torsion_mu <= 0:
             raise InvalidInputError("soft-finger forces need torsion_mu > 0 (m)", field="torsion_mu")
-        tangential = np.hypot(tangential, mu * f[:, 3] / torsion_mu)
-    return (mu / margin) * f[:, 2] - tangential
+        tangential = np.hypot(tangential, mu_m * f[:, 3] / torsion_mu)
+    return cast(np.ndarray, (mu_m / margin) * f[:, 2] - tangential)
 
 
 def cone_edges(mu: float, n_edges: int = 8, margin: float = 1.0) -> np.ndarray:
