@@ -10,7 +10,7 @@ from app.core.gfo.socp import FAMILIES, SocpRun
 from app.core.gfo.solution import torque_words
 
 
-def diagnose(p: ForceProblem, full: SocpRun | None = None):
+def diagnose(p: ForceProblem, full: SocpRun | None = None) -> tuple[tuple[str, ...], tuple[str, ...], str, np.ndarray]:
     """Find the constraint family at fault by re-solving with families relaxed.
 
     Friction comes first: if the cones alone (no hand limits) cannot hold the load, the cause is
@@ -43,7 +43,7 @@ def diagnose(p: ForceProblem, full: SocpRun | None = None):
     return _explain(p, causes)
 
 
-def _explain(p: ForceProblem, causes: tuple[str, ...]):
+def _explain(p: ForceProblem, causes: tuple[str, ...]) -> tuple[tuple[str, ...], tuple[str, ...], str, np.ndarray]:
     joints: tuple[str, ...] = ()
     words: list[str] = []
     others = frozenset(causes) - {"torque"}

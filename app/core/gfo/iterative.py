@@ -8,7 +8,10 @@ tangents x, y are chosen); alpha_0 is one weight (N) for every contact or one pe
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
+import numpy.typing as npt
 
 from app.core.errors import InvalidInputError
 from app.core.gfo.problem import ForceProblem
@@ -16,7 +19,7 @@ from app.core.gfo.solution import ForceSolution, force_solution, indices, torque
 from app.core.grasp import cone_margin
 
 
-def solve_iterative(p: ForceProblem, alpha0, beta: float, max_iter: int, start: float) -> ForceSolution:
+def solve_iterative(p: ForceProblem, alpha0: npt.ArrayLike, beta: float, max_iter: int, start: float) -> ForceSolution:
     """Document 000: f_k = -G^+ w + beta^k (I - G^+ G) alpha_0, alpha_0 on the normals, until f_k is in the cones.
 
     Each contact's worst cone condition h_i(s) = min((mu/lambda) f_n - ||f_t||, f_n) along f = -G^+ w + s d is
@@ -55,7 +58,7 @@ def _scale(f: np.ndarray) -> float:
     return float(np.max(np.abs(f), initial=0.0))
 
 
-def _alpha(alpha0, m: int) -> np.ndarray:
+def _alpha(alpha0: npt.ArrayLike, m: int) -> np.ndarray:
     """(m,) N, document 000's initial weights of the contact normals: a scalar for every contact or one each."""
     a = np.asarray(alpha0, dtype=float).reshape(-1)
     if a.size not in (1, m) or not np.all(np.isfinite(a)) or np.any(a <= 0):
@@ -68,10 +71,10 @@ def _alpha(alpha0, m: int) -> np.ndarray:
 def _worst_cone_condition(p: ForceProblem, f: np.ndarray) -> np.ndarray:
     """(m,) N, min(cone margin, f_n) per contact: >= 0 where the force is inside its tightened cone."""
     fc = f.reshape(p.n_contacts, p.k)
-    return np.minimum(cone_margin(fc, p.mu, p.margin, p.torsion_mu, checked=False), fc[:, 2])
+    return cast(np.ndarray, np.minimum(cone_margin(fc, p.mu, p.margin, p.torsion_mu, checked=False), fc[:, 2]))
 
 
-def _limit_check(p: ForceProblem, f: np.ndarray):
+def _limit_check(p: ForceProblem, f: np.ndarray) -> tuple[tuple[str, ...], tuple[str, ...], str]:
     """Causes, limiting joints and reason for a force set that meets the cones (iterative method)."""
     causes: list[str] = []
     joints: tuple[str, ...] = ()

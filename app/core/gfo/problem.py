@@ -11,8 +11,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import cast
 
 import numpy as np
+import numpy.typing as npt
 
 from app.core import defaults
 from app.core.errors import InvalidInputError
@@ -81,7 +83,7 @@ class ForceProblem:
     @cached_property
     def limited_mask(self) -> np.ndarray:
         """(n,) bool, joints with a finite limit whose torque depends on the contact forces."""
-        return self.torque_mask & self.touched_mask
+        return cast(np.ndarray, self.torque_mask & self.touched_mask)
 
     @cached_property
     def stuck_mask(self) -> np.ndarray:
@@ -89,7 +91,7 @@ class ForceProblem:
         if self.J_h is None:
             return np.zeros(0, bool)
         assert self.tau_offset is not None and self.tau_max is not None  # force_problem sets them with J_h
-        return self.torque_mask & ~self.touched_mask & (np.abs(self.tau_offset) > self.tau_max)
+        return cast(np.ndarray, self.torque_mask & ~self.touched_mask & (np.abs(self.tau_offset) > self.tau_max))
 
     @cached_property
     def torque_limit(self) -> np.ndarray:
@@ -104,7 +106,13 @@ class ForceProblem:
         return np.zeros(self.n_contacts, bool) if self.f_max is None else np.isfinite(self.f_max)
 
 
-def object_wrench(mass, p_world_com, p_world_ref, gravity=defaults.GRAVITY, disturbance=None) -> np.ndarray:
+def object_wrench(
+    mass: float,
+    p_world_com: npt.ArrayLike,
+    p_world_ref: npt.ArrayLike,
+    gravity: npt.ArrayLike = defaults.GRAVITY,
+    disturbance: npt.ArrayLike | None = None,
+) -> np.ndarray:
     """(6,) external wrench on the object about p_world_ref: weight m g at the centre of mass + disturbance.
 
     `gravity` (3,) m/s^2 sets the direction (and g); `disturbance` (6,) N, N m about p_world_ref.
@@ -118,17 +126,17 @@ def object_wrench(mass, p_world_com, p_world_ref, gravity=defaults.GRAVITY, dist
 
 def force_problem(
     contacts: Sequence[Contact],
-    w_ext,
+    w_ext: npt.ArrayLike,
     *,
-    p_world_ref,
-    mu,
+    p_world_ref: npt.ArrayLike,
+    mu: npt.ArrayLike,
     margin: float = 1.0,
     model: str = "point",
     torsion_mu: float = 0.0,
-    J_h=None,
-    tau_max=None,
-    tau_offset=None,
-    f_max=None,
+    J_h: npt.ArrayLike | None = None,
+    tau_max: npt.ArrayLike | None = None,
+    tau_offset: npt.ArrayLike | None = None,
+    f_max: npt.ArrayLike | None = None,
     normal_budget: float | None = None,
     joint_names: Sequence[str] | None = None,
 ) -> ForceProblem:
@@ -161,7 +169,13 @@ def force_problem(
     )
 
 
-def _joint_data(J_h, tau_max, tau_offset, joint_names, n_rows: int):
+def _joint_data(
+    J_h: npt.ArrayLike | None,
+    tau_max: npt.ArrayLike | None,
+    tau_offset: npt.ArrayLike | None,
+    joint_names: Sequence[str] | None,
+    n_rows: int,
+) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, tuple[str, ...]]:
     if J_h is None:
         if tau_max is not None:
             raise InvalidInputError("tau_max needs the hand Jacobian J_h", field="J_h")
@@ -181,7 +195,7 @@ def _joint_data(J_h, tau_max, tau_offset, joint_names, n_rows: int):
     return J, tmax, toff, names
 
 
-def _vector(v, n: int, name: str, finite: bool = True) -> np.ndarray:
+def _vector(v: npt.ArrayLike, n: int, name: str, finite: bool = True) -> np.ndarray:
     a = np.asarray(v, dtype=float).reshape(-1)
     if a.shape != (n,) or (finite and not np.all(np.isfinite(a))):
         raise InvalidInputError(f"{name} must be {n} finite numbers, got shape {a.shape}", field=name)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from typing import Any
 
 import clarabel
 import numpy as np
@@ -66,7 +67,7 @@ def run_socp(
     return entry.solve(program)
 
 
-def _equilibrium_basis(G: np.ndarray, w_ext: np.ndarray, load) -> tuple[np.ndarray | None, bool]:
+def _equilibrium_basis(G: np.ndarray, w_ext: np.ndarray, load: np.ndarray | None) -> tuple[np.ndarray | None, bool]:
     """(6, r) orthonormal basis of G's column space (None: all of R^6), and whether the load leaves it.
 
     Equilibrium G f = -w is posed as U^T G f = -U^T w: with r = 6 this is the system itself; with a
@@ -88,7 +89,7 @@ def _equilibrium_basis(G: np.ndarray, w_ext: np.ndarray, load) -> tuple[np.ndarr
     if basis.shape[1] == 6:
         return None, False
 
-    def outside(v):
+    def outside(v: np.ndarray) -> bool:
         r = v - basis @ (basis.T @ v)
         return float(np.linalg.norm(r)) > 1e-9 * (1.0 + float(np.linalg.norm(v)))
 
@@ -96,7 +97,7 @@ def _equilibrium_basis(G: np.ndarray, w_ext: np.ndarray, load) -> tuple[np.ndarr
     return basis, inconsistent
 
 
-_CACHE: dict[tuple, _CacheEntry] = {}
+_CACHE: dict[tuple[object, ...], _CacheEntry] = {}
 _CACHE_LOCK = threading.Lock()
 _CACHE_SIZE = 64
 
@@ -120,7 +121,9 @@ class _Program:
     only writes its own numbers into a copy (`values`).
     """
 
-    def __init__(self, p: ForceProblem, objective: str, relax: frozenset[str], load, load_cap: float | None):
+    def __init__(
+        self, p: ForceProblem, objective: str, relax: frozenset[str], load: np.ndarray | None, load_cap: float | None
+    ) -> None:
         self.p, self.objective, self.relax = p, objective, relax
         self.load, self.load_cap = load, load_cap
         m, k = p.n_contacts, p.k
@@ -165,7 +168,7 @@ class _Program:
         self.r_cone = self.r_load_cap + int(load_cap is not None)
         self.n_rows = self.r_cone + (self.nf if self.friction else 0)
 
-    def key(self) -> tuple:
+    def key(self) -> tuple[object, ...]:
         p = self.p
         pattern = b"" if self.pattern is None else np.packbits(self.pattern).tobytes()
         return (
@@ -189,7 +192,7 @@ class _Program:
         nf, nx, m, k, n_tau, extra = self.nf, self.nx, self.p.n_contacts, self.p.k, self.n_tau, self.extra
         A, mask = np.zeros((self.n_rows, nx)), np.zeros((self.n_rows, nx), bool)
 
-        def put(rows, cols, value):
+        def put(rows: np.ndarray | int, cols: np.ndarray | int, value: float) -> None:
             A[rows, cols] = value
             mask[rows, cols] = True
 
@@ -284,7 +287,9 @@ class _Program:
 class _Layout:
     """The structure shared by every program of one key: CSC pattern, constant entries, cones."""
 
-    def __init__(self, A, mask, q, cones, normals, first):
+    def __init__(
+        self, A: np.ndarray, mask: np.ndarray, q: np.ndarray, cones: list[Any], normals: np.ndarray, first: np.ndarray
+    ) -> None:
         self.A, self.q, self.cones = A, q, cones  # A: the constant entries, zeros elsewhere (n_rows, nx)
         self.normals, self.first = normals, first  # (m,) column of each f_n, (m,) first row of each cone
         cols, rows = np.nonzero(mask.T)  # column-major: CSC order

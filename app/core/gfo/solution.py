@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from app.core.gfo.problem import ForceProblem
 from app.core.grasp import cone_margin
@@ -70,26 +72,26 @@ class ForceSolution:
         return self.status == "feasible"
 
 
-def torque_words(joints, tau, limit) -> str:
+def torque_words(joints: Sequence[str], tau: np.ndarray, limit: np.ndarray) -> str:
     """ "torque: j needs |tau| N m (limit tau_max N m), ...": the words of a torque cause."""
     parts = [f"{j} needs {abs(t):.4g} N m (limit {lim:.4g} N m)" for j, t, lim in zip(joints, tau, limit, strict=True)]
     return "torque: " + ", ".join(parts)
 
 
-def indices(mask) -> str:
+def indices(mask: np.ndarray) -> str:
     """ "0, 2": the indices where `mask` is set, for a reason in words."""
     return ", ".join(str(i) for i in np.flatnonzero(mask))
 
 
 def force_solution(
     p: ForceProblem,
-    f,
+    f: npt.ArrayLike,
     method: str,
     iterations: int,
     start: float,
-    causes=(),
-    joints=(),
-    reason="",
+    causes: Sequence[str] = (),
+    joints: Sequence[str] = (),
+    reason: str = "",
     status: str | None = None,
 ) -> ForceSolution:
     """The ForceSolution of force set `f` ((k m,) or (m, k)) for problem `p`: forces in both frames, torques,
