@@ -7,7 +7,9 @@ and makes each collision geometry a coal shape (meshes as their convex hull).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -24,7 +26,7 @@ def load_hand(
     source: str | bytes | Path,
     *,
     base_dir: Path | None = None,
-    metadata: dict | None = None,
+    metadata: dict[str, Any] | None = None,
     hand_id: str | None = None,
     mesh_root: Path | None = None,
 ) -> HandModel:
@@ -124,7 +126,9 @@ def _resolve_mimic(doc: UrdfDoc, movable: list[str]) -> dict[str, tuple[str, flo
     return resolved
 
 
-def _joint_info(j: UrdfJoint, coupling, meta: dict | None, problems: list[str]) -> JointInfo:
+def _joint_info(
+    j: UrdfJoint, coupling: tuple[str, float, float] | None, meta: dict[str, Any] | None, problems: list[str]
+) -> JointInfo:
     meta = meta or {}
     limit = meta.get("torque_limit", j.effort)
     if isinstance(limit, str) or (limit is not None and not limit > 0):
@@ -142,7 +146,9 @@ def _joint_info(j: UrdfJoint, coupling, meta: dict | None, problems: list[str]) 
     return JointInfo(j.name, j.type, j.lower, j.upper, limit, provenance, coupling is None, source, mult, off, drive)
 
 
-def _actuation_map(movable, actuated, sources) -> tuple[np.ndarray, np.ndarray]:
+def _actuation_map(
+    movable: Sequence[str], actuated: Sequence[str], sources: dict[str, tuple[str, float, float]]
+) -> tuple[np.ndarray, np.ndarray]:
     S = np.zeros((len(movable), len(actuated)))
     offset = np.zeros(len(movable))
     col = {n: i for i, n in enumerate(actuated)}
@@ -156,7 +162,9 @@ def _actuation_map(movable, actuated, sources) -> tuple[np.ndarray, np.ndarray]:
     return S, offset
 
 
-def _fingers(doc: UrdfDoc, meta: dict, sources: dict) -> tuple[tuple[Finger, ...], str | None]:
+def _fingers(
+    doc: UrdfDoc, meta: dict[str, Any], sources: dict[str, tuple[str, float, float]]
+) -> tuple[tuple[Finger, ...], str | None]:
     """The fingers and the name of the thumb (None: no thumb): from hand.toml's [[fingers]], else inferred."""
     parent_joint = {j.child: j for j in doc.joints}
 
@@ -197,7 +205,7 @@ def _fingers(doc: UrdfDoc, meta: dict, sources: dict) -> tuple[tuple[Finger, ...
     return infer_fingers(doc, sources, thumb=meta.get("thumb"))
 
 
-def _add_tip_frames(model, fingers: tuple[Finger, ...]) -> None:
+def _add_tip_frames(model: pin.Model, fingers: tuple[Finger, ...]) -> None:
     """A `<finger>/tip` operational frame at each fingertip point (a fresh Data is needed after)."""
     for f in fingers:
         tip = _link_frame(model, f.tip_link)
@@ -206,8 +214,10 @@ def _add_tip_frames(model, fingers: tuple[Finger, ...]) -> None:
         model.addFrame(pin.Frame(f"{f.name}/tip", parent.parentJoint, tip, placement, pin.FrameType.OP_FRAME))
 
 
-def _collisions(doc: UrdfDoc, model, fingers: tuple[Finger, ...], problems: list[str]):
-    owner = {}
+def _collisions(
+    doc: UrdfDoc, model: pin.Model, fingers: tuple[Finger, ...], problems: list[str]
+) -> tuple[CollisionShape, ...]:
+    owner: dict[str, tuple[str, int]] = {}
     for f in fingers:
         for k, link in enumerate(f.links):
             owner[link] = (f.name, k)
@@ -245,12 +255,12 @@ def _collisions(doc: UrdfDoc, model, fingers: tuple[Finger, ...], problems: list
     return tuple(shapes)
 
 
-def _link_frame(model, link: str) -> int:
+def _link_frame(model: pin.Model, link: str) -> int:
     """The BODY frame of a link (a joint may carry the same name: legal URDF)."""
     return int(model.getFrameId(link, pin.FrameType.BODY))
 
 
-def _frame_ids(model) -> dict[str, int]:
+def _frame_ids(model: pin.Model) -> dict[str, int]:
     """Frame name -> id; where a joint and a link share a name, the link's (BODY) frame wins."""
     ids: dict[str, int] = {}
     for i, frame in enumerate(model.frames):
@@ -259,7 +269,7 @@ def _frame_ids(model) -> dict[str, int]:
     return ids
 
 
-def _geometry_model(model, collisions: tuple[CollisionShape, ...]):
+def _geometry_model(model: pin.Model, collisions: tuple[CollisionShape, ...]) -> pin.GeometryModel:
     """Pinocchio's collision model of the hand: geometry object i is `collisions[i]`."""
     geometry_model = pin.GeometryModel()
     for i, c in enumerate(collisions):
@@ -272,7 +282,9 @@ def _geometry_model(model, collisions: tuple[CollisionShape, ...]):
     return geometry_model
 
 
-def _owner_of(link, owner, parent_joint):
+def _owner_of(
+    link: str | None, owner: dict[str, tuple[str, int]], parent_joint: dict[str, UrdfJoint]
+) -> tuple[str | None, int | None]:
     while link is not None:
         if link in owner:
             return owner[link]
@@ -280,7 +292,7 @@ def _owner_of(link, owner, parent_joint):
     return None, None
 
 
-def _sensors(model, meta: dict) -> tuple[SensorSite, ...]:
+def _sensors(model: pin.Model, meta: dict[str, Any]) -> tuple[SensorSite, ...]:
     sites = []
     for s in meta.get("sensors", []):
         if not model.existFrame(s["link"], pin.FrameType.BODY):

@@ -92,7 +92,12 @@ def _preorder(root: str, children: dict[str, list[UrdfJoint]]) -> list[str]:
     return order
 
 
-def _branches(doc, children, order, sources) -> list[_Branch]:
+def _branches(
+    doc: UrdfDoc,
+    children: dict[str, list[UrdfJoint]],
+    order: list[str],
+    sources: dict[str, tuple[str, float, float]],
+) -> list[_Branch]:
     parent_joint = {j.child: j for j in doc.joints}
     live: dict[str, bool] = {}  # a movable joint somewhere below the link
     for link in reversed(order):  # post-order
@@ -119,7 +124,7 @@ def _branches(doc, children, order, sources) -> list[_Branch]:
     return out
 
 
-def _zero_poses(root: str, children, order) -> dict[str, np.ndarray]:
+def _zero_poses(root: str, children: dict[str, list[UrdfJoint]], order: list[str]) -> dict[str, np.ndarray]:
     """T_world_link of every link at zero joint values (joint origins composed)."""
     T = {root: np.eye(4)}
     for link in order:
@@ -128,13 +133,13 @@ def _zero_poses(root: str, children, order) -> dict[str, np.ndarray]:
     return T
 
 
-def _base(branch: _Branch, T_world) -> np.ndarray:
+def _base(branch: _Branch, T_world: dict[str, np.ndarray]) -> np.ndarray:
     return T_world[branch.moving[0]][:3, 3]
 
 
-def _group(branches: list[_Branch], T_world) -> list[tuple[_Branch, list[_Branch]]]:
+def _group(branches: list[_Branch], T_world: dict[str, np.ndarray]) -> list[tuple[_Branch, list[_Branch]]]:
     """(finger branch, linkage branches joining it), in leaf order of the finger branches."""
-    by_actuators: dict[frozenset, list[_Branch]] = {}
+    by_actuators: dict[frozenset[str], list[_Branch]] = {}
     for b in branches:
         by_actuators.setdefault(b.actuators, []).append(b)
     extra: dict[str, list[_Branch]] = {}
@@ -182,7 +187,12 @@ def _prefix_word(prefix: str) -> str | None:
 
 
 # ---- the thumb ------------------------------------------------------------------------------------------------
-def _with_thumb(fingers: list[Finger], groups, T_world, thumb: object) -> tuple[tuple[Finger, ...], str | None]:
+def _with_thumb(
+    fingers: list[Finger],
+    groups: list[tuple[_Branch, list[_Branch]]],
+    T_world: dict[str, np.ndarray],
+    thumb: object,
+) -> tuple[tuple[Finger, ...], str | None]:
     names = [f.name for f in fingers]
     if thumb is not None:
         if thumb == "":

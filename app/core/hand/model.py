@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
@@ -81,7 +81,7 @@ class HandModel:
     masses: dict[str, float] = field(default_factory=dict, repr=False)  # link -> kg
     problems: tuple[str, ...] = ()  # things a user should know (unknown limits, conversions)
     doc: UrdfDoc | None = field(default=None, repr=False)
-    metadata: dict = field(default_factory=dict, repr=False)
+    metadata: dict[str, Any] = field(default_factory=dict, repr=False)
     frame_ids: dict[str, int] = field(default_factory=dict, repr=False)  # every frame name -> Pinocchio id
     geometry_model: Any = field(default=None, repr=False)  # pin.GeometryModel: collisions[i] is object i
     thumb: str | None = None  # name of the finger that is the thumb (see app.core.hand.fingers), None: no thumb
@@ -180,7 +180,7 @@ class HandModel:
 
     def q_joints(self, q_act: np.ndarray) -> np.ndarray:
         """Every movable joint's coordinate (= Pinocchio q), couplings applied."""
-        return self.S @ np.asarray(q_act, dtype=float) + self.offset
+        return cast(np.ndarray, self.S @ np.asarray(q_act, dtype=float) + self.offset)
 
     def joint_values(self, q_act: np.ndarray) -> dict[str, float]:
         """{joint name: value} for every movable joint, couplings applied."""
