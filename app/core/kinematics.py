@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
@@ -30,10 +30,10 @@ class Kinematics:
 
     def pose(self, frame: str) -> np.ndarray:
         """T_base_frame (4, 4) of a link or frame."""
-        return self.data.oMf[self.hand.frame_id(frame)].homogeneous
+        return cast(np.ndarray, self.data.oMf[self.hand.frame_id(frame)].homogeneous)
 
     def position(self, frame: str) -> np.ndarray:
-        return self.data.oMf[self.hand.frame_id(frame)].translation.copy()
+        return cast(np.ndarray, self.data.oMf[self.hand.frame_id(frame)].translation.copy())
 
     def tip(self, finger: str) -> np.ndarray:
         """Fingertip point of a finger, m."""
@@ -42,7 +42,7 @@ class Kinematics:
     def frame_jacobian(self, frame: str) -> np.ndarray:
         """(6, n_act) spatial Jacobian of a frame's origin, linear rows first, base-frame axes."""
         J = pin.getFrameJacobian(self.hand.model, self.data, self.hand.frame_id(frame), WORLD_ALIGNED)
-        return J @ self.hand.S
+        return cast(np.ndarray, J @ self.hand.S)
 
     def point_jacobian(self, frame: str, p_world: np.ndarray | None = None) -> np.ndarray:
         """(3, n_act) Jacobian of a point rigidly attached to `frame` (default its origin), base axes."""
@@ -50,7 +50,7 @@ class Kinematics:
         if p_world is None:
             return J6[:3]
         r = np.asarray(p_world, dtype=float) - self.position(frame)
-        return J6[:3] - skew(r) @ J6[3:]
+        return cast(np.ndarray, J6[:3] - skew(r) @ J6[3:])
 
     def point_jacobians(self, frames: list[str], points: np.ndarray) -> np.ndarray:
         """(m, 3, n_act) Jacobians of m points (base frame, m), point i rigidly attached to frames[i].
@@ -63,7 +63,7 @@ class Kinematics:
         r = np.asarray(points, dtype=float).reshape(-1, 3) - np.stack([data.oMf[i].translation for i in ids])
         # v_p = v_o + w x r = J_lin q' - r x (J_ang q'): column-wise cross products
         lin = J[:, :3] - np.cross(r[:, None, :], J[:, 3:].transpose(0, 2, 1)).transpose(0, 2, 1)
-        return lin @ self.hand.S
+        return cast(np.ndarray, lin @ self.hand.S)
 
 
 _local = threading.local()
@@ -134,11 +134,11 @@ def solve_fingertip_ik(
         q[free] = C @ z
         return q
 
-    def residual(z):
-        return kinematics(hand, full(z), data).position(tip) - target
+    def residual(z: np.ndarray) -> np.ndarray:
+        return cast(np.ndarray, kinematics(hand, full(z), data).position(tip) - target)
 
-    def jac(z):
-        return kinematics(hand, full(z), data).point_jacobian(tip)[:, free] @ C
+    def jac(z: np.ndarray) -> np.ndarray:
+        return cast(np.ndarray, kinematics(hand, full(z), data).point_jacobian(tip)[:, free] @ C)
 
     rng = np.random.default_rng(seed)
     best = None
@@ -159,7 +159,9 @@ def solve_fingertip_ik(
     )
 
 
-def _reduced_coordinates(hand: HandModel, finger: str, coupling: dict[str, tuple[str, float]]):
+def _reduced_coordinates(
+    hand: HandModel, finger: str, coupling: dict[str, tuple[str, float]]
+) -> tuple[list[int], np.ndarray]:
     """Free actuated indices of a finger and the map C (len(free), n_z) with extra couplings applied."""
     free = finger_actuated(hand, finger)
     names = [hand.actuated_names[i] for i in free]
@@ -180,7 +182,7 @@ def _reduced_coordinates(hand: HandModel, finger: str, coupling: dict[str, tuple
     return free, C
 
 
-def _reduced_bounds(hand: HandModel, free: list[int], C: np.ndarray):
+def _reduced_bounds(hand: HandModel, free: list[int], C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bounds on the independent coordinates so that every coupled joint stays within its limits."""
     lo_q, hi_q = hand.lower[free], hand.upper[free]
     lo, hi = np.full(C.shape[1], -np.inf), np.full(C.shape[1], np.inf)

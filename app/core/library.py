@@ -12,6 +12,7 @@ import threading
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from app.core.errors import HandNotFoundError, UrdfError
 from app.core.hand import HandModel, load_hand
@@ -30,11 +31,11 @@ class HandEntry:
     actuated: int  # independent coordinates
     actuators: int  # motors
     urdf_path: Path
-    metadata: dict
+    metadata: dict[str, Any]  # the hand.toml table
     origin: str = "library"  # library | upload (uploads can be deleted)
 
 
-def read_metadata(folder: Path) -> dict:
+def read_metadata(folder: Path) -> dict[str, Any]:
     """hand.toml of a library folder, with the URDF path checked."""
     meta_path = folder / "hand.toml"
     try:
@@ -56,7 +57,9 @@ class LibraryFolder:
     def __init__(self, hands_dir: Path = HANDS_DIR):
         self.hands_dir = Path(hands_dir)
         self._lock = threading.Lock()
-        self._listed: tuple[tuple, list[HandEntry]] | None = None  # (the hand.toml files' stat, entries)
+        self._listed: tuple[tuple[tuple[Path, int, int], ...], list[HandEntry]] | None = (
+            None  # (the hand.toml files' stat, entries)
+        )
 
     def entries(self) -> list[HandEntry]:
         """Every hand folder with a hand.toml, sorted by id."""

@@ -17,9 +17,11 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import cast
 
 import coal
 import numpy as np
+import numpy.typing as npt
 import trimesh
 
 from app.core import defaults
@@ -88,7 +90,7 @@ class GraspObject:
     @property
     def com_world(self) -> np.ndarray:
         """(3,) m, centre of mass in the world frame."""
-        return self.T_world_object[:3, :3] @ self.com_object + self.T_world_object[:3, 3]
+        return cast(np.ndarray, self.T_world_object[:3, :3] @ self.com_object + self.T_world_object[:3, 3])
 
     @property
     def inertia_object(self) -> np.ndarray | None:
@@ -124,7 +126,7 @@ class GraspObject:
 # --- poses -----------------------------------------------------------------------------------------
 
 
-def pose_from(position=(0.0, 0.0, 0.0), quat_wxyz=(1.0, 0.0, 0.0, 0.0)) -> np.ndarray:
+def pose_from(position: npt.ArrayLike = (0.0, 0.0, 0.0), quat_wxyz: npt.ArrayLike = (1.0, 0.0, 0.0, 0.0)) -> np.ndarray:
     """(4, 4) pose from a position (3,) m and a unit quaternion (w, x, y, z)."""
     p = _finite_vector(position, 3, "position")
     q = _finite_vector(quat_wxyz, 4, "quat_wxyz")
@@ -137,7 +139,7 @@ def pose_from(position=(0.0, 0.0, 0.0), quat_wxyz=(1.0, 0.0, 0.0, 0.0)) -> np.nd
     return T
 
 
-def _checked_pose(T) -> np.ndarray:
+def _checked_pose(T: npt.ArrayLike) -> np.ndarray:
     T = np.array(T, dtype=float)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise InvalidInputError(f"T_world_object must be a finite 4x4 matrix, got shape {T.shape}", field="pose")
@@ -148,7 +150,7 @@ def _checked_pose(T) -> np.ndarray:
     return T
 
 
-def _finite_vector(v, n: int, name: str) -> np.ndarray:
+def _finite_vector(v: npt.ArrayLike, n: int, name: str) -> np.ndarray:
     a = np.asarray(v, dtype=float).reshape(-1)
     if a.shape != (n,) or not np.all(np.isfinite(a)):
         raise InvalidInputError(f"{name} must be {n} finite numbers, got {v!r}", field=name)
@@ -165,7 +167,7 @@ def _check_positive(x: float, name: str) -> None:
 
 def primitive(
     kind: str,
-    size,
+    size: npt.ArrayLike,
     *,
     mass: float | None = None,
     density: float | None = None,
@@ -261,7 +263,7 @@ def load_mesh(
     return mesh
 
 
-def _as_single_mesh(loaded, filename: str) -> trimesh.Trimesh:
+def _as_single_mesh(loaded: object, filename: str) -> trimesh.Trimesh:
     if isinstance(loaded, trimesh.Scene):
         loaded = loaded.to_geometry() if hasattr(loaded, "to_geometry") else loaded.dump(concatenate=True)
     if not isinstance(loaded, trimesh.Trimesh):
