@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any, cast
 
 import numpy as np
 
@@ -28,10 +29,10 @@ from app.core import defaults
 from app.core.contact import close_until_contact, detect_contacts
 from app.core.dynamics import gravity_torques
 from app.core.errors import InvalidInputError
-from app.core.gfo import METHODS, ForceSolution, force_problem, object_wrench, solve
+from app.core.gfo import METHODS, ForceProblem, ForceSolution, force_problem, object_wrench, solve
 from app.core.grasp import Contact, check_margin, hand_jacobian
 from app.core.hand import HandModel
-from app.core.kinematics import kinematics, scratch_data
+from app.core.kinematics import Kinematics, kinematics, scratch_data
 from app.core.objects import GraspObject
 from app.core.quality import (
     ClosureResult,
@@ -253,7 +254,7 @@ def _placeholder_limits(request: GraspRequest, plan: GraspPlan, depths: list[Pen
     if not flagged:
         return []
 
-    def names(joints) -> str:
+    def names(joints: set[str]) -> str:
         return ", ".join(j for j in hand.actuated_names if j in joints)
 
     binding = flagged & set(plan.payload.limiting_joints if plan.payload is not None else ())
@@ -287,7 +288,7 @@ def _warnings(request: GraspRequest, plan: GraspPlan, depths: list[Penetration])
     return tuple(w for check in _WARNINGS for w in check(request, plan, depths))
 
 
-def _reference_point(request: GraspRequest, contacts) -> np.ndarray:
+def _reference_point(request: GraspRequest, contacts: Sequence[Contact]) -> np.ndarray:
     if request.obj is not None:
         return request.obj.com_world
     if request.object_center is not None:
@@ -303,16 +304,19 @@ def _mass(request: GraspRequest) -> float:
     return request.obj.mass if request.obj is not None else float(request.mass)
 
 
-def _problem(request: GraspRequest, kin, T, contacts, ref):
+def _problem(
+    request: GraspRequest, kin: Kinematics | None, T: np.ndarray, contacts: Sequence[Contact], ref: np.ndarray
+) -> ForceProblem:
     mu = defaults.mu_for(request.mu, request.obj.mu if request.obj is not None else None)
     w_ext = object_wrench(_mass(request), _com(request, ref), ref, request.gravity, request.external_wrench)
-    joint = {}
+    joint: dict[str, Any] = {}  # force_problem's hand arguments
     if kin is not None and all(c.link is not None for c in contacts):
         hand = kin.hand
         T_hand_world = np.linalg.inv(T)
         R = T[:3, :3]
         p_hand = np.stack([c.p_world for c in contacts]) @ T_hand_world[:3, :3].T + T_hand_world[:3, 3]
-        J_points = R @ kin.point_jacobians([c.link for c in contacts], p_hand)  # (m, 3, n_act), world axes
+        links = [cast(str, c.link) for c in contacts]  # every link is set (checked above)
+        J_points = R @ kin.point_jacobians(links, p_hand)  # (m, 3, n_act), world axes
         tau_max = hand.torque_limits if request.torque_limits is None else request.torque_limits
         tau_offset = None
         if request.hand_gravity:

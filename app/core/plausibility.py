@@ -22,18 +22,19 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from app.core.defaults import INERTIA_SIZE_FACTOR, MAX_FINGERTIP_FORCE, MIMIC_RANGE_TOLERANCE, MIMIC_RANGE_TOLERANCE_M
-from app.core.urdf import UrdfDoc, UrdfShape
+from app.core.urdf import UrdfDoc, UrdfJoint, UrdfShape
 
 if TYPE_CHECKING:
     from app.core.hand import CollisionShape, JointInfo
 
 MIN_LEVER = 1e-3  # m: a joint moving less than this (no geometry below it) has no lever to judge
 TRIANGLE_TOLERANCE = 1e-3  # relative to the largest principal moment: rounding in the file's digits
+Sphere = tuple[np.ndarray, float]  # a bounding sphere: centre (3,) m in the link frame, radius m
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,7 @@ class Flag:
     unit: str  # N | kg·m² | rad | m
     message: str  # one sentence naming the value, the criterion and the consequence
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         """JSON form (the API's `flags` entries and the upload manifest)."""
         return {
             "kind": self.kind,
@@ -68,7 +69,7 @@ def hand_flags(doc: UrdfDoc, joints: Sequence[JointInfo], collisions: Sequence[C
 
 
 # ---- effort -------------------------------------------------------------------------------------------------------
-def effort_flags(doc: UrdfDoc, joints: Sequence[JointInfo], spheres: dict[str, list]) -> list[Flag]:
+def effort_flags(doc: UrdfDoc, joints: Sequence[JointInfo], spheres: dict[str, list[Sphere]]) -> list[Flag]:
     """Joints whose effort limit, at the largest lever it can act on, pushes more than MAX_FINGERTIP_FORCE."""
     reach = _reach(doc, spheres)
     child = {j.name: j.child for j in doc.joints}
@@ -103,12 +104,12 @@ def _effort_message(j: JointInfo, force: float, lever: float | None) -> str:
     )
 
 
-def _reach(doc: UrdfDoc, spheres: dict[str, list]) -> dict[str, float]:
+def _reach(doc: UrdfDoc, spheres: dict[str, list[Sphere]]) -> dict[str, float]:
     """link -> largest distance along the chain from the link's origin to a point of it or its descendants, m.
 
     One post-order pass over the tree (linear in links): reach(L) = max(extent(L), |t_K| + reach(child K)).
     """
-    children: dict[str, list] = {link: [] for link in doc.links}
+    children: dict[str, list[UrdfJoint]] = {link: [] for link in doc.links}
     for j in doc.joints:
         children[j.parent].append(j)
     order, stack = [], [doc.root_link]
@@ -125,7 +126,7 @@ def _reach(doc: UrdfDoc, spheres: dict[str, list]) -> dict[str, float]:
 
 
 # ---- inertia ------------------------------------------------------------------------------------------------------
-def inertia_flags(doc: UrdfDoc, spheres: dict[str, list]) -> list[Flag]:
+def inertia_flags(doc: UrdfDoc, spheres: dict[str, list[Sphere]]) -> list[Flag]:
     """Links whose inertia their mass and size cannot have, and massless links with inertia."""
     flags = []
     for link, inertial in doc.inertials.items():
@@ -152,7 +153,7 @@ def inertia_flags(doc: UrdfDoc, spheres: dict[str, list]) -> list[Flag]:
 
 
 def _inertia_flag(
-    doc: UrdfDoc, link: str, mass: float, moments: np.ndarray, com: np.ndarray, spheres: dict[str, list]
+    doc: UrdfDoc, link: str, mass: float, moments: np.ndarray, com: np.ndarray, spheres: dict[str, list[Sphere]]
 ) -> Flag | None:
     i1, i2, i3 = (float(m) for m in moments)
     tol = TRIANGLE_TOLERANCE * abs(i3)
@@ -199,7 +200,7 @@ def _inertia_flag(
     )
 
 
-def _radius_about(point: np.ndarray, spheres: Iterable) -> float:
+def _radius_about(point: np.ndarray, spheres: Iterable[Sphere]) -> float:
     return max((float(np.linalg.norm(np.asarray(c) - point)) + r for c, r in spheres), default=0.0)
 
 
@@ -221,9 +222,9 @@ def _visual_mesh_radius(doc: UrdfDoc, link: str, com: np.ndarray) -> float:
 
 
 # ---- geometry ------------------------------------------------------------------------------------------------------
-def _spheres(doc: UrdfDoc, collisions: Sequence[CollisionShape]) -> dict[str, list]:
+def _spheres(doc: UrdfDoc, collisions: Sequence[CollisionShape]) -> dict[str, list[Sphere]]:
     """link -> [(centre in the link frame (3,), radius m)] bounding its collision shapes and visual primitives."""
-    out: dict[str, list] = {}
+    out: dict[str, list[Sphere]] = {}
     for c in collisions:
         out.setdefault(c.link, []).append((np.asarray(c.T_link_shape)[:3, 3], float(c.radius)))
     for v in doc.visuals:

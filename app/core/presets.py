@@ -96,7 +96,7 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
         raise InvalidInputError(f"{where}: 'name' must be a non-empty string", field="name")
     where = f"hand '{hand.id}', grasp preset '{name}'"
 
-    def numbers(key: str, n: int | None, default=None) -> tuple[float, ...]:
+    def numbers(key: str, n: int | None, default: object = None) -> tuple[float, ...]:
         value = entry.get(key, default)
         if value is None:
             raise InvalidInputError(f"{where}: '{key}' is missing", field=key)
