@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import clarabel
 import numpy as np
+import numpy.typing as npt
 import scipy.sparse as sp
 
 from app.core.grasp import Contact
@@ -28,7 +29,9 @@ class ClosureResult:
     """Why not closed; empty when closed."""
 
 
-def force_closure(contacts: Sequence[Contact], mu, p_world_ref, *, n_edges: int = 8, tol: float = 1e-9):
+def force_closure(
+    contacts: Sequence[Contact], mu: npt.ArrayLike, p_world_ref: npt.ArrayLike, *, n_edges: int = 8, tol: float = 1e-9
+) -> ClosureResult:
     """Force closure of frictional point contacts (polyhedral cones), see ClosureResult."""
     W, _ = primitive_wrenches(contacts, mu, p_world_ref, n_edges=n_edges)
     return closure_of_wrenches(W, tol)

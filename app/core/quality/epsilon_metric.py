@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial import ConvexHull, QhullError
 
 from app.core.grasp import Contact
@@ -45,7 +46,13 @@ class EpsilonResult:
 
 
 def epsilon(
-    contacts: Sequence[Contact], mu, p_world_ref, *, n_edges: int = 8, length: float | None = None, tol=1e-10
+    contacts: Sequence[Contact],
+    mu: npt.ArrayLike,
+    p_world_ref: npt.ArrayLike,
+    *,
+    n_edges: int = 8,
+    length: float | None = None,
+    tol: float = 1e-10,
 ) -> EpsilonResult:
     """Ferrari-Canny epsilon of frictional point contacts (see the module docstring)."""
     W, length = primitive_wrenches(contacts, mu, p_world_ref, n_edges=n_edges, length=length)

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 import clarabel
 import numpy as np
+import numpy.typing as npt
 import scipy.sparse as sp
 
 from app.core.errors import InvalidInputError
@@ -14,7 +15,9 @@ from app.core.grasp import Contact, grasp_matrix
 from app.core.quality.closure import lp_settings
 
 
-def min_friction(contacts: Sequence[Contact], normal_forces, w_ext, p_world_ref) -> float:
+def min_friction(
+    contacts: Sequence[Contact], normal_forces: npt.ArrayLike, w_ext: npt.ArrayLike, p_world_ref: npt.ArrayLike
+) -> float:
     """Smallest mu for which tangential forces exist that, with the given normal forces (N), balance w_ext.
 
     SOCP: min kappa s.t. G_t f_t = -w_ext - G_n f_n, ||f_t,i|| <= kappa f_n,i (inf if infeasible).

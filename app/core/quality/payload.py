@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 
 import clarabel
 import numpy as np
+import numpy.typing as npt
 import scipy.sparse as sp
 
 from app.core.defaults import GRAVITY
@@ -39,7 +40,11 @@ POSITION_TOLERANCE = 1e-4  # m, how far from the detected contact point a force 
 
 
 def max_payload(
-    problem: ForceProblem, p_world_com, gravity=GRAVITY, *, position_tolerance: float = POSITION_TOLERANCE
+    problem: ForceProblem,
+    p_world_com: npt.ArrayLike,
+    gravity: npt.ArrayLike = GRAVITY,
+    *,
+    position_tolerance: float = POSITION_TOLERANCE,
 ) -> PayloadResult:
     """Largest weight s (N) along gravity, acting at p_world_com, that the grasp holds within its limits.
 

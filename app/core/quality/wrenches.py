@@ -13,13 +13,20 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, check_friction, cone_edges
 
 
 def primitive_wrenches(
-    contacts: Sequence[Contact], mu, p_world_ref, *, n_edges: int = 8, length: float | None = None, margin=1.0
+    contacts: Sequence[Contact],
+    mu: npt.ArrayLike,
+    p_world_ref: npt.ArrayLike,
+    *,
+    n_edges: int = 8,
+    length: float | None = None,
+    margin: float = 1.0,
 ) -> tuple[np.ndarray, float]:
     """((m n_edges, 6) wrenches, length L in m): unit-normal-force cone edges, torques divided by L."""
     if not contacts:
