@@ -5,6 +5,8 @@ Pinocchio's own quaternions are (x, y, z, w); handbench never hands those out.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 
@@ -48,7 +50,7 @@ def wxyz_from_matrices(R: np.ndarray) -> np.ndarray:
     rows = np.arange(n)
     q = candidates[rows, k] / (2.0 * np.sqrt(diagonal[rows, k]))[:, None]
     q *= np.where(q[:, :1] < 0.0, -1.0, 1.0)  # one sign convention: w >= 0
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
+    return cast(np.ndarray, q / np.linalg.norm(q, axis=1, keepdims=True))
 
 
 def matrices_from_wxyz(wxyz: np.ndarray) -> np.ndarray:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -30,7 +31,7 @@ def joint_torques(J: np.ndarray, force: np.ndarray) -> np.ndarray:
     J, F = np.asarray(J, dtype=float), np.asarray(force, dtype=float).reshape(-1)
     if F.size != J.shape[0] or not np.all(np.isfinite(F)):
         raise InvalidInputError(f"force must be {J.shape[0]} finite numbers (N), got {F.size}", field="force")
-    return J.T @ F
+    return cast(np.ndarray, J.T @ F)
 
 
 def tip_force(J: np.ndarray, tau: np.ndarray, *, strict: bool = False) -> TipForce:

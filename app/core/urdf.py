@@ -52,6 +52,9 @@ class UrdfJoint:
     axis: np.ndarray = field(repr=False)  # (3,) unit axis in the joint frame
 
 
+Rgba = tuple[float, float, float, float]  # colour, each in [0, 1]
+
+
 @dataclass(frozen=True)
 class UrdfShape:
     """One `<collision>` or `<visual>` geometry of a link."""
@@ -62,7 +65,7 @@ class UrdfShape:
     T_link_shape: np.ndarray = field(repr=False)  # (4, 4)
     mesh_path: Path | None = None  # resolved, inside the hand's folder
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    rgba: tuple[float, float, float, float] | None = None
+    rgba: Rgba | None = None
 
 
 @dataclass(frozen=True)
@@ -235,7 +238,13 @@ def _resolve_mesh(filename: str, resolver: MeshResolver | None, what: str) -> Pa
     return resolver.resolve(filename, what)
 
 
-def _shape(link: str, node: ET.Element, resolver: MeshResolver | None, what: str, materials: dict) -> UrdfShape:
+def _shape(
+    link: str,
+    node: ET.Element,
+    resolver: MeshResolver | None,
+    what: str,
+    materials: dict[str | None, Rgba],
+) -> UrdfShape:
     geometry = node.find("geometry")
     if geometry is None or len(geometry) == 0:
         raise UrdfError(f"{what}: <geometry> is empty", field=what)
@@ -254,7 +263,7 @@ def _shape(link: str, node: ET.Element, resolver: MeshResolver | None, what: str
             raise UrdfError(f"{what}: <mesh> without filename", field=what)
         scale = tuple(_floats(g.get("scale"), 3, f"{what} mesh scale", (1.0, 1.0, 1.0)))
         path = _resolve_mesh(name, resolver, what)
-        return UrdfShape(link, "mesh", (), T, path, scale, rgba)  # type: ignore[arg-type]
+        return UrdfShape(link, "mesh", (), T, path, scale, rgba)
     else:
         raise UrdfError(f"{what}: unknown geometry <{g.tag}>; valid: {', '.join(SHAPE_KINDS)}", field=what)
     if min(size) <= 0.0:
@@ -262,7 +271,7 @@ def _shape(link: str, node: ET.Element, resolver: MeshResolver | None, what: str
     return UrdfShape(link, g.tag, size, T, None, (1.0, 1.0, 1.0), rgba)
 
 
-def _rgba(node: ET.Element | None, materials: dict, what: str):
+def _rgba(node: ET.Element | None, materials: dict[str | None, Rgba], what: str) -> Rgba | None:
     if node is None:
         return None
     color = node.find("color")
@@ -287,7 +296,7 @@ def _read_source(source: str | bytes | Path) -> tuple[bytes, Path | None]:
 
 def _parse_xml(data: bytes) -> ET.Element:
     try:
-        root = safe_fromstring(data, forbid_dtd=True, forbid_entities=True, forbid_external=True)
+        root: ET.Element = safe_fromstring(data, forbid_dtd=True, forbid_entities=True, forbid_external=True)
     except DefusedXmlException as exc:
         raise UrdfError(f"URDF refused: DTD / entity declarations are not allowed ({type(exc).__name__})") from None
     except ET.ParseError as exc:
