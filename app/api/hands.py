@@ -11,6 +11,7 @@ from app.api.convert import frame_pose, json_response
 from app.api.deps import ApiDep, HandId
 from app.api.errors import responses as errors
 from app.api.schemas import HandDetail, HandList, HandUploaded
+from app.core.closing import closing_directions
 from app.core.hand import HandModel
 from app.core.library import HandEntry
 from app.core.presets import GraspPreset, grasp_presets
@@ -85,6 +86,7 @@ def _limit(value: float | None) -> float | str:
 def _detail(hands: HandCatalogue, hand_id: str) -> dict:
     hand: HandModel = hands.get_hand(hand_id)
     origin = hands.origin(hand_id)
+    closing = {d.joint: {"direction": d.direction, "evidence": d.evidence} for d in closing_directions(hand)}
     joints = [
         {
             "name": j.name,
@@ -96,6 +98,7 @@ def _detail(hands: HandCatalogue, hand_id: str) -> dict:
             "actuated": j.actuated,
             "drive": j.drive,
             "coupling": None if j.actuated else {"source": j.source, "multiplier": j.multiplier, "offset": j.offset},
+            "closing": closing.get(j.name),
         }
         for j in hand.joints
     ]

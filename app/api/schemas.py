@@ -127,6 +127,16 @@ class Coupling(Out):
     offset: float = Field(description="rad (m for prismatic)")
 
 
+class Closing(Out):
+    """Which way closing the hand moves an actuated joint, and the evidence (app.core.closing)."""
+
+    direction: Literal[-1, 0, 1] = Field(description="+1 raises the joint value, -1 lowers it, 0 held (not flexion)")
+    evidence: Literal["hand.toml", "geometry", "joint range", "ambiguous", "held"] = Field(
+        description="hand.toml states it; geometry (fingertip motion toward the other fingertips); the joint "
+        "range's asymmetry; ambiguous (closing tries both ways); held (spread, abduction, wrist)"
+    )
+
+
 class JointInfo(Out):
     """One movable joint."""
 
@@ -139,6 +149,7 @@ class JointInfo(Out):
     actuated: bool = Field(description="an independent coordinate; false: coupled, see `coupling`")
     drive: str = Field(description="motor, coupled or passive")
     coupling: Coupling | None = Field(description="for coupled joints: how the joint follows its source")
+    closing: Closing | None = Field(description="for actuated joints: which way closing the hand moves it")
 
 
 class FingerInfo(Out):

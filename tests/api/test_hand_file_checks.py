@@ -69,3 +69,20 @@ def test_a_missing_mesh_is_named_as_written_without_server_paths(client, tmp_pat
     assert "'meshes/palm.stl'" in message
     assert "staging" not in message and str(tmp_path) not in message and "/files" not in message
     assert not any(part.startswith("/") for part in message.split())  # no absolute path at all
+
+
+def test_the_description_gives_each_actuated_joint_s_closing_direction(client):
+    """A tri8 whose flexion axes are negated (limits mirrored) closes toward negative angles: the description
+    says −1 from the geometry for those joints, +1 for tri8's own, 0 (held) for the spreads, no entry for none."""
+    from app.core.library import get_hand
+    from tests.core.test_closing import FLEXION, SPREADS, mirror_urdf
+
+    text = mirror_urdf(get_hand("tri8").urdf_path.read_text(), FLEXION)
+    r = upload_hand(client, text.encode(), "mirror.urdf", id="mirror")
+    assert r.status_code == 201, r.text
+    for hand_id, sign in (("mirror", -1), ("tri8", 1)):
+        joints = {j["name"]: j for j in client.get(f"{API}/hands/{hand_id}").json()["joints"]}
+        for name in FLEXION:
+            assert joints[name]["closing"] == {"direction": sign, "evidence": "geometry"}, (hand_id, name)
+        for name in SPREADS:
+            assert joints[name]["closing"] == {"direction": 0, "evidence": "held"}
