@@ -426,6 +426,28 @@ def _pinocchio_xml(root: ET.Element, links: tuple[str, ...], joints: tuple[UrdfJ
     return ET.tostring(robot, encoding="unicode")
 
 
+def _check_connected(root: str, links: tuple[str, ...], joints: tuple[UrdfJoint, ...]) -> None:
+    """Every link hangs below `root`: one linear walk. A joint whose parent is its own descendant (a cycle,
+    which the one-parent and one-root checks let through when it is off the root's tree) leaves its links
+    unreached, and every later walk up the tree would never end."""
+    below: dict[str, list[str]] = {}
+    for j in joints:
+        below.setdefault(j.parent, []).append(j.child)
+    reached, stack = {root}, [root]
+    while stack:
+        for child in below.get(stack.pop(), ()):
+            if child not in reached:
+                reached.add(child)
+                stack.append(child)
+    if len(reached) != len(links):
+        lost = [name for name in links if name not in reached]
+        raise UrdfError(
+            f"{len(lost)} link(s) are not connected to the root link '{root}' (the joints form a cycle): "
+            f"{', '.join(lost[:5])}",
+            field=lost[0],
+        )
+
+
 def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None, mesh_root: Path | None = None) -> UrdfDoc:
     """Read a URDF file (path) or text; meshes are resolved against `base_dir` or the file's folder, inside
     `mesh_root` (an upload's root folder) or, without one, inside the URDF's ROS package (see MeshResolver)."""
@@ -460,6 +482,7 @@ def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None, mesh
     roots = [name for name in links if name not in set(children)]
     if len(roots) != 1:
         raise UrdfError(f"URDF must have exactly one root link, found {len(roots)}: {', '.join(roots[:5])}")
+    _check_connected(roots[0], links, joints)
     collisions: list[UrdfShape] = []
     visuals: list[UrdfShape] = []
     masses: dict[str, float] = {}

@@ -198,3 +198,33 @@ def test_a_link_and_a_joint_may_share_a_name():
     kin = kinematics(hand, [0.5])
     assert np.allclose(kin.position("f"), [0, 0, 0.02])  # the link's frame, at the joint origin
     assert hand.collisions[0].link == "f"
+
+
+def _link(name: str) -> str:
+    return f'<link name="{name}"><collision><geometry><box size="0.01 0.01 0.01"/></geometry></collision></link>'
+
+
+def _hinge(name: str, parent: str, child: str) -> str:
+    return (
+        f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+    )
+
+
+@pytest.mark.timeout(20)  # the cycle used to make hand loading walk up the tree for ever
+@pytest.mark.parametrize(
+    "cycle",
+    [
+        [("a", "b", "c"), ("b", "c", "b")],  # a joint whose parent is its own child ('c' under 'b' under 'c')
+        [("a", "b", "c"), ("b", "c", "d"), ("c", "d", "b")],  # a longer loop off the root's tree
+    ],
+)
+def test_links_in_a_cycle_off_the_root_are_refused_naming_them(cycle):
+    """One root and one parent per link still lets a cycle through when it is not connected to the root."""
+    joints = [_hinge("j0", "palm", "finger")] + [_hinge(f"j{name}", parent, child) for name, parent, child in cycle]
+    links = {"palm", "finger"} | {end for _, parent, child in cycle for end in (parent, child)}
+    text = f'<robot name="loop">{"".join(_link(n) for n in sorted(links))}{"".join(joints)}</robot>'
+    lost = sorted({child for _, _, child in cycle})
+    with pytest.raises(UrdfError, match=r"not connected to the root link 'palm' \(the joints form a cycle\)") as exc:
+        load_hand(text)
+    assert all(name in exc.value.message for name in lost)
