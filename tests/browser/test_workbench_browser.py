@@ -306,8 +306,8 @@ def test_a_finger_dragged_through_the_sphere_is_penetrating_and_marked(
     state = sessions(live_server)[session_id]
     assert state["penetrating_links"][0] == "middle_distal" and state["max_penetration"] > 5e-3
     assert "middle_distal" in state["reason"] and state["epsilon"] is None
-    page.get_by_text(re.compile("✗ penetrating")).first.wait_for(timeout=10_000)
-    page.get_by_text(re.compile("quality not assessed")).first.wait_for(timeout=10_000)
+    page.get_by_text(re.compile("✗ penetrating")).first.wait_for(timeout=PATIENCE_MS)
+    page.get_by_text(re.compile("quality not assessed")).first.wait_for(timeout=PATIENCE_MS)
     page.wait_for_timeout(800)
     png = page.screenshot(path=str(tmp_path / "penetrating.png"))
     assert red_pixels(png) > before + 200, f"the fingertip drawn red shows in the scene ({before} red pixels before)"
@@ -379,10 +379,11 @@ def drag_the_gizmo(page: Any, base: str, session_id: int, pixels: float = 40.0) 
 
     def replanned() -> bool:
         s = sessions(base)[session_id]
+        quality_done = s["epsilon"] is not None or s["status"] == "penetrating"  # penetrating: none is claimed
         return (
             s["passes"] > before["passes"]
             and not s["busy"]
-            and s["epsilon"] is not None
+            and quality_done
             and np.linalg.norm(np.subtract(s["object_position"], before["object_position"])) > 2e-3
         )
 
