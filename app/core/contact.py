@@ -192,6 +192,12 @@ def _scene(hand: HandModel, obj: GraspObject, scene: ContactScene | None) -> Con
     return cached
 
 
+def shape_gaps(kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None) -> list[float]:
+    """Signed distance (m) of every hand shape to the object, in `hand.collisions` order (this thread's
+    cached scene; no witness points, so cheaper than `shape_distances`)."""
+    return _scene(kin.hand, obj, None).gaps(kin, obj, T_world_hand)
+
+
 def shape_distances(
     kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None, *, scene: ContactScene | None = None
 ) -> list[ShapeDistance]:

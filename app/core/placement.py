@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from app.core.closing import closing_directions
-from app.core.contact import ContactScene, close_until_contact, flexion_joints
+from app.core.contact import ContactScene, close_until_contact, flexion_joints, shape_gaps
 from app.core.hand import HandModel
 from app.core.kinematics import Kinematics, kinematics
 from app.core.objects import GraspObject
@@ -68,8 +68,7 @@ def closing_sides(kin: Kinematics) -> list[np.ndarray]:
 def min_gap(hand: HandModel, obj: GraspObject, q: np.ndarray | None = None) -> float:
     """m, the smallest signed distance of any hand shape to `obj` at `q` (default neutral); < 0 penetrating."""
     kin = kinematics(hand, hand.q_neutral if q is None else hand.check_q(q, clip=True))
-    gaps = [g for g in ContactScene(hand, obj.geometry).gaps(kin, obj) if not math.isnan(g)]
-    return min(gaps, default=math.inf)
+    return min((g for g in shape_gaps(kin, obj) if not math.isnan(g)), default=math.inf)
 
 
 def clear_placement(hand: HandModel, obj: GraspObject, q: np.ndarray | None = None) -> np.ndarray:

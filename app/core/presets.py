@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -35,7 +34,6 @@ from app.core.errors import HandbenchError, InvalidInputError
 from app.core.grasp import check_margin
 from app.core.hand import HandModel
 from app.core.objects import KINDS, GraspObject, pose_from, primitive
-from app.core.plan import GraspRequest
 
 
 @dataclass(frozen=True)
@@ -65,21 +63,6 @@ class GraspPreset:
     def q_open(self, hand: HandModel) -> np.ndarray:
         """The open configuration, (n_act,) rad."""
         return hand.q_from_names(self.open_q)
-
-    def request(self, hand: HandModel, **overrides: Any) -> GraspRequest:
-        """The plan of this load case: `hand` closed from the open pose (its preset's fingers) onto the
-        object, with the preset's μ, λ and gravity; `overrides` replace any GraspRequest field."""
-        fields: dict[str, Any] = dict(
-            hand=hand,
-            q=self.q_open(hand),
-            close=True,
-            close_fingers=self.fingers or None,
-            obj=self.grasp_object(),
-            mu=self.mu,
-            margin=self.margin,
-            gravity=np.array(self.gravity, dtype=float),
-        )
-        return GraspRequest(**(fields | overrides))
 
 
 def grasp_presets(hand: HandModel) -> tuple[GraspPreset, ...]:

@@ -21,6 +21,7 @@ from app.core.library import get_hand
 from app.core.objects import pose_from
 from app.core.plan import STATUSES, GraspRequest, plan_grasp
 from app.core.presets import grasp_preset
+from tests.plans import preset_request
 
 FINGER_LINK = "middle_distal"
 FLEX_JOINT = "middle_ip"  # flexing it past contact pushes the middle fingertip into the sphere
@@ -32,7 +33,7 @@ def tri8():
     hand = get_hand("tri8")
     preset = grasp_preset(hand, "sphere60")
     obj = preset.grasp_object()
-    closed = plan_grasp(preset.request(hand, obj=obj))
+    closed = plan_grasp(preset_request(hand, preset, obj=obj))
     assert closed.status == "feasible" and closed.max_penetration == 0.0 and closed.warnings == ()
     return hand, preset, obj, closed
 

@@ -10,6 +10,7 @@ from app.core.hand import load_hand
 from app.core.library import get_hand
 from app.core.plan import plan_grasp
 from app.core.presets import grasp_preset
+from tests.plans import preset_request
 
 PLACEHOLDER = 100.0  # N·m on every finger joint: the kind of number a CAD export leaves behind
 
@@ -24,7 +25,7 @@ def placeholder_tri8():
 
 
 def closed_plan(hand, **overrides):
-    return plan_grasp(grasp_preset(hand, "sphere60").request(hand, **overrides))
+    return plan_grasp(preset_request(hand, grasp_preset(hand, "sphere60"), **overrides))
 
 
 def test_the_placeholder_limits_are_flagged_and_the_real_ones_not() -> None:

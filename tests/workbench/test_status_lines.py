@@ -25,6 +25,7 @@ from app.workbench.overlay import PENETRATION_COLOR
 from app.workbench.panels import plan_line, quality_line
 from app.workbench.session import Session
 from app.workbench.view import ClientView
+from tests.plans import preset_request
 from tests.workbench.fakeview import FakeView
 from tests.workbench.headless import headless_client
 from tests.workbench.tinyhands import TinyLibrary
@@ -40,7 +41,7 @@ def test_an_infeasible_plan_with_closed_geometry_does_not_claim_force_closure() 
     """quad4's friction-only cylinder: the contacts' cones close, but the index motor cannot push hard enough."""
     hand = get_hand("quad4")
     p = grasp_preset(hand, "cylinder3kg_friction")
-    plan = plan_grasp(p.request(hand))
+    plan = plan_grasp(preset_request(hand, p))
     assert plan.status == "infeasible" and plan.closure.closed, "the case the line must word carefully"
     quality = quality_line(plan)
     assert quality.startswith("the contacts' geometry has force closure (ε = ")
