@@ -79,3 +79,10 @@ class UnsupportedMediaError(HandbenchError):
     """A file of a type the endpoint does not accept."""
 
     code = "unsupported_media_type"
+
+
+class WorkCancelledError(HandbenchError):
+    """Numerical work stopped at a checkpoint: its time budget ran out or its caller cancelled it
+    (see `app.core.budget`)."""
+
+    code = "timeout"
