@@ -36,6 +36,7 @@ from app.api.deps import Api
 from app.api.errors import register_error_handlers
 from app.api.keepalive import KeepAliveRecycleMiddleware
 from app.api.limits import BodyLimitMiddleware
+from app.api.protocol import JsonErrorHttpToolsProtocol
 from app.settings import Settings, get_settings
 from app.storage import HandCatalogue, Store, default_data_dir
 from app.workbench import relay, routes
@@ -118,6 +119,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
 
 
 UVICORN_OPTIONS: dict[str, object] = {
+    "http": JsonErrorHttpToolsProtocol,  # uvicorn's own 400s in the uniform error body (app/api/protocol.py)
     "ws_max_size": relay.MAX_MESSAGE_BYTES,
     "ws_per_message_deflate": False,  # viser's frames are compact msgpack; deflate only costs CPU
     "timeout_graceful_shutdown": 5,

@@ -9,8 +9,8 @@ finished by then is answered with 503 `timeout` (Retry-After: 1); a queued call 
 before it started is never started.
 
 The pool keeps a record of what runs (`state()`), read by `GET /api/v1/health`: calls still running
-`STUCK_GRACE_S` after their deadline are *stuck* (native code that does not reach a checkpoint); when
-every thread is stuck the server cannot plan and health answers 503.
+`stuck_grace` s (default `STUCK_GRACE_S`) after their deadline are *stuck* (native code that does not
+reach a checkpoint); when every thread is stuck the server cannot plan and health answers 503.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from app.core.errors import WorkCancelledError
 
 T = TypeVar("T")
 
-STUCK_GRACE_S = 2.0  # s past its deadline after which a running call counts as stuck
+STUCK_GRACE_S = 2.0  # s past its deadline after which a running call counts as stuck (default)
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ class PoolState:
     queued: int
     """Calls submitted and not yet started."""
     stuck: int
-    """Running calls `STUCK_GRACE_S` past their deadline."""
+    """Running calls more than `stuck_grace` s past their deadline."""
     oldest_s: float
     """s, age of the oldest running call (0 if none)."""
     completed: int
@@ -63,9 +63,10 @@ class PoolState:
 class ComputePool:
     """A thread pool for CPU work with a per-call budget; one per app."""
 
-    def __init__(self, threads: int, timeout: float):
+    def __init__(self, threads: int, timeout: float, *, stuck_grace: float = STUCK_GRACE_S):
         self.threads = threads
         self.timeout = timeout
+        self.stuck_grace = stuck_grace
         self._executor: ThreadPoolExecutor | None = None
         self._lock = threading.Lock()
         self._ids = itertools.count()
@@ -126,7 +127,7 @@ class ComputePool:
         with self._lock:
             budgets = list(self._running.values())
             queued, completed, timed_out, cancelled = self._queued, self._completed, self._timed_out, self._cancelled
-        stuck = sum(1 for b in budgets if now > b.deadline + STUCK_GRACE_S)
+        stuck = sum(1 for b in budgets if now > b.deadline + self.stuck_grace)
         oldest = max((now - b.started for b in budgets), default=0.0)
         return PoolState(self.threads, len(budgets), queued, stuck, oldest, completed, timed_out, cancelled)
 

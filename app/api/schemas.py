@@ -16,6 +16,8 @@ from pydantic.config import JsonDict
 from app.core import analyses, defaults
 
 QUAT_TOLERANCE = 1e-6  # | ||q|| - 1 | above this is refused
+MAX_NAMES = 512  # joints named in one request (a hand upload has at most HANDBENCH_MAX_JOINTS joints)
+MAX_FINGERS = 32  # fingers named in one request
 
 # Bounded numbers: beyond these magnitudes a request is a mistake, and the solvers would overflow.
 Finite = Annotated[float, Field(allow_inf_nan=False, ge=-1e6, le=1e6)]
@@ -29,8 +31,9 @@ Name = Annotated[str, Field(min_length=1, max_length=200)]
 JointValues = Annotated[
     dict[Name, Angle],
     Field(
+        max_length=MAX_NAMES,
         description="values by actuated joint name: rad (revolute) or m (prismatic); unnamed joints keep "
-        "their neutral value"
+        "their neutral value",
     ),
 ]
 
@@ -227,7 +230,9 @@ class FingerTorques(In):
     """Joint torques of one finger's motors."""
 
     finger: Name = Field(description="finger name (GET /hands/{hand_id})")
-    torques: dict[Name, Finite] = Field(description="N·m by actuated joint of the finger; unnamed joints 0")
+    torques: dict[Name, Finite] = Field(
+        max_length=MAX_NAMES, description="N·m by actuated joint of the finger; unnamed joints 0"
+    )
 
 
 class StaticsRequest(In):
@@ -304,7 +309,9 @@ class TrajectoryRequest(In):
     )
 
     joint_names: list[Name] | None = Field(
-        None, description="column order, a permutation of the actuated joints; default the hand's actuated order"
+        None,
+        max_length=MAX_NAMES,
+        description="column order, a permutation of the actuated joints; default the hand's actuated order",
     )
     q: list[list[Finite]] = Field(description="(T, n) rad (m)")
     v: list[list[Finite]] = Field(description="(T, n) rad/s (m/s)")
@@ -516,7 +523,10 @@ class GraspPlanRequest(In):
     q: JointValues = Field(default_factory=dict)
     close: bool = Field(False, description="close the fingers from `q` until they touch the object")
     close_fingers: list[Name] | None = Field(
-        None, min_length=1, description="the fingers `close` flexes, e.g. a pinch's two; default all fingers"
+        None,
+        min_length=1,
+        max_length=MAX_FINGERS,
+        description="the fingers `close` flexes, e.g. a pinch's two; default all fingers",
     )
     hand_pose: Pose = Field(default_factory=Pose, description="hand base in the world")
     object: ObjectSpec | None = Field(None, description="primitive, preset or uploaded mesh, with pose and mass")
@@ -546,7 +556,9 @@ class GraspPlanRequest(In):
         default_factory=Iterative, description="parameters of the iterative method (document 000: 0.3 and 1.2)"
     )
     torque_limits: dict[Name, Annotated[float, Field(ge=0, allow_inf_nan=False)] | None] = Field(
-        default_factory=dict, description="N·m by actuated joint, overriding the hand's; null = no limit"
+        max_length=MAX_NAMES,
+        default_factory=dict,
+        description="N·m by actuated joint, overriding the hand's; null = no limit",
     )
     force_cap: float | None = Field(None, gt=0, allow_inf_nan=False, description="N, maximum normal force per contact")
     hand_gravity: bool = Field(False, description="add the hand's own gravity torques to the motor torques")
@@ -745,6 +757,7 @@ class ForceMapRequest(In):
     q: JointValues = Field(default_factory=dict)
     torques: dict[Name, Finite] | None = Field(
         None,
+        max_length=MAX_NAMES,
         description="N·m by actuated joint of the finger, unnamed joints 0; null: the motors' limits "
         f"({analyses.DEFAULT_MAP_TORQUE:g} N·m where a limit is unknown)",
     )

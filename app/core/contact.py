@@ -18,6 +18,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from app.core.budget import checkpoint
 from app.core.defaults import CONTACT_BAND
 from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, frames_from_normals
@@ -279,6 +280,7 @@ def closing_order(hand: HandModel, fingers: list[str], q: np.ndarray) -> list[in
     """The actuators closing flexes, each once: finger by finger, proximal to distal within a finger."""
     order: list[int] = []
     for finger in fingers:
+        checkpoint()
         order += [i for i in flexion_joints(hand, finger, q) if i not in order]
     return order
 
@@ -338,6 +340,7 @@ def _close_joint(
     penetrating (the smallest gap is > 0 or within [0, band]), unless the start already does."""
 
     def gap(value: float) -> float:
+        checkpoint()  # closing is the longest loop of a plan: stop here when the budget runs out
         trial = q.copy()
         trial[i] = value
         gaps = scene.gaps(kinematics(hand, trial, data, jacobians=False), obj, T)

@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import least_squares
 
+from app.core.budget import checkpoint
 from app.core.errors import InvalidInputError, UnreachableError
 from app.core.hand import HandModel
 
@@ -145,6 +146,7 @@ def solve_fingertip_ik(
     starts = [np.clip(np.linalg.lstsq(C, base[free], rcond=None)[0], lo, hi)]
     starts += [rng.uniform(lo, hi) for _ in range(restarts)]
     for z0 in starts:
+        checkpoint()
         sol = least_squares(residual, z0, jac=jac, bounds=(lo, hi), xtol=1e-15, ftol=1e-15, gtol=1e-15)
         err = float(np.linalg.norm(sol.fun))
         if best is None or err < best[0]:

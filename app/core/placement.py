@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from app.core.budget import checkpoint
 from app.core.closing import closing_directions
 from app.core.contact import ContactScene, close_until_contact, flexion_joints, shape_gaps
 from app.core.hand import HandModel
@@ -86,6 +87,7 @@ def clear_placement(hand: HandModel, obj: GraspObject, q: np.ndarray | None = No
     places += [_clear_along(scene, kin, obj, t * centre, sides[0]) for t in BETWEEN]  # nearer the palm
     best: tuple[tuple[int, float], np.ndarray] | None = None
     for p in places:
+        checkpoint()
         placed = obj.with_pose(_at(obj, p))
         closed = close_until_contact(hand, q, placed)
         touching = {c.finger for c in scene.contacts(kinematics(hand, closed), placed) if c.finger is not None}
@@ -106,6 +108,7 @@ def _clear_along(scene: ContactScene, kin: Kinematics, obj: GraspObject, p: np.n
     """From `p`, step along `n` until every hand shape is CLEARANCE away (or MAX_TRAVEL is used up)."""
     travelled = 0.0
     while True:
+        checkpoint()
         shortfall = CLEARANCE - _gap(scene, kin, obj, p)
         if shortfall <= 0.0 or travelled >= MAX_TRAVEL:
             return p

@@ -26,6 +26,7 @@ from typing import Any, cast
 import numpy as np
 
 from app.core import defaults
+from app.core.budget import checkpoint
 from app.core.contact import close_until_contact, detect_contacts
 from app.core.dynamics import gravity_torques
 from app.core.errors import InvalidInputError
@@ -145,6 +146,7 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
             fingers = list(request.close_fingers) if request.close_fingers is not None else None
             q = close_until_contact(hand, q, request.obj, T_world_hand=T, band=request.band, fingers=fingers)
         kin = kinematics(hand, q, scratch_data(hand.model))
+    checkpoint()
     timings["kinematics"] = time.perf_counter() - t0
     t = time.perf_counter()
     contacts = list(request.contacts or ())
@@ -161,12 +163,14 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
         timings["total"] = time.perf_counter() - t0
         reason = "no contacts: the hand does not touch the object (close the hand or move the object)"
         return GraspPlan("infeasible", reason, q, (), None, None, None, None, ref, timings)
+    checkpoint()  # between the stages: each is short, their sum is what a budget bounds
     t = time.perf_counter()
     problem = _problem(request, kin, T, contacts, ref)
     forces = solve(
         problem, request.method, request.objective, alpha0=request.alpha0, beta=request.beta, diagnose=request.diagnose
     )
     timings["forces"] = time.perf_counter() - t
+    checkpoint()
     t = time.perf_counter()
     closure = eps = payload = None
     if request.quality and not penetrations:  # a hand inside the object: no closure, ε or payload to claim

@@ -7,10 +7,14 @@ from fastapi.testclient import TestClient
 from app import __version__
 
 
-def test_health_says_ok_and_the_version(client: TestClient) -> None:
+def test_health_says_ok_the_version_and_the_idle_pool(client: TestClient, settings) -> None:
     response = client.get("/api/v1/health")
     assert response.status_code == 200
-    assert response.json() == {"status": "ok", "version": __version__}
+    body = response.json()
+    assert (body["status"], body["version"]) == ("ok", __version__)
+    compute = body["compute"]
+    assert compute["threads"] == settings.compute_threads
+    assert (compute["running"], compute["queued"], compute["stuck"]) == (0, 0, 0)
 
 
 def test_health_is_documented(client: TestClient) -> None:

@@ -13,6 +13,7 @@ from typing import cast
 import numpy as np
 import numpy.typing as npt
 
+from app.core.budget import checkpoint
 from app.core.errors import InvalidInputError
 from app.core.gfo.problem import ForceProblem
 from app.core.gfo.solution import ForceSolution, force_solution, indices, torque_words
@@ -37,6 +38,7 @@ def solve_iterative(p: ForceProblem, alpha0: npt.ArrayLike, beta: float, max_ite
     internal[normals] += weights
     previous = None
     for k in range(max_iter + 1):
+        checkpoint()
         f = particular + beta**k * internal  # alpha_k = beta^k alpha_0
         h = _worst_cone_condition(p, f)
         if np.all(h >= 0):

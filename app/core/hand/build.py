@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from app.core.budget import checkpoint
 from app.core.errors import UrdfError
 from app.core.geometry import bounding_radius, convex_hull, load_mesh_file, primitive
 from app.core.hand.fingers import Finger, infer_fingers
@@ -227,6 +228,7 @@ def _collisions(
     parent_joint = {j.child: j for j in doc.joints}
     shapes = []
     for shape in doc.collisions:
+        checkpoint()  # meshes are loaded and hulled here: the slow part of building a big hand
         finger, phalanx = _owner_of(shape.link, owner, parent_joint)
         if shape.kind == "mesh":
             assert shape.mesh_path is not None  # urdf._shape resolves the file of every mesh shape
