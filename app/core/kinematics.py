@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any, cast
 
@@ -70,18 +71,27 @@ class Kinematics:
 _local = threading.local()
 
 
+SCRATCH_MODELS = 4  # models each thread keeps a scratch Data for (least recently used forgotten)
+
+
 def scratch_data(model: pin.Model) -> Any:
     """A pin.Data for `model` owned by this thread, reused across calls (Data is scratch space).
 
     For callers that finish with the result before their next call on the same thread (the pipeline,
-    dynamics); anything that keeps a Kinematics around passes its own Data.
+    dynamics); anything that keeps a Kinematics around passes its own Data. Each thread keeps the
+    Data of its `SCRATCH_MODELS` most recently used models (pin.Model cannot be weakly referenced, so
+    the cache holds the model: bounded, a stream of uploaded hands cannot grow it).
     """
     cache = getattr(_local, "data", None)
     if cache is None:
-        cache = _local.data = {}
+        cache = _local.data = OrderedDict()
     entry = cache.get(id(model))
     if entry is None or entry[0] is not model:
         entry = cache[id(model)] = (model, model.createData())
+        while len(cache) > SCRATCH_MODELS:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(id(model))
     return entry[1]
 
 
