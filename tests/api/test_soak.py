@@ -9,6 +9,7 @@ arenas trimmed before each reading), and the caches' own listings, which must no
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import gc
 from pathlib import Path
@@ -28,10 +29,8 @@ BOUND_MB = 40.0  # growth allowed after the warm-up (a leak of the old size, ~2 
 def rss_mb() -> float:
     """MB resident, after a collection and (glibc) returning free arenas to the system."""
     gc.collect()
-    try:
+    with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):
-        pass
     for line in Path("/proc/self/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
