@@ -16,6 +16,7 @@ import logging
 import threading
 
 import viser
+import websockets.asyncio.server
 
 from app.workbench.hands import HandLibrary, HandListWatcher, hand_ids, initial_hand_id
 from app.workbench.session import Session, SessionSnapshot
@@ -24,6 +25,32 @@ from app.workbench.view import ClientView
 log = logging.getLogger(__name__)
 
 VISER_HOST = "127.0.0.1"  # never exposed: the relay is the only way in
+
+
+def _refuse_browser_handshakes() -> None:
+    """Make viser's loopback server refuse every websocket handshake that carries an Origin header.
+
+    Any web page a user visits can open a websocket to any loopback port (browsers allow it and send the
+    page's Origin), so viser's own port would be a way around the public port's Origin, Host and token
+    checks (app.api.security). The relay connects without an Origin (it is not a browser), so refusing
+    Origin-bearing handshakes there (403) leaves only the relayed, checked path. viser 1.1.1 has no
+    hook for it: we wrap `websockets.asyncio.server.serve`, which viser calls when it starts (no other
+    websockets server runs in this process; uvicorn has its own protocol implementation).
+    """
+    serve = websockets.asyncio.server.serve
+    if getattr(serve, "handbench_guard", False):
+        return
+
+    def guarded(handler, *args, process_request=None, **kwargs):  # type: ignore[no-untyped-def]
+        def check(connection, request):  # type: ignore[no-untyped-def]
+            if "Origin" in request.headers:
+                return connection.respond(403, "the workbench is served at /workbench/ on handbench's port\n")
+            return process_request(connection, request) if process_request is not None else None
+
+        return serve(handler, *args, process_request=check, **kwargs)
+
+    guarded.handbench_guard = True  # type: ignore[attr-defined]
+    websockets.asyncio.server.serve = guarded  # type: ignore[misc,assignment]
 
 
 class Workbench:
@@ -49,6 +76,7 @@ class Workbench:
         # viser prints a banner with its own loopback port (rich.print, whatever `verbose` says); users must
         # never open that port (the workbench is relayed through the public one), so the banner is swallowed
         # and `handbench serve` prints the one URL to open (app.main.announce_when_ready).
+        _refuse_browser_handshakes()
         with contextlib.redirect_stdout(io.StringIO()):
             server = viser.ViserServer(host=VISER_HOST, port=self._viser_port, label="handbench", verbose=False)
         server.gui.configure_theme(control_width="medium", show_share_button=False, show_logo=False)
