@@ -6,6 +6,10 @@ quiet spell (`delay`) so that, during a drag, quality is computed only once the 
 job finishes, its result is applied only if its `is_current()` still says so (the inputs it was
 computed for are still the newest) and no newer job of its kind was submitted meanwhile: stale
 results are dropped.
+
+Each job runs under a `Budget` (app.core.budget) of `JOB_BUDGET_S`: a job superseded by a newer one of
+its kind, cancelled, or of a closed tab stops at the core's next checkpoint instead of finishing work
+whose result would be dropped, and a job that runs out of time fails with a message saying so.
 """
 
 from __future__ import annotations
@@ -18,7 +22,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from app.core.budget import Budget, within
+
 log = logging.getLogger(__name__)
+
+JOB_BUDGET_S = 60.0  # s one workbench job may run (a closing, a quality step, a plot, reading an upload)
 
 
 @dataclass
@@ -43,6 +51,7 @@ class Worker:
         self._seq = itertools.count(1)
         self._closed = False
         self._running: Job | None = None
+        self._budget: Budget | None = None  # the running job's
         self._on_progress = on_progress or (lambda label: None)
         self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
         self._thread.start()
@@ -57,14 +66,16 @@ class Worker:
             replaced = self._pending.get(job.kind)
             self._pending[job.kind] = job
             self._latest[job.kind] = job.seq
+            self._stop_running(job.kind)
             if replaced is None or replaced.not_before > job.not_before:
                 self._cond.notify()  # else the worker already wakes no later than needed: no thread switch
 
     def cancel(self, kind: str) -> None:
-        """Forget a pending job of `kind`; a running one finishes but its result is dropped."""
+        """Forget a pending job of `kind`; a running one stops at its next checkpoint, its result dropped."""
         with self._cond:
             self._pending.pop(kind, None)
             self._latest[kind] = next(self._seq)
+            self._stop_running(kind)
 
     @property
     def busy(self) -> tuple[str, ...]:
@@ -88,7 +99,14 @@ class Worker:
         with self._cond:
             self._closed = True
             self._pending.clear()
+            if self._budget is not None:
+                self._budget.cancel()
             self._cond.notify_all()
+
+    def _stop_running(self, kind: str) -> None:
+        """Cancel the running job's budget if it is of `kind` (caller holds the lock)."""
+        if self._running is not None and self._running.kind == kind and self._budget is not None:
+            self._budget.cancel()
 
     def _next(self) -> Job | None:
         with self._cond:
@@ -99,6 +117,7 @@ class Worker:
                     job = min(ready, key=lambda j: j.seq)
                     del self._pending[job.kind]
                     self._running = job
+                    self._budget = Budget(JOB_BUDGET_S, what=job.label or f"the {job.kind} job")
                     return job
                 wake = min((j.not_before for j in self._pending.values()), default=now + 1.0)
                 self._cond.wait(max(wake - now, 0.001))
@@ -108,9 +127,13 @@ class Worker:
         while (job := self._next()) is not None:
             if job.label:
                 self._on_progress(job.label)
+            with self._cond:
+                budget = self._budget
+            assert budget is not None
             try:
                 try:
-                    result = job.run()
+                    with within(budget):
+                        result = job.run()
                 except Exception as exc:  # shown to the user if still relevant; bugs are logged
                     if self._still_wanted(job):
                         job.fail(exc)
@@ -121,7 +144,7 @@ class Worker:
                 log.exception("job %s failed while showing its result", job.kind)
             finally:
                 with self._cond:
-                    self._running = None
+                    self._running = self._budget = None
                     self._cond.notify_all()
                 if job.label:
                     self._on_progress("")

@@ -89,3 +89,39 @@ def test_a_cancelled_kind_is_not_applied(worker) -> None:
     gate.set()
     assert worker.wait_idle()
     assert applied == [] and worker.busy == ()
+
+
+def _spin(ran: list[float]) -> None:
+    """Work that only stops at a checkpoint (the core's loops call it)."""
+    from app.core.budget import checkpoint
+
+    t0 = time.monotonic()
+    try:
+        while time.monotonic() - t0 < 5.0:
+            checkpoint()
+            time.sleep(0.002)
+    finally:
+        ran.append(time.monotonic() - t0)
+
+
+def test_a_superseded_running_job_stops_at_its_next_checkpoint(worker) -> None:
+    ran: list[float] = []
+    applied: list[str] = []
+    worker.submit(Job("quality", run=lambda: _spin(ran), apply=lambda _: applied.append("old"), fail=lambda e: None))
+    time.sleep(0.1)  # it runs now
+    worker.submit(Job("quality", run=lambda: "new", apply=applied.append, fail=lambda e: None))
+    assert worker.wait_idle(3.0)
+    assert ran and ran[0] < 1.0, "the superseded job ran on instead of stopping"
+    assert applied == ["new"]
+
+
+def test_a_job_over_its_budget_fails_with_a_message(worker, monkeypatch) -> None:
+    from app.workbench import jobs
+
+    monkeypatch.setattr(jobs, "JOB_BUDGET_S", 0.2)
+    ran: list[float] = []
+    failures: list[Exception] = []
+    worker.submit(Job("plot", run=lambda: _spin(ran), apply=lambda _: None, fail=failures.append, label="plotting"))
+    assert worker.wait_idle(3.0)
+    assert 0.2 <= ran[0] < 1.0
+    assert len(failures) == 1 and "plotting did not finish within its budget of 0.2 s" in str(failures[0])
