@@ -479,7 +479,8 @@ def parse_urdf(source: str | bytes | Path, *, base_dir: Path | None = None, mesh
     children = [j.child for j in joints]
     if len(set(children)) != len(children):
         raise UrdfError("a link is the child of two joints (the URDF is not a tree)")
-    roots = [name for name in links if name not in set(children)]
+    child_set = set(children)
+    roots = [name for name in links if name not in child_set]
     if len(roots) != 1:
         raise UrdfError(f"URDF must have exactly one root link, found {len(roots)}: {', '.join(roots[:5])}")
     _check_connected(roots[0], links, joints)

@@ -228,3 +228,46 @@ def test_links_in_a_cycle_off_the_root_are_refused_naming_them(cycle):
     with pytest.raises(UrdfError, match=r"not connected to the root link 'palm' \(the joints form a cycle\)") as exc:
         load_hand(text)
     assert all(name in exc.value.message for name in lost)
+
+
+def _chain_urdf(n: int, fingers: int = 4) -> str:
+    """`fingers` serial chains of `n` links each off one palm (boxes, revolute joints)."""
+    links, joints = ['<link name="palm"/>'], []
+    for f in range(fingers):
+        parent = "palm"
+        for k in range(n):
+            name = f"f{f}_l{k}"
+            links.append(
+                f'<link name="{name}"><collision><geometry><box size="0.01 0.01 0.01"/></geometry></collision></link>'
+            )
+            joints.append(
+                f'<joint name="f{f}_j{k}" type="revolute"><parent link="{parent}"/><child link="{name}"/>'
+                f'<origin xyz="0 {0.02 * f} 0.01"/><axis xyz="1 0 0"/>'
+                '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+            )
+            parent = name
+    return '<robot name="chains">' + "".join(links + joints) + "</robot>"
+
+
+def test_parsing_and_finger_inference_are_linear_in_the_links() -> None:
+    """Issue 11: hand loading walked the tree quadratically. Our own part (parse_urdf, finger inference) must
+    scale linearly: 4x the links may take at most 8x the time (linear: 4x, quadratic: 16x). Pinocchio's own
+    model and geometry building are superlinear (measured: addGeometryObject 0.08 s at 500 objects, 22 s at
+    2,000), which is why uploads are capped at HANDBENCH_MAX_LINKS."""
+    import time
+
+    from app.core.hand.fingers import infer_fingers
+    from app.core.urdf import parse_urdf
+
+    def cost(n: int) -> float:
+        text = _chain_urdf(n)
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            fingers, _ = infer_fingers(parse_urdf(text), {})
+            times.append(time.perf_counter() - t0)
+        assert len(fingers) == 4 and all(len(f.joints) == n for f in fingers)
+        return sorted(times)[1]
+
+    small, large = cost(100), cost(400)
+    assert large < 8 * small, (small, large)

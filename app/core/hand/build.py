@@ -274,8 +274,9 @@ def _frame_ids(model: pin.Model) -> dict[str, int]:
 def _geometry_model(model: pin.Model, collisions: tuple[CollisionShape, ...]) -> pin.GeometryModel:
     """Pinocchio's collision model of the hand: geometry object i is `collisions[i]`."""
     geometry_model = pin.GeometryModel()
+    frames = model.frames  # fetched once: each `model.frames` access copies the whole vector
     for i, c in enumerate(collisions):
-        frame = model.frames[c.frame_id]
+        frame = frames[c.frame_id]
         geometry_model.addGeometryObject(
             pin.GeometryObject(
                 f"{c.link}/{i}", frame.parentJoint, c.frame_id, frame.placement * c.M_frame_shape, c.geometry
