@@ -1,6 +1,7 @@
 """`create_app()`: the one ASGI app on the one public port — REST API, landing page, workbench.
 
     /api/v1/...     REST API (routers in app/api/); /docs and /openapi.json document it
+                    (Swagger UI's assets served by us, from fastapi-offline, under /static-offline-docs)
     /workbench/     the viser client; its websocket is relayed to viser on loopback (app/workbench/relay.py)
     /               the landing page (static/)
 
@@ -27,6 +28,7 @@ import uvicorn
 from fastapi import FastAPI
 from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 from starlette.concurrency import run_in_threadpool
 
 from app import __version__
@@ -89,7 +91,8 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
             app.state.workbench = None
             await run_in_threadpool(workbench.stop)
 
-    app = FastAPI(
+    app = FastAPIOffline(  # /docs loads Swagger UI from this server (offline, the docker demo)
+        redoc_url=None,  # ReDoc's page still fetches its logo from a CDN: not served
         title="handbench",
         version=__version__,
         summary="Kinematics, contacts and grasp forces of dexterous robotic hands.",
