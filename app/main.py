@@ -14,6 +14,8 @@ this module (only `app.cli` does), and there is no process-wide default of any o
 
 from __future__ import annotations
 
+import json
+import logging
 import os
 import sys
 import threading
@@ -36,6 +38,7 @@ from app.api.deps import Api
 from app.api.errors import register_error_handlers
 from app.api.keepalive import KeepAliveRecycleMiddleware
 from app.api.limits import BodyLimitMiddleware
+from app.api.security import SecurityMiddleware, SecurityPolicy, generate_token, token_needed
 from app.settings import Settings, get_settings
 from app.storage import HandCatalogue, Store, default_data_dir
 from app.workbench import relay, routes
@@ -43,6 +46,7 @@ from app.workbench.hands import HandLibrary
 from app.workbench.server import Workbench
 
 API_PREFIX = "/api/v1"
+log = logging.getLogger(__name__)
 
 
 def static_dir(settings: Settings) -> Path:
@@ -74,6 +78,9 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
     """Build the app and its parts. The workbench lists the API's hand catalogue, unless `library` replaces it
     (tests give the workbench a tiny one; the REST API keeps the catalogue)."""
     settings = settings or get_settings()
+    if token_needed(settings) and not settings.token:  # never open on a non-loopback bind, even if not from serve()
+        settings = settings.model_copy(update={"token": generate_token()})
+        log.warning("bound to %s without HANDBENCH_TOKEN: generated the token %s", settings.host, settings.token)
     parts = build_api(settings)
     workbench_library: HandLibrary = library if library is not None else parts.hands
 
@@ -106,6 +113,8 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
         upload_paths=(f"{API_PREFIX}/hands", f"{API_PREFIX}/objects"),
     )
     app.add_middleware(KeepAliveRecycleMiddleware, every=settings.keepalive_requests)
+    app.state.security = SecurityPolicy.from_settings(settings)
+    app.add_middleware(SecurityMiddleware, policy=app.state.security)  # outermost: refusals cost nothing else
     register_error_handlers(app)
     app.include_router(health.router, prefix=API_PREFIX)
     for api in (grasp_plans, hands, analysis, objects):  # the hot route first: routes are matched in order
@@ -136,12 +145,16 @@ def public_url(host: str, port: int) -> str:
     return f"http://{shown}:{port}"
 
 
-def announce_when_ready(host: str, port: int, *, timeout_s: float = 120.0) -> threading.Thread:
+def announce_when_ready(
+    host: str, port: int, *, token: str | None = None, timeout_s: float = 120.0
+) -> threading.Thread:
     """Print the one URL to open once the server answers its health check, after uvicorn's own lines.
 
     A daemon thread polls `GET /api/v1/health` on loopback (the supervisor's, for several workers), so the
-    line comes last whatever the number of workers; it says nothing if the server never comes up."""
+    line comes last whatever the number of workers; it says nothing if the server never comes up. With a
+    `token`, the workbench URL carries it (`?token=...`, as Jupyter prints it): opening it sets the cookie."""
     base = public_url(host, port)
+    query = f"?token={token}" if token else ""
     probe = f"http://127.0.0.1:{port}" if host in ("0.0.0.0", "::", "") else base
 
     def run() -> None:
@@ -156,8 +169,9 @@ def announce_when_ready(host: str, port: int, *, timeout_s: float = 120.0) -> th
         else:
             return
         sys.stdout.write(
-            f"\nhandbench is ready: open {base}/workbench/ in your browser\n"
-            f"  (landing page {base}/ · API documentation {base}/docs)\n"
+            f"\nhandbench is ready: open {base}/workbench/{query} in your browser\n"
+            f"  (landing page {base}/{query} · API documentation {base}/docs)\n"
+            + (f"  API clients send the header 'Authorization: Bearer {token}'\n" if token else "")
         )
         sys.stdout.flush()
 
@@ -173,13 +187,18 @@ def serve(settings: Settings, workers: int = 1) -> None:
     its own app from the environment, so `settings` are exported as HANDBENCH_* variables first. Each
     process has its own compute pool and workbench (a browser tab lives in the process that took its
     websocket); they share the data folder, whose writes are atomic.
+
+    In token mode (a non-loopback bind, or HANDBENCH_TOKEN set) a missing token is generated here, before
+    any worker starts, so every worker gets the same one (exported as HANDBENCH_TOKEN), and printed in the URL.
     """
-    announce_when_ready(settings.host, settings.port)
+    if token_needed(settings) and not settings.token:
+        settings = settings.model_copy(update={"token": generate_token()})
+    announce_when_ready(settings.host, settings.port, token=settings.token)
     if workers <= 1:
         uvicorn.Server(uvicorn_config(create_app(settings), settings.host, settings.port)).run()
         return
     for name, value in settings.model_dump(exclude_none=True).items():
-        os.environ[f"HANDBENCH_{name.upper()}"] = str(value)
+        os.environ[f"HANDBENCH_{name.upper()}"] = json.dumps(value) if isinstance(value, list) else str(value)
     uvicorn.run(
         "app.main:create_app",
         factory=True,

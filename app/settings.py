@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 
 class Settings(BaseSettings):
@@ -40,6 +41,46 @@ class Settings(BaseSettings):
         ge=0,
         description="responses per keep-alive connection before it is closed (spreads clients over workers); 0 = never",
     )
+    # ---- security (issue 11) ----
+    token: str | None = Field(
+        None,
+        description="token required for writes, the workbench and the sessions view (env HANDBENCH_TOKEN); "
+        "unset: none on a loopback bind, one generated at start and printed on any other bind",
+    )
+    allowed_hosts: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="Host header names served besides localhost, 127.0.0.1 and [::1] (comma-separated or JSON); "
+        "'*' allows any; unset: none on a loopback bind, '*' on any other (the token protects it)",
+    )
+    allowed_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="Origins (scheme://host[:port]) besides the server's own whose writes and websockets are accepted",
+    )
+    public_reads: bool = Field(
+        False,
+        description="token mode: GETs of hands and objects, POST /grasp-plans and the hand analyses need no token",
+    )
+    rate_limit: float = Field(
+        5000.0, ge=0, description="requests/s per client address (token bucket; 0 = off); not for loopback clients"
+    )
+    rate_burst: int = Field(10_000, gt=0, description="requests a client may send at once before rate_limit applies")
+    write_rate_limit: float = Field(
+        1.0, ge=0, description="uploads and deletes/s per client address (0 = off); not for loopback clients"
+    )
+    write_rate_burst: int = Field(20, gt=0, description="uploads and deletes a client may send at once")
+    rate_limit_loopback: bool = Field(False, description="apply the rate limits to loopback clients too")
+    rate_limit_clients: int = Field(10_000, gt=0, description="client addresses remembered by the rate limiter (LRU)")
+
+    @field_validator("allowed_hosts", "allowed_origins", mode="before")
+    @classmethod
+    def _split_list(cls, value: object) -> object:
+        """Accept `a,b` and `["a", "b"]` from the environment as well as a list."""
+        if isinstance(value, str):
+            text = value.strip()
+            if text.startswith("["):
+                return json.loads(text)
+            return [part.strip() for part in text.split(",") if part.strip()]
+        return value
 
 
 def get_settings(**overrides: Any) -> Settings:
