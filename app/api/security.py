@@ -20,8 +20,9 @@ One pure ASGI middleware, `SecurityMiddleware`, checks every HTTP request and we
    Refused: 401 `unauthorized`.
 
 A peer that is not an IP address (an in-process ASGI client such as Starlette's TestClient; a Unix socket) is
-*local*: it cannot be a browser reached by DNS rebinding, so the Host check is skipped for it, and it counts
-as a loopback client for the rate limits and the sessions view. Websocket refusals close the handshake before
+*local*: it cannot be a browser reached by DNS rebinding, so the Host check is skipped for it (loopback peers
+are checked: a rebinding browser is one), and it counts as a loopback client for the rate limits and the
+sessions view. Websocket refusals close the handshake before
 it is accepted (uvicorn answers 403; with the `websocket.http.response` extension, the uniform body).
 """
 
@@ -67,16 +68,20 @@ def is_loopback_host(host: str) -> bool:
     return bool(address.is_loopback or (mapped is not None and mapped.is_loopback))
 
 
+def is_network_peer(client: tuple[str, int] | list | None) -> bool:
+    """True when the peer is an IP address, i.e. came over the network (loopback included)."""
+    if not client:
+        return False
+    try:
+        ipaddress.ip_address(str(client[0]).strip("[]"))
+    except ValueError:
+        return False
+    return True
+
+
 def is_local_peer(client: tuple[str, int] | list | None) -> bool:
     """True for a loopback peer, and for one that is no IP address (in-process client, Unix socket)."""
-    if not client:
-        return True
-    host = str(client[0])
-    try:
-        ipaddress.ip_address(host.strip("[]"))
-    except ValueError:
-        return True
-    return is_loopback_host(host)
+    return not is_network_peer(client) or is_loopback_host(str(client[0]))  # type: ignore[index]
 
 
 def token_needed(settings: Settings) -> bool:
@@ -284,7 +289,7 @@ class SecurityMiddleware:
         path = scope["path"]
 
         host = headers.host.decode("latin-1") if headers.host is not None else ""
-        if not local and not policy.host_allowed(host):
+        if is_network_peer(client) and not policy.host_allowed(host):
             await self._refuse(scope, receive, send, 403, "host_not_allowed", _host_message(host), "Host")
             return
         if websocket or method not in READ_METHODS:
