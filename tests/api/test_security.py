@@ -131,6 +131,8 @@ def test_same_origin_and_non_browser_uploads_are_accepted(loopback: Served) -> N
     assert upload(loopback.url, "own3").status_code == 201  # curl / httpx: neither header
     assert upload(loopback.url, "own4", **{"Sec-Fetch-Site": "none"}).status_code == 201  # typed in the address bar
     assert {"own1", "own2", "own3", "own4"} <= hand_ids(loopback.url)
+    other_port = f"http://127.0.0.1:{loopback.port + 1}"  # another port of this host is another origin
+    assert_error(upload(loopback.url, "own5", Origin=other_port), 403, "cross_origin")
 
 
 def test_a_foreign_origin_may_read_but_not_write(loopback: Served) -> None:
@@ -187,10 +189,14 @@ def test_workbench_websocket_refuses_a_foreign_origin(loopback: Served) -> None:
     assert refused.value.response.status_code == 403
 
 
-def test_workbench_websocket_accepts_its_own_origin(loopback: Served) -> None:
+def test_workbench_websocket_accepts_its_own_origin_only(loopback: Served) -> None:
     with ws_connect(ws_url(loopback), origin=loopback.url, subprotocols=[SUBPROTOCOL], open_timeout=10) as ws:  # type: ignore[arg-type]
         assert ws.subprotocol == SUBPROTOCOL
         assert isinstance(ws.recv(timeout=10), bytes)  # viser's first msgpack frame, through the relay
+    other_port = f"http://127.0.0.1:{loopback.port + 1}"
+    with pytest.raises(InvalidStatus) as refused:
+        ws_connect(ws_url(loopback), origin=other_port, subprotocols=[SUBPROTOCOL], open_timeout=10)  # type: ignore[arg-type]
+    assert refused.value.response.status_code == 403
 
 
 # ---- token mode ----
@@ -214,10 +220,13 @@ def test_token_mode_keeps_health_and_the_landing_page_open(token_mode: Served) -
     assert httpx.get(f"{token_mode.url}{API}/health").status_code == 200  # the docker healthcheck
     landing = httpx.get(f"{token_mode.url}/")
     assert landing.status_code == 200 and 'href="/workbench/"' in landing.text
+    assert httpx.get(f"{token_mode.url}/openapi.json").status_code == 200
+    assert_error(httpx.get(f"{token_mode.url}{API}/objects"), 401, "unauthorized")  # the API itself is not open
 
 
 def test_token_accepted_as_bearer_token_scheme_and_query(token_mode: Served) -> None:
     url, token = token_mode.url, token_mode.token
+    assert_error(httpx.get(f"{url}{API}/hands"), 401, "unauthorized")
     assert httpx.get(f"{url}{API}/hands", headers={"Authorization": f"Bearer {token}"}).status_code == 200
     assert httpx.get(f"{url}{API}/hands", headers={"Authorization": f"token {token}"}).status_code == 200
     assert httpx.get(f"{url}{API}/hands", params={"token": token}).status_code == 200
