@@ -36,6 +36,7 @@ import secrets
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import NamedTuple
 from urllib.parse import parse_qs, urlsplit
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -52,6 +53,7 @@ READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 LOOPBACK_NAMES = frozenset({"localhost"})
 REFUSED_FETCH_SITES = frozenset({b"cross-site", b"same-site"})
 WRITE_PATHS = (f"{API}/hands", f"{API}/objects")  # uploads (POST) and deletes (DELETE .../{id})
+MEMO_SIZE = 4096  # remembered answers per kind (peers, Host headers, Origins)
 DEFAULT_PORTS = {"http": 80, "https": 443, "ws": 80, "wss": 443}
 
 
@@ -239,8 +241,7 @@ class TokenBuckets:
         return len(self._buckets)
 
 
-@dataclass(frozen=True)
-class _Headers:
+class _Headers(NamedTuple):
     """The request headers the checks read (raw bytes, None when absent)."""
 
     host: bytes | None
@@ -266,39 +267,61 @@ def _read_headers(scope: Scope) -> _Headers:
     return _Headers(host, origin, fetch_site, authorization, cookie)
 
 
+class _Memo(dict):
+    """A dict of answers that is emptied when it passes `MEMO_SIZE` entries (bounded, whatever clients send)."""
+
+    def remember(self, key: object, value: object) -> None:
+        if len(self) >= MEMO_SIZE:
+            self.clear()
+        self[key] = value
+
+
 class SecurityMiddleware:
-    """Pure ASGI middleware: Host, Origin / Sec-Fetch-Site, rate limits and token (see the module docstring)."""
+    """Pure ASGI middleware: Host, Origin / Sec-Fetch-Site, rate limits and token (see the module docstring).
+
+    The per-request answers that depend only on header values (the peer's kind, the Host, the Origin) are
+    memoised, so a request of a known client costs a few dict lookups."""
 
     def __init__(self, app: ASGIApp, *, policy: SecurityPolicy):
         self.app = app
         self.policy = policy
         self.requests = TokenBuckets(policy.rate_limit, policy.rate_burst, policy.rate_limit_clients)
         self.writes = TokenBuckets(policy.write_rate_limit, policy.write_rate_burst, policy.rate_limit_clients)
+        self.limited = policy.rate_limit > 0 or policy.write_rate_limit > 0
+        self._peers = _Memo()  # client host -> (is a network peer, is local)
+        self._hosts = _Memo()  # Host header -> allowed
+        self._origins = _Memo()  # (Origin, Sec-Fetch-Site, Host, scheme) -> refusal message or None
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         kind = scope["type"]
-        if kind not in ("http", "websocket"):
+        if kind != "http" and kind != "websocket":
             await self.app(scope, receive, send)
             return
         websocket = kind == "websocket"
         policy = self.policy
         headers = _read_headers(scope)
         client = scope.get("client")
-        local = is_local_peer(client)
+        peer = client[0] if client else None
+        network, local = self._peers.get(peer) or self._classify(peer)
         method = "GET" if websocket else scope["method"]
         path = scope["path"]
 
-        host = headers.host.decode("latin-1") if headers.host is not None else ""
-        if is_network_peer(client) and not policy.host_allowed(host):
+        if network and not self._host_allowed(headers.host):
+            host = (headers.host or b"").decode("latin-1")
             await self._refuse(scope, receive, send, 403, "host_not_allowed", _host_message(host), "Host")
             return
         if websocket or method not in READ_METHODS:
-            refusal = _cross_origin(headers, scope, host, policy)
+            key = (headers.origin, headers.fetch_site, headers.host, scope.get("scheme", "http"))
+            if key in self._origins:
+                refusal = self._origins[key]
+            else:
+                refusal = _cross_origin(headers, key[3], (headers.host or b"").decode("latin-1"), policy)
+                self._origins.remember(key, refusal)
             if refusal:
                 await self._refuse(scope, receive, send, 403, "cross_origin", refusal, "Origin")
                 return
-        if not local or policy.rate_limit_loopback:
-            wait = self._rate_wait(str(client[0]) if client else "", method, path)
+        if self.limited and (not local or policy.rate_limit_loopback):
+            wait = self._rate_wait(str(peer), method, path)
             if wait:
                 message = (
                     f"too many requests from this address; retry in {wait} s (settings rate_limit, write_rate_limit)"
@@ -318,6 +341,19 @@ class SecurityMiddleware:
             await self.app(scope, receive, send)
             return
         await self.app(scope, receive, self._setting_cookie(send))
+
+    def _classify(self, peer: object) -> tuple[bool, bool]:
+        client = (peer, 0) if peer is not None else None
+        answer = (is_network_peer(client), is_local_peer(client))
+        self._peers.remember(peer, answer)
+        return answer
+
+    def _host_allowed(self, host: bytes | None) -> bool:
+        allowed = self._hosts.get(host)
+        if allowed is None:
+            allowed = self.policy.host_allowed((host or b"").decode("latin-1"))
+            self._hosts.remember(host, allowed)
+        return allowed
 
     def _rate_wait(self, key: str, method: str, path: str) -> int:
         """0 when the request may go on, else the whole seconds to wait (for Retry-After)."""
@@ -365,7 +401,7 @@ class SecurityMiddleware:
         await send({"type": "websocket.close", "code": 1008, "reason": code})
 
 
-def _cross_origin(headers: _Headers, scope: Scope, host: str, policy: SecurityPolicy) -> str | None:
+def _cross_origin(headers: _Headers, scheme: str, host: str, policy: SecurityPolicy) -> str | None:
     """Why a state-changing request or websocket is refused as cross-origin, or None.
 
     An Origin listed in `allowed_origins` passes whatever its Sec-Fetch-Site (a listed foreign site sends
@@ -383,7 +419,7 @@ def _cross_origin(headers: _Headers, scope: Scope, host: str, policy: SecurityPo
         )
     if origin is None:
         return None
-    scheme = {"ws": "http", "wss": "https"}.get(scope.get("scheme", "http"), scope.get("scheme", "http"))
+    scheme = {"ws": "http", "wss": "https"}.get(scheme, scheme)
     own = normalise_origin(f"{scheme}://{host}") if host else None
     if given is not None and given == own:
         return None
