@@ -1,6 +1,8 @@
 # handbench: API, landing page and browser workbench on one port (8000).
 #   docker build -t handbench .
-#   docker run --rm -p 8000:8000 handbench      # then open http://localhost:8000/
+#   docker run --rm -p 127.0.0.1:8000:8000 handbench   # then open the URL it prints (…/workbench/?token=...)
+# It binds 0.0.0.0 in the container, so it runs in token mode: writes and the workbench need the token, which
+# is HANDBENCH_TOKEN (docker run -e HANDBENCH_TOKEN=...) or one generated at start and printed in that URL.
 FROM python:3.11-slim
 
 ENV PYTHONDONTWRITEBYTECODE=1 \

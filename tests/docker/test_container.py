@@ -1,4 +1,5 @@
-"""The Docker image end to end: build, run, health, landing page, workbench in Chromium, stop.
+"""The Docker image end to end: build, run, health, landing page, workbench in Chromium, stop; its security
+model (binds 0.0.0.0, so token mode: the token printed in the URL, cross-origin writes refused).
 
 Slow (a build), so it runs only when asked: `HANDBENCH_DOCKER_TEST=1` and a `docker` command on PATH
 (on a machine without Docker, /work/shared/tools/container-engine.sh provides one).
@@ -46,6 +47,18 @@ def free_port() -> int:
 class Running:
     name: str  # container name
     url: str  # base URL on the host
+    token: str  # the token the container generated and printed
+
+
+def printed_token(name: str, deadline: float) -> str:
+    """The token in the ready line of the container's log (`open http://localhost:8000/workbench/?token=...`)."""
+    while True:
+        found = re.search(r"/workbench/\?token=([A-Za-z0-9_\-]+)", docker("logs", name).stdout)
+        if found:
+            return found.group(1)
+        if time.monotonic() > deadline:
+            pytest.fail("no URL with a token in the log:\n" + docker("logs", name).stdout[-3000:])
+        time.sleep(0.5)
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +76,7 @@ def container() -> Iterator[Running]:
             wait_for_health(url, time.monotonic() + 90)
         except RuntimeError:
             pytest.fail("container never became healthy:\n" + docker("logs", name).stdout[-3000:])
-        yield Running(name, url)
+        yield Running(name, url, printed_token(name, time.monotonic() + 30))
     finally:
         docker("stop", "-t", "10", name)
         docker("rm", "-f", name)
@@ -79,7 +92,8 @@ def test_landing_page_and_workbench_client(container: Running) -> None:
     landing = httpx.get(f"{container.url}/", timeout=5)
     assert landing.status_code == 200
     assert 'href="/workbench/"' in landing.text
-    workbench = httpx.get(f"{container.url}/workbench/", timeout=10)
+    assert httpx.get(f"{container.url}/workbench/", timeout=10).status_code == 401  # token mode
+    workbench = httpx.get(f"{container.url}/workbench/", params={"token": container.token}, timeout=10)
     assert workbench.status_code == 200
     assert "<title>Viser</title>" in workbench.text
 
@@ -97,7 +111,7 @@ def test_workbench_loads_a_hand_in_chromium(container: Running) -> None:
         browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 800, "height": 600})
-            page.goto(f"{container.url}/")
+            page.goto(f"{container.url}/?token={container.token}")  # the printed URL's token sets the cookie
             page.get_by_role("link", name="Open the workbench").click()
             page.get_by_text(re.compile(r"Session \d+")).first.wait_for(timeout=30_000)
             page.get_by_text("Updated in").first.wait_for(timeout=30_000)
@@ -124,7 +138,8 @@ def test_plan_a_grasp_through_the_containers_api(container: Running) -> None:
         "gravity": [0, 0, 0],
         "method": "socp",
     }
-    response = httpx.post(f"{container.url}/api/v1/grasp-plans", json=body, timeout=30)
+    auth = {"Authorization": f"Bearer {container.token}"}
+    response = httpx.post(f"{container.url}/api/v1/grasp-plans", json=body, headers=auth, timeout=30)
     assert response.status_code == 200
     plan = response.json()
     assert plan["status"] == "feasible" and plan["quality"]["force_closure"] is True
@@ -137,3 +152,20 @@ def test_uploads_live_on_the_data_volume(container: Running) -> None:
     assert path == "/data"
     probe = docker("exec", container.name, "touch", "/data/.write-probe")
     assert probe.returncode == 0
+
+
+def test_token_mode_refuses_without_the_printed_token(container: Running) -> None:
+    assert len(container.token) >= 32
+    refused = httpx.get(f"{container.url}/api/v1/hands", timeout=10)
+    assert refused.status_code == 401 and refused.json()["error"]["code"] == "unauthorized"
+    auth = {"Authorization": f"Bearer {container.token}"}
+    assert httpx.get(f"{container.url}/api/v1/hands", headers=auth, timeout=10).status_code == 200
+
+
+def test_cross_origin_upload_refused_even_with_the_token(container: Running) -> None:
+    headers = {"Authorization": f"Bearer {container.token}", "Origin": "http://evil.example"}
+    files = {"file": ("x.urdf", b"<robot name='x'><link name='a'/></robot>", "application/xml")}
+    refused = httpx.post(f"{container.url}/api/v1/hands", files=files, headers=headers, timeout=10)
+    assert refused.status_code == 403 and refused.json()["error"]["code"] == "cross_origin"
+    ids = {h["id"] for h in httpx.get(f"{container.url}/api/v1/hands", headers=headers, timeout=10).json()["hands"]}
+    assert "x" not in ids
