@@ -119,13 +119,13 @@ class SecurityPolicy:
     rate_limit_clients: int  # client addresses remembered (LRU)
 
     @classmethod
-    def from_settings(cls, settings: Settings, token: str | None = None) -> SecurityPolicy:
-        """The policy for `settings`; `token` overrides `settings.token` (a generated one)."""
+    def from_settings(cls, settings: Settings) -> SecurityPolicy:
+        """The policy for `settings` (`create_app` fills in a generated token in token mode)."""
         hosts = {h.strip().lower().rstrip(".").strip("[]") for h in settings.allowed_hosts if h.strip()}
         explicit = bool(settings.allowed_hosts)
         any_host = "*" in hosts or (not explicit and not is_loopback_host(settings.host))
         return cls(
-            token=token or settings.token or None,
+            token=settings.token or None,
             any_host=any_host,
             allowed_hosts=frozenset(hosts - {"*"}),
             allowed_origins=frozenset(o for o in (normalise_origin(x) for x in settings.allowed_origins) if o),
@@ -161,7 +161,7 @@ class SecurityPolicy:
         read = method in READ_METHODS
         in_api = path.startswith(API + "/")
         if not read:
-            return not (self.public_reads and is_computing_post(path))
+            return not (self.public_reads and method == "POST" and is_computing_post(path))
         if in_api:
             return not (self.public_reads and is_library_read(path))
         return path == WORKBENCH or path.startswith(WORKBENCH + "/")
