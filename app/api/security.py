@@ -342,8 +342,9 @@ class SecurityMiddleware:
             return
         await self.app(scope, receive, self._setting_cookie(send))
 
-    def _classify(self, peer: object) -> tuple[bool, bool]:
-        client = (peer, 0) if peer is not None else None
+    def _classify(self, peer: str | None) -> tuple[bool, bool]:
+        """(is a network peer, is local) for the peer's host, memoised."""
+        client = (str(peer), 0) if peer is not None else None
         answer = (is_network_peer(client), is_local_peer(client))
         self._peers.remember(peer, answer)
         return answer
