@@ -22,8 +22,10 @@ One pure ASGI middleware, `SecurityMiddleware`, checks every HTTP request and we
 A peer that is not an IP address (an in-process ASGI client such as Starlette's TestClient; a Unix socket) is
 *local*: it cannot be a browser reached by DNS rebinding, so the Host check is skipped for it (loopback peers
 are checked: a rebinding browser is one), and it counts as a loopback client for the rate limits and the
-sessions view. Websocket refusals close the handshake before
-it is accepted (uvicorn answers 403; with the `websocket.http.response` extension, the uniform body).
+sessions view. Without a token, a request that came in on a non-loopback local address (an app run by hand
+with `uvicorn --host 0.0.0.0`, its settings still saying loopback) is refused, health checks aside: 403
+`not_loopback`. Websocket refusals close the handshake before it is accepted (uvicorn answers 403; with the
+`websocket.http.response` extension, the uniform body).
 """
 
 from __future__ import annotations
@@ -291,6 +293,7 @@ class SecurityMiddleware:
         self._peers = _Memo()  # client host -> (is a network peer, is local)
         self._hosts = _Memo()  # Host header -> allowed
         self._origins = _Memo()  # (Origin, Sec-Fetch-Site, Host, scheme) -> refusal message or None
+        self._servers = _Memo()  # local address a connection came in on -> is loopback (or no IP)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         kind = scope["type"]
@@ -329,6 +332,9 @@ class SecurityMiddleware:
                 await self._refuse(scope, receive, send, 429, "rate_limited", message, None, {"Retry-After": str(wait)})
                 return
         if policy.token is None:
+            if not self._reached_on_loopback(scope.get("server")) and path != HEALTH_PATH:
+                await self._refuse(scope, receive, send, 403, "not_loopback", _bind_message(scope["server"]), "host")
+                return
             await self.app(scope, receive, send)
             return
         query_token = _query_token(scope)
@@ -347,6 +353,19 @@ class SecurityMiddleware:
         client = (str(peer), 0) if peer is not None else None
         answer = (is_network_peer(client), is_local_peer(client))
         self._peers.remember(peer, answer)
+        return answer
+
+    def _reached_on_loopback(self, server: tuple[str, int] | list | None) -> bool:
+        """Whether the connection came in on a loopback address (or on no IP address at all).
+
+        Without a token the app is configured for a loopback bind (`Settings.host`); an app started some other
+        way on another address (`uvicorn --host 0.0.0.0` without HANDBENCH_HOST) would be open to the network,
+        so its requests that arrive on a non-loopback address are refused instead."""
+        address = server[0] if server else None
+        answer = self._servers.get(address)
+        if answer is None:
+            answer = not is_network_peer(server) or is_loopback_host(str(address))
+            self._servers.remember(address, answer)
         return answer
 
     def _host_allowed(self, host: bytes | None) -> bool:
@@ -427,6 +446,13 @@ def _cross_origin(headers: _Headers, scheme: str, host: str, policy: SecurityPol
     return (
         f"cross-origin request refused: Origin {origin!r} is not this server's ({own or 'unknown'}); "
         "add it to the setting allowed_origins (HANDBENCH_ALLOWED_ORIGINS) to accept it"
+    )
+
+
+def _bind_message(server: object) -> str:
+    return (
+        f"this server is configured for a loopback bind without a token, but was reached on {server}; "
+        "start it with `handbench serve --host <address>` or set HANDBENCH_HOST (token mode) or HANDBENCH_TOKEN"
     )
 
 

@@ -44,9 +44,9 @@ REMOTE = {"X-Forwarded-For": "10.0.0.5"}  # a client on another machine, as a lo
 class Served:
     """`create_app(settings)` under uvicorn in a thread on a free loopback port."""
 
-    def __init__(self, settings: Settings, library_dir: Path):
+    def __init__(self, settings: Settings, library_dir: Path, bind: str = "127.0.0.1"):
         self.app = create_app(settings, library=TinyLibrary(library_dir))
-        self._server = uvicorn.Server(uvicorn_config(self.app, "127.0.0.1", 0))
+        self._server = uvicorn.Server(uvicorn_config(self.app, bind, 0))
         self._server.config.log_level = "warning"
         self._thread = threading.Thread(target=self._server.run, name="security-server", daemon=True)
 
@@ -69,9 +69,9 @@ class Served:
         return self.app.state.security.token
 
 
-def serve(tmp_path: Path, **settings: object) -> Iterator[Served]:
-    (tmp_path / "hands").mkdir(exist_ok=True)
-    served = Served(Settings(hand="tiny2", data_dir=tmp_path / "data", **settings), tmp_path / "hands").start()
+def serve(tmp_path: Path, bind: str = "127.0.0.1", **settings: object) -> Iterator[Served]:
+    (tmp_path / "hands").mkdir(parents=True, exist_ok=True)
+    served = Served(Settings(hand="tiny2", data_dir=tmp_path / "data", **settings), tmp_path / "hands", bind).start()
     try:
         yield served
     finally:
@@ -367,6 +367,35 @@ def test_origin_normalisation() -> None:
     assert normalise_origin("https://a.b:443") == normalise_origin("https://a.b")
     assert normalise_origin("http://[::1]:8000") == "http://[::1]:8000"
     assert normalise_origin("null") is None
+
+
+def own_network_address() -> str | None:
+    """This machine's IPv4 address on its default route (no packet is sent), or None."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        try:
+            sock.connect(("10.255.255.255", 1))
+        except OSError:
+            return None
+        address = sock.getsockname()[0]
+    return None if address.startswith("127.") or address == "0.0.0.0" else address
+
+
+def test_an_app_configured_for_loopback_but_bound_wider_refuses_the_network(tmp_path: Path) -> None:
+    """`uvicorn --host 0.0.0.0` on an app whose settings say loopback (no token): requests that arrive on
+    another address are refused rather than served without a token — by the Host check, and, when
+    allowed_hosts lets the name through, because they came in on a non-loopback address; loopback and health
+    still answer."""
+    address = own_network_address()
+    if address is None:
+        pytest.skip("this machine has no non-loopback IPv4 address")
+    for served in serve(tmp_path / "plain", bind="0.0.0.0"):
+        assert_error(httpx.get(f"http://{address}:{served.port}{API}/hands"), 403, "host_not_allowed")
+    for served in serve(tmp_path / "named", bind="0.0.0.0", allowed_hosts=[address]):
+        outside = f"http://{address}:{served.port}"
+        error = assert_error(httpx.get(f"{outside}{API}/hands"), 403, "not_loopback")
+        assert "HANDBENCH_HOST" in error["message"]
+        assert httpx.get(f"{outside}{API}/health").status_code == 200
+        assert httpx.get(f"{served.url}{API}/hands").status_code == 200
 
 
 # ---- the token printed by `handbench serve` ----
