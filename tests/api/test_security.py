@@ -25,6 +25,7 @@ import pytest
 import uvicorn
 import viser
 from fastapi.testclient import TestClient
+from pydantic import ValidationError
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect as ws_connect
 
@@ -360,6 +361,16 @@ def test_in_process_clients_count_as_local(tmp_path: Path) -> None:
     assert_error(remote.get(f"{API}/workbench/sessions"), 403, "forbidden")  # type: ignore[arg-type]
     assert_error(TestClient(app, client=("10.0.0.5", 1234)).get(f"{API}/hands"), 403, "host_not_allowed")  # type: ignore[arg-type]
     assert is_local_peer(None) and is_local_peer(("::ffff:127.0.0.1", 1)) and not is_local_peer(("192.168.1.2", 1))
+
+
+def test_list_settings_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("HANDBENCH_ALLOWED_HOSTS", "a.lab, b.lab")
+    monkeypatch.setenv("HANDBENCH_ALLOWED_ORIGINS", '["https://tools.lab", "http://x.lab:9000"]')
+    settings = Settings()
+    assert settings.allowed_hosts == ["a.lab", "b.lab"]
+    assert settings.allowed_origins == ["https://tools.lab", "http://x.lab:9000"]
+    with pytest.raises(ValidationError, match="allowed_origins: 'tools.lab' is not an origin"):
+        Settings(allowed_origins=["tools.lab"])
 
 
 def test_origin_normalisation() -> None:
