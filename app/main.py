@@ -37,7 +37,7 @@ from app.api.errors import register_error_handlers
 from app.api.keepalive import KeepAliveRecycleMiddleware
 from app.api.limits import BodyLimitMiddleware
 from app.settings import Settings, get_settings
-from app.storage import HandCatalogue, Store, default_data_dir
+from app.storage import HandCatalogue, Sandbox, SandboxLimits, Store, default_data_dir
 from app.workbench import relay, routes
 from app.workbench.hands import HandLibrary
 from app.workbench.server import Workbench
@@ -54,8 +54,9 @@ def static_dir(settings: Settings) -> Path:
 
 
 def build_store(settings: Settings) -> Store:
-    """The uploads under `settings.data_dir` (default: `default_data_dir()`)."""
-    return Store(settings.data_dir or default_data_dir())
+    """The uploads under `settings.data_dir` (default: `default_data_dir()`), parsed first in a sandbox."""
+    limits = SandboxLimits(settings.sandbox_workers, settings.sandbox_memory_mb, settings.sandbox_timeout)
+    return Store(settings.data_dir or default_data_dir(), Sandbox(limits))
 
 
 def build_catalogue(settings: Settings) -> HandCatalogue:
@@ -82,11 +83,13 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
         workbench = Workbench(settings.hand, library=workbench_library, viser_port=settings.viser_port)
         await run_in_threadpool(workbench.start)
         app.state.workbench = workbench
+        parts.store.sandbox.warm()  # a parsing process ready before the first upload
         try:
             yield
         finally:
             app.state.workbench = None
             await run_in_threadpool(workbench.stop)
+            parts.store.sandbox.close()
 
     app = FastAPI(
         title="handbench",

@@ -40,6 +40,26 @@ class Settings(BaseSettings):
         ge=0,
         description="responses per keep-alive connection before it is closed (spreads clients over workers); 0 = never",
     )
+    # ---- isolate: upload parsing in a sandbox, structural caps, storage quota (issue 11) ----
+    max_links: int = Field(500, gt=0, description="<link> elements of an uploaded URDF (counted before parsing)")
+    max_joints: int = Field(500, gt=0, description="<joint> elements of an uploaded URDF (counted before parsing)")
+    max_tree_depth: int = Field(
+        64, gt=0, description="links on the longest root-to-leaf chain of an uploaded URDF (scanned before parsing)"
+    )
+    max_hand_mesh_faces: int = Field(
+        2_000_000, gt=0, description="triangles of all meshes of an uploaded hand zip together (from file headers)"
+    )
+    max_storage_bytes: int = Field(
+        2 * 1024**3, gt=0, description="bytes all uploads (hands unpacked, meshes) may take in the data folder"
+    )
+    max_uploads: int = Field(1000, gt=0, description="uploaded hands and meshes the data folder may hold")
+    sandbox_workers: int = Field(
+        2, gt=0, le=16, description="processes parsing uploaded files (URDF, hand.toml, meshes) apart from the server"
+    )
+    sandbox_memory_mb: int = Field(
+        1536, ge=256, description="address space (MB, RLIMIT_AS) of one upload-parsing process"
+    )
+    sandbox_timeout: float = Field(20.0, gt=0, description="s one upload's parse may take before its process is killed")
 
 
 def get_settings(**overrides: Any) -> Settings:

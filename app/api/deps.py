@@ -32,7 +32,18 @@ class Api:
     def limits(self) -> UploadLimits:
         """The store's upload caps from the settings."""
         s = self.settings
-        return UploadLimits(s.max_upload_bytes, s.max_unzipped_bytes, s.max_zip_files, s.max_mesh_faces)
+        return UploadLimits(
+            max_bytes=s.max_upload_bytes,
+            max_unzipped_bytes=s.max_unzipped_bytes,
+            max_files=s.max_zip_files,
+            max_faces=s.max_mesh_faces,
+            max_links=s.max_links,
+            max_joints=s.max_joints,
+            max_tree_depth=s.max_tree_depth,
+            max_hand_faces=s.max_hand_mesh_faces,
+            max_storage_bytes=s.max_storage_bytes,
+            max_uploads=s.max_uploads,
+        )
 
 
 async def get_api(request: Request) -> Api:

@@ -19,6 +19,7 @@ from app.core.errors import (
     ForbiddenError,
     HandbenchError,
     HandNotFoundError,
+    InsufficientStorageError,
     InvalidInputError,
     MeshError,
     ObjectNotFoundError,
@@ -52,6 +53,7 @@ STATUS_BY_ERROR: dict[type[HandbenchError], int] = {
     PayloadTooLargeError: 413,
     UnsupportedMediaError: 415,
     ServiceBusyError: 503,
+    InsufficientStorageError: 507,
 }
 
 HTTP_CODES = {
@@ -64,6 +66,7 @@ HTTP_CODES = {
     415: "unsupported_media_type",
     422: "invalid_input",
     503: "service_unavailable",
+    507: "insufficient_storage",
 }
 
 
@@ -90,6 +93,7 @@ _MEANING = {
     415: "file type not accepted",
     422: "invalid input",
     503: "computation timed out or server busy",
+    507: "the uploads' storage quota is used up",
 }
 
 

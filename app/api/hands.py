@@ -32,7 +32,7 @@ async def get_hand(hand_id: HandId, api: ApiDep) -> Response:
     return json_response(await api.run(_detail, api.hands, hand_id))
 
 
-@router.post("", status_code=201, response_model=HandUploaded, responses=errors(400, 409, 413, 415, 422, 503))
+@router.post("", status_code=201, response_model=HandUploaded, responses=errors(400, 409, 413, 415, 422, 503, 507))
 async def upload_hand(
     file: Annotated[UploadFile, File(description="a .urdf, or a .zip of one URDF and its meshes")],
     api: ApiDep,

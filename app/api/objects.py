@@ -32,7 +32,7 @@ async def get_object(object_id: ObjectId, api: ApiDep) -> Response:
     return json_response(await api.run(_one, api.store, object_id))
 
 
-@router.post("", status_code=201, response_model=ObjectInfo, responses=errors(400, 409, 413, 415, 422, 503))
+@router.post("", status_code=201, response_model=ObjectInfo, responses=errors(400, 409, 413, 415, 422, 503, 507))
 async def upload_object(
     file: Annotated[UploadFile, File(description="an STL, OBJ, PLY or GLB mesh")],
     api: ApiDep,
@@ -110,8 +110,7 @@ def grasp_object(spec: ObjectSpec, store: Store) -> GraspObject:
     if isinstance(spec, PresetObject):
         base = _preset(spec.name, spec.mass, spec.mu)
     elif isinstance(spec, MeshObject):
-        revision = store.require_object(spec.mesh_id)["revision"]
-        base = _mesh(store, spec.mesh_id, revision, spec.mass, spec.density, spec.mu)
+        base = _mesh(store, spec.mesh_id, spec.mass, spec.density, spec.mu)
     else:
         base = _primitive(spec.kind, tuple(spec.size), spec.mass, spec.density, spec.mu)
     return base.with_pose(transform(spec.pose))
@@ -130,10 +129,14 @@ def _preset(name: str, mass, mu) -> GraspObject:
     return replace(obj, **changes) if changes else obj
 
 
-@functools.lru_cache(maxsize=32)
-def _mesh(store: Store, mesh_id: str, revision: str, mass, density, mu) -> GraspObject:
-    mesh, _ = store.mesh(mesh_id)
+def _mesh(store: Store, mesh_id: str, mass, density, mu) -> GraspObject:
+    """The object of an uploaded mesh, kept in the store's one bounded mesh cache (forgotten on delete)."""
     if mass is None and density is None:
+        store.require_object(mesh_id)  # an unknown id is named first
         raise InvalidInputError("an uploaded mesh needs its mass (kg) or density (kg/m^3)", field="object.mass")
-    kwargs = {} if mu is None else {"mu": mu}
-    return mesh_object(mesh, mass=mass, density=density, name=mesh_id, **kwargs)
+
+    def build(mesh, mass, density, mu) -> GraspObject:
+        kwargs = {} if mu is None else {"mu": mu}
+        return mesh_object(mesh, mass=mass, density=density, name=mesh_id, **kwargs)
+
+    return store.mesh_object(mesh_id, build, mass, density, mu)

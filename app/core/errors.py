@@ -75,6 +75,12 @@ class PayloadTooLargeError(HandbenchError):
     code = "payload_too_large"
 
 
+class InsufficientStorageError(HandbenchError):
+    """An upload that would take the data folder's uploads over their storage quota (507)."""
+
+    code = "insufficient_storage"
+
+
 class UnsupportedMediaError(HandbenchError):
     """A file of a type the endpoint does not accept."""
 

@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import copy
 import io
+import json
 import math
+import re
+import struct
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -250,6 +253,12 @@ def load_mesh(
     ext = Path(filename).suffix.lower().lstrip(".")
     if ext not in MESH_FORMATS:
         raise MeshError(f"unsupported mesh format {ext or '(none)'!r}; valid: {', '.join(MESH_FORMATS)}", field="file")
+    counted = header_counts(data, ext)
+    if counted is not None and counted[0] > max_faces:
+        raise MeshError(
+            f"{filename!r} declares {counted[0]} faces, more than the cap of {max_faces} (read before parsing)",
+            field="file",
+        )
     try:
         loaded = trimesh.load(io.BytesIO(data), file_type=ext, force=None)
     except Exception as e:  # trimesh raises many types on garbage input
@@ -261,6 +270,71 @@ def load_mesh(
     mesh.apply_scale(scale)
     _check_mesh_geometry(mesh, filename)
     return mesh
+
+
+def header_counts(data: bytes, ext: str) -> tuple[int, int] | None:
+    """(faces, vertices) a mesh file declares, read cheaply before any parser sees it; None when the format
+    (or a malformed file) does not say. Binary STL: the uint32 at byte 80; ASCII STL: its `facet` lines;
+    PLY: the header's `element face N` / `element vertex N`; OBJ: its `f` / `v` lines (a polygon counted
+    as one face); GLB: the accessor counts of every mesh a node places (instances counted each time)."""
+    ext = ext.lower().lstrip(".")
+    try:
+        if ext == "stl":
+            return _stl_counts(data)
+        if ext == "ply":
+            return _ply_counts(data)
+        if ext == "obj":
+            return _line_count(data, b"f"), _line_count(data, b"v")
+        if ext == "glb":
+            return _glb_counts(data)
+    except (ValueError, KeyError, TypeError, IndexError, struct.error, AttributeError):
+        return None
+    return None
+
+
+def _line_count(data: bytes, keyword: bytes) -> int:
+    """Lines of `data` that start with `keyword` and a blank (leading blanks allowed)."""
+    return len(re.findall(rb"(?m)^[ \t]*" + keyword + rb"[ \t]", data))
+
+
+def _stl_counts(data: bytes) -> tuple[int, int] | None:
+    if len(data) >= 84:
+        (n,) = struct.unpack_from("<I", data, 80)
+        if len(data) == 84 + 50 * n or not data[:5].lower().startswith(b"solid"):
+            return n, 3 * n
+    n = _line_count(data, b"facet")
+    return (n, 3 * n) if n else None
+
+
+def _ply_counts(data: bytes) -> tuple[int, int] | None:
+    end = data.find(b"end_header", 0, 1 << 16)
+    if not data.startswith(b"ply") or end < 0:
+        return None
+    header = data[:end].decode("ascii", "replace")
+    counts = dict(re.findall(r"(?m)^element\s+(\w+)\s+(\d+)", header))
+    return int(counts.get("face", 0)), int(counts.get("vertex", 0))
+
+
+def _glb_counts(data: bytes) -> tuple[int, int] | None:
+    if data[:4] != b"glTF" or len(data) < 20:
+        return None
+    length, kind = struct.unpack_from("<II", data, 12)
+    if kind != 0x4E4F534A:  # 'JSON'
+        return None
+    doc = json.loads(data[20 : 20 + length])
+    accessors = doc.get("accessors", [])
+    per_mesh = []
+    for mesh in doc.get("meshes", []):
+        faces = vertices = 0
+        for prim in mesh.get("primitives", []):
+            n_vertices = int(accessors[prim["attributes"]["POSITION"]]["count"])
+            n_indices = int(accessors[prim["indices"]]["count"]) if "indices" in prim else n_vertices
+            faces += n_indices // 3
+            vertices += n_vertices
+        per_mesh.append((faces, vertices))
+    placed = [node["mesh"] for node in doc.get("nodes", []) if "mesh" in node]
+    used = placed if placed else range(len(per_mesh))
+    return sum(per_mesh[m][0] for m in used), sum(per_mesh[m][1] for m in used)
 
 
 def _as_single_mesh(loaded: object, filename: str) -> trimesh.Trimesh:

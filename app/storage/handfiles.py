@@ -63,6 +63,30 @@ def validate_hand(urdf: Path, files: Path, tables: dict) -> tuple[HandModel, Pat
         raise
 
 
+def hand_facts(urdf: Path, files: Path) -> dict:
+    """Check a staged upload (`validate_hand` with its hand.toml) and return what its manifest records, as
+    plain data (this runs in the sandbox, `app.storage.sandbox`): name, title, hand_toml and base_dir
+    (absolute paths or None), counts, finger_names, problems, flags."""
+    tables, toml_path = hand_tables(urdf, files)
+    hand, base_dir = validate_hand(urdf, files, tables)
+    doc = hand.doc
+    assert doc is not None  # load_hand keeps the parsed URDF
+    return {
+        "name": doc.name,
+        "title": hand.title if toml_path is not None and "title" in tables else doc.name,
+        "hand_toml": None if toml_path is None else str(toml_path),
+        "base_dir": str(base_dir),
+        "counts": {
+            "joints": hand.n_joints,
+            "actuated": hand.n_act,
+            "actuators": len(tables.get("actuators", ())) or hand.n_act,
+        },
+        "finger_names": [f.name for f in hand.fingers],
+        "problems": list(hand.problems),
+        "flags": [f.as_dict() for f in hand.flags],
+    }
+
+
 def load_uploaded_hand(folder: Path, manifest: dict) -> HandModel:
     """Build the HandModel of the upload in `folder` (`hands/<id>/`) from its manifest: its URDF, its
     hand.toml's tables, meshes resolved inside the upload's `files/` folder only."""

@@ -14,9 +14,17 @@ the target exists. A crash leaves at most a staging folder (removed later), neve
 concurrent uploads of one id (threads or processes) exactly one rename wins, the other gets ConflictError.
 A delete renames the folder into `staging/` first, so readers see the whole upload or none of it.
 
-The store only reads and writes files (zip safety in `app.storage.zipsafe`, a hand upload's check in
-`app.storage.handfiles`); which hand an id names, and keeping the built models, is the catalogue's
-(`app.storage.catalogue`).
+The store only reads and writes files (zip safety in `app.storage.zipsafe`, structural caps on the bytes
+in `app.storage.caps`); every parse of an uploaded file runs first in its `Sandbox` (`app.storage.sandbox`,
+a separate process with memory and time limits), which answers the facts the manifest records. Which hand
+an id names, and keeping the built models, is the catalogue's (`app.storage.catalogue`).
+
+An upload is committed only while its request still wants it: `app.core.budget.checkpoint()` runs right
+before the rename, so an upload answered 503 (its budget ran out) is never committed afterwards.
+
+Quota: the uploads together may take `UploadLimits.max_storage_bytes` (each manifest records the bytes
+it put on disk, `stored_bytes`, so usage is a sum over manifests, not a walk of the tree) and number
+`max_uploads`; an upload over either is refused with InsufficientStorageError (507) before it is parsed.
 """
 
 from __future__ import annotations
@@ -34,17 +42,21 @@ from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 
+from app.core import budget
 from app.core.errors import (
     ConflictError,
     ForbiddenError,
     HandNotFoundError,
+    InsufficientStorageError,
     InvalidInputError,
     ObjectNotFoundError,
     PayloadTooLargeError,
     UnsupportedMediaError,
 )
-from app.core.objects import MESH_FORMATS, load_mesh
-from app.storage.handfiles import hand_tables, validate_hand
+from app.core.objects import MESH_FORMATS, GraspObject, load_mesh
+from app.storage import caps
+from app.storage.meshcache import MeshCache
+from app.storage.sandbox import Sandbox
 from app.storage.zipsafe import display_name, extract_zip, safe_name
 
 ID_PATTERN = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
@@ -63,7 +75,19 @@ class UploadLimits:
     max_files: int = 1000
     """Members of a zip."""
     max_faces: int = 200_000
-    """Triangles of an uploaded object mesh."""
+    """Triangles of an uploaded object mesh (from its header before parsing, then counted)."""
+    max_links: int = 500
+    """`<link>` elements of an uploaded URDF."""
+    max_joints: int = 500
+    """`<joint>` elements of an uploaded URDF."""
+    max_tree_depth: int = 64
+    """Links on the longest parent chain of an uploaded URDF."""
+    max_hand_faces: int = 2_000_000
+    """Triangles of all the meshes of an uploaded hand together (from their headers)."""
+    max_storage_bytes: int = 2 * 1024**3
+    """Bytes all uploads together may take on disk (hands unpacked)."""
+    max_uploads: int = 1000
+    """Uploaded hands plus uploaded meshes."""
 
 
 def default_data_dir() -> Path:
@@ -94,10 +118,21 @@ def check_id(value: str, what: str = "id") -> str:
 class Store:
     """The uploads under one data folder. Safe for concurrent use by threads and processes."""
 
-    def __init__(self, root: Path | str):
+    def __init__(self, root: Path | str, sandbox: Sandbox | None = None, *, meshes: MeshCache | None = None):
+        """`sandbox` parses uploads (default: one of its own, started on first upload); `meshes` keeps loaded
+        object meshes and the objects built from them (default: `MeshCache()`)."""
         self.root = Path(root).expanduser().resolve()
         self._lock = threading.Lock()
-        self._meshes: dict[tuple[str, str], object] = {}  # (id, revision) -> trimesh.Trimesh
+        self._sandbox = sandbox
+        self.meshes = meshes if meshes is not None else MeshCache()
+
+    @property
+    def sandbox(self) -> Sandbox:
+        """The parsing processes of this store's uploads (made on first use when none was given)."""
+        with self._lock:
+            if self._sandbox is None:
+                self._sandbox = Sandbox()
+            return self._sandbox
 
     @property
     def hands_dir(self) -> Path:
@@ -135,23 +170,29 @@ class Store:
         """The manifest of uploaded mesh `object_id`; ObjectNotFoundError listing the uploads if absent."""
         manifest = self.object_manifest(object_id)
         if manifest is None:
+            self.meshes.forget(object_id)  # deleted, perhaps by another process
             ids = ", ".join(m["id"] for m in self.object_manifests()) or "(none)"
             raise ObjectNotFoundError(f"uploaded mesh {object_id!r} not found; uploaded: {ids}", field="mesh_id")
         return manifest
 
     def mesh(self, object_id: str):
-        """(trimesh.Trimesh in m, manifest) of an uploaded mesh, loaded once per revision."""
+        """(trimesh.Trimesh in m, manifest) of an uploaded mesh, loaded once per revision (kept in `meshes`)."""
         manifest = self.require_object(object_id)
-        key = (object_id, manifest["revision"])
-        with self._lock:
-            if key in self._meshes:
-                return self._meshes[key], manifest
-        path = self.objects_dir / object_id / manifest["file"]
-        mesh = load_mesh(path, manifest["file"], scale=manifest["scale"], max_faces=10**9)
-        with self._lock:
-            for old in [k for k in self._meshes if k[0] == object_id]:
-                del self._meshes[old]
-            return self._meshes.setdefault(key, mesh), manifest
+        key = (object_id, manifest["revision"], ())
+        faces = int(manifest.get("faces", 0))
+
+        def load():
+            path = self.objects_dir / object_id / manifest["file"]
+            return load_mesh(path, manifest["file"], scale=manifest["scale"], max_faces=max(faces, 1))
+
+        return self.meshes.get(key, load, faces), manifest
+
+    def mesh_object(self, object_id: str, build, *options) -> GraspObject:
+        """The GraspObject `build(mesh, *options)` makes of uploaded mesh `object_id`, kept in `meshes` per
+        (id, revision, options) and forgotten when the mesh is deleted."""
+        mesh, manifest = self.mesh(object_id)
+        key = (object_id, manifest["revision"], tuple(options))
+        return self.meshes.get(key, lambda: build(mesh, *options), int(manifest.get("faces", 0)))
 
     # ---- hands ------------------------------------------------------------------------------------
     def add_hand(
@@ -173,6 +214,9 @@ class Store:
         if hand_id is not None:
             self._check_free(self.hands_dir, check_id(hand_id, "hand id"), reserved, "hand")
         kind = _hand_file_kind(data, filename)
+        if kind == "urdf":
+            caps.check_urdf(data, **_urdf_caps(limits))
+        self._check_quota(len(data), limits)
         stage = self._stage()
         try:
             files = stage / "files"
@@ -180,35 +224,34 @@ class Store:
                 urdf = extract_zip(
                     data, files, max_files=limits.max_files, max_unzipped_bytes=limits.max_unzipped_bytes
                 )
+                caps.check_urdf(urdf.read_bytes(), **_urdf_caps(limits))
+                caps.check_hand_meshes(files, max_faces=limits.max_hand_faces)
             else:
                 urdf = files / safe_name(filename, ".urdf")
                 _write(urdf, data)
-            tables, toml_path = hand_tables(urdf, files)
-            hand, base_dir = validate_hand(urdf, files, tables)
-            doc = hand.doc
-            assert doc is not None  # load_hand keeps the parsed URDF
-            hid = hand_id or slug(doc.name)
+            stored = _tree_bytes(files)
+            self._check_quota(stored, limits)
+            facts = self.sandbox.check_hand(urdf, files)  # every parser runs in the sandbox first
+            hid = hand_id or slug(facts["name"])
             if not hid:
                 raise InvalidInputError(
-                    f"cannot derive an id from the robot name {doc.name!r}; give the form field 'id'", field="id"
+                    f"cannot derive an id from the robot name {facts['name']!r}; give the form field 'id'", field="id"
                 )
             check_id(hid, "hand id")
             self._check_free(self.hands_dir, hid, reserved, "hand")
+            toml_path = facts["hand_toml"]
             manifest = {
                 "id": hid,
-                "title": hand.title if toml_path is not None and "title" in tables else doc.name,
+                "title": facts["title"],
                 "source": f"upload: {display_name(filename)}",
                 "urdf": urdf.relative_to(stage).as_posix(),
-                "base_dir": base_dir.relative_to(stage).as_posix(),
-                "hand_toml": toml_path.relative_to(stage).as_posix() if toml_path is not None else None,
-                "counts": {
-                    "joints": hand.n_joints,
-                    "actuated": hand.n_act,
-                    "actuators": len(tables.get("actuators", ())) or hand.n_act,
-                },
-                "finger_names": [f.name for f in hand.fingers],
-                "problems": list(hand.problems),
-                "flags": [f.as_dict() for f in hand.flags],
+                "base_dir": Path(facts["base_dir"]).relative_to(stage).as_posix(),
+                "hand_toml": Path(toml_path).relative_to(stage).as_posix() if toml_path is not None else None,
+                "counts": facts["counts"],
+                "finger_names": facts["finger_names"],
+                "problems": facts["problems"],
+                "flags": facts["flags"],
+                "stored_bytes": stored,
                 **_provenance(data, filename),
             }
             _write(stage / "manifest.json", json.dumps(manifest, indent=1).encode())
@@ -251,20 +294,20 @@ class Store:
         oid = object_id or (slug(Path(filename).stem)[:55].strip("-_") or "mesh") + "-" + provenance["sha256"][:8]
         check_id(oid, "object id")
         self._check_free(self.objects_dir, oid, reserved, "object")
-        mesh = load_mesh(data, f"mesh.{ext}", scale=scale, max_faces=limits.max_faces)
+        caps.check_mesh(data, ext, display_name(filename), max_faces=limits.max_faces)
+        self._check_quota(len(data), limits)
         stage = self._stage()
         try:
             _write(stage / f"mesh.{ext}", data)
+            facts = self.sandbox.check_mesh(stage / f"mesh.{ext}", f"mesh.{ext}", scale, limits.max_faces)
             manifest = {
                 "id": oid,
                 "name": Path(display_name(filename)).stem,
                 "format": ext,
                 "file": f"mesh.{ext}",
                 "scale": float(scale),
-                "faces": int(len(mesh.faces)),
-                "vertices": int(len(mesh.vertices)),
-                "watertight": bool(mesh.is_watertight),
-                "extents": [float(e) for e in mesh.extents],
+                **facts,
+                "stored_bytes": len(data),
                 **provenance,
             }
             _write(stage / "manifest.json", json.dumps(manifest, indent=1).encode())
@@ -279,8 +322,31 @@ class Store:
             raise ForbiddenError(
                 f"object {object_id!r} is a preset; only uploaded meshes can be deleted", field="object_id"
             )
-        if not self._remove(self.objects_dir, object_id):
+        removed = self._remove(self.objects_dir, object_id)
+        self.meshes.forget(object_id)
+        if not removed:
             raise ObjectNotFoundError(f"uploaded mesh {object_id!r} not found", field="object_id")
+
+    # ---- quota ------------------------------------------------------------------------------------
+    def usage(self) -> tuple[int, int]:
+        """(bytes, count) of all uploads, summed from their manifests (`stored_bytes`, else `bytes`)."""
+        manifests = self.hand_manifests() + self.object_manifests()
+        return sum(int(m.get("stored_bytes", m.get("bytes", 0))) for m in manifests), len(manifests)
+
+    def _check_quota(self, incoming: int, limits: UploadLimits) -> None:
+        used, count = self.usage()
+        if count >= limits.max_uploads:
+            raise InsufficientStorageError(
+                f"the data folder holds {count} uploads, the cap is {limits.max_uploads} (HANDBENCH_MAX_UPLOADS); "
+                "delete some first",
+                field="file",
+            )
+        if used + incoming > limits.max_storage_bytes:
+            raise InsufficientStorageError(
+                f"the upload needs {incoming} bytes but the uploads use {used} of their quota of "
+                f"{limits.max_storage_bytes} bytes (HANDBENCH_MAX_STORAGE_BYTES); delete some first",
+                field="file",
+            )
 
     # ---- staging and commits ----------------------------------------------------------------------
     def clean_staging(self, older_than: float = STALE_STAGING_S) -> int:
@@ -311,6 +377,7 @@ class Store:
             raise ConflictError(f"{what} id {item_id!r} is already taken (by {where}); choose another id", field="id")
 
     def _commit(self, stage: Path, parent: Path, item_id: str, what: str) -> None:
+        budget.checkpoint()  # the request was answered with an error (its budget ran out): never commit it
         _fsync_tree(stage)
         target = parent / item_id
         try:
@@ -356,6 +423,15 @@ def _manifest(parent: Path, item_id: str) -> dict | None:
         return None
     except (OSError, ValueError):
         return None  # unreadable: treated as absent rather than failing every listing
+
+
+def _urdf_caps(limits: UploadLimits) -> dict[str, int]:
+    return {"max_links": limits.max_links, "max_joints": limits.max_joints, "max_tree_depth": limits.max_tree_depth}
+
+
+def _tree_bytes(folder: Path) -> int:
+    """Bytes of the files below `folder` (an upload being staged)."""
+    return sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
 
 
 def _check_size(data: bytes, limits: UploadLimits) -> None:
