@@ -1,7 +1,9 @@
 """Safe URDF reading: one parse of the XML into plain records, and a sanitized copy for Pinocchio.
 
 Everything a hand file can contain that would trip Pinocchio or urdfdom is handled here, once:
-entity expansion and DTDs are refused (defusedxml), every number must be finite, mesh paths are
+entity expansion and DTDs are refused (defusedxml), every number must be finite and within a plausible
+range for a hand (MAX_LENGTH for lengths and angles, MAX_MASS, MAX_INERTIA, MAX_ABS otherwise: 1e308 is
+refused naming the element; inertias no body has are flagged by `app.core.plausibility`), mesh paths are
 resolved against the hand's own folder and may not leave it, `<capsule>` is kept (urdfdom drops it),
 `<mimic>` is read by us (Pinocchio refuses a mimic joint that comes before its source), and
 `continuous` joints become revolute joints on [-pi, pi] so that every joint has one coordinate.
@@ -24,6 +26,10 @@ MAX_URDF_BYTES = 8 * 1024 * 1024
 MOVABLE_TYPES = ("revolute", "prismatic")
 SUPPORTED_TYPES = ("revolute", "prismatic", "continuous", "fixed")
 SHAPE_KINDS = ("box", "cylinder", "sphere", "capsule", "mesh")
+MAX_ABS = 1e6  # any number of a URDF, in SI units (effort N·m / N, velocity rad/s / m/s, mimic, colours ...)
+MAX_LENGTH = 1e3  # m (origins, shape sizes, prismatic limits) and rad (rpy, revolute limits)
+MAX_MASS = 1e3  # kg of one link
+MAX_INERTIA = 1e3  # kg·m², each inertia entry
 
 
 @dataclass(frozen=True)
@@ -113,7 +119,9 @@ def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
     )
 
 
-def _floats(text: str | None, count: int, what: str, default: tuple[float, ...] | None = None) -> np.ndarray:
+def _floats(
+    text: str | None, count: int, what: str, default: tuple[float, ...] | None = None, bound: float = MAX_ABS
+) -> np.ndarray:
     if text is None:
         if default is None:
             raise UrdfError(f"{what}: missing value", field=what)
@@ -126,19 +134,25 @@ def _floats(text: str | None, count: int, what: str, default: tuple[float, ...] 
         raise UrdfError(f"{what}: expected {count} numbers, got {values.size} ('{text}')", field=what)
     if not np.all(np.isfinite(values)):
         raise UrdfError(f"{what}: non-finite number in '{text}' (NaN or inf)", field=what)
+    if np.any(np.abs(values) > bound):
+        worst = float(values[np.argmax(np.abs(values))])
+        raise UrdfError(f"{what}: {worst:g} is beyond the plausible range of ±{bound:g} (SI units)", field=what)
     return values
 
 
-def _float(element: ET.Element, attr: str, what: str, default: float | None = None) -> float:
-    return float(_floats(element.get(attr), 1, f"{what} {attr}", None if default is None else (default,))[0])
+def _float(
+    element: ET.Element, attr: str, what: str, default: float | None = None, bound: float = MAX_ABS
+) -> float:
+    fallback = None if default is None else (default,)
+    return float(_floats(element.get(attr), 1, f"{what} {attr}", fallback, bound)[0])
 
 
 def _origin(element: ET.Element, what: str) -> np.ndarray:
     node = element.find("origin")
     T = np.eye(4)
     if node is not None:
-        T[:3, 3] = _floats(node.get("xyz"), 3, f"{what} origin xyz", (0.0, 0.0, 0.0))
-        T[:3, :3] = rpy_matrix(_floats(node.get("rpy"), 3, f"{what} origin rpy", (0.0, 0.0, 0.0)))
+        T[:3, 3] = _floats(node.get("xyz"), 3, f"{what} origin xyz", (0.0, 0.0, 0.0), MAX_LENGTH)
+        T[:3, :3] = rpy_matrix(_floats(node.get("rpy"), 3, f"{what} origin rpy", (0.0, 0.0, 0.0), MAX_LENGTH))
     return T
 
 
@@ -252,16 +266,19 @@ def _shape(
     T = _origin(node, what)
     rgba = _rgba(node.find("material"), materials, what)
     if g.tag == "box":
-        size = tuple(_floats(g.get("size"), 3, f"{what} box size"))
+        size = tuple(_floats(g.get("size"), 3, f"{what} box size", None, MAX_LENGTH))
     elif g.tag in ("cylinder", "capsule"):
-        size = (_float(g, "radius", f"{what} {g.tag}"), _float(g, "length", f"{what} {g.tag}"))
+        size = (
+            _float(g, "radius", f"{what} {g.tag}", None, MAX_LENGTH),
+            _float(g, "length", f"{what} {g.tag}", None, MAX_LENGTH),
+        )
     elif g.tag == "sphere":
-        size = (_float(g, "radius", f"{what} sphere"),)
+        size = (_float(g, "radius", f"{what} sphere", None, MAX_LENGTH),)
     elif g.tag == "mesh":
         name = g.get("filename")
         if not name:
             raise UrdfError(f"{what}: <mesh> without filename", field=what)
-        scale = tuple(_floats(g.get("scale"), 3, f"{what} mesh scale", (1.0, 1.0, 1.0)))
+        scale = tuple(_floats(g.get("scale"), 3, f"{what} mesh scale", (1.0, 1.0, 1.0), MAX_LENGTH))
         path = _resolve_mesh(name, resolver, what)
         return UrdfShape(link, "mesh", (), T, path, scale, rgba)
     else:
@@ -339,8 +356,8 @@ def _joint(node: ET.Element, notes: list[str]) -> UrdfJoint:
     elif jtype in MOVABLE_TYPES:
         if limit is None:
             raise UrdfError(f"{what}: a {jtype} joint needs <limit lower upper>", field=name)
-        lower = _float(limit, "lower", what, 0.0)
-        upper = _float(limit, "upper", what, 0.0)
+        lower = _float(limit, "lower", what, 0.0, MAX_LENGTH)
+        upper = _float(limit, "upper", what, 0.0, MAX_LENGTH)
         if upper < lower:
             raise UrdfError(f"{what}: limit upper {upper} < lower {lower}", field=name)
         limit_node = limit
@@ -383,16 +400,17 @@ def _inertial(link: ET.Element, what: str) -> UrdfInertial | None:
         return None
     T = _origin(inertial, f"{what} inertial")
     mass_node = inertial.find("mass")
-    mass = _float(mass_node, "value", f"{what} mass") if mass_node is not None else 0.0
+    mass = _float(mass_node, "value", f"{what} mass", None, MAX_MASS) if mass_node is not None else 0.0
     node = inertial.find("inertia")
     keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     v = dict.fromkeys(keys, 0.0)
     if node is not None:
-        v = {key: _float(node, key, f"{what} inertia", 0.0) for key in keys}
+        v = {key: _float(node, key, f"{what} inertia", 0.0, MAX_INERTIA) for key in keys}
     if mass < 0.0:
         raise UrdfError(f"{what}: negative mass {mass}", field=what)
     inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     return UrdfInertial(mass, T, inertia)
+
 
 
 def _pinocchio_xml(root: ET.Element, links: tuple[str, ...], joints: tuple[UrdfJoint, ...]) -> str:

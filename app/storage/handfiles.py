@@ -7,6 +7,7 @@ Pure reading: the store (`app.storage.store`) decides where the files are, the c
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path, PurePosixPath
 
@@ -16,6 +17,7 @@ from app.core.presets import grasp_presets
 
 # the tables an upload's hand.toml may set
 HAND_TABLES = ("title", "fingers", "thumb", "joints", "actuators", "sensors", "grasp_presets")
+MAX_TOML_NUMBER = 1e9  # |x| of any number in an uploaded hand.toml (SI units): beyond it the value is absurd
 
 
 def hand_tables(urdf: Path, files: Path) -> tuple[dict, Path | None]:
@@ -33,7 +35,28 @@ def read_tables(path: Path) -> dict:
         meta = tomllib.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise UrdfError(f"hand.toml is not valid TOML: {exc}", field="hand.toml") from None
-    return {key: meta[key] for key in HAND_TABLES if key in meta}
+    tables = {key: meta[key] for key in HAND_TABLES if key in meta}
+    _check_numbers(tables, "")
+    return tables
+
+
+def _check_numbers(value: object, where: str) -> None:
+    """UrdfError naming the first NaN, infinite or absurd (> MAX_TOML_NUMBER) number, by its TOML path.
+    An iterative walk: a deeply nested table cannot exhaust the stack."""
+    stack = [(value, where)]
+    while stack:
+        item, path = stack.pop()
+        if isinstance(item, dict):
+            stack.extend((v, f"{path}.{k}" if path else str(k)) for k, v in item.items())
+        elif isinstance(item, list):
+            stack.extend((v, f"{path}[{i}]") for i, v in enumerate(item))
+        elif isinstance(item, int) and not isinstance(item, bool) and abs(item) > MAX_TOML_NUMBER:
+            raise UrdfError(f"hand.toml {path} = {item}: beyond ±{MAX_TOML_NUMBER:g}", field=f"hand.toml:{path}")
+        elif isinstance(item, float) and not (math.isfinite(item) and abs(item) <= MAX_TOML_NUMBER):
+            raise UrdfError(
+                f"hand.toml {path} = {item!r}: numbers must be finite and within ±{MAX_TOML_NUMBER:g}",
+                field=f"hand.toml:{path}",
+            )
 
 
 def validate_hand(urdf: Path, files: Path, tables: dict) -> tuple[HandModel, Path]:
