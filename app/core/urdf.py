@@ -122,29 +122,33 @@ def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
 def _floats(
     text: str | None, count: int, what: str, default: tuple[float, ...] | None = None, bound: float = MAX_ABS
 ) -> np.ndarray:
+    """`count` numbers from an attribute's text (or `default` when it is absent), each finite and within
+    ±`bound`; UrdfError naming `what` otherwise. Checked in plain Python: this runs for every number."""
     if text is None:
         if default is None:
             raise UrdfError(f"{what}: missing value", field=what)
         return np.array(default, dtype=float)
     try:
-        values = np.array([float(t) for t in text.split()], dtype=float)
+        values = [float(t) for t in text.split()]
     except ValueError:
         raise UrdfError(f"{what}: '{text}' is not a list of numbers", field=what) from None
-    if values.size != count:
-        raise UrdfError(f"{what}: expected {count} numbers, got {values.size} ('{text}')", field=what)
-    if not np.all(np.isfinite(values)):
-        raise UrdfError(f"{what}: non-finite number in '{text}' (NaN or inf)", field=what)
-    if np.any(np.abs(values) > bound):
-        worst = float(values[np.argmax(np.abs(values))])
-        raise UrdfError(f"{what}: {worst:g} is beyond the plausible range of ±{bound:g} (SI units)", field=what)
-    return values
+    if len(values) != count:
+        raise UrdfError(f"{what}: expected {count} numbers, got {len(values)} ('{text}')", field=what)
+    for value in values:
+        if not math.isfinite(value):
+            raise UrdfError(f"{what}: non-finite number in '{text}' (NaN or inf)", field=what)
+        if abs(value) > bound:
+            raise UrdfError(f"{what}: {value:g} is beyond the plausible range of ±{bound:g} (SI units)", field=what)
+    return np.array(values, dtype=float)
 
 
 def _float(
     element: ET.Element, attr: str, what: str, default: float | None = None, bound: float = MAX_ABS
 ) -> float:
-    fallback = None if default is None else (default,)
-    return float(_floats(element.get(attr), 1, f"{what} {attr}", fallback, bound)[0])
+    text = element.get(attr)
+    if text is None and default is not None:
+        return default
+    return float(_floats(text, 1, f"{what} {attr}", None, bound)[0])
 
 
 def _origin(element: ET.Element, what: str) -> np.ndarray:
