@@ -108,9 +108,18 @@ class _Worker:
 class Sandbox:
     """A small pool of parsing processes; thread-safe. `check_hand` / `check_mesh` are the only entries."""
 
-    def __init__(self, limits: SandboxLimits = SandboxLimits(), *, test_hooks: bool = False):  # noqa: B008 (frozen)
+    def __init__(
+        self,
+        limits: SandboxLimits = SandboxLimits(),  # noqa: B008 (frozen)
+        *,
+        test_hooks: bool = False,
+        test_delay_s: float = 0.0,
+    ):
+        """`test_hooks` enables the test operations of `call` in the workers; `test_delay_s` (with them) makes
+        every parse sleep first, as a slow file would."""
         self.limits = limits
         self.test_hooks = test_hooks
+        self.test_delay_s = test_delay_s if test_hooks else 0.0
         self._ctx = _context()
         self._slots: queue.LifoQueue[_Worker | None] = queue.LifoQueue()
         for _ in range(limits.workers):
@@ -196,6 +205,7 @@ class Sandbox:
             self._workers.discard(worker)
 
     def _run(self, op: str, args: tuple, error: type[HandbenchError], what: str, *, delay_s: float = 0.0) -> Any:
+        delay_s = delay_s or self.test_delay_s
         worker = self._acquire()
         with self._lock:
             self._counts["busy"] += 1

@@ -119,20 +119,14 @@ class Store:
     """The uploads under one data folder. Safe for concurrent use by threads and processes."""
 
     def __init__(self, root: Path | str, sandbox: Sandbox | None = None, *, meshes: MeshCache | None = None):
-        """`sandbox` parses uploads (default: one of its own, started on first upload); `meshes` keeps loaded
+        """`sandbox` parses uploads (default: one of its own with default limits); `meshes` keeps loaded
         object meshes and the objects built from them (default: `MeshCache()`)."""
         self.root = Path(root).expanduser().resolve()
         self._lock = threading.Lock()
-        self._sandbox = sandbox
+        self.sandbox = sandbox if sandbox is not None else Sandbox()  # no process runs until the first upload
+        """The parsing processes of this store's uploads."""
         self.meshes = meshes if meshes is not None else MeshCache()
-
-    @property
-    def sandbox(self) -> Sandbox:
-        """The parsing processes of this store's uploads (made on first use when none was given)."""
-        with self._lock:
-            if self._sandbox is None:
-                self._sandbox = Sandbox()
-            return self._sandbox
+        """Loaded object meshes and the objects built from them (one bounded LRU)."""
 
     @property
     def hands_dir(self) -> Path:
