@@ -57,7 +57,7 @@ class MeshCache:
             for key in [k for k in self._items if k[0] == item_id]:
                 self._drop(key)
 
-    def keys(self) -> list[tuple]:
+    def entries(self) -> list[tuple]:
         """The keys kept now, least recently used first."""
         with self._lock:
             return list(self._items)

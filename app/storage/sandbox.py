@@ -207,6 +207,10 @@ class Sandbox:
     def _run(self, op: str, args: tuple, error: type[HandbenchError], what: str, *, delay_s: float = 0.0) -> Any:
         delay_s = delay_s or self.test_delay_s
         worker = self._acquire()
+        if budget.remaining(default=1.0) <= 0.0:  # the budget ran out while waiting for a worker: do not start
+            self._slots.put(worker)
+            self._count("cancelled")
+            raise WorkCancelledError("the upload's time budget ran out before a parsing process was free")
         with self._lock:
             self._counts["busy"] += 1
         try:

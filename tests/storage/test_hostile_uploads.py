@@ -316,13 +316,15 @@ def test_a_503_upload_is_not_listed_and_its_retry_is_not_a_409(tmp_path):
     client = TestClient(app)
     store = app.state.api.store
     store.sandbox = Sandbox(SandboxLimits(workers=1, timeout_s=20.0), test_hooks=True, test_delay_s=3.0)
+    store.sandbox.call("pid", delay_s=0.01)  # a warm worker: the delay below is the parse's only wait
     started = time.monotonic()
     r = post_hand(client, gripper_urdf(), "g.urdf")
     assert_error(r, 503, "timeout")
     assert time.monotonic() - started < 2.5  # answered at the budget, not after the slow parse
     time.sleep(3.0)  # past the moment the slow parse would have finished
     assert uploads(client) == [] and store.hand_manifests() == []
-    assert store.sandbox.state().cancelled == 1
+    state = store.sandbox.state()
+    assert (state.cancelled, state.busy, state.parses) == (1, 0, 1)  # the slow parse was killed, not waited for
     store.sandbox.close()
     store.sandbox = Sandbox(SandboxLimits(workers=1))
     assert post_hand(client, gripper_urdf(), "g.urdf").status_code == 201
@@ -340,9 +342,9 @@ def test_upload_plan_delete_cycles_leave_no_cache_entries(client):
         assert post_object(client, ball, "ball.stl", id=oid).status_code == 201
         body = preset | {"object": {"kind": "mesh", "mesh_id": oid, "mass": 0.04, "pose": preset["object"]["pose"]}}
         assert client.post(f"{API}/grasp-plans", json=body).status_code == 200
-        assert {key[0] for key in store.meshes.keys()} == {oid}  # the mesh and the object built from it
+        assert {key[0] for key in store.meshes.entries()} == {oid}  # the mesh and the object built from it
         assert client.delete(f"{API}/objects/{oid}").status_code == 204
-        assert store.meshes.keys() == [] and store.meshes.faces == 0
+        assert store.meshes.entries() == [] and store.meshes.faces == 0
     assert store.usage() == (0, 0)
 
 
@@ -352,7 +354,7 @@ def test_the_mesh_cache_is_bounded_by_faces(tmp_path):
     cache = MeshCache(max_entries=100, max_faces=1000)
     for k in range(10):
         cache.get((f"m{k}", "r", ()), lambda: object(), 300)
-    assert [key[0] for key in cache.keys()] == ["m7", "m8", "m9"] and cache.faces == 900  # LRU order, oldest out
+    assert [key[0] for key in cache.entries()] == ["m7", "m8", "m9"] and cache.faces == 900  # LRU order, oldest out
 
 
 # ---- the crash, against a real server process --------------------------------------------------------------

@@ -15,7 +15,7 @@ import pytest
 
 from app.core.budget import Budget, within
 from app.core.errors import InvalidInputError, UrdfError, WorkCancelledError
-from app.storage.sandbox import Sandbox, SandboxLimits, _answer, _OPS
+from app.storage.sandbox import _OPS, Sandbox, SandboxLimits, _answer
 from tests.api.conftest import gripper_urdf
 
 HANDS = Path(__file__).resolve().parents[2] / "hands"
