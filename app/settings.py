@@ -47,7 +47,7 @@ class Settings(BaseSettings):
         64, gt=0, description="links on the longest root-to-leaf chain of an uploaded URDF (scanned before parsing)"
     )
     max_hand_mesh_faces: int = Field(
-        2_000_000, gt=0, description="triangles of all meshes of an uploaded hand zip together (from file headers)"
+        1_000_000, gt=0, description="triangles of all meshes of an uploaded hand zip together (from file headers)"
     )
     max_storage_bytes: int = Field(
         2 * 1024**3, gt=0, description="bytes all uploads (hands unpacked, meshes) may take in the data folder"

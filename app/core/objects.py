@@ -274,7 +274,7 @@ def load_mesh(
 
 def header_counts(data: bytes, ext: str) -> tuple[int, int] | None:
     """(faces, vertices) a mesh file declares, read cheaply before any parser sees it; None when the format
-    (or a malformed file) does not say. Binary STL: the uint32 at byte 80; ASCII STL: its `facet` lines;
+    (or a malformed file) does not say. Binary STL: the uint32 at byte 80; ASCII STL: its `facet normal`s;
     PLY: the header's `element face N` / `element vertex N`; OBJ: its `f` / `v` lines (a polygon counted
     as one face); GLB: the accessor counts of every mesh a node places (instances counted each time)."""
     ext = ext.lower().lstrip(".")
@@ -293,8 +293,9 @@ def header_counts(data: bytes, ext: str) -> tuple[int, int] | None:
 
 
 def _line_count(data: bytes, keyword: bytes) -> int:
-    """Lines of `data` that start with `keyword` and a blank (leading blanks allowed)."""
-    return len(re.findall(rb"(?m)^[ \t]*" + keyword + rb"[ \t]", data))
+    """Lines of `data` that start with `keyword` and a blank (bytes.count: ~1 ms a MB; an indented line is
+    not counted, which only lets the sandbox's limits, not this cap, stop a file that lies that way)."""
+    return sum(data.count(b"\n" + keyword + blank) + data.startswith(keyword + blank) for blank in (b" ", b"\t"))
 
 
 def _stl_counts(data: bytes) -> tuple[int, int] | None:
@@ -302,7 +303,7 @@ def _stl_counts(data: bytes) -> tuple[int, int] | None:
         (n,) = struct.unpack_from("<I", data, 80)
         if len(data) == 84 + 50 * n or not data[:5].lower().startswith(b"solid"):
             return n, 3 * n
-    n = _line_count(data, b"facet")
+    n = data.count(b"facet normal")  # ASCII STL: one per triangle (indented, so not a line count)
     return (n, 3 * n) if n else None
 
 

@@ -82,7 +82,7 @@ class UploadLimits:
     """`<joint>` elements of an uploaded URDF."""
     max_tree_depth: int = 64
     """Links on the longest parent chain of an uploaded URDF."""
-    max_hand_faces: int = 2_000_000
+    max_hand_faces: int = 1_000_000
     """Triangles of all the meshes of an uploaded hand together (from their headers)."""
     max_storage_bytes: int = 2 * 1024**3
     """Bytes all uploads together may take on disk (hands unpacked)."""

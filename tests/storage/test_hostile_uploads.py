@@ -160,6 +160,15 @@ def test_header_counts_match_what_trimesh_reads(ext):
     assert vertices == len(loaded.vertices)  # STL stores 3 vertices per face, unmerged
 
 
+def test_header_counts_of_text_formats():
+    mesh = trimesh.creation.icosphere(subdivisions=2)
+    ascii_stl = trimesh.exchange.stl.export_stl_ascii(mesh).encode()
+    assert header_counts(ascii_stl, "stl")[0] == len(trimesh.load(io.BytesIO(ascii_stl), file_type="stl").faces)
+    ascii_ply = mesh.export(file_type="ply", encoding="ascii")
+    assert header_counts(ascii_ply, "ply") == (len(mesh.faces), len(mesh.vertices))
+    assert header_counts(b"garbage", "glb") is None and header_counts(b"ply\nformat", "ply") is None
+
+
 @pytest.mark.parametrize(
     ("settings", "text", "setting"),
     [
