@@ -22,6 +22,7 @@ import queue
 import signal
 import threading
 import time
+import weakref
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -42,6 +43,7 @@ _ERRORS: dict[str, type[HandbenchError]] = {
 }
 _PRELOAD = ["app.storage.sandbox", "app.storage.handfiles"]  # imported once by the forkserver
 MB = 1024 * 1024
+IDLE_EXIT_S = 600.0  # s an idle worker waits for work before it exits (started again on the next upload)
 _COUNTS = ("busy", "parses", "crashes", "timeouts", "over_memory", "cancelled", "restarts")  # SandboxState's
 
 
@@ -92,9 +94,14 @@ class _Worker:
         )
         self.process.start()
         child.close()
+        self.last_used = time.monotonic()
 
     def alive(self) -> bool:
         return self.process.is_alive()
+
+    def fresh(self) -> bool:
+        """Alive and used recently enough that it cannot be exiting of idleness (half of IDLE_EXIT_S)."""
+        return time.monotonic() - self.last_used < IDLE_EXIT_S / 2 and self.alive()
 
     def kill(self) -> None:
         try:
@@ -128,6 +135,7 @@ class Sandbox:
         self._workers: set[_Worker] = set()
         self._counts = dict.fromkeys(_COUNTS, 0)
         self._closed = False
+        weakref.finalize(self, _kill_all, self._workers)  # a sandbox dropped without close(): no idle workers left
 
     # ---- the two checks ---------------------------------------------------------------------------
     def check_hand(self, urdf: Path, files: Path) -> dict:
@@ -161,7 +169,7 @@ class Sandbox:
             except queue.Empty:
                 return
             try:
-                self._slots.put(slot if slot is not None and slot.alive() else self._start())
+                self._slots.put(slot if slot is not None and slot.fresh() else self._start())
             except Exception:  # noqa: BLE001 (a failed warm-up is retried on first use)
                 self._slots.put(None)
 
@@ -189,7 +197,7 @@ class Sandbox:
             slot = self._slots.get(timeout=max(wait, 0.001))
         except queue.Empty:
             raise WorkCancelledError("the upload waited for a free parsing process past its time budget") from None
-        if slot is not None and slot.alive():
+        if slot is not None and slot.fresh():
             return slot
         try:
             if slot is not None:
@@ -221,6 +229,7 @@ class Sandbox:
         finally:
             with self._lock:
                 self._counts["busy"] -= 1
+        worker.last_used = time.monotonic()
         self._slots.put(worker)
         if reply[0] == "ok":
             return reply[1]
@@ -277,6 +286,12 @@ class Sandbox:
             return None
 
 
+def _kill_all(workers: set[_Worker]) -> None:
+    for worker in list(workers):
+        worker.kill()
+    workers.clear()
+
+
 def _context():
     """A forkserver context whose server has imported the parsers (spawn where there is no forkserver)."""
     methods = multiprocessing.get_all_start_methods()
@@ -305,11 +320,13 @@ def _death(worker: _Worker) -> str:
 
 
 def serve(conn: Connection, memory_bytes: int, test_hooks: bool) -> None:
-    """A worker's loop: limit its memory, then answer requests until the pipe closes."""
+    """A worker's loop: limit its memory, then answer requests until the pipe closes or it idles IDLE_EXIT_S."""
     _limit_memory(memory_bytes)
     ops = dict(_OPS) | (_TEST_OPS if test_hooks else {})
     while True:
         try:
+            if not conn.poll(IDLE_EXIT_S):
+                return
             op, args, delay_s = conn.recv()
         except (EOFError, OSError):
             return

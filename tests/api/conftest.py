@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import math
 import zipfile
+from collections.abc import Iterator
 
 import pytest
 import trimesh
@@ -22,9 +23,11 @@ def settings(tmp_path) -> Settings:
 
 
 @pytest.fixture
-def client(settings) -> TestClient:
-    """A client on the app without its lifespan (no viser): the REST API only."""
-    return TestClient(create_app(settings))
+def client(settings) -> Iterator[TestClient]:
+    """A client on the app without its lifespan (no viser): the REST API only; its upload sandbox is closed after."""
+    app = create_app(settings)
+    yield TestClient(app)
+    app.state.api.store.sandbox.close()
 
 
 def gripper_urdf(name: str = "gripper", *, mesh: str | None = None, effort: float = 2.0) -> str:
