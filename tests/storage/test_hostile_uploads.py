@@ -258,11 +258,15 @@ def test_a_negative_principal_inertia_is_flagged_not_silent(client):
     assert flag["link"] == "index_proximal" and "negative" in flag["message"]
 
 
-@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1e308"])
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1e308", "0.5"])
 def test_non_finite_or_absurd_hand_toml_numbers_are_refused(client, value):
-    toml = f'title = "g"\n[[grasp_presets]]\nname = "p"\nmass = {value}\n'
+    toml = f'title = "g"\n[[joints]]\nname = "index_j0"\ntorque_limit = {value}\n'
     r = post_hand(client, zip_bytes({"g.urdf": gripper_urdf(), "hand.toml": toml}), "g.zip")
-    assert_error(r, 422, "invalid_urdf", "hand.toml grasp_presets[0].mass")
+    if value == "0.5":  # the same file with a sane number is taken, so the refusals are the number's
+        assert r.status_code == 201, r.text
+        return
+    error = assert_error(r, 422, "invalid_urdf", "hand.toml joints[0].torque_limit")
+    assert error["field"] == "hand.toml:joints[0].torque_limit"
     assert uploads(client) == []
     still_plans(client)
 
