@@ -175,9 +175,9 @@ class Store:
         key = (object_id, manifest["revision"], ())
         faces = int(manifest.get("faces", 0))
 
-        def load():
+        def load():  # accepted by the sandbox at upload: no cap again (a header may count more than trimesh keeps)
             path = self.objects_dir / object_id / manifest["file"]
-            return load_mesh(path, manifest["file"], scale=manifest["scale"], max_faces=max(faces, 1))
+            return load_mesh(path, manifest["file"], scale=manifest["scale"], max_faces=10**9)
 
         return self.meshes.get(key, load, faces), manifest
 
