@@ -82,12 +82,12 @@ def test_concurrency_is_bounded_by_the_workers(workers):
             [t.start() for t in threads]
             [t.join() for t in threads]
         started = time.monotonic()
-        threads = [threading.Thread(target=box.call, args=("sleep", 0.6)) for _ in range(2)]
+        threads = [threading.Thread(target=box.call, args=("sleep", 1.0)) for _ in range(2)]
         [t.start() for t in threads]
         [t.join() for t in threads]
         elapsed = time.monotonic() - started
-        # one worker: the two sleeps run one after the other (>= 1.2 s); two workers: side by side
-        assert elapsed >= 1.2 if workers == 1 else elapsed < 1.1
+        # one worker: the two sleeps run one after the other (>= 2 s); two workers: side by side (~1 s)
+        assert elapsed >= 2.0 if workers == 1 else elapsed < 1.8
     finally:
         box.close()
 
