@@ -7,6 +7,7 @@ Pure reading: the store (`app.storage.store`) decides where the files are, the c
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path, PurePosixPath
 
@@ -16,6 +17,7 @@ from app.core.presets import grasp_presets
 
 # the tables an upload's hand.toml may set
 HAND_TABLES = ("title", "fingers", "thumb", "joints", "actuators", "sensors", "grasp_presets")
+MAX_TOML_NUMBER = 1e9  # |x| of any number in an uploaded hand.toml (SI units): beyond it the value is absurd
 
 
 def hand_tables(urdf: Path, files: Path) -> tuple[dict, Path | None]:
@@ -33,7 +35,28 @@ def read_tables(path: Path) -> dict:
         meta = tomllib.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise UrdfError(f"hand.toml is not valid TOML: {exc}", field="hand.toml") from None
-    return {key: meta[key] for key in HAND_TABLES if key in meta}
+    tables = {key: meta[key] for key in HAND_TABLES if key in meta}
+    _check_numbers(tables, "")
+    return tables
+
+
+def _check_numbers(value: object, where: str) -> None:
+    """UrdfError naming the first NaN, infinite or absurd (> MAX_TOML_NUMBER) number, by its TOML path.
+    An iterative walk: a deeply nested table cannot exhaust the stack."""
+    stack = [(value, where)]
+    while stack:
+        item, path = stack.pop()
+        if isinstance(item, dict):
+            stack.extend((v, f"{path}.{k}" if path else str(k)) for k, v in item.items())
+        elif isinstance(item, list):
+            stack.extend((v, f"{path}[{i}]") for i, v in enumerate(item))
+        elif isinstance(item, int) and not isinstance(item, bool) and abs(item) > MAX_TOML_NUMBER:
+            raise UrdfError(f"hand.toml {path} = {item}: beyond ±{MAX_TOML_NUMBER:g}", field=f"hand.toml:{path}")
+        elif isinstance(item, float) and not (math.isfinite(item) and abs(item) <= MAX_TOML_NUMBER):
+            raise UrdfError(
+                f"hand.toml {path} = {item!r}: numbers must be finite and within ±{MAX_TOML_NUMBER:g}",
+                field=f"hand.toml:{path}",
+            )
 
 
 def validate_hand(urdf: Path, files: Path, tables: dict) -> tuple[HandModel, Path]:
@@ -61,6 +84,30 @@ def validate_hand(urdf: Path, files: Path, tables: dict) -> tuple[HandModel, Pat
         except MeshError:
             pass
         raise
+
+
+def hand_facts(urdf: Path, files: Path) -> dict:
+    """Check a staged upload (`validate_hand` with its hand.toml) and return what its manifest records, as
+    plain data (this runs in the sandbox, `app.storage.sandbox`): name, title, hand_toml and base_dir
+    (absolute paths or None), counts, finger_names, problems, flags."""
+    tables, toml_path = hand_tables(urdf, files)
+    hand, base_dir = validate_hand(urdf, files, tables)
+    doc = hand.doc
+    assert doc is not None  # load_hand keeps the parsed URDF
+    return {
+        "name": doc.name,
+        "title": hand.title if toml_path is not None and "title" in tables else doc.name,
+        "hand_toml": None if toml_path is None else str(toml_path),
+        "base_dir": str(base_dir),
+        "counts": {
+            "joints": hand.n_joints,
+            "actuated": hand.n_act,
+            "actuators": len(tables.get("actuators", ())) or hand.n_act,
+        },
+        "finger_names": [f.name for f in hand.fingers],
+        "problems": list(hand.problems),
+        "flags": [f.as_dict() for f in hand.flags],
+    }
 
 
 def load_uploaded_hand(folder: Path, manifest: dict) -> HandModel:
