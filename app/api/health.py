@@ -6,7 +6,8 @@ timeout. `status` is "ok" when a plan can start at once, "degraded" when some th
 every thread is busy (plans queue). When every thread is stuck the server cannot plan until they
 finish: the answer is then 503 with the uniform error body (code `unavailable`, the pool's numbers in
 its message), so the docker healthcheck (which wants a 200) sees it.
-It runs on the event loop and reads counters only, so it answers while the pool is saturated.
+`uploads` counts what the upload parsers (separate processes) went through: crashes and
+kills there never touch the server. It runs on the event loop and reads counters only, so it answers while the pool is saturated.
 """
 
 from __future__ import annotations
@@ -39,6 +40,20 @@ class ComputeHealth(BaseModel):
     cancelled: int = Field(description="calls stopped at a checkpoint after their time ran out")
 
 
+class SandboxHealth(BaseModel):
+    """The processes that parse uploaded files apart from the server (app.storage.sandbox)."""
+
+    workers: int = Field(description="parsing processes allowed (HANDBENCH_SANDBOX_WORKERS)")
+    alive: int = Field(description="parsing processes running now (they start on demand, exit when idle)")
+    busy: int = Field(description="parses in progress")
+    parses: int = Field(description="parses finished with an answer since start")
+    crashes: int = Field(description="parsing processes that died while parsing (a file that crashes its parser)")
+    timeouts: int = Field(description="parsing processes killed for taking longer than HANDBENCH_SANDBOX_TIMEOUT")
+    over_memory: int = Field(description="parses stopped by the memory limit (HANDBENCH_SANDBOX_MEMORY_MB)")
+    cancelled: int = Field(description="parses stopped because their request ran out of time")
+    restarts: int = Field(description="parsing processes started to replace a killed or crashed one")
+
+
 class Health(BaseModel):
     """What the server can do now."""
 
@@ -48,6 +63,7 @@ class Health(BaseModel):
     )
     version: str = Field(description="handbench version")
     compute: ComputeHealth = Field(description="the compute pool")
+    uploads: SandboxHealth = Field(description="the upload parsers: a crashed parser costs only its process")
 
 
 def status_of(pool: PoolState) -> Literal["ok", "degraded", "unavailable"]:
@@ -72,5 +88,6 @@ async def health(api: ApiDep) -> JSONResponse:
             f"(oldest {pool.oldest_s:.1f} s); {pool.queued} calls queued",
             headers={"Retry-After": "5"},
         )
-    body = Health(status=status, version=__version__, compute=ComputeHealth(**pool.__dict__))
+    sandbox = SandboxHealth(**api.store.sandbox.state().__dict__)
+    body = Health(status=status, version=__version__, compute=ComputeHealth(**pool.__dict__), uploads=sandbox)
     return JSONResponse(body.model_dump())

@@ -426,6 +426,9 @@ def test_a_urdf_that_crashes_the_parser_leaves_the_live_server_planning(server_p
         error = assert_error(r, 422, "invalid_urdf", "could not be parsed safely", "crashed (signal SIGSEGV)")
         assert error["field"] is None
         assert process.poll() is None  # the server process is alive
+        health = http.get(f"{API}/health")
+        assert health.status_code == 200 and health.json()["status"] == "ok"
+        assert health.json()["uploads"]["crashes"] == 1  # health tells what happened, in its own process
         still_plans(http)
         assert uploads(http) == []
         assert post_hand(http, gripper_urdf(), "g.urdf").status_code == 201  # the replaced worker parses
