@@ -7,7 +7,8 @@ every thread is busy (plans queue). When every thread is stuck the server cannot
 finish: the answer is then 503 with the uniform error body (code `unavailable`, the pool's numbers in
 its message), so the docker healthcheck (which wants a 200) sees it.
 `uploads` counts what the upload parsers (separate processes) went through: crashes and
-kills there never touch the server. It runs on the event loop and reads counters only, so it answers while the pool is saturated.
+kills there never touch the server. It runs on the event loop and reads counters only, so it answers
+while the pool is saturated.
 """
 
 from __future__ import annotations

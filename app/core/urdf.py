@@ -142,9 +142,7 @@ def _floats(
     return np.array(values, dtype=float)
 
 
-def _float(
-    element: ET.Element, attr: str, what: str, default: float | None = None, bound: float = MAX_ABS
-) -> float:
+def _float(element: ET.Element, attr: str, what: str, default: float | None = None, bound: float = MAX_ABS) -> float:
     text = element.get(attr)
     if text is None and default is not None:
         return default
@@ -414,7 +412,6 @@ def _inertial(link: ET.Element, what: str) -> UrdfInertial | None:
         raise UrdfError(f"{what}: negative mass {mass}", field=what)
     inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     return UrdfInertial(mass, T, inertia)
-
 
 
 def _pinocchio_xml(root: ET.Element, links: tuple[str, ...], joints: tuple[UrdfJoint, ...]) -> str:
