@@ -1,8 +1,9 @@
 """Issue 11, item 6: 200 upload -> plan -> delete cycles leave the process's memory flat.
 
 Each cycle uploads a hand (a zip of a URDF and a palm mesh), reads it (the catalogue builds its model),
-plans a grasp with it, deletes it; then uploads an object mesh, plans tri8 around it, deletes it. Before
-the caches forgot deletions this grew the process by ~2 MB a cycle (issue 11: ~325 MB over 150 cycles).
+plans a grasp with it, deletes it; then uploads an object mesh, plans tri8 around it, deletes it. Issue 11 measured ~325 MB over 150
+cycles before the caches forgot deletions; with the hand catalogue made to keep every model again, these
+small hands still grow it by 24 MB over the measured cycles, the scratch-Data and mesh caches by more.
 Reference: the resident set size after a warm-up of `WARM` cycles vs after all of them (allocator
 arenas trimmed before each reading), and the caches' own listings, which must not hold deleted ids.
 """
@@ -23,7 +24,7 @@ from tests.api.conftest import API, box_stl, gripper_urdf, zip_bytes
 
 CYCLES = 200
 WARM = 30
-BOUND_MB = 40.0  # growth allowed after the warm-up (a leak of the old size, ~2 MB a cycle, is 340 MB)
+BOUND_MB = 10.0  # growth allowed after the warm-up; measured: ~1 MB. A catalogue that keeps every model: 24 MB
 
 
 def rss_mb() -> float:
