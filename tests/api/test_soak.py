@@ -1,11 +1,11 @@
 """Issue 11, item 6: 200 upload -> plan -> delete cycles leave the process's memory flat.
 
-Each cycle uploads a hand (a zip of a URDF and a palm mesh), reads it (the catalogue builds its model),
-plans a grasp with it, deletes it; then uploads an object mesh, plans tri8 around it, deletes it. Issue 11 measured ~325 MB over 150
-cycles before the caches forgot deletions; with the hand catalogue made to keep every model again, these
-small hands still grow it by 24 MB over the measured cycles, the scratch-Data and mesh caches by more.
-Reference: the resident set size after a warm-up of `WARM` cycles vs after all of them (allocator
-arenas trimmed before each reading), and the caches' own listings, which must not hold deleted ids.
+Each cycle uploads a hand (a zip of a URDF and a palm mesh) under a new id, reads it (the catalogue
+builds its model), plans a grasp with it, deletes it; then uploads an object mesh, plans tri8 around it,
+deletes it. Issue 11 measured ~325 MB over 150 cycles before the caches forgot deletions. Reference:
+the resident set size after a warm-up of `WARM` cycles vs after all of them (allocator arenas trimmed
+before each reading; measured growth ~1 MB, and 24 MB with the hand catalogue made to keep every model),
+and the catalogue's own listing, which must hold no deleted id.
 """
 
 from __future__ import annotations
