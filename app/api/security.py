@@ -50,6 +50,7 @@ log = logging.getLogger(__name__)
 
 API = "/api/v1"
 HEALTH_PATH = f"{API}/health"
+SESSIONS_PATH = f"{API}/workbench/sessions"  # every tab's state: loopback clients or the token only
 WORKBENCH = "/workbench"
 READ_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
 LOOPBACK_NAMES = frozenset({"localhost"})
@@ -335,6 +336,13 @@ class SecurityMiddleware:
             if not self._reached_on_loopback(scope.get("server")) and path != HEALTH_PATH:
                 await self._refuse(scope, receive, send, 403, "not_loopback", _bind_message(scope["server"]), "host")
                 return
+            if path == SESSIONS_PATH and not local:  # a remote client through a proxy: no token to show
+                message = (
+                    "the sessions view is for loopback clients or with the token "
+                    "('Authorization: Bearer <token>'; HANDBENCH_TOKEN sets one)"
+                )
+                await self._refuse(scope, receive, send, 403, "forbidden", message, "token")
+                return
             await self.app(scope, receive, send)
             return
         query_token = _query_token(scope)
@@ -492,18 +500,3 @@ def _header_token(headers: _Headers, cookie: str) -> str | None:
             if part.startswith(prefix):
                 return part[len(prefix) :]
     return None
-
-
-def request_has_token(scope: Scope, policy: SecurityPolicy) -> bool:
-    """Whether a request carries the policy's token (header, cookie or query); False when there is none."""
-    if policy.token is None:
-        return False
-    return policy.token_matches(_query_token(scope)) or policy.token_matches(
-        _header_token(_read_headers(scope), policy.cookie)
-    )
-
-
-def may_view_sessions(scope: Scope, policy: SecurityPolicy | None) -> bool:
-    """The sessions view: for loopback (local) clients, or with the token (in token mode the middleware has
-    already asked every client for it)."""
-    return is_local_peer(scope.get("client")) or (policy is not None and request_has_token(scope, policy))

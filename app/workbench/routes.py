@@ -5,9 +5,10 @@ state of exactly one tab. It shows what the tab's own panel shows (joint values,
 plan's status, contact count, and how many force arrows and friction cones are drawn) and where its
 object and camera are, nothing more.
 
-Only for loopback clients or with the token (`app.api.security.may_view_sessions`): a tab's state is its
-user's. The view is per worker: with `handbench serve --workers N` each process has its own workbench, and
-the answer lists only the tabs whose websocket the answering worker took.
+Only for loopback clients or with the token (the security middleware, app.api.security, refuses
+everyone else): a tab's state is its user's. The view is per worker: with `handbench serve --workers N`
+each process has its own workbench, and the answer lists only the tabs whose websocket the answering
+worker took.
 """
 
 from __future__ import annotations
@@ -16,9 +17,6 @@ from dataclasses import asdict
 
 from fastapi import APIRouter, HTTPException, Request
 from pydantic import BaseModel
-
-from app.api.security import may_view_sessions
-from app.core.errors import ForbiddenError
 
 router = APIRouter(prefix="/workbench", tags=["workbench"])
 
@@ -72,16 +70,11 @@ class SessionList(BaseModel):
 
 @router.get("/sessions", response_model=SessionList)
 def list_sessions(request: Request) -> SessionList:
-    """The open workbench sessions of this worker, by session id: for loopback clients or with the token.
+    """The open workbench sessions of this worker, by session id: for loopback clients or with the token
+    (app.api.security refuses everyone else before this runs).
 
     Per worker: each server process has its own workbench, so with several workers this lists only the
     tabs connected to the worker that answers."""
-    if not may_view_sessions(request.scope, getattr(request.app.state, "security", None)):
-        raise ForbiddenError(
-            "the sessions view is for loopback clients or with the token "
-            "('Authorization: Bearer <token>'; HANDBENCH_TOKEN sets one)",
-            field="token",
-        )
     workbench = getattr(request.app.state, "workbench", None)
     if workbench is None or not workbench.running:
         raise HTTPException(status_code=503, detail="workbench not running")
