@@ -40,6 +40,18 @@ class Settings(BaseSettings):
         ge=0,
         description="responses per keep-alive connection before it is closed (spreads clients over workers); 0 = never",
     )
+    # ---- perf: the JSON request path (issue 11) ----
+    max_plan_body_bytes: int = Field(
+        256 * 1024, gt=0, description="bytes of a grasp-plan request body (64 contacts need about 20 KB)"
+    )
+    max_analysis_body_bytes: int = Field(
+        64 * 1024, gt=0, description="bytes of a kinematics, statics, IK, STEP-torque or force-map request body"
+    )
+    json_inline_bytes: int = Field(
+        64 * 1024,
+        ge=0,
+        description="bytes up to which a JSON body is validated on the event loop; larger ones on the compute pool",
+    )
 
 
 def get_settings(**overrides: Any) -> Settings:

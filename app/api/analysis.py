@@ -4,11 +4,10 @@ STEP-torque and fingertip-force-map analyses (`app.core.analyses`) of one hand."
 from __future__ import annotations
 
 import numpy as np
-from fastapi import APIRouter, Request
-from fastapi.exceptions import RequestValidationError
+from fastapi import APIRouter
 from fastapi.responses import Response
-from pydantic import BaseModel, ValidationError
 
+from app.api.body import JsonBodyRoute, body_cap
 from app.api.convert import frame_pose, json_response, num, nums, transform
 from app.api.deps import ApiDep, HandId
 from app.api.errors import responses as errors
@@ -34,44 +33,33 @@ from app.core.kinematics import finger_actuated, kinematics, solve_fingertip_ik
 from app.core.statics import finger_jacobian, joint_torques, tip_force
 from app.storage import HandCatalogue
 
-router = APIRouter(prefix="/hands", tags=["analysis"])
+router = APIRouter(prefix="/hands", tags=["analysis"], route_class=JsonBodyRoute)  # bodies: app.api.body
 ERRORS = errors(404, 413, 422, 503)
 
 
 @router.post("/{hand_id}/kinematics", response_model=KinematicsResponse, responses=ERRORS)
+@body_cap("max_analysis_body_bytes")
 async def forward_kinematics(hand_id: HandId, body: KinematicsRequest, api: ApiDep) -> Response:
     """Poses of every link and fingertip for joint values given by name."""
     return json_response(await api.run(_kinematics, api.hands, hand_id, body))
 
 
 @router.post("/{hand_id}/statics", response_model=StaticsResponse, responses=ERRORS)
+@body_cap("max_analysis_body_bytes")
 async def statics(hand_id: HandId, body: StaticsRequest, api: ApiDep) -> Response:
     """A force at a point of a link -> joint torques; or a finger's joint torques -> fingertip force."""
     return json_response(await api.run(_statics, api.hands, hand_id, body))
 
 
-# A trajectory body can be megabytes: it is parsed and validated on the compute pool, not on the event loop.
-_TRAJECTORY_BODY = {
-    "requestBody": {
-        "required": True,
-        "content": {"application/json": {"schema": TrajectoryRequest.model_json_schema()}},
-    }
-}
-
-
-@router.post(
-    "/{hand_id}/inverse-dynamics",
-    response_model=InverseDynamicsResponse,
-    responses=ERRORS,
-    openapi_extra=_TRAJECTORY_BODY,
-)
-async def dynamics(hand_id: HandId, request: Request, api: ApiDep) -> Response:
+@router.post("/{hand_id}/inverse-dynamics", response_model=InverseDynamicsResponse, responses=ERRORS)
+async def dynamics(hand_id: HandId, body: TrajectoryRequest, api: ApiDep) -> Response:
     """Motor torques along a sampled trajectory (positions, velocities, accelerations)."""
-    raw = await request.body()
-    return json_response(await api.run(_inverse_dynamics, api.hands, hand_id, raw, api.settings.max_samples))
+    # a trajectory body can be megabytes (cap: max_body_bytes): app.api.body validates it on the compute pool
+    return json_response(await api.run(_inverse_dynamics, api.hands, hand_id, body, api.settings.max_samples))
 
 
 @router.post("/{hand_id}/ik", response_model=IkResponse, responses=ERRORS)
+@body_cap("max_analysis_body_bytes")
 async def inverse_kinematics(hand_id: HandId, body: IkRequest, api: ApiDep) -> Response:
     """Joint values that put a fingertip at a target point (422 `unreachable` if none within the limits)."""
     return json_response(await api.run(_ik, api.hands, hand_id, body))
@@ -143,17 +131,7 @@ def _columns(hand: HandModel, joint_names: list[str] | None) -> list[int]:
     return [joint_names.index(n) for n in hand.actuated_names]
 
 
-def parse(model: type[BaseModel], raw: bytes):
-    """Validate a JSON body; errors become the usual 422 (RequestValidationError, locations under 'body')."""
-    try:
-        return model.model_validate_json(raw)
-    except ValidationError as exc:
-        errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors(include_url=False, include_input=False)]
-        raise RequestValidationError(errors) from None
-
-
-def _inverse_dynamics(hands: HandCatalogue, hand_id: str, raw: bytes, max_samples: int) -> dict:
-    body = parse(TrajectoryRequest, raw)
+def _inverse_dynamics(hands: HandCatalogue, hand_id: str, body: TrajectoryRequest, max_samples: int) -> dict:
     if len(body.q) > max_samples:
         raise InvalidInputError(f"trajectory has {len(body.q)} samples, more than the cap of {max_samples}", field="q")
     hand = hands.get_hand(hand_id)
@@ -206,12 +184,14 @@ def _ik(hands: HandCatalogue, hand_id: str, body: IkRequest) -> dict:
 
 
 @router.post("/{hand_id}/step-torques", response_model=StepTorquesResponse, responses=ERRORS)
+@body_cap("max_analysis_body_bytes")
 async def step_torques(hand_id: HandId, body: StepTorquesRequest, api: ApiDep) -> Response:
     """A finger's motor torques along document 000's 3 s STEP motion from an open to a closed pose."""
     return json_response(await api.run(_step_torques, api.hands, hand_id, body))
 
 
 @router.post("/{hand_id}/force-map", response_model=ForceMapResponse, responses=ERRORS)
+@body_cap("max_analysis_body_bytes")
 async def force_map(hand_id: HandId, body: ForceMapRequest, api: ApiDep) -> Response:
     """|F| at a fingertip for fixed motor torques over two joints' operating ranges (document 000's statics)."""
     return json_response(await api.run(_force_map, api.hands, hand_id, body))

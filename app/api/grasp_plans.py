@@ -12,6 +12,7 @@ import numpy as np
 from fastapi import APIRouter
 from fastapi.responses import Response
 
+from app.api.body import JsonBodyRoute, body_cap
 from app.api.convert import json_response, num, nums, quat_wxyz, transform
 from app.api.deps import ApiDep
 from app.api.errors import responses as errors
@@ -25,10 +26,11 @@ from app.core.hand import HandModel
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
 from app.storage import HandCatalogue, Store
 
-router = APIRouter(tags=["grasp plans"])
+router = APIRouter(tags=["grasp plans"], route_class=JsonBodyRoute)  # bodies parsed by app.api.body
 
 
 @router.post("/grasp-plans", response_model=GraspPlanResponse, responses=errors(404, 413, 422, 503))
+@body_cap("max_plan_body_bytes")
 async def create_grasp_plan(body: GraspPlanRequest, api: ApiDep) -> Response:
     """Plan a grasp: contacts, forces within friction and torque limits, quality (infeasible is a 200)."""
     if body.contacts is not None and len(body.contacts) > api.settings.max_contacts:

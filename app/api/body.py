@@ -1,0 +1,140 @@
+"""One JSON request path: the raw body, capped per endpoint, parsed and validated by pydantic in one pass.
+
+FastAPI's own body handling reads the body, decodes it with `json.loads` and then validates the Python
+objects, all on the event loop: a body of a few megabytes freezes every other request and every workbench
+tab for as long as that takes. A route made with `JsonBodyRoute` instead
+
+- refuses a body over its endpoint's cap before reading it (declared Content-Length) or as soon as the
+  bytes read pass it (chunked): 413 with the uniform error body naming the cap and its setting;
+- validates the raw bytes with `Model.model_validate_json` (Rust JSON parsing and validation in one
+  pass, faster than `json.loads` + validation), on the event loop when the body is at most
+  `json_inline_bytes` and on the compute pool when it is larger, so the loop never waits on a big body.
+
+The endpoint keeps its ordinary `body: Model` parameter, so /docs and /openapi.json document the body
+exactly as before (a `$ref` to the model's component schema); only the way it is filled changes.
+Validation errors are the usual 422 (RequestValidationError with locations under "body").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+from fastapi import Request
+from fastapi import routing as fastapi_routing
+from fastapi.exceptions import RequestValidationError
+from fastapi.routing import APIRoute
+from pydantic import BaseModel, ValidationError
+from starlette.exceptions import HTTPException
+
+F = TypeVar("F", bound=Callable[..., Any])
+BODY_CAP_ATTRIBUTE = "__handbench_body_cap__"
+REQUEST_KWARG = "_handbench_request"  # the name under which FastAPI hands the wrapper the Request
+
+
+def parse(model: type[BaseModel], raw: bytes) -> BaseModel:
+    """Validate a JSON body; errors become the usual 422 (RequestValidationError, locations under 'body')."""
+    try:
+        return model.model_validate_json(raw)
+    except ValidationError as exc:
+        errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors(include_url=False, include_input=False)]
+        raise RequestValidationError(errors) from None
+
+
+def _is_json(content_type: str | None) -> bool:
+    """True for application/json and application/*+json (parameters such as charset ignored)."""
+    if not content_type:
+        return False
+    kind = content_type.split(";", 1)[0].strip().lower()
+    return kind == "application/json" or (kind.startswith("application/") and kind.endswith("+json"))
+
+
+def _too_large(size: int | str, cap: int, setting: str) -> HTTPException:
+    return HTTPException(
+        413,
+        f"request body of {size} bytes is over this endpoint's cap of {cap} bytes (HANDBENCH_{setting.upper()})",
+        headers={"Connection": "close"},
+    )
+
+
+async def read_capped(request: Request, cap: int, setting: str) -> bytes:
+    """The raw body, at most `cap` bytes: a declared larger one is refused unread, a chunked one when it passes."""
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > cap:
+        raise _too_large(int(declared), cap, setting)
+    chunks: list[bytes] = []
+    seen = 0
+    async for chunk in request.stream():
+        seen += len(chunk)
+        if seen > cap:
+            raise _too_large(f"more than {cap}", cap, setting)
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+async def json_body(request: Request, model: type[BaseModel], cap_setting: str) -> BaseModel:
+    """The request's body as `model`: capped by the setting `cap_setting`, validated on the loop when it is
+    small and on the compute pool when it is larger than `json_inline_bytes`."""
+    settings = request.app.state.settings
+    raw = await read_capped(request, getattr(settings, cap_setting), cap_setting)
+    if not raw:
+        raise RequestValidationError([{"type": "missing", "loc": ("body",), "msg": "Field required"}])
+    if not _is_json(request.headers.get("content-type")):
+        raise RequestValidationError(
+            [{"type": "model_attributes_type", "loc": ("body",), "msg": "the body must be JSON (Content-Type: "
+              "application/json)"}]
+        )
+    if len(raw) <= settings.json_inline_bytes:
+        return parse(model, raw)
+    return await request.app.state.api.run(parse, model, raw)
+
+
+class JsonBodyRoute(APIRoute):
+    """An APIRoute whose endpoint's one pydantic-model body parameter is filled by `json_body`.
+
+    The body cap is the settings field named by the endpoint's `@body_cap(...)`, else `max_body_bytes`.
+    Use it as a router's `route_class`; routes without exactly one model body behave as usual."""
+
+    def get_route_handler(self) -> Callable[[Request], Any]:
+        # FastAPI builds one handler per inclusion of the router (the "effective" route of that inclusion,
+        # with the prefix applied); swap that route's dependant for one without the body parameter and with
+        # a call that parses the body itself, build the handler, then put the documented dependant back.
+        context = getattr(fastapi_routing, "_effective_route_context_var", None)
+        effective = context.get() if context is not None else None
+        route = effective if effective is not None and effective.original_route is self else self
+        dependant = route.dependant
+        if dependant is None or len(dependant.body_params) != 1:
+            return super().get_route_handler()
+        field = dependant.body_params[0]
+        model, name, endpoint = field.field_info.annotation, field.name, dependant.call
+        cap = getattr(self.endpoint, BODY_CAP_ATTRIBUTE, "max_body_bytes")
+        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+            return super().get_route_handler()
+        own_request = dependant.request_param_name is None
+        request_kwarg = REQUEST_KWARG if own_request else dependant.request_param_name
+
+        async def call(**values: Any) -> Any:
+            request = values.pop(request_kwarg) if own_request else values[request_kwarg]
+            values[name] = await json_body(request, model, cap)
+            return await endpoint(**values)
+
+        body_field = route.body_field
+        route.dependant = dataclasses.replace(
+            dependant, body_params=[], call=call, request_param_name=request_kwarg
+        )
+        route.body_field = None
+        try:
+            return super().get_route_handler()
+        finally:
+            route.dependant, route.body_field = dependant, body_field
+
+
+def body_cap(setting: str) -> Callable[[F], F]:
+    """Mark an endpoint's JSON body cap: the settings field `setting` (bytes), read per request."""
+
+    def mark(endpoint: F) -> F:
+        setattr(endpoint, BODY_CAP_ATTRIBUTE, setting)
+        return endpoint
+
+    return mark
