@@ -28,9 +28,35 @@ def quat_wxyz(R: np.ndarray) -> list[float]:
     return wxyz_from_matrices(R)[0].tolist()
 
 
+_IDENTITY_POSITION = [0.0, 0.0, 0.0]
+_IDENTITY_QUATERNION = [1.0, 0.0, 0.0, 0.0]
+
+
 def transform(pose: Pose) -> np.ndarray:
-    """(4, 4) homogeneous transform of a request pose."""
+    """(4, 4) homogeneous transform of a request pose (the default pose, the usual case, without arithmetic)."""
+    if pose.position == _IDENTITY_POSITION and pose.quaternion == _IDENTITY_QUATERNION:
+        return np.eye(4)
     return pose_from(pose.position, pose.quaternion)
+
+
+def quats_wxyz(R: np.ndarray) -> list[list[float]]:
+    """Unit quaternions [w, x, y, z] (w >= 0) of (n, 3, 3) rotation matrices, as JSON lists (one conversion)."""
+    if len(R) == 0:
+        return []
+    return wxyz_from_matrices(R).tolist()
+
+
+def rows(a) -> list[list[float | None]]:
+    """(n, k) array as a list of n lists of floats, NaN / inf as None (one check for the whole array)."""
+    values = np.asarray(a, dtype=float)
+    if np.all(np.isfinite(values)):
+        return values.tolist()
+    return [[num(x) for x in row] for row in values]
+
+
+def column(a) -> list[float | None]:
+    """(n,) array as a list of floats, NaN / inf as None."""
+    return nums(a)
 
 
 def frame_pose(T: np.ndarray) -> dict:

@@ -13,7 +13,7 @@ from fastapi import APIRouter
 from fastapi.responses import Response
 
 from app.api.body import JsonBodyRoute, body_cap
-from app.api.convert import json_response, num, nums, quat_wxyz, transform
+from app.api.convert import column, json_response, num, quats_wxyz, rows, transform
 from app.api.deps import ApiDep
 from app.api.errors import responses as errors
 from app.api.objects import grasp_object
@@ -142,25 +142,32 @@ def plan_answer(p: GraspPlan, hand: HandModel | None, mu: float | None = None) -
     """The response body of a plan, as plain dicts and lists (`mu`: the plan's friction coefficient, for each
     contact's friction use; None: not reported)."""
     f = p.forces
-    use = friction_use(f.f_contact, mu) if f is not None and mu is not None else None
-    contacts = []
-    for i, c in enumerate(p.contacts):
-        contacts.append(
-            {
-                "position": c.p_world.tolist(),
-                "normal": c.normal.tolist(),
-                "quaternion": quat_wxyz(c.R_world_contact),
-                "link": c.link,
-                "finger": c.finger,
-                "phalanx": c.phalanx,
-                "gap": float(c.gap),
-                "force_local": nums(f.f_contact[i]) if f is not None else [None] * 3,
-                "force_world": nums(f.f_world[i]) if f is not None else [None] * 3,
-                "normal_force": num(f.normal_force[i]) if f is not None else None,
-                "cone_margin": num(f.cone_margin[i]) if f is not None else None,
-                "friction_use": num(use[i]) if use is not None else None,
-            }
-        )
+    n = len(p.contacts)
+    use = column(friction_use(f.f_contact, mu)) if f is not None and mu is not None else [None] * n
+    quats = quats_wxyz(np.stack([c.R_world_contact for c in p.contacts])) if n else []
+    if f is not None:
+        local, world = rows(f.f_contact), rows(f.f_world)
+        normal, margin = column(f.normal_force), column(f.cone_margin)
+    else:
+        local = world = [[None] * 3] * n
+        normal = margin = [None] * n
+    contacts = [
+        {
+            "position": c.p_world.tolist(),
+            "normal": c.normal.tolist(),
+            "quaternion": quats[i],
+            "link": c.link,
+            "finger": c.finger,
+            "phalanx": c.phalanx,
+            "gap": float(c.gap),
+            "force_local": local[i],
+            "force_world": world[i],
+            "normal_force": normal[i],
+            "cone_margin": margin[i],
+            "friction_use": use[i],
+        }
+        for i, c in enumerate(p.contacts)
+    ]
     torques = {}
     if f is not None:
         for name, tau, limit, use in zip(

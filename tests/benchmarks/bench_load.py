@@ -10,7 +10,10 @@ explicit-contact plan, once without the quality step (`"quality": false`) and on
 Load comes from Debian's `wrk` with a Lua script when it is installed (`apt-get install -y wrk`), else from
 an httpx/asyncio keep-alive client (which itself needs much of a core). It also times `plan_grasp` in this
 process, to separate the pipeline's own cost from the server's per-request overhead, and reports the
-server processes' CPU time per plan (user + system), which other load on the machine barely changes.
+server processes' CPU time per plan (user + system), which other load on the machine barely changes,
+split into *plan* (the CPU time of what the server runs on its compute pool for one request: building
+the core request, `plan_grasp`, the answer as plain data; timed here with the thread's CPU clock) and
+*overhead* (the rest: HTTP parsing, routing, body validation, the thread hop, JSON encoding, middlewares).
 """
 
 from __future__ import annotations
@@ -272,7 +275,7 @@ def run_python(url: str, body: dict, requests: int, concurrency: int) -> dict:
 
 
 def time_plan_grasp(quality: bool):
-    """plan_grasp's own cost for the benchmark's request, in this process (s)."""
+    """plan_grasp's own cost for the benchmark's request, in this process (wall time, s)."""
     from app.api.grasp_plans import grasp_request
     from app.api.schemas import GraspPlanRequest
     from app.core.plan import plan_grasp
@@ -281,6 +284,18 @@ def time_plan_grasp(quality: bool):
     store = Store(tempfile.mkdtemp())
     request = grasp_request(HandCatalogue(store), store, GraspPlanRequest.model_validate(document_000_body(quality)))
     return time_call(lambda: plan_grasp(request), repeats=300, warmup=20, budget=10.0)
+
+
+def time_pipeline_cpu(quality: bool):
+    """CPU time (s, this thread's clock) of the server's compute-pool work for one request:
+    `app.api.grasp_plans.plan` (core request, plan_grasp, answer as plain data)."""
+    from app.api.grasp_plans import plan
+    from app.api.schemas import GraspPlanRequest
+    from app.storage import HandCatalogue, Store
+
+    store = Store(tempfile.mkdtemp())
+    hands, body = HandCatalogue(store), GraspPlanRequest.model_validate(document_000_body(quality))
+    return time_call(lambda: plan(hands, store, body), repeats=1000, warmup=50, budget=10.0, clock=time.thread_time)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -311,11 +326,16 @@ def main(argv: list[str] | None = None) -> int:
         f"load client: {client}; {args.requests} requests per run at concurrency {args.concurrency}; "
         f"{os.cpu_count()} CPUs"
     )
-    rows = []
+    rows, pipeline = [], {}
     for quality in qualities:
         t = time_plan_grasp(quality)
-        rows.append([f"quality {'on' if quality else 'off'}", ms(t.median), ms(t.p99)])
-    print_table(["plan_grasp in-process", "median ms", "p99 ms"], rows, title="\nplan_grasp's own cost")
+        pipeline[quality] = time_pipeline_cpu(quality).median
+        rows.append([f"quality {'on' if quality else 'off'}", ms(t.median), ms(t.p99), ms(pipeline[quality])])
+    print_table(
+        ["in-process", "plan_grasp median ms", "p99 ms", "server's plan work CPU ms"],
+        rows,
+        title="\nplan_grasp's own cost (wall) and the server's per-request plan work (CPU)",
+    )
     modes = ["uvicorn", "reuseport"] if args.mode == "both" else [args.mode]
     results = []
     for workers in args.workers:
@@ -338,10 +358,24 @@ def main(argv: list[str] | None = None) -> int:
                             ms(r["p50"]),
                             ms(r["p99"]),
                             ms(cpu),
+                            ms(pipeline[quality]),
+                            ms(cpu - pipeline[quality]),
                         ]
                     )
     print_table(
-        ["workers", "mode", "quality", "requests", "errors", "plans/s", "p50 ms", "p99 ms", "server CPU ms/plan"],
+        [
+            "workers",
+            "mode",
+            "quality",
+            "requests",
+            "errors",
+            "plans/s",
+            "p50 ms",
+            "p99 ms",
+            "server CPU ms/plan",
+            "plan",
+            "overhead",
+        ],
         results,
         title="\nPOST /api/v1/grasp-plans, document 000's 3-contact explicit-contact plan",
     )

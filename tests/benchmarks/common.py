@@ -17,16 +17,24 @@ class Timing:
     repeats: int
 
 
-def time_call(fn: Callable[[], object], *, repeats: int = 200, warmup: int = 10, budget: float | None = None) -> Timing:
-    """Call `fn` `warmup` times untimed, then up to `repeats` times (stopping early after `budget` s)."""
+def time_call(
+    fn: Callable[[], object],
+    *,
+    repeats: int = 200,
+    warmup: int = 10,
+    budget: float | None = None,
+    clock: Callable[[], float] = time.perf_counter,
+) -> Timing:
+    """Call `fn` `warmup` times untimed, then up to `repeats` times (stopping early after `budget` s of wall
+    time); each call timed with `clock` (wall time by default; `time.thread_time` for CPU time)."""
     for _ in range(warmup):
         fn()
     samples: list[float] = []
     start = time.perf_counter()
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        samples.append(time.perf_counter() - t0)
+        samples.append(clock() - t0)
         if budget is not None and time.perf_counter() - start > budget:
             break
     samples.sort()
