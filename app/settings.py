@@ -50,7 +50,7 @@ class Settings(BaseSettings):
     json_inline_bytes: int = Field(
         64 * 1024,
         ge=0,
-        description="bytes up to which a JSON body is validated on the event loop; larger ones on the compute pool",
+        description="bytes up to which a JSON body is validated on the event loop; larger ones in a parser process",
     )
 
 

@@ -54,7 +54,7 @@ async def statics(hand_id: HandId, body: StaticsRequest, api: ApiDep) -> Respons
 @router.post("/{hand_id}/inverse-dynamics", response_model=InverseDynamicsResponse, responses=ERRORS)
 async def dynamics(hand_id: HandId, body: TrajectoryRequest, api: ApiDep) -> Response:
     """Motor torques along a sampled trajectory (positions, velocities, accelerations)."""
-    # a trajectory body can be megabytes (cap: max_body_bytes): app.api.body validates it on the compute pool
+    # a trajectory body can be megabytes (cap: max_body_bytes): app.api.body validates it in its parser process
     return json_response(await api.run(_inverse_dynamics, api.hands, hand_id, body, api.settings.max_samples))
 
 
@@ -138,14 +138,14 @@ def _inverse_dynamics(hands: HandCatalogue, hand_id: str, body: TrajectoryReques
     cols = _columns(hand, body.joint_names)
     arrays = []
     for name in ("q", "v", "a"):
-        rows = getattr(body, name)
+        rows = getattr(body, name)  # lists of lists, or (T, k) arrays from app.api.body's parser process
         if len(rows) != len(body.q) or any(len(r) != hand.n_act for r in rows):
             raise InvalidInputError(
                 f"'{name}' must be {len(body.q)} samples of {hand.n_act} values ({', '.join(hand.actuated_names)})",
                 field=name,
             )
         arrays.append(np.asarray(rows, dtype=float).reshape(len(rows), hand.n_act)[:, cols])
-    if not body.q:
+    if len(body.q) == 0:
         raise InvalidInputError("the trajectory needs at least one sample", field="q")
     Q, V, A = arrays
     tau = inverse_dynamics(hand, Q, V, A, gravity=body.gravity)

@@ -7,8 +7,12 @@ tab for as long as that takes. A route made with `JsonBodyRoute` instead
 - refuses a body over its endpoint's cap before reading it (declared Content-Length) or as soon as the
   bytes read pass it (chunked): 413 with the uniform error body naming the cap and its setting;
 - validates the raw bytes with `Model.model_validate_json` (Rust JSON parsing and validation in one
-  pass, faster than `json.loads` + validation), on the event loop when the body is at most
-  `json_inline_bytes` and on the compute pool when it is larger, so the loop never waits on a big body.
+  pass, faster than `json.loads` + validation): on the event loop when the body is at most
+  `json_inline_bytes` (a few ms at most), else in a separate parser process, so the loop never waits on
+  a big body. Not on a thread: pydantic (like `json` and orjson) holds the GIL for the whole parse, so a
+  5 MB trajectory validated on a compute thread still stops the event loop for its ~0.3 s. The process
+  sends the model back with its large rectangular number arrays as numpy arrays, which unpickle as one
+  buffer each (a list of 240,000 floats takes ~30 ms to unpickle, an array well under 1 ms).
 
 The endpoint keeps its ordinary `body: Model` parameter, so /docs and /openapi.json document the body
 exactly as before (a `$ref` to the model's component schema); only the way it is filled changes.
@@ -17,16 +21,24 @@ Validation errors are the usual 422 (RequestValidationError with locations under
 
 from __future__ import annotations
 
+import asyncio
 import dataclasses
+import multiprocessing
+import threading
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
 
+import numpy as np
 from fastapi import Request
 from fastapi import routing as fastapi_routing
 from fastapi.exceptions import RequestValidationError
 from fastapi.routing import APIRoute
 from pydantic import BaseModel, ValidationError
 from starlette.exceptions import HTTPException
+
+from app.api.errors import ServiceBusyError
 
 F = TypeVar("F", bound=Callable[..., Any])
 BODY_CAP_ATTRIBUTE = "__handbench_body_cap__"
@@ -40,6 +52,78 @@ def parse(model: type[BaseModel], raw: bytes) -> BaseModel:
     except ValidationError as exc:
         errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors(include_url=False, include_input=False)]
         raise RequestValidationError(errors) from None
+
+
+def _array_or_list(value: Any) -> Any:
+    """A non-empty rectangular list of lists of numbers as a float ndarray (one buffer to pickle), else as is."""
+    if not (isinstance(value, list) and value and isinstance(value[0], list) and value[0]):
+        return value
+    width = len(value[0])
+    if not all(isinstance(row, list) and len(row) == width for row in value):
+        return value
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return value
+
+
+def parse_compact(model: type[BaseModel], raw: bytes) -> tuple[str, Any]:
+    """In the parser process: ("ok", the validated model with its top-level rectangular number arrays as
+    ndarrays) or ("errors", the validation errors with locations under "body"), both cheap to pickle."""
+    try:
+        parsed = model.model_validate_json(raw)
+    except ValidationError as exc:
+        errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors(include_url=False, include_input=False)]
+        return "errors", errors
+    arrays = {name: _array_or_list(value) for name, value in parsed.__dict__.items()}
+    return "ok", parsed.model_copy(update={k: v for k, v in arrays.items() if isinstance(v, np.ndarray)})
+
+
+class ParserProcess:
+    """One child process that validates large JSON bodies (started on first use, replaced if it dies)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _executor(self) -> ProcessPoolExecutor:
+        with self._lock:
+            if self._pool is None:
+                # spawn, not fork: the server process has threads (compute pool, viser) a fork would copy mid-work
+                self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+            return self._pool
+
+    async def parse(self, model: type[BaseModel], raw: bytes, timeout: float) -> BaseModel:
+        pool = self._executor()
+        try:
+            future = asyncio.get_running_loop().run_in_executor(pool, parse_compact, model, raw)
+            kind, value = await asyncio.wait_for(future, timeout)
+        except (BrokenProcessPool, TimeoutError):
+            self.restart(pool)
+            raise ServiceBusyError(
+                f"the request body could not be validated within {timeout:g} s; send a smaller body or retry"
+            ) from None
+        if kind == "errors":
+            raise RequestValidationError(value)
+        return value
+
+    def restart(self, pool: ProcessPoolExecutor) -> None:
+        """Drop `pool` (dead or stuck: its process is killed) so the next body starts a fresh one."""
+        with self._lock:
+            if self._pool is pool:
+                self._pool = None
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+
+    def shutdown(self) -> None:
+        with self._lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+PARSER = ParserProcess()  # one per server process; only bodies over json_inline_bytes use it
 
 
 def _is_json(content_type: str | None) -> bool:
@@ -75,7 +159,7 @@ async def read_capped(request: Request, cap: int, setting: str) -> bytes:
 
 async def json_body(request: Request, model: type[BaseModel], cap_setting: str) -> BaseModel:
     """The request's body as `model`: capped by the setting `cap_setting`, validated on the loop when it is
-    small and on the compute pool when it is larger than `json_inline_bytes`."""
+    small and in the parser process when it is larger than `json_inline_bytes`."""
     settings = request.app.state.settings
     raw = await read_capped(request, getattr(settings, cap_setting), cap_setting)
     if not raw:
@@ -87,7 +171,7 @@ async def json_body(request: Request, model: type[BaseModel], cap_setting: str) 
         )
     if len(raw) <= settings.json_inline_bytes:
         return parse(model, raw)
-    return await request.app.state.api.run(parse, model, raw)
+    return await PARSER.parse(model, raw, settings.compute_timeout)
 
 
 class JsonBodyRoute(APIRoute):
