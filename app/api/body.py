@@ -24,6 +24,7 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import multiprocessing
+import signal
 import threading
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -79,6 +80,12 @@ def parse_compact(model: type[BaseModel], raw: bytes) -> tuple[str, Any]:
     return "ok", parsed.model_copy(update={k: v for k, v in arrays.items() if isinstance(v, np.ndarray)})
 
 
+def _ignore_interrupts() -> None:
+    """In the parser process: Ctrl-C (sent to the whole process group) is the server's to handle; the
+    process ends when the server shuts its pool down or exits."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class ParserProcess:
     """One child process that validates large JSON bodies (started on first use, replaced if it dies)."""
 
@@ -90,7 +97,9 @@ class ParserProcess:
         with self._lock:
             if self._pool is None:
                 # spawn, not fork: the server process has threads (compute pool, viser) a fork would copy mid-work
-                self._pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+                self._pool = ProcessPoolExecutor(
+                    1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupts
+                )
             return self._pool
 
     async def parse(self, model: type[BaseModel], raw: bytes, timeout: float) -> BaseModel:
