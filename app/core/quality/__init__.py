@@ -11,7 +11,7 @@ from app.core.quality.closure import ClosureResult, closure_of_wrenches, force_c
 from app.core.quality.epsilon_metric import EpsilonResult, epsilon, epsilon_hull_baseline, epsilon_of_wrenches
 from app.core.quality.friction import min_friction
 from app.core.quality.payload import POSITION_TOLERANCE, PayloadResult, max_payload
-from app.core.quality.wrenches import primitive_wrenches
+from app.core.quality.wrenches import primitive_wrenches, wrench_rank
 
 __all__ = [
     "POSITION_TOLERANCE",
@@ -26,4 +26,5 @@ __all__ = [
     "max_payload",
     "min_friction",
     "primitive_wrenches",
+    "wrench_rank",
 ]

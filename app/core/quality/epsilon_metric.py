@@ -22,7 +22,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from app.core.grasp import Contact
 from app.core.quality import _epa
-from app.core.quality.wrenches import primitive_wrenches
+from app.core.quality.wrenches import primitive_wrenches, wrench_rank
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,9 @@ def epsilon(
     return epsilon_of_wrenches(W, length, tol)
 
 
-def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) -> EpsilonResult:
+def epsilon_of_wrenches(
+    W: np.ndarray, length: float = 1.0, tol: float = 1e-10, *, rank: int | None = None
+) -> EpsilonResult:
     """Exact epsilon of the hull of (N, 6) wrenches by expansion of an inner polytope toward the origin.
 
     1. An upper bound: support values of 512 fixed unit directions D in one matrix product,
@@ -80,7 +82,7 @@ def epsilon_of_wrenches(W: np.ndarray, length: float = 1.0, tol: float = 1e-10) 
     """
     W = np.ascontiguousarray(W, dtype=float)
     scale = max(float(np.abs(W).max()), 1e-300)
-    rank = int(np.linalg.matrix_rank(W / scale, tol=1e-9))
+    rank = wrench_rank(W) if rank is None else rank  # the caller's, when it has it
     if rank < 6:
         return EpsilonResult(
             0.0, f"degenerate grasp: the wrenches span only {rank} of 6 dimensions", np.zeros(6), length, len(W), 0, 0

@@ -46,3 +46,9 @@ def primitive_wrenches(
     f = np.einsum("mij,mkj->mki", R, edges)  # (m, n_edges, 3) world forces
     moments = np.cross(np.broadcast_to(r[:, None, :], f.shape), f) / length
     return np.concatenate([f, moments], axis=2).reshape(-1, 6), float(length)
+
+
+def wrench_rank(W: np.ndarray) -> int:
+    """Numerical rank of (N, 6) wrenches, scaled by their largest coordinate (tolerance 1e-9): the one rank
+    closure and epsilon both need (6 for a grasp that can resist every wrench); plan_grasp computes it once."""
+    return int(np.linalg.matrix_rank(W / max(float(np.abs(W).max()), 1e-300), tol=1e-9))
