@@ -93,6 +93,19 @@ class Settings(BaseSettings):
     )
     sandbox_timeout: float = Field(20.0, gt=0, description="s one upload's parse may take before its process is killed")
 
+    # ---- perf: the JSON request path (issue 11) ----
+    max_plan_body_bytes: int = Field(
+        256 * 1024, gt=0, description="bytes of a grasp-plan request body (64 contacts need about 20 KB)"
+    )
+    max_analysis_body_bytes: int = Field(
+        64 * 1024, gt=0, description="bytes of a kinematics, statics, IK, STEP-torque or force-map request body"
+    )
+    json_inline_bytes: int = Field(
+        64 * 1024,
+        ge=0,
+        description="bytes up to which a JSON body is validated on the event loop; larger ones in a parser process",
+    )
+
     @field_validator("allowed_hosts", "allowed_origins", mode="before")
     @classmethod
     def _split_list(cls, value: object) -> object:
