@@ -35,6 +35,7 @@ from starlette.concurrency import run_in_threadpool
 
 from app import __version__
 from app.api import analysis, grasp_plans, hands, health, objects
+from app.api.body import ParserProcess
 from app.api.compute import ComputePool
 from app.api.deps import Api
 from app.api.errors import register_error_handlers
@@ -72,10 +73,12 @@ def build_catalogue(settings: Settings) -> HandCatalogue:
 
 
 def build_api(settings: Settings) -> Api:
-    """The API's long-lived parts: the store (its crash leftovers cleaned), its catalogue, the compute pool."""
+    """The API's long-lived parts: the store (its crash leftovers cleaned), its catalogue, the compute pool, the
+    process validating big JSON bodies."""
     store = build_store(settings)
     store.clean_staging()
-    return Api(settings, store, HandCatalogue(store), ComputePool(settings.compute_threads, settings.compute_timeout))
+    compute = ComputePool(settings.compute_threads, settings.compute_timeout)
+    return Api(settings, store, HandCatalogue(store), compute, ParserProcess())
 
 
 def create_app(settings: Settings | None = None, *, library: HandLibrary | None = None) -> FastAPI:
@@ -100,6 +103,8 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
             app.state.workbench = None
             await run_in_threadpool(workbench.stop)
             parts.store.sandbox.close()
+            parts.parser.shutdown()
+            parts.compute.shutdown()
 
     app = FastAPIOffline(  # /docs loads Swagger UI from this server (offline, the docker demo)
         redoc_url=None,  # ReDoc's page still fetches its logo from a CDN: not served
@@ -112,7 +117,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
     app.state.api = parts
     app.state.workbench_library = workbench_library
     app.state.workbench = None
-    app.add_middleware(GZipMiddleware, minimum_size=1024)
+    app.add_middleware(GZipMiddleware, minimum_size=1024, compresslevel=5)  # 9 (the default) costs ~4x the CPU
     app.add_middleware(
         BodyLimitMiddleware,
         max_body_bytes=settings.max_body_bytes,

@@ -87,7 +87,8 @@ def _ignore_interrupts() -> None:
 
 
 class ParserProcess:
-    """One child process that validates large JSON bodies (started on first use, replaced if it dies)."""
+    """One child process that validates large JSON bodies (started on first use, replaced if it dies).
+    One per app, made by the composition root (`app.main.build_api`, `Api.parser`), shut down with it."""
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
@@ -130,9 +131,6 @@ class ParserProcess:
             pool, self._pool = self._pool, None
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
-
-
-PARSER = ParserProcess()  # one per server process; only bodies over json_inline_bytes use it
 
 
 def _is_json(content_type: str | None) -> bool:
@@ -185,7 +183,7 @@ async def json_body(request: Request, model: type[BaseModel], cap_setting: str) 
         )
     if len(raw) <= settings.json_inline_bytes:
         return parse(model, raw)
-    return await PARSER.parse(model, raw, settings.compute_timeout)
+    return await request.app.state.api.parser.parse(model, raw, settings.compute_timeout)
 
 
 class JsonBodyRoute(APIRoute):
@@ -210,7 +208,8 @@ class JsonBodyRoute(APIRoute):
         if not (isinstance(model, type) and issubclass(model, BaseModel)):
             return super().get_route_handler()
         own_request = dependant.request_param_name is None
-        request_kwarg = REQUEST_KWARG if own_request else dependant.request_param_name
+        request_kwarg: str = REQUEST_KWARG if own_request else str(dependant.request_param_name)
+        assert endpoint is not None  # a route's dependant always has its endpoint
 
         async def call(**values: Any) -> Any:
             request = values.pop(request_kwarg) if own_request else values[request_kwarg]

@@ -8,6 +8,7 @@ from typing import Annotated
 
 from fastapi import Depends, Path, Request
 
+from app.api.body import ParserProcess
 from app.api.compute import ComputePool
 from app.settings import Settings
 from app.storage import HandCatalogue, Store, UploadLimits
@@ -23,6 +24,8 @@ class Api:
     hands: HandCatalogue
     """id -> HandModel for library and uploaded hands (the same catalogue the workbench lists)."""
     compute: ComputePool
+    parser: ParserProcess
+    """Validates JSON bodies over `json_inline_bytes` in a child process (app.api.body)."""
 
     async def run(self, fn, *args):
         """`fn(*args)` on the compute pool, with the time limit (see `ComputePool.run`)."""

@@ -90,7 +90,8 @@ def _lp_matrices(n: int) -> tuple[sp.csc_matrix, sp.csc_matrix, np.ndarray, np.n
         if len(cache) > 64:  # bounded: sizes are few in practice (contacts x cone edges)
             cache.clear()
         cache[n] = (sp.csc_matrix((n + 1, n + 1)), A, b, q)
-    return cache[n]
+    matrices: tuple[sp.csc_matrix, sp.csc_matrix, np.ndarray, np.ndarray] = cache[n]
+    return matrices
 
 
 def lp_settings() -> clarabel.DefaultSettings:
