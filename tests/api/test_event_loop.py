@@ -164,6 +164,8 @@ def test_health_answers_quickly_while_the_worst_allowed_bodies_arrive(compute: b
             baseline.join(10)
             poller = HealthPoller(server.url)
             poller.start()
+            if page is not None:  # the tab's answers count from here too (not the senders' start-up above)
+                page.evaluate("() => { window.__hb.latencies = []; }")
             time.sleep(0.3)
             jobs = worst  # all at once, each once
             statuses = list(pool.map(post, [server.url] * len(jobs), [w[0] for w in jobs], [w[1] for w in jobs]))
