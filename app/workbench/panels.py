@@ -22,6 +22,21 @@ from app.workbench.panel_hand import HandPanel
 from app.workbench.panel_object import ObjectPanel
 from app.workbench.panel_plots import PlotsPanel
 
+FORCE_RESOLUTION_N = 1e-6  # N: a total force below this is solver round-off (e.g. -2e-17 N), shown as 0
+MIN_PAYLOAD_KG = 1e-4  # kg: a payload below 0.1 g is no load at all (e.g. 6.7e-13 kg)
+
+
+def newtons(value: float) -> str:
+    """A force for people: 3 significant digits, round-off shown as 0, undefined as a dash."""
+    if not math.isfinite(value):
+        return "–"
+    return "0 N" if abs(value) < FORCE_RESOLUTION_N else f"{value:.3g} N"
+
+
+def kilograms(mass: float) -> str:
+    """A mass for people: grams below 1 kg (38.5 g), else kg (3.05 kg), 3 significant digits."""
+    return f"{mass * 1e3:.3g} g" if mass < 1.0 else f"{mass:.3g} kg"
+
 
 def status_markdown(session_id: int, hand: HandModel | None, detail: str) -> str:
     """The status line; its first words, `Session <id>`, let a reader (or a test) tell tabs apart."""
@@ -42,7 +57,7 @@ def plan_line(plan: GraspPlan | None, *, live: bool, error: str = "") -> str:
         return f"○ **no contact** — {plan.reason}"
     f = plan.forces
     lines = [status_head(plan), *(f"⚠ {w}" for w in plan.warnings)]
-    total = f"ΣFn = {f.total_normal_force:.3g} N" if math.isfinite(f.total_normal_force) else "ΣFn = –"
+    total = f"ΣFn = {newtons(f.total_normal_force)}"
     lines.append(f"{len(plan.contacts)} contacts · {total} · solve {f.solve_time * 1e3:.2f} ms ({f.method})")
     return "  \n".join(lines)
 
@@ -79,7 +94,9 @@ def quality_line(plan: GraspPlan | None) -> str:
 def payload_text(payload: PayloadResult) -> str:
     """The maximum payload in words: its mass, unlimited (no limit binds, e.g. the palm carries it), or none."""
     if payload.status == "bounded":
-        return f"max payload {payload.mass:.3g} kg"
+        if payload.mass < MIN_PAYLOAD_KG:
+            return f"cannot hold any load (max payload below {kilograms(MIN_PAYLOAD_KG)})"
+        return f"max payload {kilograms(payload.mass)}"
     if payload.status == "unbounded":
         return "max payload unlimited (no friction, torque or force limit binds)"
     return f"no payload: {payload.reason}"

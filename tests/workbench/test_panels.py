@@ -47,7 +47,8 @@ def test_the_quality_line_says_how_much_the_grasp_holds() -> None:
         lines[hand_id] = (quality_line(plan), plan.payload)
     assert lines["quad4"][1].status == "unbounded" and "max payload unlimited" in lines["quad4"][0]
     tri8_line, tri8_payload = lines["tri8"]
-    assert tri8_payload.status == "bounded" and f"max payload {tri8_payload.mass:.3g} kg" in tri8_line
+    assert tri8_payload.status == "bounded" and 1e-4 < tri8_payload.mass < 1.0
+    assert f"max payload {tri8_payload.mass * 1000:.3g} g" in tri8_line  # below 1 kg: grams
     assert "ε = " in tri8_line and "force closure ✓" in tri8_line
 
 

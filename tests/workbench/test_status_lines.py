@@ -56,7 +56,8 @@ def test_a_feasible_plan_without_closure_is_a_warning_not_a_green_tick() -> None
     assert plan.status == "feasible" and not plan.closure.closed
     shown = lines(plan)
     assert shown[:2] == ["⚠ **feasible**, with warnings:", "⚠ holds this load only: no force closure (ε = 0)"]
-    assert shown[2].startswith("2 contacts · ΣFn = ")
+    assert abs(plan.forces.total_normal_force) < 1e-9  # no load, no squeeze: round-off only
+    assert shown[2].startswith("2 contacts · ΣFn = 0 N · ")  # not "-2.24e-17 N"
     assert "✓" not in plan_line(plan, live=True) + quality_line(plan)
     assert quality_line(plan).startswith("ε = 0 · no force closure")
 
@@ -197,3 +198,18 @@ def test_a_tab_marks_the_penetrating_link_red_with_a_red_sphere(tmp_path: Path) 
             )
         finally:
             session.close()
+
+
+def test_a_payload_of_round_off_is_no_payload() -> None:
+    """A bounded payload of 6.7e-13 kg (what the panel used to print) reads as no load at all."""
+    from dataclasses import replace as with_mass
+
+    from app.workbench.panels import payload_text
+
+    hand = get_hand("tri8")
+    plan = plan_grasp(preset_request(hand, grasp_preset(hand, "sphere60")))
+    assert plan.payload is not None and plan.payload.status == "bounded"
+    tiny = with_mass(plan.payload, mass=6.74e-13, weight=6.74e-13 * 9.81)
+    assert payload_text(tiny) == "cannot hold any load (max payload below 0.1 g)"
+    heavy = with_mass(plan.payload, mass=3.049, weight=3.049 * 9.81)
+    assert payload_text(heavy) == "max payload 3.05 kg"
