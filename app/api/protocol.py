@@ -2,16 +2,15 @@
 
 A request that uvicorn cannot parse (a lying or non-numeric Content-Length, a malformed request line,
 bytes after a body that are not a request) never reaches the app: uvicorn answers it with a plain-text
-400 itself. These protocol classes (passed as uvicorn's `http` option by `app.main`) answer the same
-400 with `{"error": {"code": "bad_request", "message", "field": null}}` as JSON, like every other error.
+400 itself. This protocol class (uvicorn's default httptools protocol, passed as uvicorn's `http`
+option by `app.main`; uvicorn[standard] always brings httptools) answers the same 400 with
+`{"error": {"code": "bad_request", "message", "field": null}}` as JSON, like every other error.
 """
 
 from __future__ import annotations
 
 import json
 
-import h11
-from uvicorn.protocols.http.h11_impl import H11Protocol
 from uvicorn.protocols.http.httptools_impl import STATUS_LINE, HttpToolsProtocol
 
 
@@ -39,20 +38,4 @@ class JsonErrorHttpToolsProtocol(HttpToolsProtocol):
             ]
         )
         self.transport.write(b"".join(content))
-        self.transport.close()
-
-
-class JsonErrorH11Protocol(H11Protocol):
-    """uvicorn's pure-Python h11 protocol, 400s in the uniform body."""
-
-    def send_400_response(self, msg: str) -> None:
-        body = bad_request_body(msg)
-        headers = [
-            (b"content-type", b"application/json"),
-            (b"content-length", str(len(body)).encode("ascii")),
-            (b"connection", b"close"),
-        ]
-        self.transport.write(self.conn.send(h11.Response(status_code=400, headers=headers, reason=b"Bad Request")))
-        self.transport.write(self.conn.send(h11.Data(data=body)))
-        self.transport.write(self.conn.send(h11.EndOfMessage()))
         self.transport.close()
