@@ -97,6 +97,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
         await run_in_threadpool(workbench.start)
         app.state.workbench = workbench
         parts.store.sandbox.warm()  # a parsing process ready before the first upload
+        parts.parser.warm()  # and one for the first big JSON body
         try:
             yield
         finally:

@@ -27,7 +27,7 @@ import multiprocessing
 import signal
 import threading
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
 
@@ -86,25 +86,51 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _ready() -> bool:
+    """In the parser process: import the request models (a body's model unpickles by reference to its module),
+    so a process that answers is ready to validate."""
+    import app.api.schemas  # noqa: F401
+
+    return True
+
+
+STARTUP_TIMEOUT_S = 60.0  # s, for a new parser process to start (spawn + imports: ~1 s idle, 10 s and more loaded)
+
+
 class ParserProcess:
-    """One child process that validates large JSON bodies (started on first use, replaced if it dies).
-    One per app, made by the composition root (`app.main.build_api`, `Api.parser`), shut down with it."""
+    """One child process that validates large JSON bodies (started by `warm()` or on first use, replaced if it
+    dies). One per app, made by the composition root (`app.main.build_api`, `Api.parser`), shut down with it.
+    A body's time limit counts from when the process is up: its start-up is not the body's fault."""
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._pool: ProcessPoolExecutor | None = None
+        self._started: Future[bool] | None = None  # the new process's first answer (`_ready`)
 
-    def _executor(self) -> ProcessPoolExecutor:
+    def _executor(self) -> tuple[ProcessPoolExecutor, Future[bool]]:
         with self._lock:
-            if self._pool is None:
+            if self._pool is None or self._started is None:
                 # spawn, not fork: the server process has threads (compute pool, viser) a fork would copy mid-work
                 self._pool = ProcessPoolExecutor(
                     1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupts
                 )
-            return self._pool
+                self._started = self._pool.submit(_ready)
+            return self._pool, self._started
+
+    def warm(self) -> None:
+        """Start the process now (in the background), so the first big body does not wait for it."""
+        self._executor()
 
     async def parse(self, model: type[BaseModel], raw: bytes, timeout: float) -> BaseModel:
-        pool = self._executor()
+        pool, started = self._executor()
+        try:
+            await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(started)), STARTUP_TIMEOUT_S)
+        except (BrokenProcessPool, TimeoutError):
+            self.restart(pool)
+            raise ServiceBusyError(
+                f"the process that validates large request bodies did not start within {STARTUP_TIMEOUT_S:g} s; "
+                "retry later"
+            ) from None
         try:
             future = asyncio.get_running_loop().run_in_executor(pool, parse_compact, model, raw)
             kind, value = await asyncio.wait_for(future, timeout)
@@ -121,14 +147,14 @@ class ParserProcess:
         """Drop `pool` (dead or stuck: its process is killed) so the next body starts a fresh one."""
         with self._lock:
             if self._pool is pool:
-                self._pool = None
+                self._pool = self._started = None
         for process in list(getattr(pool, "_processes", {}).values()):
             process.kill()
         pool.shutdown(wait=False, cancel_futures=True)
 
     def shutdown(self) -> None:
         with self._lock:
-            pool, self._pool = self._pool, None
+            pool, self._pool, self._started = self._pool, None, None
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
 

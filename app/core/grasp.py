@@ -114,7 +114,12 @@ def contact_from_normal(
         raise InvalidInputError(
             "tangent_hint is parallel to the normal; give a direction across it", field="tangent_hint"
         )
-    return Contact(cast(np.ndarray, p_world), R, **labels)  # __post_init__ converts any array-like
+    p = np.array(p_world, dtype=float).reshape(-1)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise InvalidInputError(f"contact p_world must be 3 finite numbers, got {p_world!r}", field="p_world")
+    p.setflags(write=False)
+    R.setflags(write=False)
+    return Contact.unchecked(p, R, **labels)  # R is a rotation by construction: only p needed checking
 
 
 def frame_from_normal(z: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray | None:

@@ -404,7 +404,8 @@ def _inertia(kind: str, size: tuple[float, ...], m: float, mesh: trimesh.Trimesh
     assert mesh is not None  # kind 'mesh': _coal_geometry refuses one without its mesh
     if not mesh.is_watertight:
         return None
-    return np.asarray(mesh.moment_inertia, dtype=float) * (m / float(mesh.volume))
+    inertia: np.ndarray = np.asarray(mesh.moment_inertia, dtype=float) * (m / float(mesh.volume))
+    return inertia
 
 
 def _capsule_inertia(r: float, h: float, m: float) -> np.ndarray:

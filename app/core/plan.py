@@ -39,7 +39,7 @@ from app.core.quality import (
     ClosureResult,
     EpsilonResult,
     PayloadResult,
-    closure_of_wrenches,
+    closure_from_epsilon,
     epsilon_of_wrenches,
     max_payload,
     primitive_wrenches,
@@ -179,7 +179,8 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
         length = request.obj.characteristic_length if request.obj is not None else None
         W, length = primitive_wrenches(contacts, mu, ref, length=length)  # one set for both measures
         rank = wrench_rank(W)  # shared by both measures
-        closure, eps = closure_of_wrenches(W, rank=rank), epsilon_of_wrenches(W, length, rank=rank)
+        eps = epsilon_of_wrenches(W, length, rank=rank)
+        closure = closure_from_epsilon(eps, rank)  # exact ε decides closure: no LP
         if np.linalg.norm(request.gravity) > 0:  # the payload is a weight: undefined without gravity
             disturbance_only = replace(problem, w_ext=np.asarray(request.external_wrench, dtype=float).reshape(6))
             payload = max_payload(disturbance_only, _com(request, ref), request.gravity)

@@ -134,3 +134,23 @@ def test_an_empty_or_non_json_body_is_422_as_fastapi_answers_it(client: TestClie
     assert a.status_code == b.status_code == 422
     assert a.json()["error"]["code"] == b.json()["error"]["code"] == "invalid_input"
     assert a.json()["error"]["field"] == b.json()["error"]["field"]
+
+
+def test_the_parser_process_start_up_does_not_count_against_a_body_s_time_limit() -> None:
+    """A new process takes ~1 s to spawn and import (10 s and more on a loaded machine); a body's limit counts
+    from when it is up, so a first big body with a limit far below the start-up time is still validated."""
+    import asyncio
+    import time
+
+    from app.api.body import ParserProcess
+
+    parser = ParserProcess()
+    raw = json.dumps(DOCUMENT_000).encode()
+    try:
+        t0 = time.perf_counter()
+        parsed = asyncio.run(parser.parse(GraspPlanRequest, raw, timeout=0.2))
+        elapsed = time.perf_counter() - t0
+        assert elapsed > 0.2  # the start-up alone took longer than the limit: the limit did not include it
+        assert parsed == GraspPlanRequest.model_validate_json(raw)
+    finally:
+        parser.shutdown()

@@ -67,7 +67,9 @@ def test_epsilon_equals_full_convex_hull_baseline(seed, m):
     eps = quality.epsilon(contacts, 0.5, np.zeros(3), n_edges=8)
     assert eps.length == length
     assert abs(eps.value - baseline) <= 1e-9 * max(baseline, 1e-12) + 1e-12
-    assert (eps.value > 0) == quality.closure_of_wrenches(W).closed
+    lp = quality.closure_of_wrenches(W)
+    assert (eps.value > 0) == lp.closed
+    assert quality.closure_from_epsilon(eps, quality.wrench_rank(W)).closed == lp.closed
     if eps.value > 0:
         assert math.isclose(np.max(W @ eps.direction), eps.value, rel_tol=1e-12)  # the facet supports the GWS
 
@@ -379,6 +381,8 @@ def test_epsilon_of_library_grasps_equals_the_baseline_and_qhull_stays_silent(ha
     W, _ = quality.primitive_wrenches(list(plan.contacts), obj.mu, plan.p_world_ref, length=obj.characteristic_length)
     baseline = quality.epsilon_hull_baseline(W)
     assert abs(plan.epsilon.value - baseline) <= 1e-9 * max(baseline, 1e-12)
+    lp = quality.closure_of_wrenches(W)  # the plan reads closure from ε; the LP must agree
+    assert plan.closure.closed == lp.closed and plan.closure.rank == lp.rank
 
 
 # --- maximum payload: unbounded when free contact forces carry the load; bounded checked by bisection --------------

@@ -7,7 +7,7 @@
 - friction.py: the least friction coefficient for given normal forces.
 """
 
-from app.core.quality.closure import ClosureResult, closure_of_wrenches, force_closure
+from app.core.quality.closure import ClosureResult, closure_from_epsilon, closure_of_wrenches, force_closure
 from app.core.quality.epsilon_metric import EpsilonResult, epsilon, epsilon_hull_baseline, epsilon_of_wrenches
 from app.core.quality.friction import min_friction
 from app.core.quality.payload import POSITION_TOLERANCE, PayloadResult, max_payload
@@ -18,6 +18,7 @@ __all__ = [
     "ClosureResult",
     "EpsilonResult",
     "PayloadResult",
+    "closure_from_epsilon",
     "closure_of_wrenches",
     "epsilon",
     "epsilon_hull_baseline",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -12,6 +13,7 @@ import numpy.typing as npt
 import scipy.sparse as sp
 
 from app.core.grasp import Contact
+from app.core.quality.epsilon_metric import EpsilonResult
 from app.core.quality.wrenches import primitive_wrenches, wrench_rank
 
 
@@ -23,7 +25,8 @@ class ClosureResult:
     """True iff the origin is strictly inside the GWS (every wrench can be resisted)."""
     t: float
     """Optimum of max t s.t. sum_j lambda_j w_j = 0, sum lambda = 1, lambda_j >= t (closure iff t > tol;
-    negative when the origin is outside the GWS, 0 when the LP is infeasible or the rank is short)."""
+    negative when the origin is outside the GWS, 0 when the LP is infeasible or the rank is short);
+    NaN when the answer was read from an exact epsilon (`closure_from_epsilon`) and the LP never ran."""
     rank: int
     """Rank of the primitive wrenches (6 needed)."""
     reason: str
@@ -36,6 +39,18 @@ def force_closure(
     """Force closure of frictional point contacts (polyhedral cones), see ClosureResult."""
     W, _ = primitive_wrenches(contacts, mu, p_world_ref, n_edges=n_edges)
     return closure_of_wrenches(W, tol)
+
+
+def closure_from_epsilon(eps: EpsilonResult, rank: int) -> ClosureResult:
+    """Force closure read from the exact Ferrari-Canny epsilon of the same wrenches (`rank`: their
+    `wrench_rank`): the origin is strictly inside the GWS iff rank 6 and epsilon > 0, which is what the LP
+    decides too (the tests hold the two to agree on random and real grasps). `plan_grasp` computes epsilon
+    anyway, so it skips the LP (a third of the quality step on document 000's plan)."""
+    if rank < 6:
+        return ClosureResult(False, math.nan, rank, f"the wrenches span only {rank} of 6 dimensions")
+    if eps.value > 0:
+        return ClosureResult(True, math.nan, rank, "")
+    return ClosureResult(False, math.nan, rank, "the origin is not strictly inside the grasp wrench space")
 
 
 def closure_of_wrenches(W: np.ndarray, tol: float = 1e-9, *, rank: int | None = None) -> ClosureResult:

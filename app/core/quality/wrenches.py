@@ -37,15 +37,20 @@ def primitive_wrenches(
         length = max(float(np.max([np.linalg.norm(c.p_world - ref) for c in contacts])), 1e-9)
     if not (math.isfinite(length) and length > 0):
         raise InvalidInputError(f"characteristic length must be > 0 (m), got {length}", field="length")
-    R = np.stack([c.R_world_contact for c in contacts])  # (m, 3, 3)
-    r = np.stack([c.p_world for c in contacts]) - ref  # (m, 3) lever arms
+    R = np.array([c.R_world_contact for c in contacts])  # (m, 3, 3)
+    r = np.array([c.p_world for c in contacts]) - ref  # (m, 3) lever arms
     if np.all(mu == mu[0]):
-        edges = np.broadcast_to(cone_edges(mu[0], n_edges, margin), (len(contacts), n_edges, 3))
+        f = np.matmul(R, cone_edges(mu[0], n_edges, margin).T).transpose(0, 2, 1)  # (m, n_edges, 3) world forces
     else:
-        edges = np.stack([cone_edges(mu_i, n_edges, margin) for mu_i in mu])
-    f = np.einsum("mij,mkj->mki", R, edges)  # (m, n_edges, 3) world forces
-    moments = np.cross(np.broadcast_to(r[:, None, :], f.shape), f) / length
-    return np.concatenate([f, moments], axis=2).reshape(-1, 6), float(length)
+        f = np.einsum("mij,mkj->mki", R, np.array([cone_edges(mu_i, n_edges, margin) for mu_i in mu]))
+    W = np.empty((len(contacts), n_edges, 6))
+    W[:, :, :3] = f
+    rx, ry, rz = (r[:, None, k] / length for k in range(3))  # r x f / L, written out: np.cross costs 5x more here
+    fx, fy, fz = f[:, :, 0], f[:, :, 1], f[:, :, 2]
+    W[:, :, 3] = ry * fz - rz * fy
+    W[:, :, 4] = rz * fx - rx * fz
+    W[:, :, 5] = rx * fy - ry * fx
+    return W.reshape(-1, 6), float(length)
 
 
 def wrench_rank(W: np.ndarray) -> int:
