@@ -321,6 +321,7 @@ def _death(worker: _Worker) -> str:
 
 def serve(conn: Connection, memory_bytes: int, test_hooks: bool) -> None:
     """A worker's loop: limit its memory, then answer requests until the pipe closes or it idles IDLE_EXIT_S."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the server's to handle
     _limit_memory(memory_bytes)
     ops = dict(_OPS) | (_TEST_OPS if test_hooks else {})
     while True:
