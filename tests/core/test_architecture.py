@@ -26,6 +26,7 @@ ALLOWED = {
     "cli": {"core", "storage", "api", "workbench", "settings", "main", "cli"},
     "settings": {"settings"},
     **{part: {"core", "storage", part} for part in JOB_PARTS},
+    "sim": {"core", "sim"},  # the simulation engine needs the core only
 }
 NO_WEB = {"core", "storage", *JOB_PARTS}  # parts that must not import a web package either
 

@@ -1,0 +1,69 @@
+"""SimSettings: the physics and recording choices of a MuJoCo run, stated once (see the README's Simulation section).
+
+Why these values (measured here on quad4 + its 3 kg cylinder, MuJoCo 4.2):
+- `timestep` 2 ms with the `implicitfast` integrator: 0.5 ms gave the same steady forces (DESIGN.md).
+- `contact_solref` (4 ms, critically damped) and `contact_solimp` (0.95 … 0.99 over 1 mm) are stiffer than
+  MuJoCo's defaults (20 ms, 0.9 … 0.95), which let a 3 kg cylinder sink ~2 mm into the palm; with these it
+  sinks well under 1 mm. A time constant below two timesteps makes MuJoCo soften it again, so 4 ms is the floor
+  at 2 ms steps.
+- `equality_solref` 4 ms: the couplings (a DIP following its PIP) are soft constraints; this keeps a coupled
+  joint within 0.005 rad of its source under 001's load (tests/sim/test_documents.py).
+- Elliptic friction cones (`cone`), `impratio` 1 and no noslip pass: a power grasp is statically indeterminate,
+  and these choices change how its load splits among the contacts; the split is compliance's, not "the" one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+DEFAULT_TORQUE_LIMIT = 1.0  # N·m: a motor whose limit the hand file does not give pushes at most this (flagged)
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Physics, drive and recording settings of one simulation. All SI."""
+
+    timestep: float = 0.002
+    """s, integration step."""
+    sample_rate: float = 100.0
+    """Hz, how often the series are recorded (rounded to a whole number of steps)."""
+    integrator: str = "implicitfast"
+    """MuJoCo integrator: euler | implicitfast | implicit | rk4."""
+    cone: str = "elliptic"
+    """Friction cone: elliptic | pyramidal."""
+    impratio: float = 1.0
+    """Ratio of frictional to normal constraint impedance (MuJoCo `impratio`)."""
+    iterations: int = 100
+    """Constraint-solver iterations per step (Newton solver)."""
+    tolerance: float = 1e-10
+    """Constraint-solver tolerance."""
+    noslip_iterations: int = 0
+    """Extra noslip iterations (0: off, MuJoCo's default)."""
+    contact_solref: tuple[float, float] = (0.004, 1.0)
+    """(time constant s, damping ratio) of every hand–object contact."""
+    contact_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    """MuJoCo solimp of the contacts: (d0, dwidth, width m, midpoint, power)."""
+    equality_solref: tuple[float, float] = (0.004, 1.0)
+    """(time constant s, damping ratio) of the coupling constraints (a coupled joint following its source)."""
+    joint_damping: float = 0.0
+    """N·m·s/rad viscous damping on every hand joint (0: none, as in the static model)."""
+    default_torque_limit: float = DEFAULT_TORQUE_LIMIT
+    """N·m for a motor whose limit is unknown (the result's warnings say which joints used it)."""
+    hand_collisions: bool = False
+    """Collide hand links with each other (False: only hand–object and palm–object contacts)."""
+    max_steps: int = 200_000
+    """Refuse a run of more steps than this (duration / timestep)."""
+    explosion_speed: float = 100.0
+    """m/s (or rad/s on a joint): a faster object or joint means the run diverged."""
+    slip_threshold: float = 0.002
+    """m: the object moving this far relative to the palm after the grasp formed is a slip."""
+    drop_distance: float = 0.05
+    """m: the object this far from its start with no hand contact is dropped."""
+
+    def steps(self, duration: float) -> int:
+        """Number of steps of a run of `duration` s."""
+        return int(round(duration / self.timestep))
+
+    def record_every(self) -> int:
+        """Steps between two recorded samples (>= 1)."""
+        return max(1, int(round(1.0 / (self.sample_rate * self.timestep))))
