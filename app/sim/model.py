@@ -117,7 +117,9 @@ def build_model(
     spec = mujoco.MjSpec()
     spec.modelname = hand.id
     _options(spec, settings, gravity)
-    bodies = _hand_bodies(spec, hand, np.eye(4) if T_world_hand is None else np.asarray(T_world_hand), warnings)
+    bodies = _hand_bodies(
+        spec, hand, np.eye(4) if T_world_hand is None else np.asarray(T_world_hand), settings, warnings
+    )
     _hand_geoms(spec, hand, bodies, settings)
     _couplings(spec, hand, settings)
     _actuators(spec, hand, actuation)
@@ -132,6 +134,7 @@ def build_model(
 
 def _options(spec: Any, settings: SimSettings, gravity: Any) -> None:
     spec.compiler.fusestatic = False
+    spec.compiler.degree = False  # joint ranges in rad (MJCF defaults to degrees)
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     spec.compiler.autolimits = True
     opt = spec.option
@@ -155,7 +158,9 @@ def _pos_quat(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(T[:3, 3], dtype=float).copy(), wxyz_from_matrices(T[:3, :3])[0]
 
 
-def _hand_bodies(spec: Any, hand: HandModel, T_world_hand: np.ndarray, warnings: list[str]) -> dict[str, Any]:
+def _hand_bodies(
+    spec: Any, hand: HandModel, T_world_hand: np.ndarray, settings: SimSettings, warnings: list[str]
+) -> dict[str, Any]:
     """One body per URDF link, parents first; a movable joint at the child link's origin (URDF convention)."""
     doc = hand.doc
     assert doc is not None  # build_model checks it
@@ -175,7 +180,15 @@ def _hand_bodies(spec: Any, hand: HandModel, T_world_hand: np.ndarray, warnings:
             bodies[j.child] = body
             if j.type != "fixed":
                 kind = mujoco.mjtJoint.mjJNT_HINGE if j.type == "revolute" else mujoco.mjtJoint.mjJNT_SLIDE
-                body.add_joint(name=j.name, type=kind, axis=np.asarray(j.axis, dtype=float), range=[j.lower, j.upper])
+                body.add_joint(
+                    name=j.name,
+                    type=kind,
+                    axis=np.asarray(j.axis, dtype=float),
+                    range=[j.lower, j.upper],
+                    solref_limit=list(settings.limit_solref),
+                    solimp_limit=list(settings.limit_solimp),
+                    damping=settings.joint_damping,
+                )
             stack.append(j.child)
     for link, body in bodies.items():
         inertial = doc.inertials.get(link)
@@ -258,6 +271,7 @@ def _couplings(spec: Any, hand: HandModel, settings: SimSettings) -> None:
             name2=j.source,
             data=np.array([j.offset, j.multiplier, *([0.0] * 10)]),
             solref=list(settings.equality_solref),
+            solimp=list(settings.equality_solimp),
         )
 
 

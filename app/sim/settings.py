@@ -2,12 +2,12 @@
 
 Why these values (measured here on quad4 + its 3 kg cylinder, MuJoCo 4.2):
 - `timestep` 2 ms with the `implicitfast` integrator: 0.5 ms gave the same steady forces (DESIGN.md).
-- `contact_solref` (4 ms, critically damped) and `contact_solimp` (0.95 … 0.99 over 1 mm) are stiffer than
-  MuJoCo's defaults (20 ms, 0.9 … 0.95), which let a 3 kg cylinder sink ~2 mm into the palm; with these it
-  sinks well under 1 mm. A time constant below two timesteps makes MuJoCo soften it again, so 4 ms is the floor
-  at 2 ms steps.
-- `equality_solref` 4 ms: the couplings (a DIP following its PIP) are soft constraints; this keeps a coupled
-  joint within 0.005 rad of its source under 001's load (tests/sim/test_documents.py).
+- MuJoCo's constraints are soft, and how far one is violated scales with the acceleration the pushing force
+  would give: a 0.07 N·m motor on a 20 g phalanx (~7000 rad/s²) overran its joint limit by 0.4 rad, and a
+  coupled DIP lagged its PIP by 0.06 rad, with MuJoCo's defaults (solref 20 ms, solimp 0.9 … 0.95). So contacts,
+  couplings and joint limits all get solref (4 ms, critically damped) and solimp (0.99 … 0.999 over 1 mm): the
+  violation scales with (1 − d) T², ~400 times less. A time constant below two timesteps makes MuJoCo soften it
+  again, so 4 ms is the floor at 2 ms steps. Measured: penetration and coupling residuals in the README tables.
 - Elliptic friction cones (`cone`), `impratio` 1 and no noslip pass: a power grasp is statically indeterminate,
   and these choices change how its load splits among the contacts; the split is compliance's, not "the" one.
 """
@@ -41,10 +41,16 @@ class SimSettings:
     """Extra noslip iterations (0: off, MuJoCo's default)."""
     contact_solref: tuple[float, float] = (0.004, 1.0)
     """(time constant s, damping ratio) of every hand–object contact."""
-    contact_solimp: tuple[float, float, float, float, float] = (0.95, 0.99, 0.001, 0.5, 2.0)
+    contact_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
     """MuJoCo solimp of the contacts: (d0, dwidth, width m, midpoint, power)."""
     equality_solref: tuple[float, float] = (0.004, 1.0)
     """(time constant s, damping ratio) of the coupling constraints (a coupled joint following its source)."""
+    equality_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
+    """MuJoCo solimp of the coupling constraints."""
+    limit_solref: tuple[float, float] = (0.004, 1.0)
+    """(time constant s, damping ratio) of the joint-limit constraints."""
+    limit_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
+    """MuJoCo solimp of the joint limits."""
     joint_damping: float = 0.0
     """N·m·s/rad viscous damping on every hand joint (0: none, as in the static model)."""
     default_torque_limit: float = DEFAULT_TORQUE_LIMIT

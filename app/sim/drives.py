@@ -1,0 +1,185 @@
+"""Drives: what each actuated joint's actuator is told over time.
+
+A `Drive` gives every actuated joint a mode — `torque` (a motor: the input is N·m, clipped to ± the torque limit)
+or `servo` (a position servo: the input is the target angle, rad; gain kp N·m/rad, damping kv N·m·s/rad, force
+clipped to ± the limit) — and an input: a constant, an ADAMS STEP profile (`Step`, documents 000 / 001 / 002,
+evaluated with the core's `app.core.dynamics.step`), or a table of samples (linear interpolation, held past its
+ends). Drives are open-loop in time, so `controls(t)` evaluates a whole run's inputs at once.
+
+Constructors: `torque_drive`, `servo_drive`, `plan_drive` (a static plan's torques), `table_drive`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from app.core.dynamics import gravity_torques, step
+from app.core.errors import InvalidInputError
+from app.core.hand import HandModel
+from app.core.plan import GraspPlan
+
+MODES = ("torque", "servo")
+SERVO_STIFFNESS = 10.0  # 1/rad: default kp = 10 × the torque limit (the servo saturates 0.1 rad off its target)
+SERVO_TIME = 0.02  # s: default kv = kp × 20 ms
+
+
+@dataclass(frozen=True)
+class Step:
+    """ADAMS STEP(t, t0, v0, t1, v1): v0 before t0, v1 after t1, a cubic blend between (N·m or rad)."""
+
+    t0: float  # s
+    v0: float
+    t1: float  # s, > t0
+    v1: float
+
+    def __post_init__(self) -> None:
+        if not all(np.isfinite([self.t0, self.v0, self.t1, self.v1])) or not self.t1 > self.t0:
+            raise InvalidInputError(f"STEP needs finite values and t1 > t0, got {self}", field="drive")
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        return np.asarray(step(t, self.t0, self.v0, self.t1, self.v1)[0], dtype=float)
+
+
+Input = float | Step
+
+
+@dataclass(frozen=True, eq=False)
+class Drive:
+    """Per actuated joint (the hand's actuated order): its mode and its input."""
+
+    modes: tuple[str, ...]  # (n_act,) torque | servo
+    inputs: tuple[Input, ...]  # (n_act,) N·m for torque joints, rad for servo joints: constant or Step
+    kp: np.ndarray  # (n_act,) N·m/rad servo gains (unused on torque joints)
+    kv: np.ndarray  # (n_act,) N·m·s/rad servo damping
+    table_t: np.ndarray | None = field(default=None, repr=False)  # (T,) s: a table of samples replacing `inputs`
+    table_values: np.ndarray | None = field(default=None, repr=False)  # (T, n_act)
+    label: str = ""  # what this drive is, in words (shown with a result)
+
+    @property
+    def servo(self) -> tuple[bool, ...]:
+        return tuple(m == "servo" for m in self.modes)
+
+    @property
+    def settle_time(self) -> float:
+        """s after which every input is constant (the end of the last STEP or table sample)."""
+        ends = [x.t1 for x in self.inputs if isinstance(x, Step)]
+        if self.table_t is not None:
+            ends.append(float(self.table_t[-1]))
+        return max(ends, default=0.0)
+
+    def controls(self, t: np.ndarray) -> np.ndarray:
+        """(T, n_act) actuator inputs at times `t` (T,)."""
+        t = np.asarray(t, dtype=float)
+        if self.table_t is not None and self.table_values is not None:
+            return np.stack(
+                [np.interp(t, self.table_t, self.table_values[:, k]) for k in range(len(self.modes))], axis=1
+            )
+        cols = [x(t) if isinstance(x, Step) else np.full(t.shape, float(x)) for x in self.inputs]
+        return np.stack(cols, axis=1) if cols else np.zeros((t.size, 0))
+
+
+def _gains(hand: HandModel, kp: npt.ArrayLike | None, kv: npt.ArrayLike | None) -> tuple[np.ndarray, np.ndarray]:
+    limits = hand.torque_limits
+    limits = np.where(np.isfinite(limits), limits, 1.0)
+    kp_a = SERVO_STIFFNESS * limits if kp is None else np.broadcast_to(np.asarray(kp, dtype=float), (hand.n_act,))
+    kv_a = SERVO_TIME * kp_a if kv is None else np.broadcast_to(np.asarray(kv, dtype=float), (hand.n_act,))
+    if not (np.all(np.isfinite(kp_a)) and np.all(kp_a >= 0) and np.all(np.isfinite(kv_a)) and np.all(kv_a >= 0)):
+        raise InvalidInputError("servo gains kp, kv must be finite and >= 0", field="drive")
+    return np.array(kp_a, dtype=float), np.array(kv_a, dtype=float)
+
+
+def _per_joint(hand: HandModel, values: Mapping[str, Input], what: str) -> dict[int, Input]:
+    index = {n: i for i, n in enumerate(hand.actuated_names)}
+    out: dict[int, Input] = {}
+    for name, value in values.items():
+        if name not in index:
+            raise InvalidInputError(
+                f"'{name}' is not an actuated joint; actuated: {', '.join(hand.actuated_names)}", field=what
+            )
+        if not isinstance(value, Step) and not np.isfinite(float(value)):
+            raise InvalidInputError(f"{what} for '{name}' must be finite", field=what)
+        out[index[name]] = value
+    return out
+
+
+def torque_drive(
+    hand: HandModel,
+    torques: Mapping[str, Input],
+    *,
+    hold: npt.ArrayLike | None = None,
+    kp: npt.ArrayLike | None = None,
+    kv: npt.ArrayLike | None = None,
+    label: str = "torques",
+) -> Drive:
+    """Motors on the named joints ({name: N·m or Step}); the other joints servo-hold `hold` (default neutral)."""
+    given = _per_joint(hand, torques, "torques")
+    q_hold = hand.q_neutral if hold is None else hand.check_q(np.asarray(hold, dtype=float), clip=True)
+    kp_a, kv_a = _gains(hand, kp, kv)
+    modes = tuple("torque" if i in given else "servo" for i in range(hand.n_act))
+    inputs = tuple(given.get(i, float(q_hold[i])) for i in range(hand.n_act))
+    return Drive(modes, inputs, kp_a, kv_a, label=label)
+
+
+def servo_drive(
+    hand: HandModel,
+    targets: npt.ArrayLike | Mapping[str, Input],
+    *,
+    base: npt.ArrayLike | None = None,
+    kp: npt.ArrayLike | None = None,
+    kv: npt.ArrayLike | None = None,
+    label: str = "servo",
+) -> Drive:
+    """Position servos on every joint: targets (n_act,) rad, or {name: rad or Step} over `base` (default neutral)."""
+    kp_a, kv_a = _gains(hand, kp, kv)
+    if isinstance(targets, Mapping):
+        q_base = hand.q_neutral if base is None else hand.check_q(np.asarray(base, dtype=float), clip=True)
+        given = _per_joint(hand, targets, "targets")
+        inputs = tuple(given.get(i, float(q_base[i])) for i in range(hand.n_act))
+    else:
+        q = hand.check_q(np.asarray(targets, dtype=float), clip=True)
+        inputs = tuple(float(x) for x in q)
+    return Drive(("servo",) * hand.n_act, inputs, kp_a, kv_a, label=label)
+
+
+def plan_drive(hand: HandModel, plan: GraspPlan, gravity: npt.ArrayLike, *, ramp: float = 0.05) -> Drive:
+    """A static plan's motor torques (plus the hand's own gravity torques), ramped in by a STEP over `ramp` s;
+    actuated joints the plan's contacts do not load (torque 0, no contact on their finger) servo-hold its pose."""
+    if plan.forces is None or plan.q is None:
+        raise InvalidInputError("the plan has no forces to apply (no contacts)", field="plan")
+    tau = np.asarray(plan.forces.joint_torque, dtype=float)
+    if not np.all(np.isfinite(tau)):
+        raise InvalidInputError("the plan's joint torques are not finite (an unsolved plan)", field="plan")
+    tau = tau + gravity_torques(hand, plan.q, gravity)
+    loaded = {c.finger for c in plan.contacts if c.finger is not None}
+    torques: dict[str, Input] = {}
+    for i, name in enumerate(hand.actuated_names):
+        fingers = {f.name for f in hand.fingers if name in f.joints}
+        if fingers & loaded:
+            torques[name] = Step(0.0, 0.0, ramp, float(tau[i]))
+    return torque_drive(hand, torques, hold=plan.q, label=f"the static plan's torques ({plan.status})")
+
+
+def table_drive(
+    hand: HandModel,
+    t: npt.ArrayLike,
+    values: npt.ArrayLike,
+    mode: str = "torque",
+    *,
+    kp: npt.ArrayLike | None = None,
+    kv: npt.ArrayLike | None = None,
+) -> Drive:
+    """A table of samples: t (T,) s increasing, values (T, n_act) N·m (torque) or rad (servo), linearly interpolated."""
+    if mode not in MODES:
+        raise InvalidInputError(f"drive mode {mode!r} unknown; valid: {', '.join(MODES)}", field="mode")
+    t_a, v_a = np.asarray(t, dtype=float).reshape(-1), np.atleast_2d(np.asarray(values, dtype=float))
+    if v_a.shape != (t_a.size, hand.n_act) or t_a.size < 1:
+        raise InvalidInputError(f"a sample table needs values of shape ({t_a.size}, {hand.n_act})", field="table")
+    if not (np.all(np.isfinite(t_a)) and np.all(np.isfinite(v_a)) and np.all(np.diff(t_a) > 0)):
+        raise InvalidInputError("a sample table needs finite values and strictly increasing times", field="table")
+    kp_a, kv_a = _gains(hand, kp, kv)
+    inputs = tuple(float(x) for x in v_a[0])
+    return Drive((mode,) * hand.n_act, inputs, kp_a, kv_a, t_a, v_a, label=f"table of {t_a.size} samples ({mode})")

@@ -1,0 +1,307 @@
+"""simulate: step a SimModel under a Drive and record a SimResult.
+
+The loop is MuJoCo's `mj_step`; between steps we only write the precomputed controls. Every
+`SimSettings.record_every()` steps one sample is recorded with array slicing (no per-contact Python calls):
+the contact forces of elliptic cones are `efc_force[efc_address : efc_address + 3]` (normal, then tangents), as
+`mj_contactForce` reads them. Every `CHECK_EVERY` steps the run checks its `Budget` (`app.core.budget`),
+reports progress and looks for divergence (NaN, a speed beyond `SimSettings.explosion_speed`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from app.core import defaults
+from app.core.budget import checkpoint
+from app.core.errors import InvalidInputError, WorkCancelledError
+from app.core.hand import HandModel
+from app.core.objects import GraspObject
+from app.core.plan import GraspRequest, plan_grasp
+from app.core.rotations import matrices_from_wxyz
+from app.sim.drives import Drive
+from app.sim.model import SimModel, actuation_for, build_model
+from app.sim.result import ContactTable, Events, FirstTouch, SimResult, SimSeries, StaticComparison, Summary
+from app.sim.settings import SimSettings
+
+CHECK_EVERY = 50  # steps between budget checks, progress reports and divergence checks
+STEADY_FRACTION = 0.1  # the steady state averages the last 10 % of the samples
+TOUCH_FORCE = 1e-3  # N: a link whose summed normal force first exceeds this has touched
+
+Progress = Callable[[float], None]
+
+
+@dataclass
+class _Recorder:
+    sim: SimModel
+    t: list[float] = field(default_factory=list)
+    qpos: list[np.ndarray] = field(default_factory=list)
+    tau: list[np.ndarray] = field(default_factory=list)
+    obj: list[np.ndarray] = field(default_factory=list)
+    link_fn: list[np.ndarray] = field(default_factory=list)
+    link_fw: list[np.ndarray] = field(default_factory=list)
+    contacts: list[tuple[np.ndarray, ...]] = field(default_factory=list)
+
+    def record(self, data: mujoco.MjData) -> None:
+        sim = self.sim
+        n_links = len(sim.links)
+        self.t.append(float(data.time))
+        self.qpos.append(data.qpos[sim.qpos_joint].copy())
+        self.tau.append(data.actuator_force.copy())
+        if sim.object_qpos >= 0:
+            self.obj.append(data.qpos[sim.object_qpos : sim.object_qpos + 7].copy())
+        fn_sum, fw_sum = np.zeros(n_links), np.zeros((n_links, 3))
+        n = data.ncon
+        if n:
+            con = data.contact
+            adr = con.efc_address[:n]
+            geom = con.geom[:n]
+            active = adr >= 0
+            lk1, lk2 = self.sim.geom_link_index[geom[:, 0]], self.sim.geom_link_index[geom[:, 1]]
+            active &= (lk1 < 0) ^ (lk2 < 0)  # hand-object pairs only
+            if np.any(active):
+                adr, geom = adr[active], geom[active]
+                obj_first = lk1[active] < 0
+                link = np.where(obj_first, lk2[active], lk1[active])
+                sign = np.where(obj_first, -1.0, 1.0)  # MuJoCo's normal points from geom1 to geom2
+                frame = con.frame[:n][active].reshape(-1, 3, 3)
+                f = data.efc_force[adr[:, None] + np.arange(3)]  # (k, 3): normal, tangent 1, tangent 2
+                normal = frame[:, 0, :] * sign[:, None]
+                f_world = np.einsum("ki,kij->kj", f, frame) * sign[:, None]
+                np.add.at(fn_sum, link, f[:, 0])
+                np.add.at(fw_sum, link, f_world)
+                sample = np.full(link.size, len(self.t) - 1)
+                self.contacts.append(
+                    (
+                        sample,
+                        link,
+                        con.pos[:n][active].copy(),
+                        normal,
+                        f[:, 0].copy(),
+                        np.hypot(f[:, 1], f[:, 2]),
+                        -con.dist[:n][active],
+                    )
+                )
+        self.link_fn.append(fn_sum)
+        self.link_fw.append(fw_sum)
+
+    def series(self) -> SimSeries:
+        sim, hand = self.sim, self.sim.hand
+        q_joints = np.array(self.qpos).reshape(-1, hand.n_joints)
+        obj = np.array(self.obj).reshape(-1, 7) if self.obj else np.zeros((len(self.t), 7))
+        parts = list(zip(*self.contacts, strict=True)) if self.contacts else [()] * 7
+        widths = (0, 0, 3, 3, 0, 0, 0)
+        cols = [
+            np.concatenate(p) if p else (np.zeros((0, w)) if w else np.zeros(0))
+            for p, w in zip(parts, widths, strict=True)
+        ]
+        finger_of = {link: f for link, f in zip(sim.geom_link, sim.geom_finger, strict=True) if link is not None}
+        return SimSeries(
+            t=np.array(self.t),
+            q=q_joints[:, sim.act_joint],
+            q_joints=q_joints,
+            tau=np.array(self.tau).reshape(-1, hand.n_act),
+            object_position=obj[:, :3],
+            object_wxyz=obj[:, 3:],
+            links=sim.links,
+            fingers=tuple(finger_of.get(link) for link in sim.links),
+            link_normal_force=np.array(self.link_fn).reshape(-1, len(sim.links)),
+            link_force_world=np.array(self.link_fw).reshape(-1, len(sim.links), 3),
+            contacts=ContactTable(
+                cols[0].astype(int), cols[1].astype(int), cols[2], cols[3], cols[4], cols[5], cols[6]
+            ),
+        )
+
+
+def simulate(
+    hand: HandModel,
+    obj: GraspObject | None,
+    drive: Drive,
+    duration: float,
+    *,
+    settings: SimSettings | None = None,
+    q0: npt.ArrayLike | None = None,
+    T_world_hand: np.ndarray | None = None,
+    gravity: npt.ArrayLike = defaults.GRAVITY,
+    object_wrench: npt.ArrayLike | None = None,
+    margin: float = defaults.MARGIN,
+    static_plan: bool = True,
+    slip_from: float | None = None,
+    progress: Progress | None = None,
+) -> SimResult:
+    """Run `duration` s from the actuated pose `q0` (default neutral), object at rest at its pose.
+
+    `object_wrench`: (6,) N, N·m applied to the object at its centre of mass, world frame (beside gravity).
+    `slip_from`: s, from when the object must not move relative to the palm (default the drive's settle time).
+    Raises WorkCancelledError when the calling thread's budget runs out or is cancelled."""
+    settings = settings or SimSettings()
+    steps = _check_run(hand, duration, settings)
+    actuation, notes = actuation_for(hand, drive.servo, drive.kp, drive.kv, settings)
+    g = np.asarray(gravity, dtype=float).reshape(3)
+    sim = build_model(hand, obj, settings, actuation, T_world_hand=T_world_hand, gravity=g)
+    model, data = sim.model, mujoco.MjData(sim.model)
+    q_start = hand.q_neutral if q0 is None else hand.check_q(np.asarray(q0, dtype=float), clip=True)
+    data.qpos[sim.qpos_joint] = hand.q_joints(q_start)
+    if object_wrench is not None and sim.object_body >= 0:
+        data.xfrc_applied[sim.object_body] = np.asarray(object_wrench, dtype=float).reshape(6)
+    controls = drive.controls(np.arange(steps) * settings.timestep)
+    recorder = _Recorder(sim)
+    every = settings.record_every()
+    started = time.perf_counter()
+    mujoco.mj_forward(model, data)
+    recorder.record(data)
+    reason = ""
+    for i in range(steps):
+        data.ctrl[:] = controls[i]
+        mujoco.mj_step(model, data)
+        if (i + 1) % every == 0:
+            recorder.record(data)
+        if (i + 1) % CHECK_EVERY == 0 or i + 1 == steps:
+            reason = _diverged(data, settings)
+            if reason:
+                break
+            checkpoint()
+            if progress is not None:
+                progress((i + 1) / steps)
+    wall = time.perf_counter() - started
+    warnings = (*sim.warnings, *notes)
+    if reason:
+        return SimResult(
+            "failed", reason, recorder.series(), None, None, None, warnings, drive.label, duration, i + 1, wall
+        )
+    series = recorder.series()
+    settle = drive.settle_time if slip_from is None else slip_from
+    events, summary = _judge(sim, series, settings, settle)
+    static = _static(hand, obj, series, summary, T_world_hand, g, margin) if static_plan and obj is not None else None
+    return SimResult("done", "", series, events, summary, static, warnings, drive.label, duration, steps, wall)
+
+
+def _check_run(hand: HandModel, duration: float, settings: SimSettings) -> int:
+    if not (math.isfinite(duration) and duration > 0):
+        raise InvalidInputError(f"duration must be a positive number of seconds, got {duration}", field="duration")
+    if not (math.isfinite(settings.timestep) and 0 < settings.timestep <= 0.01):
+        raise InvalidInputError(f"timestep must be in (0, 0.01] s, got {settings.timestep}", field="dt")
+    if not (math.isfinite(settings.sample_rate) and 0 < settings.sample_rate <= 1.0 / settings.timestep):
+        raise InvalidInputError(
+            f"sample_rate must be in (0, {1.0 / settings.timestep:g}] Hz (one sample per step at most), "
+            f"got {settings.sample_rate}",
+            field="sample_rate",
+        )
+    steps = settings.steps(duration)
+    if steps > settings.max_steps:
+        raise InvalidInputError(
+            f"{steps} steps (duration {duration:g} s / dt {settings.timestep:g} s) exceed the cap of "
+            f"{settings.max_steps}; shorten the run or enlarge dt",
+            field="duration",
+        )
+    return max(steps, 1)
+
+
+def _diverged(data: mujoco.MjData, settings: SimSettings) -> str:
+    what = ""
+    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        what = "the state became NaN"
+    elif np.abs(data.qvel).max(initial=0.0) > settings.explosion_speed:
+        what = f"a speed reached {np.abs(data.qvel).max():.3g} (> {settings.explosion_speed:g} m/s or rad/s)"
+    elif data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        what = "MuJoCo reported a bad acceleration (NaN or inf)"
+    if not what:
+        return ""
+    return (
+        f"the simulation diverged at t = {data.time:.3f} s: {what}. Try a smaller timestep (now "
+        f"{settings.timestep:g} s), softer contacts (a larger contact_solref time constant, now "
+        f"{settings.contact_solref[0]:g} s), or smaller servo gains / torques"
+    )
+
+
+def _judge(sim: SimModel, series: SimSeries, settings: SimSettings, settle: float) -> tuple[Events, Summary]:
+    t, fn = series.t, series.link_normal_force
+    touches = []
+    for k, link in enumerate(series.links):
+        hit = np.nonzero(fn[:, k] > TOUCH_FORCE)[0]
+        if hit.size:
+            touches.append(FirstTouch(link, series.fingers[k], float(t[hit[0]])))
+    touches.sort(key=lambda x: x.t)
+    pos = series.object_position
+    after = t >= min(settle, t[-1])
+    start = int(np.argmax(after))
+    moved = np.linalg.norm(pos - pos[start], axis=1) * after
+    slip_idx = np.nonzero(moved > settings.slip_threshold)[0]
+    away = np.linalg.norm(pos - pos[0], axis=1) > settings.drop_distance
+    loose = fn.sum(axis=1) <= TOUCH_FORCE
+    drop_idx = np.nonzero(away & loose)[0]
+    events = Events(
+        tuple(touches),
+        float(t[slip_idx[0]]) if slip_idx.size else None,
+        float(t[drop_idx[0]]) if drop_idx.size else None,
+    )
+    steady = slice(max(0, int(len(t) * (1 - STEADY_FRACTION)) - 1), None)
+    mean_fn = fn[steady].mean(axis=0)
+    c = series.contacts
+    settled_rows = after[c.sample] if c.sample.size else np.zeros(0, dtype=bool)
+    summary = Summary(
+        held=events.slip_t is None and events.drop_t is None,
+        object_displacement=float(np.linalg.norm(pos[-1] - pos[0])),
+        slip=float(moved.max(initial=0.0)),
+        slip_from=float(t[start]),
+        max_penetration=float(c.penetration[settled_rows].max(initial=0.0)),
+        peak_penetration=float(c.penetration.max(initial=0.0)),
+        forces_per_link={link: float(f) for link, f in zip(series.links, mean_fn, strict=True) if f > TOUCH_FORCE},
+        coupling_residual=_coupling_residual(sim.hand, series, after),
+    )
+    return events, summary
+
+
+def _coupling_residual(hand: HandModel, series: SimSeries, after: np.ndarray) -> float:
+    names = hand.joint_names
+    worst = 0.0
+    for k, j in enumerate(hand.joints):
+        if j.actuated or j.source is None:
+            continue
+        src = series.q_joints[:, names.index(j.source)]
+        r = np.abs(series.q_joints[:, k] - (j.multiplier * src + j.offset))[after]
+        worst = max(worst, float(r.max(initial=0.0)))
+    return worst
+
+
+def _static(
+    hand: HandModel,
+    obj: GraspObject,
+    series: SimSeries,
+    summary: Summary,
+    T_world_hand: np.ndarray | None,
+    gravity: np.ndarray,
+    margin: float,
+) -> StaticComparison:
+    """plan_grasp at the settled pose (final joints and object pose), beside the simulated forces."""
+    T_obj = np.eye(4)
+    T_obj[:3, :3] = matrices_from_wxyz(series.object_wxyz[-1])[0]
+    T_obj[:3, 3] = series.object_position[-1]
+    request = GraspRequest(
+        hand=hand,
+        q=np.clip(series.q[-1], hand.lower, hand.upper),
+        T_world_hand=np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float),
+        obj=obj.with_pose(T_obj),
+        mu=obj.mu,
+        margin=margin,
+        gravity=gravity,
+    )
+    try:
+        plan = plan_grasp(request)
+    except WorkCancelledError:
+        raise
+    except Exception as exc:  # the comparison is informative: a failure to plan is reported, not raised
+        return StaticComparison("failed", f"the static plan failed: {exc}", {}, summary.forces_per_link, None)
+    per_link: dict[str, float] = {}
+    if plan.forces is not None:
+        for contact, f in zip(plan.contacts, plan.forces.normal_force, strict=True):
+            if contact.link is not None and np.isfinite(f):
+                per_link[contact.link] = per_link.get(contact.link, 0.0) + float(f)
+    payload = plan.payload.mass if plan.payload is not None and np.isfinite(plan.payload.mass) else None
+    return StaticComparison(plan.status, plan.reason, per_link, summary.forces_per_link, payload)
