@@ -145,21 +145,43 @@ def servo_drive(
     return Drive(("servo",) * hand.n_act, inputs, kp_a, kv_a, label=label)
 
 
-def plan_drive(hand: HandModel, plan: GraspPlan, gravity: npt.ArrayLike, *, ramp: float = 0.05) -> Drive:
-    """A static plan's motor torques (plus the hand's own gravity torques), ramped in by a STEP over `ramp` s;
-    actuated joints the plan's contacts do not load (torque 0, no contact on their finger) servo-hold its pose."""
+def plan_torques(hand: HandModel, plan: GraspPlan, gravity: npt.ArrayLike) -> tuple[np.ndarray, set[int]]:
+    """(n_act,) N·m a static plan's motors deliver (its contact torques + the hand's own gravity torques), and the
+    actuated joints of the fingers its contacts load."""
     if plan.forces is None or plan.q is None:
         raise InvalidInputError("the plan has no forces to apply (no contacts)", field="plan")
     tau = np.asarray(plan.forces.joint_torque, dtype=float)
     if not np.all(np.isfinite(tau)):
         raise InvalidInputError("the plan's joint torques are not finite (an unsolved plan)", field="plan")
-    tau = tau + gravity_torques(hand, plan.q, gravity)
     loaded = {c.finger for c in plan.contacts if c.finger is not None}
-    torques: dict[str, Input] = {}
-    for i, name in enumerate(hand.actuated_names):
-        fingers = {f.name for f in hand.fingers if name in f.joints}
-        if fingers & loaded:
-            torques[name] = Step(0.0, 0.0, ramp, float(tau[i]))
+    joints = {
+        i for i, n in enumerate(hand.actuated_names) if any(n in f.joints for f in hand.fingers if f.name in loaded)
+    }
+    return tau + gravity_torques(hand, plan.q, gravity), joints
+
+
+def plan_drive(
+    hand: HandModel, plan: GraspPlan, gravity: npt.ArrayLike, *, servo: bool = False, ramp: float = 0.05
+) -> Drive:
+    """A static plan's torques, ramped in by a STEP over `ramp` s, on the fingers its contacts load; the other
+    joints servo-hold the plan's pose.
+
+    servo=False: pure torque motors (a finger not yet touching accelerates along M⁻¹τ, and may miss).
+    servo=True: position servos at the plan's pose preloaded with its torques (target q + τ/kp), so at the planned
+    pose each delivers the plan's torque and resists being moved (an impedance controller): a fingertip short of
+    its contact moves by J K⁻¹ Jᵀ f, toward the planned force."""
+    tau, loaded = plan_torques(hand, plan, gravity)
+    assert plan.q is not None  # plan_torques checks it
+    kp, kv = _gains(hand, None, None)
+    if servo:
+        targets: dict[str, Input] = {
+            n: Step(0.0, float(plan.q[i]), ramp, float(plan.q[i] + (tau[i] / kp[i] if i in loaded else 0.0)))
+            for i, n in enumerate(hand.actuated_names)
+        }
+        return servo_drive(
+            hand, targets, base=plan.q, label=f"servo at the static plan's pose and torques ({plan.status})"
+        )
+    torques: dict[str, Input] = {hand.actuated_names[i]: Step(0.0, 0.0, ramp, float(tau[i])) for i in sorted(loaded)}
     return torque_drive(hand, torques, hold=plan.q, label=f"the static plan's torques ({plan.status})")
 
 

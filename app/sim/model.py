@@ -281,9 +281,7 @@ def _actuators(spec: Any, hand: HandModel, actuation: Actuation) -> None:
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         if actuation.servo[k]:
             act.set_to_position(kp=float(actuation.kp[k]), kv=float(actuation.kv[k]))
-            j = hand.joint(name)
-            act.ctrlrange = [j.lower, j.upper]
-            act.ctrllimited = True
+            act.ctrllimited = False  # a target past a limit or inside the object: the servo pushes, clipped below
         else:
             act.set_to_motor()
             act.ctrlrange = [-limit, limit]

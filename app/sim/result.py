@@ -37,6 +37,8 @@ class SimSeries:
 
     t: np.ndarray  # (T,) s
     q: np.ndarray  # (T, n_act) rad, actuated joints
+    dq: np.ndarray  # (T, n_act) rad/s
+    ddq: np.ndarray  # (T, n_act) rad/s², the acceleration the step from this sample computed (MuJoCo qacc)
     q_joints: np.ndarray  # (T, n_joints) rad, every movable joint (couplings as simulated)
     tau: np.ndarray  # (T, n_act) N·m, motor torques
     object_position: np.ndarray  # (T, 3) m, world, object frame origin

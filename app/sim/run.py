@@ -1,7 +1,9 @@
 """simulate: step a SimModel under a Drive and record a SimResult.
 
 The loop is MuJoCo's `mj_step`; between steps we only write the precomputed controls. Every
-`SimSettings.record_every()` steps one sample is recorded with array slicing (no per-contact Python calls):
+`SimSettings.record_every()` steps one sample is recorded with array slicing (no per-contact Python calls).
+A sample pairs the state *before* a step (t, q, dq, copied then) with what that step computed from it (motor
+torques, accelerations, contacts and their forces), so forces and poses belong to the same instant.
 the contact forces of elliptic cones are `efc_force[efc_address : efc_address + 3]` (normal, then tangents), as
 `mj_contactForce` reads them. Every `CHECK_EVERY` steps the run checks its `Budget` (`app.core.budget`),
 reports progress and looks for divergence (NaN, a speed beyond `SimSettings.explosion_speed`).
@@ -20,6 +22,7 @@ import numpy.typing as npt
 
 from app.core import defaults
 from app.core.budget import checkpoint
+from app.core.dynamics import step
 from app.core.errors import InvalidInputError, WorkCancelledError
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
@@ -42,20 +45,30 @@ class _Recorder:
     sim: SimModel
     t: list[float] = field(default_factory=list)
     qpos: list[np.ndarray] = field(default_factory=list)
+    qvel: list[np.ndarray] = field(default_factory=list)
+    qacc: list[np.ndarray] = field(default_factory=list)
     tau: list[np.ndarray] = field(default_factory=list)
     obj: list[np.ndarray] = field(default_factory=list)
     link_fn: list[np.ndarray] = field(default_factory=list)
     link_fw: list[np.ndarray] = field(default_factory=list)
     contacts: list[tuple[np.ndarray, ...]] = field(default_factory=list)
 
-    def record(self, data: mujoco.MjData) -> None:
+    def before(self, data: mujoco.MjData) -> tuple[float, np.ndarray, np.ndarray]:
+        """The state a step starts from (time, qpos, qvel), copied."""
+        return float(data.time), data.qpos.copy(), data.qvel.copy()
+
+    def record(self, data: mujoco.MjData, state: tuple[float, np.ndarray, np.ndarray]) -> None:
+        """One sample: `state` (from `before`) and what the step from it computed (forces, qacc, contacts)."""
         sim = self.sim
         n_links = len(sim.links)
-        self.t.append(float(data.time))
-        self.qpos.append(data.qpos[sim.qpos_joint].copy())
+        t, qpos, qvel = state
+        self.t.append(t)
+        self.qpos.append(qpos[sim.qpos_joint])
+        self.qvel.append(qvel[sim.dof_joint])
+        self.qacc.append(data.qacc[sim.dof_joint].copy())
         self.tau.append(data.actuator_force.copy())
         if sim.object_qpos >= 0:
-            self.obj.append(data.qpos[sim.object_qpos : sim.object_qpos + 7].copy())
+            self.obj.append(qpos[sim.object_qpos : sim.object_qpos + 7])
         fn_sum, fw_sum = np.zeros(n_links), np.zeros((n_links, 3))
         n = data.ncon
         if n:
@@ -94,6 +107,8 @@ class _Recorder:
     def series(self) -> SimSeries:
         sim, hand = self.sim, self.sim.hand
         q_joints = np.array(self.qpos).reshape(-1, hand.n_joints)
+        dq_joints = np.array(self.qvel).reshape(-1, hand.n_joints)
+        ddq_joints = np.array(self.qacc).reshape(-1, hand.n_joints)
         obj = np.array(self.obj).reshape(-1, 7) if self.obj else np.zeros((len(self.t), 7))
         parts = list(zip(*self.contacts, strict=True)) if self.contacts else [()] * 7
         widths = (0, 0, 3, 3, 0, 0, 0)
@@ -105,6 +120,8 @@ class _Recorder:
         return SimSeries(
             t=np.array(self.t),
             q=q_joints[:, sim.act_joint],
+            dq=dq_joints[:, sim.act_joint],
+            ddq=ddq_joints[:, sim.act_joint],
             q_joints=q_joints,
             tau=np.array(self.tau).reshape(-1, hand.n_act),
             object_position=obj[:, :3],
@@ -133,12 +150,14 @@ def simulate(
     margin: float = defaults.MARGIN,
     static_plan: bool = True,
     slip_from: float | None = None,
+    gravity_ramp: tuple[float, float] | None = None,
     progress: Progress | None = None,
 ) -> SimResult:
     """Run `duration` s from the actuated pose `q0` (default neutral), object at rest at its pose.
 
     `object_wrench`: (6,) N, N·m applied to the object at its centre of mass, world frame (beside gravity).
     `slip_from`: s, from when the object must not move relative to the palm (default the drive's settle time).
+    `gravity_ramp`: (t0, t1) s, gravity (hand and object) switched on by STEP(t, t0, 0, t1, 1) instead of at t = 0.
     Raises WorkCancelledError when the calling thread's budget runs out or is cancelled."""
     settings = settings or SimSettings()
     steps = _check_run(hand, duration, settings)
@@ -150,20 +169,28 @@ def simulate(
     data.qpos[sim.qpos_joint] = hand.q_joints(q_start)
     if object_wrench is not None and sim.object_body >= 0:
         data.xfrc_applied[sim.object_body] = np.asarray(object_wrench, dtype=float).reshape(6)
-    controls = drive.controls(np.arange(steps) * settings.timestep)
+    times = np.arange(steps) * settings.timestep
+    controls = drive.controls(times)
+    g_scale = None
+    if gravity_ramp is not None:
+        g_scale = np.asarray(step(times, gravity_ramp[0], 0.0, gravity_ramp[1], 1.0)[0])
+        model.opt.gravity[:] = 0.0
     recorder = _Recorder(sim)
     every = settings.record_every()
     started = time.perf_counter()
-    mujoco.mj_forward(model, data)
-    recorder.record(data)
     reason = ""
     for i in range(steps):
         data.ctrl[:] = controls[i]
-        mujoco.mj_step(model, data)
-        if (i + 1) % every == 0:
-            recorder.record(data)
+        if g_scale is not None:
+            model.opt.gravity[:] = g * g_scale[i]
+        if i % every == 0:
+            state = recorder.before(data)
+            mujoco.mj_step(model, data)
+            recorder.record(data, state)
+        else:
+            mujoco.mj_step(model, data)
         if (i + 1) % CHECK_EVERY == 0 or i + 1 == steps:
-            reason = _diverged(data, settings)
+            reason = _diverged(sim, data, settings)
             if reason:
                 break
             checkpoint()
@@ -203,12 +230,16 @@ def _check_run(hand: HandModel, duration: float, settings: SimSettings) -> int:
     return max(steps, 1)
 
 
-def _diverged(data: mujoco.MjData, settings: SimSettings) -> str:
+def _diverged(sim: SimModel, data: mujoco.MjData, settings: SimSettings) -> str:
     what = ""
+    joint_speed = np.abs(data.qvel[sim.dof_joint]).max(initial=0.0)
+    object_speed = np.linalg.norm(data.qvel[sim.object_dof : sim.object_dof + 3]) if sim.object_dof >= 0 else 0.0
     if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
         what = "the state became NaN"
-    elif np.abs(data.qvel).max(initial=0.0) > settings.explosion_speed:
-        what = f"a speed reached {np.abs(data.qvel).max():.3g} (> {settings.explosion_speed:g} m/s or rad/s)"
+    elif object_speed > settings.explosion_speed:
+        what = f"the object reached {object_speed:.3g} m/s (> {settings.explosion_speed:g})"
+    elif joint_speed > settings.explosion_joint_speed:
+        what = f"a hand joint reached {joint_speed:.3g} rad/s (> {settings.explosion_joint_speed:g})"
     elif data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
         what = "MuJoCo reported a bad acceleration (NaN or inf)"
     if not what:

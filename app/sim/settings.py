@@ -60,7 +60,9 @@ class SimSettings:
     max_steps: int = 200_000
     """Refuse a run of more steps than this (duration / timestep)."""
     explosion_speed: float = 100.0
-    """m/s (or rad/s on a joint): a faster object or joint means the run diverged."""
+    """m/s: a faster object means the run diverged (free fall reaches 10 m/s in a second)."""
+    explosion_joint_speed: float = 2000.0
+    """rad/s: a faster hand joint means the run diverged (a light phalanx hitting its limit can reach ~100)."""
     slip_threshold: float = 0.002
     """m: the object moving this far relative to the palm after the grasp formed is a slip."""
     drop_distance: float = 0.05
