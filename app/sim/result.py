@@ -102,4 +102,5 @@ class SimResult:
     drive: str  # the drive, in words
     duration: float  # s simulated
     steps: int
-    wall_time: float  # s
+    wall_time: float  # s, the stepping loop (recording included)
+    loop_cpu_time: float = 0.0  # s, the same loop in CPU time of the running thread

@@ -49,8 +49,6 @@ class _Recorder:
     qacc: list[np.ndarray] = field(default_factory=list)
     tau: list[np.ndarray] = field(default_factory=list)
     obj: list[np.ndarray] = field(default_factory=list)
-    link_fn: list[np.ndarray] = field(default_factory=list)
-    link_fw: list[np.ndarray] = field(default_factory=list)
     contacts: list[tuple[np.ndarray, ...]] = field(default_factory=list)
 
     def before(self, data: mujoco.MjData) -> tuple[float, np.ndarray, np.ndarray]:
@@ -60,7 +58,6 @@ class _Recorder:
     def record(self, data: mujoco.MjData, state: tuple[float, np.ndarray, np.ndarray]) -> None:
         """One sample: `state` (from `before`) and what the step from it computed (forces, qacc, contacts)."""
         sim = self.sim
-        n_links = len(sim.links)
         t, qpos, qvel = state
         self.t.append(t)
         self.qpos.append(qpos[sim.qpos_joint])
@@ -69,40 +66,28 @@ class _Recorder:
         self.tau.append(data.actuator_force.copy())
         if sim.object_qpos >= 0:
             self.obj.append(qpos[sim.object_qpos : sim.object_qpos + 7])
-        fn_sum, fw_sum = np.zeros(n_links), np.zeros((n_links, 3))
         n = data.ncon
-        if n:
-            con = data.contact
-            adr = con.efc_address[:n]
-            geom = con.geom[:n]
-            active = adr >= 0
-            lk1, lk2 = self.sim.geom_link_index[geom[:, 0]], self.sim.geom_link_index[geom[:, 1]]
-            active &= (lk1 < 0) ^ (lk2 < 0)  # hand-object pairs only
-            if np.any(active):
-                adr, geom = adr[active], geom[active]
-                obj_first = lk1[active] < 0
-                link = np.where(obj_first, lk2[active], lk1[active])
-                sign = np.where(obj_first, -1.0, 1.0)  # MuJoCo's normal points from geom1 to geom2
-                frame = con.frame[:n][active].reshape(-1, 3, 3)
-                f = data.efc_force[adr[:, None] + np.arange(3)]  # (k, 3): normal, tangent 1, tangent 2
-                normal = frame[:, 0, :] * sign[:, None]
-                f_world = np.einsum("ki,kij->kj", f, frame) * sign[:, None]
-                np.add.at(fn_sum, link, f[:, 0])
-                np.add.at(fw_sum, link, f_world)
-                sample = np.full(link.size, len(self.t) - 1)
-                self.contacts.append(
-                    (
-                        sample,
-                        link,
-                        con.pos[:n][active].copy(),
-                        normal,
-                        f[:, 0].copy(),
-                        np.hypot(f[:, 1], f[:, 2]),
-                        -con.dist[:n][active],
-                    )
-                )
-        self.link_fn.append(fn_sum)
-        self.link_fw.append(fw_sum)
+        if not n:
+            return
+        con = data.contact
+        adr = con.efc_address[:n]
+        geom = con.geom[:n]
+        lk1, lk2 = sim.geom_link_index[geom[:, 0]], sim.geom_link_index[geom[:, 1]]
+        active = (adr >= 0) & ((lk1 < 0) ^ (lk2 < 0))  # hand-object pairs the solver used
+        if not active.any():
+            return
+        obj_first = lk1[active] < 0
+        self.contacts.append(
+            (
+                np.full(int(active.sum()), len(self.t) - 1),
+                np.where(obj_first, lk2[active], lk1[active]),
+                np.where(obj_first, -1.0, 1.0),  # MuJoCo's normal points from geom1 to geom2
+                con.frame[:n][active],
+                con.pos[:n][active],
+                data.efc_force[adr[active][:, None] + np.arange(3)],  # (k, 3): normal, tangent 1, tangent 2
+                con.dist[:n][active],
+            )
+        )
 
     def series(self) -> SimSeries:
         sim, hand = self.sim, self.sim.hand
@@ -110,12 +95,20 @@ class _Recorder:
         dq_joints = np.array(self.qvel).reshape(-1, hand.n_joints)
         ddq_joints = np.array(self.qacc).reshape(-1, hand.n_joints)
         obj = np.array(self.obj).reshape(-1, 7) if self.obj else np.zeros((len(self.t), 7))
-        parts = list(zip(*self.contacts, strict=True)) if self.contacts else [()] * 7
-        widths = (0, 0, 3, 3, 0, 0, 0)
-        cols = [
-            np.concatenate(p) if p else (np.zeros((0, w)) if w else np.zeros(0))
-            for p, w in zip(parts, widths, strict=True)
-        ]
+        T, n_links = len(self.t), len(sim.links)
+        if self.contacts:
+            sample, link, sign, frame, pos, f, dist = (np.concatenate(p) for p in zip(*self.contacts, strict=True))
+        else:
+            sample, link, sign, dist = np.zeros(0, int), np.zeros(0, int), np.zeros(0), np.zeros(0)
+            frame, pos, f = np.zeros((0, 9)), np.zeros((0, 3)), np.zeros((0, 3))
+        frame = frame.reshape(-1, 3, 3)
+        normal = frame[:, 0, :] * sign[:, None]
+        f_world = np.einsum("ki,kij->kj", f, frame) * sign[:, None]
+        cell = sample * n_links + link
+
+        def per_link(w: np.ndarray) -> np.ndarray:
+            return np.bincount(cell, weights=w, minlength=T * n_links).reshape(T, n_links)
+
         finger_of = {link: f for link, f in zip(sim.geom_link, sim.geom_finger, strict=True) if link is not None}
         return SimSeries(
             t=np.array(self.t),
@@ -128,11 +121,9 @@ class _Recorder:
             object_wxyz=obj[:, 3:],
             links=sim.links,
             fingers=tuple(finger_of.get(link) for link in sim.links),
-            link_normal_force=np.array(self.link_fn).reshape(-1, len(sim.links)),
-            link_force_world=np.array(self.link_fw).reshape(-1, len(sim.links), 3),
-            contacts=ContactTable(
-                cols[0].astype(int), cols[1].astype(int), cols[2], cols[3], cols[4], cols[5], cols[6]
-            ),
+            link_normal_force=per_link(f[:, 0]),
+            link_force_world=np.stack([per_link(f_world[:, k]) for k in range(3)], axis=2),
+            contacts=ContactTable(sample, link, pos, normal, f[:, 0], np.hypot(f[:, 1], f[:, 2]), -dist),
         )
 
 
@@ -177,7 +168,7 @@ def simulate(
         model.opt.gravity[:] = 0.0
     recorder = _Recorder(sim)
     every = settings.record_every()
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.thread_time()
     reason = ""
     for i in range(steps):
         data.ctrl[:] = controls[i]
@@ -196,17 +187,17 @@ def simulate(
             checkpoint()
             if progress is not None:
                 progress((i + 1) / steps)
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.thread_time() - cpu_started
     warnings = (*sim.warnings, *notes)
     if reason:
         return SimResult(
-            "failed", reason, recorder.series(), None, None, None, warnings, drive.label, duration, i + 1, wall
+            "failed", reason, recorder.series(), None, None, None, warnings, drive.label, duration, i + 1, wall, cpu
         )
     series = recorder.series()
     settle = drive.settle_time if slip_from is None else slip_from
     events, summary = _judge(sim, series, settings, settle)
     static = _static(hand, obj, series, summary, T_world_hand, g, margin) if static_plan and obj is not None else None
-    return SimResult("done", "", series, events, summary, static, warnings, drive.label, duration, steps, wall)
+    return SimResult("done", "", series, events, summary, static, warnings, drive.label, duration, steps, wall, cpu)
 
 
 def _check_run(hand: HandModel, duration: float, settings: SimSettings) -> int:
@@ -231,6 +222,9 @@ def _check_run(hand: HandModel, duration: float, settings: SimSettings) -> int:
 
 
 def _diverged(sim: SimModel, data: mujoco.MjData, settings: SimSettings) -> str:
+    fastest = float(np.abs(data.qvel).max(initial=0.0))  # NaN propagates: `not fastest <= ...` catches it
+    if fastest <= min(settings.explosion_speed, settings.explosion_joint_speed) and np.isfinite(data.qpos).all():
+        return ""  # the common case, one reduction
     what = ""
     joint_speed = np.abs(data.qvel[sim.dof_joint]).max(initial=0.0)
     object_speed = np.linalg.norm(data.qvel[sim.object_dof : sim.object_dof + 3]) if sim.object_dof >= 0 else 0.0
@@ -240,8 +234,6 @@ def _diverged(sim: SimModel, data: mujoco.MjData, settings: SimSettings) -> str:
         what = f"the object reached {object_speed:.3g} m/s (> {settings.explosion_speed:g})"
     elif joint_speed > settings.explosion_joint_speed:
         what = f"a hand joint reached {joint_speed:.3g} rad/s (> {settings.explosion_joint_speed:g})"
-    elif data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-        what = "MuJoCo reported a bad acceleration (NaN or inf)"
     if not what:
         return ""
     return (
