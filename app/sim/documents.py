@@ -13,10 +13,13 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from app.core.contact import close_until_contact
 from app.core.hand import HandModel
+from app.core.objects import GraspObject
 from app.core.presets import GraspPreset
 from app.sim.drives import Drive, Input, Step, servo_drive, torque_drive
 
@@ -26,7 +29,22 @@ STAGE_TIME = 0.3  # s, length of each stage's STEP
 CLOSE_TIME = 0.5  # s, the generic servo close
 
 
-def drive_001(hand: HandModel, preset: GraspPreset) -> Drive:
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """Where a closing starts: the open pose, the object, the fingers that close, the hand's base pose."""
+
+    q_open: np.ndarray  # (n_act,) rad
+    obj: GraspObject
+    fingers: tuple[str, ...] | None = None  # None: every finger
+    T_world_hand: np.ndarray | None = None  # (4, 4); None: identity
+
+
+def preset_scene(hand: HandModel, preset: GraspPreset) -> Scene:
+    """A document preset's open pose, object and fingers."""
+    return Scene(preset.q_open(hand), preset.grasp_object(), tuple(preset.fingers))
+
+
+def drive_001(hand: HandModel, scene: Scene) -> Drive:
     """001's STEP torques (hand.toml [extra.step_torques_001_Nm], N·m), thumb abduction held."""
     table = hand.metadata["extra"]["step_torques_001_Nm"]
     thumb_1, thumb_2 = [abs(x) for x in table["thumb_1"]], [abs(x) for x in table["thumb_2"]]  # sign: see above
@@ -38,20 +56,22 @@ def drive_001(hand: HandModel, preset: GraspPreset) -> Drive:
     for f in ("index", "middle", "ring"):
         torques[f"{f}_mcp"] = Step(0.0, finger_1[0], 5.0, finger_1[1])
         torques[f"{f}_pip"] = Step(0.0, finger_2[0], 1.0, finger_2[1])
-    return torque_drive(hand, torques, hold=preset.q_open(hand), label="document 001's STEP torques")
+    return torque_drive(hand, torques, hold=scene.q_open, label="document 001's STEP torques")
 
 
-def contact_pose(hand: HandModel, preset: GraspPreset) -> np.ndarray:
-    """(n_act,) rad: where closing from the preset's open pose touches its object (statically)."""
-    return close_until_contact(hand, preset.q_open(hand), preset.grasp_object(), fingers=list(preset.fingers))
+def contact_pose(hand: HandModel, scene: Scene) -> np.ndarray:
+    """(n_act,) rad: where closing from the open pose touches the object (statically, app.core.contact)."""
+    fingers = list(scene.fingers) if scene.fingers is not None else None
+    return close_until_contact(hand, scene.q_open, scene.obj, T_world_hand=scene.T_world_hand, fingers=fingers)
 
 
-def drive_002(hand: HandModel, preset: GraspPreset) -> Drive:
+def drive_002(hand: HandModel, scene: Scene) -> Drive:
     """Sequential envelope: proximal, then medial, then distal joints, servo STEPs toward past-contact angles."""
-    q_open, q_touch = preset.q_open(hand), contact_pose(hand, preset)
+    q_open, q_touch = scene.q_open, contact_pose(hand, scene)
     target = _past(hand, q_open, q_touch)
     targets: dict[str, Input] = {}
-    for f in (hand.finger(n) for n in preset.fingers):
+    names = scene.fingers if scene.fingers is not None else tuple(f.name for f in hand.fingers)
+    for f in (hand.finger(n) for n in names):
         actuated = [j for j in f.joints if j in hand.actuated_names]
         for stage, name in enumerate(actuated[: len(STAGE_START)]):
             i = hand.actuated_names.index(name)
@@ -60,9 +80,9 @@ def drive_002(hand: HandModel, preset: GraspPreset) -> Drive:
     return servo_drive(hand, targets, base=q_open, label="document 002's sequence: proximal → medial → distal")
 
 
-def drive_close(hand: HandModel, preset: GraspPreset) -> Drive:
+def drive_close(hand: HandModel, scene: Scene) -> Drive:
     """A servo STEP toward SQUEEZE rad past the contact pose on every joint closing moves."""
-    q_open, q_touch = preset.q_open(hand), contact_pose(hand, preset)
+    q_open, q_touch = scene.q_open, contact_pose(hand, scene)
     target = _past(hand, q_open, q_touch)
     targets: dict[str, Input] = {
         n: Step(0.0, float(q_open[i]), CLOSE_TIME, float(target[i]))
@@ -77,10 +97,10 @@ def _past(hand: HandModel, q_open: np.ndarray, q_touch: np.ndarray) -> np.ndarra
     return np.clip(q_touch + np.sign(moved) * SQUEEZE, hand.lower, hand.upper)
 
 
-def document_drive(hand: HandModel, preset: GraspPreset) -> Drive:
+def document_drive(hand: HandModel, scene: Scene) -> Drive:
     """How the hand's document closes it: 001 for quad4, 002 for tri9, else `drive_close`."""
     if "step_torques_001_Nm" in hand.metadata.get("extra", {}):
-        return drive_001(hand, preset)
+        return drive_001(hand, scene)
     if hand.id == "tri9":
-        return drive_002(hand, preset)
-    return drive_close(hand, preset)
+        return drive_002(hand, scene)
+    return drive_close(hand, scene)

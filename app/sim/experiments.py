@@ -18,7 +18,7 @@ from app.core.dynamics import inverse_dynamics
 from app.core.hand import HandModel
 from app.core.library import get_hand
 from app.core.presets import grasp_preset
-from app.sim.documents import document_drive
+from app.sim.documents import document_drive, preset_scene
 from app.sim.drives import Step, servo_drive
 from app.sim.result import SimResult
 from app.sim.run import simulate
@@ -43,7 +43,7 @@ def run_001(
 ) -> SimResult:
     hand = get_hand("quad4")
     p = grasp_preset(hand, preset)
-    drive = document_drive(hand, p)
+    drive = document_drive(hand, preset_scene(hand, p))
     return simulate(
         hand,
         p.grasp_object(),
@@ -62,7 +62,7 @@ def run_002(duration: float = DURATION_002, settings: SimSettings | None = None)
     return simulate(
         hand,
         p.grasp_object(),
-        document_drive(hand, p),
+        document_drive(hand, preset_scene(hand, p)),
         duration,
         settings=settings,
         q0=p.q_open(hand),

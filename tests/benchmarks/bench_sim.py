@@ -23,7 +23,7 @@ import trimesh
 from app.core.library import get_hand
 from app.core.objects import mesh_object
 from app.core.presets import grasp_preset
-from app.sim.documents import document_drive, drive_close
+from app.sim.documents import document_drive, drive_close, preset_scene
 from app.sim.model import actuation_for, build_model
 from app.sim.run import simulate
 from app.sim.settings import SimSettings
@@ -89,7 +89,7 @@ def main() -> int:
         "quad4 + 3 kg cylinder (001 drive)",
         quad4,
         p.grasp_object(),
-        document_drive(quad4, p),
+        document_drive(quad4, preset_scene(quad4, p)),
         p.q_open(quad4),
         p.gravity,
     )
@@ -105,7 +105,7 @@ def main() -> int:
         f"dhmn5 + {faces}-face mesh (servo close)",
         dhmn5,
         obj,
-        drive_close(dhmn5, bottle),
+        drive_close(dhmn5, preset_scene(dhmn5, bottle)),
         bottle.q_open(dhmn5),
         (0.0, 0.0, -9.81),
     )
