@@ -39,11 +39,17 @@ DURATION_000 = 3.0  # s
 
 
 def run_001(
-    preset: str = "cylinder3kg", duration: float = DURATION_001, settings: SimSettings | None = None
+    preset: str = "cylinder3kg",
+    duration: float = DURATION_001,
+    settings: SimSettings | None = None,
+    gravity_from: float | None = None,
 ) -> SimResult:
+    """001's STEP torques on quad4 from the preset's open pose; gravity from t = 0, or (`gravity_from` s) switched
+    on over 0.5 s once the hand has closed, the grasp then judged from that time."""
     hand = get_hand("quad4")
     p = grasp_preset(hand, preset)
     drive = document_drive(hand, preset_scene(hand, p))
+    ramp = None if gravity_from is None else (gravity_from, gravity_from + 0.5)
     return simulate(
         hand,
         p.grasp_object(),
@@ -53,6 +59,8 @@ def run_001(
         q0=p.q_open(hand),
         gravity=p.gravity,
         margin=p.margin,
+        gravity_ramp=ramp,
+        slip_from=gravity_from,
     )
 
 
@@ -140,11 +148,12 @@ def run_000(
 
 
 def table_001(result: SimResult, preset: str) -> str:
+    """001's phalanx forces beside ours: the run's steady force per link and the SOCP's at the settled pose."""
     assert result.summary is not None and result.static_plan is not None
     s, sp = result.summary, result.static_plan
     links = sorted(set(DOC_001_N) | set(s.forces_per_link) | set(sp.forces_per_link), key=_link_order)
     rows = [
-        f"001, quad4, preset {preset}: held = {s.held}, slip {s.slip * 1000:.2f} mm, "
+        f"001, quad4, {preset}: held = {s.held}, slip {s.slip * 1000:.2f} mm, "
         f"penetration {s.max_penetration * 1000:.3f} mm, coupling residual {s.coupling_residual:.4f} rad; "
         f"static plan at the settled pose: {sp.status}"
         + (f" ({sp.reason})" if sp.reason else "")
@@ -200,8 +209,12 @@ def table_000(agreement: TorqueAgreement) -> str:
 
 
 def main() -> None:
-    for preset in ("cylinder3kg", "cylinder3kg_friction"):
-        print(table_001(run_001(preset), preset), end="\n\n")
+    print(table_001(run_001("cylinder3kg"), "preset cylinder3kg (palm up)"), end="\n\n")
+    r = run_001("cylinder3kg_friction", duration=7.0, gravity_from=5.0)
+    print(table_001(r, "preset cylinder3kg_friction (axis vertical), closed first, gravity on at 5-5.5 s"), end="")
+    assert r.events is not None
+    slip, drop = (f"{x:.2f} s" if x is not None else "never" for x in (r.events.slip_t, r.events.drop_t))
+    print(f"\n(slipped {slip}, dropped {drop})", end="\n\n")
     print(table_002(run_002()), end="\n\n")
     print(table_000(run_000()))
 

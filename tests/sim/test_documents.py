@@ -49,12 +49,18 @@ def test_001_static_plan_beside_the_simulation(run001):
 
 
 def test_001_friction_case_drops_as_the_socp_predicts():
-    """Cylinder axis vertical: the SOCP calls the preset infeasible (limits), and the simulated cylinder falls."""
+    """Cylinder axis vertical: the SOCP calls the preset infeasible (limits; payload 0.35 kg of 3 kg). Simulated with
+    gravity from the start, the cylinder falls before the fingers arrive; closed first and gravity switched on at 5 s,
+    it slides out along its axis all the same."""
     hand = get_hand("quad4")
     plan = plan_grasp(preset_request(hand, grasp_preset(hand, "cylinder3kg_friction")))
-    assert plan.status == "infeasible"
+    assert plan.status == "infeasible" and plan.payload.mass < 0.5
     r = run_001("cylinder3kg_friction", duration=1.0)
     assert not r.summary.held and r.events.drop_t is not None
+    closed_first = run_001("cylinder3kg_friction", duration=7.0, gravity_from=5.0)
+    touched = {f.link for f in closed_first.events.first_touch if f.t < 5.0}
+    assert {"thumb_medial", "index_distal", "middle_distal", "ring_distal"} <= touched  # the hand had closed
+    assert not closed_first.summary.held and closed_first.events.slip_t > 5.0
 
 
 def test_002_first_touch_order_proximal_medial_distal():
