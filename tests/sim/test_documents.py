@@ -8,8 +8,8 @@ import pytest
 from app.core.library import get_hand
 from app.core.plan import plan_grasp
 from app.core.presets import grasp_preset
-from app.sim.experiments import run_000, run_001, run_002
 from tests.plans import preset_request
+from tests.sim.experiments import run_000, run_001, run_002
 
 G = 9.81
 

@@ -1,4 +1,4 @@
-"""The documents' experiments in simulation; `python -m app.sim.experiments` prints their tables.
+"""The documents' experiments in simulation; `python -m tests.sim.experiments` prints their tables.
 
 - 001: quad4 closes on its 3 kg cylinder with 001's STEP torques, both load cases of its presets; steady force
   per phalanx beside 001's 30 / 21 / 10 / 9.6 / 9.2 N and beside our SOCP at the settled pose; held or not.
