@@ -34,7 +34,7 @@ from fastapi_offline import FastAPIOffline
 from starlette.concurrency import run_in_threadpool
 
 from app import __version__
-from app.api import analysis, grasp_plans, hands, health, objects
+from app.api import analysis, grasp_plans, hands, health, objects, simulations
 from app.api.body import ParserProcess
 from app.api.compute import ComputePool
 from app.api.deps import Api
@@ -43,6 +43,7 @@ from app.api.keepalive import KeepAliveRecycleMiddleware
 from app.api.limits import BodyLimitMiddleware
 from app.api.protocol import JsonErrorHttpToolsProtocol
 from app.api.security import SecurityMiddleware, SecurityPolicy, generate_token, token_needed
+from app.api.simulation_jobs import SimulationJobs
 from app.settings import Settings, get_settings
 from app.storage import HandCatalogue, Sandbox, SandboxLimits, Store, default_data_dir
 from app.workbench import relay, routes
@@ -74,11 +75,11 @@ def build_catalogue(settings: Settings) -> HandCatalogue:
 
 def build_api(settings: Settings) -> Api:
     """The API's long-lived parts: the store (its crash leftovers cleaned), its catalogue, the compute pool, the
-    process validating big JSON bodies."""
+    process validating big JSON bodies, the simulation jobs."""
     store = build_store(settings)
     store.clean_staging()
     compute = ComputePool(settings.compute_threads, settings.compute_timeout)
-    return Api(settings, store, HandCatalogue(store), compute, ParserProcess())
+    return Api(settings, store, HandCatalogue(store), compute, ParserProcess(), SimulationJobs())
 
 
 def create_app(settings: Settings | None = None, *, library: HandLibrary | None = None) -> FastAPI:
@@ -105,6 +106,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
             parts.store.sandbox.close()
             parts.parser.shutdown()
             parts.compute.shutdown()
+            parts.simulations.shutdown()
 
     app = FastAPIOffline(  # /docs loads Swagger UI from this server (offline, the docker demo)
         redoc_url=None,  # ReDoc's page still fetches its logo from a CDN: not served
@@ -129,7 +131,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
     app.add_middleware(SecurityMiddleware, policy=app.state.security)  # outermost: refusals cost nothing else
     register_error_handlers(app)
     app.include_router(health.router, prefix=API_PREFIX)
-    for api in (grasp_plans, hands, analysis, objects):  # the hot route first: routes are matched in order
+    for api in (grasp_plans, hands, analysis, objects, simulations):  # the hot route first: matched in order
         app.include_router(api.router, prefix=API_PREFIX)
     app.include_router(routes.router, prefix=API_PREFIX)
     app.include_router(relay.router)  # the websocket route must come before the /workbench mount

@@ -191,17 +191,30 @@ def table_drive(
     values: npt.ArrayLike,
     mode: str = "torque",
     *,
+    joints: tuple[str, ...] | None = None,
+    hold: npt.ArrayLike | None = None,
     kp: npt.ArrayLike | None = None,
     kv: npt.ArrayLike | None = None,
 ) -> Drive:
-    """A table of samples: t (T,) s increasing, values (T, n_act) N·m (torque) or rad (servo), linearly interpolated."""
+    """A table of samples: t (T,) s increasing, values (T, k) N·m (torque) or rad (servo) for `joints` (default every
+    actuated joint, k = n_act), linearly interpolated; joints not in the table servo-hold `hold` (default neutral)."""
     if mode not in MODES:
         raise InvalidInputError(f"drive mode {mode!r} unknown; valid: {', '.join(MODES)}", field="mode")
+    names = tuple(hand.actuated_names) if joints is None else tuple(joints)
+    columns = list(_per_joint(hand, dict.fromkeys(names, 0.0), "joints"))
     t_a, v_a = np.asarray(t, dtype=float).reshape(-1), np.atleast_2d(np.asarray(values, dtype=float))
-    if v_a.shape != (t_a.size, hand.n_act) or t_a.size < 1:
-        raise InvalidInputError(f"a sample table needs values of shape ({t_a.size}, {hand.n_act})", field="table")
+    if v_a.shape != (t_a.size, len(columns)) or t_a.size < 1:
+        raise InvalidInputError(
+            f"a sample table needs values of shape ({t_a.size}, {len(columns)}): one row per time, one column per "
+            f"joint ({', '.join(names)})",
+            field="table",
+        )
     if not (np.all(np.isfinite(t_a)) and np.all(np.isfinite(v_a)) and np.all(np.diff(t_a) > 0)):
         raise InvalidInputError("a sample table needs finite values and strictly increasing times", field="table")
+    q_hold = hand.q_neutral if hold is None else hand.check_q(np.asarray(hold, dtype=float), clip=True)
+    full = np.tile(q_hold, (t_a.size, 1))
+    full[:, columns] = v_a
+    modes = tuple(mode if i in columns else "servo" for i in range(hand.n_act))
     kp_a, kv_a = _gains(hand, kp, kv)
-    inputs = tuple(float(x) for x in v_a[0])
-    return Drive((mode,) * hand.n_act, inputs, kp_a, kv_a, t_a, v_a, label=f"table of {t_a.size} samples ({mode})")
+    inputs = tuple(float(x) for x in full[0])
+    return Drive(modes, inputs, kp_a, kv_a, t_a, full, label=f"table of {t_a.size} samples ({mode})")

@@ -20,10 +20,10 @@ JOB_PARTS = ("sim", "synthesis", "design", "batch")  # future parts: they import
 ALLOWED = {
     "core": {"core"},
     "storage": {"core", "storage"},
-    "api": {"core", "storage", "api", "settings"},
-    "workbench": {"core", "storage", "workbench", "settings"},
-    "main": {"core", "storage", "api", "workbench", "settings", "main"},
-    "cli": {"core", "storage", "api", "workbench", "settings", "main", "cli"},
+    "api": {"core", "storage", "sim", "api", "settings"},
+    "workbench": {"core", "storage", "sim", "workbench", "settings"},
+    "main": {"core", "storage", "sim", "api", "workbench", "settings", "main"},
+    "cli": {"core", "storage", "sim", "api", "workbench", "settings", "main", "cli"},
     "settings": {"settings"},
     **{part: {"core", "storage", part} for part in JOB_PARTS},
     "sim": {"core", "sim"},  # the simulation engine needs the core only

@@ -1,0 +1,208 @@
+"""Request and response bodies of `/api/v1/simulations` (issue 14): SI units, quaternions (w, x, y, z).
+
+A simulation request has the grasp-plan request's hand, pose, object, friction and gravity fields (so a document
+preset's `plan` body from `GET /hands/{id}` with `close` left out and a `duration` added is valid), plus the run's
+`duration`, `dt`, `sample_rate` and `drive`.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field
+
+from app.api.errors import ErrorDetail
+from app.api.schemas import MAX_FINGERS, Finite, Friction, In, JointValues, Name, ObjectSpec, Out, Pose, Vec3, Wrench
+from app.core import defaults
+
+MAX_DURATION = 30.0  # s of simulated time per run
+MAX_STEPS = 60_000  # steps per run (duration / dt)
+MAX_TABLE_SAMPLES = 10_000
+MAX_TABLE_JOINTS = 64
+
+
+class StepInput(In):
+    """ADAMS STEP(t, t0, v0, t1, v1): v0 until t0, v1 after t1, a cubic blend between."""
+
+    step: Annotated[list[Finite], Field(min_length=4, max_length=4)] = Field(
+        description="[t0 s, v0, t1 s, v1]; v in N·m (torques) or rad (servo targets)", examples=[[0, 0.1, 2, 0.7]]
+    )
+
+
+JointInput = Finite | StepInput
+JointInputs = Annotated[dict[Name, JointInput], Field(max_length=512)]
+
+
+class DocumentDrive(In):
+    """How the hand's document closes it: 001's STEP torques (quad4), 002's proximal → medial → distal sequence
+    (tri9), otherwise a servo toward the pose that closing until contact finds."""
+
+    kind: Literal["document"] = "document"
+
+
+class TorqueDrive(In):
+    """Torque motors on the named actuated joints (clipped to their torque limits); the others servo-hold the
+    start pose."""
+
+    kind: Literal["torques"]
+    torques: JointInputs = Field(description="N·m per actuated joint: a number or a STEP")
+
+
+class ServoDrive(In):
+    """Position servos on every actuated joint (force clipped to the torque limit)."""
+
+    kind: Literal["servo"]
+    targets: JointInputs = Field(
+        default_factory=dict, description="rad per actuated joint: a number or a STEP; unnamed joints hold the start"
+    )
+    kp: float | None = Field(None, gt=0, le=1e4, description="N·m/rad; default 10 × each joint's torque limit")
+    kv: float | None = Field(None, ge=0, le=1e3, description="N·m·s/rad; default kp × 20 ms")
+
+
+class PlanDrive(In):
+    """The static plan at the start pose (POST /grasp-plans' forces): its motor torques plus the hand's gravity
+    torques, ramped in over 50 ms, as motors; the hold test of that plan."""
+
+    kind: Literal["plan"]
+    servo: bool = Field(False, description="servos at the start pose preloaded with the torques instead of motors")
+
+
+class TableDrive(In):
+    """A table of samples, linearly interpolated, held past its ends."""
+
+    kind: Literal["table"]
+    mode: Literal["torque", "servo"] = Field("torque", description="values are N·m (torque) or rad (servo)")
+    joints: Annotated[list[Name], Field(min_length=1, max_length=MAX_TABLE_JOINTS)] = Field(
+        description="actuated joints, the columns of `values`; the others servo-hold the start pose"
+    )
+    t: Annotated[list[Finite], Field(min_length=1, max_length=MAX_TABLE_SAMPLES)] = Field(description="s, increasing")
+    values: Annotated[
+        list[Annotated[list[Finite], Field(max_length=MAX_TABLE_JOINTS)]], Field(max_length=MAX_TABLE_SAMPLES)
+    ] = Field(description="one row per time, one column per joint")
+
+
+Drive = Annotated[DocumentDrive | TorqueDrive | ServoDrive | PlanDrive | TableDrive, Field(discriminator="kind")]
+
+
+class SimulationRequest(In):
+    """A run: the hand at `q` (closed first if `close`), the object at rest at its pose, `drive` for `duration` s."""
+
+    model_config = {
+        "json_schema_extra": {
+            "examples": [
+                {
+                    "hand_id": "quad4",
+                    "q": {"thumb_abd": 0.0},
+                    "close_fingers": ["thumb", "index", "middle", "ring"],
+                    "object": {
+                        "kind": "cylinder",
+                        "size": [0.035, 0.288716450053],
+                        "mass": 3.0,
+                        "mu": 0.5,
+                        "pose": {"position": [0.0475, 0.0, 0.1], "quaternion": [0.7071068, 0.7071068, 0.0, 0.0]},
+                    },
+                    "friction": {"mu": 0.5, "margin": 1.2},
+                    "gravity": [-9.81, 0.0, 0.0],
+                    "duration": 6.0,
+                }
+            ]
+        }
+    }
+
+    hand_id: Name = Field(description="hand id (GET /hands)")
+    q: JointValues = Field(default_factory=dict)
+    close: bool = Field(False, description="start from the pose closing until contact finds (static), not from `q`")
+    close_fingers: list[Name] | None = Field(
+        None, min_length=1, max_length=MAX_FINGERS, description="fingers that close (default drive, `close`)"
+    )
+    hand_pose: Pose = Field(default_factory=Pose, description="hand base in the world")
+    object: ObjectSpec = Field(description="primitive, preset or uploaded mesh, with pose and mass")
+    friction: Friction = Field(default_factory=Friction, description="μ (default the object's) and the plan's λ")
+    gravity: Vec3 = Field(default=list(defaults.GRAVITY), description="m/s², world frame")
+    external_wrench: Wrench = Field(
+        default_factory=lambda: [0.0] * 6, description="[fx, fy, fz, mx, my, mz] N, N·m on the object at its COM"
+    )
+    duration: float = Field(gt=0, le=MAX_DURATION, allow_inf_nan=False, description=f"s, at most {MAX_DURATION:g}")
+    dt: float = Field(0.002, gt=0, le=0.01, allow_inf_nan=False, description="s, timestep")
+    sample_rate: float = Field(100.0, gt=0, le=1000.0, allow_inf_nan=False, description="Hz, recorded samples")
+    drive: Drive = Field(default_factory=DocumentDrive, description="what the motors do; default the document's close")
+
+
+class SimulationCreated(Out):
+    id: str = Field(description="the run's id: GET /simulations/{id}")
+    status: Literal["queued", "running", "done", "failed"]
+
+
+class FirstTouchOut(Out):
+    link: str
+    finger: str | None
+    t: float = Field(description="s")
+
+
+class EventsOut(Out):
+    first_touch: list[FirstTouchOut] = Field(description="each link's first contact, in time order")
+    slip_t: float | None = Field(description="s, when the object had moved 2 mm relative to the palm; null: never")
+    drop_t: float | None = Field(description="s, when it was 5 cm away with no contact; null: never")
+
+
+class SummaryOut(Out):
+    held: bool = Field(description="neither slipped nor dropped")
+    object_displacement: float = Field(description="m, final - initial object position")
+    slip: float = Field(description="m, largest object motion relative to the palm after `slip_from`")
+    slip_from: float = Field(description="s, when the drive stopped changing")
+    max_penetration: float = Field(description="m, deepest contact after `slip_from`")
+    peak_penetration: float = Field(description="m, deepest contact over the run (impacts)")
+    forces_per_link: dict[str, float] = Field(description="N, steady normal force per link (last 10 % of samples)")
+    coupling_residual: float = Field(description="rad, largest coupled-joint error after `slip_from`")
+
+
+class StaticPlanOut(Out):
+    status: str = Field(description="feasible | infeasible | penetrating (or failed)")
+    reason: str
+    forces_per_link: dict[str, float] = Field(description="N, SOCP normal force per link at the settled pose")
+    simulated_per_link: dict[str, float] = Field(description="N, the run's steady forces, for comparison")
+    max_payload: float | None = Field(description="kg; null if not computed or unbounded")
+    caveat: str = Field(description="why the two splits differ: a power grasp is statically indeterminate")
+
+
+class SeriesOut(Out):
+    t: list[float] = Field(description="s")
+    joint_names: list[str] = Field(description="actuated joints, the columns of q and tau")
+    q: list[list[float]] = Field(description="rad, per sample")
+    tau: list[list[float]] = Field(description="N·m, motor torques per sample")
+    torque_limits: list[float] = Field(description="N·m per actuated joint (the default where the hand has none)")
+    object_position: list[list[float]] = Field(description="m, world")
+    object_quaternion: list[list[float]] = Field(description="(w, x, y, z)")
+    links: list[str] = Field(description="links with collision geometry, the columns of link_normal_force")
+    link_normal_force: list[list[float]] = Field(description="N, summed normal force per link per sample")
+
+
+class ContactOut(Out):
+    link: str
+    finger: str | None
+    position: list[float] = Field(description="m, world")
+    normal: list[float] = Field(description="unit, world, into the object")
+    normal_force: float = Field(description="N")
+    tangential_force: float = Field(description="N, magnitude")
+    penetration: float = Field(description="m, > 0 inside the object")
+
+
+class SimulationResult(Out):
+    drive: str = Field(description="the drive, in words")
+    warnings: list[str]
+    duration: float = Field(description="s simulated")
+    steps: int
+    wall_time: float = Field(description="s the stepping took")
+    events: EventsOut
+    summary: SummaryOut
+    static_plan: StaticPlanOut | None
+    contacts: list[ContactOut] = Field(description="the contacts of the last sample")
+    series: SeriesOut
+
+
+class SimulationState(Out):
+    id: str
+    status: Literal["queued", "running", "done", "failed"]
+    progress: float = Field(ge=0, le=1, description="fraction of the steps done")
+    result: SimulationResult | None = Field(description="when done")
+    error: ErrorDetail | None = Field(description="when failed: what happened and what to change")

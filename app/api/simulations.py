@@ -1,0 +1,301 @@
+"""`/api/v1/simulations`: time-domain runs on MuJoCo (app.sim) as jobs — POST answers 202 {id, status}, GET gives
+status, progress and the result, GET …/series.csv the sampled series, DELETE cancels.
+
+The request is checked (hand, object, pose, drive, the step cap) on the compute pool before the 202, so a bad
+request is a 4xx at once; the run itself goes to the job registry's own threads (`app.api.simulation_jobs`).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter, Path
+from fastapi.responses import PlainTextResponse, Response
+
+from app.api.body import JsonBodyRoute, body_cap
+from app.api.convert import json_response, num, rows, transform
+from app.api.deps import ApiDep
+from app.api.errors import responses as errors
+from app.api.objects import grasp_object
+from app.api.simulation_schemas import (
+    MAX_STEPS,
+    DocumentDrive,
+    PlanDrive,
+    ServoDrive,
+    SimulationCreated,
+    SimulationRequest,
+    SimulationState,
+    StepInput,
+    TableDrive,
+    TorqueDrive,
+)
+from app.core.contact import close_until_contact
+from app.core.errors import ConflictError, HandbenchError, InvalidInputError
+from app.core.hand import HandModel
+from app.core.objects import GraspObject
+from app.core.plan import GraspRequest, plan_grasp
+from app.sim.documents import Scene, document_drive
+from app.sim.drives import Drive, Input, Step, plan_drive, servo_drive, table_drive, torque_drive
+from app.sim.result import SimResult
+from app.sim.run import simulate
+from app.sim.settings import SimSettings
+from app.storage import HandCatalogue, Store
+
+router = APIRouter(tags=["simulations"], route_class=JsonBodyRoute)
+SimId = Path(min_length=1, max_length=100, description="simulation id (POST /simulations)")
+
+
+@dataclass(frozen=True, eq=False)
+class _Run:
+    """A checked request, ready to simulate."""
+
+    hand: HandModel
+    obj: GraspObject
+    drive: Drive
+    q0: np.ndarray
+    T_world_hand: np.ndarray
+    gravity: np.ndarray
+    wrench: np.ndarray | None
+    margin: float
+    duration: float
+    settings: SimSettings
+
+
+@router.post("/simulations", status_code=202, response_model=SimulationCreated, responses=errors(404, 413, 422, 503))
+@body_cap("max_plan_body_bytes")
+async def create_simulation(body: SimulationRequest, api: ApiDep) -> Response:
+    """Start a run (202 with its id); poll GET /simulations/{id}."""
+    run = await api.run(prepare, api.hands, api.store, body)
+    job = api.simulations.submit(lambda progress: execute(run, progress))
+    return json_response({"id": job.id, "status": job.status}, status_code=202)
+
+
+@router.get("/simulations/{sim_id}", response_model=SimulationState, responses=errors(404))
+async def get_simulation(api: ApiDep, sim_id: str = SimId) -> Response:
+    """A run's status (queued | running | done | failed), progress (0–1) and, when done, its result."""
+    return json_response(api.simulations.get(sim_id).state())
+
+
+@router.get(
+    "/simulations/{sim_id}/series.csv",
+    response_class=PlainTextResponse,
+    responses={**errors(404, 409), 200: {"content": {"text/csv": {}}, "description": "one row per sample"}},
+)
+async def get_series_csv(api: ApiDep, sim_id: str = SimId) -> Response:
+    """The sampled series of a finished run as CSV: t, q and tau per joint, object pose, normal force per link."""
+    job = api.simulations.get(sim_id)
+    if job.csv is None:
+        raise ConflictError(f"simulation {sim_id} has no series yet (status {job.status})", field="id")
+    return Response(job.csv, media_type="text/csv")
+
+
+@router.delete("/simulations/{sim_id}", status_code=204, responses=errors(404))
+async def delete_simulation(api: ApiDep, sim_id: str = SimId) -> Response:
+    """Cancel a run (it stops within 50 steps) and forget it."""
+    api.simulations.cancel(sim_id)
+    return Response(status_code=204)
+
+
+# ---- the request -> a run (on the compute pool) -----------------------------------------------------------
+
+
+def prepare(hands: HandCatalogue, store: Store, body: SimulationRequest) -> _Run:
+    """Check everything a run needs; InvalidInputError naming the field otherwise."""
+    hand = hands.get_hand(body.hand_id)
+    obj = grasp_object(body.object, store)
+    if body.friction.mu is not None:
+        obj = dataclasses.replace(obj, mu=body.friction.mu)
+    settings = SimSettings(timestep=body.dt, sample_rate=body.sample_rate, max_steps=MAX_STEPS)
+    steps = settings.steps(body.duration)
+    if steps > MAX_STEPS:
+        raise InvalidInputError(
+            f"{steps} steps (duration {body.duration:g} s / dt {body.dt:g} s) exceed the cap of {MAX_STEPS}; "
+            "shorten the run or enlarge dt",
+            field="duration",
+        )
+    if body.sample_rate * body.dt > 1.0:
+        raise InvalidInputError(f"sample_rate must be at most 1 / dt = {1 / body.dt:g} Hz", field="sample_rate")
+    T = transform(body.hand_pose)
+    fingers = None
+    if body.close_fingers is not None:
+        for name in body.close_fingers:
+            _named(lambda n=name: hand.finger(n), "close_fingers")
+        fingers = tuple(body.close_fingers)
+    q = _named(lambda: hand.q_from_names(body.q), "q")
+    if body.close:
+        q = close_until_contact(hand, q, obj, T_world_hand=T, fingers=list(fingers) if fingers else None)
+    gravity = np.asarray(body.gravity, dtype=float)
+    wrench = np.asarray(body.external_wrench, dtype=float)
+    scene = Scene(q, obj, fingers, T)
+    drive = _named(lambda: _drive(hand, body, scene, gravity, wrench), "drive")
+    return _Run(
+        hand,
+        obj,
+        drive,
+        q,
+        T,
+        gravity,
+        wrench if np.any(wrench) else None,
+        body.friction.margin,
+        body.duration,
+        settings,
+    )
+
+
+def _named(fn: Any, field: str) -> Any:
+    """fn(), its HandbenchError re-raised as an InvalidInputError on `field` (keeping a deeper field name)."""
+    try:
+        return fn()
+    except HandbenchError as exc:
+        raise InvalidInputError(exc.message, field=f"{field}.{exc.field}" if exc.field else field) from None
+
+
+def _input(value: float | StepInput) -> Input:
+    return Step(*value.step) if isinstance(value, StepInput) else float(value)
+
+
+def _drive(hand: HandModel, body: SimulationRequest, scene: Scene, gravity: np.ndarray, wrench: np.ndarray) -> Drive:
+    d = body.drive
+    if isinstance(d, DocumentDrive):
+        return document_drive(hand, scene)
+    if isinstance(d, TorqueDrive):
+        return torque_drive(hand, {k: _input(v) for k, v in d.torques.items()}, hold=scene.q_open)
+    if isinstance(d, ServoDrive):
+        targets = {k: _input(v) for k, v in d.targets.items()}
+        return servo_drive(hand, targets, base=scene.q_open, kp=d.kp, kv=d.kv)
+    if isinstance(d, TableDrive):
+        return table_drive(
+            hand, d.t, d.values, "torque" if d.mode == "torque" else "servo", joints=tuple(d.joints), hold=scene.q_open
+        )
+    assert isinstance(d, PlanDrive)
+    request = GraspRequest(
+        hand=hand,
+        q=scene.q_open,
+        T_world_hand=scene.T_world_hand if scene.T_world_hand is not None else np.eye(4),
+        obj=scene.obj,
+        mu=scene.obj.mu,
+        margin=body.friction.margin,
+        gravity=gravity,
+        external_wrench=wrench,
+    )
+    plan = plan_grasp(request)
+    if plan.forces is None:
+        raise InvalidInputError(
+            "the static plan at the start pose has no contacts to push on: start closed (close: true) or use "
+            "another drive",
+            field="kind",
+        )
+    return plan_drive(hand, plan, gravity, servo=d.servo)
+
+
+# ---- a run -> JSON and CSV (on the job's thread) ----------------------------------------------------------
+
+
+def execute(run: _Run, progress: Any) -> tuple[dict[str, Any], str, str]:
+    result = simulate(
+        run.hand,
+        run.obj,
+        run.drive,
+        run.duration,
+        settings=run.settings,
+        q0=run.q0,
+        T_world_hand=run.T_world_hand,
+        gravity=run.gravity,
+        object_wrench=run.wrench,
+        margin=run.margin,
+        progress=progress,
+    )
+    if result.status != "done":
+        return {}, "", result.reason
+    return result_json(run.hand, result), series_csv(run.hand, result), ""
+
+
+def result_json(hand: HandModel, r: SimResult) -> dict[str, Any]:
+    assert r.series is not None and r.events is not None and r.summary is not None
+    s, e, m = r.series, r.events, r.summary
+    finger_of = dict(zip(s.links, s.fingers, strict=True))
+    c = s.contacts
+    last = c.sample == (len(s.t) - 1)
+    static = None
+    if r.static_plan is not None:
+        sp = r.static_plan
+        static = {
+            "status": sp.status,
+            "reason": sp.reason,
+            "forces_per_link": sp.forces_per_link,
+            "simulated_per_link": sp.simulated_per_link,
+            "max_payload": num(sp.max_payload) if sp.max_payload is not None else None,
+            "caveat": sp.caveat,
+        }
+    limits = hand.torque_limits
+    return {
+        "drive": r.drive,
+        "warnings": list(r.warnings),
+        "duration": r.duration,
+        "steps": r.steps,
+        "wall_time": r.wall_time,
+        "events": {
+            "first_touch": [{"link": f.link, "finger": f.finger, "t": f.t} for f in e.first_touch],
+            "slip_t": e.slip_t,
+            "drop_t": e.drop_t,
+        },
+        "summary": {
+            "held": m.held,
+            "object_displacement": m.object_displacement,
+            "slip": m.slip,
+            "slip_from": m.slip_from,
+            "max_penetration": m.max_penetration,
+            "peak_penetration": m.peak_penetration,
+            "forces_per_link": m.forces_per_link,
+            "coupling_residual": m.coupling_residual,
+        },
+        "static_plan": static,
+        "contacts": [
+            {
+                "link": s.links[k],
+                "finger": finger_of[s.links[k]],
+                "position": c.position[i].tolist(),
+                "normal": c.normal[i].tolist(),
+                "normal_force": float(c.normal_force[i]),
+                "tangential_force": float(c.tangential_force[i]),
+                "penetration": float(c.penetration[i]),
+            }
+            for i, k in zip(np.nonzero(last)[0], c.link[last], strict=True)
+        ],
+        "series": {
+            "t": s.t.tolist(),
+            "joint_names": list(hand.actuated_names),
+            "q": rows(s.q),
+            "tau": rows(s.tau),
+            "torque_limits": [x if np.isfinite(x) else SimSettings().default_torque_limit for x in limits.tolist()],
+            "object_position": rows(s.object_position),
+            "object_quaternion": rows(s.object_wxyz),
+            "links": list(s.links),
+            "link_normal_force": rows(s.link_normal_force),
+        },
+    }
+
+
+def series_csv(hand: HandModel, r: SimResult) -> str:
+    """One row per sample: t (s), q:<joint> (rad), tau:<joint> (N·m), object position (m) and quaternion (w, x, y, z),
+    fn:<link> (N)."""
+    assert r.series is not None
+    s = r.series
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    names = hand.actuated_names
+    writer.writerow(
+        ["t"]
+        + [f"q:{n}" for n in names]
+        + [f"tau:{n}" for n in names]
+        + ["object_x", "object_y", "object_z", "object_qw", "object_qx", "object_qy", "object_qz"]
+        + [f"fn:{link}" for link in s.links]
+    )
+    table = np.column_stack([s.t, s.q, s.tau, s.object_position, s.object_wxyz, s.link_normal_force])
+    writer.writerows([f"{x:.9g}" for x in row] for row in table)
+    return out.getvalue()
