@@ -37,21 +37,21 @@ class DocumentDrive(In):
     """How the hand's document closes it: 001's STEP torques (quad4), 002's proximal → medial → distal sequence
     (tri9), otherwise a servo toward the pose that closing until contact finds."""
 
-    kind: Literal["document"] = "document"
+    kind: Literal["document"] = Field("document", description="the document's close")
 
 
 class TorqueDrive(In):
     """Torque motors on the named actuated joints (clipped to their torque limits); the others servo-hold the
     start pose."""
 
-    kind: Literal["torques"]
+    kind: Literal["torques"] = Field(description="torque motors")
     torques: JointInputs = Field(description="N·m per actuated joint: a number or a STEP")
 
 
 class ServoDrive(In):
     """Position servos on every actuated joint (force clipped to the torque limit)."""
 
-    kind: Literal["servo"]
+    kind: Literal["servo"] = Field(description="position servos")
     targets: JointInputs = Field(
         default_factory=dict, description="rad per actuated joint: a number or a STEP; unnamed joints hold the start"
     )
@@ -63,14 +63,14 @@ class PlanDrive(In):
     """The static plan at the start pose (POST /grasp-plans' forces): its motor torques plus the hand's gravity
     torques, ramped in over 50 ms, as motors; the hold test of that plan."""
 
-    kind: Literal["plan"]
+    kind: Literal["plan"] = Field(description="the static plan's torques")
     servo: bool = Field(False, description="servos at the start pose preloaded with the torques instead of motors")
 
 
 class TableDrive(In):
     """A table of samples, linearly interpolated, held past its ends."""
 
-    kind: Literal["table"]
+    kind: Literal["table"] = Field(description="a table of samples")
     mode: Literal["torque", "servo"] = Field("torque", description="values are N·m (torque) or rad (servo)")
     joints: Annotated[list[Name], Field(min_length=1, max_length=MAX_TABLE_JOINTS)] = Field(
         description="actuated joints, the columns of `values`; the others servo-hold the start pose"
@@ -129,23 +129,31 @@ class SimulationRequest(In):
 
 
 class SimulationCreated(Out):
+    """A run was accepted."""
+
     id: str = Field(description="the run's id: GET /simulations/{id}")
-    status: Literal["queued", "running", "done", "failed"]
+    status: Literal["queued", "running", "done", "failed"] = Field(description="queued, or already running / done")
 
 
 class FirstTouchOut(Out):
-    link: str
-    finger: str | None
+    """A link's first contact with the object."""
+
+    link: str = Field(description="hand link")
+    finger: str | None = Field(description="its finger (null: palm)")
     t: float = Field(description="s")
 
 
 class EventsOut(Out):
+    """Part of a simulation result."""
+
     first_touch: list[FirstTouchOut] = Field(description="each link's first contact, in time order")
     slip_t: float | None = Field(description="s, when the object had moved 2 mm relative to the palm; null: never")
     drop_t: float | None = Field(description="s, when it was 5 cm away with no contact; null: never")
 
 
 class SummaryOut(Out):
+    """Part of a simulation result."""
+
     held: bool = Field(description="neither slipped nor dropped")
     object_displacement: float = Field(description="m, final - initial object position")
     slip: float = Field(description="m, largest object motion relative to the palm after `slip_from`")
@@ -157,8 +165,10 @@ class SummaryOut(Out):
 
 
 class StaticPlanOut(Out):
+    """Part of a simulation result."""
+
     status: str = Field(description="feasible | infeasible | penetrating (or failed)")
-    reason: str
+    reason: str = Field(description="why not feasible, in words (empty when feasible)")
     forces_per_link: dict[str, float] = Field(description="N, SOCP normal force per link at the settled pose")
     simulated_per_link: dict[str, float] = Field(description="N, the run's steady forces, for comparison")
     max_payload: float | None = Field(description="kg; null if not computed or unbounded")
@@ -166,6 +176,8 @@ class StaticPlanOut(Out):
 
 
 class SeriesOut(Out):
+    """Part of a simulation result."""
+
     t: list[float] = Field(description="s")
     joint_names: list[str] = Field(description="actuated joints, the columns of q and tau")
     q: list[list[float]] = Field(description="rad, per sample")
@@ -177,9 +189,11 @@ class SeriesOut(Out):
     link_normal_force: list[list[float]] = Field(description="N, summed normal force per link per sample")
 
 
-class ContactOut(Out):
-    link: str
-    finger: str | None
+class SimContactOut(Out):
+    """One contact of the run's last sample."""
+
+    link: str = Field(description="hand link")
+    finger: str | None = Field(description="its finger (null: palm)")
     position: list[float] = Field(description="m, world")
     normal: list[float] = Field(description="unit, world, into the object")
     normal_force: float = Field(description="N")
@@ -188,21 +202,27 @@ class ContactOut(Out):
 
 
 class SimulationResult(Out):
+    """What a finished run returns."""
+
     drive: str = Field(description="the drive, in words")
-    warnings: list[str]
+    warnings: list[str] = Field(description="what to read beside the result (assumed torque limits, massless links)")
     duration: float = Field(description="s simulated")
-    steps: int
+    steps: int = Field(description="steps taken")
     wall_time: float = Field(description="s the stepping took")
-    events: EventsOut
-    summary: SummaryOut
-    static_plan: StaticPlanOut | None
-    contacts: list[ContactOut] = Field(description="the contacts of the last sample")
-    series: SeriesOut
+    events: EventsOut = Field(description="first touches, slip, drop")
+    summary: SummaryOut = Field(description="the settled state")
+    static_plan: StaticPlanOut | None = Field(
+        description="the static plan at the settled pose, beside the run's forces"
+    )
+    contacts: list[SimContactOut] = Field(description="the contacts of the last sample")
+    series: SeriesOut = Field(description="the sampled series (also GET /simulations/{id}/series.csv)")
 
 
 class SimulationState(Out):
-    id: str
-    status: Literal["queued", "running", "done", "failed"]
+    """A run's state."""
+
+    id: str = Field(description="the run's id")
+    status: Literal["queued", "running", "done", "failed"] = Field(description="queued | running | done | failed")
     progress: float = Field(ge=0, le=1, description="fraction of the steps done")
     result: SimulationResult | None = Field(description="when done")
     error: ErrorDetail | None = Field(description="when failed: what happened and what to change")

@@ -11,11 +11,11 @@ import csv
 import dataclasses
 import io
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, Path
-from fastapi.responses import PlainTextResponse, Response
+from fastapi.responses import Response
 
 from app.api.body import JsonBodyRoute, body_cap
 from app.api.convert import json_response, num, rows, transform
@@ -47,7 +47,7 @@ from app.sim.settings import SimSettings
 from app.storage import HandCatalogue, Store
 
 router = APIRouter(tags=["simulations"], route_class=JsonBodyRoute)
-SimId = Path(min_length=1, max_length=100, description="simulation id (POST /simulations)")
+SimId = Annotated[str, Path(min_length=1, max_length=100, description="simulation id (POST /simulations)")]
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,18 +75,17 @@ async def create_simulation(body: SimulationRequest, api: ApiDep) -> Response:
     return json_response({"id": job.id, "status": job.status}, status_code=202)
 
 
-@router.get("/simulations/{sim_id}", response_model=SimulationState, responses=errors(404))
-async def get_simulation(api: ApiDep, sim_id: str = SimId) -> Response:
+@router.get("/simulations/{sim_id}", response_model=SimulationState, responses=errors(404, 422))
+async def get_simulation(api: ApiDep, sim_id: SimId) -> Response:
     """A run's status (queued | running | done | failed), progress (0–1) and, when done, its result."""
     return json_response(api.simulations.get(sim_id).state())
 
 
 @router.get(
     "/simulations/{sim_id}/series.csv",
-    response_class=PlainTextResponse,
-    responses={**errors(404, 409), 200: {"content": {"text/csv": {}}, "description": "one row per sample"}},
+    responses={**errors(404, 409, 422), 200: {"content": {"text/csv": {}}, "description": "one row per sample"}},
 )
-async def get_series_csv(api: ApiDep, sim_id: str = SimId) -> Response:
+async def get_series_csv(api: ApiDep, sim_id: SimId) -> Response:
     """The sampled series of a finished run as CSV: t, q and tau per joint, object pose, normal force per link."""
     job = api.simulations.get(sim_id)
     if job.csv is None:
@@ -94,8 +93,8 @@ async def get_series_csv(api: ApiDep, sim_id: str = SimId) -> Response:
     return Response(job.csv, media_type="text/csv")
 
 
-@router.delete("/simulations/{sim_id}", status_code=204, responses=errors(404))
-async def delete_simulation(api: ApiDep, sim_id: str = SimId) -> Response:
+@router.delete("/simulations/{sim_id}", status_code=204, responses=errors(404, 422))
+async def delete_simulation(api: ApiDep, sim_id: SimId) -> Response:
     """Cancel a run (it stops within 50 steps) and forget it."""
     api.simulations.cancel(sim_id)
     return Response(status_code=204)
