@@ -125,7 +125,10 @@ class SimulationRequest(In):
     duration: float = Field(gt=0, le=MAX_DURATION, allow_inf_nan=False, description=f"s, at most {MAX_DURATION:g}")
     dt: float = Field(0.002, gt=0, le=0.01, allow_inf_nan=False, description="s, timestep")
     sample_rate: float = Field(100.0, gt=0, le=1000.0, allow_inf_nan=False, description="Hz, recorded samples")
-    drive: Drive = Field(default_factory=DocumentDrive, description="what the motors do; default the document's close")
+    drive: Drive = Field(
+        default_factory=lambda: DocumentDrive(kind="document"),
+        description="what the motors do; default the document's close",
+    )
 
 
 class SimulationCreated(Out):

@@ -168,3 +168,19 @@ def test_openapi_documents_the_resource(http):
     assert {"post"} <= set(paths[f"{API}/simulations"])
     assert {"get", "delete"} <= set(paths[f"{API}/simulations/{{sim_id}}"])
     assert f"{API}/simulations/{{sim_id}}/series.csv" in paths
+
+
+def test_the_readme_example_runs(url):
+    """The README's simulation snippet, against this server: it prints what the README says."""
+    import contextlib
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    after = text[text.index("Simulating a document's grasp through the API") :]
+    code = re.search(r"```python\n(.*?)```", after, re.S).group(1)
+    stated = re.search(r"```text\n(.*?)```", after, re.S).group(1).splitlines()
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code.replace("http://127.0.0.1:8000", url), "README simulation example", "exec"), {})
+    assert out.getvalue().splitlines() == stated
