@@ -84,6 +84,22 @@ class TableDrive(In):
 Drive = Annotated[DocumentDrive | TorqueDrive | ServoDrive | PlanDrive | TableDrive, Field(discriminator="kind")]
 
 
+class Physics(In):
+    """The solver and contact settings a run may change (app.sim.settings.SimSettings; defaults stated there)."""
+
+    cone: Literal["elliptic", "pyramidal"] = Field(default="elliptic", description="friction cone")
+    impratio: float = Field(
+        default=1.0, ge=1.0, le=100.0, allow_inf_nan=False, description="frictional / normal impedance"
+    )
+    noslip_iterations: int = Field(default=0, ge=0, le=100, description="MuJoCo's noslip pass (0: off)")
+    contact_time_constant: float = Field(
+        default=0.004, ge=0.002, le=0.1, allow_inf_nan=False, description="s, contact stiffness (solref[0]; >= 2 dt)"
+    )
+    contact_damping_ratio: float = Field(
+        default=1.0, gt=0, le=10.0, allow_inf_nan=False, description="contact solref[1]"
+    )
+
+
 class SimulationRequest(In):
     """A run: the hand at `q` (closed first if `close`), the object at rest at its pose, `drive` for `duration` s."""
 
@@ -125,6 +141,7 @@ class SimulationRequest(In):
     duration: float = Field(gt=0, le=MAX_DURATION, allow_inf_nan=False, description=f"s, at most {MAX_DURATION:g}")
     dt: float = Field(0.002, gt=0, le=0.01, allow_inf_nan=False, description="s, timestep")
     sample_rate: float = Field(100.0, gt=0, le=1000.0, allow_inf_nan=False, description="Hz, recorded samples")
+    physics: Physics = Field(default_factory=Physics, description="solver and contact settings")
     drive: Drive = Field(
         default_factory=lambda: DocumentDrive(kind="document"),
         description="what the motors do; default the document's close",

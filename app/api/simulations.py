@@ -109,7 +109,16 @@ def prepare(hands: HandCatalogue, store: Store, body: SimulationRequest) -> _Run
     obj = grasp_object(body.object, store)
     if body.friction.mu is not None:
         obj = dataclasses.replace(obj, mu=body.friction.mu)
-    settings = SimSettings(timestep=body.dt, sample_rate=body.sample_rate, max_steps=MAX_STEPS)
+    ph = body.physics
+    settings = SimSettings(
+        timestep=body.dt,
+        sample_rate=body.sample_rate,
+        max_steps=MAX_STEPS,
+        cone=ph.cone,
+        impratio=ph.impratio,
+        noslip_iterations=ph.noslip_iterations,
+        contact_solref=(ph.contact_time_constant, ph.contact_damping_ratio),
+    )
     steps = settings.steps(body.duration)
     if steps > MAX_STEPS:
         raise InvalidInputError(

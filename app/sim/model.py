@@ -242,7 +242,10 @@ def _add_geom(spec: Any, body: Any, name: str, geometry: Any, T: np.ndarray, **a
 
 
 def _hand_geoms(spec: Any, hand: HandModel, bodies: dict[str, Any], settings: SimSettings) -> None:
-    conaffinity = 1 if settings.hand_collisions else 0
+    """The hand's collision shapes; they collide with each other only if the settings or the hand ask for it
+    (hand.toml `[simulation] hand_collisions = true`)."""
+    asks = hand.metadata.get("simulation", {}).get("hand_collisions", False) is True
+    conaffinity = 1 if settings.hand_collisions or asks else 0
     for i, c in enumerate(hand.collisions):
         _add_geom(
             spec,

@@ -184,3 +184,14 @@ def test_the_readme_example_runs(url):
     with contextlib.redirect_stdout(out):
         exec(compile(code.replace("http://127.0.0.1:8000", url), "README simulation example", "exec"), {})
     assert out.getvalue().splitlines() == stated
+
+
+def test_physics_settings_change_the_run(http):
+    """Softer contacts (a 20 ms time constant, MuJoCo's default) let the 3 kg cylinder sink deeper into the palm."""
+    base = {**preset_body(http, "quad4", "cylinder3kg"), "duration": 0.5, "drive": {"kind": "servo"}}
+    stiff = wait(http, http.post(f"{API}/simulations", json=base).json()["id"])["result"]["summary"]
+    soft_body = {**base, "physics": {"contact_time_constant": 0.02}}
+    soft = wait(http, http.post(f"{API}/simulations", json=soft_body).json()["id"])["result"]["summary"]
+    assert soft["max_penetration"] > 3 * stiff["max_penetration"] > 0
+    r = http.post(f"{API}/simulations", json={**base, "physics": {"cone": "round"}})
+    assert r.status_code == 422 and "physics" in r.json()["error"]["field"]
