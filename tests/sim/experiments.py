@@ -176,7 +176,8 @@ def _link_order(link: str) -> tuple[int, str]:
 
 
 def table_002(result: SimResult) -> str:
-    assert result.events is not None
+    """002's first-touch times beside ours, and the force histories (normal force per phalanx, sampled)."""
+    assert result.events is not None and result.series is not None
     rows = [
         "002, tri9, cylinder_envelope: first touch per phalanx",
         "| link | 002 (s) | simulated (s) |",
@@ -186,6 +187,18 @@ def table_002(result: SimResult) -> str:
         kind = next((k for k in DOC_002_TOUCH_S if touch.link.endswith(k)), None)
         doc = f"≈ {DOC_002_TOUCH_S[kind]:g}" if kind else ""
         rows.append(f"| {touch.link} | {doc} | {touch.t:.2f} |")
+    s = result.series
+    links = [f"{f}_{p}" for f in ("thumb", "index") for p in ("proximal", "medial", "distal")] + ["palm"]
+    cols = [s.links.index(link) for link in links]
+    rows += [
+        "",
+        "normal force per phalanx (N) against time",
+        "| t (s) | " + " | ".join(links) + " |",
+        "|---" * (len(links) + 1) + "|",
+    ]
+    for t in (0.1, 0.2, 0.3, 0.5, 0.7, 0.9, 1.1, 1.4):
+        k = int(np.argmin(np.abs(s.t - t)))
+        rows.append(f"| {t:g} | " + " | ".join(f"{s.link_normal_force[k, c]:.2f}" for c in cols) + " |")
     return "\n".join(rows)
 
 
