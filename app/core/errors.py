@@ -92,3 +92,9 @@ class WorkCancelledError(HandbenchError):
     (see `app.core.budget`)."""
 
     code = "timeout"
+
+
+class UnassemblableError(HandbenchError):
+    """A linkage whose loop cannot close at the requested configuration (a link too short or too long)."""
+
+    code = "unassemblable"

@@ -1,0 +1,140 @@
+"""One planar four-bar, solved in closed form: crank angle from rocker angle and back, velocity ratio, angles.
+
+The four-bar lives in the frame of its ground link (a phalanx): the crank pivot O at the origin, the rocker
+pivot G at (ground, 0). The crank tip is P = crank·e(α), the rocker tip Q = G + rocker·e(φ), the coupler
+joins them, |P − Q| = coupler; e(x) = (cos x, sin x). Document 003's first linkage o1o2p2p1 is O = o1,
+G = o2, P = p1, Q = p2 with crank a1 = |o1p1|, coupler b1 = |p1p2|, rocker c1 = |o2p2|, ground l1; its second
+linkage o2o3p4p3 is O = o2, G = o3, P = p3, Q = p4 with a2, b2, c2 and ground l2.
+
+For a given rocker angle the loop closes in two ways, P on either side of the line O→Q: `branch` = +1 puts P
+to the left of O→Q (cross(Q, P) > 0), −1 to the right. The same branch is kept when solving the other way
+(rocker from crank), so the two maps are inverses of each other.
+
+Every function broadcasts over numpy arrays (designs × configurations) and returns NaN where the loop cannot
+close; `closure_margin` says by how much it fails (> 0 = unassemblable), so the vectorised design code can
+turn it into a constraint, and the scalar callers raise `UnassemblableError` (never clamped).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class FourBar:
+    """Link lengths (m, > 0; floats, or arrays of one value per design) and the assembly branch (+1 or −1)."""
+
+    ground: ArrayLike  # |OG|, m: the phalanx between the two pivots
+    crank: ArrayLike  # |OP|, m: the driving link
+    coupler: ArrayLike  # |PQ|, m
+    rocker: ArrayLike  # |GQ|, m: the driven link
+    branch: int = 1  # +1: P left of the line O→Q; −1: right of it
+
+
+def _lengths(bar: FourBar) -> tuple[Array, Array, Array, Array]:
+    return tuple(np.asarray(x, dtype=float) for x in (bar.ground, bar.crank, bar.coupler, bar.rocker))  # type: ignore[return-value]
+
+
+def rocker_tip(bar: FourBar, phi: ArrayLike) -> Array:
+    """Q = G + rocker·e(φ), shape (..., 2), m."""
+    g, _, _, c = _lengths(bar)
+    phi = np.asarray(phi, dtype=float)
+    return np.stack(np.broadcast_arrays(g + c * np.cos(phi), c * np.sin(phi)), axis=-1)
+
+
+def crank_tip(bar: FourBar, alpha: ArrayLike) -> Array:
+    """P = crank·e(α), shape (..., 2), m."""
+    _, a, _, _ = _lengths(bar)
+    alpha = np.asarray(alpha, dtype=float)
+    return np.stack(np.broadcast_arrays(a * np.cos(alpha), a * np.sin(alpha)), axis=-1)
+
+
+def closure_cosine(bar: FourBar, phi: ArrayLike) -> Array:
+    """cos of the angle at O between O→Q and O→P (law of cosines); |value| > 1: the loop cannot close."""
+    _, a, b, _ = _lengths(bar)
+    q = rocker_tip(bar, phi)
+    r = np.hypot(q[..., 0], q[..., 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.asarray((a * a + r * r - b * b) / (2.0 * a * r), dtype=float)
+
+
+def closure_margin(bar: FourBar, phi: ArrayLike) -> Array:
+    """|closure_cosine| − 1: ≤ 0 where the loop closes, > 0 (dimensionless) by how much it does not."""
+    return np.abs(closure_cosine(bar, phi)) - 1.0
+
+
+def crank_angle(bar: FourBar, phi: ArrayLike) -> Array:
+    """α (rad) of the crank for the rocker at φ (rad), in the ground frame; NaN where the loop cannot close."""
+    q = rocker_tip(bar, phi)
+    cos_eta = closure_cosine(bar, phi)
+    with np.errstate(invalid="ignore"):
+        eta = np.arccos(np.where(np.abs(cos_eta) <= 1.0, cos_eta, np.nan))
+    return np.asarray(np.arctan2(q[..., 1], q[..., 0]) + bar.branch * eta, dtype=float)
+
+
+def rocker_angle(bar: FourBar, alpha: ArrayLike) -> Array:
+    """φ (rad) of the rocker for the crank at α (rad), on the same branch; NaN where the loop cannot close.
+
+    Of the two rocker positions that close the loop, the one with P on the `branch` side of O→Q."""
+    g, _, b, c = _lengths(bar)
+    p = crank_tip(bar, alpha)
+    s = p - np.stack(np.broadcast_arrays(g, np.zeros_like(g)), axis=-1)
+    r = np.hypot(s[..., 0], s[..., 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cos_zeta = (c * c + r * r - b * b) / (2.0 * c * r)
+        zeta = np.arccos(np.where(np.abs(cos_zeta) <= 1.0, cos_zeta, np.nan))
+    base = np.arctan2(s[..., 1], s[..., 0])
+    candidates = np.stack([base + zeta, base - zeta], axis=-1)
+    qs = rocker_tip(bar, candidates)  # (..., 2 candidates, 2)
+    side = qs[..., 0] * p[..., None, 1] - qs[..., 1] * p[..., None, 0]  # cross(Q, P) per candidate
+    pick = np.argmax(bar.branch * side, axis=-1)
+    return np.asarray(np.take_along_axis(candidates, pick[..., None], axis=-1)[..., 0], dtype=float)
+
+
+def crank_rate(bar: FourBar, phi: ArrayLike) -> Array:
+    """dα/dφ: crank rate per unit rocker rate, from the derivative of |P − Q|² = coupler² (implicit function).
+
+    Infinite at a dead point (coupler along the crank: the rocker does not move when the crank turns)."""
+    alpha = crank_angle(bar, phi)
+    _, a, _, c = _lengths(bar)
+    p, q = crank_tip(bar, alpha), rocker_tip(bar, phi)
+    phi = np.asarray(phi, dtype=float)
+    dp = np.stack(np.broadcast_arrays(-a * np.sin(alpha), a * np.cos(alpha)), axis=-1)
+    dq = np.stack(np.broadcast_arrays(-c * np.sin(phi), c * np.cos(phi)), axis=-1)
+    pq = p - q
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.asarray(np.sum(pq * dq, axis=-1) / np.sum(pq * dp, axis=-1), dtype=float)
+
+
+def instant_centre_offset(bar: FourBar, phi: ArrayLike) -> Array:
+    """d (m): signed distance from G to where the coupler line meets the ground line O→G, positive beyond G.
+
+    By Kennedy's three-centre theorem dα/dφ = d / (d + ground) (document 003's d2, d3); infinite when the
+    coupler is parallel to the ground."""
+    alpha = crank_angle(bar, phi)
+    g = np.asarray(bar.ground, dtype=float)
+    p, q = crank_tip(bar, alpha), rocker_tip(bar, phi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = q[..., 0] - q[..., 1] * (p[..., 0] - q[..., 0]) / (p[..., 1] - q[..., 1])
+    return np.asarray(x - g, dtype=float)
+
+
+def transmission_angle(bar: FourBar, phi: ArrayLike) -> Array:
+    """μ (rad, in [0, π]): the angle at Q between the coupler Q→P and the rocker Q→G (90° is ideal)."""
+    alpha = crank_angle(bar, phi)
+    g, _, b, c = _lengths(bar)
+    p, q = crank_tip(bar, alpha), rocker_tip(bar, phi)
+    qg = np.stack(np.broadcast_arrays(g, np.zeros_like(g)), axis=-1) - q
+    cos_mu = np.sum((p - q) * qg, axis=-1) / (b * c)
+    return np.asarray(np.arccos(np.clip(cos_mu, -1.0, 1.0)), dtype=float)  # |cos| ≤ 1 up to rounding
+
+
+def ground_angle(bar: FourBar, phi: ArrayLike) -> Array:
+    """∠OGQ (rad, in [0, π]): the angle at the rocker pivot between G→O and G→Q (document 003's γ = ∠o1o2p2)."""
+    phi = np.asarray(phi, dtype=float)
+    return np.asarray(np.abs(np.angle(-np.exp(1j * phi))), dtype=float)
