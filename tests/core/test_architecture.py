@@ -14,7 +14,7 @@ import pytest
 
 APP = Path(__file__).resolve().parents[2] / "app"
 WEB = ("fastapi", "viser", "uvicorn", "starlette", "pydantic", "pydantic_settings", "httpx", "websockets")
-JOB_PARTS = ("sim", "synthesis", "design", "batch")  # future parts: they import core and storage only
+JOB_PARTS = ("sim", "synthesis", "design", "batch")  # job parts: they import core and storage only
 
 # part -> the parts of `app` it may import (the package root's `__version__` is free to all)
 ALLOWED = {
@@ -26,6 +26,7 @@ ALLOWED = {
     "cli": {"core", "storage", "api", "workbench", "settings", "main", "cli"},
     "settings": {"settings"},
     **{part: {"core", "storage", part} for part in JOB_PARTS},
+    "design": {"core", "design"},  # linkage design optimisation: pure numerics on the core, no storage
 }
 NO_WEB = {"core", "storage", *JOB_PARTS}  # parts that must not import a web package either
 
@@ -99,6 +100,15 @@ def violations(path: Path, name: str | None = None) -> list[str]:
 MODULES = sorted(APP.rglob("*.py"))
 
 
+def test_design_imports_the_core_only(tmp_path):
+    """app/design (pymoo on top of the core's linkage model) may not reach storage either."""
+    assert (APP / "design" / "nsga.py").is_file()  # the part exists: the rule is also exercised on real modules
+    probe = tmp_path / "probe.py"
+    probe.write_text("from app.storage import store\nfrom app.core.linkage import finger\n")
+    found = violations(probe, "app.design.probe")
+    assert len(found) == 1 and "design imports app.storage" in found[0], found
+
+
 def test_every_part_is_known():
     unknown = {part_of(module_name(p)) for p in MODULES} - set(ALLOWED) - {"app"}
     assert not unknown, f"parts without a rule in ALLOWED: {sorted(unknown)}; add their arrows to this test"
@@ -158,6 +168,10 @@ def late():
             ["storage imports app.api", "storage imports app.workbench", "web package fastapi", "dynamic import call"],
         ),
         ("app.workbench.probe", ["workbench imports app.api", "dynamic import call"]),
+        (
+            "app.design.probe",
+            ["design imports app.api", "design imports app.workbench", "web package fastapi", "dynamic import call"],
+        ),
         (
             "app.sim.probe",
             ["sim imports app.api", "sim imports app.workbench", "web package fastapi", "dynamic import call"],

@@ -24,20 +24,23 @@ MM = 1e-3  # m per mm: 003 writes lengths in mm and torques in N·mm
 PHALANGES = (45 * MM, 30 * MM, 24 * MM)  # l1, l2, l3, m
 VARIABLES = ("a1", "b1", "c1", "a2", "b2", "c2")
 BOUNDS = np.array([[30, 35], [37, 43], [15, 20], [27, 33], [35, 40], [10, 15]]) * MM  # Table 1, m
-RUNS = np.array(  # Table 2, runs 1–10, m
-    [
-        [32.91, 41.74, 18.90, 28.53, 37.34, 11.68],
-        [33.15, 41.66, 15.87, 30.57, 35.32, 14.69],
-        [32.40, 39.94, 18.46, 30.29, 36.63, 14.27],
-        [32.56, 41.19, 18.97, 28.90, 38.68, 12.38],
-        [32.88, 39.49, 17.66, 28.59, 37.17, 14.34],
-        [32.46, 40.63, 17.89, 28.90, 35.26, 12.81],
-        [32.87, 40.68, 17.86, 30.27, 36.71, 12.83],
-        [33.84, 39.08, 17.74, 30.63, 36.20, 14.02],
-        [33.22, 41.03, 17.51, 31.98, 37.32, 13.97],
-        [32.87, 40.24, 17.35, 32.73, 37.48, 10.37],
-    ]
-) * MM
+RUNS = (
+    np.array(  # Table 2, runs 1–10, m
+        [
+            [32.91, 41.74, 18.90, 28.53, 37.34, 11.68],
+            [33.15, 41.66, 15.87, 30.57, 35.32, 14.69],
+            [32.40, 39.94, 18.46, 30.29, 36.63, 14.27],
+            [32.56, 41.19, 18.97, 28.90, 38.68, 12.38],
+            [32.88, 39.49, 17.66, 28.59, 37.17, 14.34],
+            [32.46, 40.63, 17.89, 28.90, 35.26, 12.81],
+            [32.87, 40.68, 17.86, 30.27, 36.71, 12.83],
+            [33.84, 39.08, 17.74, 30.63, 36.20, 14.02],
+            [33.22, 41.03, 17.51, 31.98, 37.32, 13.97],
+            [32.87, 40.24, 17.35, 32.73, 37.48, 10.37],
+        ]
+    )
+    * MM
+)
 AVERAGE = np.array([32.92, 40.57, 17.82, 30.14, 36.81, 13.14]) * MM  # Table 2, 'Average' row, m
 MOTOR_TORQUE = 1000 * MM  # T_o1p1 = 1000 N·mm, N·m
 CONTACTS = np.array([22.5, 15.0, 12.0]) * MM  # k1, k2, k3 of the analysis case, m
@@ -55,7 +58,7 @@ DISTAL_OFFSET = 5.32713721  # ψ3, rad (305.222°)
 def finger_003(variables: np.ndarray = AVERAGE, *, springs: bool = True) -> LinkageFinger:
     """003's finger with four-bar lengths `variables` = (a1, b1, c1, a2, b2, c2), m (each a float or an array
     of designs); springs as assumed above, or none (003's own force model)."""
-    a1, b1, c1, a2, b2, c2 = np.asarray(variables, dtype=float).T
+    a1, b1, c1, a2, b2, c2 = np.moveaxis(np.asarray(variables, dtype=float), -1, 0)
     torsion = SPRING_RATES * SPRING_LEVER**2 if springs else np.zeros(3)
     return LinkageFinger(
         phalanges=PHALANGES,
@@ -72,6 +75,11 @@ def printed_transmission_cosines(variables: np.ndarray = AVERAGE) -> np.ndarray:
     linkages, shape (..., 2 linkages, 2 [min, max]). Outside [−1, 1] they name no angle."""
     v = np.asarray(variables, dtype=float)
     out = []
-    for l_, a, b, c in ((PHALANGES[0], v[..., 0], v[..., 1], v[..., 2]), (PHALANGES[1], v[..., 3], v[..., 4], v[..., 5])):
-        out.append(np.stack([(l_**2 + c**2 - (b - a) ** 2) / (2 * l_ * c), (l_**2 + c**2 - (b + a) ** 2) / (2 * l_ * c)], -1))
+    for l_, a, b, c in (
+        (PHALANGES[0], v[..., 0], v[..., 1], v[..., 2]),
+        (PHALANGES[1], v[..., 3], v[..., 4], v[..., 5]),
+    ):
+        out.append(
+            np.stack([(l_**2 + c**2 - (b - a) ** 2) / (2 * l_ * c), (l_**2 + c**2 - (b + a) ** 2) / (2 * l_ * c)], -1)
+        )
     return np.stack(out, -2)

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 
 from app.core.errors import InvalidInputError, SingularConfigurationError, UnassemblableError
 from app.core.linkage import fourbar
-from app.core.linkage.fourbar import Array, FourBar
+from app.core.linkage.fourbar import Array, FourBar, Pose
 
 SINGULAR_RATIO = 1e6  # |velocity ratio| above this: a dead point, reported as singular
 
@@ -66,8 +66,8 @@ class LinkageState:
 
     theta: Array  # (..., 3) θ1, θ2, θ3, rad
     motor: Array  # (...) θa, rad: the input link's angle from the palm plane
-    rocker1: Array  # (...) φ2, rad: o2p2 in the proximal frame
-    rocker2: Array  # (...) φ4, rad: o3p4 in the medial frame
+    pose1: Pose  # linkage 1 in the proximal frame (its rocker φ2 = o2p2's angle)
+    pose2: Pose  # linkage 2 in the medial frame (its rocker φ4 = o3p4's angle)
     ratios: Array  # (..., 2) R1 = dα1/dφ2, R2 = dα2/dφ4 (003's d2/(d2 + l1), d3/(d3 + l2))
     margins: Array  # (..., 2) closure margins of linkage 1, 2 (≤ 0: closes; > 0: unassemblable)
 
@@ -80,13 +80,11 @@ class LinkageState:
 def closure(finger: LinkageFinger, theta: ArrayLike) -> LinkageState:
     """Close both loops at joint angles θ (..., 3) rad, vectorised; NaN where a loop cannot close."""
     th = np.asarray(theta, dtype=float)
-    phi4 = th[..., 2] + finger.distal_offset
-    alpha2 = fourbar.crank_angle(finger.linkage2, phi4)
-    phi2 = alpha2 + th[..., 1] - finger.ternary
-    alpha1 = fourbar.crank_angle(finger.linkage1, phi2)
-    ratios = np.stack([fourbar.crank_rate(finger.linkage1, phi2), fourbar.crank_rate(finger.linkage2, phi4)], -1)
-    margins = np.stack([fourbar.closure_margin(finger.linkage1, phi2), fourbar.closure_margin(finger.linkage2, phi4)], -1)
-    return LinkageState(th, th[..., 0] + alpha1, phi2, phi4, ratios, margins)
+    pose2 = fourbar.pose(finger.linkage2, th[..., 2] + finger.distal_offset)
+    pose1 = fourbar.pose(finger.linkage1, pose2.alpha + th[..., 1] - finger.ternary)
+    ratios = np.stack([fourbar.crank_rate(finger.linkage1, pose1), fourbar.crank_rate(finger.linkage2, pose2)], -1)
+    margins = np.stack([pose1.margin, pose2.margin], -1)
+    return LinkageState(th, th[..., 0] + pose1.alpha, pose1, pose2, ratios, margins)
 
 
 def checked(finger: LinkageFinger, theta: ArrayLike) -> LinkageState:

@@ -11,7 +11,7 @@ to the left of O→Q (cross(Q, P) > 0), −1 to the right. The same branch is ke
 (rocker from crank), so the two maps are inverses of each other.
 
 Every function broadcasts over numpy arrays (designs × configurations) and returns NaN where the loop cannot
-close; `closure_margin` says by how much it fails (> 0 = unassemblable), so the vectorised design code can
+close; `Pose.margin` says by how much it fails (> 0 = unassemblable), so the vectorised design code can
 turn it into a constraint, and the scalar callers raise `UnassemblableError` (never clamped).
 """
 
@@ -54,27 +54,41 @@ def crank_tip(bar: FourBar, alpha: ArrayLike) -> Array:
     return np.stack(np.broadcast_arrays(a * np.cos(alpha), a * np.sin(alpha)), axis=-1)
 
 
-def closure_cosine(bar: FourBar, phi: ArrayLike) -> Array:
-    """cos of the angle at O between O→Q and O→P (law of cosines); |value| > 1: the loop cannot close."""
+@dataclass(frozen=True)
+class Pose:
+    """The closed loop at one rocker angle (arrays broadcast over designs × configurations)."""
+
+    phi: Array  # rocker angle φ, rad
+    alpha: Array  # crank angle α, rad (NaN where the loop cannot close)
+    p: Array  # (..., 2) crank tip P, m
+    q: Array  # (..., 2) rocker tip Q, m
+    cosine: Array  # cos of the angle at O between O→Q and O→P; |cosine| > 1: the loop cannot close
+
+    @property
+    def margin(self) -> Array:
+        """|cosine| − 1: ≤ 0 where the loop closes, > 0 (dimensionless) by how much it does not."""
+        return np.asarray(np.abs(self.cosine) - 1.0, dtype=float)
+
+
+def pose(bar: FourBar, phi: ArrayLike) -> Pose:
+    """Close the loop for the rocker at φ (rad): the crank on `bar.branch`, by the law of cosines (P is O→Q
+    turned by ±η and scaled to the crank, so no trigonometry beyond φ's and one arctan2)."""
     _, a, b, _ = _lengths(bar)
+    phi = np.asarray(phi, dtype=float)
     q = rocker_tip(bar, phi)
     r = np.hypot(q[..., 0], q[..., 1])
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.asarray((a * a + r * r - b * b) / (2.0 * a * r), dtype=float)
-
-
-def closure_margin(bar: FourBar, phi: ArrayLike) -> Array:
-    """|closure_cosine| − 1: ≤ 0 where the loop closes, > 0 (dimensionless) by how much it does not."""
-    return np.abs(closure_cosine(bar, phi)) - 1.0
+        cosine = np.asarray((a * a + r * r - b * b) / (2.0 * a * r), dtype=float)
+        sine = bar.branch * np.sqrt(1.0 - cosine * cosine)  # NaN where |cosine| > 1
+        scale = a / r
+    ux, uy = q[..., 0] * scale, q[..., 1] * scale
+    p = np.stack([cosine * ux - sine * uy, cosine * uy + sine * ux], axis=-1)
+    return Pose(phi, np.asarray(np.arctan2(p[..., 1], p[..., 0]), dtype=float), p, q, cosine)
 
 
 def crank_angle(bar: FourBar, phi: ArrayLike) -> Array:
     """α (rad) of the crank for the rocker at φ (rad), in the ground frame; NaN where the loop cannot close."""
-    q = rocker_tip(bar, phi)
-    cos_eta = closure_cosine(bar, phi)
-    with np.errstate(invalid="ignore"):
-        eta = np.arccos(np.where(np.abs(cos_eta) <= 1.0, cos_eta, np.nan))
-    return np.asarray(np.arctan2(q[..., 1], q[..., 0]) + bar.branch * eta, dtype=float)
+    return pose(bar, phi).alpha
 
 
 def rocker_angle(bar: FourBar, alpha: ArrayLike) -> Array:
@@ -96,45 +110,37 @@ def rocker_angle(bar: FourBar, alpha: ArrayLike) -> Array:
     return np.asarray(np.take_along_axis(candidates, pick[..., None], axis=-1)[..., 0], dtype=float)
 
 
-def crank_rate(bar: FourBar, phi: ArrayLike) -> Array:
+def crank_rate(bar: FourBar, at: Pose) -> Array:
     """dα/dφ: crank rate per unit rocker rate, from the derivative of |P − Q|² = coupler² (implicit function).
 
     Infinite at a dead point (coupler along the crank: the rocker does not move when the crank turns)."""
-    alpha = crank_angle(bar, phi)
-    _, a, _, c = _lengths(bar)
-    p, q = crank_tip(bar, alpha), rocker_tip(bar, phi)
-    phi = np.asarray(phi, dtype=float)
-    dp = np.stack(np.broadcast_arrays(-a * np.sin(alpha), a * np.cos(alpha)), axis=-1)
-    dq = np.stack(np.broadcast_arrays(-c * np.sin(phi), c * np.cos(phi)), axis=-1)
-    pq = p - q
+    g = np.asarray(bar.ground, dtype=float)
+    (px, py), (qx, qy) = (at.p[..., 0], at.p[..., 1]), (at.q[..., 0], at.q[..., 1])
+    # (P − Q)·dQ/dφ over (P − Q)·dP/dα, with dP/dα = (−Py, Px) and dQ/dφ = (−Qy, Qx − g)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.asarray(np.sum(pq * dq, axis=-1) / np.sum(pq * dp, axis=-1), dtype=float)
+        return np.asarray(((qx - px) * qy + (py - qy) * (qx - g)) / ((qx - px) * py + (py - qy) * px), dtype=float)
 
 
-def instant_centre_offset(bar: FourBar, phi: ArrayLike) -> Array:
+def instant_centre_offset(bar: FourBar, at: Pose) -> Array:
     """d (m): signed distance from G to where the coupler line meets the ground line O→G, positive beyond G.
 
     By Kennedy's three-centre theorem dα/dφ = d / (d + ground) (document 003's d2, d3); infinite when the
     coupler is parallel to the ground."""
-    alpha = crank_angle(bar, phi)
-    g = np.asarray(bar.ground, dtype=float)
-    p, q = crank_tip(bar, alpha), rocker_tip(bar, phi)
+    p, q = at.p, at.q
     with np.errstate(divide="ignore", invalid="ignore"):
         x = q[..., 0] - q[..., 1] * (p[..., 0] - q[..., 0]) / (p[..., 1] - q[..., 1])
-    return np.asarray(x - g, dtype=float)
+    return np.asarray(x - np.asarray(bar.ground, dtype=float), dtype=float)
 
 
-def transmission_angle(bar: FourBar, phi: ArrayLike) -> Array:
+def transmission_angle(bar: FourBar, at: Pose) -> Array:
     """μ (rad, in [0, π]): the angle at Q between the coupler Q→P and the rocker Q→G (90° is ideal)."""
-    alpha = crank_angle(bar, phi)
     g, _, b, c = _lengths(bar)
-    p, q = crank_tip(bar, alpha), rocker_tip(bar, phi)
-    qg = np.stack(np.broadcast_arrays(g, np.zeros_like(g)), axis=-1) - q
-    cos_mu = np.sum((p - q) * qg, axis=-1) / (b * c)
+    (px, py), (qx, qy) = (at.p[..., 0], at.p[..., 1]), (at.q[..., 0], at.q[..., 1])
+    cos_mu = ((px - qx) * (g - qx) - (py - qy) * qy) / (b * c)  # (P − Q)·(G − Q) / (|PQ| |QG|)
     return np.asarray(np.arccos(np.clip(cos_mu, -1.0, 1.0)), dtype=float)  # |cos| ≤ 1 up to rounding
 
 
-def ground_angle(bar: FourBar, phi: ArrayLike) -> Array:
-    """∠OGQ (rad, in [0, π]): the angle at the rocker pivot between G→O and G→Q (document 003's γ = ∠o1o2p2)."""
-    phi = np.asarray(phi, dtype=float)
-    return np.asarray(np.abs(np.angle(-np.exp(1j * phi))), dtype=float)
+def ground_angle(phi: ArrayLike) -> Array:
+    """∠OGQ (rad, in [0, π]) for the rocker at φ: the angle at the rocker pivot between G→O and G→Q (document
+    003's γ = ∠o1o2p2)."""
+    return np.asarray(np.abs(np.angle(-np.exp(1j * np.asarray(phi, dtype=float)))), dtype=float)

@@ -53,8 +53,9 @@ def phalanx_forces(finger: LinkageFinger, theta: ArrayLike, k: ArrayLike, motor_
 
     Raises UnassemblableError / SingularConfigurationError where the linkage cannot transmit."""
     state = checked(finger, theta)
-    return forces_from(contact_jacobian(finger, theta, k), transmission_matrix(state), motor_torque,
-                       spring_torques(finger, theta))
+    return forces_from(
+        contact_jacobian(finger, theta, k), transmission_matrix(state), motor_torque, spring_torques(finger, theta)
+    )
 
 
 def fingertip_force(finger: LinkageFinger, theta: ArrayLike, k3: float, motor_torque: float) -> float:
@@ -71,12 +72,17 @@ def isotropy_index(forces: ArrayLike) -> Array:
     return np.asarray(1.0 - np.std(f, axis=-1) / np.mean(f, axis=-1), dtype=float)
 
 
-def transmission_angles(finger: LinkageFinger, theta: ArrayLike) -> Array:
-    """μ1, μ2 (..., 2), rad: each four-bar's transmission angle (coupler to rocker) at joint angles θ."""
-    state: LinkageState = closure(finger, theta)
+def transmission_angles(finger: LinkageFinger, theta: ArrayLike, state: LinkageState | None = None) -> Array:
+    """μ1, μ2 (..., 2), rad: each four-bar's transmission angle (coupler to rocker) at joint angles θ (or of
+    `state`, their closure, when given)."""
+    state = closure(finger, theta) if state is None else state
     return np.stack(
-        [fourbar.transmission_angle(finger.linkage1, state.rocker1),
-         fourbar.transmission_angle(finger.linkage2, state.rocker2)], -1)
+        [
+            fourbar.transmission_angle(finger.linkage1, state.pose1),
+            fourbar.transmission_angle(finger.linkage2, state.pose2),
+        ],
+        -1,
+    )
 
 
 def range_grid(finger: LinkageFinger, n: int = 19) -> Array:
@@ -98,7 +104,8 @@ def force_map(finger: LinkageFinger, theta: ArrayLike, k: ArrayLike, motor_torqu
     jm, t = np.broadcast_arrays(jm, t)
     springs = np.broadcast_to(springs, jm.shape[:-1])
     return forces_from(jm, np.nan_to_num(t, nan=0.0), motor_torque, springs) + np.where(
-        state.assembled[..., None], 0.0, np.nan)
+        state.assembled[..., None], 0.0, np.nan
+    )
 
 
 def ejection_map(forces: ArrayLike) -> Array:

@@ -1,0 +1,1 @@
+"""Design optimisation of linkage fingers (document 003's NSGA-II dimensional synthesis, with pymoo)."""
