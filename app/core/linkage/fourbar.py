@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from app.core.errors import InvalidInputError
+
 Array = NDArray[np.float64]
 
 
@@ -34,6 +36,20 @@ class FourBar:
     coupler: ArrayLike  # |PQ|, m
     rocker: ArrayLike  # |GQ|, m: the driven link
     branch: int = 1  # +1: P left of the line O→Q; −1: right of it
+
+    def __post_init__(self) -> None:
+        if self.branch not in (1, -1):
+            raise InvalidInputError(f"four-bar branch {self.branch!r} unknown; valid: +1, -1", field="branch")
+        for name in ("ground", "crank", "coupler", "rocker"):
+            value = np.asarray(getattr(self, name), dtype=float)
+            if not np.all(np.isfinite(value) & (value > 0.0)):
+                raise InvalidInputError(f"four-bar {name} length must be finite and > 0 m, got {value}", field=name)
+
+
+def grashof(bar: FourBar) -> Array:
+    """True where shortest + longest ≤ the sum of the other two (Grashof: the shortest link turns fully)."""
+    lengths = np.sort(np.stack(np.broadcast_arrays(*_lengths(bar)), axis=-1), axis=-1)
+    return np.asarray(lengths[..., 0] + lengths[..., 3] <= lengths[..., 1] + lengths[..., 2])
 
 
 def _lengths(bar: FourBar) -> tuple[Array, Array, Array, Array]:
@@ -92,22 +108,33 @@ def crank_angle(bar: FourBar, phi: ArrayLike) -> Array:
 
 
 def rocker_angle(bar: FourBar, alpha: ArrayLike) -> Array:
-    """φ (rad) of the rocker for the crank at α (rad), on the same branch; NaN where the loop cannot close.
+    """φ (rad) of the rocker for the crank at α (rad), on the same branch and where dα/dφ > 0; NaN if none.
 
-    Of the two rocker positions that close the loop, the one with P on the `branch` side of O→Q."""
+    A crank angle is met at two rocker angles (mirror images about the line G→P): on a Grashof linkage whose
+    rocker turns fully both can lie on one branch, once on the way out and once on the way back. We take the
+    one where the crank advances with the rocker (the finger's working half: the motor flexes the joint)."""
     g, _, b, c = _lengths(bar)
     p = crank_tip(bar, alpha)
-    s = p - np.stack(np.broadcast_arrays(g, np.zeros_like(g)), axis=-1)
-    r = np.hypot(s[..., 0], s[..., 1])
+    sx, sy = p[..., 0] - g, p[..., 1]
+    r = np.hypot(sx, sy)
     with np.errstate(divide="ignore", invalid="ignore"):
         cos_zeta = (c * c + r * r - b * b) / (2.0 * c * r)
         zeta = np.arccos(np.where(np.abs(cos_zeta) <= 1.0, cos_zeta, np.nan))
-    base = np.arctan2(s[..., 1], s[..., 0])
+    base = np.arctan2(sy, sx)
     candidates = np.stack([base + zeta, base - zeta], axis=-1)
-    qs = rocker_tip(bar, candidates)  # (..., 2 candidates, 2)
-    side = qs[..., 0] * p[..., None, 1] - qs[..., 1] * p[..., None, 0]  # cross(Q, P) per candidate
-    pick = np.argmax(bar.branch * side, axis=-1)
-    return np.asarray(np.take_along_axis(candidates, pick[..., None], axis=-1)[..., 0], dtype=float)
+    q = rocker_tip(bar, candidates)  # (..., 2 candidates, 2)
+    at = Pose(
+        candidates,
+        np.asarray(alpha, dtype=float)[..., None] + 0 * candidates,
+        p[..., None, :] + 0 * q,
+        q,
+        np.zeros_like(candidates),
+    )
+    side = q[..., 0] * p[..., None, 1] - q[..., 1] * p[..., None, 0]  # cross(Q, P) per candidate
+    good = (bar.branch * side > 0) & (crank_rate(bar, at) > 0)
+    pick = np.argmax(good, axis=-1)[..., None]
+    chosen = np.take_along_axis(candidates, pick, axis=-1)[..., 0]
+    return np.asarray(np.where(np.any(good, axis=-1), chosen, np.nan), dtype=float)
 
 
 def crank_rate(bar: FourBar, at: Pose) -> Array:
