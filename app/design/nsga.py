@@ -5,7 +5,10 @@ probability 0.01, Pareto fraction 0.35, ten runs. Here: SBX crossover with proba
 polynomial mutation with probability 0.01 per variable; pymoo's NSGA-II has no Pareto fraction (its survival
 keeps whole fronts by rank and crowding), so that setting has no counterpart. Constraints are handled by
 pymoo's constraint domination (a feasible design beats an infeasible one; two infeasible ones compare by
-their summed violation). Each run is bounded and cancellable (`app.core.budget`: checked every generation and
+their summed violation). Duplicates are not eliminated (neither does MATLAB's `gamultiobj`): once a
+population has converged, pymoo's duplicate elimination re-mates until offspring differ, which tripled the
+200 × 200 run's time on 003's (infeasible) constraint set; the front and the nearest designs are de-duplicated
+when the result is read. Each run is bounded and cancellable (`app.core.budget`: checked every generation and
 every evaluation) and reports its progress.
 """
 
@@ -135,7 +138,7 @@ def optimise(
         pop_size=settings.population,
         crossover=SBX(prob=settings.crossover),
         mutation=PM(prob=1.0, prob_var=settings.mutation),
-        eliminate_duplicates=True,
+        eliminate_duplicates=False,
     )
     res = minimize(
         _Finger(case),
