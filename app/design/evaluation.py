@@ -40,6 +40,21 @@ class DesignCase:
     springs: bool = False  # 003's force model has none
     lower: Array = field(default_factory=lambda: doc.BOUNDS[:, 0].copy())  # (6,) m
     upper: Array = field(default_factory=lambda: doc.BOUNDS[:, 1].copy())  # (6,) m
+    free_angles: bool = False  # also optimise δ, ψ3 (rad, in −π … π), which 003 leaves undefined
+
+    def bounds(self) -> tuple[Array, Array]:
+        """(lower, upper) of every design variable: the six lengths (m), then δ, ψ3 (rad) when free."""
+        if not self.free_angles:
+            return self.lower, self.upper
+        return np.r_[self.lower, -np.pi, -np.pi], np.r_[self.upper, np.pi, np.pi]
+
+    def names(self) -> tuple[str, ...]:
+        return doc.VARIABLES + (doc.ANGLES if self.free_angles else ())
+
+    def document(self) -> Array:
+        """003's averaged design (Table 2) in these variables (with our δ, ψ3 when they are free), (1, n)."""
+        extra = [doc.TERNARY, doc.DISTAL_OFFSET] if self.free_angles else []
+        return np.r_[doc.AVERAGE, extra][None]
 
 
 @dataclass(frozen=True)
@@ -57,12 +72,13 @@ class Evaluation:
 
 
 def finger(variables: Array, case: DesignCase) -> LinkageFinger:
-    """The finger for designs (N, 6) m, with lengths shaped (N, 1) to broadcast over configurations."""
+    """The finger for designs (N, 6) m (or (N, 8) with δ, ψ3 in rad), its parameters shaped (N, 1) to broadcast
+    over configurations."""
     return doc.finger_003(np.asarray(variables, dtype=float)[:, None, :], springs=case.springs)
 
 
 def evaluate(variables: Array, case: DesignCase) -> Evaluation:
-    """Objectives and constraints of designs (N, 6) m, in one vectorised pass."""
+    """Objectives and constraints of designs (N, 6) m (or (N, 8) with δ, ψ3), in one vectorised pass."""
     x = np.atleast_2d(np.asarray(variables, dtype=float))
     f = finger(x, case)
     grid = statics.range_grid(f, case.grid).reshape(1, -1, 3)  # (1, G, 3)

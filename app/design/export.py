@@ -8,15 +8,15 @@ from typing import Any
 
 import numpy as np
 
-from app.core.linkage.document003 import VARIABLES
+from app.core.linkage.document003 import ANGLES, VARIABLES
 from app.design.evaluation import CONSTRAINTS, OBJECTIVES
 from app.design.nsga import DesignPoint, DesignResult
 
 
 def point_json(p: DesignPoint) -> dict[str, Any]:
-    """One design: variables (m), objectives, constraints (g ≤ 0 satisfied), forces (N), μ ranges (rad)."""
+    """One design: variables (m; δ, ψ3 in rad), objectives, constraints (g ≤ 0 satisfied), forces (N), μ (rad)."""
     return {
-        "variables": dict(zip(VARIABLES, map(float, p.variables), strict=True)),
+        "variables": dict(zip(VARIABLES + ANGLES, map(float, p.variables), strict=False)),
         "objectives": dict(zip(OBJECTIVES, map(float, p.objectives), strict=True)),
         "constraints": dict(zip(CONSTRAINTS, map(float, p.constraints), strict=True)),
         "feasible": p.feasible,
@@ -40,9 +40,7 @@ def result_json(r: DesignResult) -> dict[str, Any]:
             "mutation": s.mutation,
             "seed": s.seed,
         },
-        "bounds_m": {
-            name: [float(lo), float(hi)] for name, lo, hi in zip(VARIABLES, r.case.lower, r.case.upper, strict=True)
-        },
+        "bounds": {name: [float(lo), float(hi)] for name, lo, hi in zip(r.case.names(), *r.case.bounds(), strict=True)},
         "evaluations": r.evaluations,
         "feasible": r.feasible,
         "pareto": [point_json(p) for p in r.pareto],
@@ -55,7 +53,7 @@ def result_csv(r: DesignResult) -> str:
     """CSV: set (pareto / nearest / document), the six variables (m), objectives, constraints, forces (N)."""
     out = io.StringIO()
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(["set", *VARIABLES, *OBJECTIVES, *CONSTRAINTS, "violation", "f1_N", "f2_N", "f3_N"])
+    w.writerow(["set", *r.case.names(), *OBJECTIVES, *CONSTRAINTS, "violation", "f1_N", "f2_N", "f3_N"])
     rows = [("pareto", p) for p in r.pareto] + [("nearest", p) for p in r.nearest] + [("document", r.document)]
     for name, p in rows:
         values = np.concatenate([p.variables, p.objectives, p.constraints, [p.violation], p.forces])

@@ -29,7 +29,6 @@ from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
 from app.core import budget
 from app.core.errors import InvalidInputError
-from app.core.linkage import document003 as doc
 from app.core.linkage.fourbar import Array
 from app.design.evaluation import CONSTRAINTS, DesignCase, Evaluation, evaluate
 
@@ -64,7 +63,7 @@ class Settings:
 class DesignPoint:
     """One design with its objectives and constraint values."""
 
-    variables: Array  # (6,) a1, b1, c1, a2, b2, c2, m
+    variables: Array  # (6,) a1, b1, c1, a2, b2, c2, m; then δ, ψ3 (rad) when the case frees them
     objectives: Array  # (2,) F1 (N), F2 (N²)
     constraints: Array  # (8,) g ≤ 0 satisfied (order of evaluation.CONSTRAINTS)
     forces: Array  # (3,) f1, f2, f3 at the analysis case, N
@@ -105,7 +104,8 @@ def points(x: Array, ev: Evaluation) -> tuple[DesignPoint, ...]:
 
 class _Finger(Problem):  # type: ignore[misc]  # pymoo is untyped
     def __init__(self, case: DesignCase):
-        super().__init__(n_var=6, n_obj=2, n_ieq_constr=len(CONSTRAINTS), xl=case.lower, xu=case.upper)
+        lower, upper = case.bounds()
+        super().__init__(n_var=len(lower), n_obj=2, n_ieq_constr=len(CONSTRAINTS), xl=lower, xu=upper)
         self.case = case
 
     def _evaluate(self, x: Array, out: dict[str, Array], *args: object, **kwargs: object) -> None:
@@ -163,7 +163,7 @@ def optimise(
         _, first = np.unique(np.round(x, 12), axis=0, return_index=True)  # one of each distinct design
         idx = first[np.argsort(np.sum(np.maximum(ev.constraints[first], 0.0), axis=1))][:NEAREST]
         nearest = points(x[idx], _take(ev, idx))
-    document = points(doc.AVERAGE[None], evaluate(doc.AVERAGE[None], case))[0]
+    document = points(case.document(), evaluate(case.document(), case))[0]
     return DesignResult(settings, case, pareto, nearest, document, int(res.algorithm.evaluator.n_eval))
 
 

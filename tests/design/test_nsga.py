@@ -121,3 +121,20 @@ def test_export_json_and_csv_carry_every_design(relaxed):
     assert len(rows) == len(relaxed.pareto) + len(relaxed.nearest) + 1 and rows[-1]["set"] == "document"
     assert float(rows[0]["c2"]) == relaxed.pareto[0].variables[5]
     assert float(rows[-1]["f1_N"]) == pytest.approx(relaxed.document.forces[0])
+
+
+def test_free_angles_are_design_variables_too():
+    """δ and ψ3 (undefined in 003) optimised with the lengths: each front design, rebuilt from its eight
+    variables through the scalar core path, has the forces and angles the run reported."""
+    case = DesignCase(transmission=(np.radians(5.0), np.radians(175.0)), free_angles=True)
+    lower, upper = case.bounds()
+    assert lower.shape == (8,) and np.allclose(upper[6:], np.pi)
+    result = optimise(Settings(population=40, generations=15, seed=2), case)
+    assert result.feasible and result.pareto[0].variables.shape == (8,)
+    assert np.allclose(result.document.forces, [10.143, 8.756, 9.301], atol=1e-3)  # our δ, ψ3 appended
+    for p in result.pareto[:5]:
+        finger = doc.finger_003(p.variables, springs=False)
+        assert float(finger.ternary) == p.variables[6] and float(finger.distal_offset) == p.variables[7]
+        f = statics.phalanx_forces(finger, case.theta, case.contacts, case.motor_torque)
+        assert np.allclose(f, p.forces, atol=1e-9) and np.all(f > 0)
+    assert list(result_json(result)["pareto"][0]["variables"]) == [*doc.VARIABLES, *doc.ANGLES]

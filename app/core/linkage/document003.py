@@ -23,6 +23,7 @@ from app.core.linkage.fourbar import FourBar
 MM = 1e-3  # m per mm: 003 writes lengths in mm and torques in N·mm
 PHALANGES = (45 * MM, 30 * MM, 24 * MM)  # l1, l2, l3, m
 VARIABLES = ("a1", "b1", "c1", "a2", "b2", "c2")
+ANGLES = ("delta", "psi3")  # the angles 003 leaves undefined, when the optimiser may choose them too
 BOUNDS = np.array([[30, 35], [37, 43], [15, 20], [27, 33], [35, 40], [10, 15]]) * MM  # Table 1, m
 RUNS = (
     np.array(  # Table 2, runs 1–10, m
@@ -56,16 +57,19 @@ DISTAL_OFFSET = 5.32713721  # ψ3, rad (305.222°)
 
 
 def finger_003(variables: np.ndarray = AVERAGE, *, springs: bool = True) -> LinkageFinger:
-    """003's finger with four-bar lengths `variables` = (a1, b1, c1, a2, b2, c2), m (each a float or an array
-    of designs); springs as assumed above, or none (003's own force model)."""
-    a1, b1, c1, a2, b2, c2 = np.moveaxis(np.asarray(variables, dtype=float), -1, 0)
+    """003's finger with four-bar lengths `variables` = (a1, b1, c1, a2, b2, c2), m, optionally followed by
+    (δ, ψ3), rad (else our choice above); each a float or an array of designs. Springs as assumed above, or
+    none (003's own force model)."""
+    v = np.moveaxis(np.asarray(variables, dtype=float), -1, 0)
+    a1, b1, c1, a2, b2, c2 = v[:6]
+    delta, psi3 = (v[6], v[7]) if len(v) == 8 else (TERNARY, DISTAL_OFFSET)
     torsion = SPRING_RATES * SPRING_LEVER**2 if springs else np.zeros(3)
     return LinkageFinger(
         phalanges=PHALANGES,
         linkage1=FourBar(PHALANGES[0], a1, b1, c1, 1),
         linkage2=FourBar(PHALANGES[1], a2, b2, c2, 1),
-        ternary=TERNARY,
-        distal_offset=DISTAL_OFFSET,
+        ternary=delta,
+        distal_offset=psi3,
         springs=(JointSpring(float(torsion[0])), JointSpring(float(torsion[1])), JointSpring(float(torsion[2]))),
     )
 

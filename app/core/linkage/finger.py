@@ -51,8 +51,8 @@ class LinkageFinger:
     phalanges: tuple[float, float, float]  # l1, l2, l3, m
     linkage1: FourBar  # o1o2p2p1 (ground = l1)
     linkage2: FourBar  # o2o3p4p3 (ground = l2)
-    ternary: float  # δ, rad: angle from o2p2 to o2p3 on the ternary link at o2
-    distal_offset: float  # ψ3, rad: angle of o3p4 from the distal phalanx's axis
+    ternary: ArrayLike  # δ, rad: angle from o2p2 to o2p3 on the ternary link at o2 (float or per design)
+    distal_offset: ArrayLike  # ψ3, rad: angle of o3p4 from the distal phalanx's axis (float or per design)
     lower: tuple[float, float, float] = (np.radians(70.0), 0.0, 0.0)  # joint stops θ1, θ2, θ3, rad
     upper: tuple[float, float, float] = (np.radians(120.0), np.radians(90.0), np.radians(90.0))  # rad
     springs: tuple[JointSpring, JointSpring, JointSpring] = field(
@@ -80,8 +80,9 @@ class LinkageState:
 def closure(finger: LinkageFinger, theta: ArrayLike) -> LinkageState:
     """Close both loops at joint angles θ (..., 3) rad, vectorised; NaN where a loop cannot close."""
     th = np.asarray(theta, dtype=float)
-    pose2 = fourbar.pose(finger.linkage2, th[..., 2] + finger.distal_offset)
-    pose1 = fourbar.pose(finger.linkage1, pose2.alpha + th[..., 1] - finger.ternary)
+    delta, psi3 = np.asarray(finger.ternary, dtype=float), np.asarray(finger.distal_offset, dtype=float)
+    pose2 = fourbar.pose(finger.linkage2, th[..., 2] + psi3)
+    pose1 = fourbar.pose(finger.linkage1, pose2.alpha + th[..., 1] - delta)
     ratios = np.stack([fourbar.crank_rate(finger.linkage1, pose1), fourbar.crank_rate(finger.linkage2, pose2)], -1)
     margins = np.stack([pose1.margin, pose2.margin], -1)
     return LinkageState(th, th[..., 0] + pose1.alpha, pose1, pose2, ratios, margins)
@@ -130,6 +131,7 @@ def solve_joint(finger: LinkageFinger, motor: float, theta: ArrayLike, free: int
 
     Analytic: each four-bar's other direction (rocker from crank). `free` is 0, 1 or 2 (θ1, θ2, θ3)."""
     th = np.array(theta, dtype=float)
+    delta, psi3 = float(np.asarray(finger.ternary)), float(np.asarray(finger.distal_offset))
     if free not in (0, 1, 2):
         raise InvalidInputError(f"free joint {free!r} unknown; valid: 0 (θ1), 1 (θ2), 2 (θ3)", field="free")
     if free == 0:
@@ -137,9 +139,9 @@ def solve_joint(finger: LinkageFinger, motor: float, theta: ArrayLike, free: int
     else:
         phi2 = fourbar.rocker_angle(finger.linkage1, motor - th[0])
         if free == 1:
-            th[1] = phi2 - fourbar.crank_angle(finger.linkage2, th[2] + finger.distal_offset) + finger.ternary
+            th[1] = phi2 - fourbar.crank_angle(finger.linkage2, th[2] + psi3) + delta
         else:
-            th[2] = fourbar.rocker_angle(finger.linkage2, phi2 + finger.ternary - th[1]) - finger.distal_offset
+            th[2] = fourbar.rocker_angle(finger.linkage2, phi2 + delta - th[1]) - psi3
     th[free] = np.angle(np.exp(1j * th[free]))  # the loop fixes angles mod 2π: report them in (−π, π]
     if not np.all(np.isfinite(th)):
         raise UnassemblableError(
