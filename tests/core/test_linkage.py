@@ -321,6 +321,17 @@ def test_forces_balance_the_virtual_work_with_the_springs(sprung, rng):
         assert work_in == pytest.approx(work_out, abs=1e-9)
 
 
+def test_joint_torques_are_the_power_the_motor_and_springs_deliver(sprung, rng):
+    """τ·θ̇ = T_a θ̇a − τ_s·θ̇ with θ̇a from finite differences of the loop closure: the passive joints' torques are
+    fixed by the linkage and the springs (an equality for a grasp-force solver), the motor torque alone free."""
+    h = 1e-6
+    for th in random_theta(rng, 10):
+        tau = statics.joint_torques(sprung, th, doc.MOTOR_TORQUE)
+        u = rng.normal(size=3)
+        dmotor = (motor_angle(sprung, th + h * u) - motor_angle(sprung, th - h * u)) / (2 * h)
+        assert tau @ u == pytest.approx(doc.MOTOR_TORQUE * dmotor - statics.spring_torques(sprung, th) @ u, abs=1e-8)
+
+
 def test_the_vectorised_force_map_equals_the_scalar_forces(sprung, rng):
     grid = statics.range_grid(sprung, 7)
     fmap = statics.force_map(sprung, grid, doc.CONTACTS, 1.0)
@@ -329,6 +340,13 @@ def test_the_vectorised_force_map_equals_the_scalar_forces(sprung, rng):
     eject = statics.ejection_map(fmap)
     assert np.array_equal(eject, np.any(fmap < 0, axis=-1))
     assert 0 < eject.mean() < 1  # 003: 'negative forces can occur in certain regions'
+    # over contact locations instead: k1 × k2 at 003's θ, k3 fixed
+    k1, k2 = np.meshgrid(np.linspace(0.005, 0.04, 8), np.linspace(0.005, 0.028, 6), indexing="ij")
+    ks = np.stack([k1, k2, np.full_like(k1, 0.012)], -1)
+    kmap = statics.force_map(sprung, doc.ANALYSIS_THETA, ks, 1.0)
+    assert kmap.shape == (8, 6, 3)
+    for i, j in ((0, 0), (7, 5), (3, 2)):
+        assert np.allclose(kmap[i, j], statics.phalanx_forces(sprung, doc.ANALYSIS_THETA, ks[i, j], 1.0), atol=1e-12)
 
 
 def test_fingertip_model_is_003s_formula():

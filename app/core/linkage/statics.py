@@ -48,14 +48,20 @@ def forces_from(jm: Array, t: Array, motor_torque: ArrayLike, springs: Array) ->
     return np.asarray(np.linalg.solve(np.swapaxes(jm, -1, -2), rhs[..., None])[..., 0], dtype=float)
 
 
-def phalanx_forces(finger: LinkageFinger, theta: ArrayLike, k: ArrayLike, motor_torque: float) -> Array:
-    """003's enveloping model: f1, f2, f3 (N) with every phalanx in contact at k (m), motor torque in N·m.
-
-    Raises UnassemblableError / SingularConfigurationError where the linkage cannot transmit."""
+def joint_torques(finger: LinkageFinger, theta: ArrayLike, motor_torque: float) -> Array:
+    """τ (3,), N·m: the torques the motor (through the linkage) and the springs put on θ1, θ2, θ3 together,
+    τ = Tᵀ [T_a, 0, 0] − τ_s. What a grasp-force solver must take as fixed for the passive joints: only the
+    motor torque is free. Raises where the linkage cannot transmit."""
     state = checked(finger, theta)
-    return forces_from(
-        contact_jacobian(finger, theta, k), transmission_matrix(state), motor_torque, spring_torques(finger, theta)
-    )
+    return np.asarray(motor_torque * transmission_matrix(state)[0] - spring_torques(finger, theta), dtype=float)
+
+
+def phalanx_forces(finger: LinkageFinger, theta: ArrayLike, k: ArrayLike, motor_torque: float) -> Array:
+    """003's enveloping model: f1, f2, f3 (N) with every phalanx in contact at k (m), motor torque in N·m:
+    J_mᵀ f = τ (`joint_torques`). Raises UnassemblableError / SingularConfigurationError where the linkage
+    cannot transmit."""
+    tau = joint_torques(finger, theta, motor_torque)
+    return np.asarray(np.linalg.solve(contact_jacobian(finger, theta, k).T, tau), dtype=float)
 
 
 def fingertip_force(finger: LinkageFinger, theta: ArrayLike, k3: float, motor_torque: float) -> float:
