@@ -232,6 +232,12 @@ def test_the_enveloping_sequence_proximal_stops_then_the_distal_ones_wrap(finger
             assert th[0] == stops[0] and th[1] == stops[1] and 0 <= th[2] <= stops[2] + 1e-12
     with pytest.raises(InvalidInputError, match="past the enveloping grasp"):
         envelope(finger, m3 + 0.05, stops)
+    m0 = motor_angle(finger, [finger.lower[0], 0, 0])
+    with pytest.raises(InvalidInputError, match="below its stop"):
+        envelope(finger, m0 - 0.01, stops)
+    # no object in the way of θ2: it turns until its own upper stop (90°), then θ3 does
+    free = envelope(finger, motor_angle(finger, [stops[0], np.pi / 2, 0.3]), [stops[0], 3.0, 3.0])
+    assert np.allclose(free, [stops[0], np.pi / 2, 0.3], atol=1e-10)
 
 
 # --- quasistatics ---------------------------------------------------------------------------------------

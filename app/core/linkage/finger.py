@@ -157,10 +157,17 @@ def envelope(finger: LinkageFinger, motor: float, contacts: ArrayLike) -> Array:
     """003's enveloping sequence: joint angles (3,) rad for the motor at `motor` (rad), quasi-static.
 
     The springs hold θ2, θ3 on their lower stops while the finger swings as one body; the proximal phalanx
-    stops at contacts[0] (rad, where it meets the object), then θ2 turns with θ1 held until contacts[1], then
-    θ3. A motor angle past the full enveloping grasp (all three phalanges stopped) is refused."""
-    stops = np.asarray(contacts, dtype=float)
+    stops at contacts[0] (rad, where it meets the object) or at its upper stop, whichever comes first (both are
+    mechanical stops), then θ2 turns with θ1 held, then θ3. A motor angle below the open finger (θ1 under its
+    lower stop) or past the full enveloping grasp (all three phalanges stopped) is refused, not clamped."""
+    stops = np.minimum(np.asarray(contacts, dtype=float), finger.upper)
     th = solve_joint(finger, motor, [0.0, finger.lower[1], finger.lower[2]], 0)
+    if th[0] < finger.lower[0]:
+        raise InvalidInputError(
+            f"the motor at {np.degrees(motor):.3f}° would open θ1 to {np.degrees(th[0]):.3f}°, below its stop at "
+            f"{np.degrees(finger.lower[0]):.3f}°",
+            field="motor",
+        )
     for j in range(3):
         if th[j] <= stops[j]:
             return th
