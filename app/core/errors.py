@@ -94,7 +94,8 @@ class WorkCancelledError(HandbenchError):
     code = "timeout"
 
 
-class UnassemblableError(HandbenchError):
-    """A linkage whose loop cannot close at the requested configuration (a link too short or too long)."""
+class UnassemblableError(InvalidInputError):
+    """A linkage whose loop cannot close at the requested configuration (a link too short or too long); an
+    invalid input (422 over HTTP) with a code of its own."""
 
     code = "unassemblable"
