@@ -28,6 +28,7 @@ from app.core.linkage.finger import (
     transmission_matrix,
 )
 from app.core.linkage.fourbar import FourBar
+from app.core.linkage.table import finger_from_table
 
 MM = 1e-3
 
@@ -418,3 +419,56 @@ def test_transmission_angles_of_003s_design_over_its_range(finger):
     assert mu[..., 1].min() == pytest.approx(7.85, abs=0.05) and mu[..., 1].max() == pytest.approx(69.51, abs=0.05)
     # μ2 depends on θ3 only (linkage 2's rocker is the distal phalanx): constant along θ2
     assert np.allclose(mu[:, :, 1], mu[:1, :, 1], atol=1e-12)
+
+
+# --- the table a hand.toml will carry -------------------------------------------------------------------
+
+
+def table_003():
+    import tomllib
+    from pathlib import Path
+
+    extra = tomllib.loads((Path(__file__).parents[2] / "hands" / "linkage3" / "hand.toml").read_text())["extra"]
+    v, springs = extra["four_bar_003"], extra["springs_003"]
+    lever = doc.SPRING_LEVER
+    return {
+        "phalanges": list(doc.PHALANGES),
+        "ternary": doc.TERNARY,
+        "distal_offset": doc.DISTAL_OFFSET,
+        "linkage1": {"crank": v["a1"], "coupler": v["b1"], "rocker": v["c1"]},
+        "linkage2": {"crank": v["a2"], "coupler": v["b2"], "rocker": v["c2"]},
+        "springs": [{"stiffness": springs[f"spring{i}"] * lever**2} for i in (1, 2, 3)],
+    }
+
+
+def test_a_finger_from_linkage3s_recorded_design_is_003s(rng):
+    """linkage3's hand.toml records 003's averaged design; the finger read from a table of it behaves as
+    finger_003 (same forces at random configurations)."""
+    finger = finger_from_table(table_003())
+    ref = doc.finger_003()
+    for th in random_theta(rng, 5):
+        assert np.allclose(
+            statics.phalanx_forces(finger, th, doc.CONTACTS, 1.0),
+            statics.phalanx_forces(ref, th, doc.CONTACTS, 1.0),
+            atol=1e-12,
+        )
+
+
+@pytest.mark.parametrize(
+    ("change", "error", "text"),
+    [
+        (lambda t: t.pop("ternary"), InvalidInputError, "missing ternary"),
+        (lambda t: t.update(gears=1), InvalidInputError, "unknown key\\(s\\) gears; valid: phalanges"),
+        (lambda t: t["linkage1"].update(coupler=-0.01), InvalidInputError, "linkage.linkage1.coupler must be > 0"),
+        (lambda t: t["linkage2"].update(branch=2), InvalidInputError, "branch 2 unknown; valid: 1, -1"),
+        (lambda t: t.update(phalanges=[0.045, 0.03]), InvalidInputError, "list of 3 numbers"),
+        (lambda t: t["linkage1"].update(coupler=0.005), UnassemblableError, "linkage 1 .* cannot close"),
+        (lambda t: t.update(lower=[2.0, 0.0, 0.0], upper=[1.0, 1.0, 1.0]), InvalidInputError, "below its upper"),
+        (lambda t: t["springs"][1].update(rate=3), InvalidInputError, "springs\\[1\\]: unknown key"),
+    ],
+)
+def test_bad_tables_name_the_problem(change, error, text):
+    table = table_003()
+    change(table)
+    with pytest.raises(error, match=text):
+        finger_from_table(table)
