@@ -92,3 +92,10 @@ class WorkCancelledError(HandbenchError):
     (see `app.core.budget`)."""
 
     code = "timeout"
+
+
+class UnassemblableError(InvalidInputError):
+    """A linkage whose loop cannot close at the requested configuration (a link too short or too long); an
+    invalid input (422 over HTTP) with a code of its own."""
+
+    code = "unassemblable"
