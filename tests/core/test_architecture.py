@@ -26,6 +26,7 @@ ALLOWED = {
     "cli": {"core", "storage", "api", "workbench", "settings", "main", "cli"},
     "settings": {"settings"},
     **{part: {"core", "storage", part} for part in JOB_PARTS},
+    "synthesis": {"core", "synthesis"},  # the grasp search sits on the core alone (issue 15): no storage either
 }
 NO_WEB = {"core", "storage", *JOB_PARTS}  # parts that must not import a web package either
 
@@ -158,6 +159,15 @@ def late():
             ["storage imports app.api", "storage imports app.workbench", "web package fastapi", "dynamic import call"],
         ),
         ("app.workbench.probe", ["workbench imports app.api", "dynamic import call"]),
+        (
+            "app.synthesis.probe",
+            [
+                "synthesis imports app.api",
+                "synthesis imports app.workbench",
+                "web package fastapi",
+                "dynamic import call",
+            ],
+        ),
         (
             "app.sim.probe",
             ["sim imports app.api", "sim imports app.workbench", "web package fastapi", "dynamic import call"],

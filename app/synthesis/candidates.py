@@ -1,0 +1,128 @@
+"""Candidate hand poses around an object: approach point, palm frame, roll, stand-off, preshape; backed off.
+
+A candidate puts the palm frame (`app.synthesis.palm`) of its preshape's open configuration facing an
+approach point (`app.synthesis.surface`): the palm's approach axis along the point's inward normal, the palm
+origin `standoff` m outside the surface along the normal, the palm's x axis turned `roll` rad about the
+approach axis from a fixed reference. `back_off` then moves the open hand away along the normal until every
+hand shape is at least `CLEARANCE` from the object (coal's signed distances, the contact module's scene).
+
+Order (`sample_candidates`, one seeded generator): the six principal-axis points first, each at rolls 0 and
+90°, stand-off 0, the first palm side, preshapes in turn; then surface samples with uniform roll, stand-off
+uniform in [0, STANDOFF · reach], a palm side (the first with probability FIRST_SIDE) and a preshape, in turn.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from app.core.budget import checkpoint
+from app.core.contact import shape_gaps
+from app.core.defaults import CONTACT_BAND
+from app.core.hand import HandModel
+from app.core.kinematics import kinematics
+from app.core.objects import GraspObject
+from app.synthesis.palm import PalmFrame, palm_frames
+from app.synthesis.preshapes import Preshape
+from app.synthesis.surface import approach_points
+
+CLEARANCE = 0.5 * CONTACT_BAND  # m: the open hand's gap after backing off (a palm this near still touches)
+MIN_STEP = 2e-4  # m, smallest back-off step
+STANDOFF = 0.5  # largest stand-off, as a fraction of the palm frame's reach
+FIRST_SIDE = 0.6  # probability a sampled candidate uses the first palm side
+SURFACE_SAMPLES = 512  # surface points drawn per search (cycled if more candidates are asked for)
+
+
+@dataclass(frozen=True, eq=False)
+class Candidate:
+    """One hand pose to try, before closing."""
+
+    index: int  # position in the sampler's order
+    T_world_hand: np.ndarray  # (4, 4) hand base pose
+    preshape: Preshape
+    approach: np.ndarray  # (3,) unit, world: the palm's approach axis (into the object)
+    standoff: float  # m, the palm origin's height above the surface point before backing off
+    roll: float  # rad about the approach axis
+    on_axis: bool  # approach point on a principal axis (True) or sampled on the surface
+    backed_off: float = 0.0  # m the hand moved back to clear the object
+
+
+def palm_pose(point: np.ndarray, normal: np.ndarray, roll: float, standoff: float) -> np.ndarray:
+    """T_object_palm (4, 4): z = −normal, origin `standoff` m out along `normal` from `point`, x rolled."""
+    z = -np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+    a = np.eye(3)[int(np.argmin(np.abs(z)))]
+    x0 = a - (a @ z) * z
+    x0 /= np.linalg.norm(x0)
+    y0 = np.cross(z, x0)
+    x = math.cos(roll) * x0 + math.sin(roll) * y0
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, point + standoff * np.asarray(normal)
+    return T
+
+
+def hand_pose(obj: GraspObject, T_object_palm: np.ndarray, palm: PalmFrame) -> np.ndarray:
+    """T_world_hand placing `palm` at T_object_palm on the object."""
+    return np.asarray(obj.T_world_object @ T_object_palm @ np.linalg.inv(palm.T_hand_palm))
+
+
+def sample_candidates(
+    hand: HandModel, obj: GraspObject, shapes: tuple[Preshape, ...], rng: np.random.Generator
+) -> Iterator[Candidate]:
+    """Candidates in the order of the module docstring, without end (the search bounds them)."""
+    frames = [palm_frames(hand, p.q) for p in shapes]
+    surface = approach_points(obj, SURFACE_SAMPLES, rng)
+    axis = np.flatnonzero(surface.axis)
+    sampled = np.flatnonzero(~surface.axis)
+    index = 0
+    for k, roll in ((k, r) for k in axis for r in (0.0, math.pi / 2)):
+        s = index % len(shapes)
+        yield _candidate(obj, index, shapes[s], frames[s][0], surface.points[k], surface.normals[k], roll, 0.0, True)
+        index += 1
+    while True:
+        k = sampled[(index - 2 * len(axis)) % len(sampled)]
+        s = index % len(shapes)
+        sides = frames[s]
+        side = 0 if len(sides) == 1 or rng.random() < FIRST_SIDE else int(rng.integers(1, len(sides)))
+        roll = float(rng.uniform(0.0, 2 * math.pi))
+        standoff = float(rng.uniform(0.0, STANDOFF * sides[side].reach))
+        n, p = surface.normals[k], surface.points[k]
+        yield _candidate(obj, index, shapes[s], sides[side], p, n, roll, standoff, False)
+        index += 1
+
+
+def _candidate(
+    obj: GraspObject,
+    index: int,
+    shape: Preshape,
+    palm: PalmFrame,
+    point: np.ndarray,
+    normal: np.ndarray,
+    roll: float,
+    standoff: float,
+    on_axis: bool,
+) -> Candidate:
+    T = hand_pose(obj, palm_pose(point, normal, roll, standoff), palm)
+    approach = -obj.T_world_object[:3, :3] @ normal
+    return Candidate(index, T, shape, approach / np.linalg.norm(approach), standoff, roll, on_axis)
+
+
+def back_off(hand: HandModel, obj: GraspObject, candidate: Candidate, max_travel: float) -> Candidate | None:
+    """The candidate moved back along its approach until the open hand clears the object by CLEARANCE
+    (None if `max_travel` m is not enough: a finger wraps the object whichever way the hand moves)."""
+    kin = kinematics(hand, candidate.preshape.q, jacobians=False)
+    T = np.array(candidate.T_world_hand, dtype=float)
+    travelled = 0.0
+    while True:
+        checkpoint()
+        gap = min((g for g in shape_gaps(kin, obj, T) if not math.isnan(g)), default=math.inf)
+        shortfall = CLEARANCE - gap
+        if shortfall <= 0.0:
+            return replace(candidate, T_world_hand=T, backed_off=travelled)
+        if travelled >= max_travel:
+            return None
+        step = max(shortfall, MIN_STEP)
+        T[:3, 3] -= step * candidate.approach
+        travelled += step

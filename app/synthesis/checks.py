@@ -1,0 +1,122 @@
+"""One candidate through the checks, cheap first: close, contacts, penetration, closure, then the full plan.
+
+1. close the preshape's fingers until contact (`app.core.contact.close_until_contact`, the workbench's closing);
+2. contacts (`detect_contacts`): at least `MIN_CONTACTS`, on at least two links;
+3. penetration: no link deeper than the tolerance (the contacts' signed gaps; the plan's rule);
+4. force closure (a hand with three fingers or more): the wrench rank and the exact ε of the primitive
+   wrenches (`app.core.quality`, the plan's own functions: ε > 0 is closure). A two-finger hand's pinch has
+   two point contacts, which never close (no torque about the line through them): it skips this check and is
+   reported without closure;
+5. the one pipeline, `plan_grasp` at the closed configuration: the SOCP within friction and the motors'
+   torque limits, ε and the maximum payload under the stated gravity. It must be `feasible`.
+Each check runs only on the survivors of the one before; `Outcome.stage` names where a candidate stopped.
+`naive_outcome` is the benchmark's baseline: `plan_grasp` (closing included, diagnosis on) on every candidate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.core import defaults
+from app.core.contact import close_until_contact, detect_contacts
+from app.core.hand import HandModel
+from app.core.kinematics import kinematics
+from app.core.objects import GraspObject
+from app.core.plan import GraspPlan, GraspRequest, plan_grasp
+from app.core.quality import closure_from_epsilon, epsilon_of_wrenches, primitive_wrenches, wrench_rank
+from app.synthesis.candidates import Candidate
+
+MIN_CONTACTS = 2
+STAGES = ("clearance", "contacts", "penetration", "closure", "forces", "passed")
+
+
+@dataclass(frozen=True)
+class Conditions:
+    """The load case every candidate is checked under (world frame)."""
+
+    mu: float | None = None  # friction coefficient; None: the object's (defaults.mu_for)
+    gravity: tuple[float, float, float] = defaults.GRAVITY  # m/s^2, world
+    margin: float = defaults.MARGIN  # λ >= 1
+    penetration_tolerance: float = defaults.PENETRATION_TOLERANCE  # m
+
+
+@dataclass(frozen=True, eq=False)
+class Outcome:
+    """Where a candidate stopped and what it reached."""
+
+    stage: str  # one of STAGES: the check it failed, or "passed"
+    candidate: Candidate
+    q: np.ndarray | None = None  # (n_act,) closed configuration (None: not closed)
+    contacts: int = 0
+    closure: bool = False  # force closure (exact ε > 0)
+    plan: GraspPlan | None = None  # the full plan (survivors of the cheap checks only)
+
+    @property
+    def passed(self) -> bool:
+        return self.stage == "passed"
+
+
+def needs_closure(hand: HandModel) -> bool:
+    """Whether candidates must reach force closure: every hand with three fingers or more."""
+    return len(hand.fingers) >= 3
+
+
+def request(
+    hand: HandModel, obj: GraspObject, T: np.ndarray, q: np.ndarray, c: Conditions, **kw: object
+) -> GraspRequest:
+    """The pipeline's request for the hand at (T, q) on `obj` under the conditions."""
+    return GraspRequest(
+        hand=hand,
+        q=q,
+        T_world_hand=T,
+        obj=obj,
+        mu=c.mu,
+        margin=c.margin,
+        gravity=np.array(c.gravity, dtype=float),
+        penetration_tolerance=c.penetration_tolerance,
+        **kw,  # type: ignore[arg-type]
+    )
+
+
+def evaluate(hand: HandModel, obj: GraspObject, candidate: Candidate, c: Conditions) -> Outcome:
+    """The checks of the module docstring on a backed-off candidate."""
+    T, shape = candidate.T_world_hand, candidate.preshape
+    q = close_until_contact(hand, shape.q, obj, T_world_hand=T, fingers=list(shape.fingers))
+    found = detect_contacts(kinematics(hand, q), obj, T_world_hand=T)
+    n = len(found)
+    if n < MIN_CONTACTS or len({x.link for x in found}) < 2:
+        return Outcome("contacts", candidate, q, n)
+    if max(-x.gap for x in found) > c.penetration_tolerance:
+        return Outcome("penetration", candidate, q, n)
+    closed = False
+    if needs_closure(hand):
+        mu = defaults.mu_for(c.mu, obj.mu)
+        W, length = primitive_wrenches(found, mu, obj.com_world, length=obj.characteristic_length)
+        rank = wrench_rank(W)
+        closed = rank == 6 and closure_from_epsilon(epsilon_of_wrenches(W, length, rank=rank), rank).closed
+        if not closed:
+            return Outcome("closure", candidate, q, n)
+    plan = plan_grasp(request(hand, obj, T, q, c, diagnose=False))
+    closed = plan.closure is not None and plan.closure.closed
+    if plan.status != "feasible":
+        return Outcome("forces", candidate, q, n, closed, plan)
+    return Outcome("passed", candidate, q, n, closed, plan)
+
+
+def naive_outcome(hand: HandModel, obj: GraspObject, candidate: Candidate, c: Conditions) -> Outcome:
+    """The baseline: the whole pipeline (closing, forces with diagnosis, quality) on the candidate, judged
+    by the same rules afterwards."""
+    shape = candidate.preshape
+    plan = plan_grasp(request(hand, obj, candidate.T_world_hand, shape.q, c, close=True, close_fingers=shape.fingers))
+    closed = plan.closure is not None and plan.closure.closed
+    n = len(plan.contacts)
+    if n < MIN_CONTACTS or len({x.link for x in plan.contacts}) < 2:
+        return Outcome("contacts", candidate, plan.q, n, closed, plan)
+    if plan.status == "penetrating":
+        return Outcome("penetration", candidate, plan.q, n, closed, plan)
+    if needs_closure(hand) and not closed:
+        return Outcome("closure", candidate, plan.q, n, closed, plan)
+    stage = "passed" if plan.status == "feasible" else "forces"
+    return Outcome(stage, candidate, plan.q, n, closed, plan)

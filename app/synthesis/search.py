@@ -1,0 +1,235 @@
+"""The grasp search: propose → back off → close → check (cheap first) → plan → rank, bounded and cancellable.
+
+`search_grasps(hand, obj, settings)` draws candidates (`app.synthesis.candidates`, one generator seeded by
+`settings.seed`, so a seed gives the same grasps when the candidate budget, not the clock, ends the search),
+checks each (`app.synthesis.checks`), keeps the passing ones ranked by `settings.metric` with near-duplicates
+merged (`app.synthesis.ranking`), and refines the best (`app.synthesis.refine`). It stops at the first of:
+`max_candidates` candidates checked, `time_limit` s (the core's `Budget`: every long loop of the core stops at
+its next checkpoint), or `budget.cancel()` from another thread. What was found until then is returned, with
+`stopped` saying why. `progress` is called after every candidate (and refinement step batch) with a
+`SearchProgress`; it runs on the searching thread, so it must be quick.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.core.budget import Budget, within
+from app.core.errors import InvalidInputError, WorkCancelledError
+from app.core.hand import HandModel
+from app.core.objects import GraspObject
+from app.core.plan import GraspPlan
+from app.synthesis.candidates import Candidate, back_off, sample_candidates
+from app.synthesis.checks import STAGES, Conditions, Outcome, evaluate
+from app.synthesis.preshapes import preshapes
+from app.synthesis.ranking import check_metric, metric_value, near_duplicate
+from app.synthesis.refine import refine
+
+MAX_CANDIDATES = 100_000  # the largest candidate budget a search accepts
+MAX_TIME = 600.0  # s, the largest time budget
+MAX_GRASPS = 1_000
+STOPS = ("candidates", "time", "cancelled")
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """What to look for and how long (SI units, world frame)."""
+
+    metric: str = "epsilon"  # ranking.METRICS
+    max_grasps: int = 10  # top-k returned
+    max_candidates: int = 200  # candidates checked at most (refinement steps not counted)
+    time_limit: float = 5.0  # s, wall time of the whole search, refinement included
+    seed: int = 0
+    fingers: tuple[str, ...] | None = None  # close only these (a pinch); None: each preshape's own
+    conditions: Conditions = field(default_factory=Conditions)  # friction, gravity, margin, tolerance
+    merge_distance: float = 0.005  # m, near-duplicate hand base origins
+    merge_angle: float = math.radians(10.0)  # rad, near-duplicate hand rotations
+    merge_joints: float = 0.2  # rad, near-duplicate closed joints (largest difference)
+    refine_top: int = 3  # grasps refined after the sampling
+    refine_steps: int = 6  # perturbations tried per refined grasp
+
+
+@dataclass(frozen=True, eq=False)
+class FoundGrasp:
+    """A grasp that passed every check, with its full plan."""
+
+    T_world_hand: np.ndarray  # (4, 4) hand base pose
+    q: np.ndarray  # (n_act,) closed configuration, rad
+    q_open: np.ndarray  # (n_act,) the open configuration it closed from
+    fingers: tuple[str, ...]  # the fingers closed
+    preshape: str  # its preshape's name
+    metric: float  # value under the search's metric (higher is better)
+    plan: GraspPlan  # the one pipeline's plan at (T_world_hand, q)
+    candidate: int  # the candidate's index in the sampler's order
+    refined: int = 0  # refinement steps kept (0: as sampled)
+    source: Candidate | None = field(default=None, repr=False)  # the backed-off open pose it closed from
+
+    @property
+    def force_closure(self) -> bool:
+        return self.plan.closure is not None and self.plan.closure.closed
+
+    @property
+    def pinch(self) -> bool:
+        """Closed with two fingers."""
+        return len(self.fingers) == 2
+
+
+@dataclass(frozen=True)
+class SearchProgress:
+    """How far a running search is."""
+
+    candidates_checked: int
+    max_candidates: int
+    elapsed: float  # s
+    time_limit: float  # s
+    passed: int  # candidates that passed every check so far
+    best: float | None  # the best metric so far
+
+    @property
+    def fraction(self) -> float:
+        """In [0, 1]: the larger of the candidate and the time budget used."""
+        return min(1.0, max(self.candidates_checked / self.max_candidates, self.elapsed / self.time_limit))
+
+
+@dataclass(frozen=True, eq=False)
+class SearchResult:
+    """The ranked grasps and how the search went."""
+
+    grasps: tuple[FoundGrasp, ...]  # best first, near-duplicates merged, at most max_grasps
+    candidates_checked: int
+    stages: dict[str, int]  # candidates stopped at each check (checks.STAGES), "passed" included
+    elapsed: float  # s
+    stopped: str  # STOPS: candidate budget used, time budget used, or cancelled
+    time_to_first: float | None  # s from the start to the first passing candidate (None: none passed)
+    settings: SearchSettings
+
+
+def check_settings(hand: HandModel, s: SearchSettings) -> None:
+    """InvalidInputError naming the field for settings out of range."""
+    check_metric(s.metric)
+    bounds = (("max_grasps", s.max_grasps, MAX_GRASPS), ("max_candidates", s.max_candidates, MAX_CANDIDATES))
+    for name, value, cap in bounds:
+        if not (isinstance(value, int) and 1 <= value <= cap):
+            raise InvalidInputError(f"{name} must be an integer from 1 to {cap}, got {value!r}", field=name)
+    if not (math.isfinite(s.time_limit) and 0 < s.time_limit <= MAX_TIME):
+        raise InvalidInputError(f"time_limit must be in (0, {MAX_TIME:g}] s, got {s.time_limit}", field="time_limit")
+    if s.fingers is not None:
+        if not s.fingers:
+            raise InvalidInputError("fingers names no finger (leave it out to close each preshape's)", field="fingers")
+        for name in s.fingers:
+            hand.finger(name)
+    g = np.asarray(s.conditions.gravity, dtype=float)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise InvalidInputError("gravity must be 3 finite numbers (m/s^2)", field="gravity")
+
+
+class _Ranked:
+    """The passing grasps so far, best first, near-duplicates merged."""
+
+    def __init__(self, s: SearchSettings):
+        self.s, self.items = s, list[FoundGrasp]()
+
+    def add(self, g: FoundGrasp) -> None:
+        s = self.s
+        for i, other in enumerate(self.items):
+            if near_duplicate(
+                g.T_world_hand, g.q, other.T_world_hand, other.q, s.merge_distance, s.merge_angle, s.merge_joints
+            ):
+                if g.metric > other.metric:
+                    self.items[i] = g
+                    self.items.sort(key=lambda x: (-x.metric, x.candidate))
+                return
+        self.items.append(g)
+        self.items.sort(key=lambda x: (-x.metric, x.candidate))
+
+    def replace(self, old: FoundGrasp, new: FoundGrasp) -> None:
+        self.items = [x for x in self.items if x is not old]
+        self.add(new)
+
+
+def _found(outcome: Outcome, value: float, refined: int = 0) -> FoundGrasp:
+    c = outcome.candidate
+    assert outcome.plan is not None and outcome.q is not None  # a passing outcome has its plan
+    return FoundGrasp(
+        c.T_world_hand,
+        outcome.q,
+        c.preshape.q,
+        c.preshape.fingers,
+        c.preshape.name,
+        value,
+        outcome.plan,
+        c.index,
+        refined,
+        c,
+    )
+
+
+def search_grasps(
+    hand: HandModel,
+    obj: GraspObject,
+    settings: SearchSettings | None = None,
+    *,
+    progress: Callable[[SearchProgress], None] | None = None,
+    budget: Budget | None = None,
+) -> SearchResult:
+    """Search grasps of `obj` (at its world pose) for `hand` (see the module docstring)."""
+    s = settings or SearchSettings()
+    check_settings(hand, s)
+    budget = budget or Budget(s.time_limit, what="the grasp search")
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(s.seed)
+    ranked = _Ranked(s)
+    stages = dict.fromkeys(STAGES, 0)
+    checked, first, stopped = 0, None, "candidates"
+    shapes = preshapes(hand, s.fingers)
+    max_travel = 2.0 * obj.characteristic_length + 0.3  # m: farther than any finger reaches round the object
+
+    def attempt(candidate: Candidate) -> tuple[Outcome, float] | None:
+        backed = back_off(hand, obj, candidate, max_travel)
+        if backed is None:
+            return None
+        outcome = evaluate(hand, obj, backed, s.conditions)
+        if not outcome.passed:
+            return None
+        assert outcome.plan is not None
+        return outcome, metric_value(outcome.plan, s.metric)
+
+    def report() -> None:
+        if progress is not None:
+            best = ranked.items[0].metric if ranked.items else None
+            elapsed = time.perf_counter() - t0
+            progress(SearchProgress(checked, s.max_candidates, elapsed, s.time_limit, stages["passed"], best))
+
+    try:
+        with within(budget):
+            for candidate in sample_candidates(hand, obj, shapes, rng):
+                if checked >= s.max_candidates:
+                    break
+                budget.check()
+                backed = back_off(hand, obj, candidate, max_travel)
+                outcome = evaluate(hand, obj, backed, s.conditions) if backed is not None else None
+                checked += 1
+                stages[outcome.stage if outcome is not None else "clearance"] += 1
+                if outcome is not None and outcome.passed:
+                    assert outcome.plan is not None
+                    first = first if first is not None else time.perf_counter() - t0
+                    ranked.add(_found(outcome, metric_value(outcome.plan, s.metric)))
+                report()
+            limits = (hand.lower, hand.upper)
+            for g in list(ranked.items[: s.refine_top]):
+                assert g.source is not None  # every found grasp keeps its candidate
+                start = Outcome("passed", g.source, g.q, len(g.plan.contacts), g.force_closure, g.plan)
+                best, value, kept = refine(start, g.metric, s.refine_steps, rng, attempt, obj.com_world, limits)
+                if kept:
+                    ranked.replace(g, _found(best, value, g.refined + kept))
+                report()
+    except WorkCancelledError:
+        stopped = "cancelled" if budget.cancelled else "time"
+    return SearchResult(
+        tuple(ranked.items[: s.max_grasps]), checked, stages, time.perf_counter() - t0, stopped, first, s
+    )
