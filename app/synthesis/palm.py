@@ -16,6 +16,7 @@ The rule, at the preshape's open configuration `q` (hand base frame, m):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -65,7 +66,7 @@ def _across(offsets: np.ndarray, z: np.ndarray) -> np.ndarray:
         if s[0] > 1e-6:
             x = vt[0] - (vt[0] @ z) * z
             x /= np.linalg.norm(x)
-            return x if x @ np.ones(3) >= 0 else -x  # the SVD's sign is arbitrary: fix one
+            return cast(np.ndarray, x if x @ np.ones(3) >= 0 else -x)  # the SVD's sign is arbitrary: fix one
     a = np.eye(3)[int(np.argmin(np.abs(z)))]
     x = a - (a @ z) * z
-    return x / np.linalg.norm(x)
+    return cast(np.ndarray, x / np.linalg.norm(x))

@@ -11,6 +11,7 @@ contact detection sees.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import trimesh
@@ -34,14 +35,16 @@ def surface_mesh(obj: GraspObject) -> trimesh.Trimesh:
     """The object's surface as a mesh, object frame (a mesh object: its convex hull)."""
     if obj.kind == "mesh":
         assert obj.mesh is not None  # GraspObject refuses a mesh object without its mesh
-        return obj.mesh.convex_hull
-    if obj.kind == "sphere":
-        return trimesh.creation.icosphere(subdivisions=SPHERE_SUBDIVISIONS, radius=obj.size[0])
-    if obj.kind == "cylinder":
-        return trimesh.creation.cylinder(radius=obj.size[0], height=obj.size[1], sections=SECTIONS)
-    if obj.kind == "capsule":
-        return trimesh.creation.capsule(height=obj.size[1], radius=obj.size[0], count=[SECTIONS, SECTIONS])
-    return trimesh.creation.box(extents=obj.size)
+        hull = obj.mesh.convex_hull
+    elif obj.kind == "sphere":
+        hull = trimesh.creation.icosphere(subdivisions=SPHERE_SUBDIVISIONS, radius=obj.size[0])
+    elif obj.kind == "cylinder":
+        hull = trimesh.creation.cylinder(radius=obj.size[0], height=obj.size[1], sections=SECTIONS)
+    elif obj.kind == "capsule":
+        hull = trimesh.creation.capsule(height=obj.size[1], radius=obj.size[0], count=[SECTIONS, SECTIONS])
+    else:
+        hull = trimesh.creation.box(extents=obj.size)
+    return cast(trimesh.Trimesh, hull)
 
 
 def principal_axes(obj: GraspObject, mesh: trimesh.Trimesh) -> np.ndarray:
