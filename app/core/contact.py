@@ -337,20 +337,34 @@ def _close_joint(
 ) -> tuple[float, bool]:
     """Joint i's value where its moved `shapes` first touch the object, moving by `sign` from q[i], and
     whether they touched (False: it reached its limit). The value returned never has a moved shape
-    penetrating (the smallest gap is > 0 or within [0, band]), unless the start already does."""
+    penetrating (the smallest gap is > 0 or within [0, band]), unless the start already does.
+
+    The joint steps CLOSE_STEP at a time, and the gap is not evaluated at grid points it is sure to clear
+    (conservative advancement): no point of shape k moves faster than `moved_speeds(hand, i)[k]` m per unit
+    of the joint, so within (gap_k − band) / speed_k of the last evaluated value every shape stays farther
+    than the band. The grid points evaluated, and so the result, are the same as stepping through all of
+    them; far from the object the fingers just skip ahead."""
+    speeds = moved_speeds(hand, i)
+    gaps = np.full(len(shapes), math.inf)
 
     def gap(value: float) -> float:
         checkpoint()  # closing is the longest loop of a plan: stop here when the budget runs out
         trial = q.copy()
         trial[i] = value
-        gaps = scene.gaps(kinematics(hand, trial, data, jacobians=False), obj, T)
-        return min((gaps[k] for k in shapes if not math.isnan(gaps[k])), default=math.inf)
+        every = scene.gaps(kinematics(hand, trial, data, jacobians=False), obj, T)
+        gaps[:] = [every[k] for k in shapes]
+        return float(np.nanmin(gaps)) if not np.isnan(gaps).all() else math.inf
 
     lo = q[i]
     limit = hand.upper[i] if sign > 0 else hand.lower[i]
     if gap(lo) <= band:
         return lo, True  # already touching (or penetrating): leave it
     while (limit - lo) * sign > 0:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            safe = float(np.nanmin(np.where(np.isnan(gaps), np.inf, (gaps - band) / speeds)))
+        skip = int(min(safe / CLOSE_STEP, abs(limit - lo) / CLOSE_STEP + 1.0)) if safe > CLOSE_STEP else 0
+        for _ in range(max(skip - 1, 0)):  # grid points every shape clears by more than the band: not evaluated
+            lo = min(lo + CLOSE_STEP, limit) if sign > 0 else max(lo - CLOSE_STEP, limit)
         hi = min(lo + CLOSE_STEP, limit) if sign > 0 else max(lo - CLOSE_STEP, limit)
         g = gap(hi)
         if g <= band:
@@ -365,3 +379,37 @@ def _close_joint(
             return lo, True  # gap(lo) > band: clear of the object, within 2^-40 of the touch
         lo = hi
     return limit, False
+
+
+_moved_speeds: PerHand[dict[int, np.ndarray]] = PerHand(lambda hand: {})  # hand -> actuator -> speed bounds
+
+
+def moved_speeds(hand: HandModel, actuated_index: int) -> np.ndarray:
+    """(len(moved_shapes),) m per unit of the actuator: a bound, valid at every configuration, on how fast
+    any point of each moved shape moves when the actuator alone changes. For a shape on link L it sums,
+    over the joints j on L's chain the actuator drives (|S_ji| each), 1 for a prismatic j, else the
+    longest the lever from j's axis to the shape can be: the joint origins' offsets below j down to L, the
+    travel of prismatic joints among them, the shape's offset on its link and its bounding radius (rotations
+    keep lengths, so the triangle inequality bounds the lever whatever the other joints do)."""
+    cache = _moved_speeds(hand)
+    if actuated_index not in cache:
+        assert hand.doc is not None  # load_hand keeps the parsed URDF
+        into = {j.child: j for j in hand.doc.joints}  # link -> the joint that carries it
+        column = dict(zip(hand.joint_names, hand.S[:, actuated_index], strict=True))
+        speeds = []
+        for k in moved_shapes(hand, actuated_index):
+            shape = hand.collisions[k]
+            lever = float(np.linalg.norm(shape.T_link_shape[:3, 3])) + shape.radius
+            speed, link = 0.0, shape.link
+            while link in into:  # from the shape's link up to the root
+                joint = into[link]
+                s = abs(column.get(joint.name, 0.0))
+                if s:
+                    speed += s * (1.0 if joint.type == "prismatic" else lever)
+                lever += float(np.linalg.norm(joint.origin[:3, 3]))
+                if joint.type == "prismatic":
+                    lever += max(abs(joint.lower), abs(joint.upper))
+                link = joint.parent
+            speeds.append(speed)
+        cache[actuated_index] = np.array(speeds)
+    return cache[actuated_index]

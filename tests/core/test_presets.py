@@ -55,7 +55,7 @@ def test_the_document_object_is_held_under_its_load_case(hand_id: str, p: GraspP
     weight = p.mass * 9.81
     # invariants of the plan, independent of its status flag
     assert f.equilibrium_residual <= 1e-6 * max(1.0, weight)
-    assert np.all(f.cone_margin >= -1e-9), "every force inside its cone"
+    assert np.all(f.cone_margin >= -1e-9 * max(1.0, weight)), "every force inside its cone (solver tolerance, N)"
     finite = np.isfinite(f.torque_limit)
     assert np.all(np.abs(f.joint_torque[finite]) <= f.torque_limit[finite] * (1 + 1e-6))
     # a second method: the smallest μ that holds the weight with these normal forces is within the

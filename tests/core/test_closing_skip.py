@@ -1,0 +1,65 @@
+"""Closing skips grid points it is sure to clear (conservative advancement, `app.core.contact.moved_speeds`):
+the speed bounds hold (finite differences of every moved shape's placement), and skipping never changes
+where closing stops (against the same closing with every grid point evaluated)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.core import contact
+from app.core.contact import close_until_contact, moved_shapes, moved_speeds
+from app.core.hand import load_hand
+from app.core.kinematics import kinematics
+from app.core.library import get_hand
+from app.core.objects import primitive
+from app.core.presets import grasp_presets
+from tests.core.gripper import gripper_urdf
+
+
+def _hands():
+    return {"dhmn5": get_hand("dhmn5"), "quad4": get_hand("quad4"), "gripper": load_hand(gripper_urdf())}
+
+
+@pytest.mark.parametrize("name", ["dhmn5", "quad4", "gripper"])
+def test_no_moved_shape_point_outruns_its_bound(name) -> None:
+    hand = _hands()[name]
+    rng = np.random.default_rng(5)
+    h = 1e-6
+    for _ in range(4):
+        q = rng.uniform(hand.lower, hand.upper)
+        for i in range(hand.n_act):
+            shapes, speeds = moved_shapes(hand, i), moved_speeds(hand, i)
+            assert len(shapes) == len(speeds)
+            dq = np.zeros(hand.n_act)
+            dq[i] = h
+            a, b = kinematics(hand, q - dq), kinematics(hand, q + dq)
+            for k, bound in zip(shapes, speeds, strict=True):
+                s = hand.collisions[k]
+                Ta = a.data.oMf[s.frame_id].homogeneous @ s.T_link_shape
+                Tb = b.data.oMf[s.frame_id].homogeneous @ s.T_link_shape
+                v_origin = np.linalg.norm(Tb[:3, 3] - Ta[:3, 3]) / (2 * h)
+                w = np.linalg.norm(Tb[:3, :3] - Ta[:3, :3], 2) / (2 * h)  # rotation rate
+                assert v_origin + w * s.radius <= bound * (1 + 1e-6) + 1e-9
+
+
+def _plain_close(monkeypatch, hand, q, obj, fingers=None):
+    with monkeypatch.context() as m:
+        m.setattr(contact, "moved_speeds", lambda hand, i: np.full(len(moved_shapes(hand, i)), np.inf))
+        return close_until_contact(hand, q, obj, fingers=fingers)
+
+
+def test_skipping_never_changes_where_closing_stops(monkeypatch) -> None:
+    rng = np.random.default_rng(11)
+    for hand in _hands().values():
+        cases = [(p.q_open(hand), p.grasp_object(), list(p.fingers)) for p in grasp_presets(hand)]
+        for _ in range(3):  # a ball at random places in front of the hand
+            ball = primitive("sphere", (float(rng.uniform(0.01, 0.04)),), mass=0.1)
+            centre = kinematics(hand, hand.q_neutral).tip(hand.fingers[0].name) * rng.uniform(0.5, 1.0)
+            T = np.eye(4)
+            T[:3, 3] = centre + rng.normal(0, 0.01, 3)
+            cases.append((hand.q_neutral, ball.with_pose(T), None))
+        for q0, obj, fingers in cases:
+            fast = close_until_contact(hand, q0, obj, fingers=fingers)
+            plain = _plain_close(monkeypatch, hand, q0, obj, fingers)
+            assert np.array_equal(fast, plain), hand.id
