@@ -6,8 +6,8 @@ origin `standoff` m outside the surface along the normal, the palm's x axis turn
 approach axis from a fixed reference. `back_off` then moves the open hand away along the normal until every
 hand shape is at least `CLEARANCE` from the object (coal's signed distances, the contact module's scene).
 
-Order (`sample_candidates`, one seeded generator): the six principal-axis points first, each at rolls 0 and
-90°, stand-off 0, the first palm side, preshapes in turn; then surface samples with uniform roll, stand-off
+Order (`sample_candidates`, one seeded generator): the six principal-axis points first (the underside first
+when gravity is stated: a palm under the object carries its weight), each at rolls 0 and 90°, stand-off 0, the first palm side, preshapes in turn; then surface samples with uniform roll, stand-off
 uniform in [0, STANDOFF · reach], a palm side (the first with probability FIRST_SIDE) and a preshape, in turn.
 """
 
@@ -69,11 +69,19 @@ def hand_pose(obj: GraspObject, T_object_palm: np.ndarray, palm: PalmFrame) -> n
 
 
 def sample_candidates(
-    hand: HandModel, obj: GraspObject, shapes: tuple[Preshape, ...], rng: np.random.Generator
+    hand: HandModel,
+    obj: GraspObject,
+    shapes: tuple[Preshape, ...],
+    rng: np.random.Generator,
+    gravity: np.ndarray | None = None,
 ) -> Iterator[Candidate]:
-    """Candidates in the order of the module docstring, without end (the search bounds them)."""
+    """Candidates in the order of the module docstring, without end (the search bounds them). With `gravity`
+    (world, m/s^2) the object's underside comes first and is drawn more often (`surface.approach_points`)."""
     frames = [palm_frames(hand, p.q) for p in shapes]
-    surface = approach_points(obj, SURFACE_SAMPLES, rng)
+    down = None
+    if gravity is not None and np.linalg.norm(gravity) > 0:
+        down = obj.T_world_object[:3, :3].T @ (np.asarray(gravity, dtype=float) / np.linalg.norm(gravity))
+    surface = approach_points(obj, SURFACE_SAMPLES, rng, down)
     axis = np.flatnonzero(surface.axis)
     sampled = np.flatnonzero(~surface.axis)
     index = 0

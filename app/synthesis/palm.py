@@ -1,8 +1,9 @@
 """Where a hand's palm is and which way it approaches an object, for any URDF (no hand.toml needed).
 
 The rule, at the preshape's open configuration `q` (hand base frame, m):
-- origin: the centroid of the fingers' base points (each finger's first movable joint), the middle of the
-  palm the fingers stand on (the base origin for a hand without fingers);
+- origin: the centroid of the fingers' knuckles (each finger's first flexion joint, `contact.flexion_joints`;
+  its first movable joint if it has none), the middle of the palm where the fingers stand up from it (the
+  base origin for a hand without fingers);
 - approach axis z: one frame per side of `app.core.placement.closing_sides`, in its order — the fingertips'
   net closing motion when it does not cancel (the palm's front for a flat hand: the side the fingers curl
   toward), the direction from the hand base to the fingertips' centroid (fingers on a circle and opposed
@@ -20,6 +21,7 @@ from typing import cast
 
 import numpy as np
 
+from app.core.contact import flexion_joints
 from app.core.hand import HandModel
 from app.core.kinematics import Kinematics, kinematics
 from app.core.placement import closing_sides
@@ -48,7 +50,7 @@ def palm_frames(hand: HandModel, q: np.ndarray) -> tuple[PalmFrame, ...]:
 
 def _frame(kin: Kinematics, z: np.ndarray) -> PalmFrame:
     hand = kin.hand
-    bases = np.array([kin.data.oMi[hand.model.getJointId(f.joints[0])].translation for f in hand.fingers if f.joints])
+    bases = np.array([kin.data.oMi[hand.model.getJointId(j)].translation for j in _knuckles(kin)])
     tips = np.array([kin.tip(f.name) for f in hand.fingers])
     origin = bases.mean(axis=0) if len(bases) else np.zeros(3)
     x = _across(bases - origin if len(bases) else np.zeros((0, 3)), z)
@@ -56,6 +58,16 @@ def _frame(kin: Kinematics, z: np.ndarray) -> PalmFrame:
     T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, origin
     reach = float(max(((tips - origin) @ z).max(initial=0.0), MIN_REACH)) if len(tips) else MIN_REACH
     return PalmFrame(T, reach)
+
+
+def _knuckles(kin: Kinematics) -> list[str]:
+    """Each finger's first flexion joint (its first movable joint without one)."""
+    hand, out = kin.hand, []
+    for f in hand.fingers:
+        flexing = flexion_joints(hand, f.name, kin.q)
+        names = [j for j in f.joints if flexing and hand.S[hand.joint_names.index(j), flexing[0]] != 0.0]
+        out += names[:1] or list(f.joints[:1])
+    return out
 
 
 def _across(offsets: np.ndarray, z: np.ndarray) -> np.ndarray:

@@ -123,6 +123,9 @@ def check_settings(hand: HandModel, s: SearchSettings) -> None:
             raise InvalidInputError("fingers names no finger (leave it out to close each preshape's)", field="fingers")
         for name in s.fingers:
             hand.finger(name)
+    mu = s.conditions.mu
+    if mu is not None and not (isinstance(mu, int | float) and math.isfinite(mu) and mu >= 0):
+        raise InvalidInputError(f"friction coefficient mu must be a finite number >= 0, got {mu!r}", field="mu")
     g = np.asarray(s.conditions.gravity, dtype=float)
     if g.shape != (3,) or not np.all(np.isfinite(g)):
         raise InvalidInputError("gravity must be 3 finite numbers (m/s^2)", field="gravity")
@@ -207,7 +210,7 @@ def search_grasps(
 
     try:
         with within(budget):
-            for candidate in sample_candidates(hand, obj, shapes, rng):
+            for candidate in sample_candidates(hand, obj, shapes, rng, np.asarray(s.conditions.gravity, dtype=float)):
                 if checked >= s.max_candidates:
                     break
                 budget.check()

@@ -20,6 +20,7 @@ from app.core.objects import GraspObject
 
 SPHERE_SUBDIVISIONS = 3  # icosphere of 1,280 faces
 SECTIONS = 48  # facets round a cylinder or capsule
+UPSIDE = 0.25  # weight of a face turned away from gravity, beside 1 + ... for one facing straight down
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,17 +58,28 @@ def principal_axes(obj: GraspObject, mesh: trimesh.Trimesh) -> np.ndarray:
     return np.asarray(vectors[:, ::-1])
 
 
-def approach_points(obj: GraspObject, samples: int, rng: np.random.Generator) -> SurfacePoints:
-    """The six principal-axis points, then `samples` surface points drawn by area with `rng`."""
+def approach_points(
+    obj: GraspObject, samples: int, rng: np.random.Generator, down: np.ndarray | None = None
+) -> SurfacePoints:
+    """The six principal-axis points, then `samples` surface points drawn with `rng`.
+
+    `down` (unit, object frame: the direction of gravity) favours the underside, where a palm carries the
+    weight: the axis points come in order of their normal's alignment with `down` (the underside first), and
+    faces are drawn with weight area × (UPSIDE + max(0, n · down)). Without it: principal order, by area."""
     mesh = surface_mesh(obj)
     com = obj.com_object
     axes = principal_axes(obj, mesh)
     dirs = np.concatenate([axes.T, -axes.T])  # (6, 3)
+    if down is not None:
+        dirs = dirs[np.argsort(-(dirs @ down), kind="stable")]
     heights = ((mesh.vertices - com) @ dirs.T).max(axis=0)
     pts = [com + heights[:, None] * dirs]
     nrm = [dirs]
     if samples > 0:
-        p, faces = trimesh.sample.sample_surface(mesh, samples, seed=rng)
+        weight = mesh.area_faces
+        if down is not None:
+            weight = weight * (UPSIDE + np.maximum(0.0, mesh.face_normals @ down))
+        p, faces = trimesh.sample.sample_surface(mesh, samples, face_weight=weight, seed=rng)
         pts.append(np.asarray(p))
         nrm.append(np.asarray(mesh.face_normals[faces]))
     flags = np.zeros(len(dirs) + max(samples, 0), dtype=bool)
