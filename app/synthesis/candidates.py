@@ -7,8 +7,10 @@ approach axis from a fixed reference. `back_off` then moves the open hand away a
 hand shape is at least `CLEARANCE` from the object (coal's signed distances, the contact module's scene).
 
 Order (`sample_candidates`, one seeded generator): the six principal-axis points first (the underside first
-when gravity is stated: a palm under the object carries its weight), each at rolls 0 and 90°, stand-off 0, the first palm side, preshapes in turn; then surface samples with uniform roll, stand-off
-uniform in [0, STANDOFF · reach], a palm side (the first with probability FIRST_SIDE) and a preshape, in turn.
+when gravity is stated: a palm under the object carries its weight), each at rolls 0 and 90°, stand-off 0,
+the first palm side, preshapes in turn; then surface samples with uniform
+roll, stand-off uniform in [0, STANDOFF · reach], a palm side (the first with probability FIRST_SIDE) and a
+preshape, in turn.
 """
 
 from __future__ import annotations
@@ -87,7 +89,8 @@ def sample_candidates(
     index = 0
     for k, roll in ((k, r) for k in axis for r in (0.0, math.pi / 2)):
         s = index % len(shapes)
-        yield _candidate(obj, index, shapes[s], frames[s][0], surface.points[k], surface.normals[k], roll, 0.0, True)
+        first = frames[s][0]
+        yield _candidate(obj, index, shapes[s], first, surface.points[k], surface.normals[k], roll, 0.0, True)
         index += 1
     while True:
         k = sampled[(index - 2 * len(axis)) % len(sampled)]
