@@ -41,10 +41,13 @@ def _case(name: str):
     if name == "allegro":
         allegro = load_hand(public_hand("allegro_right", "allegro_hand_right.urdf"))
         return allegro, primitive("sphere", (0.035,), mass=0.1), 12
+    if name == "leap":
+        leap = load_hand(public_hand("leap_right", "leap_hand_right.urdf"))
+        return leap, primitive("sphere", (0.035,), mass=0.1), 12
     raise KeyError(name)
 
 
-CASES = ("tri8", "gripper", "dhmn5", "quad4", "allegro")
+CASES = ("tri8", "gripper", "dhmn5", "quad4", "allegro", "leap")
 _RESULTS: dict = {}
 
 
