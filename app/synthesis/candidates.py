@@ -84,7 +84,13 @@ def sample_candidates(
 ) -> Iterator[Candidate]:
     """Candidates in the order of the module docstring, without end (the search bounds them). With `gravity`
     (world, m/s^2) the object's underside comes first and is drawn more often (`surface.approach_points`)."""
-    frames = [palm_frames(hand, p.q) for p in shapes]
+    known: dict[int, tuple[PalmFrame, ...]] = {}
+
+    def frames(s: int) -> tuple[PalmFrame, ...]:  # made on first use: ~20 ms each for a 20-joint hand
+        if s not in known:
+            known[s] = palm_frames(hand, shapes[s].q)
+        return known[s]
+
     down = None
     if gravity is not None and np.linalg.norm(gravity) > 0:
         down = obj.T_world_object[:3, :3].T @ (np.asarray(gravity, dtype=float) / np.linalg.norm(gravity))
@@ -97,13 +103,13 @@ def sample_candidates(
     index = 0
     for k, roll in ((k, r) for k in axis for r in (0.0, math.pi / 2)):
         s = wrapping[index % len(wrapping)]
-        first = frames[s][0]
+        first = frames(s)[0]
         yield _candidate(obj, index, shapes[s], first, surface.points[k], surface.normals[k], roll, 0.0, True)
         index += 1
     while True:
         k = sampled[(index - 2 * len(axis)) % len(sampled)]
         s = int(rng.choice(len(shapes), p=weights))
-        sides = frames[s]
+        sides = frames(s)
         side = 0 if len(sides) == 1 or rng.random() < FIRST_SIDE else int(rng.integers(1, len(sides)))
         roll = float(rng.uniform(0.0, 2 * math.pi))
         standoff = 0.0 if rng.random() < POWER else float(rng.uniform(0.0, STANDOFF * sides[side].reach))
