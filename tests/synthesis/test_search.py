@@ -6,6 +6,7 @@ Searches are small (a few dozen candidates) to keep the run short; each hand's s
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 
@@ -177,7 +178,7 @@ def test_refinement_never_lowers_the_metric() -> None:
     hand, obj, _ = _case("tri8")
     base = SearchSettings(max_candidates=20, time_limit=120.0, seed=3, refine_steps=0, max_grasps=50)
     plain = {g.candidate: g.metric for g in search_grasps(hand, obj, base).grasps}
-    refined = search_grasps(hand, obj, SearchSettings(**{**base.__dict__, "refine_steps": 8}))
+    refined = search_grasps(hand, obj, dataclasses.replace(base, refine_steps=8))
     assert any(g.refined for g in refined.grasps), "some step raised the metric"
     for g in refined.grasps:
         if g.refined:
@@ -280,3 +281,25 @@ def test_the_gripper_palm_frame_follows_its_geometry() -> None:
     assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1.0)
     tip_top = g.OUTER_LEN + 0.04  # outer finger, then the inner finger's 40 mm (its tip at the link's end)
     assert 0.5 * tip_top < frame.reach <= tip_top + 1e-9
+
+
+def test_cheap_first_checks_agree_with_the_whole_pipeline() -> None:
+    """The cheap checks only skip work: on the same candidates they pass exactly those the full pipeline
+    (closing inside plan_grasp, diagnosis on) passes, at the same closed configuration and ε."""
+    from app.synthesis.candidates import back_off, sample_candidates
+    from app.synthesis.checks import evaluate, naive_outcome
+    from app.synthesis.preshapes import preshapes
+
+    hand, obj, _ = _case("tri8")
+    gen = sample_candidates(hand, obj, preshapes(hand), np.random.default_rng(4), np.array(GRAVITY))
+    conditions = Conditions(gravity=GRAVITY)
+    passed = 0
+    for _ in range(16):
+        c = back_off(hand, obj, next(gen), 1.0)
+        a, b = evaluate(hand, obj, c, conditions), naive_outcome(hand, obj, c, conditions)
+        assert a.passed == b.passed
+        assert np.array_equal(a.q, b.q)
+        if a.passed:
+            passed += 1
+            assert a.plan.epsilon.value == pytest.approx(b.plan.epsilon.value, rel=1e-9)
+    assert passed >= 2
