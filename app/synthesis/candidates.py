@@ -8,10 +8,11 @@ hand shape is at least `CLEARANCE` from the object (coal's signed distances, the
 
 Order (`sample_candidates`, one seeded generator): the six principal-axis points first (the underside first
 when gravity is stated: a palm under the object carries its weight), each at rolls 0 and 90°, stand-off 0,
-the first palm side, the wrapping preshapes (those closing three fingers or more; all of them if none does) in
-turn; then surface samples with uniform roll, a palm side (the first with probability FIRST_SIDE), a preshape
-drawn with weight 1 (wrapping) or PINCH_WEIGHT (closing two fingers of a hand with more), and a stand-off of 0
-with probability POWER (the palm on the object), else uniform in [0, STANDOFF · reach].
+on the first palm side and then on the second (AXIS_SIDES rounds of 12), the wrapping preshapes (those closing
+three fingers or more; all of them if none does) in turn; then surface samples with uniform roll, a palm side
+(the first with probability FIRST_SIDE), a preshape drawn with weight 1 (wrapping) or PINCH_WEIGHT (closing two
+fingers of a hand with more), and a stand-off of 0 with probability POWER (the palm on the object), else
+uniform in [0, STANDOFF · reach].
 Measured on dhmn5 and a 70 mm sphere (80 candidates): stand-offs of 0–2 cm reached force closure 15 times in 27,
 4–10 cm 4 in 26, and two-finger pinches never (two point contacts on a ball do not close).
 """
@@ -39,6 +40,7 @@ MIN_STEP = 2e-4  # m, smallest back-off step
 STANDOFF = 0.5  # largest stand-off, as a fraction of the palm frame's reach
 FIRST_SIDE = 0.6  # probability a sampled candidate uses the first palm side
 POWER = 0.5  # probability a sampled candidate starts with the palm on the object (stand-off 0)
+AXIS_SIDES = 2  # palm sides the principal-axis candidates go through, one round of 12 each
 PINCH_WEIGHT = 0.25  # draw weight of a preshape closing two fingers of a hand with more (a wrapping one: 1)
 SURFACE_SAMPLES = 512  # surface points drawn per search (cycled if more candidates are asked for)
 
@@ -54,6 +56,7 @@ class Candidate:
     standoff: float  # m, the palm origin's height above the surface point before backing off
     roll: float  # rad about the approach axis
     on_axis: bool  # approach point on a principal axis (True) or sampled on the surface
+    side: int = 0  # which of the preshape's palm frames (approach sides) it uses
     backed_off: float = 0.0  # m the hand moved back to clear the object
 
 
@@ -101,20 +104,25 @@ def sample_candidates(
     weights = np.array([1.0 if i in wrapping else PINCH_WEIGHT for i in range(len(shapes))])
     weights /= weights.sum()
     index = 0
-    for k, roll in ((k, r) for k in axis for r in (0.0, math.pi / 2)):
-        s = wrapping[index % len(wrapping)]
-        first = frames(s)[0]
-        yield _candidate(obj, index, shapes[s], first, surface.points[k], surface.normals[k], roll, 0.0, True)
-        index += 1
+    for side in range(AXIS_SIDES):
+        for k, roll in ((k, r) for k in axis for r in (0.0, math.pi / 2)):
+            s = wrapping[index % len(wrapping)]
+            if side >= len(frames(s)):
+                continue
+            palm = frames(s)[side]
+            c = _candidate(obj, index, shapes[s], palm, surface.points[k], surface.normals[k], roll, 0.0, True)
+            yield replace(c, side=side)
+            index += 1
+    n_axis = index
     while True:
-        k = sampled[(index - 2 * len(axis)) % len(sampled)]
+        k = sampled[(index - n_axis) % len(sampled)]
         s = int(rng.choice(len(shapes), p=weights))
         sides = frames(s)
         side = 0 if len(sides) == 1 or rng.random() < FIRST_SIDE else int(rng.integers(1, len(sides)))
         roll = float(rng.uniform(0.0, 2 * math.pi))
         standoff = 0.0 if rng.random() < POWER else float(rng.uniform(0.0, STANDOFF * sides[side].reach))
         n, p = surface.normals[k], surface.points[k]
-        yield _candidate(obj, index, shapes[s], sides[side], p, n, roll, standoff, False)
+        yield replace(_candidate(obj, index, shapes[s], sides[side], p, n, roll, standoff, False), side=side)
         index += 1
 
 

@@ -1,9 +1,10 @@
 """Where a hand's palm is and which way it approaches an object, for any URDF (no hand.toml needed).
 
 The rule, at the preshape's open configuration `q` (hand base frame, m):
-- origin: the centroid of the fingers' knuckles (each finger's first flexion joint, `contact.flexion_joints`;
-  its first movable joint if it has none), the middle of the palm where the fingers stand up from it (the
-  base origin for a hand without fingers);
+- origin: the fingers' knuckles (each finger's first flexion joint, `contact.flexion_joints`; its first
+  movable joint if it has none): their mean height along z, and across the palm (along x and y) the middle
+  of their extent — between a thumb and the two fingers opposing it, not nearer the two (the base origin for
+  a hand without fingers);
 - approach axis z: one frame per side of `app.core.placement.closing_sides`, in its order — the fingertips'
   net closing motion when it does not cancel (the palm's front for a flat hand: the side the fingers curl
   toward), the direction from the hand base to the fingertips' centroid (fingers on a circle and opposed
@@ -54,6 +55,10 @@ def _frame(kin: Kinematics, z: np.ndarray) -> PalmFrame:
     tips = np.array([kin.tip(f.name) for f in hand.fingers])
     origin = bases.mean(axis=0) if len(bases) else np.zeros(3)
     x = _across(bases - origin if len(bases) else np.zeros((0, 3)), z)
+    if len(bases):  # across the palm: the middle of the knuckles' extent (a thumb opposing two fingers: between)
+        y = np.cross(z, x)
+        u, v = (bases - origin) @ x, (bases - origin) @ y
+        origin = origin + 0.5 * (u.max() + u.min()) * x + 0.5 * (v.max() + v.min()) * y
     T = np.eye(4)
     T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, origin
     reach = float(max(((tips - origin) @ z).max(initial=0.0), MIN_REACH)) if len(tips) else MIN_REACH
