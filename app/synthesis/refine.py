@@ -46,13 +46,17 @@ def refine(
     attempt: Callable[[Candidate], tuple[Outcome, float] | None],
     pivot: np.ndarray,
     limits: tuple[np.ndarray, np.ndarray],
+    on_better: Callable[[Outcome, float], None] | None = None,
 ) -> tuple[Outcome, float, int]:
     """(best outcome, its metric, steps kept) after `steps` perturbations of `start` (metric `value`).
 
-    `attempt` backs a perturbed candidate off and checks it: (outcome, metric) when it passes, else None."""
+    `attempt` backs a perturbed candidate off and checks it: (outcome, metric) when it passes, else None.
+    `on_better` hears of every kept step at once, so a search stopped mid-refinement keeps what it gained."""
     best, best_value, kept = start, value, 0
     for _ in range(steps):
         result = attempt(perturb(best.candidate, pivot, rng, *limits))
         if result is not None and result[1] > best_value:
             best, best_value, kept = result[0], result[1], kept + 1
+            if on_better is not None:
+                on_better(best, best_value)
     return best, best_value, kept

@@ -6,8 +6,10 @@ checks each (`app.synthesis.checks`), keeps the passing ones ranked by `settings
 merged (`app.synthesis.ranking`), and refines the best (`app.synthesis.refine`). It stops at the first of:
 `max_candidates` candidates checked, `time_limit` s (the core's `Budget`: every long loop of the core stops at
 its next checkpoint), or `budget.cancel()` from another thread. What was found until then is returned, with
-`stopped` saying why. `progress` is called after every candidate (and refinement step batch) with a
-`SearchProgress`; it runs on the searching thread, so it must be quick.
+`stopped` saying why (refinement runs after the sampling, within the same budgets; each step it keeps is
+applied at once, so a search stopped mid-refinement keeps what it gained). `budget`, when given, replaces
+the `time_limit` deadline (the caller keeps it to cancel). `progress` is called after every candidate and
+every refined grasp with a `SearchProgress`; it runs on the searching thread, so it must be quick.
 """
 
 from __future__ import annotations
@@ -227,9 +229,14 @@ def search_grasps(
             for g in list(ranked.items[: s.refine_top]):
                 assert g.source is not None  # every found grasp keeps its candidate
                 start = Outcome("passed", g.source, g.q, len(g.plan.contacts), g.force_closure, g.plan)
-                best, value, kept = refine(start, g.metric, s.refine_steps, rng, attempt, obj.com_world, limits)
-                if kept:
-                    ranked.replace(g, _found(best, value, g.refined + kept))
+                current = [g]
+
+                def better(outcome: Outcome, value: float, current: list[FoundGrasp] = current) -> None:
+                    new = _found(outcome, value, current[0].refined + 1)
+                    ranked.replace(current[0], new)
+                    current[0] = new
+
+                refine(start, g.metric, s.refine_steps, rng, attempt, obj.com_world, limits, better)
                 report()
     except WorkCancelledError:
         stopped = "cancelled" if budget.cancelled else "time"
