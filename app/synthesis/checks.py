@@ -64,19 +64,29 @@ def needs_closure(hand: HandModel) -> bool:
 
 
 def request(
-    hand: HandModel, obj: GraspObject, T: np.ndarray, q: np.ndarray, c: Conditions, **kw: object
+    hand: HandModel,
+    obj: GraspObject,
+    T: np.ndarray,
+    q: np.ndarray,
+    c: Conditions,
+    *,
+    close_fingers: tuple[str, ...] | None = None,
+    diagnose: bool = True,
 ) -> GraspRequest:
-    """The pipeline's request for the hand at (T, q) on `obj` under the conditions."""
+    """The pipeline's request for the hand at (T, q) on `obj` under the conditions (`close_fingers`: close
+    those fingers first, inside the pipeline)."""
     return GraspRequest(
         hand=hand,
         q=q,
+        close=close_fingers is not None,
+        close_fingers=close_fingers,
         T_world_hand=T,
         obj=obj,
         mu=c.mu,
         margin=c.margin,
         gravity=np.array(c.gravity, dtype=float),
         penetration_tolerance=c.penetration_tolerance,
-        **kw,  # type: ignore[arg-type]
+        diagnose=diagnose,
     )
 
 
@@ -109,7 +119,7 @@ def naive_outcome(hand: HandModel, obj: GraspObject, candidate: Candidate, c: Co
     """The baseline: the whole pipeline (closing, forces with diagnosis, quality) on the candidate, judged
     by the same rules afterwards."""
     shape = candidate.preshape
-    plan = plan_grasp(request(hand, obj, candidate.T_world_hand, shape.q, c, close=True, close_fingers=shape.fingers))
+    plan = plan_grasp(request(hand, obj, candidate.T_world_hand, shape.q, c, close_fingers=shape.fingers))
     closed = plan.closure is not None and plan.closure.closed
     n = len(plan.contacts)
     if n < MIN_CONTACTS or len({x.link for x in plan.contacts}) < 2:
