@@ -28,6 +28,7 @@ ALLOWED = {
     **{part: {"core", "storage", part} for part in JOB_PARTS},
     "sim": {"core", "sim"},  # the simulation engine needs the core only
     "design": {"core", "design"},  # linkage design optimisation: pure numerics on the core, no storage
+    "synthesis": {"core", "synthesis"},  # the grasp search sits on the core alone (issue 15): no storage either
 }
 NO_WEB = {"core", "storage", *JOB_PARTS}  # parts that must not import a web package either
 
@@ -172,6 +173,13 @@ def late():
         (
             "app.design.probe",
             ["design imports app.api", "design imports app.workbench", "web package fastapi", "dynamic import call"],
+            "app.synthesis.probe",
+            [
+                "synthesis imports app.api",
+                "synthesis imports app.workbench",
+                "web package fastapi",
+                "dynamic import call",
+            ],
         ),
         (
             "app.sim.probe",
