@@ -173,6 +173,8 @@ def late():
         (
             "app.design.probe",
             ["design imports app.api", "design imports app.workbench", "web package fastapi", "dynamic import call"],
+        ),
+        (
             "app.synthesis.probe",
             [
                 "synthesis imports app.api",
