@@ -221,7 +221,7 @@ def test_token_mode_keeps_health_and_the_landing_page_open(token_mode: Served) -
     assert httpx.get(f"{token_mode.url}{API}/health").status_code == 200  # the docker healthcheck
     landing = httpx.get(f"{token_mode.url}/")
     assert landing.status_code == 200 and 'href="/workbench/"' in landing.text
-    assert httpx.get(f"{token_mode.url}/openapi.json").status_code == 200
+    assert httpx.get(f"{token_mode.url}/openapi.json", timeout=60).status_code == 200  # built on first use
     assert_error(httpx.get(f"{token_mode.url}{API}/objects"), 401, "unauthorized")  # the API itself is not open
 
 
@@ -295,15 +295,16 @@ def test_public_reads_opens_reads_and_plans_not_writes(tmp_path: Path) -> None:
 
 
 def test_write_rate_limit_429_with_retry_after_then_recovery(tmp_path: Path) -> None:
-    """A remote client's deletes drain the write bucket (burst 3, 0.5/s); reads go on; a wait refills it."""
-    for served in serve(tmp_path, write_rate_limit=0.5, write_rate_burst=3):
+    """A remote client's deletes drain the write bucket (burst 3, 0.2/s); reads go on; a wait refills it.
+    (One token per 5 s, so a slow machine's 4 requests still fall within one refill.)"""
+    for served in serve(tmp_path, write_rate_limit=0.2, write_rate_burst=3):
         delete = f"{served.url}{API}/hands/no-such-hand"
         for _ in range(3):
             assert httpx.delete(delete, headers=REMOTE).status_code == 404
         limited = httpx.delete(delete, headers=REMOTE)
         error = assert_error(limited, 429, "rate_limited")
         assert "write_rate_limit" in error["message"]
-        assert limited.headers["retry-after"] == "2"  # one token at 0.5/s: under 2 s, rounded up
+        assert limited.headers["retry-after"] == "5"  # one token at 0.2/s: under 5 s, rounded up
         assert httpx.get(f"{served.url}{API}/hands", headers=REMOTE).status_code == 200  # reads have their own bucket
         assert httpx.delete(delete, headers={"X-Forwarded-For": "10.0.0.6"}).status_code == 404  # per address
         for _ in range(20):  # loopback clients are not limited (bench_load's case)
@@ -313,11 +314,11 @@ def test_write_rate_limit_429_with_retry_after_then_recovery(tmp_path: Path) -> 
 
 
 def test_request_rate_limit_applies_to_loopback_when_asked(tmp_path: Path) -> None:
-    for served in serve(tmp_path, rate_limit=0.5, rate_burst=5, rate_limit_loopback=True):
+    for served in serve(tmp_path, rate_limit=0.2, rate_burst=5, rate_limit_loopback=True):  # a token per 5 s
         statuses = [httpx.get(f"{served.url}{API}/objects").status_code for _ in range(6)]
         assert statuses == [200] * 5 + [429]
         assert httpx.get(f"{served.url}{API}/health").status_code == 200  # the healthcheck is never limited
-        time.sleep(2.05)  # > 1 token at 0.5/s
+        time.sleep(5.05)  # > 1 token at 0.2/s
         assert httpx.get(f"{served.url}{API}/objects").status_code == 200
 
 
