@@ -89,6 +89,12 @@ class SceneState:
     gizmo_position: tuple[float, float, float]  # m, world
     gizmo_wxyz: tuple[float, float, float, float]
     gizmo_scale: float  # m, length of its arrows
+    visible: dict[str, bool] = field(default_factory=dict)  # layer -> whether its nodes are drawn now
+    xray: str = "auto"  # the hand's see-through mode (app.workbench.layers.XRAY_MODES)
+    see_through: int = 0  # hand visuals drawn see-through now
+    finger_labels: tuple[str, ...] = ()  # the finger names drawn in the scene
+    joint_highlight: str = "none"  # the joint drawn highlighted (View tab)
+    inspect: str = ""  # what the View tab says about the clicked contact
 
 
 @dataclass(frozen=True)

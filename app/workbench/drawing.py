@@ -24,6 +24,7 @@ from app.core.geometry import load_mesh_file
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.rotations import wxyz_from_matrices
+from app.workbench.layers import link_opacities
 from app.workbench.props import set_props
 from app.workbench.shapes import UnitMesh, unit_mesh
 
@@ -35,6 +36,7 @@ DEFAULT_RGB = (0.7, 0.7, 0.72)
 OBJECT_COLOR = (140, 175, 225)
 OBJECT_OPACITY = 0.35
 PENETRATING_RGB = (230, 0, 0)  # a hand link deeper inside the object than the plan's tolerance
+JOINT_RGB = (255, 200, 0)  # the joint picked in the View tab (its child link)
 
 
 @dataclass(frozen=True)
@@ -147,9 +149,11 @@ def _concatenated(batches: list[VisualBatch]) -> VisualBatch:
     return VisualBatch("mixed", links, T_link, scales, colors)
 
 
-def highlighted_colors(batch: VisualBatch, links: frozenset[int]) -> np.ndarray:
-    """(n, 3) uint8: the batch's URDF colours, PENETRATING_RGB for the instances on `links`."""
+def highlighted_colors(batch: VisualBatch, links: frozenset[int], joint: frozenset[int] = frozenset()) -> np.ndarray:
+    """(n, 3) uint8: the batch's URDF colours, JOINT_RGB for the instances on `joint` (a picked joint's
+    child link), PENETRATING_RGB for those on `links` (penetrating wins)."""
     colors = batch.colors.copy()
+    colors[np.isin(batch.links, list(joint))] = JOINT_RGB
     colors[np.isin(batch.links, list(links))] = PENETRATING_RGB
     return colors
 
@@ -172,18 +176,21 @@ class HandDrawing:
         self._last_poses: np.ndarray | None = None
         self._link_index: dict[str, int] = {}  # visual link name -> index into `visual_links(hand)`
         self._highlighted: frozenset[int] = frozenset()  # links drawn in PENETRATING_RGB
+        self._joint_highlighted: frozenset[int] = frozenset()  # links drawn in JOINT_RGB
+        self.center = np.zeros(3)  # m, the drawn hand's box centre
         self.size = 0.2  # m, the drawn hand's extent
+        self._visible = True
+        self._opacity_key: tuple[frozenset[int], str] = (frozenset(), "solid")
 
-    def show_hand(self, hand: HandModel, link_poses: np.ndarray, focus: np.ndarray | None = None) -> None:
-        """Replace the drawn hand by `hand` at `link_poses` ((n_links, 4, 4), `visual_links` order); the
-        camera looks at the hand and `focus` (m, e.g. the object), from the side the object is on."""
+    def show_hand(self, hand: HandModel, link_poses: np.ndarray) -> None:
+        """Replace the drawn hand by `hand` at `link_poses` ((n_links, 4, 4), `visual_links` order)."""
         self.remove()
         scene = self._client.scene
         scene.add_frame(HAND_ROOT, show_axes=False)
         self._batches = visual_batches(hand)
         self._all = _concatenated(self._batches)
         self._link_index = {name: i for i, name in enumerate(visual_links(hand))}
-        self._highlighted = frozenset()
+        self._highlighted = self._joint_highlighted = frozenset()
         for k, batch in enumerate(self._batches):
             geometry = batch.geometry
             positions, wxyzs = instance_poses(link_poses, batch)
@@ -196,13 +203,16 @@ class HandDrawing:
                     batched_positions=positions,
                     batched_scales=batch.scales,
                     batched_colors=batch.colors,
+                    batched_opacities=np.ones(len(batch.links), np.float32),  # always: x-ray never re-creates
                     lod="off",
+                    visible=self._visible,
                 )
             )
         self._last_poses = None
+        self._opacity_key = (frozenset(), "solid")
         self.show_pose(link_poses)
         center, size, bottom = self._bounds(link_poses)
-        self.size = size
+        self.size, self.center = size, center
         self._grid = scene.add_grid(  # a scale reference: 1 cm cells, 10 cm sections, under the hand
             "/grid",
             infinite_grid=True,
@@ -211,7 +221,6 @@ class HandDrawing:
             fade_distance=10 * size,
             position=(center[0], center[1], bottom),
         )
-        self.frame_camera(center, size, focus, instance_poses(link_poses, self._all)[0])
 
     def show_pose(self, link_poses: np.ndarray) -> None:
         """Move the drawn hand to `link_poses`; nothing is sent when the poses did not change."""
@@ -226,15 +235,22 @@ class HandDrawing:
                 set_props(node, batched_positions=positions[start:end], batched_wxyzs=wxyzs[start:end])
                 start = end
 
-    def highlight(self, links: Sequence[str]) -> None:
-        """Draw these links' visuals in red (penetrating links), every other one in its URDF colour; nothing
-        is sent when the set is unchanged. Links without visuals are ignored."""
+    def highlight(self, links: Sequence[str], joint_links: Sequence[str] = ()) -> None:
+        """Draw these links' visuals in red (penetrating links), `joint_links` in JOINT_RGB (a picked
+        joint), every other one in its URDF colour; nothing is sent when the sets are unchanged. Links
+        without visuals are ignored."""
         wanted = frozenset(self._link_index[name] for name in links if name in self._link_index)
-        if wanted == self._highlighted:
+        joint = frozenset(self._link_index[name] for name in joint_links if name in self._link_index)
+        if (wanted, joint) == (self._highlighted, self._joint_highlighted):
             return
-        self._highlighted = wanted
+        self._highlighted, self._joint_highlighted = wanted, joint
         for batch, node in zip(self._batches, self._nodes, strict=True):
-            set_props(node, batched_colors=highlighted_colors(batch, wanted))
+            set_props(node, batched_colors=highlighted_colors(batch, wanted, joint))
+
+    @property
+    def joint_highlighted(self) -> tuple[int, ...]:
+        """Indices (into `visual_links(hand)`) of the links drawn in JOINT_RGB."""
+        return tuple(sorted(self._joint_highlighted))
 
     @property
     def highlighted(self) -> tuple[int, ...]:
@@ -255,28 +271,56 @@ class HandDrawing:
             self._grid.remove()
             self._grid = None
 
-    def frame_camera(
-        self, center: np.ndarray, size: float, focus: np.ndarray | None = None, points: np.ndarray | None = None
-    ) -> None:
-        """Look at the hand and `focus` (the object) across the hand's widest horizontal spread (a row
-        of fingers is seen side by side, not end-on), from the side `focus` is on, somewhat from above."""
-        focus = center if focus is None else np.asarray(focus, dtype=float)
-        target = 0.4 * center + 0.6 * focus
-        camera = self._client.camera
-        camera.up_direction = (0.0, 0.0, 1.0)
-        camera.position = tuple(target + 0.95 * size * view_direction(points, center, focus))
-        camera.look_at = tuple(target)  # after position: setting position drags look_at along
+    @property
+    def visible(self) -> bool:
+        return self._visible and bool(self._nodes) and all(bool(n.visible) for n in self._nodes)
+
+    def set_visible(self, visible: bool) -> None:
+        """Show or hide every hand node (the grid stays: it is the scale reference)."""
+        self._visible = visible
+        for node in self._nodes:
+            node.visible = visible
+
+    def set_see_through(self, links: Sequence[str], xray: str) -> None:
+        """Opacity per visual: `links` (those touching the object) see-through in auto mode, every link
+        in x-ray mode, none when solid (`layers.link_opacities`); sent only when it changes."""
+        wanted = frozenset(self._link_index[name] for name in links if name in self._link_index)
+        key = (wanted if xray == "auto" else frozenset(), xray)
+        if key == self._opacity_key:
+            return
+        self._opacity_key = key
+        for batch, node in zip(self._batches, self._nodes, strict=True):
+            set_props(node, batched_opacities=link_opacities(batch.links, wanted, xray))
+
+    @property
+    def opacities(self) -> np.ndarray:
+        """(n_instances,) the opacity each visual is drawn with now."""
+        wanted, xray = self._opacity_key
+        return link_opacities(self._all.links, wanted, xray)
+
+    def world_points(self, link_poses: np.ndarray) -> np.ndarray:
+        """(8 n, 3) m: the corners of every visual's box at `link_poses` — what framing must keep in view."""
+        points = [self._corners(batch, link_poses) for batch in self._batches]
+        return np.concatenate(points) if points else np.zeros((0, 3))
+
+    def link_origins(self, link_poses: np.ndarray) -> dict[str, np.ndarray]:
+        """World position (m) of each visual link's frame origin."""
+        return {name: np.asarray(link_poses[i][:3, 3], dtype=float) for name, i in self._link_index.items()}
+
+    @staticmethod
+    def _corners(batch: VisualBatch, link_poses: np.ndarray) -> np.ndarray:
+        v = batch.geometry.vertices
+        corners = np.array(np.meshgrid(*zip(v.min(0), v.max(0), strict=True))).reshape(3, -1).T  # (8, 3)
+        T = link_poses[batch.links] @ batch.T_link
+        local = corners[None] * batch.scales[:, None]  # (n, 8, 3)
+        return (np.einsum("nij,nkj->nki", T[:, :3, :3], local) + T[:, None, :3, 3]).reshape(-1, 3)
 
     def _bounds(self, link_poses: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Center (m), size (m, at least 5 cm) and lowest z (m) of the drawn visuals."""
-        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-        for batch in self._batches:
-            v = batch.geometry.vertices
-            corners = np.array(np.meshgrid(*zip(v.min(0), v.max(0), strict=True))).reshape(3, -1).T  # (8, 3)
-            T = link_poses[batch.links] @ batch.T_link
-            local = corners[None] * batch.scales[:, None]  # (n, 8, 3)
-            world = np.einsum("nij,nkj->nki", T[:, :3, :3], local) + T[:, None, :3, 3]
-            lo, hi = np.minimum(lo, world.reshape(-1, 3).min(0)), np.maximum(hi, world.reshape(-1, 3).max(0))
+        points = self.world_points(link_poses)
+        if len(points) == 0:
+            return np.zeros(3), 0.2, 0.0
+        lo, hi = points.min(0), points.max(0)
         if not np.all(np.isfinite(lo)):
             return np.zeros(3), 0.2, 0.0
         return (lo + hi) / 2, max(float(np.max(hi - lo)), 0.05), float(lo[2])
@@ -304,6 +348,7 @@ class ObjectDrawing:
         self.gizmo: viser.TransformControlsHandle | None = None
         self._mesh: viser.MeshHandle | None = None
         self._shown: object | None = None  # identity of the GraspObject geometry drawn
+        self._visible = True
 
     def ensure_gizmo(self, scale: float) -> viser.TransformControlsHandle:
         """The object's transform gizmo (created once per tab), `scale` m long."""
@@ -314,10 +359,34 @@ class ObjectDrawing:
                 OBJECT_GIZMO,
                 scale=scale,
                 line_width=1.5,
-                depth_test=False,
-                opacity=0.6,
+                depth_test=True,  # nearer contact markers and fingers are drawn over it, not under it
+                opacity=0.8,
             )
         return self.gizmo
+
+    def set_gizmo_shown(self, shown: bool) -> None:
+        """Show or hide the gizmo's handles (the object, its child, stays; a hidden gizmo cannot be dragged)."""
+        if self.gizmo is not None:
+            self.gizmo.disable_axes = self.gizmo.disable_sliders = self.gizmo.disable_rotations = not shown
+
+    @property
+    def visible(self) -> bool:
+        return self._mesh is not None and bool(self._mesh.visible)
+
+    def set_visible(self, visible: bool) -> None:
+        self._visible = visible
+        if self._mesh is not None:
+            self._mesh.visible = visible
+
+    def world_points(self, obj: GraspObject | None) -> np.ndarray:
+        """(8, 3) m: the corners of the object's box in the world (none without an object)."""
+        if obj is None:
+            return np.zeros((0, 3))
+        mesh = object_mesh(obj)
+        lo, hi = np.asarray(mesh.bounds, dtype=float)
+        corners = np.array(np.meshgrid(*zip(lo, hi, strict=True))).reshape(3, -1).T
+        T = np.asarray(obj.T_world_object, dtype=float)
+        return corners @ T[:3, :3].T + T[:3, 3]
 
     def show_object(self, obj: GraspObject | None) -> None:
         """Draw `obj`'s surface (rebuilt only when its geometry changes); None hides it."""
@@ -338,6 +407,7 @@ class ObjectDrawing:
             color=OBJECT_COLOR,
             opacity=OBJECT_OPACITY,
             cast_shadow=False,
+            visible=self._visible,
         )
 
     def set_pose(self, position, wxyz) -> None:

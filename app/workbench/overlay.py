@@ -20,7 +20,7 @@ only moves their results into viser, and re-creates a node only when its instanc
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +37,7 @@ ROOT = "/grasp"
 MARGIN_COLORS = {"inside": (46, 184, 92), "near": (240, 180, 30), "violated": (225, 45, 45), "unknown": (150, 150, 150)}
 _CLASS_COLORS = np.array([MARGIN_COLORS[k] for k in MARGIN_CLASSES], dtype=np.uint8)
 ARROW_COLOR = (255, 90, 0)
-POINT_COLOR = (20, 20, 20)
+POINT_COLOR = (235, 0, 235)  # magenta: no hand, object, cone or arrow colour comes near it
 DEFAULT_CONE_HEIGHT = 0.015  # m
 POINT_RADIUS = 0.0025  # m
 PENETRATION_COLOR = (230, 0, 0)
@@ -190,6 +190,8 @@ class ContactOverlay:
         self._nodes: dict[str, viser.BatchedMeshHandle] = {}
         self._arrows: viser.ArrowsHandle | None = None
         self.drawn = Drawn()
+        self.shown = {"points": True, "cones": True, "arrows": True, "penetrations": True}  # layer switches
+        self.on_click_point: Callable[[int], None] = lambda index: None  # a contact marker clicked
 
     def show(
         self,
@@ -225,10 +227,11 @@ class ContactOverlay:
         so a contact appearing or vanishing mid-drag re-sends arrays, not a whole new node."""
         node = self._nodes.get(key)
         n = len(inst)
-        if n == 0:
+        if n == 0 or not self.shown[key]:
             if node is not None:
                 node.visible = False
-            return
+            if n == 0:
+                return
         capacity = len(node.batched_positions) if node is not None else 0
         if n > capacity:
             capacity = max(MIN_CAPACITY, 1 << (n - 1).bit_length())
@@ -237,7 +240,7 @@ class ContactOverlay:
             if node is not None:
                 node.remove()
             unit = unit_mesh(mesh)
-            self._nodes[key] = self._scene.add_batched_meshes_simple(
+            node = self._nodes[key] = self._scene.add_batched_meshes_simple(
                 f"{ROOT}/{key}",
                 unit.vertices,
                 unit.faces,
@@ -249,7 +252,10 @@ class ContactOverlay:
                 lod="off",
                 cast_shadow=False,
                 receive_shadow=False,
+                visible=self.shown[key],
             )
+            if key == "points":
+                node.on_click(self._clicked)
             return
         set_props(
             node,
@@ -258,7 +264,26 @@ class ContactOverlay:
             batched_scales=padded.scales,
             batched_colors=padded.colors,
         )
-        node.visible = True
+        node.visible = self.shown[key]
+
+    def _clicked(self, event: viser.SceneNodePointerEvent) -> None:
+        if event.instance_index is not None and event.instance_index < self.drawn.contacts:
+            self.on_click_point(int(event.instance_index))
+
+    def set_shown(self, **layers: bool) -> None:
+        """Turn nodes on or off (points, cones, arrows, penetrations); an empty node stays hidden."""
+        self.shown.update(layers)
+        counts = {"points": self.drawn.contacts, "cones": self.drawn.cones, "penetrations": self.drawn.penetrations}
+        for key, node in self._nodes.items():
+            node.visible = self.shown[key] and counts[key] > 0
+        if self._arrows is not None:
+            self._arrows.visible = self.shown["arrows"] and self.drawn.arrows > 0
+
+    def visible(self) -> dict[str, bool]:
+        """Which nodes the browser is told to draw now."""
+        seen = {key: bool(node.visible) for key, node in self._nodes.items()}
+        seen["arrows"] = self._arrows is not None and bool(self._arrows.visible)
+        return seen
 
     def _show_arrows(self, points: np.ndarray) -> None:
         if len(points) == 0:
@@ -273,7 +298,8 @@ class ContactOverlay:
                 shaft_radius=0.0012,
                 head_radius=0.003,
                 head_length=0.006,
+                visible=self.shown["arrows"],
             )
             return
         self._arrows.points = points
-        self._arrows.visible = True
+        self._arrows.visible = self.shown["arrows"]

@@ -31,6 +31,12 @@ class SceneInfo(BaseModel):
     gizmo_position: tuple[float, float, float]  # m, world
     gizmo_wxyz: tuple[float, float, float, float]
     gizmo_scale: float  # m, arrow length
+    visible: dict[str, bool]  # layer -> whether its nodes are drawn now (View tab)
+    xray: str  # the hand's see-through mode: auto | solid | x-ray
+    see_through: int  # hand visuals drawn see-through now
+    finger_labels: list[str]  # finger names drawn in the scene
+    joint_highlight: str  # the joint drawn highlighted ("none")
+    inspect: str  # what the View tab says about the clicked contact
 
 
 class SessionInfo(BaseModel):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -12,37 +13,27 @@ from app.core.analyses import margin_class_index
 from app.core.defaults import mu_for
 from app.core.hand import HandModel
 from app.core.plan import GraspPlan
+from app.workbench.camera import CameraShot, fit_view, preset_direction
+from app.workbench.contact_card import contact_card
 from app.workbench.contract import HandSetup, PlanSettings, SceneState, SessionInputs, SessionResult
-from app.workbench.drawing import HandDrawing, ObjectDrawing
+from app.workbench.drawing import HandDrawing, ObjectDrawing, view_direction
+from app.workbench.layers import Layers, arrow_scale, cone_height, marker_radius
+from app.workbench.names import SceneNames
 from app.workbench.objects import LoadCase, ObjectInputs
 from app.workbench.overlay import (
     ContactArrays,
     ContactOverlay,
     Drawn,
     arrow_points,
-    auto_newtons_per_cm,
     cone_instances,
     penetration_instances,
     point_instances,
     scale_from_newtons_per_cm,
 )
+from app.workbench.panel_view import ViewPanel
 from app.workbench.panels import Panels, plan_line, quality_line, status_markdown
 
-CONE_HEIGHT_RANGE = (0.01, 0.025)  # m
-
-
 DEFAULT_LENGTH = 0.03  # m, the object size assumed without an object
-
-
-def cone_height(length: float) -> float:
-    """Cones 60 % as tall as the object's size (`length`, m), within 10 .. 25 mm."""
-    return float(np.clip(0.6 * length, *CONE_HEIGHT_RANGE))
-
-
-def arrow_cm(length: float) -> float:
-    """How long (cm) the automatic scale draws the largest force: 80 % of the object's size (`length`,
-    m), 1.5 .. 4 cm."""
-    return float(np.clip(80.0 * length, 1.5, 4.0))
 
 
 def status_detail(result: SessionResult, newtons_per_cm: float | None) -> str:
@@ -50,6 +41,8 @@ def status_detail(result: SessionResult, newtons_per_cm: float | None) -> str:
     tail = f"updated in {result.elapsed_s * 1e3:.2f} ms"
     if newtons_per_cm is not None:
         tail += f" · arrows: {newtons_per_cm:.3g} N per cm"
+    elif result.plan is not None and result.plan.forces is not None:
+        tail += " · no force to draw"
     lines.append(tail)
     if result.object_error:
         lines.append(f"⚠ object: {result.object_error}")
@@ -65,7 +58,20 @@ class ClientView:
         self.drawing = HandDrawing(client)
         self.object = ObjectDrawing(client)
         self.overlay = ContactOverlay(client.scene)
+        self.names = SceneNames(client.scene)
         self._length: tuple[object, float] = (None, DEFAULT_LENGTH)  # (object geometry, its size in m)
+        self.layers = Layers()
+        self._lock = threading.RLock()  # the View tab's callbacks and the session's drawing
+        self._hand: HandModel | None = None
+        self._result: SessionResult | None = None
+        self._fit_for: object = None  # (hand, object geometry) the camera was last fitted to
+        self._fit_assumed = False  # fitted before the browser reported its canvas
+        self._preset = "isometric"
+        self.joint_highlight: str = "none"
+        with self.panels.tabs.add_tab("View", viser.Icon.EYE):
+            self.view_panel = ViewPanel(client.gui, self.apply_layers, self.frame, self.highlight_joint)
+        self.overlay.on_click_point = self.inspect_contact
+        client.camera.on_update(self._camera_reported)
 
     def bind(self, on_change: Callable[[], None], on_action: Callable[[str, Any], None]) -> None:
         self.panels.guard.bind(on_change, on_action)
@@ -91,13 +97,21 @@ class ClientView:
     def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
         self.panels.show_hand(hand, setup.q)
         self.panels.object.show(hand, setup.object_choices, setup.object_inputs, setup.object_note)
-        self.overlay.remove()
-        self.drawing.show_hand(hand, setup.link_poses, np.asarray(setup.object_pose[0], dtype=float))
-        gizmo_was = self.object.gizmo
-        gizmo = self.object.ensure_gizmo(float(np.clip(0.18 * self.drawing.size, 0.025, 0.05)))
-        if gizmo is not gizmo_was:
-            gizmo.on_update(self.panels.guard.changed)
-        self.object.set_pose(*setup.object_pose)
+        with self._lock:
+            self.overlay.remove()
+            self.drawing.show_hand(hand, setup.link_poses)
+            self.drawing.set_visible(self.layers.hand)
+            origins = self.drawing.link_origins(setup.link_poses)
+            self.names.show(hand, origins, self.drawing.center, self.drawing.size)
+            self._hand, self._result, self._fit_for = hand, None, None
+            self.view_panel.set_joints(tuple(j.name for j in hand.joints))
+            self.view_panel.show_inspect("*Click a contact marker to inspect it.*")
+            gizmo_was = self.object.gizmo
+            gizmo = self.object.ensure_gizmo(float(np.clip(0.12 * self.drawing.size, 0.015, 0.035)))
+            if gizmo is not gizmo_was:
+                gizmo.on_update(self.panels.guard.changed)
+            self.object.set_gizmo_shown(self.layers.gizmo)
+            self.object.set_pose(*setup.object_pose)
         if setup.load is not None:
             self.set_load_case(setup.load)
 
@@ -124,12 +138,15 @@ class ClientView:
         self.panels.forces.set_load_case(load.margin, load.gravity)
 
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
-        with self.client.atomic():  # the pose, the forces and the status line arrive in the same frame
+        with self._lock, self.client.atomic():  # the pose, the forces and the status line arrive in one frame
             self.drawing.show_pose(result.link_poses)
-            plan = result.plan
-            self.drawing.highlight([] if plan is None else [d.link for d in plan.penetrations])
+            self.names.move(self.drawing.link_origins(result.link_poses))
+            self._hand, self._result = hand, result
+            self._highlight()
             self._show_object(result)
             drawn, newtons_per_cm = self._show_forces(result)
+            if self._fit_for != (hand.id, None if result.obj is None else result.obj.geometry):
+                self.frame("fit")  # a new hand or object: frame them
             self.panels.show_status(status_markdown(session_id, hand, status_detail(result, newtons_per_cm)))
             self.panels.show_quality(quality_line(result.plan))
         return drawn
@@ -174,6 +191,12 @@ class ClientView:
                 (gx, gy, gz),
                 (gw, gqx, gqy, gqz),
                 float(gizmo.scale),
+                self._visible(),
+                self.layers.xray,
+                int(np.sum(self.drawing.opacities < 1.0)),
+                self.names.finger_names if self.names.fingers_shown else (),
+                self.joint_highlight,
+                str(self.view_panel.inspect.content),
             )
 
     def _show_object(self, result: SessionResult) -> None:
@@ -189,13 +212,122 @@ class ClientView:
         length = self._object_length(result)
         contacts = ContactArrays.of(plan.contacts)
         classes = margin_class_index(f.f_contact, mu)
-        cones = cone_instances(contacts, mu, margin, classes, height=cone_height(length))
-        newtons_per_cm = result.settings.newtons_per_cm or auto_newtons_per_cm(f.f_world, arrow_cm(length))
-        arrows = arrow_points(contacts, f.f_world, scale_from_newtons_per_cm(newtons_per_cm))
+        size = self.drawing.size
+        cones = cone_instances(contacts, mu, margin, classes, height=cone_height(length, size))
+        newtons_per_cm = result.settings.newtons_per_cm or arrow_scale(f.f_world, size)
+        scale = 0.0 if newtons_per_cm is None else scale_from_newtons_per_cm(newtons_per_cm)
+        arrows = arrow_points(contacts, f.f_world, scale) if scale > 0 else np.zeros((0, 2, 3))
         markers = penetration_instances(plan.penetrations)
-        drawn = self.overlay.show(point_instances(contacts), cones, arrows, newtons_per_cm, markers)
+        points = point_instances(contacts, radius=marker_radius(size))
+        drawn = self.overlay.show(points, cones, arrows, newtons_per_cm, markers)
         self.panels.forces.show_torques(f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
+
+    # ---- the View tab ---------------------------------------------------------------------------
+    def apply_layers(self, layers: Layers) -> None:
+        """Draw what `layers` asks for (a View tab change; no pass runs)."""
+        with self._lock:
+            self.layers = layers
+            self.drawing.set_visible(layers.hand)
+            self.object.set_visible(layers.object)
+            self.object.set_gizmo_shown(layers.gizmo)
+            self.overlay.set_shown(points=layers.contacts, cones=layers.cones, arrows=layers.arrows)
+            origins = self.drawing.link_origins(self._result.link_poses) if self._result is not None else None
+            self.names.set_shown(layers.labels, layers.joint_names, origins)
+            self._see_through()
+
+    def frame(self, preset: str) -> None:
+        """Fit the camera to the hand and the object, from `preset` (camera.PRESETS) or, for "fit",
+        from the last preset; the panel's side of the canvas is left free."""
+        with self._lock:
+            result = self._result
+            if result is None or len(result.link_poses) == 0:
+                return
+            if preset != "fit":
+                self._preset = preset
+            hand_points = self.drawing.world_points(result.link_poses)
+            points = np.concatenate([hand_points, self.object.world_points(result.obj)])
+            if len(points) == 0:
+                return
+            center = self.drawing.center
+            focus = np.asarray(result.obj.T_world_object[:3, 3]) if result.obj is not None else center
+            isometric = view_direction(hand_points, center, focus)
+            direction = preset_direction(self._preset, center, focus, isometric)
+            shot, assumed = self._shot()
+            pose = fit_view(points, direction, shot)
+            camera = self.client.camera
+            camera.up_direction = tuple(pose.up)
+            camera.position = tuple(pose.position)
+            camera.look_at = tuple(pose.look_at)  # after position: setting position drags look_at along
+            self._fit_for = (self._hand.id if self._hand else None, None if result.obj is None else result.obj.geometry)
+            self._fit_assumed = assumed
+
+    def highlight_joint(self, name: str) -> None:
+        """Draw joint `name`'s child link in the highlight colour ("none": no joint)."""
+        with self._lock:
+            self.joint_highlight = name
+            self._highlight()
+
+    def inspect_contact(self, index: int) -> None:
+        """Show contact `index` of the plan on screen in the View tab."""
+        with self._lock:
+            result = self._result
+            plan = None if result is None else result.plan
+            if plan is None or plan.forces is None or result is None or index >= len(plan.contacts):
+                return
+            mu = mu_for(result.request.mu if result.request else None, result.obj.mu if result.obj else None)
+            f = plan.forces
+            text = contact_card(index, plan.contacts[index], f.f_contact, f.cone_margin, mu)
+            self.view_panel.show_inspect(text)
+            self.inspected = index
+
+    def _visible(self) -> dict[str, bool]:
+        """Layer -> whether its nodes are drawn now, read from the nodes themselves."""
+        nodes = self.overlay.visible()
+        gizmo = self.object.gizmo
+        return {
+            "hand": self.drawing.visible,
+            "object": self.object.visible,
+            "contacts": nodes.get("points", False),
+            "arrows": nodes.get("arrows", False),
+            "cones": nodes.get("cones", False),
+            "gizmo": gizmo is not None and not bool(gizmo.disable_axes),
+            "labels": self.names.fingers_shown and bool(self.names.finger_names),
+            "joint_names": self.names.joints_shown,
+        }
+
+    def _shot(self) -> tuple[CameraShot, bool]:
+        """The camera's field of view and canvas as the browser reported them (defaults before it has)."""
+        camera = self.client.camera
+        try:
+            width, height = int(camera.image_width), int(camera.image_height)
+            fov = float(camera.fov)
+        except AssertionError:  # viser asserts the browser reported the camera first
+            return CameraShot(), True
+        if width <= 0 or height <= 0:
+            return CameraShot(), True
+        return CameraShot(fov=fov, canvas=(width, height)), False
+
+    def _camera_reported(self, _: object) -> None:
+        """The browser's first camera report: refit if the fit used an assumed canvas."""
+        if self._fit_assumed:
+            self._fit_assumed = False
+            self.frame("fit")
+
+    def _highlight(self) -> None:
+        plan = None if self._result is None else self._result.plan
+        red = [] if plan is None else [d.link for d in plan.penetrations]
+        joint = []
+        if self._hand is not None and self._hand.doc is not None and self.joint_highlight != "none":
+            joint = [j.child for j in self._hand.doc.joints if j.name == self.joint_highlight]
+        self.drawing.highlight(red, joint)
+        self._see_through()
+
+    def _see_through(self) -> None:
+        plan = None if self._result is None else self._result.plan
+        touching = [] if plan is None else [c.link for c in plan.contacts if c.link]
+        touching += [] if plan is None else [d.link for d in plan.penetrations]
+        self.drawing.set_see_through(touching, self.layers.xray)
 
     def _object_length(self, result: SessionResult) -> float:
         """The object's characteristic length (m), computed once per object geometry (a mesh's costs a

@@ -69,7 +69,7 @@ def test_the_gizmo_moves_the_object_and_contacts_follow(tab) -> None:
     assert snap.contacts == 0 and snap.arrows == 0
     assert snap.object_position == pytest.approx((0.0, 0.0, 0.2)) and snap.object_wxyz == pytest.approx((1, 0, 0, 0))
     assert snap.scene is not None and snap.scene.image_size == (800, 600), "the camera the (fake) browser reported"
-    assert snap.scene.gizmo_position == pytest.approx((0.0, 0.0, 0.2)) and 0.025 <= snap.scene.gizmo_scale <= 0.05
+    assert snap.scene.gizmo_position == pytest.approx((0.0, 0.0, 0.2)) and 0.015 <= snap.scene.gizmo_scale <= 0.035
     assert view.overlay._arrows.visible is False
     assert "no contact" in view.panels.status.content
 

@@ -1,0 +1,70 @@
+"""The "View" tab: layers on and off, the see-through hand, names in the scene, framing the camera
+(fit and presets), and what a clicked contact carries.
+
+Everything here changes only what this tab draws: no pass of the session runs (the view applies it
+itself, `ClientView.apply_layers` / `frame`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import viser
+
+from app.workbench.camera import PRESETS
+from app.workbench.layers import LAYER_TITLES, LAYERS, XRAY_MODES, Layers
+
+HELP = """**Mouse:** drag to orbit, right-drag (or shift-drag) to pan, wheel to zoom.
+**Keys** (viser's own, with the scene focused): W A S D move, Q E down and up, arrows turn.
+**Click a contact marker** to see its forces below.
+
+viser 1.1 gives Python no keyboard events, so the layers have no shortcut keys: use these boxes."""
+
+
+class ViewPanel:
+    """The View tab's handles; `on_layers(Layers)` and `on_frame(preset)` go to the view."""
+
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        on_layers: Callable[[Layers], None],
+        on_frame: Callable[[str], None],
+        on_joint: Callable[[str], None],
+    ):
+        self._on_layers = on_layers
+        self.fit = gui.add_button("Fit view", hint="hand and object fill the view")
+        self.preset = gui.add_button_group("View from", PRESETS)
+        self.fit.on_click(lambda _: on_frame("fit"))
+        self.preset.on_click(lambda event: on_frame(str(event.target.value)))
+        self.xray = gui.add_dropdown(
+            "Hand", XRAY_MODES, initial_value="auto", hint="auto: the links touching the object are see-through"
+        )
+        self.xray.on_update(self._changed)
+        self.boxes: dict[str, viser.GuiCheckboxHandle] = {}
+        defaults = Layers()
+        with gui.add_folder("Layers"):
+            for name in LAYERS:
+                box = gui.add_checkbox(LAYER_TITLES[name], getattr(defaults, name))
+                box.on_update(self._changed)
+                self.boxes[name] = box
+            self.joint_names = gui.add_checkbox("Joint names", defaults.joint_names)
+            self.joint_names.on_update(self._changed)
+        self.joint = gui.add_dropdown("Highlight joint", ("none",), hint="drawn in the scene: the joint's child link")
+        self.joint.on_update(lambda _: on_joint(str(self.joint.value)))
+        self.inspect = gui.add_markdown("*Click a contact marker to inspect it.*")
+        with gui.add_folder("Help (?)", expand_by_default=False):
+            gui.add_markdown(HELP)
+
+    def read(self) -> Layers:
+        flags = {name: bool(box.value) for name, box in self.boxes.items()}
+        return Layers(**flags, joint_names=bool(self.joint_names.value), xray=str(self.xray.value))
+
+    def set_joints(self, names: tuple[str, ...]) -> None:
+        self.joint.options = ("none", *names)  # the value goes back to the first option, "none"
+
+    def show_inspect(self, markdown: str) -> None:
+        if self.inspect.content != markdown:
+            self.inspect.content = markdown
+
+    def _changed(self, _: object) -> None:
+        self._on_layers(self.read())
