@@ -95,6 +95,8 @@ class SceneState:
     finger_labels: tuple[str, ...] = ()  # the finger names drawn in the scene
     joint_highlight: str = "none"  # the joint drawn highlighted (View tab)
     inspect: str = ""  # what the View tab says about the clicked contact
+    markers: tuple[tuple[float, float, float], ...] = ()  # m, world: the contact markers drawn
+    framed: tuple[tuple[float, float, float], ...] = ()  # m, world: the points the last fit kept in view
 
 
 @dataclass(frozen=True)

@@ -205,6 +205,11 @@ class HandDrawing:
                     batched_colors=batch.colors,
                     batched_opacities=np.ones(len(batch.links), np.float32),  # always: x-ray never re-creates
                     lod="off",
+                    # no shadow pass: viser 1.1.1's instanced meshes draw their shadow depth with the uint
+                    # `instanceIndex` attribute unbound (GL_INVALID_OPERATION "vertex shader input type does
+                    # not match", each frame); the shadow was a faint smudge on the grid anyway
+                    cast_shadow=False,
+                    receive_shadow=False,
                     visible=self._visible,
                 )
             )

@@ -12,16 +12,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-LAYERS = ("hand", "object", "contacts", "arrows", "cones", "gizmo", "labels", "sensors")
+LAYERS = ("hand", "object", "contacts", "arrows", "cones", "gizmo", "labels")
 LAYER_TITLES = {
-    "hand": "Hand",
-    "object": "Object",
+    "hand": "Hand meshes",  # not "Hand": the Hand tab's picker has that label
+    "object": "Object mesh",
     "contacts": "Contacts",
     "arrows": "Force arrows",
     "cones": "Friction cones",
     "gizmo": "Gizmo",
     "labels": "Finger labels",
-    "sensors": "Sensor sites",
 }
 XRAY_MODES = ("auto", "solid", "x-ray")  # auto: the links touching the object are see-through
 XRAY_OPACITY = 0.3  # a see-through link's opacity
@@ -41,7 +40,6 @@ class Layers:
     cones: bool = True
     gizmo: bool = True
     labels: bool = True
-    sensors: bool = False
     joint_names: bool = False  # the joints' names at their axes, on demand
     xray: str = "auto"  # one of XRAY_MODES
 

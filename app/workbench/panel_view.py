@@ -37,7 +37,7 @@ class ViewPanel:
         self.fit.on_click(lambda _: on_frame("fit"))
         self.preset.on_click(lambda event: on_frame(str(event.target.value)))
         self.xray = gui.add_dropdown(
-            "Hand", XRAY_MODES, initial_value="auto", hint="auto: the links touching the object are see-through"
+            "See-through", XRAY_MODES, initial_value="auto", hint="auto: the links touching the object are see-through"
         )
         self.xray.on_update(self._changed)
         self.boxes: dict[str, viser.GuiCheckboxHandle] = {}

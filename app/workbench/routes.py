@@ -37,6 +37,8 @@ class SceneInfo(BaseModel):
     finger_labels: list[str]  # finger names drawn in the scene
     joint_highlight: str  # the joint drawn highlighted ("none")
     inspect: str  # what the View tab says about the clicked contact
+    markers: list[tuple[float, float, float]]  # m, world: the contact markers drawn
+    framed: list[tuple[float, float, float]]  # m, world: hand and object points the last fit kept in view
 
 
 class SessionInfo(BaseModel):

@@ -67,6 +67,8 @@ class ClientView:
         self._fit_for: object = None  # (hand, object geometry) the camera was last fitted to
         self._fit_assumed = False  # fitted before the browser reported its canvas
         self._preset = "isometric"
+        self._framed: np.ndarray = np.zeros((0, 3))  # the points the last fit kept in view
+        self.inspected: int | None = None
         self.joint_highlight: str = "none"
         with self.panels.tabs.add_tab("View", viser.Icon.EYE):
             self.view_panel = ViewPanel(client.gui, self.apply_layers, self.frame, self.highlight_joint)
@@ -197,6 +199,8 @@ class ClientView:
                 self.names.finger_names if self.names.fingers_shown else (),
                 self.joint_highlight,
                 str(self.view_panel.inspect.content),
+                self._markers(),
+                tuple((float(p[0]), float(p[1]), float(p[2])) for p in self._framed),
             )
 
     def _show_object(self, result: SessionResult) -> None:
@@ -255,6 +259,7 @@ class ClientView:
             direction = preset_direction(self._preset, center, focus, isometric)
             shot, assumed = self._shot()
             pose = fit_view(points, direction, shot)
+            self._framed = points
             camera = self.client.camera
             camera.up_direction = tuple(pose.up)
             camera.position = tuple(pose.position)
@@ -295,6 +300,12 @@ class ClientView:
             "labels": self.names.fingers_shown and bool(self.names.finger_names),
             "joint_names": self.names.joints_shown,
         }
+
+    def _markers(self) -> tuple[tuple[float, float, float], ...]:
+        plan = None if self._result is None else self._result.plan
+        if plan is None or plan.forces is None or not self.layers.contacts:
+            return ()
+        return tuple((float(c.p_world[0]), float(c.p_world[1]), float(c.p_world[2])) for c in plan.contacts)
 
     def _shot(self) -> tuple[CameraShot, bool]:
         """The camera's field of view and canvas as the browser reported them (defaults before it has)."""

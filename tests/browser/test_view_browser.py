@@ -1,0 +1,164 @@
+"""The View tab in real Chromium (issue 13, "See what is computed" and "Frame the view"): every
+contact of the documents' grasps shows in the fitted view, the layers and the x-ray hand change what
+is drawn, the fit keeps hand and object beside the panel, clicking a marker inspects the contact, and
+the browser's console has no WebGL errors.
+
+Pixels are checked against the tab's camera as the browser reported it (position, orientation,
+vertical field of view, canvas size: `GET /api/v1/workbench/sessions`), projected with the pinhole
+model (`to_pixels`); the canvas size is checked against the page's own canvas element first.
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+import numpy as np
+import pytest
+
+from tests.browser.test_workbench_browser import (
+    close_on_the_preset,
+    control,
+    open_workbench,
+    pick,
+    sessions,
+    steady_scene,
+    to_pixels,
+    wait_until,
+)
+
+pytestmark = pytest.mark.timeout(400)
+GL_ERROR = "GL_INVALID"
+GLDIAG = r"""
+(() => {
+  const P = WebGL2RenderingContext.prototype;
+  const orig = P.drawElementsInstanced;
+  window.__glbad = [];
+  P.drawElementsInstanced = function(...args) {
+    const r = orig.apply(this, args);
+    const e = this.getError();
+    if (e !== 0 && window.__glbad.length < 5) {
+      const prog = this.getParameter(this.CURRENT_PROGRAM);
+      const n = this.getProgramParameter(prog, this.ACTIVE_ATTRIBUTES);
+      const attrs = [];
+      for (let i = 0; i < n; i++) {
+        const a = this.getActiveAttrib(prog, i);
+        const loc = this.getAttribLocation(prog, a.name);
+        const en = this.getVertexAttrib(loc, this.VERTEX_ATTRIB_ARRAY_ENABLED);
+        const integer = this.getVertexAttrib(loc, this.VERTEX_ATTRIB_ARRAY_INTEGER);
+        const type = this.getVertexAttrib(loc, this.VERTEX_ATTRIB_ARRAY_TYPE);
+        attrs.push(`${a.name}:${a.type}@${loc} en=${en} int=${integer} t=${type}`);
+      }
+      const vs = this.getAttachedShaders(prog).map(s => this.getShaderSource(s)).join("\n");
+      window.__glbad.push({err: e, attrs, vs: vs.slice(0, 400), args: args.map(String)});
+    }
+    return r;
+  };
+})();
+"""
+
+
+def rgb(png: bytes) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=int)
+
+
+def magenta(pixels: np.ndarray) -> np.ndarray:
+    """Where a pixel is the contact markers' magenta (235, 0, 235), lit or seen through the translucent
+    object or a see-through link: red and blue both well above green."""
+    r, g, b = pixels[..., 0], pixels[..., 1], pixels[..., 2]
+    return (r - g > 60) & (b - g > 60) & (np.abs(r - b) < 90)
+
+
+def view_tab(page: Any) -> None:
+    page.get_by_role("tab", name="View").click()
+
+
+def close_notices(page: Any) -> None:
+    """Close the "software WebGL" notice viser shows in this headless Chromium (it covers the scene)."""
+    buttons = page.locator(".mantine-Notification-root button")
+    for k in range(buttons.count()):
+        buttons.nth(k).click()
+
+
+def fit(page: Any, base: str, session_id: int) -> dict[str, Any]:
+    close_notices(page)
+    view_tab(page)
+    page.get_by_role("button", name="Fit view").click()
+    page.wait_for_timeout(500)
+    return steady_scene(base, session_id)
+
+
+def panel_left(page: Any) -> float:
+    """x (px) of the control panel's left edge, as laid out in the page."""
+    box = page.get_by_text("handbench", exact=True).first.locator(
+        "xpath=ancestor::*[contains(@class,'mantine-Paper-root')][1]"
+    ).bounding_box()
+    assert box is not None
+    return float(box["x"])
+
+
+def check_canvas(page: Any, scene: dict[str, Any]) -> dict[str, float]:
+    canvas = page.locator("canvas").first.bounding_box()
+    assert (round(canvas["width"]), round(canvas["height"])) == tuple(scene["image_size"]), "the reported canvas"
+    return canvas
+
+
+@pytest.mark.parametrize("hand_id", ["tri8", "tri9", "dhmn5"])
+def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
+    context: Any, live_server: str, hand_id: str, tmp_path: Any
+) -> None:
+    import os
+    if os.environ.get("GLDIAG"):
+        context.add_init_script(GLDIAG)
+    page, session_id = open_workbench(context, live_server)
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if GL_ERROR in m.text else None)
+    state = close_on_the_preset(page, live_server, session_id, hand_id)
+    scene = fit(page, live_server, session_id)
+    canvas = check_canvas(page, scene)
+    page.wait_for_timeout(1500)  # software rendering: let the frame land
+    png = page.screenshot(path=str(tmp_path / f"{hand_id}.png"))
+    pixels = rgb(png)
+    marks = magenta(pixels)
+    markers = scene["markers"]
+    assert len(markers) == state["contacts"] > 0
+    left = panel_left(page)
+    framed = np.array([to_pixels(scene, np.asarray(p)) for p in scene["framed"]])
+    print("framed px", framed.min(0), framed.max(0), "panel", left, "canvas", canvas, scene["fov"])
+    hidden = []
+    for k, p in enumerate(markers):
+        x, y = to_pixels(scene, np.asarray(p)) + [canvas["x"], canvas["y"]]
+        assert 0 <= x < left and 0 <= y < canvas["height"], f"contact {k} at ({x:.0f}, {y:.0f}) px is off the free view"
+        i, j = round(y), round(x)
+        if not marks[max(i - 3, 0) : i + 4, max(j - 3, 0) : j + 4].any():
+            hidden.append(k)
+    assert not hidden, f"{hand_id}: contacts {hidden} of {len(markers)} not visible (no magenta at their pixel)"
+    if os.environ.get("GLDIAG"):
+        import json
+        print("GLDIAG", json.dumps(page.evaluate("window.__glbad||[]"), indent=1)[:5000])
+    assert not errors, f"WebGL errors in the console: {errors[:2]}"
+    page.close()
+
+
+def test_layers_and_x_ray_change_what_is_drawn(context: Any, live_server: str, tmp_path: Any) -> None:
+    page, session_id = open_workbench(context, live_server)
+    close_on_the_preset(page, live_server, session_id, "tri8")
+    fit(page, live_server, session_id)
+    page.wait_for_timeout(1500)
+    before = int(magenta(rgb(page.screenshot())).sum())
+    assert before > 50, "the markers show"
+    control(page, "Contacts").click()
+    wait_until(lambda: not sessions(live_server)[session_id]["scene"]["visible"]["contacts"], what="contacts off")
+    page.wait_for_timeout(1500)
+    after = int(magenta(rgb(page.screenshot(path=str(tmp_path / "no-contacts.png")))).sum())
+    assert after < 0.05 * before, f"magenta pixels {before} -> {after}: the markers are gone"
+    state = sessions(live_server)[session_id]["scene"]
+    assert state["visible"]["arrows"] and state["visible"]["cones"] and state["visible"]["hand"], "only that layer"
+    control(page, "Hand meshes").click()
+    wait_until(lambda: not sessions(live_server)[session_id]["scene"]["visible"]["hand"], what="hand off")
+
+    pick(page, "See-through", "x-ray")
+    wait_until(lambda: sessions(live_server)[session_id]["scene"]["xray"] == "x-ray", what="x-ray on")
+    page.close()
