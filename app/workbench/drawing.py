@@ -24,8 +24,8 @@ from app.core.geometry import load_mesh_file
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.rotations import wxyz_from_matrices
-from app.workbench.layers import link_opacities
-from app.workbench.props import set_props
+from app.workbench.layers import XRAY_OPACITY, link_opacities
+from app.workbench.props import fresh_name, retire, set_props
 from app.workbench.shapes import UnitMesh, unit_mesh
 
 log = logging.getLogger(__name__)
@@ -171,7 +171,8 @@ class HandDrawing:
         self._client = client
         self._batches: list[VisualBatch] = []
         self._all = _concatenated([])
-        self._nodes: list[viser.BatchedMeshHandle] = []
+        self._nodes: list[viser.BatchedMeshHandle] = []  # one per batch: the solid visuals
+        self._ghosts: list[viser.BatchedMeshHandle] = []  # one per batch: the see-through visuals
         self._grid: viser.SceneNodeHandle | None = None
         self._last_poses: np.ndarray | None = None
         self._link_index: dict[str, int] = {}  # visual link name -> index into `visual_links(hand)`
@@ -192,27 +193,22 @@ class HandDrawing:
         self._link_index = {name: i for i, name in enumerate(visual_links(hand))}
         self._highlighted = self._joint_highlighted = frozenset()
         for k, batch in enumerate(self._batches):
-            geometry = batch.geometry
             positions, wxyzs = instance_poses(link_poses, batch)
-            self._nodes.append(
-                scene.add_batched_meshes_simple(
-                    f"{HAND_ROOT}/{batch.kind}{k}",
-                    geometry.vertices,
-                    geometry.faces,
-                    batched_wxyzs=wxyzs,
-                    batched_positions=positions,
-                    batched_scales=batch.scales,
-                    batched_colors=batch.colors,
-                    batched_opacities=np.ones(len(batch.links), np.float32),  # always: x-ray never re-creates
-                    lod="off",
-                    # no shadow pass: viser 1.1.1's instanced meshes draw their shadow depth with the uint
-                    # `instanceIndex` attribute unbound (GL_INVALID_OPERATION "vertex shader input type does
-                    # not match", each frame); the shadow was a faint smudge on the grid anyway
-                    cast_shadow=False,
-                    receive_shadow=False,
-                    visible=self._visible,
+            for nodes, opacity in ((self._nodes, None), (self._ghosts, XRAY_OPACITY)):
+                nodes.append(
+                    scene.add_batched_meshes_simple(
+                        fresh_name(f"{HAND_ROOT}/{batch.kind}{k}" + ("_xray" if opacity else "")),
+                        batch.geometry.vertices,
+                        batch.geometry.faces,
+                        batched_wxyzs=wxyzs,
+                        batched_positions=positions,
+                        batched_scales=batch.scales if opacity is None else np.zeros_like(batch.scales),
+                        batched_colors=batch.colors,
+                        opacity=opacity,
+                        lod="off",
+                        visible=self._visible,
+                    )
                 )
-            )
         self._last_poses = None
         self._opacity_key = (frozenset(), "solid")
         self.show_pose(link_poses)
@@ -235,9 +231,10 @@ class HandDrawing:
         if self._batches:
             positions, wxyzs = instance_poses(link_poses, self._all)  # every batch in one product
             start = 0
-            for batch, node in zip(self._batches, self._nodes, strict=True):
+            for batch, node, ghost in zip(self._batches, self._nodes, self._ghosts, strict=True):
                 end = start + len(batch.links)
-                set_props(node, batched_positions=positions[start:end], batched_wxyzs=wxyzs[start:end])
+                for n in (node, ghost):
+                    set_props(n, batched_positions=positions[start:end], batched_wxyzs=wxyzs[start:end])
                 start = end
 
     def highlight(self, links: Sequence[str], joint_links: Sequence[str] = ()) -> None:
@@ -249,8 +246,10 @@ class HandDrawing:
         if (wanted, joint) == (self._highlighted, self._joint_highlighted):
             return
         self._highlighted, self._joint_highlighted = wanted, joint
-        for batch, node in zip(self._batches, self._nodes, strict=True):
-            set_props(node, batched_colors=highlighted_colors(batch, wanted, joint))
+        for batch, node, ghost in zip(self._batches, self._nodes, self._ghosts, strict=True):
+            colors = highlighted_colors(batch, wanted, joint)
+            set_props(node, batched_colors=colors)
+            set_props(ghost, batched_colors=colors)
 
     @property
     def joint_highlighted(self) -> tuple[int, ...]:
@@ -268,8 +267,8 @@ class HandDrawing:
 
     def remove(self) -> None:
         """Remove everything this drawing added."""
-        for node in self._nodes:
-            node.remove()
+        retire(self._nodes + self._ghosts)
+        self._ghosts = []
         self._nodes, self._batches, self._all = [], [], _concatenated([])
         self._link_index, self._highlighted = {}, frozenset()
         if self._grid is not None:
@@ -283,19 +282,27 @@ class HandDrawing:
     def set_visible(self, visible: bool) -> None:
         """Show or hide every hand node (the grid stays: it is the scale reference)."""
         self._visible = visible
-        for node in self._nodes:
+        for node in self._nodes + self._ghosts:
             node.visible = visible
 
     def set_see_through(self, links: Sequence[str], xray: str) -> None:
         """Opacity per visual: `links` (those touching the object) see-through in auto mode, every link
-        in x-ray mode, none when solid (`layers.link_opacities`); sent only when it changes."""
+        in x-ray mode, none when solid (`layers.link_opacities`); sent only when it changes.
+
+        Each batch is two nodes, a solid one and a see-through one (opacity XRAY_OPACITY); a visual is
+        drawn by one of them, scale 0 in the other. Changing a node's opacity instead would make viser
+        1.1.1's client build a new material and re-create the instanced mesh, whose first frame Chromium
+        reports as GL_INVALID_OPERATION ("Vertex shader input type does not match the type of the bound
+        vertex attribute": the uint `instanceIndex` attribute is not bound yet)."""
         wanted = frozenset(self._link_index[name] for name in links if name in self._link_index)
         key = (wanted if xray == "auto" else frozenset(), xray)
         if key == self._opacity_key:
             return
         self._opacity_key = key
-        for batch, node in zip(self._batches, self._nodes, strict=True):
-            set_props(node, batched_opacities=link_opacities(batch.links, wanted, xray))
+        for batch, node, ghost in zip(self._batches, self._nodes, self._ghosts, strict=True):
+            ghostly = link_opacities(batch.links, wanted, xray) < 1.0
+            set_props(node, batched_scales=np.where(ghostly[:, None], 0.0, batch.scales))
+            set_props(ghost, batched_scales=np.where(ghostly[:, None], batch.scales, 0.0))
 
     @property
     def opacities(self) -> np.ndarray:

@@ -92,9 +92,11 @@ def fit(page: Any, base: str, session_id: int) -> dict[str, Any]:
 
 def panel_left(page: Any) -> float:
     """x (px) of the control panel's left edge, as laid out in the page."""
-    box = page.get_by_text("handbench", exact=True).first.locator(
-        "xpath=ancestor::*[contains(@class,'mantine-Paper-root')][1]"
-    ).bounding_box()
+    box = (
+        page.get_by_text("handbench", exact=True)
+        .first.locator("xpath=ancestor::*[contains(@class,'mantine-Paper-root')][1]")
+        .bounding_box()
+    )
     assert box is not None
     return float(box["x"])
 
@@ -110,6 +112,7 @@ def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
     context: Any, live_server: str, hand_id: str, tmp_path: Any
 ) -> None:
     import os
+
     if os.environ.get("GLDIAG"):
         context.add_init_script(GLDIAG)
     page, session_id = open_workbench(context, live_server)
@@ -137,6 +140,7 @@ def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
     assert not hidden, f"{hand_id}: contacts {hidden} of {len(markers)} not visible (no magenta at their pixel)"
     if os.environ.get("GLDIAG"):
         import json
+
         print("GLDIAG", json.dumps(page.evaluate("window.__glbad||[]"), indent=1)[:5000])
     assert not errors, f"WebGL errors in the console: {errors[:2]}"
     page.close()
