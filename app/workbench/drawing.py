@@ -315,6 +315,11 @@ class HandDrawing:
         points = [self._corners(batch, link_poses) for batch in self._batches]
         return np.concatenate(points) if points else np.zeros((0, 3))
 
+    @property
+    def link_rows(self) -> dict[str, int]:
+        """Visual link name -> its row in the link poses."""
+        return dict(self._link_index)
+
     def link_origins(self, link_poses: np.ndarray) -> dict[str, np.ndarray]:
         """World position (m) of each visual link's frame origin."""
         return {name: np.asarray(link_poses[i][:3, 3], dtype=float) for name, i in self._link_index.items()}

@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-LAYERS = ("hand", "object", "contacts", "arrows", "cones", "gizmo", "labels")
+LAYERS = ("hand", "object", "contacts", "arrows", "cones", "gizmo", "labels", "sensors")
 LAYER_TITLES = {
     "hand": "Hand meshes",  # not "Hand": the Hand tab's picker has that label
     "object": "Object mesh",
@@ -21,6 +21,7 @@ LAYER_TITLES = {
     "cones": "Friction cones",
     "gizmo": "Gizmo",
     "labels": "Finger labels",
+    "sensors": "Sensor sites",
 }
 XRAY_MODES = ("auto", "solid", "x-ray")  # auto: the links touching the object are see-through
 XRAY_OPACITY = 0.3  # a see-through link's opacity
@@ -40,6 +41,7 @@ class Layers:
     cones: bool = True
     gizmo: bool = True
     labels: bool = True
+    sensors: bool = False  # the hand's sensor sites (hand.toml), cyan dots
     joint_names: bool = False  # the joints' names at their axes, on demand
     xray: str = "auto"  # one of XRAY_MODES
 

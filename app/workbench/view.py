@@ -32,6 +32,7 @@ from app.workbench.overlay import (
 )
 from app.workbench.panel_view import ViewPanel
 from app.workbench.panels import Panels, plan_line, quality_line, status_markdown
+from app.workbench.sites import SensorSites
 
 DEFAULT_LENGTH = 0.03  # m, the object size assumed without an object
 
@@ -59,6 +60,7 @@ class ClientView:
         self.object = ObjectDrawing(client)
         self.overlay = ContactOverlay(client.scene)
         self.names = SceneNames(client.scene)
+        self.sites = SensorSites(client.scene)
         self._length: tuple[object, float] = (None, DEFAULT_LENGTH)  # (object geometry, its size in m)
         self.layers = Layers()
         self._lock = threading.RLock()  # the View tab's callbacks and the session's drawing
@@ -105,6 +107,7 @@ class ClientView:
             self.drawing.set_visible(self.layers.hand)
             origins = self.drawing.link_origins(setup.link_poses)
             self.names.show(hand, origins, self.drawing.center, self.drawing.size)
+            self.sites.show(hand, self.drawing.link_rows, setup.link_poses)
             self._hand, self._result, self._fit_for = hand, None, None
             self.view_panel.set_joints(tuple(j.name for j in hand.joints))
             self.view_panel.show_inspect("*Click a contact marker to inspect it.*")
@@ -143,6 +146,7 @@ class ClientView:
         with self._lock, self.client.atomic():  # the pose, the forces and the status line arrive in one frame
             self.drawing.show_pose(result.link_poses)
             self.names.move(self.drawing.link_origins(result.link_poses))
+            self.sites.move(result.link_poses)
             self._hand, self._result = hand, result
             self._highlight()
             self._show_object(result)
@@ -238,6 +242,7 @@ class ClientView:
             self.overlay.set_shown(points=layers.contacts, cones=layers.cones, arrows=layers.arrows)
             origins = self.drawing.link_origins(self._result.link_poses) if self._result is not None else None
             self.names.set_shown(layers.labels, layers.joint_names, origins)
+            self.sites.set_shown(layers.sensors, None if self._result is None else self._result.link_poses)
             self._see_through()
 
     def frame(self, preset: str) -> None:
@@ -299,6 +304,7 @@ class ClientView:
             "gizmo": gizmo is not None and not bool(gizmo.disable_axes),
             "labels": self.names.fingers_shown and bool(self.names.finger_names),
             "joint_names": self.names.joints_shown,
+            "sensors": self.sites.visible,
         }
 
     def _markers(self) -> tuple[tuple[float, float, float], ...]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -108,3 +109,46 @@ def test_an_infeasible_plan_says_it_is_finding_the_cause_then_names_it(tab) -> N
     assert "infeasible" in status and "finding the cause" not in status
     assert session.snapshot().reason in status, "the cause, as the session reports it"
     assert "ε =" in view.panels.quality.content
+
+
+def test_clicking_a_contact_shows_its_forces_as_the_plan_has_them(tab) -> None:
+    session, view = tab
+    session.request_action("close")
+    settle(session)
+    plan = session.result.plan
+    view.inspect_contact(1)
+    card = view.view_panel.inspect.content
+    c, f = plan.contacts[1], plan.forces
+    assert card.startswith("**Contact 2**") and f"`{c.link}`" in card
+    assert f"Fn = {f.f_contact[1, 2]:.3g} N" in card and f"cone margin {f.cone_margin[1]:.3g} N" in card
+    assert f"|Ft| = {np.hypot(*f.f_contact[1, :2]):.3g} N" in card
+
+
+def test_layers_switch_nodes_and_the_touching_links_go_see_through(tab) -> None:
+    session, view = tab
+    session.request_action("close")
+    settle(session)
+    touching = {c.link for c in session.result.plan.contacts}
+    see_through = view.drawing.opacities < 1.0
+    links = view.drawing._all.links
+    expected = np.isin(links, [view.drawing._link_index[n] for n in touching if n in view.drawing._link_index])
+    assert see_through.any() and np.array_equal(see_through, expected), "auto: exactly the links in contact"
+    solid_scales = np.concatenate([n.batched_scales for n in view.drawing._nodes])
+    assert np.all(solid_scales[see_through] == 0) and np.all(solid_scales[~see_through] > 0), "drawn by the x-ray node"
+    view.apply_layers(view.layers.with_layer("contacts", False))
+    assert view.overlay._nodes["points"].visible is False and view.overlay._nodes["cones"].visible is True
+    assert session.snapshot().scene.visible["contacts"] is False
+    view.apply_layers(replace(view.layers, xray="x-ray", hand=False))
+    assert np.all(view.drawing.opacities < 1.0) and not view.drawing.visible
+    view.highlight_joint("f0_prox")
+    assert view.drawing.joint_highlighted == (view.drawing._link_index["f0_proximal"],)
+
+
+def test_the_top_preset_looks_down_and_the_fit_uses_the_reported_canvas(tab) -> None:
+    session, view = tab
+    view.frame("top")
+    camera = view.client.camera
+    axis = np.subtract(camera.look_at, camera.position)
+    assert axis[2] / np.linalg.norm(axis) < -0.99, "from above"
+    shot, assumed = view._shot()
+    assert shot.canvas == (800, 600) and not assumed
