@@ -341,9 +341,10 @@ class ClientView:
         self._see_through()
 
     def _see_through(self) -> None:
+        """Links in contact go see-through (auto mode), except penetrating ones: their red is the message."""
         plan = None if self._result is None else self._result.plan
-        touching = [] if plan is None else [c.link for c in plan.contacts if c.link]
-        touching += [] if plan is None else [d.link for d in plan.penetrations]
+        red = set() if plan is None else {d.link for d in plan.penetrations}
+        touching = [] if plan is None else [c.link for c in plan.contacts if c.link and c.link not in red]
         self.drawing.set_see_through(touching, self.layers.xray)
 
     def _object_length(self, result: SessionResult) -> float:

@@ -11,12 +11,14 @@ model (`to_pixels`); the canvas size is checked against the page's own canvas el
 from __future__ import annotations
 
 import io
+import re
 from typing import Any
 
 import numpy as np
 import pytest
 
 from tests.browser.test_workbench_browser import (
+    PATIENCE_MS,
     close_on_the_preset,
     control,
     open_workbench,
@@ -29,33 +31,6 @@ from tests.browser.test_workbench_browser import (
 
 pytestmark = pytest.mark.timeout(400)
 GL_ERROR = "GL_INVALID"
-GLDIAG = r"""
-(() => {
-  const P = WebGL2RenderingContext.prototype;
-  const orig = P.drawElementsInstanced;
-  window.__glbad = [];
-  P.drawElementsInstanced = function(...args) {
-    const r = orig.apply(this, args);
-    const e = this.getError();
-    if (e !== 0 && window.__glbad.length < 5) {
-      const prog = this.getParameter(this.CURRENT_PROGRAM);
-      const n = this.getProgramParameter(prog, this.ACTIVE_ATTRIBUTES);
-      const attrs = [];
-      for (let i = 0; i < n; i++) {
-        const a = this.getActiveAttrib(prog, i);
-        const loc = this.getAttribLocation(prog, a.name);
-        const en = this.getVertexAttrib(loc, this.VERTEX_ATTRIB_ARRAY_ENABLED);
-        const integer = this.getVertexAttrib(loc, this.VERTEX_ATTRIB_ARRAY_INTEGER);
-        const type = this.getVertexAttrib(loc, this.VERTEX_ATTRIB_ARRAY_TYPE);
-        attrs.push(`${a.name}:${a.type}@${loc} en=${en} int=${integer} t=${type}`);
-      }
-      const vs = this.getAttachedShaders(prog).map(s => this.getShaderSource(s)).join("\n");
-      window.__glbad.push({err: e, attrs, vs: vs.slice(0, 400), args: args.map(String)});
-    }
-    return r;
-  };
-})();
-"""
 
 
 def rgb(png: bytes) -> np.ndarray:
@@ -111,10 +86,6 @@ def check_canvas(page: Any, scene: dict[str, Any]) -> dict[str, float]:
 def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
     context: Any, live_server: str, hand_id: str, tmp_path: Any
 ) -> None:
-    import os
-
-    if os.environ.get("GLDIAG"):
-        context.add_init_script(GLDIAG)
     page, session_id = open_workbench(context, live_server)
     errors: list[str] = []
     page.on("console", lambda m: errors.append(m.text) if GL_ERROR in m.text else None)
@@ -128,8 +99,9 @@ def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
     markers = scene["markers"]
     assert len(markers) == state["contacts"] > 0
     left = panel_left(page)
-    framed = np.array([to_pixels(scene, np.asarray(p)) for p in scene["framed"]])
-    print("framed px", framed.min(0), framed.max(0), "panel", left, "canvas", canvas, scene["fov"])
+    framed = np.array([to_pixels(scene, np.asarray(p)) for p in scene["framed"]]) + [canvas["x"], canvas["y"]]
+    assert len(framed) >= 8 and framed.min() >= 0, "hand and object inside the canvas"
+    assert framed[:, 0].max() < left and framed[:, 1].max() <= canvas["height"], "beside the panel, not under it"
     hidden = []
     for k, p in enumerate(markers):
         x, y = to_pixels(scene, np.asarray(p)) + [canvas["x"], canvas["y"]]
@@ -138,10 +110,6 @@ def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
         if not marks[max(i - 3, 0) : i + 4, max(j - 3, 0) : j + 4].any():
             hidden.append(k)
     assert not hidden, f"{hand_id}: contacts {hidden} of {len(markers)} not visible (no magenta at their pixel)"
-    if os.environ.get("GLDIAG"):
-        import json
-
-        print("GLDIAG", json.dumps(page.evaluate("window.__glbad||[]"), indent=1)[:5000])
     assert not errors, f"WebGL errors in the console: {errors[:2]}"
     page.close()
 
@@ -153,6 +121,15 @@ def test_layers_and_x_ray_change_what_is_drawn(context: Any, live_server: str, t
     page.wait_for_timeout(1500)
     before = int(magenta(rgb(page.screenshot())).sum())
     assert before > 50, "the markers show"
+
+    scene = steady_scene(live_server, session_id)
+    canvas = check_canvas(page, scene)
+    x, y = to_pixels(scene, np.asarray(scene["markers"][0])) + [canvas["x"], canvas["y"]]
+    page.mouse.click(x, y)  # click the first contact's marker
+    wait_until(lambda: "Contact" in sessions(live_server)[session_id]["scene"]["inspect"], what="the contact card")
+    card = sessions(live_server)[session_id]["scene"]["inspect"]
+    assert "Fn =" in card and "friction used" in card and "cone margin" in card, card
+    page.get_by_text(re.compile(r"friction used")).first.wait_for(timeout=PATIENCE_MS)
     control(page, "Contacts").click()
     wait_until(lambda: not sessions(live_server)[session_id]["scene"]["visible"]["contacts"], what="contacts off")
     page.wait_for_timeout(1500)
@@ -163,6 +140,9 @@ def test_layers_and_x_ray_change_what_is_drawn(context: Any, live_server: str, t
     control(page, "Hand meshes").click()
     wait_until(lambda: not sessions(live_server)[session_id]["scene"]["visible"]["hand"], what="hand off")
 
+    auto = sessions(live_server)[session_id]["scene"]["see_through"]
+    assert auto > 0, "auto: the links touching the sphere are see-through"
     pick(page, "See-through", "x-ray")
     wait_until(lambda: sessions(live_server)[session_id]["scene"]["xray"] == "x-ray", what="x-ray on")
+    assert sessions(live_server)[session_id]["scene"]["see_through"] > auto, "x-ray: every link see-through"
     page.close()
