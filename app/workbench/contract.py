@@ -89,6 +89,7 @@ class SceneState:
     gizmo_position: tuple[float, float, float]  # m, world
     gizmo_wxyz: tuple[float, float, float, float]
     gizmo_scale: float  # m, length of its arrows
+    object_in_gizmo: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m, gizmo frame: the object's origin
     visible: dict[str, bool] = field(default_factory=dict)  # layer -> whether its nodes are drawn now
     xray: str = "auto"  # the hand's see-through mode (app.workbench.layers.XRAY_MODES)
     see_through: int = 0  # hand visuals drawn see-through now

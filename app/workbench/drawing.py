@@ -23,7 +23,7 @@ import viser
 from app.core.geometry import load_mesh_file
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
-from app.core.rotations import wxyz_from_matrices
+from app.core.rotations import matrices_from_wxyz, wxyz_from_matrices
 from app.workbench.layers import XRAY_OPACITY, link_opacities
 from app.workbench.props import fresh_name, retire, set_props
 from app.workbench.shapes import UnitMesh, unit_mesh
@@ -366,6 +366,7 @@ class ObjectDrawing:
         self._mesh: viser.MeshHandle | None = None
         self._shown: object | None = None  # identity of the GraspObject geometry drawn
         self._visible = True
+        self.offset = np.zeros(3)  # m, object frame: where the gizmo's centre is on the object
 
     def ensure_gizmo(self, scale: float) -> viser.TransformControlsHandle:
         """The object's transform gizmo (created once per tab), `scale` m long."""
@@ -376,8 +377,8 @@ class ObjectDrawing:
                 OBJECT_GIZMO,
                 scale=scale,
                 line_width=1.5,
-                depth_test=True,  # nearer contact markers and fingers are drawn over it, not under it
-                opacity=0.8,
+                depth_test=False,  # drawn over everything (the translucent object would hide it): hence the offset
+                opacity=0.7,
             )
         return self.gizmo
 
@@ -425,13 +426,33 @@ class ObjectDrawing:
             opacity=OBJECT_OPACITY,
             cast_shadow=False,
             visible=self._visible,
+            position=-self.offset,
         )
 
     def set_pose(self, position, wxyz) -> None:
-        """Put the gizmo (and the object with it) at a pose, e.g. a preset's."""
+        """Put the object at a pose (position m, wxyz), e.g. a preset's: the gizmo goes `offset` from it."""
         if self.gizmo is not None:
-            self.gizmo.position = np.asarray(position, dtype=float)
-            self.gizmo.wxyz = np.asarray(wxyz, dtype=float)
+            q = np.asarray(wxyz, dtype=float)
+            self.gizmo.position = np.asarray(position, dtype=float) + matrices_from_wxyz(q[None])[0] @ self.offset
+            self.gizmo.wxyz = q
+
+    def pose(self) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
+        """The object's pose (position m, wxyz) the gizmo holds it at (None before the gizmo exists)."""
+        if self.gizmo is None:
+            return None
+        q = np.asarray(self.gizmo.wxyz, dtype=float)
+        p = np.asarray(self.gizmo.position, dtype=float) - matrices_from_wxyz(q[None])[0] @ self.offset
+        return tuple(map(float, p)), tuple(map(float, q))
+
+    def set_offset(self, offset: np.ndarray) -> None:
+        """Hold the object `offset` (m, object frame) away from the gizmo's centre, so the gizmo does not
+        cover the contacts on the object; the object stays where it is. Its rings turn it about the gizmo."""
+        pose = self.pose()
+        self.offset = np.asarray(offset, dtype=float)
+        if self._mesh is not None:
+            self._mesh.position = -self.offset
+        if pose is not None:
+            self.set_pose(*pose)
 
     def remove(self) -> None:
         if self._mesh is not None:

@@ -40,6 +40,7 @@ ARROW_COLOR = (255, 90, 0)
 POINT_COLOR = (235, 0, 235)  # magenta: no hand, object, cone or arrow colour comes near it
 DEFAULT_CONE_HEIGHT = 0.015  # m
 POINT_RADIUS = 0.0025  # m
+CONE_OPACITY = 0.35  # faint enough that a marker seen through its own cone (camera inside it) stays magenta
 PENETRATION_COLOR = (230, 0, 0)
 PENETRATION_RADIUS = 0.004  # m, the red marker at a penetrating link's deepest point
 NICE_STEPS = (1.0, 2.0, 5.0)
@@ -204,7 +205,7 @@ class ContactOverlay:
         """Draw these instances (in place when the counts are unchanged); `markers`: penetration markers."""
         markers = _EMPTY if markers is None else markers
         self._batched("points", "sphere", points, opacity=None)
-        self._batched("cones", "cone", cones, opacity=0.75)
+        self._batched("cones", "cone", cones, opacity=CONE_OPACITY)
         self._batched("penetrations", "sphere", markers, opacity=None)
         self._show_arrows(arrows)
         self.drawn = Drawn(len(points), len(arrows), len(cones), newtons_per_cm, len(markers))

@@ -31,6 +31,7 @@ class SceneInfo(BaseModel):
     gizmo_position: tuple[float, float, float]  # m, world
     gizmo_wxyz: tuple[float, float, float, float]
     gizmo_scale: float  # m, arrow length
+    object_in_gizmo: tuple[float, float, float]  # m, gizmo frame: where the object's origin is (the offset)
     visible: dict[str, bool]  # layer -> whether its nodes are drawn now (View tab)
     xray: str  # the hand's see-through mode: auto | solid | x-ray
     see_through: int  # hand visuals drawn see-through now

@@ -12,6 +12,7 @@ import viser
 from app.core.analyses import margin_class_index
 from app.core.defaults import mu_for
 from app.core.hand import HandModel
+from app.core.objects import GraspObject
 from app.core.plan import GraspPlan
 from app.workbench.camera import CameraShot, fit_view, preset_direction
 from app.workbench.contact_card import contact_card
@@ -35,6 +36,16 @@ from app.workbench.panels import Panels, plan_line, quality_line, status_markdow
 from app.workbench.sites import SensorSites
 
 DEFAULT_LENGTH = 0.03  # m, the object size assumed without an object
+
+
+def gizmo_offset(obj: GraspObject, hand_center: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Where the gizmo sits on the object (m, object frame): just outside its box, on the side away
+    from the hand (straight up when the object is at the hand's centre), so it covers no contact."""
+    T = np.asarray(obj.T_world_object, dtype=float)
+    away = T[:3, 3] - np.asarray(hand_center, dtype=float)
+    away = away / np.linalg.norm(away) if np.linalg.norm(away) > 1e-6 else np.array([0.0, 0.0, 1.0])
+    reach = float(np.max((np.asarray(corners) - T[:3, 3]) @ away)) if len(corners) else 0.0
+    return T[:3, :3].T @ (away * 1.15 * max(reach, 0.005))
 
 
 def status_detail(result: SessionResult, newtons_per_cm: float | None) -> str:
@@ -67,6 +78,7 @@ class ClientView:
         self._hand: HandModel | None = None
         self._result: SessionResult | None = None
         self._fit_for: object = None  # (hand, object geometry) the camera was last fitted to
+        self._offset_for: object = None  # (hand id, object geometry) the gizmo offset was placed for
         self._fit_assumed = False  # fitted before the browser reported its canvas
         self._preset = "isometric"
         self._framed: np.ndarray = np.zeros((0, 3))  # the points the last fit kept in view
@@ -84,8 +96,7 @@ class ClientView:
         panels = self.panels
         with panels.guard.lock:
             obj, error = panels.object.read()
-            gizmo = self.object.gizmo
-            pose = None if gizmo is None else (tuple(gizmo.position), tuple(gizmo.wxyz))
+            pose = self.object.pose()
             return SessionInputs(
                 hand_id=panels.hand.picker.value,
                 q=panels.hand.read_q(),
@@ -197,6 +208,7 @@ class ClientView:
                 (gx, gy, gz),
                 (gw, gqx, gqy, gqz),
                 float(gizmo.scale),
+                tuple(map(float, -self.object.offset)),  # type: ignore[arg-type]
                 self._visible(),
                 self.layers.xray,
                 int(np.sum(self.drawing.opacities < 1.0)),
@@ -208,7 +220,12 @@ class ClientView:
             )
 
     def _show_object(self, result: SessionResult) -> None:
-        self.object.show_object(result.obj)
+        obj = result.obj
+        key = None if obj is None else (self._hand.id if self._hand else None, obj.geometry)
+        if obj is not None and key != self._offset_for:
+            self._offset_for = key
+            self.object.set_offset(gizmo_offset(obj, self.drawing.center, self.object.world_points(obj)))
+        self.object.show_object(obj)
 
     def _show_forces(self, result: SessionResult) -> tuple[Drawn, float | None]:
         plan = result.plan

@@ -208,7 +208,9 @@ def test_pick_a_hand_move_a_joint_close_it_see_the_forces_and_drag_the_object(
     before, after, direction = drag_the_gizmo(page_a, live_server, id_a)
     shift = np.subtract(after["object_position"], before["object_position"])
     assert abs(shift @ direction) > 0.9 * np.linalg.norm(shift), "the object moved along the dragged arrow"
-    assert after["scene"]["gizmo_position"] == pytest.approx(after["object_position"]), "planned where the gizmo is"
+    gizmo = after["scene"]
+    held = np.add(gizmo["gizmo_position"], R_world_camera(gizmo["gizmo_wxyz"]) @ np.asarray(gizmo["object_in_gizmo"]))
+    assert held == pytest.approx(after["object_position"]), "planned where the gizmo holds the object"
     assert (after["contacts"], after["total_normal_force"]) != (before["contacts"], before["total_normal_force"]), (
         "contacts and forces recomputed at the new pose"
     )

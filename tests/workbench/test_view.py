@@ -38,7 +38,10 @@ def test_a_tab_draws_the_hand_as_batched_nodes_and_its_object(tab) -> None:
     session, view = tab
     assert view.panels.status.content.startswith(f"**Session {session.session_id}**")
     assert view.drawing.instance_count == 10 and len(view.drawing._nodes) == 1, "10 boxes in one node"
-    assert view.object.gizmo is not None and np.allclose(view.object.gizmo.position, (0.0, 0.0, 0.06))
+    assert view.object.gizmo is not None and np.allclose(view.object.pose()[0], (0.0, 0.0, 0.06))
+    offset = np.asarray(view.object.gizmo.position) - (0.0, 0.0, 0.06)
+    assert offset[2] > 0.018, "the gizmo sits above the ball (away from the palm), outside it: it covers no contact"
+    assert np.allclose(view.object._mesh.position, -view.object.offset), "the ball hangs back at its own place"
     assert list(view.panels.hand.sliders) == ["f0_base", "f0_prox", "f1_base", "f1_prox", "f2_base", "f2_prox"]
     assert view.panels.object.picker.value == "ball (document)"
     hand_tab = view.panels.hand._container
@@ -68,7 +71,8 @@ def test_the_gizmo_moves_the_object_and_contacts_follow(tab) -> None:
     session.request_update()
     snap = session.snapshot()
     assert snap.contacts == 0 and snap.arrows == 0
-    assert snap.object_position == pytest.approx((0.0, 0.0, 0.2)) and snap.object_wxyz == pytest.approx((1, 0, 0, 0))
+    expected = np.array([0.0, 0.0, 0.2]) + snap.scene.object_in_gizmo  # the gizmo holds the object at its offset
+    assert snap.object_position == pytest.approx(expected) and snap.object_wxyz == pytest.approx((1, 0, 0, 0))
     assert snap.scene is not None and snap.scene.image_size == (800, 600), "the camera the (fake) browser reported"
     assert snap.scene.gizmo_position == pytest.approx((0.0, 0.0, 0.2)) and 0.015 <= snap.scene.gizmo_scale <= 0.035
     assert view.overlay._arrows.visible is False
