@@ -89,8 +89,9 @@ def arrow_scale(f_world: np.ndarray, hand_size: float) -> float | None:
 
 
 def marker_radius(hand_size: float) -> float:
-    """Contact marker radius (m): 1.5 % of the hand's size, 2.5 .. 6 mm."""
-    return float(np.clip(0.015 * hand_size, 0.0025, 0.006))
+    """Contact marker radius (m): 2.5 % of the hand's size, 3 .. 7 mm — wider than an arrow's head
+    (3 mm), so an arrow pointing at the camera leaves a ring of marker around it."""
+    return float(np.clip(0.025 * hand_size, 0.003, 0.007))
 
 
 def cone_height(object_length: float, hand_size: float) -> float:

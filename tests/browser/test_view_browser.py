@@ -107,7 +107,7 @@ def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
         x, y = to_pixels(scene, np.asarray(p)) + [canvas["x"], canvas["y"]]
         assert 0 <= x < left and 0 <= y < canvas["height"], f"contact {k} at ({x:.0f}, {y:.0f}) px is off the free view"
         i, j = round(y), round(x)
-        if not marks[max(i - 3, 0) : i + 4, max(j - 3, 0) : j + 4].any():
+        if not marks[max(i - 5, 0) : i + 6, max(j - 5, 0) : j + 6].any():  # within 5 px of its centre
             hidden.append(k)
     assert not hidden, f"{hand_id}: contacts {hidden} of {len(markers)} not visible (no magenta at their pixel)"
     assert not errors, f"WebGL errors in the console: {errors[:2]}"
