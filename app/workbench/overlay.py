@@ -19,7 +19,6 @@ only moves their results into viser, and re-creates a node only when its instanc
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -43,7 +42,6 @@ POINT_RADIUS = 0.0025  # m
 CONE_OPACITY = 0.35  # faint enough that a marker seen through its own cone (camera inside it) stays magenta
 PENETRATION_COLOR = (230, 0, 0)
 PENETRATION_RADIUS = 0.004  # m, the red marker at a penetrating link's deepest point
-NICE_STEPS = (1.0, 2.0, 5.0)
 MIN_CAPACITY = 8  # instances a batched node starts with; it doubles when more contacts appear
 
 
@@ -133,18 +131,6 @@ def arrow_points(contacts: Sequence[Contact] | ContactArrays, f_world: np.ndarra
     p = _arrays(contacts).positions
     keep = np.all(np.isfinite(f), axis=1) & np.any(f != 0.0, axis=1)
     return np.stack([p[keep], p[keep] + scale * f[keep]], axis=1) if np.any(keep) else np.zeros((0, 2, 3))
-
-
-def auto_newtons_per_cm(f_world: np.ndarray, longest_cm: float = 3.0) -> float:
-    """A round arrow scale (N per cm: 1, 2 or 5 × 10^k) that draws the largest force about `longest_cm` long."""
-    f = np.asarray(f_world, dtype=float).reshape(-1, 3)
-    norms = np.linalg.norm(f[np.all(np.isfinite(f), axis=1)], axis=1)
-    largest = float(norms.max()) if norms.size else 0.0
-    if largest <= 0.0:
-        return 1.0
-    raw = largest / longest_cm
-    decade = 10.0 ** math.floor(math.log10(raw))
-    return next((s * decade for s in NICE_STEPS if s * decade >= raw), 10.0 * decade)
 
 
 def scale_from_newtons_per_cm(newtons_per_cm: float) -> float:

@@ -11,10 +11,10 @@ from app.core.analyses import friction_use as friction_used
 from app.core.analyses import margin_class_index, margin_classes
 from app.core.grasp import Contact, contact_from_normal
 from app.core.rotations import matrices_from_wxyz
+from app.workbench.layers import nice_newtons_per_cm
 from app.workbench.overlay import (
     MARGIN_COLORS,
     arrow_points,
-    auto_newtons_per_cm,
     cone_instances,
     point_instances,
     scale_from_newtons_per_cm,
@@ -106,12 +106,11 @@ def test_forces_without_a_solution_get_no_arrow(rng) -> None:
     assert arrow_points([], np.zeros((0, 3)), 0.01).shape == (0, 2, 3)
 
 
-@pytest.mark.parametrize(("largest", "expected"), [(0.45, 0.2), (1.0, 0.5), (3.0, 1.0), (250.0, 100.0), (0.0, 1.0)])
-def test_automatic_arrow_scale_is_a_round_number(largest: float, expected: float) -> None:
-    f = np.array([[largest, 0.0, 0.0], [0.1 * largest, 0.0, 0.0]])
-    npc = auto_newtons_per_cm(f, longest_cm=3.0)
+@pytest.mark.parametrize(("largest", "expected"), [(0.45, 0.2), (1.0, 0.5), (3.0, 1.0), (250.0, 100.0), (0.0, None)])
+def test_automatic_arrow_scale_is_a_round_number(largest: float, expected: float | None) -> None:
+    npc = nice_newtons_per_cm(largest, longest_cm=3.0)
     assert npc == pytest.approx(expected)
-    if largest:
+    if npc is not None:
         assert largest / npc <= 3.0 + 1e-9, "the largest arrow is at most 3 cm"
 
 
