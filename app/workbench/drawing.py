@@ -436,6 +436,14 @@ class ObjectDrawing:
             self.gizmo.position = np.asarray(position, dtype=float) + matrices_from_wxyz(q[None])[0] @ self.offset
             self.gizmo.wxyz = q
 
+    def gizmo_points(self) -> np.ndarray:
+        """(7, 3) m: the gizmo's centre and its arrows' ends, world (none before it exists), to keep in view."""
+        if self.gizmo is None:
+            return np.zeros((0, 3))
+        R = matrices_from_wxyz(np.asarray(self.gizmo.wxyz, dtype=float)[None])[0]
+        ends = np.concatenate([np.zeros((1, 3)), float(self.gizmo.scale) * np.concatenate([R.T, -R.T])])
+        return np.asarray(self.gizmo.position, dtype=float) + ends
+
     def pose(self) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
         """The object's pose (position m, wxyz) the gizmo holds it at (None before the gizmo exists)."""
         if self.gizmo is None:

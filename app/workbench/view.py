@@ -272,7 +272,7 @@ class ClientView:
             if preset != "fit":
                 self._preset = preset
             hand_points = self.drawing.world_points(result.link_poses)
-            points = np.concatenate([hand_points, self.object.world_points(result.obj)])
+            points = np.concatenate([hand_points, self.object.world_points(result.obj), self.object.gizmo_points()])
             if len(points) == 0:
                 return
             center = self.drawing.center
