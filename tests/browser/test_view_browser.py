@@ -19,6 +19,7 @@ import pytest
 
 from tests.browser.test_workbench_browser import (
     PATIENCE_MS,
+    close_notices,
     close_on_the_preset,
     control,
     open_workbench,
@@ -48,13 +49,6 @@ def magenta(pixels: np.ndarray) -> np.ndarray:
 
 def view_tab(page: Any) -> None:
     page.get_by_role("tab", name="View").click()
-
-
-def close_notices(page: Any) -> None:
-    """Close the "software WebGL" notice viser shows in this headless Chromium (it covers the scene)."""
-    buttons = page.locator(".mantine-Notification-root button")
-    for k in range(buttons.count()):
-        buttons.nth(k).click()
 
 
 def fit(page: Any, base: str, session_id: int) -> dict[str, Any]:

@@ -351,9 +351,17 @@ def steady_scene(base: str, session_id: int) -> dict[str, Any]:
     return last[0]
 
 
+def close_notices(page: Any) -> None:
+    """Close the "software WebGL" notice viser shows in this headless Chromium (it covers the scene's top left)."""
+    buttons = page.locator(".mantine-Notification-root button")
+    for k in range(buttons.count()):
+        buttons.nth(k).click()
+
+
 def drag_the_gizmo(page: Any, base: str, session_id: int, pixels: float = 40.0) -> tuple[dict, dict, np.ndarray]:
     """Drag one arrow of the object's gizmo `pixels` along itself with the mouse; returns the session's
     state before and after (re-planned) and the arrow's world direction."""
+    close_notices(page)
     before = sessions(base)[session_id]
     scene = steady_scene(base, session_id)
     canvas = page.locator("canvas").first.bounding_box()
