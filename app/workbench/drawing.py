@@ -25,7 +25,7 @@ from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.rotations import matrices_from_wxyz, wxyz_from_matrices
 from app.workbench.layers import XRAY_OPACITY, link_opacities
-from app.workbench.props import fresh_name, retire, set_props
+from app.workbench.props import set_props
 from app.workbench.shapes import UnitMesh, unit_mesh
 
 log = logging.getLogger(__name__)
@@ -197,7 +197,7 @@ class HandDrawing:
             for nodes, opacity in ((self._nodes, None), (self._ghosts, XRAY_OPACITY)):
                 nodes.append(
                     scene.add_batched_meshes_simple(
-                        fresh_name(f"{HAND_ROOT}/{batch.kind}{k}" + ("_xray" if opacity else "")),
+                        f"{HAND_ROOT}/{batch.kind}{k}" + ("_xray" if opacity else ""),
                         batch.geometry.vertices,
                         batch.geometry.faces,
                         batched_wxyzs=wxyzs,
@@ -267,7 +267,8 @@ class HandDrawing:
 
     def remove(self) -> None:
         """Remove everything this drawing added."""
-        retire(self._nodes + self._ghosts)
+        for node in self._nodes + self._ghosts:
+            node.remove()
         self._ghosts = []
         self._nodes, self._batches, self._all = [], [], _concatenated([])
         self._link_index, self._highlighted = {}, frozenset()

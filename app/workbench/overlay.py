@@ -29,7 +29,7 @@ from app.core.analyses import MARGIN_CLASSES
 from app.core.grasp import Contact
 from app.core.plan import Penetration
 from app.core.rotations import wxyz_from_matrices
-from app.workbench.props import fresh_name, retire, set_props
+from app.workbench.props import set_props
 from app.workbench.shapes import unit_mesh
 
 ROOT = "/grasp"
@@ -201,7 +201,8 @@ class ContactOverlay:
         return self.show(_EMPTY, _EMPTY, np.zeros((0, 2, 3)), None)
 
     def remove(self) -> None:
-        retire(list(self._nodes.values()))  # hidden now, removed once no frame draws them
+        for node in self._nodes.values():
+            node.remove()
         self._nodes.clear()
         if self._arrows is not None:
             self._arrows.remove()
@@ -224,10 +225,10 @@ class ContactOverlay:
         padded = _padded(inst, capacity)
         if node is None or len(node.batched_positions) != capacity:
             if node is not None:
-                retire([node])
+                node.remove()
             unit = unit_mesh(mesh)
             node = self._nodes[key] = self._scene.add_batched_meshes_simple(
-                fresh_name(f"{ROOT}/{key}"),
+                f"{ROOT}/{key}",
                 unit.vertices,
                 unit.faces,
                 batched_wxyzs=padded.wxyzs,

@@ -10,10 +10,6 @@ tests/workbench/test_props.py; with another layout it falls back to the public s
 
 from __future__ import annotations
 
-import contextlib
-import itertools
-import threading
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -46,38 +42,3 @@ def set_props(handle: viser.SceneNodeHandle, **values: Any) -> int:
     if updates:
         impl.api._queue_scene_message(_messages.SceneNodeUpdateMessage(impl.name, updates))
     return len(updates)
-
-
-_serial = itertools.count()
-
-
-def fresh_name(name: str) -> str:
-    """`name` with a serial number: a node replacing a retired one must not share its name (removing the
-    retired node later would remove the new one)."""
-    return f"{name}_{next(_serial)}"
-
-
-RETIRE_DELAY_S = 0.5  # s between hiding a batched node and removing it
-
-
-def retire(handles: Sequence[viser.SceneNodeHandle]) -> None:
-    """Hide these nodes now, remove them RETIRE_DELAY_S later.
-
-    viser 1.1.1's client can draw a removed batched mesh one more frame after disposing it, with its
-    uint `instanceIndex` attribute already unbound: Chromium logs GL_INVALID_OPERATION "Vertex shader
-    input type does not match the type of the bound vertex attribute" once per removed node (12 for a
-    hand of 12 batches). An invisible node is not drawn, so by the time it is removed no frame uses it."""
-    handles = list(handles)
-    if not handles:
-        return
-    for handle in handles:
-        handle.visible = False
-
-    def remove() -> None:
-        for handle in handles:
-            with contextlib.suppress(Exception):  # the tab closed meanwhile: nothing left to remove
-                handle.remove()
-
-    timer = threading.Timer(RETIRE_DELAY_S, remove)
-    timer.daemon = True
-    timer.start()

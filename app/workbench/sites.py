@@ -7,7 +7,7 @@ import numpy as np
 import viser
 
 from app.core.hand import HandModel
-from app.workbench.props import fresh_name, retire, set_props
+from app.workbench.props import set_props
 from app.workbench.shapes import unit_mesh
 
 SITE_COLOR = (0, 190, 230)
@@ -36,7 +36,7 @@ class SensorSites:
         self._T = np.stack([np.asarray(s.T_link_site, dtype=float) for s in sites])
         unit = unit_mesh("sphere")
         self._node = self._scene.add_batched_meshes_simple(
-            fresh_name("/sites"),
+            "/sites",
             unit.vertices,
             unit.faces,
             batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(sites), 1)),
@@ -67,6 +67,6 @@ class SensorSites:
 
     def remove(self) -> None:
         if self._node is not None:
-            retire([self._node])
+            self._node.remove()
             self._node = None
         self.count = 0
