@@ -19,8 +19,7 @@ only moves their results into viser, and re-creates a node only when its instanc
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,12 +36,12 @@ ROOT = "/grasp"
 MARGIN_COLORS = {"inside": (46, 184, 92), "near": (240, 180, 30), "violated": (225, 45, 45), "unknown": (150, 150, 150)}
 _CLASS_COLORS = np.array([MARGIN_COLORS[k] for k in MARGIN_CLASSES], dtype=np.uint8)
 ARROW_COLOR = (255, 90, 0)
-POINT_COLOR = (20, 20, 20)
+POINT_COLOR = (235, 0, 235)  # magenta: no hand, object, cone or arrow colour comes near it
 DEFAULT_CONE_HEIGHT = 0.015  # m
 POINT_RADIUS = 0.0025  # m
+CONE_OPACITY = 0.35  # faint enough that a marker seen through its own cone (camera inside it) stays magenta
 PENETRATION_COLOR = (230, 0, 0)
 PENETRATION_RADIUS = 0.004  # m, the red marker at a penetrating link's deepest point
-NICE_STEPS = (1.0, 2.0, 5.0)
 MIN_CAPACITY = 8  # instances a batched node starts with; it doubles when more contacts appear
 
 
@@ -134,18 +133,6 @@ def arrow_points(contacts: Sequence[Contact] | ContactArrays, f_world: np.ndarra
     return np.stack([p[keep], p[keep] + scale * f[keep]], axis=1) if np.any(keep) else np.zeros((0, 2, 3))
 
 
-def auto_newtons_per_cm(f_world: np.ndarray, longest_cm: float = 3.0) -> float:
-    """A round arrow scale (N per cm: 1, 2 or 5 × 10^k) that draws the largest force about `longest_cm` long."""
-    f = np.asarray(f_world, dtype=float).reshape(-1, 3)
-    norms = np.linalg.norm(f[np.all(np.isfinite(f), axis=1)], axis=1)
-    largest = float(norms.max()) if norms.size else 0.0
-    if largest <= 0.0:
-        return 1.0
-    raw = largest / longest_cm
-    decade = 10.0 ** math.floor(math.log10(raw))
-    return next((s * decade for s in NICE_STEPS if s * decade >= raw), 10.0 * decade)
-
-
 def scale_from_newtons_per_cm(newtons_per_cm: float) -> float:
     """Arrow scale in m per N from a 'N per cm' figure."""
     return 0.01 / newtons_per_cm
@@ -190,6 +177,8 @@ class ContactOverlay:
         self._nodes: dict[str, viser.BatchedMeshHandle] = {}
         self._arrows: viser.ArrowsHandle | None = None
         self.drawn = Drawn()
+        self.shown = {"points": True, "cones": True, "arrows": True, "penetrations": True}  # layer switches
+        self.on_click_point: Callable[[int], None] = lambda index: None  # a contact marker clicked
 
     def show(
         self,
@@ -202,7 +191,7 @@ class ContactOverlay:
         """Draw these instances (in place when the counts are unchanged); `markers`: penetration markers."""
         markers = _EMPTY if markers is None else markers
         self._batched("points", "sphere", points, opacity=None)
-        self._batched("cones", "cone", cones, opacity=0.75)
+        self._batched("cones", "cone", cones, opacity=CONE_OPACITY)
         self._batched("penetrations", "sphere", markers, opacity=None)
         self._show_arrows(arrows)
         self.drawn = Drawn(len(points), len(arrows), len(cones), newtons_per_cm, len(markers))
@@ -225,10 +214,11 @@ class ContactOverlay:
         so a contact appearing or vanishing mid-drag re-sends arrays, not a whole new node."""
         node = self._nodes.get(key)
         n = len(inst)
-        if n == 0:
+        if n == 0 or not self.shown[key]:
             if node is not None:
                 node.visible = False
-            return
+            if n == 0:
+                return
         capacity = len(node.batched_positions) if node is not None else 0
         if n > capacity:
             capacity = max(MIN_CAPACITY, 1 << (n - 1).bit_length())
@@ -237,7 +227,7 @@ class ContactOverlay:
             if node is not None:
                 node.remove()
             unit = unit_mesh(mesh)
-            self._nodes[key] = self._scene.add_batched_meshes_simple(
+            node = self._nodes[key] = self._scene.add_batched_meshes_simple(
                 f"{ROOT}/{key}",
                 unit.vertices,
                 unit.faces,
@@ -249,7 +239,10 @@ class ContactOverlay:
                 lod="off",
                 cast_shadow=False,
                 receive_shadow=False,
+                visible=self.shown[key],
             )
+            if key == "points":
+                node.on_click(self._clicked)
             return
         set_props(
             node,
@@ -258,7 +251,26 @@ class ContactOverlay:
             batched_scales=padded.scales,
             batched_colors=padded.colors,
         )
-        node.visible = True
+        node.visible = self.shown[key]
+
+    def _clicked(self, event: viser.SceneNodePointerEvent) -> None:
+        if event.instance_index is not None and event.instance_index < self.drawn.contacts:
+            self.on_click_point(int(event.instance_index))
+
+    def set_shown(self, **layers: bool) -> None:
+        """Turn nodes on or off (points, cones, arrows, penetrations); an empty node stays hidden."""
+        self.shown.update(layers)
+        counts = {"points": self.drawn.contacts, "cones": self.drawn.cones, "penetrations": self.drawn.penetrations}
+        for key, node in self._nodes.items():
+            node.visible = self.shown[key] and counts[key] > 0
+        if self._arrows is not None:
+            self._arrows.visible = self.shown["arrows"] and self.drawn.arrows > 0
+
+    def visible(self) -> dict[str, bool]:
+        """Which nodes the browser is told to draw now."""
+        seen = {key: bool(node.visible) for key, node in self._nodes.items()}
+        seen["arrows"] = self._arrows is not None and bool(self._arrows.visible)
+        return seen
 
     def _show_arrows(self, points: np.ndarray) -> None:
         if len(points) == 0:
@@ -273,7 +285,8 @@ class ContactOverlay:
                 shaft_radius=0.0012,
                 head_radius=0.003,
                 head_length=0.006,
+                visible=self.shown["arrows"],
             )
             return
         self._arrows.points = points
-        self._arrows.visible = True
+        self._arrows.visible = self.shown["arrows"]

@@ -208,7 +208,9 @@ def test_pick_a_hand_move_a_joint_close_it_see_the_forces_and_drag_the_object(
     before, after, direction = drag_the_gizmo(page_a, live_server, id_a)
     shift = np.subtract(after["object_position"], before["object_position"])
     assert abs(shift @ direction) > 0.9 * np.linalg.norm(shift), "the object moved along the dragged arrow"
-    assert after["scene"]["gizmo_position"] == pytest.approx(after["object_position"]), "planned where the gizmo is"
+    gizmo = after["scene"]
+    held = np.add(gizmo["gizmo_position"], R_world_camera(gizmo["gizmo_wxyz"]) @ np.asarray(gizmo["object_in_gizmo"]))
+    assert held == pytest.approx(after["object_position"]), "planned where the gizmo holds the object"
     assert (after["contacts"], after["total_normal_force"]) != (before["contacts"], before["total_normal_force"]), (
         "contacts and forces recomputed at the new pose"
     )
@@ -349,9 +351,17 @@ def steady_scene(base: str, session_id: int) -> dict[str, Any]:
     return last[0]
 
 
+def close_notices(page: Any) -> None:
+    """Close the "software WebGL" notice viser shows in this headless Chromium (it covers the scene's top left)."""
+    buttons = page.locator(".mantine-Notification-root button")
+    for k in range(buttons.count()):
+        buttons.nth(k).click()
+
+
 def drag_the_gizmo(page: Any, base: str, session_id: int, pixels: float = 40.0) -> tuple[dict, dict, np.ndarray]:
     """Drag one arrow of the object's gizmo `pixels` along itself with the mouse; returns the session's
     state before and after (re-planned) and the arrow's world direction."""
+    close_notices(page)
     before = sessions(base)[session_id]
     scene = steady_scene(base, session_id)
     canvas = page.locator("canvas").first.bounding_box()

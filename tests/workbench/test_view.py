@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,10 @@ def test_a_tab_draws_the_hand_as_batched_nodes_and_its_object(tab) -> None:
     session, view = tab
     assert view.panels.status.content.startswith(f"**Session {session.session_id}**")
     assert view.drawing.instance_count == 10 and len(view.drawing._nodes) == 1, "10 boxes in one node"
-    assert view.object.gizmo is not None and np.allclose(view.object.gizmo.position, (0.0, 0.0, 0.06))
+    assert view.object.gizmo is not None and np.allclose(view.object.pose()[0], (0.0, 0.0, 0.06))
+    offset = np.asarray(view.object.gizmo.position) - (0.0, 0.0, 0.06)
+    assert offset[2] > 0.018, "the gizmo sits above the ball (away from the palm), outside it: it covers no contact"
+    assert np.allclose(view.object._mesh.position, -view.object.offset), "the ball hangs back at its own place"
     assert list(view.panels.hand.sliders) == ["f0_base", "f0_prox", "f1_base", "f1_prox", "f2_base", "f2_prox"]
     assert view.panels.object.picker.value == "ball (document)"
     hand_tab = view.panels.hand._container
@@ -67,9 +71,10 @@ def test_the_gizmo_moves_the_object_and_contacts_follow(tab) -> None:
     session.request_update()
     snap = session.snapshot()
     assert snap.contacts == 0 and snap.arrows == 0
-    assert snap.object_position == pytest.approx((0.0, 0.0, 0.2)) and snap.object_wxyz == pytest.approx((1, 0, 0, 0))
+    expected = np.array([0.0, 0.0, 0.2]) + snap.scene.object_in_gizmo  # the gizmo holds the object at its offset
+    assert snap.object_position == pytest.approx(expected) and snap.object_wxyz == pytest.approx((1, 0, 0, 0))
     assert snap.scene is not None and snap.scene.image_size == (800, 600), "the camera the (fake) browser reported"
-    assert snap.scene.gizmo_position == pytest.approx((0.0, 0.0, 0.2)) and 0.025 <= snap.scene.gizmo_scale <= 0.05
+    assert snap.scene.gizmo_position == pytest.approx((0.0, 0.0, 0.2)) and 0.015 <= snap.scene.gizmo_scale <= 0.035
     assert view.overlay._arrows.visible is False
     assert "no contact" in view.panels.status.content
 
@@ -108,3 +113,46 @@ def test_an_infeasible_plan_says_it_is_finding_the_cause_then_names_it(tab) -> N
     assert "infeasible" in status and "finding the cause" not in status
     assert session.snapshot().reason in status, "the cause, as the session reports it"
     assert "ε =" in view.panels.quality.content
+
+
+def test_clicking_a_contact_shows_its_forces_as_the_plan_has_them(tab) -> None:
+    session, view = tab
+    session.request_action("close")
+    settle(session)
+    plan = session.result.plan
+    view.inspect_contact(1)
+    card = view.view_panel.inspect.content
+    c, f = plan.contacts[1], plan.forces
+    assert card.startswith("**Contact 2**") and f"`{c.link}`" in card
+    assert f"Fn = {f.f_contact[1, 2]:.3g} N" in card and f"cone margin {f.cone_margin[1]:.3g} N" in card
+    assert f"|Ft| = {np.hypot(*f.f_contact[1, :2]):.3g} N" in card
+
+
+def test_layers_switch_nodes_and_the_touching_links_go_see_through(tab) -> None:
+    session, view = tab
+    session.request_action("close")
+    settle(session)
+    touching = {c.link for c in session.result.plan.contacts}
+    see_through = view.drawing.opacities < 1.0
+    links = view.drawing._all.links
+    expected = np.isin(links, [view.drawing._link_index[n] for n in touching if n in view.drawing._link_index])
+    assert see_through.any() and np.array_equal(see_through, expected), "auto: exactly the links in contact"
+    solid_scales = np.concatenate([n.batched_scales for n in view.drawing._nodes])
+    assert np.all(solid_scales[see_through] == 0) and np.all(solid_scales[~see_through] > 0), "drawn by the x-ray node"
+    view.apply_layers(view.layers.with_layer("contacts", False))
+    assert view.overlay._nodes["points"].visible is False and view.overlay._nodes["cones"].visible is True
+    assert session.snapshot().scene.visible["contacts"] is False
+    view.apply_layers(replace(view.layers, xray="x-ray", hand=False))
+    assert np.all(view.drawing.opacities < 1.0) and not view.drawing.visible
+    view.highlight_joint("f0_prox")
+    assert view.drawing.joint_highlighted == (view.drawing._link_index["f0_proximal"],)
+
+
+def test_the_top_preset_looks_down_and_the_fit_uses_the_reported_canvas(tab) -> None:
+    session, view = tab
+    view.frame("top")
+    camera = view.client.camera
+    axis = np.subtract(camera.look_at, camera.position)
+    assert axis[2] / np.linalg.norm(axis) < -0.99, "from above"
+    shot, assumed = view._shot()
+    assert shot.canvas == (800, 600) and not assumed
