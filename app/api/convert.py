@@ -8,7 +8,6 @@ document the shape and the tests check the answers against them.
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 from fastapi.responses import Response
@@ -20,6 +19,7 @@ except ImportError:  # pragma: no cover - depends on the environment
 
 from app.api.schemas import Pose
 from app.core.objects import pose_from
+from app.core.plan_json import column, num, quats_wxyz, rows  # noqa: F401  (re-exported: one definition)
 from app.core.rotations import wxyz_from_matrices
 
 
@@ -39,35 +39,9 @@ def transform(pose: Pose) -> np.ndarray:
     return pose_from(pose.position, pose.quaternion)
 
 
-def quats_wxyz(R: np.ndarray) -> list[list[float]]:
-    """Unit quaternions [w, x, y, z] (w >= 0) of (n, 3, 3) rotation matrices, as JSON lists (one conversion)."""
-    if len(R) == 0:
-        return []
-    return wxyz_from_matrices(R).tolist()
-
-
-def rows(a) -> list[list[float | None]]:
-    """(n, k) array as a list of n lists of floats, NaN / inf as None (one check for the whole array)."""
-    values = np.asarray(a, dtype=float)
-    if np.all(np.isfinite(values)):
-        return values.tolist()
-    return [[num(x) for x in row] for row in values]
-
-
-def column(a) -> list[float | None]:
-    """(n,) array as a list of floats, NaN / inf as None."""
-    return nums(a)
-
-
 def frame_pose(T: np.ndarray) -> dict:
     """{"position", "quaternion"} of a (4, 4) transform."""
     return {"position": T[:3, 3].tolist(), "quaternion": quat_wxyz(T[:3, :3])}
-
-
-def num(x) -> float | None:
-    """A float, or None when NaN / infinite (JSON has neither)."""
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def nums(a) -> list[float | None]:
