@@ -45,7 +45,7 @@ from app.api.protocol import JsonErrorHttpToolsProtocol
 from app.api.security import SecurityMiddleware, SecurityPolicy, generate_token, token_needed
 from app.settings import Settings, get_settings
 from app.storage import HandCatalogue, Sandbox, SandboxLimits, Store, default_data_dir
-from app.workbench import relay, routes
+from app.workbench import page, relay, routes
 from app.workbench.hands import HandLibrary
 from app.workbench.server import Workbench
 
@@ -93,7 +93,10 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        workbench = Workbench(settings.hand, library=workbench_library, viser_port=settings.viser_port)
+        scenes = parts.store.root / "scenes"  # shared scene links, beside the uploads
+        workbench = Workbench(
+            settings.hand, library=workbench_library, viser_port=settings.viser_port, scenes_dir=scenes
+        )
         await run_in_threadpool(workbench.start)
         app.state.workbench = workbench
         parts.store.sandbox.warm()  # a parsing process ready before the first upload
@@ -133,6 +136,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
         app.include_router(api.router, prefix=API_PREFIX)
     app.include_router(routes.router, prefix=API_PREFIX)
     app.include_router(relay.router)  # the websocket route must come before the /workbench mount
+    app.include_router(page.router)  # the page with its tab-key script, before the mount too
     app.mount(relay.PREFIX, relay.client_files(), name="workbench")
     app.mount("/", StaticFiles(directory=static_dir(settings), html=True), name="landing")
     return app

@@ -8,8 +8,10 @@ has neither).
 from __future__ import annotations
 
 import math
+from typing import Any, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from app.core.analyses import friction_use
 from app.core.hand import HandModel
@@ -17,25 +19,25 @@ from app.core.plan import GraspPlan
 from app.core.rotations import wxyz_from_matrices
 
 
-def num(x) -> float | None:
+def num(x: Any) -> float | None:
     """A float, or None when NaN / infinite."""
     x = float(x)
     return x if math.isfinite(x) else None
 
 
-def column(a) -> list[float | None]:
+def column(a: ArrayLike) -> list[float | None]:
     """(n,) array as a list of floats, NaN / inf as None (one check for the whole array)."""
     values = np.asarray(a, dtype=float).reshape(-1)
     if np.all(np.isfinite(values)):
-        return values.tolist()
+        return cast(list[float | None], values.tolist())
     return [num(x) for x in values]
 
 
-def rows(a) -> list[list[float | None]]:
+def rows(a: ArrayLike) -> list[list[float | None]]:
     """(n, k) array as a list of n lists of floats, NaN / inf as None (one check for the whole array)."""
     values = np.asarray(a, dtype=float)
     if np.all(np.isfinite(values)):
-        return values.tolist()
+        return cast(list[list[float | None]], values.tolist())
     return [[num(x) for x in row] for row in values]
 
 
@@ -43,10 +45,10 @@ def quats_wxyz(R: np.ndarray) -> list[list[float]]:
     """Unit quaternions [w, x, y, z] (w >= 0) of (n, 3, 3) rotation matrices, as JSON lists (one conversion)."""
     if len(R) == 0:
         return []
-    return wxyz_from_matrices(R).tolist()
+    return cast(list[list[float]], wxyz_from_matrices(R).tolist())
 
 
-def plan_answer(p: GraspPlan, hand: HandModel | None, mu: float | None = None) -> dict:
+def plan_answer(p: GraspPlan, hand: HandModel | None, mu: float | None = None) -> dict[str, Any]:
     """The response body of a plan, as plain dicts and lists (`mu`: the plan's friction coefficient, for each
     contact's friction use; None: not reported)."""
     f = p.forces

@@ -167,13 +167,31 @@ class SessionView(Protocol):
 
     def show_message(self, where: str, message: str) -> None:
         """A problem with the user's input: `where` is fields (object fields), object (upload, closing,
-        planning) or plots; empty clears it."""
+        planning), plots or scene (scene files, undo, exports); empty clears it."""
 
     def show_progress(self, label: str) -> None:
         """Slow work running (`label`), or done (empty)."""
 
     def show_plot(self, key: str, figure: Any) -> None:
         """Show a plotly figure: 'torques', 'force_map' (Plots tab) or 'utilisation' (Forces tab)."""
+
+    def select_hand(self, hand_id: str) -> None:
+        """Put the hand picker on `hand_id` without it counting as a user edit (a scene being opened)."""
+
+    def set_settings(self, settings: PlanSettings) -> None:
+        """Put the Forces tab at `settings`, without it counting as a user edit."""
+
+    def show_history(self, undo: int, redo: int) -> None:
+        """How many steps undo and redo can take."""
+
+    def show_link(self, path: str) -> None:
+        """Show the link (a path on this server) that reopens the tab's scene."""
+
+    def send_file(self, name: str, data: bytes) -> None:
+        """Let the browser download `data` as the file `name`."""
+
+    def render_png(self) -> bytes:
+        """A PNG of the scene as the tab's camera sees it (blocks until the browser rendered it)."""
 
     def scene_state(self) -> SceneState | None:
         """The tab's camera and gizmo (None before the browser reported its camera)."""

@@ -17,6 +17,7 @@ import viser
 
 from app.core import defaults  # a tab's load case until a preset states one
 from app.core.gfo import METHODS
+from app.workbench.contract import PlanSettings
 from app.workbench.guard import Guard
 
 NEAR_LIMIT = 0.8
@@ -109,6 +110,17 @@ class ForcesPanel:
             self.margin.value = float(margin)  # type: ignore[misc]  # viser's setter
             gx, gy, gz = (float(g) for g in gravity)
             self.gravity.value = (gx, gy, gz)  # type: ignore[misc]
+
+    def set_settings(self, s: PlanSettings) -> None:
+        """Every field at `s` (a scene opened), not reported as a user edit."""
+        with self._guard.muted():
+            self.live.value = bool(s.live)  # type: ignore[misc]  # viser's setters
+            self.method.value = s.method  # type: ignore[misc]
+            self.set_load_case(s.margin, s.gravity)
+            fx, fy, fz, mx, my, mz = (float(w) for w in s.wrench)
+            self.force.value = (fx, fy, fz)  # type: ignore[misc]
+            self.moment.value = (mx, my, mz)  # type: ignore[misc]
+            self.scale.value = float(s.newtons_per_cm)  # type: ignore[misc]
 
     def show_torques(self, names=(), utilisation: np.ndarray | None = None) -> None:
         """The bars for these joints (nothing when `utilisation` is None); rebuilt only when what they

@@ -1,4 +1,4 @@
-"""The GUI panel of one tab: status lines on top, then four tabs — Hand, Object, Forces, Plots.
+"""The GUI panel of one tab: status lines on top, then five tabs — Hand, Object, Forces, Plots, Scene.
 
 All elements are created through the tab's own `client.gui`, so they are local to that tab.
 Programmatic changes are muted (`Guard`): only the user's edits reach the session.
@@ -21,6 +21,7 @@ from app.workbench.panel_forces import ForcesPanel
 from app.workbench.panel_hand import HandPanel
 from app.workbench.panel_object import ObjectPanel
 from app.workbench.panel_plots import PlotsPanel
+from app.workbench.panel_scene import ScenePanel
 
 FORCE_RESOLUTION_N = 1e-6  # N: a total force below this is solver round-off (e.g. -2e-17 N), shown as 0
 MIN_PAYLOAD_KG = 1e-4  # kg: a payload below 0.1 g is no load at all (e.g. 6.7e-13 kg)
@@ -121,6 +122,8 @@ class Panels:
             self.forces = ForcesPanel(gui, self.guard, forces_tab)
         with tabs.add_tab("Plots", viser.Icon.CHART_LINE) as plots_tab:
             self.plots = PlotsPanel(gui, self.guard, plots_tab)
+        with tabs.add_tab("Scene", viser.Icon.DEVICE_FLOPPY):
+            self.scene = ScenePanel(gui, self.guard)
         self.tabs = tabs
 
     def show_status(self, markdown: str) -> None:

@@ -25,6 +25,8 @@ from fastapi.staticfiles import StaticFiles
 from starlette.websockets import WebSocketDisconnect, WebSocketState
 from websockets.asyncio.client import ClientConnection, connect
 
+from app.workbench import tabkey
+
 log = logging.getLogger(__name__)
 
 CLIENT_DIR = Path(viser.__file__).resolve().parent / "client" / "build"
@@ -61,6 +63,7 @@ async def relay(websocket: WebSocket) -> None:
             compression=None,  # as viser does: its frames are already compact msgpack
             max_size=None,  # viser -> browser frames can be large (meshes); viser bounds them
             open_timeout=10,
+            additional_headers=tabkey.headers(websocket.path_params.get("rest", "")),  # the tab's key, its scene
         )
     except (OSError, websockets.exceptions.WebSocketException, TimeoutError) as exc:
         log.warning("relay: cannot reach viser at %s: %s", workbench.ws_url, exc)

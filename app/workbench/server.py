@@ -14,11 +14,16 @@ import contextlib
 import io
 import logging
 import threading
+from pathlib import Path
 
 import viser
 import websockets.asyncio.server
 
+from app.core.errors import HandbenchError
+from app.workbench import tabkey
 from app.workbench.hands import HandLibrary, HandListWatcher, hand_ids, initial_hand_id
+from app.workbench.scene_file import Scene
+from app.workbench.scene_store import SharedScenes, TabScenes
 from app.workbench.session import Session, SessionSnapshot
 from app.workbench.view import ClientView
 
@@ -57,10 +62,13 @@ class Workbench:
     """Owns the `viser.ViserServer` and maps its client ids to `Session`s; lists and loads hands from
     `library` (the app's hand catalogue, given by the composition root)."""
 
-    def __init__(self, default_hand: str, *, library: HandLibrary, viser_port: int = 0):
+    def __init__(self, default_hand: str, *, library: HandLibrary, viser_port: int = 0, scenes_dir: Path | None = None):
+        """`scenes_dir`: where shared scenes are kept (None: in memory)."""
         self.default_hand = default_hand
         self._library = library
         self._viser_port = viser_port
+        self.shared = SharedScenes(scenes_dir)
+        self.tabs = TabScenes()
         self._server: viser.ViserServer | None = None
         self._lock = threading.Lock()  # guards _sessions
         self._sessions: dict[int, Session] = {}
@@ -143,7 +151,10 @@ class Workbench:
             log.exception("hand library unavailable")
             client.gui.add_markdown(f"**Session {client.client_id}**\n\n**Error:** no hand library ({exc})")
             return
-        session = Session(client.client_id, self.library, ClientView(client, hand_ids, first))
+        tab, scene_id = self._handshake(client.client_id)
+        keep = None if tab is None else (lambda scene: self.tabs.put(tab, scene))
+        view = ClientView(client, hand_ids, first)
+        session = Session(client.client_id, self.library, view, shared=self.shared, keep=keep)
         with self._lock:
             self._sessions[client.client_id] = session
         # Connect and disconnect callbacks share viser's pool and may run in either order; viser
@@ -152,7 +163,41 @@ class Workbench:
         if client.client_id not in self._server.get_clients():
             self._close_session(client)
             return
-        session.request_update()
+        scene, problem = self._initial_scene(tab, scene_id)
+        if problem:
+            session.say("scene", problem)
+        if scene is not None:
+            session.open_scene(scene)
+        else:
+            session.request_update()
+
+    def _handshake(self, client_id: int) -> tuple[str | None, str | None]:
+        """The tab key and shared scene id the relay passed with this client's handshake (`app.workbench.tabkey`).
+
+        viser 1.1.1 keeps each client's websocket connection (with its handshake request) in its server's
+        `_live_connections`, and has no public way to it; a viser without it gives (None, None): tabs
+        then start afresh on a reload."""
+        connections = getattr(getattr(self._server, "_websock_server", None), "_live_connections", {})
+        request = getattr(connections.get(client_id), "request", None)
+        if request is None:
+            return None, None
+        tab, scene = request.headers.get(tabkey.TAB_HEADER), request.headers.get(tabkey.SCENE_HEADER)
+        path = f"tab/{tab}" + (f"/scene/{scene}" if scene else "")
+        return tabkey.tab_of(path) if tab else (None, None)
+
+    def _initial_scene(self, tab: str | None, scene_id: str | None) -> tuple[Scene | None, str]:
+        """What a new tab shows: its own latest scene (a reload), else the shared one, else the default (None);
+        and why a shared scene cannot be shown."""
+        if tab is not None and (latest := self.tabs.get(tab)) is not None:
+            return latest, ""
+        if scene_id is None:
+            return None, ""
+        try:
+            scene = self.shared.get(scene_id)
+            self.library.get_hand(scene.hand_id)
+        except HandbenchError as exc:
+            return None, f"the shared scene cannot be opened: {exc.message}"
+        return scene, ""
 
     def _close_session(self, client: viser.ClientHandle) -> None:
         """viser disconnect callback (thread pool): free the tab's session."""

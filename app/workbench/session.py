@@ -18,6 +18,7 @@ composes them.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -25,7 +26,7 @@ import numpy as np
 from app.core.errors import HandbenchError
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
-from app.workbench import objects
+from app.workbench import objects, scene_file
 from app.workbench.actions import ACTIONS
 from app.workbench.actions.grasp import QUALITY_DELAY_S, after_pass
 from app.workbench.contract import (
@@ -38,6 +39,7 @@ from app.workbench.contract import (
     SessionView,
 )
 from app.workbench.hands import HandLibrary
+from app.workbench.history import History
 from app.workbench.jobs import Worker
 from app.workbench.objects import ObjectCache
 from app.workbench.pipeline import (
@@ -51,6 +53,8 @@ from app.workbench.pipeline import (
     status_changed,
     undiagnosed,
 )
+from app.workbench.scene_file import Scene
+from app.workbench.scene_store import SharedScenes
 from app.workbench.state import SessionState
 
 __all__ = [
@@ -78,11 +82,24 @@ log = logging.getLogger(__name__)
 class Session:
     """One tab: its hand, configuration and last result, updated by a coalescing pipeline."""
 
-    def __init__(self, session_id: int, library: HandLibrary, view: SessionView):
+    def __init__(
+        self,
+        session_id: int,
+        library: HandLibrary,
+        view: SessionView,
+        *,
+        shared: SharedScenes | None = None,
+        keep: Callable[[Scene], None] | None = None,
+    ):
+        """`shared`: where "Share link" stores scenes; `keep`: called with the scene of every pass (the
+        tab's latest, for a reload)."""
         self.session_id = session_id
         self.library = library
         self.view = view
         self.state = SessionState()
+        self.history = History()
+        self.shared = shared
+        self._keep = keep
         self._objects = ObjectCache()  # the rest: the passing thread's own, no lock
         self._poses = PoseMemo()
         self._pose_memo: tuple[object, np.ndarray] = (None, np.eye(4))  # (gizmo pose, its T_world_object)
@@ -107,12 +124,16 @@ class Session:
             current, q = self.state.hand, self.state.q
         hand, rebuilding = current, False
         try:
+            pending = self.state.take_scene()
             inputs = self.view.read_inputs()
             if hand is None or inputs.hand_id != hand.id:
                 hand = self.library.get_hand(inputs.hand_id)
                 rebuilding = True  # from here on a failure leaves the view half rebuilt
                 q = self._show_new_hand(hand)
                 inputs = self.view.read_inputs()
+            shown = None if pending is None else self._apply_scene(hand, pending)
+            if shown is not None:
+                q, inputs = shown, self.view.read_inputs()
             q = q_from_inputs(hand, inputs.q, q)
             obj, object_error = self._object(hand, inputs)
             result = compute(hand, q, obj, inputs.settings, object_error=object_error, pose_fn=self._poses)
@@ -124,6 +145,8 @@ class Session:
         generation = self.state.record_pass(hand, q, result)
         if generation is not None:
             self._show_pass(hand, result, generation, object_error or inputs.input_error)
+            if not (object_error or inputs.input_error):
+                self._remember(hand, q, inputs, result)
 
     def _show_new_hand(self, hand: HandModel) -> np.ndarray:
         """Rebuild the tab for a newly picked hand, in its open pose; that pose (rad)."""
@@ -179,6 +202,51 @@ class Session:
         with self.state.lock:
             self.state.last_object = obj
         return obj, ""
+
+    # ---- scenes: undo, files, links ----------------------------------------------------------------
+    def _remember(self, hand: HandModel, q: np.ndarray, inputs: SessionInputs, result: SessionResult) -> None:
+        """The pass's scene: a step of the history, and the tab's latest (for a reload)."""
+        names = dict(zip(hand.actuated_names, map(float, q), strict=True))
+        scene = scene_file.scene_of(hand.id, names, inputs.obj, result.obj, inputs.object_pose, inputs.settings)
+        self.history.record(scene)
+        self.view.show_history(*self.history.counts())
+        if self._keep is not None:
+            self._keep(scene)
+
+    def check_scene(self, scene: Scene) -> Scene:
+        """`scene` checked against its hand (built if need be) and this tab's upload; InvalidInputError /
+        HandNotFoundError name what cannot be shown."""
+        with self.state.lock:
+            upload = self.state.upload
+        return scene_file.resolve(self.library.get_hand(scene.hand_id), scene, upload)
+
+    def open_scene(self, scene: Scene) -> None:
+        """Show `scene` at the next pass (its hand first, if it is another)."""
+        with self.state.lock:
+            self.state.pending_scene = scene
+        self.view.select_hand(scene.hand_id)
+        self.request_update()
+
+    def _apply_scene(self, hand: HandModel, scene: Scene) -> np.ndarray | None:
+        """Put the tab's joints, object, pose and settings at `scene` (its hand is shown); its q (rad), or
+        None, and the panel says why, if it cannot be shown."""
+        with self.state.lock:
+            upload = self.state.upload
+        try:
+            scene = scene_file.resolve(hand, scene, upload)
+        except HandbenchError as exc:
+            self.history.cancel_expected()
+            self.say("scene", exc.message)
+            return None
+        q = np.clip(hand.q_from_names(dict(scene.q)), hand.lower, hand.upper)
+        with self.state.lock:
+            self.state.q = q
+        if scene.obj is not None:
+            choices = objects.choices(hand, upload)
+            self.view.set_object(hand, choices, scene_file.object_inputs(scene.obj), scene_file.pose_of(scene.obj))
+        self.view.set_settings(scene.settings)
+        self.view.set_joints(hand, q)
+        return q
 
     # ---- what the actions use -----------------------------------------------------------------
     def request_action(self, name: str, payload: Any = None) -> None:

@@ -22,6 +22,7 @@ from app.core.rotations import wxyz_from_matrices
 from app.workbench.contract import SceneState, SessionResult, SessionSnapshot
 from app.workbench.objects import Upload
 from app.workbench.overlay import Drawn
+from app.workbench.scene_file import Scene
 
 
 @dataclass(eq=False)
@@ -45,6 +46,7 @@ class SessionState:
     generation: int = 0  # passes shown; a quality job belongs to one generation
     last_object: GraspObject | None = None  # the last object whose fields were valid
     upload: Upload | None = None  # the uploaded mesh the session keeps
+    pending_scene: Scene | None = None  # a scene to show at the next pass (loaded, undone, shared)
 
     def begin_request(self) -> bool:
         """Count a request and mark the state dirty; True if the caller must run the passes (nobody is)."""
@@ -107,6 +109,12 @@ class SessionState:
                 return False
             self.messages[where] = message
             return True
+
+    def take_scene(self) -> Scene | None:
+        """The scene waiting to be shown, once."""
+        with self.lock:
+            scene, self.pending_scene = self.pending_scene, None
+            return scene
 
     def close(self) -> None:
         with self.lock:

@@ -32,6 +32,14 @@ CONE_HEIGHT_RANGE = (0.01, 0.025)  # m
 
 
 DEFAULT_LENGTH = 0.03  # m, the object size assumed without an object
+RENDER_TIMEOUT_S = 30.0  # s: a software-rendered (SwiftShader) tab takes seconds
+
+
+def png_bytes(image: np.ndarray) -> bytes:
+    """An (H, W, 3 or 4) uint8 image as PNG bytes (imageio: viser's own encoder dependency)."""
+    import imageio.v3 as iio
+
+    return bytes(iio.imwrite("<bytes>", np.ascontiguousarray(image), extension=".png"))
 
 
 def cone_height(length: float) -> float:
@@ -145,6 +153,8 @@ class ClientView:
     def show_message(self, where: str, message: str) -> None:
         if where == "plots":
             self.panels.plots.show_message(message)
+        elif where == "scene":
+            self.panels.scene.show_message(message)
         else:
             self.panels.object.show_message(message, sticky=where != "fields")
 
@@ -156,6 +166,27 @@ class ClientView:
             self.panels.forces.show_chart(figure)
         else:
             self.panels.plots.show_plot(key, figure)
+
+    def select_hand(self, hand_id: str) -> None:
+        self.panels.hand.select(hand_id)
+
+    def set_settings(self, settings: PlanSettings) -> None:
+        self.panels.forces.set_settings(settings)
+
+    def show_history(self, undo: int, redo: int) -> None:
+        self.panels.scene.show_history(undo, redo)
+
+    def show_link(self, path: str) -> None:
+        self.panels.scene.show_link(path)
+
+    def send_file(self, name: str, data: bytes) -> None:
+        self.client.send_file_download(name, data, save_immediately=True)
+
+    def render_png(self) -> bytes:
+        camera = self.client.camera
+        width, height = max(int(camera.image_width), 64), max(int(camera.image_height), 64)
+        image = self.client.get_render(height, width, transport_format="png", timeout=RENDER_TIMEOUT_S)
+        return png_bytes(image)
 
     def scene_state(self) -> SceneState | None:
         camera, gizmo = self.client.camera, self.object.gizmo

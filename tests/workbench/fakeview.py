@@ -43,6 +43,10 @@ class FakeView:
         self.max_active = 0
         self.fail_show_hand: set[str] = set()
         self.loads: list[Any] = []  # load cases set by the session (preset picked)
+        self.history: tuple[int, int] = (0, 0)  # (undo, redo) steps the Scene tab shows
+        self.link = ""  # the share link shown
+        self.files: dict[str, bytes] = {}  # files sent for download, by name
+        self.png = b"\x89PNG fake"  # what render_png returns
 
     # -- what the test does -----------------------------------------------------------------------
     def set_inputs(self, hand_id: str | None = None, **q_deg: float) -> None:
@@ -68,9 +72,10 @@ class FakeView:
         self.loads.append(load)
         self.set_settings(margin=load.margin, gravity=tuple(load.gravity))
 
-    def set_settings(self, **fields: Any) -> None:
+    def set_settings(self, settings: PlanSettings | None = None, **fields: Any) -> None:
+        """As the session calls it (a whole `PlanSettings`), or from a test with field overrides."""
         with self._lock:
-            self.settings = replace(self.settings, **fields)
+            self.settings = replace(settings or self.settings, **fields)
 
     @property
     def last(self) -> SessionResult:
@@ -135,6 +140,22 @@ class FakeView:
 
     def show_plot(self, key: str, figure: Any) -> None:
         self.plots[key] = figure
+
+    def select_hand(self, hand_id: str) -> None:
+        with self._lock:
+            self.hand_id = hand_id
+
+    def show_history(self, undo: int, redo: int) -> None:
+        self.history = (undo, redo)
+
+    def show_link(self, path: str) -> None:
+        self.link = path
+
+    def send_file(self, name: str, data: bytes) -> None:
+        self.files[name] = data
+
+    def render_png(self) -> bytes:
+        return self.png
 
     def scene_state(self) -> None:
         return None

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
-from app.workbench.actions import grasp, joints, plots, scene_object
+from app.workbench.actions import grasp, joints, plots, scene, scene_object
 
 if TYPE_CHECKING:
     from app.core.hand import HandModel
@@ -29,6 +29,14 @@ ACTIONS: Mapping[str, Action] = {
     "plot_torques": plots.plot_torques,
     "plot_force_map": plots.plot_force_map,
     "refresh_hands": joints.refresh_hands,
+    "undo": scene.undo,
+    "redo": scene.redo,
+    "save_scene": scene.save_scene,
+    "load_scene": scene.load_scene,
+    "share_scene": scene.share_scene,
+    "export_json": scene.export_json,
+    "export_csv": scene.export_csv,
+    "screenshot": scene.screenshot,
 }
 
 __all__ = ["ACTIONS", "Action"]

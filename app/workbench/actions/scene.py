@@ -1,0 +1,123 @@
+"""The Scene tab's buttons: undo / redo, download and load a scene file, share a link, export, screenshot.
+
+Undo and redo show a scene of the tab's history (`app.workbench.history`); loading reads and checks the
+file on the worker (the hand it names may have to be built) and shows it only if it checks out, else
+the panel names the problem and the tab stays as it was. Exports are the plan the tab shows now.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from app.core.hand import HandModel
+from app.workbench import export, scene_file
+from app.workbench.jobs import Job
+from app.workbench.pipeline import error_message
+
+if TYPE_CHECKING:
+    from app.workbench.session import Session
+
+
+def undo(session: Session, hand: HandModel, _: Any) -> None:
+    scene = session.history.undo()
+    if scene is None:
+        session.say("scene", "nothing to undo")
+        return
+    session.say("scene", "")
+    session.open_scene(scene)
+
+
+def redo(session: Session, hand: HandModel, _: Any) -> None:
+    scene = session.history.redo()
+    if scene is None:
+        session.say("scene", "nothing to redo")
+        return
+    session.say("scene", "")
+    session.open_scene(scene)
+
+
+def save_scene(session: Session, hand: HandModel, _: Any) -> None:
+    """Download the scene the tab shows as `<hand>-scene.json`."""
+    scene = session.history.current
+    if scene is None:
+        session.say("scene", "nothing to save yet: the tab has not shown a scene")
+        return
+    note = " (its object is a mesh uploaded in this tab: not in the file)" if _uploaded(scene) else ""
+    session.say("scene", f"saved{note}" if note else "")
+    session.view.send_file(f"{scene.hand_id}-scene.json", scene_file.dumps(scene))
+
+
+def load_scene(session: Session, hand: HandModel, payload: Any) -> None:
+    """Read an uploaded scene file (name, bytes) on the worker; show it if it checks out."""
+    name, data = payload
+
+    def run() -> scene_file.Scene:
+        scene = scene_file.loads(data)
+        return session.check_scene(scene)
+
+    def apply(scene: scene_file.Scene) -> None:
+        session.say("scene", "")
+        session.open_scene(scene)
+
+    session.worker.submit(
+        Job(
+            "load_scene",
+            run=run,
+            apply=apply,
+            fail=lambda exc: session.say("scene", f"{name}: {error_message(exc)}"),
+            label=f"Reading {name}…",
+        )
+    )
+
+
+def share_scene(session: Session, hand: HandModel, _: Any) -> None:
+    """Store the scene server side; the panel shows the link that opens it."""
+    scene = session.history.current
+    if scene is None or session.shared is None:
+        session.say("scene", "nothing to share yet" if scene is None else "sharing is not available here")
+        return
+    scene_id = session.shared.put(scene)
+    session.say("scene", "the link leaves out the tab's uploaded mesh" if _uploaded(scene) else "")
+    session.view.show_link(f"/workbench/?scene={scene_id}")
+
+
+def export_json(session: Session, hand: HandModel, _: Any) -> None:
+    """The plan shown, in the REST answer's shape, with its scene: `<hand>-plan.json`."""
+    body = _shown_body(session, hand)
+    if body is not None:
+        session.view.send_file(f"{hand.id}-plan.json", export.plan_json(body, session.history.current))
+
+
+def export_csv(session: Session, hand: HandModel, _: Any) -> None:
+    """The plan shown as two tables: `<hand>-contacts.csv`, `<hand>-torques.csv`."""
+    body = _shown_body(session, hand)
+    if body is not None:
+        session.view.send_file(f"{hand.id}-contacts.csv", export.contacts_csv(body))
+        session.view.send_file(f"{hand.id}-torques.csv", export.torques_csv(body))
+
+
+def screenshot(session: Session, hand: HandModel, _: Any) -> None:
+    """A PNG of the scene as the tab's camera sees it (rendered by the browser), `<hand>.png`."""
+    session.worker.submit(
+        Job(
+            "screenshot",
+            run=session.view.render_png,
+            apply=lambda png: session.view.send_file(f"{hand.id}.png", png),
+            fail=lambda exc: session.say("scene", f"screenshot failed: {error_message(exc)}"),
+            label="Rendering a screenshot…",
+        )
+    )
+
+
+def _shown_body(session: Session, hand: HandModel) -> dict[str, Any] | None:
+    with session.state.lock:
+        plan, result = session.state.shown, session.state.result
+    if plan is None or result is None or result.obj is None:
+        session.say("scene", "no plan to export: give the hand an object (with Live off, press Plan grasp forces)")
+        return None
+    session.say("scene", "")
+    return export.plan_body(plan, hand, result.obj.mu)
+
+
+def _uploaded(scene: scene_file.Scene) -> bool:
+    return scene.obj is not None and scene.obj.kind == "upload"
