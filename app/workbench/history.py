@@ -45,15 +45,16 @@ class History:
                 return False
             if self._entries and scene.key() == self._entries[self._cursor].key():
                 return False
+            first = not self._entries
             del self._entries[self._cursor + 1 :]  # a new change: no redo past it
-            if self._entries and not self._fresh and now - self._last_change < self._coalesce_s:
+            if not self._fresh and now - self._last_change < self._coalesce_s:
                 self._entries[self._cursor] = scene
             else:
                 self._entries.append(scene)
                 if len(self._entries) > self._capacity:
                     del self._entries[0]
                 self._cursor = len(self._entries) - 1
-            self._fresh = False
+            self._fresh = first  # the tab's first scene is where undo ends: never merged into
             self._last_change = now
             return True
 
