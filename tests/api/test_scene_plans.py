@@ -141,9 +141,8 @@ def test_exports_are_the_rest_answer_and_its_tables(client, closed) -> None:
         assert float(row[col["f_n [N]"]]) == pytest.approx(c["force_local"][2], abs=1e-6)
         assert float(row[col["x [m]"]]) == pytest.approx(c["position"][0], abs=1e-12)
         assert float(row[col["f_world_z [N]"]]) == pytest.approx(c["force_world"][2], abs=1e-6)
-        assert math.hypot(
-            *map(float, (row[col["normal_x [1]"]], row[col["normal_y [1]"]], row[col["normal_z [1]"]]))
-        ) == pytest.approx(1.0)
+        normal = [float(row[col[f"normal_{a} [1]"]]) for a in "xyz"]
+        assert normal == pytest.approx(c["normal"], abs=1e-12) and math.hypot(*normal) == pytest.approx(1.0)
 
     torques = list(csv.reader(io.StringIO(view.files[f"{HAND}-torques.csv"].decode())))
     assert tuple(torques[0]) == ("joint", "torque [N·m]", "limit [N·m]", "utilisation [1]")
