@@ -1,0 +1,55 @@
+"""Where scenes wait between page loads (app/workbench/scene_store.py), the tab key in the websocket path
+(app/workbench/tabkey.py) and the page's script that puts it there (app/workbench/page.py)."""
+
+from __future__ import annotations
+
+import hashlib
+
+import pytest
+
+from app.core.errors import InvalidInputError
+from app.workbench import page, scene_file, tabkey
+from app.workbench.scene_file import Scene
+from app.workbench.scene_store import SharedScenes, TabScenes
+
+
+def test_a_shared_scene_is_kept_on_disk_by_the_hash_of_its_file(tmp_path) -> None:
+    scene = Scene("tri8", {"middle_mcp": -0.3})
+    scene_id = SharedScenes(tmp_path).put(scene)
+    assert scene_id == hashlib.sha256(scene_file.dumps(scene)).hexdigest()[:16]
+    assert SharedScenes(tmp_path).put(scene) == scene_id, "the same scene, the same link"
+    assert SharedScenes(tmp_path).get(scene_id) == scene, "another worker (or a restart) reads it"
+    assert [p.name for p in tmp_path.iterdir()] == [f"{scene_id}.json"], "no temporary file left"
+    with pytest.raises(InvalidInputError, match="16 hex digits"):
+        SharedScenes(tmp_path).get("../../etc/passwd")
+    with pytest.raises(InvalidInputError, match="no shared scene 'ffffffffffffffff'"):
+        SharedScenes(tmp_path).get("f" * 16)
+    memory = SharedScenes(None)
+    assert memory.get(memory.put(scene)) == scene
+
+
+def test_tab_scenes_keep_the_most_recent_tabs() -> None:
+    tabs = TabScenes(capacity=2)
+    for i in range(3):
+        tabs.put(f"tab{i}", Scene("tri8", {"j": float(i)}))
+    tabs.put("tab1", Scene("tri8", {"j": 9.0}))
+    assert tabs.get("tab0") is None and tabs.get("tab1") == Scene("tri8", {"j": 9.0})
+    assert tabs.get("tab2") is not None
+
+
+def test_only_a_tab_path_gives_handshake_headers() -> None:
+    key = "a1b2c3d4e5f6a7b8c9d0e1f2"
+    assert tabkey.tab_of(f"tab/{key}") == (key, None)
+    assert tabkey.headers(f"tab/{key}/scene/0123456789abcdef") == {
+        tabkey.TAB_HEADER: key,
+        tabkey.SCENE_HEADER: "0123456789abcdef",
+    }
+    for rest in ("", "tab/short", f"tab/{key}/scene/XYZ", f"tab/{key}\r\nX-Evil: 1", f"tab/{key}/../x"):
+        assert tabkey.headers(rest) == {}, rest
+
+
+def test_the_page_is_viser_client_with_the_tab_script_first() -> None:
+    html = page.page_html().decode()
+    head = html.index("<head>")
+    assert html.index(page.SCRIPT) == head + len("<head>"), "before viser's own script reads the URL"
+    assert html.count("<script") == 1 + (page.CLIENT_DIR / "index.html").read_text().count("<script")
