@@ -128,15 +128,18 @@ def test_the_share_link_opens_the_scene_in_another_browser(browser: Any, context
     page.close()
 
     other = browser.new_context(viewport=VIEWPORT)  # no cookies, no history: a colleague's browser
+    other.set_default_timeout(PATIENCE_MS)
     try:
         fresh = other.new_page()
         fresh.goto(live_server + href)
         fresh_id = session_id_of(fresh)
         wait_until(lambda: sessions(live_server)[fresh_id]["hand_id"] == HAND, what="the shared scene's hand")
         same_plan(settled(live_server, fresh_id), shared)
+        fresh.close()
 
         broken = other.new_page()
         broken.goto(live_server + "/workbench/?scene=0000000000000000")
+        session_id_of(broken)  # the default hand instead
         broken.get_by_role("tab", name="Scene").click()
         broken.get_by_text(re.compile("the shared scene cannot be opened: no shared scene")).wait_for(
             timeout=PATIENCE_MS
