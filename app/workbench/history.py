@@ -1,9 +1,11 @@
 """Undo / redo of a tab's changes: a bounded list of scenes with a cursor, a drag coalesced into one step.
 
 Every finished pass offers its scene (`record`). A scene equal to the current one (`Scene.key`) is no
-step. A change that follows the previous one within `coalesce_s` replaces it (the 20 updates a second
-of a slider or gizmo drag make one step), unless the current entry is a fresh start (the first scene,
-or one reached by undo / redo, which a new change must never overwrite). A new step drops the redo
+step. A change of the same parts as the change before it (`parts`: one joint, the object's pose, one
+setting), within `coalesce_s` of it, replaces it: a slider or gizmo drag is one step however slowly the
+browser sends its updates (a software-rendered tab sends one every ~0.7 s), moving two sliders is two.
+The current entry is never replaced when it is a fresh start (the first scene, or one reached by undo /
+redo). A new step drops the redo
 entries; beyond `capacity` the oldest step is forgotten. `undo` / `redo` move the cursor and return the
 scene to show; the pass that shows it is `expected`, so it replaces the entry instead of adding one.
 Thread-safe: passes and buttons run on different threads.
@@ -14,11 +16,12 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import fields
 
 from app.workbench.scene_file import Scene
 
 CAPACITY = 100  # steps kept
-COALESCE_S = 0.6  # s: changes closer together than this are one step (a drag)
+COALESCE_S = 2.0  # s: changes of the same parts closer together than this are one step (a drag)
 
 
 class History:
@@ -47,7 +50,7 @@ class History:
                 return False
             first = not self._entries
             del self._entries[self._cursor + 1 :]  # a new change: no redo past it
-            if not self._fresh and now - self._last_change < self._coalesce_s:
+            if self._continues(scene) and now - self._last_change < self._coalesce_s:
                 self._entries[self._cursor] = scene
             else:
                 self._entries.append(scene)
@@ -57,6 +60,13 @@ class History:
             self._fresh = first  # the tab's first scene is where undo ends: never merged into
             self._last_change = now
             return True
+
+    def _continues(self, scene: Scene) -> bool:
+        """`scene` changes the same parts of the current entry as the current entry changed of the one before."""
+        if self._fresh or self._cursor < 1:
+            return False
+        before, current = self._entries[self._cursor - 1], self._entries[self._cursor]
+        return changed(before, current) == changed(current, scene)
 
     def undo(self) -> Scene | None:
         """The scene before the current one (None: nothing to undo)."""
@@ -88,3 +98,25 @@ class History:
         """(steps that can be undone, steps that can be redone)."""
         with self._lock:
             return max(self._cursor, 0), len(self._entries) - 1 - self._cursor
+
+
+def parts(scene: Scene) -> dict[str, object]:
+    """The parts of a scene one control changes: the hand, each joint, the object's pose, the object's fields,
+    each setting (numbers rounded to 1e-9 of their unit)."""
+    out: dict[str, object] = {"hand": scene.hand_id}
+    out |= {f"q.{name}": round(float(v), 9) for name, v in scene.q.items()}
+    obj = scene.obj
+    if obj is not None:
+        out["pose"] = tuple(round(float(x), 9) for x in (*obj.position, *obj.wxyz))
+        sizes = tuple(round(float(x), 9) for x in obj.size)
+        out["object"] = (obj.choice, obj.kind, sizes, round(obj.mass, 9), round(obj.mu, 9), obj.mesh_units)
+    for f in fields(scene.settings):
+        value = getattr(scene.settings, f.name)
+        out[f"settings.{f.name}"] = tuple(round(float(v), 9) for v in value) if isinstance(value, tuple) else value
+    return out
+
+
+def changed(a: Scene, b: Scene) -> frozenset[str]:
+    """The parts that differ between two scenes."""
+    pa, pb = parts(a), parts(b)
+    return frozenset(k for k in pa.keys() | pb.keys() if pa.get(k) != pb.get(k))

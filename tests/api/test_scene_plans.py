@@ -100,7 +100,7 @@ def test_a_scene_file_loaded_into_a_fresh_tab_gives_the_same_plan(closed) -> Non
 def test_undo_restores_the_joint_value_and_redo_takes_it_again(closed) -> None:
     session, view = closed
     closed_q = session.snapshot().q["middle_mcp"]
-    time.sleep(0.7)  # past the coalescing window: the slider move is a step of its own
+    # one slider right after closing (which moved every joint): another control, so a step of its own
     view.set_inputs(middle_mcp=-40.0)
     session.request_update()
     assert session.snapshot().q["middle_mcp"] == pytest.approx(math.radians(-40.0))

@@ -99,3 +99,19 @@ def test_a_failed_undo_leaves_the_next_pass_a_change(clock: Clock) -> None:
     clock.t += 10
     assert h.record(at(3.0)), "recorded as a change"
     assert h.counts() == (1, 0)
+
+
+def test_a_slow_drag_is_one_step_and_two_sliders_are_two(clock: Clock) -> None:
+    """A software-rendered tab sends a slider's updates ~0.7 s apart: still one step per control."""
+    h = History(coalesce_s=2.0, clock=clock)
+    h.record(Scene("tri8", {"a": 0.0, "b": 0.0}))
+    for i in range(1, 6):
+        clock.t += 0.7
+        h.record(Scene("tri8", {"a": 0.1 * i, "b": 0.0}))
+    assert h.counts() == (1, 0), "one slider's slow drag"
+    for i in range(1, 4):
+        clock.t += 0.3  # right after: but another slider
+        h.record(Scene("tri8", {"a": 0.5, "b": 0.1 * i}))
+    assert h.counts() == (2, 0), "the second slider is a step of its own"
+    assert h.undo() == Scene("tri8", {"a": 0.5, "b": 0.0})
+    assert h.undo() == Scene("tri8", {"a": 0.0, "b": 0.0})
