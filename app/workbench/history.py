@@ -3,7 +3,7 @@
 Every finished pass offers its scene (`record`). A scene equal to the current one (`Scene.key`) is no
 step. A change of the same parts as the change before it (`parts`: one joint, the object's pose, one
 setting), within `coalesce_s` of it, replaces it: a slider or gizmo drag is one step however slowly the
-browser sends its updates (a software-rendered tab sends one every ~0.7 s), moving two sliders is two.
+browser sends its updates (a software-rendered tab on a loaded machine: seconds apart), moving two sliders is two.
 The current entry is never replaced when it is a fresh start (the first scene, or one reached by undo /
 redo). A new step drops the redo
 entries; beyond `capacity` the oldest step is forgotten. `undo` / `redo` move the cursor and return the
@@ -21,7 +21,7 @@ from dataclasses import fields
 from app.workbench.scene_file import Scene
 
 CAPACITY = 100  # steps kept
-COALESCE_S = 2.0  # s: changes of the same parts closer together than this are one step (a drag)
+COALESCE_S = 5.0  # s: changes of the same parts closer together than this are one step (a drag)
 
 
 class History:

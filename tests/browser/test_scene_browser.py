@@ -26,7 +26,6 @@ from tests.browser.test_workbench_browser import (
     PATIENCE_MS,
     PATIENCE_S,
     close_on_the_preset,
-    drag_slider,
     image_std,
     open_workbench,
     pick,
@@ -54,10 +53,12 @@ def same_plan(a: dict[str, Any], b: dict[str, Any]) -> None:
 def settled(base: str, session_id: int) -> dict[str, Any]:
     """The session's state once its quality is computed and no job runs."""
     wait_until(
-        lambda: (s := sessions(base).get(session_id)) is not None
-        and s["passes"] > 0
-        and not s["busy"]
-        and (s["contacts"] == 0 or s["epsilon"] is not None),
+        lambda: (
+            (s := sessions(base).get(session_id)) is not None
+            and s["passes"] > 0
+            and not s["busy"]
+            and (s["contacts"] == 0 or s["epsilon"] is not None)
+        ),
         what=f"session {session_id} to settle",
     )
     return sessions(base)[session_id]
@@ -148,6 +149,21 @@ def test_the_share_link_opens_the_scene_in_another_browser(browser: Any, context
         other.close()
 
 
+def move_slider(page: Any, joint: str, fraction: float) -> None:
+    """Press `joint`'s thumb and release it at `fraction` of its track in one mouse move: one update (on a
+    loaded machine a software-rendered tab sends a many-step drag's updates seconds apart; how a drag
+    becomes one undo step is tests/workbench/test_history.py's)."""
+    thumb = slider_thumb(page, joint)
+    box = thumb.bounding_box()
+    root = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
+    assert box is not None and root is not None
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + box["width"] / 2, y)
+    page.mouse.down()
+    page.mouse.move(root["x"] + fraction * root["width"], y)
+    page.mouse.up()
+
+
 def test_undo_puts_the_dragged_joint_back(context: Any, live_server: str) -> None:
     page, session_id = open_workbench(context, live_server)
     pick(page, "Hand", HAND)
@@ -156,8 +172,8 @@ def test_undo_puts_the_dragged_joint_back(context: Any, live_server: str) -> Non
     before = settled(live_server, session_id)["q"][JOINT]
     assert before == pytest.approx(math.radians(-30.0))
 
-    drag_slider(page, JOINT, 0.05)  # towards -38 deg
-    wait_until(lambda: sessions(live_server)[session_id]["q"][JOINT] < math.radians(-33.0), what="the drag")
+    move_slider(page, JOINT, 0.05)  # towards -38 deg
+    wait_until(lambda: sessions(live_server)[session_id]["q"][JOINT] < math.radians(-33.0), what="the move")
     dragged = settled(live_server, session_id)["q"][JOINT]
     scene_tab(page)
     page.get_by_role("button", name="Undo").click()
