@@ -25,8 +25,11 @@ class ScenePanel:
         self.share = gui.add_button("Share link", icon=viser.Icon.LINK, hint="a link that opens this scene")
         self.link = gui.add_markdown("")
         self.export_json = gui.add_button("Export plan (JSON)", icon=viser.Icon.JSON, hint="the REST answer's shape")
-        self.export_csv = gui.add_button(
-            "Export CSV", icon=viser.Icon.FILE_SPREADSHEET, hint="contacts and forces; joint torques (two files)"
+        self.export_contacts = gui.add_button(
+            "Contacts CSV", icon=viser.Icon.FILE_SPREADSHEET, hint="positions, normals, forces (contact and world)"
+        )
+        self.export_torques = gui.add_button(
+            "Torques CSV", icon=viser.Icon.FILE_SPREADSHEET, hint="joint torques, limits, utilisation"
         )
         self.screenshot = gui.add_button("Screenshot (PNG)", icon=viser.Icon.CAMERA)
         self.message = gui.add_markdown("")
@@ -37,7 +40,8 @@ class ScenePanel:
             (self.save, "save_scene"),
             (self.share, "share_scene"),
             (self.export_json, "export_json"),
-            (self.export_csv, "export_csv"),
+            (self.export_contacts, "export_contacts"),
+            (self.export_torques, "export_torques"),
             (self.screenshot, "screenshot"),
         ):
             handle.on_click(guard.action(name))

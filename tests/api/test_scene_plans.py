@@ -118,7 +118,8 @@ def test_undo_restores_the_joint_value_and_redo_takes_it_again(closed) -> None:
 def test_exports_are_the_rest_answer_and_its_tables(client, closed) -> None:
     session, view = closed
     session.request_action("export_json")
-    session.request_action("export_csv")
+    session.request_action("export_contacts")
+    session.request_action("export_torques")
     exported = json.loads(view.files[f"{HAND}-plan.json"])
     GraspPlanResponse.model_validate(exported["plan"])  # the REST answer's shape
     assert exported["scene"]["format"] == "handbench-scene"

@@ -68,15 +68,11 @@ def scene_tab(page: Any) -> None:
     page.get_by_role("tab", name="Scene").click()
 
 
-def download(page: Any, button: str, count: int = 1) -> list[tuple[str, bytes]]:
-    """Click `button` and collect the `count` files it downloads (name, bytes)."""
-    files = []
-    with page.expect_download(timeout=PATIENCE_MS) as first:
+def download(page: Any, button: str) -> list[tuple[str, bytes]]:
+    """Click `button`; the file it downloads (name, bytes)."""
+    with page.expect_download(timeout=PATIENCE_MS) as info:
         page.get_by_role("button", name=button).click()
-    files.append(first.value)
-    while len(files) < count:
-        files.append(page.wait_for_event("download", timeout=PATIENCE_MS))
-    return [(d.suggested_filename, Path(d.path()).read_bytes()) for d in files]
+    return [(info.value.suggested_filename, Path(info.value.path()).read_bytes())]
 
 
 def test_save_reload_and_load_give_the_same_plan(context: Any, live_server: str, tmp_path: Path) -> None:
@@ -214,7 +210,7 @@ def test_exports_are_the_rest_plan_of_the_same_scene(context: Any, live_server: 
         assert mine["force_world"] == pytest.approx(theirs["force_world"], abs=1e-6)
     assert plan["quality"]["epsilon"] == pytest.approx(answer["quality"]["epsilon"], rel=1e-6)
 
-    files = dict(download(page, "Export CSV", count=2))
+    files = dict(download(page, "Contacts CSV") + download(page, "Torques CSV"))
     contacts = list(csv.DictReader(io.StringIO(files[f"{HAND}-contacts.csv"].decode())))
     assert len(contacts) == len(answer["contacts"])
     for row, c in zip(contacts, answer["contacts"], strict=True):

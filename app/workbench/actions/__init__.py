@@ -35,7 +35,8 @@ ACTIONS: Mapping[str, Action] = {
     "load_scene": scene.load_scene,
     "share_scene": scene.share_scene,
     "export_json": scene.export_json,
-    "export_csv": scene.export_csv,
+    "export_contacts": scene.export_contacts,
+    "export_torques": scene.export_torques,
     "screenshot": scene.screenshot,
 }
 

@@ -88,11 +88,18 @@ def export_json(session: Session, hand: HandModel, _: Any) -> None:
         session.view.send_file(f"{hand.id}-plan.json", export.plan_json(body, session.history.current))
 
 
-def export_csv(session: Session, hand: HandModel, _: Any) -> None:
-    """The plan shown as two tables: `<hand>-contacts.csv`, `<hand>-torques.csv`."""
+def export_contacts(session: Session, hand: HandModel, _: Any) -> None:
+    """The plan shown's contacts and forces as a table: `<hand>-contacts.csv` (one file a click: browsers hold
+    back a second download started without a click)."""
     body = _shown_body(session, hand)
     if body is not None:
         session.view.send_file(f"{hand.id}-contacts.csv", export.contacts_csv(body))
+
+
+def export_torques(session: Session, hand: HandModel, _: Any) -> None:
+    """The plan shown's joint torques as a table: `<hand>-torques.csv`."""
+    body = _shown_body(session, hand)
+    if body is not None:
         session.view.send_file(f"{hand.id}-torques.csv", export.torques_csv(body))
 
 
