@@ -188,15 +188,15 @@ class Workbench:
     def _initial_scene(self, tab: str | None, scene_id: str | None) -> tuple[Scene | None, str]:
         """What a new tab shows: its own latest scene (a reload), else the shared one, else the default (None);
         and why a shared scene cannot be shown."""
-        if tab is not None and (latest := self.tabs.get(tab)) is not None:
-            return latest, ""
-        if scene_id is None:
+        latest = None if tab is None else self.tabs.get(tab)
+        if latest is None and scene_id is None:
             return None, ""
+        what = "the tab's last scene" if latest is not None else "the shared scene"
         try:
-            scene = self.shared.get(scene_id)
-            self.library.get_hand(scene.hand_id)
+            scene = latest if latest is not None else self.shared.get(scene_id or "")
+            self.library.get_hand(scene.hand_id)  # e.g. an uploaded hand deleted since
         except HandbenchError as exc:
-            return None, f"the shared scene cannot be opened: {exc.message}"
+            return None, f"{what} cannot be opened: {exc.message}"
         return scene, ""
 
     def _close_session(self, client: viser.ClientHandle) -> None:

@@ -53,3 +53,22 @@ def test_the_page_is_viser_client_with_the_tab_script_first() -> None:
     head = html.index("<head>")
     assert html.index(page.SCRIPT) == head + len("<head>"), "before viser's own script reads the URL"
     assert html.count("<script") == 1 + (page.CLIENT_DIR / "index.html").read_text().count("<script")
+
+
+def test_a_new_tab_shows_its_last_scene_else_the_shared_one_else_the_default() -> None:
+    from app.core import library
+    from app.workbench.server import Workbench
+
+    bench = Workbench("tri9", library=library)  # not started: what a connecting tab is given
+    shared = Scene("tri8", {"middle_mcp": -0.2})
+    scene_id = bench.shared.put(shared)
+    assert bench._initial_scene(None, None) == (None, "")
+    assert bench._initial_scene("tabkey01", scene_id) == (shared, "")
+    latest = Scene("quad4", {})
+    bench.tabs.put("tabkey01", latest)
+    assert bench._initial_scene("tabkey01", scene_id) == (latest, ""), "a reload: the tab's own latest"
+    scene, why = bench._initial_scene("tabkey02", "0123456789abcdef")
+    assert scene is None and why.startswith("the shared scene cannot be opened: no shared scene")
+    bench.tabs.put("tabkey03", Scene("gone_hand", {}))
+    scene, why = bench._initial_scene("tabkey03", None)
+    assert scene is None and "the tab's last scene cannot be opened" in why and "gone_hand" in why
