@@ -13,9 +13,6 @@ import io
 import json
 from typing import Any
 
-from app.core.hand import HandModel
-from app.core.plan import GraspPlan
-from app.core.plan_json import plan_answer
 from app.workbench.scene_file import Scene, to_document
 
 CONTACT_COLUMNS = (
@@ -39,11 +36,6 @@ CONTACT_COLUMNS = (
     "gap [m]",
 )
 TORQUE_COLUMNS = ("joint", "torque [N·m]", "limit [N·m]", "utilisation [1]")
-
-
-def plan_body(plan: GraspPlan, hand: HandModel, mu: float) -> dict[str, Any]:
-    """The REST answer's body for `plan` (`mu`: the friction coefficient it was planned with)."""
-    return plan_answer(plan, hand, mu)
 
 
 def plan_json(body: dict[str, Any], scene: Scene | None) -> bytes:

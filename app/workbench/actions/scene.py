@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from app.core.hand import HandModel
+from app.core.plan_json import plan_answer
 from app.workbench import export, scene_file
 from app.workbench.jobs import Job
 from app.workbench.pipeline import error_message
@@ -123,7 +124,7 @@ def _shown_body(session: Session, hand: HandModel) -> dict[str, Any] | None:
         session.say("scene", "no plan to export: give the hand an object (with Live off, press Plan grasp forces)")
         return None
     session.say("scene", "")
-    return export.plan_body(plan, hand, result.obj.mu)
+    return plan_answer(plan, hand, result.obj.mu)
 
 
 def _uploaded(scene: scene_file.Scene) -> bool:
