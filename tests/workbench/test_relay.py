@@ -71,3 +71,20 @@ def test_no_session_without_a_viewer_camera(client: TestClient) -> None:
         response = client.get("/api/v1/workbench/sessions")
     assert response.status_code == 200
     assert response.json() == {"sessions": []}
+
+
+def test_the_tab_key_and_scene_in_the_path_reach_viser_as_handshake_headers(client: TestClient) -> None:
+    """The page's websocket path `/workbench/tab/<key>/scene/<id>` (app/workbench/page.py): what the server
+    reads back for the new session; any other path gives nothing."""
+    workbench = client.app.state.workbench  # type: ignore[attr-defined]
+    key, scene_id = "0123456789abcdef01234567", "fedcba9876543210"
+
+    def handshakes() -> set[tuple[str | None, str | None]]:
+        return {workbench._handshake(cid) for cid in workbench._server._websock_server._live_connections}
+
+    with client.websocket_connect(f"/workbench/tab/{key}/scene/{scene_id}", subprotocols=[SUBPROTOCOL]) as ws:
+        ws.receive()
+        assert (key, scene_id) in handshakes()
+    with client.websocket_connect("/workbench/tab/not-a-key!", subprotocols=[SUBPROTOCOL]) as ws:
+        ws.receive()
+        assert handshakes() == {(None, None)}
