@@ -1,7 +1,7 @@
 """Undo / redo of a tab's changes: a bounded list of scenes with a cursor, a drag coalesced into one step.
 
 Every finished pass offers its scene (`record`). A scene equal to the current one (`Scene.key`) is no
-step. A change of the same parts as the change before it (`parts`: one joint, the object's pose, one
+step. A change of the same parts as the change before it (`Scene.parts`: one joint, the object's pose, one
 setting), within `coalesce_s` of it, replaces it: a slider or gizmo drag is one step however slowly the
 browser sends its updates (a software-rendered tab on a loaded machine: seconds apart), moving two sliders is two.
 The current entry is never replaced when it is a fresh start (the first scene, or one reached by undo /
@@ -16,7 +16,6 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import fields
 
 from app.workbench.scene_file import Scene
 
@@ -100,23 +99,7 @@ class History:
             return max(self._cursor, 0), len(self._entries) - 1 - self._cursor
 
 
-def parts(scene: Scene) -> dict[str, object]:
-    """The parts of a scene one control changes: the hand, each joint, the object's pose, the object's fields,
-    each setting (numbers rounded to 1e-9 of their unit)."""
-    out: dict[str, object] = {"hand": scene.hand_id}
-    out |= {f"q.{name}": round(float(v), 9) for name, v in scene.q.items()}
-    obj = scene.obj
-    if obj is not None:
-        out["pose"] = tuple(round(float(x), 9) for x in (*obj.position, *obj.wxyz))
-        sizes = tuple(round(float(x), 9) for x in obj.size)
-        out["object"] = (obj.choice, obj.kind, sizes, round(obj.mass, 9), round(obj.mu, 9), obj.mesh_units)
-    for f in fields(scene.settings):
-        value = getattr(scene.settings, f.name)
-        out[f"settings.{f.name}"] = tuple(round(float(v), 9) for v in value) if isinstance(value, tuple) else value
-    return out
-
-
 def changed(a: Scene, b: Scene) -> frozenset[str]:
     """The parts that differ between two scenes."""
-    pa, pb = parts(a), parts(b)
+    pa, pb = a.parts, b.parts
     return frozenset(k for k in pa.keys() | pb.keys() if pa.get(k) != pb.get(k))

@@ -17,10 +17,11 @@ tab only: its scene has no `object` in `plan_request` (the file says so in `work
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from app.core import defaults
@@ -64,10 +65,25 @@ class Scene:
     obj: SceneObject | None = None
     settings: PlanSettings = PlanSettings()  # method, margin, gravity, wrench, live, arrow scale
 
+    @functools.cached_property
+    def parts(self) -> Mapping[str, object]:
+        """The parts one control changes: the hand, each joint, the object's pose, the object's fields, each
+        setting; numbers rounded to 1e-9 of their unit (computed once: the history compares every pass's)."""
+        out: dict[str, object] = {"hand": self.hand_id}
+        out |= {f"q.{name}": round(float(v), 9) for name, v in self.q.items()}
+        obj = self.obj
+        if obj is not None:
+            out["pose"] = tuple(round(float(x), 9) for x in (*obj.position, *obj.wxyz))
+            sizes = tuple(round(float(x), 9) for x in obj.size)
+            out["object"] = (obj.choice, obj.kind, sizes, round(obj.mass, 9), round(obj.mu, 9), obj.mesh_units)
+        for f in fields(self.settings):
+            value = getattr(self.settings, f.name)
+            out[f"settings.{f.name}"] = tuple(round(float(v), 9) for v in value) if isinstance(value, tuple) else value
+        return out
+
     def key(self) -> tuple:
         """Equal for scenes a user cannot tell apart (numbers rounded to 1e-9 of their unit)."""
-        doc = to_document(self)
-        return (json.dumps(_rounded(doc), sort_keys=True),)
+        return tuple(sorted(self.parts.items()))
 
 
 def scene_of(
@@ -282,16 +298,6 @@ def _vector(value: Any, n: int, where: str, bound: float = 1e6) -> tuple[float, 
 def _flag(value: Any, where: str) -> bool:
     if not isinstance(value, bool):
         raise InvalidInputError(f"{where} must be true or false, got {value!r}", field=where)
-    return value
-
-
-def _rounded(value: Any) -> Any:
-    if isinstance(value, float):
-        return round(value, 9)
-    if isinstance(value, dict):
-        return {k: _rounded(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_rounded(v) for v in value]
     return value
 
 
