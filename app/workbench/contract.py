@@ -169,8 +169,9 @@ class SessionView(Protocol):
         """A problem with the user's input: `where` is fields (object fields), object (upload, closing,
         planning) or plots; empty clears it."""
 
-    def show_progress(self, label: str) -> None:
-        """Slow work running (`label`), or done (empty)."""
+    def show_progress(self, label: str, slot: str = "job") -> None:
+        """Slow work running (`label`), or done (empty), in `slot`: "job" (the worker's) or "hand" (a newly
+        picked hand loading, on the pass's thread)."""
 
     def show_plot(self, key: str, figure: Any) -> None:
         """Show a plotly figure: 'torques', 'force_map' (Plots tab) or 'utilisation' (Forces tab)."""

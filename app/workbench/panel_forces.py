@@ -1,8 +1,9 @@
-"""The "Forces" tab: live re-planning or plan on demand (method, λ, gravity, extra wrench), arrow scale,
-and the joint-torque utilisation bars |τ| / τ_max (red past 100 %).
+"""The "Forces" tab: live re-planning or plan on demand (method, λ, gravity, extra wrench), arrow scale;
+and the joint-torque utilisation bars |τ| / τ_max (red past 100 %), which the status block shows.
 
-The bars are one HTML element rebuilt each pass (one message), not a plot: a plotly figure costs
-far more to build than the live path can spend (`bench_update`). The on-demand plan adds a plotly bar chart.
+The bars are HTML rebuilt each pass (part of the status block's one message), not a plot: a plotly figure
+costs far more to build than the live path can spend (`bench_update`). The on-demand plan adds a plotly
+bar chart here.
 """
 
 from __future__ import annotations
@@ -43,28 +44,35 @@ _ROW_TAIL = (
     '<span style="position:absolute;left:66.7%;top:-2px;bottom:-2px;border-left:1px dashed #e02d2d"></span>'
     '</span><span style="width:22%;text-align:right;font-variant-numeric:tabular-nums">{}</span></div>'
 )
-_HEAD = '<div style="font-size:0.8em"><div style="opacity:0.7">|τ| / τ_max (dashed: 100 %)</div>'
+_HEAD = (
+    '<div class="hb-torques" style="font-size:0.8em">'
+    '<div style="opacity:0.7">joint torques |τ| / τ_max (dashed: the limit, 100 %)</div>'
+    '<div style="max-height:112px;overflow-y:auto;padding-right:4px">'
+)
+PASSIVE = "passive"  # the row of a joint no motor drives (it carries no motor torque)
 
 
-def torque_bars_html(names, utilisation: np.ndarray) -> str:
-    """One row per joint: name, a bar of |τ| / τ_max (capped at 150 %, red past 100 %), the percentage."""
+def torque_bars_html(names, utilisation: np.ndarray, passive: frozenset[str] = frozenset()) -> str:
+    """One row per joint: name, a bar of |τ| / τ_max (capped at 150 %, red past 100 %), the percentage;
+    a joint in `passive` (no motor: springs or the linkage hold it) says so instead of "0 %"."""
     rows = [_HEAD]
     for name, u in zip(names, np.asarray(utilisation, dtype=float).tolist(), strict=True):
+        if name in passive:
+            rows.append(_row(name, None, "", PASSIVE))
+            continue
         known = math.isfinite(u)
         rows.append(_row(name, round(u * 100) if known else None, bar_color(u)))
-    rows.append("</div>")
+    rows.append("</div></div>")
     return "".join(rows)
 
 
 @lru_cache(maxsize=4096)
-def _row(name: str, percent: int | None, color: str) -> str:
-    """One joint's row; the bar shows the percentage written beside it (None: the limit is unknown)."""
+def _row(name: str, percent: int | None, color: str, label: str = "") -> str:
+    """One joint's row; the bar shows the percentage written beside it (None: the limit is unknown, or
+    `label` says what the joint is instead)."""
     width = min(percent, 150) / 1.5 if percent is not None else 0.0
-    return (
-        _row_head(name)
-        + _BAR.format(width, color)
-        + _ROW_TAIL.format(f"{percent} %" if percent is not None else "limit ?")
-    )
+    text = label or (f"{percent} %" if percent is not None else "limit ?")
+    return _row_head(name) + (_BAR.format(width, color) if not label else "") + _ROW_TAIL.format(text)
 
 
 class ForcesPanel:
@@ -79,15 +87,14 @@ class ForcesPanel:
         self.force = gui.add_vector3("Extra force (N)", (0.0, 0.0, 0.0), step=0.01)
         self.moment = gui.add_vector3("Extra moment (N·m)", (0.0, 0.0, 0.0), step=0.001)
         self.scale = gui.add_number("Arrows: N per cm (0 = auto)", 0.0, min=0.0, step=0.01)
+        self.scale_note = gui.add_markdown("")
         self.plan = gui.add_button("Plan grasp forces", color="blue", hint="with quality (ε, payload)")
         gui.add_markdown(
             "Arrows: the force each contact applies to the object. Cones: half-angle atan(μ/λ) "
             "(μ and the mass: Object tab); green uses ≤ 90 % of the friction, amber 90–100 %, red slips, "
             "grey: forces not known yet."
         )
-        self.torques = gui.add_html("")
         self._chart: viser.GuiPlotlyHandle | None = None
-        self._torques_key: tuple | None = None
         for handle in (self.live, self.method, self.margin, self.gravity, self.force, self.moment, self.scale):
             handle.on_update(guard.changed)
         self.plan.on_click(guard.action("plan"))
@@ -110,19 +117,12 @@ class ForcesPanel:
             gx, gy, gz = (float(g) for g in gravity)
             self.gravity.value = (gx, gy, gz)  # type: ignore[misc]
 
-    def show_torques(self, names=(), utilisation: np.ndarray | None = None) -> None:
-        """The bars for these joints (nothing when `utilisation` is None); rebuilt only when what they
-        show changes: a whole percentage or a colour (a drag mostly changes neither)."""
-        key = None
-        if utilisation is not None:
-            u = np.asarray(utilisation, dtype=float)
-            shown = np.round(np.nan_to_num(u, nan=-1.0) * 100)
-            key = (tuple(names), shown.tobytes(), tuple(bar_color(x) for x in u.tolist()))
+    def show_scale(self, newtons_per_cm: float | None, *, auto: bool) -> None:
+        """The arrows' scale drawn now (None: no arrows)."""
+        text = "" if newtons_per_cm is None else f"arrows: {newtons_per_cm:.3g} N per cm{' (auto)' if auto else ''}"
         with self._guard.lock:
-            if key == self._torques_key:
-                return
-            self._torques_key = key
-            self.torques.content = "" if utilisation is None else torque_bars_html(names, utilisation)
+            if self.scale_note.content != text:
+                self.scale_note.content = text
 
     def show_chart(self, figure: go.Figure) -> None:
         with self._guard.lock:

@@ -14,10 +14,31 @@ from app.workbench.guard import Guard
 SLIDER_STEP_DEG = 0.1
 
 
-def coupling_lines(hand: HandModel) -> list[str]:
-    """'`b` = 0.67 × `a`' for each coupled joint (they follow their source; no slider)."""
+def joint_groups(hand: HandModel) -> list[tuple[str, tuple[str, ...]]]:
+    """The hand's joints by finger, thumb first, then the other fingers in the hand's order; joints of no
+    finger (a wrist, a palm) last, as "palm"; each group's joints in the hand's joint order."""
+    fingers = sorted(hand.fingers, key=lambda f: f.name != hand.thumb)  # stable: the others keep their order
+    groups = [(f.name, tuple(j.name for j in hand.joints if j.name in f.joints)) for f in fingers]
+    placed = {name for _, names in groups for name in names}
+    rest = tuple(j.name for j in hand.joints if j.name not in placed)
+    return [g for g in groups if g[1]] + ([("palm", rest)] if rest else [])
+
+
+def slider_hint(hand: HandModel, name: str) -> str:
+    """A slider's tooltip: what drives the joint, its range (deg) and torque limit (N·m)."""
+    j = hand.joint(name)
+    drive = {"motor": "motor", "passive": "passive: no motor (the linkage or a spring holds it)"}.get(j.drive, j.drive)
+    limit = "unknown" if j.effort_limit is None else f"{j.effort_limit:.3g} N·m"
+    span = f"{math.degrees(j.lower):.1f} … {math.degrees(j.upper):.1f} deg"
+    return f"{name}: {drive}; range {span}" + (f"; torque limit {limit}" if j.drive != "passive" else "")
+
+
+def coupling_lines(hand: HandModel, names: tuple[str, ...] | None = None) -> list[str]:
+    """'`b` = 0.67 × `a`' for each coupled joint (of `names`, default all; they follow their source; no slider)."""
     lines = []
     for j in hand.joints:
+        if names is not None and j.name not in names:
+            continue
         if not j.actuated and j.source is not None:
             offset = f" {'+' if j.offset >= 0 else '−'} {abs(math.degrees(j.offset)):.3g}°" if j.offset else ""
             lines.append(f"`{j.name}` = {j.multiplier:.3g} × `{j.source}`{offset}")
@@ -79,30 +100,43 @@ class HandPanel:
             return {name: math.radians(s.value) for name, s in self.sliders.items()}
 
     def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
-        """Replace the sliders by `hand`'s, within its limits, at `q` (rad)."""
+        """Replace the sliders by `hand`'s, within its limits, at `q` (rad): one folder per finger, thumb
+        first, then the joints of no finger (a wrist, a palm); a finger's coupled joints listed under it."""
         with self._guard.muted():
             if self._folder is not None:
                 self._folder.remove()
             self.sliders = {}
             self.picker.value = hand.id  # type: ignore[misc]  # viser's setter, hidden by its typing
-            with self._container, self._gui.add_folder("Joints (deg)") as folder:  # back into the Hand tab
+            values = dict(zip(hand.actuated_names, q, strict=True))
+            with self._container, self._gui.add_folder(None) as folder:  # back into the Hand tab
                 self._folder = folder
+                self._gui.add_markdown(f"*{hand.title}*")
                 flags = flag_lines(hand)
                 if flags:
                     self._gui.add_markdown("  \n".join(flags))
-                for name, lo, hi, value in zip(hand.actuated_names, hand.lower, hand.upper, q, strict=True):
-                    slider = self._gui.add_slider(
-                        name,
-                        min=round(math.degrees(lo), 1),
-                        max=round(math.degrees(hi), 1),
-                        step=SLIDER_STEP_DEG,
-                        initial_value=round(math.degrees(value), 1),
-                    )
-                    slider.on_update(self._guard.changed)
-                    self.sliders[name] = slider
-                lines = coupling_lines(hand)
-                if lines:
-                    self._gui.add_markdown("Coupled (follow their source):  \n" + "  \n".join(lines))
+                for group, names in joint_groups(hand):
+                    with self._gui.add_folder(f"{group} (deg)"):
+                        for name in names:
+                            joint = hand.joint(name)
+                            if joint.actuated:
+                                self._add_slider(hand, name, values[name])
+                        lines = coupling_lines(hand, names)
+                        if lines:
+                            self._gui.add_markdown("coupled (follow their source):  \n" + "  \n".join(lines))
+
+    def _add_slider(self, hand: HandModel, name: str, value: float) -> None:
+        joint = hand.joint(name)
+        passive = joint.drive == "passive"
+        slider = self._gui.add_slider(
+            f"{name} · passive" if passive else name,
+            min=round(math.degrees(joint.lower), 1),
+            max=round(math.degrees(joint.upper), 1),
+            step=SLIDER_STEP_DEG,
+            initial_value=round(math.degrees(value), 1),
+            hint=slider_hint(hand, name),
+        )
+        slider.on_update(self._guard.changed)
+        self.sliders[name] = slider
 
     def set_q(self, hand: HandModel, q: np.ndarray) -> None:
         """Move the sliders to `q` (rad), without reporting it as a user edit."""

@@ -1,4 +1,6 @@
-"""The GUI panel of one tab: status lines on top, then four tabs — Hand, Object, Forces, Plots.
+"""The GUI panel of one tab: the status block on top (`app.workbench.status`, always in view), then four
+tabs — Hand, Object, Forces, Plots. The status texts are built here, one way for every hand: units N, N·m,
+g / kg, ms; symbols μ, λ, ε, ΣFn.
 
 All elements are created through the tab's own `client.gui`, so they are local to that tab.
 Programmatic changes are muted (`Guard`): only the user's edits reach the session.
@@ -7,7 +9,9 @@ Programmatic changes are muted (`Guard`): only the user's edits reach the sessio
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections import Counter
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 
 import numpy as np
 import viser
@@ -17,10 +21,11 @@ from app.core.hand import HandModel
 from app.core.plan import GraspPlan
 from app.core.quality import PayloadResult
 from app.workbench.guard import Guard
-from app.workbench.panel_forces import ForcesPanel
+from app.workbench.panel_forces import ForcesPanel, bar_color, torque_bars_html
 from app.workbench.panel_hand import HandPanel
 from app.workbench.panel_object import ObjectPanel
 from app.workbench.panel_plots import PlotsPanel
+from app.workbench.status import STYLE, StatusBlock
 
 FORCE_RESOLUTION_N = 1e-6  # N: a total force below this is solver round-off (e.g. -2e-17 N), shown as 0
 MIN_PAYLOAD_KG = 1e-4  # kg: a payload below 0.1 g is no load at all (e.g. 6.7e-13 kg)
@@ -33,17 +38,26 @@ def newtons(value: float) -> str:
     return "0 N" if abs(value) < FORCE_RESOLUTION_N else f"{value:.3g} N"
 
 
+def milliseconds(seconds: float) -> str:
+    """A duration for people: 3 significant digits in ms (0.84 ms, 12.3 ms, 1230 ms)."""
+    return f"{seconds * 1e3:.3g} ms" if seconds < 1.0 else f"{seconds:.3g} s"
+
+
 def kilograms(mass: float) -> str:
     """A mass for people: grams below 1 kg (38.5 g), else kg (3.05 kg), 3 significant digits."""
     return f"{mass * 1e3:.3g} g" if mass < 1.0 else f"{mass:.3g} kg"
 
 
-def status_markdown(session_id: int, hand: HandModel | None, detail: str) -> str:
-    """The status line; its first words, `Session <id>`, let a reader (or a test) tell tabs apart."""
-    head = f"**Session {session_id}**"
-    if hand is not None:
-        head += f" · {hand.title} (`{hand.id}`) · {len(hand.actuated_names)} actuated joints"
-    return f"{head}\n\n{detail}"
+def hand_line(hand: HandModel | None) -> str:
+    """The hand in one line: its id and its joints counted once (linkage3: "11 joints: 4 motors, 6 passive,
+    1 coupled"); the title (which often states counts of its own) is the Hand tab's."""
+    if hand is None:
+        return ""
+    drives = Counter(j.drive for j in hand.joints)
+    motors = drives.pop("motor", 0)
+    rest = "".join(f", {n} {drive}" for drive, n in sorted(drives.items()))
+    joints = f"{hand.n_joints} joint{'s' if hand.n_joints != 1 else ''}"
+    return f"**{hand.id}** · {joints}: {motors} motor{'s' if motors != 1 else ''}{rest}"
 
 
 def plan_line(plan: GraspPlan | None, *, live: bool, error: str = "") -> str:
@@ -58,7 +72,7 @@ def plan_line(plan: GraspPlan | None, *, live: bool, error: str = "") -> str:
     f = plan.forces
     lines = [status_head(plan), *(f"⚠ {w}" for w in plan.warnings)]
     total = f"ΣFn = {newtons(f.total_normal_force)}"
-    lines.append(f"{len(plan.contacts)} contacts · {total} · solve {f.solve_time * 1e3:.2f} ms ({f.method})")
+    lines.append(f"{len(plan.contacts)} contacts · {total} · solved in {milliseconds(f.solve_time)}")
     return "  \n".join(lines)
 
 
@@ -105,13 +119,15 @@ def payload_text(payload: PayloadResult) -> str:
 class Panels:
     """The tab's GUI handles; every reader and writer holds the shared guard's lock."""
 
-    def __init__(self, gui: viser.GuiApi, hand_ids: Sequence[str], initial_hand_id: str):
+    def __init__(self, gui: viser.GuiApi, hand_ids: Sequence[str], initial_hand_id: str, session_id: int = 0):
         self.guard = Guard()
         gui.set_panel_label("handbench")
-        self.status = gui.add_markdown("Loading the hand…")
-        self.quality = gui.add_markdown("")
-        self.progress = gui.add_progress_bar(100.0, animated=True, visible=False)
-        self.progress_label = gui.add_markdown("")
+        self._block = StatusBlock(session_id, plan="Loading the hand…")
+        self._progress: dict[str, str] = {}  # slot (job, hand) -> label
+        self._torques_key: tuple | None = None  # what the torque bars show now
+        self._batching, self._sent = 0, ""
+        gui.add_html(STYLE)
+        self.header = gui.add_html(self._block.html())  # sticky: always in view
         tabs = gui.add_tab_group()
         with tabs.add_tab("Hand", viser.Icon.HAND_STOP) as hand_tab:
             self.hand = HandPanel(gui, self.guard, hand_tab, hand_ids, initial_hand_id)
@@ -123,21 +139,76 @@ class Panels:
             self.plots = PlotsPanel(gui, self.guard, plots_tab)
         self.tabs = tabs
 
-    def show_status(self, markdown: str) -> None:
+    @property
+    def status_text(self) -> str:
+        """The hand and plan lines shown now (Markdown)."""
         with self.guard.lock:
-            if self.status.content != markdown:  # viser re-parses the markdown on every assignment
-                self.status.content = markdown
+            return f"{self._block.hand}\n\n{self._block.plan}"
+
+    @property
+    def quality_text(self) -> str:
+        with self.guard.lock:
+            return self._block.quality
+
+    @property
+    def progress_text(self) -> str:
+        with self.guard.lock:
+            return self._block.progress
+
+    def show_status(self, hand: HandModel | None, markdown: str) -> None:
+        self._show(hand=hand_line(hand), plan=markdown)
 
     def show_quality(self, markdown: str) -> None:
-        with self.guard.lock:
-            if self.quality.content != markdown:
-                self.quality.content = markdown
+        self._show(quality=markdown)
 
-    def show_progress(self, label: str) -> None:
-        """An animated bar and what runs, while a slow job works; empty `label` hides them."""
+    def show_progress(self, label: str, slot: str = "job") -> None:
+        """An animated bar and what runs, while slow work runs in `slot` (a job, loading a hand); an empty
+        `label` ends that slot's (the newest label of a slot still running is shown)."""
         with self.guard.lock:
-            self.progress.visible = bool(label)
-            self.progress_label.content = f"*{label}*" if label else ""
+            self._progress.pop(slot, None)
+            if label:
+                self._progress[slot] = label
+            self._show(progress=next(reversed(self._progress.values()), ""))
+
+    def show_torques(self, hand: HandModel | None, names=(), utilisation: np.ndarray | None = None) -> None:
+        """The torque bars of these joints (none when `utilisation` is None); the hand's passive joints are
+        labelled so; rebuilt only when what they show changes: a whole percentage or a colour."""
+        key = None
+        if utilisation is not None:
+            u = np.asarray(utilisation, dtype=float)
+            shown = np.round(np.nan_to_num(u, nan=-1.0) * 100)
+            key = (tuple(names), shown.tobytes(), tuple(bar_color(x) for x in u.tolist()))
+        with self.guard.lock:
+            if key == self._torques_key:
+                return
+            self._torques_key = key
+            joints = hand.joints if hand is not None else ()
+            passive = frozenset(j.name for j in joints if j.drive == "passive")
+            self._show(torques="" if utilisation is None else torque_bars_html(names, utilisation, passive))
+
+    @contextmanager
+    def batch(self) -> Iterator[None]:
+        """Changes to the status block inside are sent as one message, at the end."""
+        with self.guard.lock:
+            self._batching += 1
+            try:
+                yield
+            finally:
+                self._batching -= 1
+                self._send()
+
+    def _show(self, **fields: str) -> None:
+        with self.guard.lock:
+            self._block = self._block.with_(**fields)
+            self._send()
+
+    def _send(self) -> None:
+        with self.guard.lock:
+            if self._batching:
+                return
+            content = self._block.html()
+            if content != self._sent:  # viser re-renders the element on every assignment
+                self._sent = self.header.content = content
 
     def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
         self.hand.show_hand(hand, q)

@@ -105,10 +105,12 @@ class Session:
         """Read inputs, (re)load the hand if the picker changed, compute, show. Only the busy thread runs this."""
         with self.state.lock:
             current, q = self.state.hand, self.state.q
-        hand, rebuilding = current, False
+        hand, rebuilding, loading = current, False, False
         try:
             inputs = self.view.read_inputs()
             if hand is None or inputs.hand_id != hand.id:
+                loading = True  # until the new hand's first frame is drawn
+                self.view.show_progress(f"Loading {inputs.hand_id}…", "hand")
                 hand = self.library.get_hand(inputs.hand_id)
                 rebuilding = True  # from here on a failure leaves the view half rebuilt
                 q = self._show_new_hand(hand)
@@ -120,10 +122,14 @@ class Session:
             if not isinstance(exc, HandbenchError):  # a bug: keep the tab alive and say so
                 log.exception("session %d: update failed", self.session_id)
             self._fail(error_message(exc), current, rebuild=rebuilding)
+            if loading:
+                self.view.show_progress("", "hand")
             return
         generation = self.state.record_pass(hand, q, result)
         if generation is not None:
             self._show_pass(hand, result, generation, object_error or inputs.input_error)
+        if loading:
+            self.view.show_progress("", "hand")
 
     def _show_new_hand(self, hand: HandModel) -> np.ndarray:
         """Rebuild the tab for a newly picked hand, in its open pose; that pose (rad)."""

@@ -26,7 +26,7 @@ from app.workbench.overlay import (
     point_instances,
     scale_from_newtons_per_cm,
 )
-from app.workbench.panels import Panels, plan_line, quality_line, status_markdown
+from app.workbench.panels import Panels, plan_line, quality_line
 
 CONE_HEIGHT_RANGE = (0.01, 0.025)  # m
 
@@ -45,12 +45,9 @@ def arrow_cm(length: float) -> float:
     return float(np.clip(80.0 * length, 1.5, 4.0))
 
 
-def status_detail(result: SessionResult, newtons_per_cm: float | None) -> str:
+def status_detail(result: SessionResult) -> str:
+    """The plan lines, and what is wrong with the object's fields (the last valid object is used meanwhile)."""
     lines = [plan_line(result.plan, live=result.settings.live, error=result.plan_error)]
-    tail = f"updated in {result.elapsed_s * 1e3:.2f} ms"
-    if newtons_per_cm is not None:
-        tail += f" · arrows: {newtons_per_cm:.3g} N per cm"
-    lines.append(tail)
     if result.object_error:
         lines.append(f"⚠ object: {result.object_error}")
     return "  \n".join(lines)
@@ -61,7 +58,7 @@ class ClientView:
 
     def __init__(self, client: viser.ClientHandle, hand_ids: Sequence[str], initial_hand_id: str):
         self.client = client
-        self.panels = Panels(client.gui, hand_ids, initial_hand_id)
+        self.panels = Panels(client.gui, hand_ids, initial_hand_id, session_id=client.client_id)
         self.drawing = HandDrawing(client)
         self.object = ObjectDrawing(client)
         self.overlay = ContactOverlay(client.scene)
@@ -124,13 +121,14 @@ class ClientView:
         self.panels.forces.set_load_case(load.margin, load.gravity)
 
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
-        with self.client.atomic():  # the pose, the forces and the status line arrive in the same frame
+        with self.client.atomic(), self.panels.batch():  # the pose, forces and status arrive in one frame
             self.drawing.show_pose(result.link_poses)
             plan = result.plan
             self.drawing.highlight([] if plan is None else [d.link for d in plan.penetrations])
             self._show_object(result)
-            drawn, newtons_per_cm = self._show_forces(result)
-            self.panels.show_status(status_markdown(session_id, hand, status_detail(result, newtons_per_cm)))
+            drawn, newtons_per_cm = self._show_forces(hand, result)
+            self.panels.show_status(hand, status_detail(result))
+            self.panels.forces.show_scale(newtons_per_cm, auto=not result.settings.newtons_per_cm)
             self.panels.show_quality(quality_line(result.plan))
         return drawn
 
@@ -140,7 +138,7 @@ class ClientView:
     def show_error(self, session_id: int, message: str, hand: HandModel | None) -> None:
         if hand is not None:
             self.panels.hand.select(hand.id)
-        self.panels.show_status(status_markdown(session_id, hand, f"**Error:** {message}"))
+        self.panels.show_status(hand, f"✗ **error:** {message}")
 
     def show_message(self, where: str, message: str) -> None:
         if where == "plots":
@@ -148,8 +146,8 @@ class ClientView:
         else:
             self.panels.object.show_message(message, sticky=where != "fields")
 
-    def show_progress(self, label: str) -> None:
-        self.panels.show_progress(label)
+    def show_progress(self, label: str, slot: str = "job") -> None:
+        self.panels.show_progress(label, slot)
 
     def show_plot(self, key: str, figure: Any) -> None:
         if key == "utilisation":
@@ -179,10 +177,10 @@ class ClientView:
     def _show_object(self, result: SessionResult) -> None:
         self.object.show_object(result.obj)
 
-    def _show_forces(self, result: SessionResult) -> tuple[Drawn, float | None]:
+    def _show_forces(self, hand: HandModel, result: SessionResult) -> tuple[Drawn, float | None]:
         plan = result.plan
         if plan is None or plan.forces is None or result.request is None:
-            self.panels.forces.show_torques()
+            self.panels.show_torques(None)
             return self.overlay.clear(), None
         f, margin = plan.forces, float(result.request.margin)
         mu = mu_for(result.request.mu, result.obj.mu if result.obj else None)
@@ -194,7 +192,7 @@ class ClientView:
         arrows = arrow_points(contacts, f.f_world, scale_from_newtons_per_cm(newtons_per_cm))
         markers = penetration_instances(plan.penetrations)
         drawn = self.overlay.show(point_instances(contacts), cones, arrows, newtons_per_cm, markers)
-        self.panels.forces.show_torques(f.joint_names, f.torque_utilisation)
+        self.panels.show_torques(hand, f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
 
     def _object_length(self, result: SessionResult) -> float:

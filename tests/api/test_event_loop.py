@@ -175,7 +175,7 @@ def test_health_answers_quickly_while_the_worst_allowed_bodies_arrive(compute: b
             tab = None
             if page is not None:
                 tab = page.evaluate("() => { window.__hb.stop = true; return window.__hb.latencies; }")
-                assert page.get_by_text("Session").first.is_visible()  # the tab is still connected and drawn
+                assert page.locator(".hb-status .hb-hand").first.is_visible()  # the tab is still connected, drawn
         finally:
             for close in reversed(stack):
                 close()

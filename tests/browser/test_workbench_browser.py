@@ -2,9 +2,9 @@
 drag a joint slider -> close the hand on the document's object -> see contacts, forces, cones; drag
 the object's gizmo with the mouse; pick a hand uploaded over HTTP while the tab is open.
 
-Server-side state is read through `GET /api/v1/workbench/sessions`; each tab shows its session id
-in its status line ("Session <id>"), which is how a tab is matched to its session. The same endpoint
-gives the tab's camera (as the browser reported it) and the gizmo's pose, from which the test
+Server-side state is read through `GET /api/v1/workbench/sessions`; each tab's status block carries its
+session id as an attribute (`data-session-id`, never shown), which is how a tab is matched to its session.
+The same endpoint gives the tab's camera (as the browser reported it) and the gizmo's pose, from which the test
 projects the gizmo's arrows to pixels to aim the mouse at one.
 """
 
@@ -50,13 +50,12 @@ def wait_until(condition: Callable[[], bool], timeout_s: float = PATIENCE_S, wha
 
 
 def session_id_of(page: Any) -> int:
-    """Wait until the tab's viser scene is connected and has drawn its status line; read its id."""
-    status = page.get_by_text(re.compile(r"Session \d+")).first
-    status.wait_for(timeout=PATIENCE_MS)
-    page.get_by_text(re.compile("updated in")).first.wait_for(timeout=PATIENCE_MS)
-    match = re.search(r"Session (\d+)", status.inner_text())
-    assert match is not None
-    return int(match.group(1))
+    """Wait until the tab's viser scene is connected and has drawn its first pass (the status block names
+    the hand); read the session id the block carries."""
+    page.locator(".hb-status .hb-hand").first.wait_for(timeout=PATIENCE_MS)
+    value = page.locator(".hb-status").first.get_attribute("data-session-id")
+    assert value is not None and value.isdigit()
+    return int(value)
 
 
 def open_workbench(context: Any, base: str) -> tuple[Any, int]:
@@ -88,8 +87,9 @@ def control(page: Any, label: str, timeout_s: float = PATIENCE_S) -> Any:
 
 
 def wait_for_hand(page: Any, hand_id: str) -> None:
-    """Wait until the page's status line names `hand_id` (sent after the hand's sliders were rebuilt)."""
-    page.locator("code", has_text=re.compile(rf"^{re.escape(hand_id)}$")).first.wait_for(timeout=PATIENCE_MS)
+    """Wait until the page's status block names `hand_id` (sent after the hand's sliders were rebuilt)."""
+    hand = page.locator(".hb-hand strong", has_text=re.compile(rf"^{re.escape(hand_id)}$"))
+    hand.first.wait_for(timeout=PATIENCE_MS)
 
 
 def pick(page: Any, label: str, option: str) -> None:

@@ -113,8 +113,7 @@ def test_workbench_loads_a_hand_in_chromium(container: Running) -> None:
             page = browser.new_page(viewport={"width": 800, "height": 600})
             page.goto(f"{container.url}/?token={container.token}")  # the printed URL's token sets the cookie
             page.get_by_role("link", name="Open the workbench").click()
-            page.get_by_text(re.compile(r"Session \d+")).first.wait_for(timeout=30_000)
-            page.get_by_text("Updated in").first.wait_for(timeout=30_000)
+            page.locator(".hb-status .hb-hand").first.wait_for(timeout=30_000)  # the first pass drawn
         finally:
             browser.close()
 

@@ -130,7 +130,7 @@ class FakeView:
     def show_message(self, where: str, message: str) -> None:
         self.messages[where] = message
 
-    def show_progress(self, label: str) -> None:
+    def show_progress(self, label: str, slot: str = "job") -> None:
         self.progress.append(label)
 
     def show_plot(self, key: str, figure: Any) -> None:

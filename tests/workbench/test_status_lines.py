@@ -180,8 +180,8 @@ def test_a_tab_marks_the_penetrating_link_red_with_a_red_sphere(tmp_path: Path) 
             n = len(plan.penetrations)
             assert node.visible and np.allclose(node.batched_positions[:n], [d.p_world for d in plan.penetrations])
             assert np.all(node.batched_colors[:n] == PENETRATION_COLOR) and np.all(node.batched_scales[:n] > 0)
-            assert "✗ **penetrating** — link 'f0_" in view.panels.status.content
-            assert view.panels.quality.content == "quality not assessed: the hand is inside the object"
+            assert "✗ **penetrating** — link 'f0_" in view.panels.status_text
+            assert view.panels.quality_text == "quality not assessed: the hand is inside the object"
             names = visual_links(tiny.get_hand("tiny3"))
             red = {names.index(d.link) for d in plan.penetrations}
             assert set(view.drawing.highlighted) == red

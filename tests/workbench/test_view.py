@@ -35,7 +35,10 @@ def settle(session: Session) -> None:
 
 def test_a_tab_draws_the_hand_as_batched_nodes_and_its_object(tab) -> None:
     session, view = tab
-    assert view.panels.status.content.startswith(f"**Session {session.session_id}**")
+    assert f'data-session-id="{session.session_id}"' in view.panels.header.content, "the tab's id: an attribute"
+    assert "Session" not in view.panels.header.content, "no internal words in the panel"
+    # 3 fingers of a spread, a proximal and a distal joint coupled to the proximal one (tinyhands.py)
+    assert view.panels.status_text.startswith("**tiny3** · 9 joints: 6 motors, 3 coupled\n")
     assert view.drawing.instance_count == 10 and len(view.drawing._nodes) == 1, "10 boxes in one node"
     assert view.object.gizmo is not None and np.allclose(view.object.gizmo.position, (0.0, 0.0, 0.06))
     assert list(view.panels.hand.sliders) == ["f0_base", "f0_prox", "f1_base", "f1_prox", "f2_base", "f2_prox"]
@@ -54,8 +57,8 @@ def test_closing_draws_one_arrows_node_and_one_cones_node(tab) -> None:
     assert cones.batched_positions.shape == (8, 3), "room for 8 cones: contacts coming and going re-send arrays"
     assert np.all(cones.batched_scales[3:] == 0) and np.all(cones.batched_scales[:3] > 0), "5 hidden instances"
     assert view.overlay._arrows is not None and view.overlay._arrows.points.shape == (3, 2, 3)
-    assert "feasible" in view.panels.status.content and "ε =" in view.panels.quality.content
-    assert view.panels.forces.torques.content.count("f0_") == 2, "one torque bar per actuated joint"
+    assert "feasible" in view.panels.status_text and "ε =" in view.panels.quality_text
+    assert view.panels.header.content.count("f0_") == 2, "one torque bar per actuated joint"
     assert float(view.panels.hand.sliders["f0_prox"].value) > -8.0
 
 
@@ -71,7 +74,7 @@ def test_the_gizmo_moves_the_object_and_contacts_follow(tab) -> None:
     assert snap.scene is not None and snap.scene.image_size == (800, 600), "the camera the (fake) browser reported"
     assert snap.scene.gizmo_position == pytest.approx((0.0, 0.0, 0.2)) and 0.025 <= snap.scene.gizmo_scale <= 0.05
     assert view.overlay._arrows.visible is False
-    assert "no contact" in view.panels.status.content
+    assert "no contact" in view.panels.status_text
 
 
 def test_a_bad_mass_is_shown_in_the_object_tab(tab) -> None:
@@ -101,10 +104,10 @@ def test_an_infeasible_plan_says_it_is_finding_the_cause_then_names_it(tab) -> N
     settle(session)
     view.panels.object.mu.value = 0.0  # frictionless: the ball slips
     session.request_update()
-    assert "infeasible** — finding the cause…" in view.panels.status.content
+    assert "infeasible** — finding the cause…" in view.panels.status_text
     assert np.all(view.overlay._nodes["cones"].batched_colors[:3] == (150, 150, 150)), "grey: forces unknown yet"
     settle(session)
-    status = view.panels.status.content
+    status = view.panels.status_text
     assert "infeasible" in status and "finding the cause" not in status
     assert session.snapshot().reason in status, "the cause, as the session reports it"
-    assert "ε =" in view.panels.quality.content
+    assert "ε =" in view.panels.quality_text
