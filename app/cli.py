@@ -22,7 +22,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
     from app.core.errors import HandbenchError
     from app.core.hand import load_hand
-    from app.core.report import describe
+    from app.core.report import describe, toml_line
     from app.storage.handfiles import hand_tables
 
     urdf = Path(args.path)
@@ -33,7 +33,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         print(f"error: {exc.message}", file=sys.stderr)
         return 2
     print(describe(hand))
-    print(f"\nhand.toml: {toml_path if toml_path else 'none beside the URDF (fingers and limits inferred)'}")
+    print(f"\n{toml_line(str(toml_path) if toml_path else None)}")
     return 0
 
 

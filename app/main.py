@@ -44,7 +44,7 @@ from app.api.limits import BodyLimitMiddleware
 from app.api.protocol import JsonErrorHttpToolsProtocol
 from app.api.security import SecurityMiddleware, SecurityPolicy, generate_token, token_needed
 from app.settings import Settings, get_settings
-from app.storage import HandCatalogue, Sandbox, SandboxLimits, Store, default_data_dir
+from app.storage import HandCatalogue, HandUploader, Sandbox, SandboxLimits, Store, default_data_dir
 from app.workbench import relay, routes
 from app.workbench.hands import HandLibrary
 from app.workbench.server import Workbench
@@ -90,10 +90,14 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
         log.warning("bound to %s without HANDBENCH_TOKEN: generated the token %s", settings.host, settings.token)
     parts = build_api(settings)
     workbench_library: HandLibrary = library if library is not None else parts.hands
+    # a tab adds hands to the catalogue it lists, under the API's caps (none for a test's own library)
+    workbench_uploads = HandUploader(parts.hands, parts.limits) if library is None else None
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        workbench = Workbench(settings.hand, library=workbench_library, viser_port=settings.viser_port)
+        workbench = Workbench(
+            settings.hand, library=workbench_library, viser_port=settings.viser_port, uploads=workbench_uploads
+        )
         await run_in_threadpool(workbench.start)
         app.state.workbench = workbench
         parts.store.sandbox.warm()  # a parsing process ready before the first upload

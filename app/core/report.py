@@ -29,16 +29,31 @@ def closing_lines(hand: HandModel) -> list[str]:
 
 
 def describe(hand: HandModel) -> str:
+    """The whole check report: its header lines, then `check_lines`."""
+    return "\n".join([*header_lines(hand.id, hand.title, hand.source), *check_lines(hand)])
+
+
+def header_lines(hand_id: str, title: str, source: str) -> list[str]:
+    """The report's first lines (an upload's id and source are the store's: it writes them)."""
+    return [f"hand: {hand_id} — {title}", f"source: {source}"]
+
+
+def toml_line(path: str | None, *, where: str = "beside the URDF") -> str:
+    """Which hand.toml described the hand, if any (without one the fingers and limits are inferred)."""
+    return f"hand.toml: {path if path else f'none {where} (fingers and limits inferred)'}"
+
+
+def check_lines(hand: HandModel) -> list[str]:
+    """Joints (kind, range, torque limit, coupling), fingers, thumb, collision shapes, sensor sites, closing
+    directions, problems and implausible values: what `handbench check` prints after its header."""
     lines = [
-        f"hand: {hand.id} — {hand.title}",
-        f"source: {hand.source}",
         f"joints: {hand.n_joints} movable, {hand.n_act} actuated, {sum(not j.actuated for j in hand.joints)} coupled",
         "",
         f"{'joint':24s} {'kind':10s} {'range (deg)':>20s}  {'torque limit':>14s}  coupling",
     ]
     for j in hand.joints:
         rng = f"[{math.degrees(j.lower):7.1f}, {math.degrees(j.upper):7.1f}]"
-        kind = "actuated" if j.actuated else "coupled"
+        kind = "coupled" if not j.actuated else ("passive" if j.drive == "passive" else "actuated")
         coupling = "" if j.actuated else f"= {j.multiplier:g} * {j.source} + {j.offset:g}"
         lines.append(f"{j.name:24s} {kind:10s} {rng:>20s}  {_limit(j.effort_limit):>14s}  {coupling}")
     lines += ["", f"fingers: {len(hand.fingers)}"]
@@ -53,7 +68,7 @@ def describe(hand: HandModel) -> str:
     lines += ["", f"problems found: {len(hand.problems)}"]
     lines += [f"  - {p}" for p in hand.problems]
     lines += _flag_lines(hand)
-    return "\n".join(lines)
+    return lines
 
 
 def _thumb_line(hand: HandModel) -> str:

@@ -12,13 +12,14 @@ Imports the core only (tests/core/test_architecture.py checks); the API and the 
 objects from the composition root, `app.main`.
 """
 
-from app.storage.catalogue import MAX_HANDS, HandCatalogue
+from app.storage.catalogue import MAX_HANDS, HandCatalogue, HandUploader
 from app.storage.sandbox import Sandbox, SandboxLimits, SandboxState
 from app.storage.store import Store, UploadLimits, default_data_dir
 
 __all__ = [
     "MAX_HANDS",
     "HandCatalogue",
+    "HandUploader",
     "Sandbox",
     "SandboxLimits",
     "SandboxState",

@@ -15,6 +15,7 @@ from __future__ import annotations
 import threading
 from collections import OrderedDict
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from app.core.errors import HandNotFoundError
@@ -111,6 +112,18 @@ class HandCatalogue:
         self.forget(manifest["id"])
         return manifest
 
+    def preview_hand(
+        self,
+        data: bytes,
+        filename: str,
+        hand_id: str | None = None,
+        *,
+        limits: UploadLimits = UploadLimits(),  # noqa: B008 (frozen)
+    ) -> dict:
+        """Check an upload exactly as `add_hand` does, keep nothing (see `Store.preview_hand`): its manifest,
+        its check report (`report`) and whether its id is taken (`id_taken`)."""
+        return self.store.preview_hand(data, filename, hand_id, reserved=self.library_ids(), limits=limits)
+
     def delete_hand(self, hand_id: str) -> None:
         """Remove an uploaded hand and forget its model (ForbiddenError for library hands)."""
         self.store.delete_hand(hand_id, reserved=self.library_ids())
@@ -135,3 +148,20 @@ class HandCatalogue:
     def _not_found(self, hand_id: str) -> HandNotFoundError:
         available = [e.id for e in self.list_hands()]
         return HandNotFoundError(f"hand '{hand_id}' not found; available: {', '.join(available)}", field="hand_id")
+
+
+@dataclass(frozen=True)
+class HandUploader:
+    """A catalogue's hand uploads under fixed caps (the app's settings): what a workbench tab calls to
+    check an uploaded hand and then add it, through the same path as `POST /api/v1/hands`."""
+
+    catalogue: HandCatalogue
+    limits: UploadLimits
+
+    def preview_hand(self, data: bytes, filename: str, hand_id: str | None = None) -> dict:
+        """`HandCatalogue.preview_hand`: the checked manifest, its `report` and `id_taken`; nothing kept."""
+        return self.catalogue.preview_hand(data, filename, hand_id, limits=self.limits)
+
+    def add_hand(self, data: bytes, filename: str, hand_id: str | None = None) -> dict:
+        """`HandCatalogue.add_hand`: the new hand's manifest."""
+        return self.catalogue.add_hand(data, filename, hand_id, limits=self.limits)

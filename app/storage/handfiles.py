@@ -14,6 +14,7 @@ from pathlib import Path, PurePosixPath
 from app.core.errors import MeshError, UrdfError
 from app.core.hand import HandModel, load_hand
 from app.core.presets import grasp_presets
+from app.core.report import check_lines
 
 # the tables an upload's hand.toml may set
 HAND_TABLES = ("title", "fingers", "thumb", "joints", "actuators", "sensors", "grasp_presets")
@@ -89,7 +90,8 @@ def validate_hand(urdf: Path, files: Path, tables: dict) -> tuple[HandModel, Pat
 def hand_facts(urdf: Path, files: Path) -> dict:
     """Check a staged upload (`validate_hand` with its hand.toml) and return what its manifest records, as
     plain data (this runs in the sandbox, `app.storage.sandbox`): name, title, hand_toml and base_dir
-    (absolute paths or None), counts, finger_names, problems, flags."""
+    (absolute paths or None), counts, finger_names, problems, flags, and `check_lines`: the body of the
+    report `handbench check` prints (`app.core.report`), which the workbench shows before a hand is added."""
     tables, toml_path = hand_tables(urdf, files)
     hand, base_dir = validate_hand(urdf, files, tables)
     doc = hand.doc
@@ -107,6 +109,7 @@ def hand_facts(urdf: Path, files: Path) -> dict:
         "finger_names": [f.name for f in hand.fingers],
         "problems": list(hand.problems),
         "flags": [f.as_dict() for f in hand.flags],
+        "check_lines": check_lines(hand),
     }
 
 

@@ -42,7 +42,7 @@ from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 
-from app.core import budget
+from app.core import budget, report
 from app.core.errors import (
     ConflictError,
     ForbiddenError,
@@ -197,16 +197,23 @@ class Store:
         *,
         reserved: Collection[str] = (),
         limits: UploadLimits = UploadLimits(),  # noqa: B008 (frozen)
+        commit: bool = True,
     ) -> dict:
         """Store an uploaded URDF or zip as a new hand; returns its manifest.
 
         The id is `hand_id`, else derived from the robot name. Raises ConflictError if the id is taken
         (by `reserved`, the library's ids, or by an upload), PayloadTooLargeError over `limits`,
         UnsupportedMediaError for other files, UrdfError / MeshError / InvalidInputError for bad content.
+
+        With `commit=False` (a preview: `preview_hand`) every check runs the same way, nothing is kept, and
+        the manifest has two more keys: `report`, what `handbench check` prints for it, and `id_taken`,
+        the ConflictError's message if the id is taken ("" if it is free) instead of raising it.
         """
         _check_size(data, limits)
         if hand_id is not None:
-            self._check_free(self.hands_dir, check_id(hand_id, "hand id"), reserved, "hand")
+            check_id(hand_id, "hand id")
+            if commit:  # a taken id fails early; a preview says so with its report instead
+                self._check_free(self.hands_dir, hand_id, reserved, "hand")
         kind = _hand_file_kind(data, filename)
         if kind == "urdf":
             caps.check_urdf(data, **_urdf_caps(limits))
@@ -232,7 +239,13 @@ class Store:
                     f"cannot derive an id from the robot name {facts['name']!r}; give the form field 'id'", field="id"
                 )
             check_id(hid, "hand id")
-            self._check_free(self.hands_dir, hid, reserved, "hand")
+            id_taken = ""
+            try:
+                self._check_free(self.hands_dir, hid, reserved, "hand")
+            except ConflictError as exc:
+                if commit:
+                    raise
+                id_taken = exc.message
             toml_path = facts["hand_toml"]
             manifest = {
                 "id": hid,
@@ -248,11 +261,26 @@ class Store:
                 "stored_bytes": stored,
                 **_provenance(data, filename),
             }
+            if not commit:
+                return manifest | {"report": _report(manifest, facts["check_lines"]), "id_taken": id_taken}
             _write(stage / "manifest.json", json.dumps(manifest, indent=1).encode())
             self._commit(stage, self.hands_dir, hid, "hand")
             return manifest
         finally:
             shutil.rmtree(stage, ignore_errors=True)
+
+    def preview_hand(
+        self,
+        data: bytes,
+        filename: str,
+        hand_id: str | None = None,
+        *,
+        reserved: Collection[str] = (),
+        limits: UploadLimits = UploadLimits(),  # noqa: B008 (frozen)
+    ) -> dict:
+        """Check an upload as `add_hand` would (caps, quota, the sandboxed parse) without keeping it: its
+        manifest with its check report (`report`) and whether its id is taken (`id_taken`)."""
+        return self.add_hand(data, filename, hand_id, reserved=reserved, limits=limits, commit=False)
 
     def delete_hand(self, hand_id: str, *, reserved: Collection[str] = ()) -> None:
         """Remove an uploaded hand (ForbiddenError for `reserved` library ids, HandNotFoundError if absent)."""
@@ -421,6 +449,14 @@ def _manifest(parent: Path, item_id: str) -> dict | None:
 
 def _urdf_caps(limits: UploadLimits) -> dict[str, int]:
     return {"max_links": limits.max_links, "max_joints": limits.max_joints, "max_tree_depth": limits.max_tree_depth}
+
+
+def _report(manifest: dict, lines: list[str]) -> str:
+    """What `handbench check` prints for a staged upload: its header (the id it will get, its source), the
+    sandbox's `check_lines`, and which uploaded hand.toml described it."""
+    toml = manifest["hand_toml"].removeprefix("files/") if manifest["hand_toml"] else None
+    header = report.header_lines(manifest["id"], manifest["title"], manifest["source"])
+    return "\n".join([*header, *lines, "", report.toml_line(toml, where="in the upload")])
 
 
 def _tree_bytes(folder: Path) -> int:

@@ -141,6 +141,12 @@ class SessionView(Protocol):
     def set_hand_ids(self, hand_ids: list[str]) -> None:
         """Offer these hands in the picker."""
 
+    def select_hand(self, hand_id: str) -> None:
+        """Put the picker on `hand_id` (one of its options) without it counting as a user edit."""
+
+    def show_hand_preview(self, preview: dict | None) -> None:
+        """Show an uploaded hand's check (`HandUploads.preview_hand`'s answer) with Add / Cancel; None closes it."""
+
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         """Put the sliders at `q` (rad) without it counting as a user edit."""
 
@@ -167,7 +173,7 @@ class SessionView(Protocol):
 
     def show_message(self, where: str, message: str) -> None:
         """A problem with the user's input: `where` is fields (object fields), object (upload, closing,
-        planning) or plots; empty clears it."""
+        planning), plots, hand (a hand upload refused) or hand_preview (adding it failed); empty clears it."""
 
     def show_progress(self, label: str, slot: str = "job") -> None:
         """Slow work running (`label`), or done (empty), in `slot`: "job" (the worker's) or "hand" (a newly

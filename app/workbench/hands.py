@@ -44,6 +44,20 @@ class HandLibrary(Protocol):
     def get_hand(self, hand_id: str) -> HandModel: ...
 
 
+class HandUploads(Protocol):
+    """Adding a hand from a tab: the app's `HandUploader` (`app.storage`: the catalogue under the app's
+    upload caps), the same path as `POST /api/v1/hands` (caps, quota, the sandboxed parse)."""
+
+    def preview_hand(self, data: bytes, filename: str, hand_id: str | None = None) -> dict:
+        """Check the upload, keep nothing: its manifest (id, title, counts, problems, flags), `report`
+        (what `handbench check` prints) and `id_taken` (why the id cannot be used, or "")."""
+        ...
+
+    def add_hand(self, data: bytes, filename: str, hand_id: str | None = None) -> dict:
+        """Add the upload as a hand (ConflictError if `hand_id` is taken); its manifest."""
+        ...
+
+
 def initial_hand_id(library: HandLibrary, preferred: str) -> tuple[list[str], str]:
     """All hand ids, and `preferred` if it is one of them, else the first one (ValueError if none)."""
     ids = hand_ids(library)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import html
 import math
 from collections.abc import Sequence
 
 import numpy as np
 import viser
+from viser._gui_handles import GuiModalHandle  # not re-exported by viser 1.1.1
 
 from app.core.hand import HandModel
 from app.workbench.guard import Guard
@@ -71,6 +73,8 @@ class HandPanel:
         container: viser.GuiTabHandle,
         hand_ids: Sequence[str],
         initial_hand_id: str,
+        *,
+        uploads: bool = True,
     ):
         self._gui, self._guard, self._container = gui, guard, container
         self.picker = gui.add_dropdown("Hand", tuple(hand_ids), initial_value=initial_hand_id)
@@ -81,6 +85,16 @@ class HandPanel:
             hint="hands uploaded since also appear by themselves within a second",
         )
         self.refresh.on_click(guard.action("refresh_hands"))
+        self.upload = gui.add_upload_button(
+            "Upload a hand (URDF or zip)",
+            icon=viser.Icon.UPLOAD,
+            hint="a .urdf, or a .zip of one URDF, its meshes and an optional hand.toml: checked first "
+            "(what `handbench check` prints), added only when you say so",
+            visible=uploads,
+        )
+        self.upload.on_upload(self._uploaded)
+        self.upload_note = gui.add_markdown("")  # why an upload was refused, until the next one
+        self.preview = HandPreview(gui, guard)
         self.open = gui.add_button("Open", hint="the grasp preset's open pose (else neutral)")
         self.close = gui.add_button(
             "Close until contact",
@@ -155,6 +169,84 @@ class HandPanel:
             if options != tuple(self.picker.options):
                 self.picker.options = options
 
+    def _uploaded(self, event: viser.GuiEvent) -> None:
+        upload = event.target.value
+        self._guard.act("upload_hand", (upload.name, bytes(upload.content)))
+
+    def show_message(self, message: str) -> None:
+        with self._guard.lock:
+            self.upload_note.content = f"**⚠ {message}**" if message else ""
+
     def select(self, hand_id: str) -> None:
         with self._guard.muted():
             self.picker.value = hand_id  # type: ignore[misc]
+
+
+class HandPreview:
+    """The modal that shows an uploaded hand's check report before it is added: the report (scrolling in
+    its own box), the id it will get (editable), why that id is taken if it is, and Add / Cancel."""
+
+    def __init__(self, gui: viser.GuiApi, guard: Guard):
+        self._gui, self._guard = gui, guard
+        self._modal: GuiModalHandle | None = None
+        self.id: viser.GuiTextHandle | None = None
+        self.message: viser.GuiMarkdownHandle | None = None
+
+    def show(self, preview: dict) -> None:
+        """Open the modal for `preview` (a `HandUploads.preview_hand` answer), replacing an open one."""
+        with self._guard.lock:
+            self.close()
+            with self._gui.add_modal(f"Add the uploaded hand '{preview['id']}'?") as modal:
+                self._modal = modal
+                self._gui.add_markdown(preview_summary(preview))
+                self._gui.add_html(f'<pre class="hb-report">{html.escape(preview["report"])}</pre>')
+                self.id = self._gui.add_text("Hand id", preview["id"], hint=ID_HINT)
+                self.message = self._gui.add_markdown(f"**⚠ {preview['id_taken']}**" if preview["id_taken"] else "")
+                add = self._gui.add_button("Add and pick", color="green", icon=viser.Icon.CHECK)
+                cancel = self._gui.add_button("Cancel", color="gray")
+            add.on_click(lambda _: self._guard.act("add_hand", self.read_id()))
+            cancel.on_click(self._guard.action("cancel_hand"))
+
+    def read_id(self) -> str:
+        with self._guard.lock:
+            return "" if self.id is None else self.id.value.strip()
+
+    def show_message(self, message: str) -> None:
+        """Why adding failed (e.g. the id is taken), in the modal."""
+        with self._guard.lock:
+            if self.message is not None:
+                self.message.content = f"**⚠ {message}**" if message else ""
+
+    def close(self) -> None:
+        with self._guard.lock:
+            if self._modal is not None:
+                self._modal.close()
+            self._modal = self.id = self.message = None
+
+    @property
+    def open(self) -> bool:
+        with self._guard.lock:
+            return self._modal is not None
+
+
+ID_HINT = "lower-case letters, digits, '_' or '-', starting with a letter or digit (1 to 64 characters)"
+
+
+def preview_summary(preview: dict) -> str:
+    """The upload in a few words above its report: title, file, joints counted once, fingers, thumb, and
+    how many problems and flagged values the report lists."""
+    counts = preview["counts"]
+    fingers = preview["finger_names"]
+    lines = [
+        f"**{preview['title']}** ({preview['source'].removeprefix('upload: ')})",
+        f"{counts['joints']} joints · {counts['actuated']} actuated · {counts['actuators']} motors · "
+        f"{len(fingers)} finger{'s' if len(fingers) != 1 else ''}: {', '.join(fingers) or 'none found'}",
+    ]
+    problems, flags = len(preview["problems"]), len(preview["flags"])
+    if problems or flags:
+        lines.append(f"⚠ {_count(problems, 'problem')} · {_count(flags, 'flagged value')} (listed below)")
+    return "  \n".join(lines)
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'s' if n != 1 else ''}"

@@ -119,7 +119,15 @@ def payload_text(payload: PayloadResult) -> str:
 class Panels:
     """The tab's GUI handles; every reader and writer holds the shared guard's lock."""
 
-    def __init__(self, gui: viser.GuiApi, hand_ids: Sequence[str], initial_hand_id: str, session_id: int = 0):
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        hand_ids: Sequence[str],
+        initial_hand_id: str,
+        session_id: int = 0,
+        *,
+        uploads: bool = True,
+    ):
         self.guard = Guard()
         gui.set_panel_label("handbench")
         self._block = StatusBlock(session_id, plan="Loading the hand…")
@@ -130,7 +138,7 @@ class Panels:
         self.header = gui.add_html(self._block.html())  # sticky: always in view
         tabs = gui.add_tab_group()
         with tabs.add_tab("Hand", viser.Icon.HAND_STOP) as hand_tab:
-            self.hand = HandPanel(gui, self.guard, hand_tab, hand_ids, initial_hand_id)
+            self.hand = HandPanel(gui, self.guard, hand_tab, hand_ids, initial_hand_id, uploads=uploads)
         with tabs.add_tab("Object", viser.Icon.BALL_BASKETBALL):
             self.object = ObjectPanel(gui, self.guard)
         with tabs.add_tab("Forces", viser.Icon.ARROW_BIG_RIGHT) as forces_tab:

@@ -18,7 +18,7 @@ import threading
 import viser
 import websockets.asyncio.server
 
-from app.workbench.hands import HandLibrary, HandListWatcher, hand_ids, initial_hand_id
+from app.workbench.hands import HandLibrary, HandListWatcher, HandUploads, hand_ids, initial_hand_id
 from app.workbench.session import Session, SessionSnapshot
 from app.workbench.view import ClientView
 
@@ -55,11 +55,15 @@ def _refuse_browser_handshakes() -> None:
 
 class Workbench:
     """Owns the `viser.ViserServer` and maps its client ids to `Session`s; lists and loads hands from
-    `library` (the app's hand catalogue, given by the composition root)."""
+    `library` (the app's hand catalogue, given by the composition root), and adds uploaded ones through
+    `uploads` (the same catalogue under the app's upload caps)."""
 
-    def __init__(self, default_hand: str, *, library: HandLibrary, viser_port: int = 0):
+    def __init__(
+        self, default_hand: str, *, library: HandLibrary, viser_port: int = 0, uploads: HandUploads | None = None
+    ):
         self.default_hand = default_hand
         self._library = library
+        self._uploads = uploads  # None: the tabs offer no hand upload
         self._viser_port = viser_port
         self._server: viser.ViserServer | None = None
         self._lock = threading.Lock()  # guards _sessions
@@ -143,7 +147,8 @@ class Workbench:
             log.exception("hand library unavailable")
             client.gui.add_markdown(f"**Session {client.client_id}**\n\n**Error:** no hand library ({exc})")
             return
-        session = Session(client.client_id, self.library, ClientView(client, hand_ids, first))
+        view = ClientView(client, hand_ids, first, uploads=self._uploads is not None)
+        session = Session(client.client_id, self.library, view, uploads=self._uploads)
         with self._lock:
             self._sessions[client.client_id] = session
         # Connect and disconnect callbacks share viser's pool and may run in either order; viser

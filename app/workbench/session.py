@@ -37,7 +37,7 @@ from app.workbench.contract import (
     SessionSnapshot,
     SessionView,
 )
-from app.workbench.hands import HandLibrary
+from app.workbench.hands import HandLibrary, HandUploads
 from app.workbench.jobs import Worker
 from app.workbench.objects import ObjectCache
 from app.workbench.pipeline import (
@@ -78,9 +78,10 @@ log = logging.getLogger(__name__)
 class Session:
     """One tab: its hand, configuration and last result, updated by a coalescing pipeline."""
 
-    def __init__(self, session_id: int, library: HandLibrary, view: SessionView):
+    def __init__(self, session_id: int, library: HandLibrary, view: SessionView, uploads: HandUploads | None = None):
         self.session_id = session_id
         self.library = library
+        self.uploads = uploads  # adds hands uploaded in the tab (None: not offered)
         self.view = view
         self.state = SessionState()
         self._objects = ObjectCache()  # the rest: the passing thread's own, no lock

@@ -45,6 +45,7 @@ class SessionState:
     generation: int = 0  # passes shown; a quality job belongs to one generation
     last_object: GraspObject | None = None  # the last object whose fields were valid
     upload: Upload | None = None  # the uploaded mesh the session keeps
+    hand_upload: tuple[str, bytes] | None = None  # an uploaded hand's file name and bytes, checked, not yet added
 
     def begin_request(self) -> bool:
         """Count a request and mark the state dirty; True if the caller must run the passes (nobody is)."""

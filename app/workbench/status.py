@@ -33,6 +33,9 @@ div:has(> .hb-status){position:sticky;top:0;z-index:20;background:var(--mantine-
 .hb-status .hb-progress{display:flex;align-items:center;gap:6px;font-style:italic}
 .hb-bar{flex:0 0 30%;height:5px;background:#e8eaed;overflow:hidden;border-radius:3px}
 .hb-bar>span{display:block;height:100%;width:40%;background:#228be6;animation:hb-slide 1.2s linear infinite}
+.mantine-Modal-content:has(.hb-report){flex:0 0 min(880px,96vw) !important}
+.hb-report{max-height:45vh;overflow:auto;font-size:11px;line-height:1.3;margin:4px 0 8px;padding:6px 8px;
+  background:var(--mantine-color-default-hover);border-radius:4px;white-space:pre}
 @keyframes hb-slide{from{transform:translateX(-100%)}to{transform:translateX(250%)}}
 </style>"""
 

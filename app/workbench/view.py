@@ -56,9 +56,11 @@ def status_detail(result: SessionResult) -> str:
 class ClientView:
     """Glue between a `Session` and the tab's own GUI (`client.gui`) and scene (`client.scene`)."""
 
-    def __init__(self, client: viser.ClientHandle, hand_ids: Sequence[str], initial_hand_id: str):
+    def __init__(
+        self, client: viser.ClientHandle, hand_ids: Sequence[str], initial_hand_id: str, *, uploads: bool = True
+    ):
         self.client = client
-        self.panels = Panels(client.gui, hand_ids, initial_hand_id, session_id=client.client_id)
+        self.panels = Panels(client.gui, hand_ids, initial_hand_id, session_id=client.client_id, uploads=uploads)
         self.drawing = HandDrawing(client)
         self.object = ObjectDrawing(client)
         self.overlay = ContactOverlay(client.scene)
@@ -100,6 +102,15 @@ class ClientView:
 
     def set_hand_ids(self, hand_ids: list[str]) -> None:
         self.panels.hand.set_hand_ids(hand_ids)
+
+    def select_hand(self, hand_id: str) -> None:
+        self.panels.hand.select(hand_id)
+
+    def show_hand_preview(self, preview: dict | None) -> None:
+        if preview is None:
+            self.panels.hand.preview.close()
+        else:
+            self.panels.hand.preview.show(preview)
 
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         self.panels.hand.set_q(hand, q)
@@ -143,6 +154,10 @@ class ClientView:
     def show_message(self, where: str, message: str) -> None:
         if where == "plots":
             self.panels.plots.show_message(message)
+        elif where == "hand":
+            self.panels.hand.show_message(message)
+        elif where == "hand_preview":
+            self.panels.hand.preview.show_message(message)
         else:
             self.panels.object.show_message(message, sticky=where != "fields")
 

@@ -37,6 +37,7 @@ class FakeView:
         self.errors: list[tuple[str, str | None]] = []
         self.messages: dict[str, str] = {}
         self.progress: list[str] = []
+        self.previews: list[dict | None] = []  # hand upload windows shown (None: closed)
         self.plots: dict[str, Any] = {}
         self.choices: tuple[str, ...] = ()
         self.active = 0
@@ -99,6 +100,14 @@ class FakeView:
 
     def set_hand_ids(self, hand_ids: list[str]) -> None:
         self.hand_ids = list(hand_ids)
+
+    def select_hand(self, hand_id: str) -> None:
+        with self._lock:
+            self.hand_id = hand_id
+
+    def show_hand_preview(self, preview: dict | None) -> None:
+        with self._lock:
+            self.previews.append(preview)
 
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         with self._lock:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
-from app.workbench.actions import grasp, joints, plots, scene_object
+from app.workbench.actions import grasp, hand_upload, joints, plots, scene_object
 
 if TYPE_CHECKING:
     from app.core.hand import HandModel
@@ -29,6 +29,9 @@ ACTIONS: Mapping[str, Action] = {
     "plot_torques": plots.plot_torques,
     "plot_force_map": plots.plot_force_map,
     "refresh_hands": joints.refresh_hands,
+    "upload_hand": hand_upload.upload_hand,
+    "add_hand": hand_upload.add_hand,
+    "cancel_hand": hand_upload.cancel_hand,
 }
 
 __all__ = ["ACTIONS", "Action"]
