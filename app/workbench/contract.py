@@ -58,6 +58,7 @@ class HandSetup:
     object_pose: tuple[tuple[float, ...], tuple[float, ...]]  # position (m), wxyz
     object_note: str = ""
     load: LoadCase | None = None  # the object's preset's margin and gravity (None: not a preset)
+    object_volumes: Mapping[str, float] = field(default_factory=dict)  # m^3, entries that are watertight meshes
 
 
 @dataclass(frozen=True)
@@ -158,6 +159,9 @@ class SessionView(Protocol):
         pose: tuple[tuple[float, ...], tuple[float, ...]] | None,
     ) -> None:
         """Update the object picker's choices / fields / gizmo pose (None: leave as is)."""
+
+    def set_volumes(self, volumes: Mapping[str, float]) -> None:
+        """The volume (m³) of each object entry that is a watertight mesh: its mass follows a density there."""
 
     def set_load_case(self, load: LoadCase) -> None:
         """Put the Forces tab's margin and gravity at a preset's, without it counting as a user edit."""

@@ -33,14 +33,16 @@ from app.core.presets import GraspPreset, grasp_presets
 log = logging.getLogger(__name__)
 
 PRIMITIVES = ("sphere", "cylinder", "box", "capsule")
-UPLOAD_CHOICE = "uploaded mesh"
+UPLOAD_SUFFIX = " (uploaded mesh)"
+DEFAULT_DENSITY = 1000.0  # kg/m^3, a mesh's until the user sets its own (water; many plastics are 900..1400)
 DOCUMENT_SUFFIX = " (document)"
-SIZE_HINTS = {  # what the size field holds, in mm
-    "sphere": "radius",
-    "cylinder": "radius, length",
+SIZE_HINTS = {  # what the panel's size field holds, in mm (round shapes by their diameter, as drawings give them)
+    "sphere": "diameter",
+    "cylinder": "diameter, length",
     "box": "x, y, z edges",
-    "capsule": "radius, length of the straight part",
+    "capsule": "diameter, length of the straight part",
 }
+ROUND = frozenset({"sphere", "cylinder", "capsule"})  # the size's first number: radius inside, diameter shown
 MESH_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
 FALLBACK_POSITION = (0.0, 0.0, 0.12)  # m, for a hand without presets or fingertips
 
@@ -59,7 +61,8 @@ class ObjectInputs:
     """The object fields of the panel."""
 
     choice: str  # one of `choices(hand)`
-    size_mm: tuple[float, ...]  # primitives only
+    size_mm: tuple[float, ...]  # primitives only, as the core takes them: radius first for round shapes (the
+    # panel shows the diameter: `shown_sizes` / `core_sizes`)
     mass_g: float
     mu: float
     mesh_units: str = "mm"
@@ -112,9 +115,50 @@ def closing_fingers(hand: HandModel, choice: str) -> tuple[str, ...] | None:
 
 
 def choices(hand: HandModel, upload: Upload | None = None) -> tuple[str, ...]:
-    """The object picker's entries for `hand`."""
-    own = tuple(p.name + DOCUMENT_SUFFIX for p in hand_presets(hand))
-    return own + presets() + PRIMITIVES + ((UPLOAD_CHOICE,) if upload is not None else ())
+    """The object picker's entries for `hand`: one per object. A core preset that is the object of one of
+    the hand's document presets (same shape and size) is offered once, as the document's entry, which
+    brings the document's load case."""
+    own = hand_presets(hand)
+    documented = {(p.kind, _size_key(p.size)) for p in own}
+    others = tuple(n for n in presets() if (preset(n).kind, _size_key(preset(n).size)) not in documented)
+    return (
+        tuple(p.name + DOCUMENT_SUFFIX for p in own)
+        + others
+        + PRIMITIVES
+        + ((upload_choice(upload),) if upload is not None else ())
+    )
+
+
+def _size_key(size: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple(round(float(x), 7) for x in size)  # 0.1 µm: the same object written twice
+
+
+def upload_choice(upload: Upload) -> str:
+    """The picker's entry for an uploaded mesh: its file's name."""
+    return upload.name + UPLOAD_SUFFIX
+
+
+def is_upload(choice: str) -> bool:
+    return choice.endswith(UPLOAD_SUFFIX)
+
+
+def mesh_volumes(hand: HandModel, upload: Upload | None = None) -> dict[str, float]:
+    """The volume (m^3) of each entry that is a watertight mesh (a preset's, an upload's): its mass is then
+    its density times this volume. A mesh that is not watertight has no volume (its mass is typed in)."""
+    meshes = {n: preset(n).mesh for n in choices(hand) if n in presets() and preset(n).kind == "mesh"}
+    if upload is not None:
+        meshes[upload_choice(upload)] = upload.mesh
+    return {n: float(m.volume) for n, m in meshes.items() if m is not None and m.is_watertight}
+
+
+def shown_sizes(kind: str, size_mm: tuple[float, ...]) -> tuple[float, ...]:
+    """The sizes as the panel shows them (`SIZE_HINTS`): a round shape's diameter, not its radius."""
+    return (2 * size_mm[0], *size_mm[1:]) if kind in ROUND and size_mm else size_mm
+
+
+def core_sizes(kind: str, shown: tuple[float, ...]) -> tuple[float, ...]:
+    """The panel's sizes as `ObjectInputs.size_mm` holds them (radius first for a round shape)."""
+    return (shown[0] / 2, *shown[1:]) if kind in ROUND and shown else shown
 
 
 def default_inputs(hand: HandModel, choice: str | None = None) -> ObjectInputs:
@@ -198,7 +242,7 @@ def kind_of(hand: HandModel, choice: str) -> str:
         return own[choice].kind
     if choice in presets():
         return preset(choice).kind
-    return "mesh" if choice == UPLOAD_CHOICE else choice
+    return "mesh" if is_upload(choice) else choice
 
 
 def parse_sizes(text: str) -> tuple[float, ...]:
@@ -251,7 +295,7 @@ def _build(hand: HandModel, inputs: ObjectInputs, upload: Upload | None) -> Gras
     if not (math.isfinite(inputs.mu) and inputs.mu >= 0):
         raise InvalidInputError(f"friction coefficient mu must be >= 0, got {inputs.mu:g}", field="mu")
     choice = inputs.choice
-    if choice == UPLOAD_CHOICE:
+    if is_upload(choice):
         if upload is None:
             raise InvalidInputError("no mesh uploaded yet: use 'Upload mesh' first", field="object")
         return mesh_object(upload.mesh, mass=mass, mu=inputs.mu, name=upload.name, provenance="uploaded mesh")

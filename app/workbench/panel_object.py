@@ -8,6 +8,8 @@ keeps the last valid object meanwhile.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from dataclasses import replace
 
 import viser
 
@@ -16,11 +18,29 @@ from app.core.errors import HandbenchError
 from app.core.hand import HandModel
 from app.core.objects import MESH_FORMATS
 from app.workbench.guard import Guard
-from app.workbench.objects import MESH_UNITS, SIZE_HINTS, ObjectInputs, default_inputs, kind_of, parse_sizes
+from app.workbench.objects import (
+    DEFAULT_DENSITY,
+    MESH_UNITS,
+    SIZE_HINTS,
+    ObjectInputs,
+    core_sizes,
+    default_inputs,
+    is_upload,
+    kind_of,
+    parse_sizes,
+    shown_sizes,
+)
 
 
 def size_text(size_mm: tuple[float, ...]) -> str:
     return ", ".join(f"{s:.4g}" for s in size_mm)
+
+
+def volume_text(volume: float | None) -> str:
+    """A mesh's volume for people (cm³), or why it has none."""
+    if volume is None:
+        return "volume: none (the mesh is not watertight): type its mass"
+    return f"volume {volume * 1e6:.3g} cm³ · mass = density × volume"
 
 
 class ObjectPanel:
@@ -31,6 +51,16 @@ class ObjectPanel:
         self.size = gui.add_text("Size (mm)", "30")
         self.size_hint = gui.add_markdown("")
         self.mass = gui.add_number("Mass (g)", 100.0, step=0.01)
+        self.density = gui.add_number(
+            "Density (kg/m³)",
+            DEFAULT_DENSITY,
+            min=1.0,
+            step=1.0,
+            hint="a mesh's mass is its density times its volume",
+            visible=False,
+        )
+        self.volume_note = gui.add_markdown("")
+        self._volumes: dict[str, float] = {}  # m^3, the entries that are watertight meshes
         self.mu = gui.add_number("Friction μ", defaults.MU, step=0.01)
         self.reset_pose = gui.add_button("Reset object pose", hint="back to where the preset holds it")
         formats = ", ".join(f.upper() for f in MESH_FORMATS)
@@ -42,6 +72,7 @@ class ObjectPanel:
         self.picker.on_update(self._picked)
         for handle in (self.size, self.mass, self.mu):
             handle.on_update(guard.changed)
+        self.density.on_update(self._density_changed)
         self.reset_pose.on_click(guard.action("reset_object_pose"))
         self.upload.on_upload(self._uploaded)
 
@@ -49,12 +80,21 @@ class ObjectPanel:
         """The fields as an `ObjectInputs`, or None and the reason when the size does not parse."""
         with self._guard.lock:
             try:
-                sizes = parse_sizes(self.size.value)
+                shown = parse_sizes(self.size.value)
             except HandbenchError as exc:
                 return None, exc.message
+            kind = kind_of(self._hand, self.picker.value) if self._hand is not None else ""
             return ObjectInputs(
-                self.picker.value, sizes, float(self.mass.value), float(self.mu.value), self.units.value
+                self.picker.value,
+                core_sizes(kind, shown),
+                float(self.mass.value),
+                float(self.mu.value),
+                self.units.value,
             ), ""
+
+    def set_volumes(self, volumes: Mapping[str, float]) -> None:
+        with self._guard.lock:
+            self._volumes = dict(volumes)
 
     def show(self, hand: HandModel, choices: tuple[str, ...], inputs: ObjectInputs, note: str = "") -> None:
         """Offer `choices` and fill the fields from `inputs`."""
@@ -70,12 +110,31 @@ class ObjectPanel:
             (self.notice if sticky else self.message).content = f"**⚠ {message}**" if message else ""
 
     def _fill(self, inputs: ObjectInputs) -> None:
-        self.size.value = size_text(inputs.size_mm)  # type: ignore[misc]  # viser's setter
-        hint = SIZE_HINTS.get(kind_of(self._hand, inputs.choice)) if self._hand is not None else None
+        kind = kind_of(self._hand, inputs.choice) if self._hand is not None else ""
+        self.size.value = size_text(shown_sizes(kind, inputs.size_mm))  # type: ignore[misc]  # viser's setter
+        hint = SIZE_HINTS.get(kind)
         self.size.disabled = not inputs.size_mm
         self.size_hint.content = f"size: {hint} (mm)" if hint and inputs.size_mm else ""
+        volume = self._volumes.get(inputs.choice)
+        self.density.visible = volume is not None
+        self.mass.disabled = volume is not None  # a mesh's mass follows its density
+        if volume is not None:
+            self.density.value = round(inputs.mass_g * 1e-3 / volume, 1)  # type: ignore[misc]
+        self.volume_note.content = volume_text(volume) if kind == "mesh" else ""
         self.mass.value = round(inputs.mass_g, 4)  # type: ignore[misc]
         self.mu.value = round(inputs.mu, 4) if math.isfinite(inputs.mu) else defaults.MU  # type: ignore[misc]
+
+    def _density_changed(self, _: object) -> None:
+        """A mesh's density: its mass is density × volume (then the pass uses it)."""
+        with self._guard.lock:
+            if self._guard.is_muted():
+                return
+            volume = self._volumes.get(self.picker.value)
+            if volume is None:
+                return
+            with self._guard.muted():
+                self.mass.value = round(float(self.density.value) * volume * 1e3, 4)  # type: ignore[misc]
+        self._guard.changed()
 
     def _picked(self, _: object) -> None:
         """A new choice: its own size, mass and friction, and (through the session) its preset pose."""
@@ -83,7 +142,11 @@ class ObjectPanel:
             if self._hand is None or self._guard.is_muted():
                 return
             with self._guard.muted():
-                self._fill(default_inputs(self._hand, self.picker.value))
+                inputs = default_inputs(self._hand, self.picker.value)
+                volume = self._volumes.get(inputs.choice)
+                if volume is not None and is_upload(inputs.choice):
+                    inputs = replace(inputs, mass_g=DEFAULT_DENSITY * volume * 1e3)
+                self._fill(inputs)
         self._guard.act("object_picked")
 
     def _uploaded(self, event: viser.GuiEvent) -> None:

@@ -166,6 +166,7 @@ class Session:
             objects.preset_pose(hand, inputs.choice, inputs, upload),
             note,
             objects.load_case(hand, inputs.choice),
+            objects.mesh_volumes(hand, upload),
         )
 
     def _object(self, hand: HandModel, inputs: SessionInputs) -> tuple[GraspObject | None, str]:

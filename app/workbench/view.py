@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -89,6 +89,7 @@ class ClientView:
 
     def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
         self.panels.show_hand(hand, setup.q)
+        self.panels.object.set_volumes(setup.object_volumes)
         self.panels.object.show(hand, setup.object_choices, setup.object_inputs, setup.object_note)
         self.overlay.remove()
         self.drawing.show_hand(hand, setup.link_poses, np.asarray(setup.object_pose[0], dtype=float))
@@ -127,6 +128,9 @@ class ClientView:
         if pose is not None:
             with self.panels.guard.muted():
                 self.object.set_pose(*pose)
+
+    def set_volumes(self, volumes: Mapping[str, float]) -> None:
+        self.panels.object.set_volumes(volumes)
 
     def set_load_case(self, load: LoadCase) -> None:
         self.panels.forces.set_load_case(load.margin, load.gravity)

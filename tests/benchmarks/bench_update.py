@@ -30,7 +30,7 @@ import yourdfpy
 
 from app.core import library
 from app.core.contact import flexion_joints
-from app.workbench.objects import UPLOAD_CHOICE
+from app.workbench.objects import UPLOAD_SUFFIX
 from app.workbench.session import Session
 from app.workbench.view import ClientView
 from tests.benchmarks.common import print_table
@@ -58,7 +58,7 @@ def use_mesh(session: Session, view: ClientView, mesh: trimesh.Trimesh) -> None:
     """Upload `mesh` (m) as the tab's object, the way the panel's upload button does."""
     session.request_action("upload", ("capsule2000.stl", mesh.export(file_type="stl"), "m"))
     settle(session)
-    assert view.panels.object.picker.value == UPLOAD_CHOICE, view.panels.object.notice.content
+    assert view.panels.object.picker.value == "capsule2000.stl" + UPLOAD_SUFFIX, view.panels.object.notice.content
 
 
 def use_preset(session: Session, view: ClientView, choice: str) -> None:

@@ -101,6 +101,10 @@ class FakeView:
     def set_hand_ids(self, hand_ids: list[str]) -> None:
         self.hand_ids = list(hand_ids)
 
+    def set_volumes(self, volumes) -> None:
+        with self._lock:
+            self.volumes = dict(volumes)
+
     def select_hand(self, hand_id: str) -> None:
         with self._lock:
             self.hand_id = hand_id

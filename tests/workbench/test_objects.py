@@ -24,7 +24,7 @@ def test_the_hands_own_preset_comes_first_with_its_pose_and_open_pose(hand) -> N
     choices = objects.choices(hand)
     assert choices[0] == "ball (document)"
     assert set(presets()) <= set(choices) and {"sphere", "cylinder", "box", "capsule"} <= set(choices)
-    assert objects.UPLOAD_CHOICE not in choices
+    assert not any(objects.is_upload(c) for c in choices)
     inputs = objects.default_inputs(hand)
     assert inputs.choice == "ball (document)" and inputs.size_mm == pytest.approx((BALL_RADIUS * 1e3,))
     assert inputs.mass_g == pytest.approx(20.0) and inputs.mu == pytest.approx(0.6)
@@ -81,7 +81,7 @@ def test_fields_build_the_object_at_the_gizmo_pose_and_reuse_its_geometry(hand) 
         (ObjectInputs("box", (30.0, 20.0), 100.0, 0.5), "box size must be 3 positive number(s) in mm (x, y, z edges)"),
         (ObjectInputs("sphere", (0.0,), 100.0, 0.5), "sphere size must be 1 positive number(s)"),
         (ObjectInputs("teapot", (), 100.0, 0.5), "unknown object 'teapot'; valid: ball (document)"),
-        (ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, 0.5), "no mesh uploaded yet"),
+        (ObjectInputs("mug.stl" + objects.UPLOAD_SUFFIX, (), 100.0, 0.5), "no mesh uploaded yet"),
     ],
 )
 def test_impossible_fields_say_what_is_wrong(hand, inputs: ObjectInputs, message: str) -> None:

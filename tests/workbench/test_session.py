@@ -13,7 +13,7 @@ import trimesh
 
 from app.core.gfo import UNDIAGNOSED
 from app.workbench import objects
-from app.workbench.objects import UPLOAD_CHOICE, LoadCase
+from app.workbench.objects import UPLOAD_SUFFIX, LoadCase
 from app.workbench.panels import plan_line
 from app.workbench.session import Session
 from tests.workbench.fakeview import FakeView
@@ -286,7 +286,7 @@ def test_an_uploaded_mesh_becomes_the_object_and_its_bytes_are_kept(session) -> 
     s.request_action("upload", ("ball.stl", data, "mm"))
     settle(s)
     snap = s.snapshot()
-    assert snap.upload == "ball.stl" and UPLOAD_CHOICE in view.choices
+    assert snap.upload == "ball.stl" and "ball.stl" + UPLOAD_SUFFIX in view.choices, "named by its file"
     assert view.last.obj.kind == "mesh" and view.last.obj.size[0] == pytest.approx(0.036, rel=0.01)
     assert s.state.upload is not None and s.state.upload.data == data
 

@@ -44,13 +44,14 @@ def upload_mesh(session: Session, hand: HandModel, payload: Any) -> None:
     def apply(upload: Upload) -> None:
         with session.state.lock:
             session.state.upload = upload
-        inputs = ObjectInputs(objects.UPLOAD_CHOICE, (), 100.0, defaults.MU, units)
+        choice = objects.upload_choice(upload)
+        volume = objects.mesh_volumes(hand, upload).get(choice)
+        mass_g = objects.DEFAULT_DENSITY * volume * 1e3 if volume is not None else 100.0
+        inputs = ObjectInputs(choice, (), mass_g, defaults.MU, units)
         session.say("object", "")
+        session.view.set_volumes(objects.mesh_volumes(hand, upload))
         session.view.set_object(
-            hand,
-            objects.choices(hand, upload),
-            inputs,
-            objects.preset_pose(hand, objects.UPLOAD_CHOICE, inputs, upload),
+            hand, objects.choices(hand, upload), inputs, objects.preset_pose(hand, choice, inputs, upload)
         )
         session.request_update()
 
