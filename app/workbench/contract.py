@@ -122,6 +122,7 @@ class SessionSnapshot:
     object_position: tuple[float, ...] | None = None  # m, world: where the last pass placed the object
     object_wxyz: tuple[float, ...] | None = None
     scene: SceneState | None = None  # the tab's camera and gizmo, as the browser last reported them
+    hand_load_s: float | None = None  # s, the last hand picked: from its pass's start to its first frame sent
 
 
 class SessionView(Protocol):

@@ -62,6 +62,7 @@ class SessionInfo(BaseModel):
     object_position: tuple[float, float, float] | None  # m, world: where the last pass placed the object
     object_wxyz: tuple[float, float, float, float] | None
     scene: SceneInfo | None  # camera and gizmo, to aim a mouse at the gizmo
+    hand_load_s: float | None = None  # s, the last picked hand: from the pick to its first frame sent
 
 
 class SessionList(BaseModel):

@@ -18,6 +18,7 @@ composes them.
 from __future__ import annotations
 
 import logging
+import time
 from typing import Any
 
 import numpy as np
@@ -106,11 +107,11 @@ class Session:
         """Read inputs, (re)load the hand if the picker changed, compute, show. Only the busy thread runs this."""
         with self.state.lock:
             current, q = self.state.hand, self.state.q
-        hand, rebuilding, loading = current, False, False
+        hand, rebuilding, loading, t0 = current, False, False, 0.0
         try:
             inputs = self.view.read_inputs()
             if hand is None or inputs.hand_id != hand.id:
-                loading = True  # until the new hand's first frame is drawn
+                loading, t0 = True, time.perf_counter()  # until the new hand's first frame is drawn
                 self.view.show_progress(f"Loading {inputs.hand_id}…", "hand")
                 hand = self.library.get_hand(inputs.hand_id)
                 rebuilding = True  # from here on a failure leaves the view half rebuilt
@@ -130,6 +131,8 @@ class Session:
         if generation is not None:
             self._show_pass(hand, result, generation, object_error or inputs.input_error)
         if loading:
+            with self.state.lock:
+                self.state.hand_load_s = time.perf_counter() - t0
             self.view.show_progress("", "hand")
 
     def _show_new_hand(self, hand: HandModel) -> np.ndarray:

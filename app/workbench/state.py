@@ -45,6 +45,7 @@ class SessionState:
     generation: int = 0  # passes shown; a quality job belongs to one generation
     last_object: GraspObject | None = None  # the last object whose fields were valid
     upload: Upload | None = None  # the uploaded mesh the session keeps
+    hand_load_s: float | None = None  # s, the last hand load: rebuild, first pass, its frame sent
     hand_upload: tuple[str, bytes] | None = None  # an uploaded hand's file name and bytes, checked, not yet added
 
     def begin_request(self) -> bool:
@@ -145,6 +146,7 @@ class SessionState:
                 upload=None if self.upload is None else self.upload.name,
                 **_pose_fields(None if obj is None else obj.T_world_object),
                 scene=scene,
+                hand_load_s=self.hand_load_s,
             )
 
 

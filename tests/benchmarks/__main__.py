@@ -13,7 +13,7 @@ import importlib
 import sys
 import time
 
-ORDER = ("core", "contact", "gfo", "quality", "update", "load")
+ORDER = ("core", "contact", "gfo", "quality", "update", "pick", "load")
 
 
 def main(argv: list[str]) -> int:
