@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -133,3 +134,32 @@ def test_an_uploaded_mesh_is_named_by_its_file_and_its_mass_follows_its_density(
     assert session.result is not None and session.result.obj is not None
     assert session.result.obj.mass == pytest.approx(2700.0 * volume, rel=1e-4), "the object planned with it"
     assert np.isfinite(session.result.obj.mass)
+
+
+def test_plots_carry_the_torque_limits_and_show_a_1d_dependence_as_a_curve() -> None:
+    """tri8's middle finger (document 000): |F| at its tip does not depend on the first swept joint (the
+    map's rows are equal: checked here on the numbers), so the figure is a curve over the other one; a map
+    that depends on both stays a heat map. The STEP torques carry each motor's ±limit as dashed lines."""
+    from app.core import analyses
+    from app.workbench import plots
+
+    hand = get_hand("tri8")
+    fmap = analyses.force_map(hand, "middle", None, hand.q_neutral)
+    rows = np.nan_to_num(fmap.force)
+    assert np.allclose(rows, rows[0:1, :], rtol=1e-9, atol=0.0), "the reference: every row the same"
+    fig = plots.force_map_figure(fmap)
+    (trace,) = fig.data
+    assert trace.type == "scatter" and np.allclose(trace.y, fmap.force[0, :], equal_nan=True)
+    assert fig.layout.xaxis.title.text == f"{fmap.joint_b} (deg)" and fig.layout.yaxis.title.text == "|F| (N)"
+    both = replace(fmap, a=fmap.a[:3], b=fmap.b[:4], force=np.add.outer(np.arange(3.0), np.arange(4.0)))
+    assert plots.force_map_figure(both).data[0].type == "heatmap"
+
+    q_open = objects.open_pose(hand, None)
+    curves = analyses.step_torques(hand, "middle", q_open, np.asarray(hand.upper), (0.0, 0.0, -9.81))
+    fig = plots.torque_figure(curves)
+    for k, name in enumerate(curves.joints):
+        limit_mnm = curves.limits[k] * 1e3
+        dashed = [t for t in fig.data if t.legendgroup == name and t.line.dash == "dash"]
+        assert sorted(t.y[0] for t in dashed) == pytest.approx([-limit_mnm, limit_mnm])
+    assert fig.layout.title.x == 0.0 and fig.layout.modebar.orientation == "v", "title clear of the toolbar"
+    assert fig.layout.yaxis.title.text == "τ (mN·m)" and fig.layout.xaxis.title.text == "t (s)"
