@@ -247,7 +247,7 @@ def hand_jacobian(
 def check_margin(margin: float, where: str = "") -> float:
     """Document 000's stability margin lambda: a finite number >= 1 (the one statement of that rule)."""
     if not (math.isfinite(margin) and margin >= 1.0):
-        raise InvalidInputError(f"{where}margin lambda must be >= 1, got {margin}", field="margin")
+        raise InvalidInputError(f"{where}margin λ must be >= 1, got {margin}", field="margin")
     return float(margin)
 
 
@@ -261,7 +261,7 @@ def check_friction(mu: npt.ArrayLike, margin: float = 1.0, n_contacts: int | Non
         elif mu.size != n_contacts:
             raise InvalidInputError(f"mu must be a scalar or one per contact ({n_contacts}), got {mu.size}", field="mu")
     if not np.all(np.isfinite(mu)) or np.any(mu < 0):
-        raise InvalidInputError("friction coefficient mu must be finite and >= 0", field="mu")
+        raise InvalidInputError("friction coefficient μ must be finite and >= 0", field="mu")
     return mu
 
 

@@ -73,7 +73,7 @@ class GraspObject:
         object.__setattr__(self, "T_world_object", _checked_pose(self.T_world_object))
         _check_positive(self.mass, "mass")
         if not (math.isfinite(self.mu) and self.mu >= 0):
-            raise InvalidInputError(f"friction coefficient mu must be finite and >= 0, got {self.mu}", field="mu")
+            raise InvalidInputError(f"friction coefficient μ must be finite and >= 0, got {self.mu}", field="mu")
         object.__setattr__(self, "geometry", _coal_geometry(self.kind, self.size, self.mesh))
 
     @property

@@ -116,7 +116,7 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
     (mu,) = numbers("mu", 1, defaults.MU)
     (margin,) = numbers("margin", 1, defaults.MARGIN)
     if not mu >= 0:
-        raise InvalidInputError(f"{where}: need mu >= 0, got mu = {mu}", field="mu")
+        raise InvalidInputError(f"{where}: need μ >= 0, got μ = {mu}", field="mu")
     check_margin(margin, where=f"{where}: ")
     open_q = entry.get("open_q", {})
     if not isinstance(open_q, dict):

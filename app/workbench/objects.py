@@ -293,7 +293,7 @@ def _build(hand: HandModel, inputs: ObjectInputs, upload: Upload | None) -> Gras
     if not (math.isfinite(mass) and mass > 0):
         raise InvalidInputError(f"mass must be a positive number of grams, got {inputs.mass_g:g} g", field="mass")
     if not (math.isfinite(inputs.mu) and inputs.mu >= 0):
-        raise InvalidInputError(f"friction coefficient mu must be >= 0, got {inputs.mu:g}", field="mu")
+        raise InvalidInputError(f"friction coefficient μ must be >= 0, got {inputs.mu:g}", field="mu")
     choice = inputs.choice
     if is_upload(choice):
         if upload is None:

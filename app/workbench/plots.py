@@ -49,7 +49,7 @@ def torque_figure(curves: StepTorques) -> go.Figure:
                         y=[sign * limit * 1e3] * 2,
                         mode="lines",
                         line=dict(color=color, dash="dash", width=1),
-                        name=f"{name} limit ±{limit * 1e3:.3g}",
+                        name=f"{name} limit ±{limit:.3g} N·m",
                         legendgroup=name,
                         showlegend=sign > 0,
                     )

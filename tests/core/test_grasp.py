@@ -118,5 +118,5 @@ def test_cone_margin_half_angle_and_edges():
     assert edges.shape == (6, 3) and np.allclose(cone_margin(edges, mu, lam), 0, atol=1e-15)
     soft = cone_margin([[0.3, 0.4, 10.0, 0.01]], mu, lam, torsion_mu=0.005)
     assert math.isclose(soft[0], 2.5 - math.hypot(0.5, 0.3 * 0.01 / 0.005))
-    with pytest.raises(InvalidInputError, match="lambda must be >= 1"):
+    with pytest.raises(InvalidInputError, match="λ must be >= 1"):
         cone_margin([[0, 0, 1]], mu, 0.5)

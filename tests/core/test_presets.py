@@ -120,7 +120,7 @@ def test_a_preset_reads_back_the_values_of_its_table() -> None:
         ({"quat_wxyz": [1, 1, 0, 0]}, "unit norm"),
         ({"open_q": {"nope": 0.1}}, "'nope' is not an actuated joint"),
         ({"fingers": ["pinky"]}, "'fingers' must name fingers of the hand"),
-        ({"margin": 0.5}, "margin lambda must be >= 1"),
+        ({"margin": 0.5}, "margin λ must be >= 1"),
         ({"name": ""}, "'name' must be a non-empty string"),
     ],
 )

@@ -77,7 +77,7 @@ def test_fields_build_the_object_at_the_gizmo_pose_and_reuse_its_geometry(hand) 
     ("inputs", "message"),
     [
         (ObjectInputs("sphere", (30.0,), -5.0, 0.5), "mass must be a positive number of grams, got -5 g"),
-        (ObjectInputs("sphere", (30.0,), 100.0, -1.0), "friction coefficient mu must be >= 0"),
+        (ObjectInputs("sphere", (30.0,), 100.0, -1.0), "friction coefficient μ must be >= 0"),
         (ObjectInputs("box", (30.0, 20.0), 100.0, 0.5), "box size must be 3 positive number(s) in mm (x, y, z edges)"),
         (ObjectInputs("sphere", (0.0,), 100.0, 0.5), "sphere size must be 1 positive number(s)"),
         (ObjectInputs("teapot", (), 100.0, 0.5), "unknown object 'teapot'; valid: ball (document)"),

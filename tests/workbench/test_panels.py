@@ -24,7 +24,7 @@ def test_one_torque_bar_per_joint_red_past_100_percent() -> None:
 
 def test_status_lines_without_a_plan() -> None:
     assert "Plan grasp forces" in plan_line(None, live=False)
-    assert "cannot plan" in plan_line(None, live=True, error="margin lambda must be >= 1")
+    assert "cannot plan" in plan_line(None, live=True, error="margin λ must be >= 1")
     assert quality_line(None) == ""
 
 

@@ -330,7 +330,7 @@ def test_an_impossible_margin_is_reported_and_the_hand_still_moves(session) -> N
     view.set_settings(margin=0.5)
     view.set_inputs(f0_prox=5.0)
     s.request_update()
-    assert "margin lambda must be >= 1" in view.last.plan_error
+    assert "margin λ must be >= 1" in view.last.plan_error
     assert s.snapshot().q["f0_prox"] == pytest.approx(math.radians(5.0))
 
 
@@ -357,10 +357,11 @@ def test_plots_are_computed_off_the_callback_thread(session) -> None:
     s.request_action("plot_force_map")
     settle(s)
     torques, force_map = view.plots["torques"], view.plots["force_map"]
-    assert [t.name for t in torques.data] == ["f0_base", "f0_prox"]
+    assert [t.name for t in torques.data if t.line.dash is None] == ["f0_base", "f0_prox"]  # and their limits
     assert np.asarray(torques.data[0].x)[-1] == pytest.approx(3.0)
-    z = np.asarray(force_map.data[0].z, dtype=float)
-    assert z.shape == (31, 31) and np.nanmax(z) > 0
+    trace = force_map.data[0]  # a heat map over 31 x 31 angles, or a curve over 31 when |F| depends on one
+    z = np.asarray(trace.y if trace.type == "scatter" else trace.z, dtype=float)
+    assert z.shape in ((31,), (31, 31)) and np.nanmax(z) > 0
 
     view.plot_inputs = ("f0", (1.0,))  # one torque for a two-joint finger
     s.request_action("plot_force_map")

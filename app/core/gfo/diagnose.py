@@ -35,7 +35,7 @@ def diagnose(p: ForceProblem, full: SocpRun | None = None) -> tuple[tuple[str, .
         if not free.ok:
             reason = "geometry: the contacts cannot balance the external wrench even with free tangential forces"
             return ("geometry",), (), reason, np.full(p.G.shape[1], np.nan)
-        reason = f"friction: the tightened cones (mu / lambda >= {np.min(p.mu) / p.margin:.3g}) cannot hold the load"
+        reason = f"friction: the tightened cones (μ / λ >= {np.min(p.mu) / p.margin:.3g}) cannot hold the load"
         return ("friction",), (), reason, free.f
     if len(hand) == 1:  # relaxing the one hand family is what just succeeded
         return _explain(p, tuple(hand))

@@ -74,7 +74,7 @@ class ForceSolution:
 
 def torque_words(joints: Sequence[str], tau: np.ndarray, limit: np.ndarray) -> str:
     """ "torque: j needs |tau| N m (limit tau_max N m), ...": the words of a torque cause."""
-    parts = [f"{j} needs {abs(t):.4g} N m (limit {lim:.4g} N m)" for j, t, lim in zip(joints, tau, limit, strict=True)]
+    parts = [f"{j} needs {abs(t):.4g} N·m (limit {lim:.4g} N·m)" for j, t, lim in zip(joints, tau, limit, strict=True)]
     return "torque: " + ", ".join(parts)
 
 
