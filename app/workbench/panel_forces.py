@@ -52,13 +52,14 @@ _HEAD = (
 PASSIVE = "passive"  # the row of a joint no motor drives (it carries no motor torque)
 
 
-def torque_bars_html(names, utilisation: np.ndarray, passive: frozenset[str] = frozenset()) -> str:
+def torque_bars_html(names, utilisation: np.ndarray, passive: frozenset[str] = frozenset(), note: str = "") -> str:
     """One row per joint: name, a bar of |τ| / τ_max (capped at 150 %, red past 100 %), the percentage;
-    a joint in `passive` (no motor: springs or the linkage hold it) says so instead of "0 %"."""
+    a joint in `passive` (no motor: springs or the linkage hold it) says so instead of "0 %"; a `note`
+    ("no forces") replaces every bar."""
     rows = [_HEAD]
     for name, u in zip(names, np.asarray(utilisation, dtype=float).tolist(), strict=True):
-        if name in passive:
-            rows.append(_row(name, None, "", PASSIVE))
+        if name in passive or note:
+            rows.append(_row(name, None, "", PASSIVE if name in passive else note))
             continue
         known = math.isfinite(u)
         rows.append(_row(name, round(u * 100) if known else None, bar_color(u)))

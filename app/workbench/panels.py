@@ -18,11 +18,12 @@ import viser
 
 from app.core.gfo import UNDIAGNOSED
 from app.core.hand import HandModel
+from app.core.memo import PerHand
 from app.core.plan import GraspPlan
 from app.core.quality import PayloadResult
 from app.workbench.guard import Guard
 from app.workbench.panel_forces import ForcesPanel, bar_color, torque_bars_html
-from app.workbench.panel_hand import HandPanel
+from app.workbench.panel_hand import HandPanel, joint_groups
 from app.workbench.panel_object import ObjectPanel
 from app.workbench.panel_plots import PlotsPanel
 from app.workbench.status import STYLE, StatusBlock
@@ -116,6 +117,18 @@ def payload_text(payload: PayloadResult) -> str:
     return f"no payload: {payload.reason}"
 
 
+_orders: PerHand[dict[tuple[str, ...], tuple[int, ...]]] = PerHand(lambda hand: {})  # hand -> names -> order
+
+
+def _slider_order(hand: HandModel, names: tuple[str, ...]) -> tuple[int, ...]:
+    """Indices that put `names` in the sliders' order (`panel_hand.joint_groups`); unknown names last."""
+    cache = _orders(hand)
+    if names not in cache:
+        rank = {n: k for k, n in enumerate(n for _, group in joint_groups(hand) for n in group)}
+        cache[names] = tuple(sorted(range(len(names)), key=lambda i: rank.get(names[i], len(rank))))
+    return cache[names]
+
+
 class Panels:
     """The tab's GUI handles; every reader and writer holds the shared guard's lock."""
 
@@ -179,20 +192,30 @@ class Panels:
             self._show(progress=next(reversed(self._progress.values()), ""))
 
     def show_torques(self, hand: HandModel | None, names=(), utilisation: np.ndarray | None = None) -> None:
-        """The torque bars of these joints (none when `utilisation` is None); the hand's passive joints are
-        labelled so; rebuilt only when what they show changes: a whole percentage or a colour."""
-        key = None
+        """The torque bars of every joint, in the sliders' order (by finger, thumb first): these `names`' values
+        (`utilisation`), or the hand's actuated joints without a bar when there are no forces (None); the hand's
+        passive joints are labelled so. Rebuilt only when what they show changes: a whole percentage or a colour."""
+        key: tuple | None = None
         if utilisation is not None:
             u = np.asarray(utilisation, dtype=float)
             shown = np.round(np.nan_to_num(u, nan=-1.0) * 100)
             key = (tuple(names), shown.tobytes(), tuple(bar_color(x) for x in u.tolist()))
+        elif hand is not None:
+            key = (hand.id,)
         with self.guard.lock:
             if key == self._torques_key:
                 return
             self._torques_key = key
-            joints = hand.joints if hand is not None else ()
-            passive = frozenset(j.name for j in joints if j.drive == "passive")
-            self._show(torques="" if utilisation is None else torque_bars_html(names, utilisation, passive))
+            if hand is None:
+                self._show(torques="")
+                return
+            passive = frozenset(j.name for j in hand.joints if j.drive == "passive")
+            if utilisation is None:
+                names, values, note = hand.actuated_names, np.full(hand.n_act, np.nan), "no forces"
+            else:
+                order = list(_slider_order(hand, tuple(names)))
+                names, values, note = [names[i] for i in order], np.asarray(utilisation, float)[order], ""
+            self._show(torques=torque_bars_html(names, values, passive, note=note))
 
     @contextmanager
     def batch(self) -> Iterator[None]:

@@ -199,7 +199,7 @@ class ClientView:
     def _show_forces(self, hand: HandModel, result: SessionResult) -> tuple[Drawn, float | None]:
         plan = result.plan
         if plan is None or plan.forces is None or result.request is None:
-            self.panels.show_torques(None)
+            self.panels.show_torques(hand)
             return self.overlay.clear(), None
         f, margin = plan.forces, float(result.request.margin)
         mu = mu_for(result.request.mu, result.obj.mu if result.obj else None)

@@ -163,3 +163,18 @@ def test_plots_carry_the_torque_limits_and_show_a_1d_dependence_as_a_curve() -> 
         assert sorted(t.y[0] for t in dashed) == pytest.approx([-limit_mnm, limit_mnm])
     assert fig.layout.title.x == 0.0 and fig.layout.modebar.orientation == "v", "title clear of the toolbar"
     assert fig.layout.yaxis.title.text == "τ (mN·m)" and fig.layout.xaxis.title.text == "t (s)"
+
+
+def test_the_torque_bars_list_every_joint_in_the_sliders_order_even_without_forces(tab) -> None:
+    session, view = tab
+    hand = session.state.hand
+    assert hand is not None
+    box = view.panels.header.content.split('class="hb-torques"')[1]
+    order = [n for _, group in joint_groups(hand) for n in group if hand.joint(n).actuated]
+    positions = [box.index(f">{name}</span>") for name in order]
+    assert positions == sorted(positions) and len(order) == hand.n_act, "every actuated joint, sliders' order"
+    plan = session.result.plan if session.result is not None else None
+    if plan is None or plan.forces is None:
+        assert box.count("no forces") == hand.n_act
+    else:
+        assert box.count(" %</span>") == hand.n_act
