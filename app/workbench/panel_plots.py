@@ -12,6 +12,9 @@ from app.workbench.guard import Guard
 from app.workbench.objects import parse_sizes
 
 
+PLOT_ASPECT = 1.1  # height / width of a plot (viser's `aspect`), in the panel and in its expanded window
+
+
 class PlotsPanel:
     def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle):
         self._gui, self._guard, self._container = gui, guard, container
@@ -58,7 +61,7 @@ class PlotsPanel:
             plot = self._plots.get(key)
             if plot is None:
                 with self._container:
-                    self._plots[key] = self._gui.add_plotly(figure, aspect=1.3)
+                    self._plots[key] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
             else:
                 plot.figure = figure
                 plot.visible = True

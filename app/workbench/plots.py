@@ -22,8 +22,8 @@ import plotly.graph_objects as go
 from app.core.analyses import ForceMap, StepTorques
 
 LAYOUT = dict(
-    margin=dict(l=56, r=12, t=64, b=96),  # the title above the plotly toolbar's row, the legend below the x axis
-    height=420,
+    margin=dict(l=56, r=12, t=64, b=96),  # the title above the plot, the legend below the x axis
+    # no height: viser sizes a figure to its box (height = width x the element's aspect, `panel_plots`)
     template="plotly_white",
     legend=dict(orientation="h", x=0.0, y=-0.22, yanchor="top"),
     font=dict(size=11),
