@@ -11,7 +11,6 @@ from app.core.hand import HandModel
 from app.workbench.guard import Guard
 from app.workbench.objects import parse_sizes
 
-
 PLOT_ASPECT = 1.1  # height / width of a plot (viser's `aspect`), in the panel and in its expanded window
 
 
