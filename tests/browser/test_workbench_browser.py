@@ -117,6 +117,7 @@ def slider_thumb(page: Any, joint: str) -> Any:
 def drag_slider(page: Any, joint: str, fraction: float) -> None:
     """Drag `joint`'s thumb with the mouse to `fraction` (0..1) of its track."""
     thumb = slider_thumb(page, joint)
+    thumb.scroll_into_view_if_needed()  # the panel scrolls under its status block (kept in view)
     box = thumb.bounding_box()
     root = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
     assert box is not None and root is not None
