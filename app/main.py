@@ -45,7 +45,7 @@ from app.api.protocol import JsonErrorHttpToolsProtocol
 from app.api.security import SecurityMiddleware, SecurityPolicy, generate_token, token_needed
 from app.api.simulation_jobs import SimulationJobs
 from app.settings import Settings, get_settings
-from app.storage import HandCatalogue, Sandbox, SandboxLimits, Store, default_data_dir
+from app.storage import HandCatalogue, HandUploader, Sandbox, SandboxLimits, Store, default_data_dir
 from app.workbench import page, relay, routes
 from app.workbench.hands import HandLibrary
 from app.workbench.server import Workbench
@@ -91,12 +91,18 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
         log.warning("bound to %s without HANDBENCH_TOKEN: generated the token %s", settings.host, settings.token)
     parts = build_api(settings)
     workbench_library: HandLibrary = library if library is not None else parts.hands
+    # a tab adds hands to the catalogue it lists, under the API's caps (none for a test's own library)
+    workbench_uploads = HandUploader(parts.hands, parts.limits) if library is None else None
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         scenes = parts.store.root / "scenes"  # shared scene links, beside the uploads
         workbench = Workbench(
-            settings.hand, library=workbench_library, viser_port=settings.viser_port, scenes_dir=scenes
+            settings.hand,
+            library=workbench_library,
+            viser_port=settings.viser_port,
+            scenes_dir=scenes,
+            uploads=workbench_uploads,
         )
         await run_in_threadpool(workbench.start)
         app.state.workbench = workbench

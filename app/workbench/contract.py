@@ -58,6 +58,7 @@ class HandSetup:
     object_pose: tuple[tuple[float, ...], tuple[float, ...]]  # position (m), wxyz
     object_note: str = ""
     load: LoadCase | None = None  # the object's preset's margin and gravity (None: not a preset)
+    object_volumes: Mapping[str, float] = field(default_factory=dict)  # m^3, entries that are watertight meshes
 
 
 @dataclass(frozen=True)
@@ -130,6 +131,7 @@ class SessionSnapshot:
     object_position: tuple[float, ...] | None = None  # m, world: where the last pass placed the object
     object_wxyz: tuple[float, ...] | None = None
     scene: SceneState | None = None  # the tab's camera and gizmo, as the browser last reported them
+    hand_load_s: float | None = None  # s, the last hand picked: from its pass's start to its first frame sent
 
 
 class SessionView(Protocol):
@@ -150,6 +152,12 @@ class SessionView(Protocol):
     def set_hand_ids(self, hand_ids: list[str]) -> None:
         """Offer these hands in the picker."""
 
+    def select_hand(self, hand_id: str) -> None:
+        """Put the picker on `hand_id` (one of its options) without it counting as a user edit."""
+
+    def show_hand_preview(self, preview: dict | None) -> None:
+        """Show an uploaded hand's check (`HandUploads.preview_hand`'s answer) with Add / Cancel; None closes it."""
+
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         """Put the sliders at `q` (rad) without it counting as a user edit."""
 
@@ -161,6 +169,9 @@ class SessionView(Protocol):
         pose: tuple[tuple[float, ...], tuple[float, ...]] | None,
     ) -> None:
         """Update the object picker's choices / fields / gizmo pose (None: leave as is)."""
+
+    def set_volumes(self, volumes: Mapping[str, float]) -> None:
+        """The volume (m³) of each object entry that is a watertight mesh: its mass follows a density there."""
 
     def set_load_case(self, load: LoadCase) -> None:
         """Put the Forces tab's margin and gravity at a preset's, without it counting as a user edit."""
@@ -176,16 +187,15 @@ class SessionView(Protocol):
 
     def show_message(self, where: str, message: str) -> None:
         """A problem with the user's input: `where` is fields (object fields), object (upload, closing,
-        planning), plots or scene (scene files, undo, exports); empty clears it."""
+        planning), plots, scene (scene files, undo, exports), hand (a hand upload refused) or hand_preview (adding
+        it failed); empty clears it."""
 
-    def show_progress(self, label: str) -> None:
-        """Slow work running (`label`), or done (empty)."""
+    def show_progress(self, label: str, slot: str = "job") -> None:
+        """Slow work running (`label`), or done (empty), in `slot`: "job" (the worker's) or "hand" (a newly
+        picked hand loading, on the pass's thread)."""
 
     def show_plot(self, key: str, figure: Any) -> None:
         """Show a plotly figure: 'torques', 'force_map' (Plots tab) or 'utilisation' (Forces tab)."""
-
-    def select_hand(self, hand_id: str) -> None:
-        """Put the hand picker on `hand_id` without it counting as a user edit (a scene being opened)."""
 
     def set_settings(self, settings: PlanSettings) -> None:
         """Put the Forces tab at `settings`, without it counting as a user edit."""

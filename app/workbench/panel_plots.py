@@ -11,6 +11,8 @@ from app.core.hand import HandModel
 from app.workbench.guard import Guard
 from app.workbench.objects import parse_sizes
 
+PLOT_ASPECT = 1.1  # height / width of a plot (viser's `aspect`), in the panel and in its expanded window
+
 
 class PlotsPanel:
     def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle):
@@ -58,7 +60,7 @@ class PlotsPanel:
             plot = self._plots.get(key)
             if plot is None:
                 with self._container:
-                    self._plots[key] = self._gui.add_plotly(figure, aspect=1.3)
+                    self._plots[key] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
             else:
                 plot.figure = figure
                 plot.visible = True

@@ -30,7 +30,7 @@ from app.core.gfo import METHODS
 from app.core.hand import HandModel
 from app.core.objects import GraspObject, presets
 from app.workbench.contract import PlanSettings
-from app.workbench.objects import MESH_UNITS, PRIMITIVES, UPLOAD_CHOICE, ObjectInputs, Upload, choices, kind_of
+from app.workbench.objects import MESH_UNITS, PRIMITIVES, ObjectInputs, Upload, choices, is_upload, kind_of
 
 FORMAT = "handbench-scene"
 VERSION = 1
@@ -98,7 +98,7 @@ def scene_of(
     `pose` (position m, wxyz, normalised here) and the settings."""
     if inputs is None or obj is None or pose is None:
         return Scene(hand_id, dict(q), None, settings)
-    kind = ("upload" if inputs.choice == UPLOAD_CHOICE else "preset") if obj.kind == "mesh" else obj.kind
+    kind = ("upload" if is_upload(inputs.choice) else "preset") if obj.kind == "mesh" else obj.kind
     w = math.sqrt(sum(c * c for c in pose[1]))
     wxyz = tuple(float(c) / w for c in pose[1])
     position = tuple(float(x) for x in pose[0])
@@ -221,10 +221,8 @@ def _scene_object(plan: dict, bench: dict, friction: dict) -> SceneObject | None
     if choice is not None and not isinstance(choice, str):
         raise InvalidInputError("workbench.object must be the object picker's entry (text)", field="workbench.object")
     if "object" not in plan or plan["object"] is None:
-        if choice == UPLOAD_CHOICE:  # the tab's own mesh: the tab that has it shows it again
-            return SceneObject(
-                UPLOAD_CHOICE, "upload", (), 0.1, defaults.MU, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), units
-            )
+        if choice is not None and is_upload(choice):  # the tab's own mesh: the tab that has it shows it again
+            return SceneObject(choice, "upload", (), 0.1, defaults.MU, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), units)
         return None
     body = _table(plan, "object", "plan_request.")
     p = "plan_request.object."

@@ -21,7 +21,7 @@ import websockets.asyncio.server
 
 from app.core.errors import HandbenchError
 from app.workbench import tabkey
-from app.workbench.hands import HandLibrary, HandListWatcher, hand_ids, initial_hand_id
+from app.workbench.hands import HandLibrary, HandListWatcher, HandUploads, hand_ids, initial_hand_id
 from app.workbench.scene_file import Scene
 from app.workbench.scene_store import SharedScenes, TabScenes
 from app.workbench.session import Session, SessionSnapshot
@@ -60,12 +60,22 @@ def _refuse_browser_handshakes() -> None:
 
 class Workbench:
     """Owns the `viser.ViserServer` and maps its client ids to `Session`s; lists and loads hands from
-    `library` (the app's hand catalogue, given by the composition root)."""
+    `library` (the app's hand catalogue, given by the composition root), and adds uploaded ones through
+    `uploads` (the same catalogue under the app's upload caps)."""
 
-    def __init__(self, default_hand: str, *, library: HandLibrary, viser_port: int = 0, scenes_dir: Path | None = None):
+    def __init__(
+        self,
+        default_hand: str,
+        *,
+        library: HandLibrary,
+        viser_port: int = 0,
+        scenes_dir: Path | None = None,
+        uploads: HandUploads | None = None,
+    ):
         """`scenes_dir`: where shared scenes are kept (None: in memory)."""
         self.default_hand = default_hand
         self._library = library
+        self._uploads = uploads  # None: the tabs offer no hand upload
         self._viser_port = viser_port
         self.shared = SharedScenes(scenes_dir)
         self.tabs = TabScenes()
@@ -149,12 +159,12 @@ class Workbench:
             hand_ids, first = initial_hand_id(self.library, self.default_hand)
         except Exception as exc:  # no library yet, or an empty one: say so in the tab
             log.exception("hand library unavailable")
-            client.gui.add_markdown(f"**Session {client.client_id}**\n\n**Error:** no hand library ({exc})")
+            client.gui.add_markdown(f"**Error:** no hand library ({exc})")
             return
         tab, scene_id = self._handshake(client.client_id)
         keep = None if tab is None else (lambda scene: self.tabs.put(tab, scene))
-        view = ClientView(client, hand_ids, first)
-        session = Session(client.client_id, self.library, view, shared=self.shared, keep=keep)
+        view = ClientView(client, hand_ids, first, uploads=self._uploads is not None)
+        session = Session(client.client_id, self.library, view, shared=self.shared, keep=keep, uploads=self._uploads)
         with self._lock:
             self._sessions[client.client_id] = session
         # Connect and disconnect callbacks share viser's pool and may run in either order; viser

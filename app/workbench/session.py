@@ -18,6 +18,7 @@ composes them.
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -38,7 +39,7 @@ from app.workbench.contract import (
     SessionSnapshot,
     SessionView,
 )
-from app.workbench.hands import HandLibrary
+from app.workbench.hands import HandLibrary, HandUploads
 from app.workbench.history import History
 from app.workbench.jobs import Worker
 from app.workbench.objects import ObjectCache
@@ -90,11 +91,13 @@ class Session:
         *,
         shared: SharedScenes | None = None,
         keep: Callable[[Scene], None] | None = None,
+        uploads: HandUploads | None = None,
     ):
         """`shared`: where "Share link" stores scenes; `keep`: called with the scene of every pass (the
-        tab's latest, for a reload)."""
+        tab's latest, for a reload); `uploads`: adds hands uploaded in the tab (None: not offered)."""
         self.session_id = session_id
         self.library = library
+        self.uploads = uploads  # adds hands uploaded in the tab (None: not offered)
         self.view = view
         self.state = SessionState()
         self.history = History()
@@ -122,11 +125,13 @@ class Session:
         """Read inputs, (re)load the hand if the picker changed, compute, show. Only the busy thread runs this."""
         with self.state.lock:
             current, q = self.state.hand, self.state.q
-        hand, rebuilding = current, False
+        hand, rebuilding, loading, t0 = current, False, False, 0.0
         try:
             pending = self.state.take_scene()
             inputs = self.view.read_inputs()
             if hand is None or inputs.hand_id != hand.id:
+                loading, t0 = True, time.perf_counter()  # until the new hand's first frame is drawn
+                self.view.show_progress(f"Loading {inputs.hand_id}…", "hand")
                 hand = self.library.get_hand(inputs.hand_id)
                 rebuilding = True  # from here on a failure leaves the view half rebuilt
                 q = self._show_new_hand(hand)
@@ -141,12 +146,18 @@ class Session:
             if not isinstance(exc, HandbenchError):  # a bug: keep the tab alive and say so
                 log.exception("session %d: update failed", self.session_id)
             self._fail(error_message(exc), current, rebuild=rebuilding)
+            if loading:
+                self.view.show_progress("", "hand")
             return
         generation = self.state.record_pass(hand, q, result)
         if generation is not None:
             self._show_pass(hand, result, generation, object_error or inputs.input_error)
             if not (object_error or inputs.input_error):
                 self._remember(hand, q, inputs, result)
+        if loading:
+            with self.state.lock:
+                self.state.hand_load_s = time.perf_counter() - t0
+            self.view.show_progress("", "hand")
 
     def _show_new_hand(self, hand: HandModel) -> np.ndarray:
         """Rebuild the tab for a newly picked hand, in its open pose; that pose (rad)."""
@@ -182,6 +193,7 @@ class Session:
             objects.preset_pose(hand, inputs.choice, inputs, upload),
             note,
             objects.load_case(hand, inputs.choice),
+            objects.mesh_volumes(hand, upload),
         )
 
     def _object(self, hand: HandModel, inputs: SessionInputs) -> tuple[GraspObject | None, str]:

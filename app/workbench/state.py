@@ -47,6 +47,8 @@ class SessionState:
     last_object: GraspObject | None = None  # the last object whose fields were valid
     upload: Upload | None = None  # the uploaded mesh the session keeps
     pending_scene: Scene | None = None  # a scene to show at the next pass (loaded, undone, shared)
+    hand_load_s: float | None = None  # s, the last hand load: rebuild, first pass, its frame sent
+    hand_upload: tuple[str, bytes] | None = None  # an uploaded hand's file name and bytes, checked, not yet added
 
     def begin_request(self) -> bool:
         """Count a request and mark the state dirty; True if the caller must run the passes (nobody is)."""
@@ -152,6 +154,7 @@ class SessionState:
                 upload=None if self.upload is None else self.upload.name,
                 **_pose_fields(None if obj is None else obj.T_world_object),
                 scene=scene,
+                hand_load_s=self.hand_load_s,
             )
 
 

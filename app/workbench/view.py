@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -32,7 +32,7 @@ from app.workbench.overlay import (
     scale_from_newtons_per_cm,
 )
 from app.workbench.panel_view import ViewPanel
-from app.workbench.panels import Panels, plan_line, quality_line, status_markdown
+from app.workbench.panels import Panels, plan_line, quality_line
 from app.workbench.sites import SensorSites
 
 DEFAULT_LENGTH = 0.03  # m, the object size assumed without an object
@@ -56,14 +56,9 @@ def gizmo_offset(obj: GraspObject, hand_center: np.ndarray, corners: np.ndarray)
     return T[:3, :3].T @ (away * 1.15 * max(reach, 0.005))
 
 
-def status_detail(result: SessionResult, newtons_per_cm: float | None) -> str:
+def status_detail(result: SessionResult) -> str:
+    """The plan lines, and what is wrong with the object's fields (the last valid object is used meanwhile)."""
     lines = [plan_line(result.plan, live=result.settings.live, error=result.plan_error)]
-    tail = f"updated in {result.elapsed_s * 1e3:.2f} ms"
-    if newtons_per_cm is not None:
-        tail += f" · arrows: {newtons_per_cm:.3g} N per cm"
-    elif result.plan is not None and result.plan.forces is not None:
-        tail += " · no force to draw"
-    lines.append(tail)
     if result.object_error:
         lines.append(f"⚠ object: {result.object_error}")
     return "  \n".join(lines)
@@ -72,9 +67,11 @@ def status_detail(result: SessionResult, newtons_per_cm: float | None) -> str:
 class ClientView:
     """Glue between a `Session` and the tab's own GUI (`client.gui`) and scene (`client.scene`)."""
 
-    def __init__(self, client: viser.ClientHandle, hand_ids: Sequence[str], initial_hand_id: str):
+    def __init__(
+        self, client: viser.ClientHandle, hand_ids: Sequence[str], initial_hand_id: str, *, uploads: bool = True
+    ):
         self.client = client
-        self.panels = Panels(client.gui, hand_ids, initial_hand_id)
+        self.panels = Panels(client.gui, hand_ids, initial_hand_id, session_id=client.client_id, uploads=uploads)
         self.drawing = HandDrawing(client)
         self.object = ObjectDrawing(client)
         self.overlay = ContactOverlay(client.scene)
@@ -119,6 +116,7 @@ class ClientView:
 
     def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
         self.panels.show_hand(hand, setup.q)
+        self.panels.object.set_volumes(setup.object_volumes)
         self.panels.object.show(hand, setup.object_choices, setup.object_inputs, setup.object_note)
         with self._lock:
             self.overlay.remove()
@@ -142,6 +140,15 @@ class ClientView:
     def set_hand_ids(self, hand_ids: list[str]) -> None:
         self.panels.hand.set_hand_ids(hand_ids)
 
+    def select_hand(self, hand_id: str) -> None:
+        self.panels.hand.select(hand_id)
+
+    def show_hand_preview(self, preview: dict | None) -> None:
+        if preview is None:
+            self.panels.hand.preview.close()
+        else:
+            self.panels.hand.preview.show(preview)
+
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         self.panels.hand.set_q(hand, q)
 
@@ -158,21 +165,26 @@ class ClientView:
             with self.panels.guard.muted():
                 self.object.set_pose(*pose)
 
+    def set_volumes(self, volumes: Mapping[str, float]) -> None:
+        self.panels.object.set_volumes(volumes)
+
     def set_load_case(self, load: LoadCase) -> None:
         self.panels.forces.set_load_case(load.margin, load.gravity)
 
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
-        with self._lock, self.client.atomic():  # the pose, the forces and the status line arrive in one frame
+        with self._lock, self.client.atomic(), self.panels.batch():  # pose, forces and status in one frame
             self.drawing.show_pose(result.link_poses)
             self.names.move(self.drawing.link_origins(result.link_poses))
             self.sites.move(result.link_poses)
             self._hand, self._result = hand, result
             self._highlight()
             self._show_object(result)
-            drawn, newtons_per_cm = self._show_forces(result)
+            drawn, newtons_per_cm = self._show_forces(hand, result)
             if self._fit_for != (hand.id, None if result.obj is None else result.obj.geometry):
                 self.frame("fit")  # a new hand or object: frame them
-            self.panels.show_status(status_markdown(session_id, hand, status_detail(result, newtons_per_cm)))
+            self.panels.show_status(hand, status_detail(result))
+            forces = result.plan is not None and result.plan.forces is not None
+            self.panels.forces.show_scale(newtons_per_cm, auto=not result.settings.newtons_per_cm, forces=forces)
             self.panels.show_quality(quality_line(result.plan))
         return drawn
 
@@ -182,27 +194,28 @@ class ClientView:
     def show_error(self, session_id: int, message: str, hand: HandModel | None) -> None:
         if hand is not None:
             self.panels.hand.select(hand.id)
-        self.panels.show_status(status_markdown(session_id, hand, f"**Error:** {message}"))
+        self.panels.show_status(hand, f"✗ **error:** {message}")
 
     def show_message(self, where: str, message: str) -> None:
         if where == "plots":
             self.panels.plots.show_message(message)
         elif where == "scene":
             self.panels.scene.show_message(message)
+        elif where == "hand":
+            self.panels.hand.show_message(message)
+        elif where == "hand_preview":
+            self.panels.hand.preview.show_message(message)
         else:
             self.panels.object.show_message(message, sticky=where != "fields")
 
-    def show_progress(self, label: str) -> None:
-        self.panels.show_progress(label)
+    def show_progress(self, label: str, slot: str = "job") -> None:
+        self.panels.show_progress(label, slot)
 
     def show_plot(self, key: str, figure: Any) -> None:
         if key == "utilisation":
             self.panels.forces.show_chart(figure)
         else:
             self.panels.plots.show_plot(key, figure)
-
-    def select_hand(self, hand_id: str) -> None:
-        self.panels.hand.select(hand_id)
 
     def set_settings(self, settings: PlanSettings) -> None:
         self.panels.forces.set_settings(settings)
@@ -258,10 +271,10 @@ class ClientView:
             self.object.set_offset(gizmo_offset(obj, self.drawing.center, self.object.world_points(obj)))
         self.object.show_object(obj)
 
-    def _show_forces(self, result: SessionResult) -> tuple[Drawn, float | None]:
+    def _show_forces(self, hand: HandModel, result: SessionResult) -> tuple[Drawn, float | None]:
         plan = result.plan
         if plan is None or plan.forces is None or result.request is None:
-            self.panels.forces.show_torques()
+            self.panels.show_torques(hand)
             return self.overlay.clear(), None
         f, margin = plan.forces, float(result.request.margin)
         mu = mu_for(result.request.mu, result.obj.mu if result.obj else None)
@@ -276,7 +289,7 @@ class ClientView:
         markers = penetration_instances(plan.penetrations)
         points = point_instances(contacts, radius=marker_radius(size))
         drawn = self.overlay.show(points, cones, arrows, newtons_per_cm, markers)
-        self.panels.forces.show_torques(f.joint_names, f.torque_utilisation)
+        self.panels.show_torques(hand, f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
 
     # ---- the View tab ---------------------------------------------------------------------------

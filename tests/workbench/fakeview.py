@@ -37,6 +37,7 @@ class FakeView:
         self.errors: list[tuple[str, str | None]] = []
         self.messages: dict[str, str] = {}
         self.progress: list[str] = []
+        self.previews: list[dict | None] = []  # hand upload windows shown (None: closed)
         self.plots: dict[str, Any] = {}
         self.choices: tuple[str, ...] = ()
         self.active = 0
@@ -105,6 +106,18 @@ class FakeView:
     def set_hand_ids(self, hand_ids: list[str]) -> None:
         self.hand_ids = list(hand_ids)
 
+    def set_volumes(self, volumes) -> None:
+        with self._lock:
+            self.volumes = dict(volumes)
+
+    def select_hand(self, hand_id: str) -> None:
+        with self._lock:
+            self.hand_id = hand_id
+
+    def show_hand_preview(self, preview: dict | None) -> None:
+        with self._lock:
+            self.previews.append(preview)
+
     def set_joints(self, hand: HandModel, q: np.ndarray) -> None:
         with self._lock:
             self.q = {
@@ -135,15 +148,11 @@ class FakeView:
     def show_message(self, where: str, message: str) -> None:
         self.messages[where] = message
 
-    def show_progress(self, label: str) -> None:
+    def show_progress(self, label: str, slot: str = "job") -> None:
         self.progress.append(label)
 
     def show_plot(self, key: str, figure: Any) -> None:
         self.plots[key] = figure
-
-    def select_hand(self, hand_id: str) -> None:
-        with self._lock:
-            self.hand_id = hand_id
 
     def show_history(self, undo: int, redo: int) -> None:
         self.history = (undo, redo)

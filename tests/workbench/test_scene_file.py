@@ -56,13 +56,13 @@ def test_a_scene_survives_its_file(obj: SceneObject | None) -> None:
 
 
 def test_an_uploaded_mesh_is_kept_by_name_only_and_left_out_of_the_plan_request() -> None:
-    upload = SceneObject(objects.UPLOAD_CHOICE, "upload", (), 0.1, 0.5, (0, 0, 0), (1, 0, 0, 0), "cm")
+    upload = SceneObject("brick.stl" + objects.UPLOAD_SUFFIX, "upload", (), 0.1, 0.5, (0, 0, 0), (1, 0, 0, 0), "cm")
     d = scene_file.to_document(Scene("tri8", {}, upload, SETTINGS))
     assert "object" not in d["plan_request"] and d["workbench"]["note"] == scene_file.UPLOAD_NOTE
     back = scene_file.from_document(d)
     assert back.obj is not None and (back.obj.kind, back.obj.choice, back.obj.mesh_units) == (
         "upload",
-        "uploaded mesh",
+        "brick.stl (uploaded mesh)",
         "cm",
     )
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
-from app.workbench.actions import grasp, joints, plots, scene, scene_object
+from app.workbench.actions import grasp, hand_upload, joints, plots, scene, scene_object
 
 if TYPE_CHECKING:
     from app.core.hand import HandModel
@@ -38,6 +38,9 @@ ACTIONS: Mapping[str, Action] = {
     "export_contacts": scene.export_contacts,
     "export_torques": scene.export_torques,
     "screenshot": scene.screenshot,
+    "upload_hand": hand_upload.upload_hand,
+    "add_hand": hand_upload.add_hand,
+    "cancel_hand": hand_upload.cancel_hand,
 }
 
 __all__ = ["ACTIONS", "Action"]
