@@ -29,6 +29,7 @@ from tests.browser.test_workbench_browser import (
     image_std,
     open_workbench,
     pick,
+    scroll_to_center,
     session_id_of,
     sessions,
     slider_thumb,
@@ -150,6 +151,7 @@ def move_slider(page: Any, joint: str, fraction: float) -> None:
     loaded machine a software-rendered tab sends a many-step drag's updates seconds apart; how a drag
     becomes one undo step is tests/workbench/test_history.py's)."""
     thumb = slider_thumb(page, joint)
+    scroll_to_center(thumb)
     box = thumb.bounding_box()
     root = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
     assert box is not None and root is not None

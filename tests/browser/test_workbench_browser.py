@@ -114,10 +114,16 @@ def slider_thumb(page: Any, joint: str) -> Any:
     return control(page, joint).locator('[role="slider"]')
 
 
+def scroll_to_center(locator: Any) -> None:
+    """Scroll the panel so `locator` sits in its middle: at its bottom edge viser's dock resize handle takes
+    the mouse, and at its top the status block (kept in view) covers it."""
+    locator.evaluate("e => e.scrollIntoView({block: 'center', inline: 'nearest'})")
+
+
 def drag_slider(page: Any, joint: str, fraction: float) -> None:
     """Drag `joint`'s thumb with the mouse to `fraction` (0..1) of its track."""
     thumb = slider_thumb(page, joint)
-    thumb.scroll_into_view_if_needed()  # the panel scrolls under its status block (kept in view)
+    scroll_to_center(thumb)
     box = thumb.bounding_box()
     root = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
     assert box is not None and root is not None
