@@ -114,12 +114,23 @@ def contact_from_normal(
         raise InvalidInputError(
             "tangent_hint is parallel to the normal; give a direction across it", field="tangent_hint"
         )
+    if hint is not None:  # a tiny hint's projection can lose its length to underflow: check the frame
+        try:
+            return Contact(cast(np.ndarray, p_world), R, **labels)
+        except InvalidInputError as exc:
+            if exc.field != "R_world_contact":
+                raise
+            raise InvalidInputError(
+                f"tangent_hint {tangent_hint!r} gives no frame (too small or nearly parallel to the normal); "
+                "give a direction across it",
+                field="tangent_hint",
+            ) from None
     p = np.array(p_world, dtype=float).reshape(-1)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InvalidInputError(f"contact p_world must be 3 finite numbers, got {p_world!r}", field="p_world")
     p.setflags(write=False)
     R.setflags(write=False)
-    return Contact.unchecked(p, R, **labels)  # R is a rotation by construction: only p needed checking
+    return Contact.unchecked(p, R, **labels)  # without a hint R is a rotation by construction (|z x a| >= 0.8)
 
 
 def frame_from_normal(z: np.ndarray, hint: np.ndarray | None = None) -> np.ndarray | None:

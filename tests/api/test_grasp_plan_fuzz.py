@@ -118,6 +118,8 @@ def client(tmp_path_factory):
 @given(request=grasp_plans())
 def test_well_formed_plans_never_fail_on_the_server(client, request):
     r = client.post(f"{API}/grasp-plans", json=request)
+    if r.status_code not in (200, 422):
+        print("FAILING REQUEST", request)
     assert r.status_code in (200, 422), r.text
     if r.status_code == 200:
         plan = GraspPlanResponse.model_validate(r.json())

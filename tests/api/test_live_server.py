@@ -9,6 +9,7 @@ import re
 import socket
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
@@ -45,10 +46,9 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def live_url(tmp_path_factory):
-    """The whole app (lifespan included) served by uvicorn in a thread on a free loopback port."""
-    app = create_app(Settings(data_dir=tmp_path_factory.mktemp("live")))
+def serve_in_thread(app) -> Iterator[str]:
+    """Serve `app` (lifespan included) with uvicorn in a thread on a free loopback port: its base URL, until
+    the generator is closed."""
     port = free_port()
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=server.run, daemon=True)
@@ -60,6 +60,12 @@ def live_url(tmp_path_factory):
     yield f"http://127.0.0.1:{port}"
     server.should_exit = True
     thread.join(timeout=20)
+
+
+@pytest.fixture(scope="module")
+def live_url(tmp_path_factory):
+    """The whole app served by uvicorn in a thread on a free loopback port."""
+    yield from serve_in_thread(create_app(Settings(data_dir=tmp_path_factory.mktemp("live"))))
 
 
 async def burst(url: str, bodies: list[tuple[str, dict]], concurrency: int) -> list[int]:

@@ -4,33 +4,20 @@ from __future__ import annotations
 
 import csv
 import io
-import threading
 import time
 
 import httpx
 import pytest
-import uvicorn
 
 from app.main import create_app
 from app.settings import Settings
 from tests.api.conftest import API
-from tests.api.test_live_server import free_port
+from tests.api.test_live_server import serve_in_thread
 
 
 @pytest.fixture(scope="module")
 def url(tmp_path_factory):
-    app = create_app(Settings(data_dir=tmp_path_factory.mktemp("sim")))
-    port = free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 30
-    while not server.started and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert server.started
-    yield f"http://127.0.0.1:{port}"
-    server.should_exit = True
-    thread.join(timeout=20)
+    yield from serve_in_thread(create_app(Settings(data_dir=tmp_path_factory.mktemp("sim"))))
 
 
 @pytest.fixture(scope="module")

@@ -29,7 +29,7 @@ from tests.browser.test_workbench_browser import (
     image_std,
     open_workbench,
     pick,
-    scroll_to_center,
+    press_slider,
     session_id_of,
     sessions,
     slider_thumb,
@@ -150,14 +150,7 @@ def move_slider(page: Any, joint: str, fraction: float) -> None:
     """Press `joint`'s thumb and release it at `fraction` of its track in one mouse move: one update (on a
     loaded machine a software-rendered tab sends a many-step drag's updates seconds apart; how a drag
     becomes one undo step is tests/workbench/test_history.py's)."""
-    thumb = slider_thumb(page, joint)
-    scroll_to_center(thumb)
-    box = thumb.bounding_box()
-    root = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
-    assert box is not None and root is not None
-    y = box["y"] + box["height"] / 2
-    page.mouse.move(box["x"] + box["width"] / 2, y)
-    page.mouse.down()
+    _, root, y = press_slider(page, joint)
     page.mouse.move(root["x"] + fraction * root["width"], y)
     page.mouse.up()
 

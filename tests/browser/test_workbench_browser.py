@@ -120,8 +120,9 @@ def scroll_to_center(locator: Any) -> None:
     locator.evaluate("e => e.scrollIntoView({block: 'center', inline: 'nearest'})")
 
 
-def drag_slider(page: Any, joint: str, fraction: float) -> None:
-    """Drag `joint`'s thumb with the mouse to `fraction` (0..1) of its track."""
+def press_slider(page: Any, joint: str) -> tuple[dict[str, float], dict[str, float], float]:
+    """Scroll `joint`'s slider to the panel's middle and press the mouse on its thumb: (thumb box, track
+    box, y of the press) for the caller to move along and release."""
     thumb = slider_thumb(page, joint)
     scroll_to_center(thumb)
     box = thumb.bounding_box()
@@ -130,6 +131,12 @@ def drag_slider(page: Any, joint: str, fraction: float) -> None:
     y = box["y"] + box["height"] / 2
     page.mouse.move(box["x"] + box["width"] / 2, y)
     page.mouse.down()
+    return box, root, y
+
+
+def drag_slider(page: Any, joint: str, fraction: float) -> None:
+    """Drag `joint`'s thumb with the mouse to `fraction` (0..1) of its track."""
+    box, root, y = press_slider(page, joint)
     target_x = root["x"] + fraction * root["width"]
     for step in range(1, 6):
         page.mouse.move(box["x"] + (target_x - box["x"]) * step / 5, y)

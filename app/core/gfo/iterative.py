@@ -30,7 +30,18 @@ def solve_iterative(p: ForceProblem, alpha0: npt.ArrayLike, beta: float, max_ite
     """
     if not beta > 1:
         raise InvalidInputError(f"beta must be > 1, got {beta}", field="beta")
-    G_pinv = np.linalg.pinv(G := p.G)
+    G = p.G
+    if not np.all(np.isfinite(G)):
+        raise InvalidInputError(
+            "the contacts' grasp matrix is not finite (a contact position, frame or the reference point is)",
+            field="contacts",
+        )
+    try:
+        G_pinv = np.linalg.pinv(G)
+    except np.linalg.LinAlgError as exc:  # LAPACK's SVD gave up: a numerically degenerate contact set
+        raise InvalidInputError(
+            f"the contacts' grasp matrix is numerically degenerate ({exc})", field="contacts"
+        ) from None
     particular = -G_pinv @ p.w_ext
     normals = np.arange(p.n_contacts) * p.k + 2  # where each f_n sits in f
     weights = _alpha(alpha0, p.n_contacts)
