@@ -382,7 +382,8 @@ def drag_the_gizmo(page: Any, base: str, session_id: int, pixels: float = 40.0) 
     origin = np.asarray(scene["gizmo_position"])
     R_gizmo = R_world_camera(scene["gizmo_wxyz"])  # the same quaternion -> matrix
     offset = np.array([canvas["x"], canvas["y"]])
-    o = to_pixels(scene, origin) + offset
+    k = canvas["width"] / scene["image_size"][0]  # viser reports its drawing buffer: CSS px x its resolution scale
+    o = k * to_pixels(scene, origin) + offset
 
     def on_canvas(xy: np.ndarray) -> bool:  # not under the panel or a notification
         tag = page.evaluate("([x, y]) => document.elementFromPoint(x, y)?.tagName ?? null", xy.tolist())
@@ -390,7 +391,7 @@ def drag_the_gizmo(page: Any, base: str, session_id: int, pixels: float = 40.0) 
 
     # aim 85 % along an arrow (its hit cylinder spans the whole arrow; the rotation arcs cross the axes
     # at 65 %): the axis drawn longest on screen among those the panel does not cover
-    grips = {k: to_pixels(scene, origin + 0.85 * scene["gizmo_scale"] * R_gizmo[:, k]) + offset for k in range(3)}
+    grips = {a: k * to_pixels(scene, origin + 0.85 * scene["gizmo_scale"] * R_gizmo[:, a]) + offset for a in range(3)}
     axis = max((k for k in grips if on_canvas(grips[k])), key=lambda k: np.linalg.norm(grips[k] - o))
     along = (grips[axis] - o) / np.linalg.norm(grips[axis] - o)
     start = grips[axis]
