@@ -16,22 +16,22 @@ from app.workbench.jobs import Job
 from app.workbench.pipeline import error_message
 
 if TYPE_CHECKING:
+    from app.workbench.scene_file import Scene
     from app.workbench.session import Session
 
 
 def undo(session: Session, hand: HandModel, _: Any) -> None:
-    scene = session.history.undo()
-    if scene is None:
-        session.say("scene", "nothing to undo")
-        return
-    session.say("scene", "")
-    session.open_scene(scene)
+    _show_step(session, session.history.undo(), "undo")
 
 
 def redo(session: Session, hand: HandModel, _: Any) -> None:
-    scene = session.history.redo()
+    _show_step(session, session.history.redo(), "redo")
+
+
+def _show_step(session: Session, scene: Scene | None, what: str) -> None:
+    """Open a history step's scene, or say there is nothing to `what`."""
     if scene is None:
-        session.say("scene", "nothing to redo")
+        session.say("scene", f"nothing to {what}")
         return
     session.say("scene", "")
     session.open_scene(scene)
