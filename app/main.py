@@ -38,12 +38,12 @@ from app.api import analysis, grasp_plans, hands, health, objects, simulations
 from app.api.body import ParserProcess
 from app.api.compute import ComputePool
 from app.api.deps import Api
-from app.api.errors import register_error_handlers
+from app.api.errors import SimulationNotFoundError, register_error_handlers
+from app.api.jobs import JobRegistry
 from app.api.keepalive import KeepAliveRecycleMiddleware
 from app.api.limits import BodyLimitMiddleware
 from app.api.protocol import JsonErrorHttpToolsProtocol
 from app.api.security import SecurityMiddleware, SecurityPolicy, generate_token, token_needed
-from app.api.simulation_jobs import SimulationJobs
 from app.settings import Settings, get_settings
 from app.storage import HandCatalogue, HandUploader, Sandbox, SandboxLimits, Store, default_data_dir
 from app.workbench import page, relay, routes
@@ -79,7 +79,8 @@ def build_api(settings: Settings) -> Api:
     store = build_store(settings)
     store.clean_staging()
     compute = ComputePool(settings.compute_threads, settings.compute_timeout)
-    return Api(settings, store, HandCatalogue(store), compute, ParserProcess(), SimulationJobs())
+    simulations = JobRegistry("simulation", SimulationNotFoundError)
+    return Api(settings, store, HandCatalogue(store), compute, ParserProcess(), simulations)
 
 
 def create_app(settings: Settings | None = None, *, library: HandLibrary | None = None) -> FastAPI:

@@ -1,6 +1,5 @@
-"""What the routers share: the per-app `Api` state (settings, store, hand catalogue, compute pool, simulation
-jobs), built by
-the composition root (`app.main`) and handed to every handler as one `Annotated` dependency."""
+"""What the routers share: the per-app `Api` state (settings, store, hand catalogue, compute pool, job
+registries), built by the composition root (`app.main`) and handed to every handler as one `Annotated` dependency."""
 
 from __future__ import annotations
 
@@ -11,7 +10,7 @@ from fastapi import Depends, Path, Request
 
 from app.api.body import ParserProcess
 from app.api.compute import ComputePool
-from app.api.simulation_jobs import SimulationJobs
+from app.api.jobs import JobRegistry
 from app.settings import Settings
 from app.storage import HandCatalogue, Store, UploadLimits
 
@@ -28,7 +27,7 @@ class Api:
     compute: ComputePool
     parser: ParserProcess
     """Validates JSON bodies over `json_inline_bytes` in a child process (app.api.body)."""
-    simulations: SimulationJobs
+    simulations: JobRegistry
     """The simulation jobs (app.api.simulations): their own threads, budgets and results."""
 
     async def run(self, fn, *args):

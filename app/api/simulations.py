@@ -2,7 +2,7 @@
 status, progress and the result, GET …/series.csv the sampled series, DELETE cancels.
 
 The request is checked (hand, object, pose, drive, the step cap) on the compute pool before the 202, so a bad
-request is a 4xx at once; the run itself goes to the job registry's own threads (`app.api.simulation_jobs`).
+request is a 4xx at once; the run itself goes to the job registry's own threads (`app.api.jobs`).
 """
 
 from __future__ import annotations

@@ -1,10 +1,15 @@
-"""SimulationJobs: the job registry behind `/api/v1/simulations` (built by the composition root, one per app).
+"""JobRegistry: the one shape of long work over REST (DESIGN.md "Jobs"): `POST` answers 202 with an id, `GET`
+gives status / progress / result, `DELETE` cancels. One registry per resource (simulations, grasp searches,
+design optimisations), built by the composition root.
 
-Runs go to their own small thread pool (`threads`, default 1: a run is CPU-bound), never to the request compute
-pool, so a long run does not hold a thread that answers plans. Each job carries a `Budget` (`timeout` s from its
-submission, queueing included); `DELETE` cancels it (the run stops at its next checkpoint, within 50 steps) and
-forgets it. At most `max_pending` jobs are queued or running (more: 503), and the
-`keep` most recent finished jobs are kept for `GET` (older ones are forgotten: 404).
+Jobs go to the registry's own small thread pool (`threads`, default 1: the work is CPU-bound), never to the request
+compute pool, so a long job does not hold a thread that answers plans. Each job carries a `Budget` (`timeout` s
+from its submission, queueing included); `DELETE` cancels it (the work stops at its next checkpoint) and forgets
+it. At most `max_pending` jobs are queued or running (more: 503), and the `keep` most recent finished jobs are
+kept for `GET` (older ones are forgotten: 404 with the registry's own not-found error).
+
+A job's work reports progress as `progress(fraction, **fields)`: the fields (e.g. `candidates_checked`, a growing
+list of `grasps`) are merged into the job's state, so a `GET` while it runs shows partial results.
 """
 
 from __future__ import annotations
@@ -19,17 +24,17 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
-from app.api.errors import ServiceBusyError, SimulationNotFoundError
+from app.api.errors import ServiceBusyError
 from app.core.budget import Budget, within
 from app.core.errors import HandbenchError, WorkCancelledError
 
-Progress = Callable[[float], None]
-Work = Callable[[Progress], tuple[dict[str, Any], str, str]]  # -> (result, series CSV, failure reason or "")
+Progress = Callable[..., None]  # progress(fraction, **fields shown in the job's state while it runs)
+Work = Callable[[Progress], tuple[dict[str, Any], str | None, str]]  # -> (result, CSV or None, failure or "")
 
 
 @dataclass
 class Job:
-    """One run's state (mutated by its worker thread under the registry's lock)."""
+    """One job's state (mutated by its worker thread under the registry's lock)."""
 
     id: str
     budget: Budget = field(repr=False)
@@ -38,6 +43,7 @@ class Job:
     result: dict[str, Any] | None = field(default=None, repr=False)
     csv: str | None = field(default=None, repr=False)
     error: dict[str, Any] | None = None
+    fields: dict[str, Any] = field(default_factory=dict, repr=False)  # partial results reported with progress
     created: float = field(default_factory=time.monotonic)
 
     def state(self) -> dict[str, Any]:
@@ -45,13 +51,27 @@ class Job:
             "id": self.id,
             "status": self.status,
             "progress": self.progress,
+            **self.fields,
             "result": self.result,
             "error": self.error,
         }
 
 
-class SimulationJobs:
-    def __init__(self, *, threads: int = 1, timeout: float = 120.0, max_pending: int = 4, keep: int = 32):
+class JobRegistry:
+    def __init__(
+        self,
+        noun: str,
+        not_found: type[HandbenchError],
+        *,
+        prefix: str = "",
+        threads: int = 1,
+        timeout: float = 120.0,
+        max_pending: int = 4,
+        keep: int = 32,
+    ):
+        """`noun` names the work in messages ("simulation"), `prefix` starts its ids ("sim" -> "sim-1-3fa2…";
+        default: the noun's first three letters); `not_found` is the error a `GET` of an unknown id raises."""
+        self.noun, self.not_found, self.prefix = noun, not_found, prefix or noun[:3]
         self.threads, self.timeout, self.max_pending, self.keep = threads, timeout, max_pending, keep
         self._lock = threading.Lock()
         self._jobs: OrderedDict[str, Job] = OrderedDict()
@@ -64,10 +84,11 @@ class SimulationJobs:
             pending = sum(1 for j in self._jobs.values() if j.status in ("queued", "running"))
             if pending >= self.max_pending:
                 raise ServiceBusyError(
-                    f"{pending} simulations are queued or running (the cap is {self.max_pending}); "
+                    f"{pending} {self.noun}s are queued or running (the cap is {self.max_pending}); "
                     "retry when one has finished, or DELETE one"
                 )
-            job = Job(f"sim-{next(self._count)}-{secrets.token_hex(4)}", Budget(self.timeout, what="the simulation"))
+            budget = Budget(self.timeout, what=f"the {self.noun}")
+            job = Job(f"{self.prefix}-{next(self._count)}-{secrets.token_hex(4)}", budget)
             self._jobs[job.id] = job
             self._forget_old()
             if self._executor is None:
@@ -80,14 +101,14 @@ class SimulationJobs:
         with self._lock:
             job = self._jobs.get(job_id)
         if job is None:
-            raise SimulationNotFoundError(
-                f"no simulation {job_id!r} (unknown, cancelled, or forgotten after {self.keep} newer ones)",
+            raise self.not_found(
+                f"no {self.noun} {job_id!r} (unknown, cancelled, or forgotten after {self.keep} newer ones)",
                 field="id",
             )
         return job
 
     def cancel(self, job_id: str) -> None:
-        """Stop the run (if it still runs) and forget it."""
+        """Stop the job (if it still runs) and forget it."""
         job = self.get(job_id)
         job.budget.cancel()
         with self._lock:
@@ -112,8 +133,10 @@ class SimulationJobs:
         with self._lock:
             job.status = "running"
 
-        def progress(fraction: float) -> None:
-            job.progress = min(1.0, max(job.progress, fraction))
+        def progress(fraction: float, **fields: Any) -> None:
+            with self._lock:
+                job.progress = min(1.0, max(job.progress, fraction))
+                job.fields.update(fields)
 
         try:
             with within(job.budget):
@@ -125,7 +148,7 @@ class SimulationJobs:
             self._fail(job, exc.code, exc.message, exc.field)
             return
         except Exception as exc:  # a bug must not kill the worker thread or leave the job running forever
-            self._fail(job, "internal_error", f"the simulation failed: {type(exc).__name__}: {exc}")
+            self._fail(job, "internal_error", f"the {self.noun} failed: {type(exc).__name__}: {exc}")
             return
         with self._lock:
             if failure:
