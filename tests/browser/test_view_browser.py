@@ -81,11 +81,6 @@ def check_canvas(page: Any, scene: dict[str, Any]) -> dict[str, float]:
     return {**canvas, "css_scale": canvas["width"] / width}
 
 
-@pytest.mark.skip(
-    reason="issue 13, open: after the View, Scene and status-block branches were merged (2026-12-21), contact 2 of "
-    "tri8, tri9 and dhmn5 projects under the panel (x 602-624 of 800 px, the panel starts at 465) in the fitted "
-    "view while viser reports a 700 x 525 drawing buffer for the 800 x 600 canvas; it passed on the View branch alone"
-)
 @pytest.mark.parametrize("hand_id", ["tri8", "tri9", "dhmn5"])
 def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
     context: Any, live_server: str, hand_id: str, tmp_path: Any
@@ -103,13 +98,13 @@ def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
     markers = scene["markers"]
     assert len(markers) == state["contacts"] > 0
     left = panel_left(page)
-    k = canvas["css_scale"]
-    framed = np.array([k * to_pixels(scene, np.asarray(p)) for p in scene["framed"]]) + [canvas["x"], canvas["y"]]
+    scale = canvas["css_scale"]  # drawing-buffer px -> CSS px
+    framed = np.array([scale * to_pixels(scene, np.asarray(p)) for p in scene["framed"]]) + [canvas["x"], canvas["y"]]
     assert len(framed) >= 8 and framed.min() >= 0, "hand and object inside the canvas"
     assert framed[:, 0].max() < left and framed[:, 1].max() <= canvas["height"], "beside the panel, not under it"
     hidden = []
     for k, p in enumerate(markers):
-        x, y = k * to_pixels(scene, np.asarray(p)) + [canvas["x"], canvas["y"]]
+        x, y = scale * to_pixels(scene, np.asarray(p)) + [canvas["x"], canvas["y"]]
         assert 0 <= x < left and 0 <= y < canvas["height"], f"contact {k} at ({x:.0f}, {y:.0f}) px is off the free view"
         i, j = round(y), round(x)
         if not marks[max(i - 5, 0) : i + 6, max(j - 5, 0) : j + 6].any():  # within 5 px of its centre
