@@ -37,6 +37,16 @@ class CameraShot:
     panel_px: float = PANEL_PX  # px covered by the panel at the canvas's right edge
     margin_px: float = MARGIN_PX
 
+    @classmethod
+    def on_canvas(cls, fov: float, canvas: tuple[int, int], pixel_ratio: float) -> CameraShot:
+        """The shot on a canvas as viser reports it: in drawing-buffer pixels, which are CSS pixels times the
+        screen's `pixel_ratio` (devicePixelRatio) times viser's adaptive resolution factor (0.75–1: it lowers
+        the resolution when frames are slow). The panel and margins are CSS pixels, so they are scaled by the
+        ratio at factor 1: on a HiDPI screen the panel keeps its true share of the canvas, and when viser has
+        lowered its resolution the allowance is up to a third larger than the panel (the subject a little
+        smaller), never smaller."""
+        return cls(fov=fov, canvas=canvas, panel_px=PANEL_PX * pixel_ratio, margin_px=MARGIN_PX * pixel_ratio)
+
 
 @dataclass(frozen=True)
 class CameraPose:

@@ -4,11 +4,12 @@ shared link reopens a scene.
 viser's client opens its websocket at the URL its `websocket` query parameter names (else the page's
 own URL, which it then writes into that parameter), and drops the page's other query parameters on
 the way. The script below runs before it: it keeps the tab key of a reload (`websocket=` still points
-at `/workbench/tab/<key>` on this host) or makes a new one, and puts `?scene=<id>` into the websocket
-path too — `/workbench/tab/<key>[/scene/<id>]`. The relay (`app.workbench.relay`) passes both to viser
-as headers of its own handshake (`app.workbench.tabkey`), and the server (`app.workbench.server`)
-reads them back for the new session: the tab's latest scene if the key is known (a reload), else the
-shared scene, else the default hand.
+at `/workbench/tab/<key>` on this host) or makes a new one, and puts `?scene=<id>` and the screen's
+`devicePixelRatio` into the websocket path too — `/workbench/tab/<key>[/scene/<id>]/dpr/<percent>` (the
+camera fit needs the ratio: viser reports its canvas in drawing-buffer pixels, the panel is CSS pixels).
+The relay (`app.workbench.relay`) passes them to viser as headers of its own handshake
+(`app.workbench.tabkey`), and the server (`app.workbench.server`) reads them back for the new session:
+the tab's latest scene if the key is known (a reload), else the shared scene, else the default hand.
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ SCRIPT = """<script>/* handbench: one key per tab, kept across reloads; ?scene=<
     tab = Array.from(bytes, function (b) { return ("0" + b.toString(16)).slice(-2); }).join("");
   }
   var scene = url.searchParams.get("scene"), proto = window.location.protocol === "https:" ? "wss:" : "ws:";
-  var path = "/workbench/tab/" + tab + (scene && /^[0-9a-f]{16}$/.test(scene) ? "/scene/" + scene : "");
+  var dpr = Math.round(Math.min(Math.max(window.devicePixelRatio || 1, 1), 4) * 100);
+  var path = "/workbench/tab/" + tab + (scene && /^[0-9a-f]{16}$/.test(scene) ? "/scene/" + scene : "") + "/dpr/" + dpr;
   url.searchParams.set("websocket", proto + "//" + window.location.host + path);
   window.history.replaceState(null, "", url.toString());
 })();

@@ -161,9 +161,9 @@ class Workbench:
             log.exception("hand library unavailable")
             client.gui.add_markdown(f"**Error:** no hand library ({exc})")
             return
-        tab, scene_id = self._handshake(client.client_id)
+        tab, scene_id, pixel_ratio = self._handshake(client.client_id)
         keep = None if tab is None else (lambda scene: self.tabs.put(tab, scene))
-        view = ClientView(client, hand_ids, first, uploads=self._uploads is not None)
+        view = ClientView(client, hand_ids, first, uploads=self._uploads is not None, pixel_ratio=pixel_ratio)
         session = Session(client.client_id, self.library, view, shared=self.shared, keep=keep, uploads=self._uploads)
         with self._lock:
             self._sessions[client.client_id] = session
@@ -181,19 +181,20 @@ class Workbench:
         else:
             session.request_update()
 
-    def _handshake(self, client_id: int) -> tuple[str | None, str | None]:
-        """The tab key and shared scene id the relay passed with this client's handshake (`app.workbench.tabkey`).
+    def _handshake(self, client_id: int) -> tabkey.Handshake:
+        """The tab key, shared scene id and pixel ratio the relay passed with this client's handshake
+        (`app.workbench.tabkey`).
 
         viser 1.1.1 keeps each client's websocket connection (with its handshake request) in its server's
-        `_live_connections`, and has no public way to it; a viser without it gives (None, None): tabs
+        `_live_connections`, and has no public way to it; a viser without it gives (None, None, 1.0): tabs
         then start afresh on a reload."""
         connections = getattr(getattr(self._server, "_websock_server", None), "_live_connections", {})
         request = getattr(connections.get(client_id), "request", None)
         if request is None:
-            return None, None
-        tab, scene = request.headers.get(tabkey.TAB_HEADER), request.headers.get(tabkey.SCENE_HEADER)
-        path = f"tab/{tab}" + (f"/scene/{scene}" if scene else "")
-        return tabkey.tab_of(path) if tab else (None, None)
+            return tabkey.tab_of("")
+        tab, scene, dpr = (request.headers.get(h) for h in (tabkey.TAB_HEADER, tabkey.SCENE_HEADER, tabkey.DPR_HEADER))
+        path = f"tab/{tab}" + (f"/scene/{scene}" if scene else "") + (f"/dpr/{dpr}" if dpr else "")
+        return tabkey.tab_of(path) if tab else tabkey.tab_of("")
 
     def _initial_scene(self, tab: str | None, scene_id: str | None) -> tuple[Scene | None, str]:
         """What a new tab shows: its own latest scene (a reload), else the shared one, else the default (None);

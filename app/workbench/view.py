@@ -68,9 +68,16 @@ class ClientView:
     """Glue between a `Session` and the tab's own GUI (`client.gui`) and scene (`client.scene`)."""
 
     def __init__(
-        self, client: viser.ClientHandle, hand_ids: Sequence[str], initial_hand_id: str, *, uploads: bool = True
+        self,
+        client: viser.ClientHandle,
+        hand_ids: Sequence[str],
+        initial_hand_id: str,
+        *,
+        uploads: bool = True,
+        pixel_ratio: float = 1.0,
     ):
         self.client = client
+        self.pixel_ratio = pixel_ratio  # the browser's devicePixelRatio (app.workbench.tabkey): CSS px -> canvas px
         self.panels = Panels(client.gui, hand_ids, initial_hand_id, session_id=client.client_id, uploads=uploads)
         self.drawing = HandDrawing(client)
         self.object = ObjectDrawing(client)
@@ -384,7 +391,7 @@ class ClientView:
             return CameraShot(), True
         if width <= 0 or height <= 0:
             return CameraShot(), True
-        return CameraShot(fov=fov, canvas=(width, height)), False
+        return CameraShot.on_canvas(fov, (width, height), self.pixel_ratio), False
 
     def _camera_reported(self, _: object) -> None:
         """The browser's first camera report: refit if the fit used an assumed canvas."""

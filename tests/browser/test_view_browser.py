@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from tests.browser.conftest import VIEWPORT
 from tests.browser.test_workbench_browser import (
     PATIENCE_MS,
     close_notices,
@@ -85,6 +86,25 @@ def check_canvas(page: Any, scene: dict[str, Any]) -> dict[str, float]:
 def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
     context: Any, live_server: str, hand_id: str, tmp_path: Any
 ) -> None:
+    every_contact_shows(context, live_server, hand_id, tmp_path)
+
+
+def test_on_a_hidpi_screen_the_fitted_view_keeps_the_contacts_beside_the_panel(
+    browser: Any, live_server: str, tmp_path: Any
+) -> None:
+    """devicePixelRatio 2: viser's canvas is twice the CSS size in its own pixels, the panel is not; the page
+    passes the ratio (app/workbench/page.py) and the fit scales the panel by it."""
+    ctx = browser.new_context(viewport=VIEWPORT, device_scale_factor=2)
+    ctx.set_default_timeout(90_000)
+    try:
+        every_contact_shows(ctx, live_server, "tri8", tmp_path)
+    finally:
+        ctx.close()
+
+
+def every_contact_shows(context: Any, live_server: str, hand_id: str, tmp_path: Any) -> None:
+    """The fitted view of `hand_id`'s document grasp has hand and object beside the panel and magenta at every
+    contact's projected pixel (CSS px: the screenshot is taken at CSS scale)."""
     page, session_id = open_workbench(context, live_server)
     errors: list[str] = []
     page.on("console", lambda m: errors.append(m.text) if GL_ERROR in m.text else None)
@@ -92,7 +112,7 @@ def test_every_contact_of_the_document_grasp_shows_in_the_fitted_view(
     scene = fit(page, live_server, session_id)
     canvas = check_canvas(page, scene)
     page.wait_for_timeout(1500)  # software rendering: let the frame land
-    png = page.screenshot(path=str(tmp_path / f"{hand_id}.png"))
+    png = page.screenshot(path=str(tmp_path / f"{hand_id}.png"), scale="css")
     pixels = rgb(png)
     marks = magenta(pixels)
     markers = scene["markers"]

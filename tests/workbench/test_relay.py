@@ -79,12 +79,13 @@ def test_the_tab_key_and_scene_in_the_path_reach_viser_as_handshake_headers(clie
     workbench = client.app.state.workbench  # type: ignore[attr-defined]
     key, scene_id = "0123456789abcdef01234567", "fedcba9876543210"
 
-    def handshakes() -> set[tuple[str | None, str | None]]:
+    def handshakes() -> set[tuple[str | None, str | None, float]]:
         return {workbench._handshake(cid) for cid in workbench._server._websock_server._live_connections}
 
-    with client.websocket_connect(f"/workbench/tab/{key}/scene/{scene_id}", subprotocols=[SUBPROTOCOL]) as ws:
+    path = f"/workbench/tab/{key}/scene/{scene_id}/dpr/200"
+    with client.websocket_connect(path, subprotocols=[SUBPROTOCOL]) as ws:
         ws.receive()
-        assert (key, scene_id) in handshakes()
+        assert (key, scene_id, 2.0) in handshakes()
     with client.websocket_connect("/workbench/tab/not-a-key!", subprotocols=[SUBPROTOCOL]) as ws:
         ws.receive()
-        assert (None, None) in handshakes()  # (the first socket may not be forgotten by viser yet)
+        assert (None, None, 1.0) in handshakes()  # (the first socket may not be forgotten by viser yet)

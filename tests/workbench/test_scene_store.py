@@ -39,12 +39,23 @@ def test_tab_scenes_keep_the_most_recent_tabs() -> None:
 
 def test_only_a_tab_path_gives_handshake_headers() -> None:
     key = "a1b2c3d4e5f6a7b8c9d0e1f2"
-    assert tabkey.tab_of(f"tab/{key}") == (key, None)
+    assert tabkey.tab_of(f"tab/{key}") == (key, None, 1.0)
     assert tabkey.headers(f"tab/{key}/scene/0123456789abcdef") == {
         tabkey.TAB_HEADER: key,
         tabkey.SCENE_HEADER: "0123456789abcdef",
+        tabkey.DPR_HEADER: "100",
     }
-    for rest in ("", "tab/short", f"tab/{key}/scene/XYZ", f"tab/{key}\r\nX-Evil: 1", f"tab/{key}/../x"):
+    assert tabkey.tab_of(f"tab/{key}/dpr/250") == (key, None, 2.5)
+    assert tabkey.tab_of(f"tab/{key}/scene/0123456789abcdef/dpr/900").pixel_ratio == tabkey.MAX_PIXEL_RATIO
+    for rest in (
+        "",
+        "tab/short",
+        f"tab/{key}/scene/XYZ",
+        f"tab/{key}\r\nX-Evil: 1",
+        f"tab/{key}/../x",
+        f"tab/{key}/dpr/0",
+        f"tab/{key}/dpr/1e3",
+    ):
         assert tabkey.headers(rest) == {}, rest
 
 

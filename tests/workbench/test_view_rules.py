@@ -83,3 +83,17 @@ def test_auto_see_through_only_the_touching_links() -> None:
     assert np.all(link_opacities(links, frozenset({1}), "solid") == 1.0)
     with pytest.raises(ValueError, match="valid: auto, solid, x-ray"):
         link_opacities(links, frozenset(), "ghost")
+
+
+@pytest.mark.parametrize("ratio", [1.25, 2.0, 3.0])
+def test_on_a_hidpi_canvas_the_fit_is_the_one_of_its_css_size(ratio: float) -> None:
+    """viser reports its canvas in drawing-buffer px (CSS px x devicePixelRatio) while the panel is CSS px:
+    the same window on a HiDPI screen must give the same camera (the panel keeps its share of the canvas)."""
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(200, 3)) * [0.05, 0.04, 0.03]
+    direction = np.array([0.5, -0.6, 0.5])
+    css = CameraShot.on_canvas(math.radians(60.0), (800, 600), 1.0)
+    hidpi = CameraShot.on_canvas(math.radians(60.0), (round(800 * ratio), round(600 * ratio)), ratio)
+    a, b = fit_view(points, direction, css), fit_view(points, direction, hidpi)
+    assert np.allclose(a.position, b.position, atol=1e-3 * np.linalg.norm(a.position - a.look_at))
+    assert hidpi.panel_px / hidpi.canvas[0] == pytest.approx(css.panel_px / css.canvas[0], rel=1e-3)
