@@ -15,10 +15,9 @@ from app.workbench.camera import PRESETS
 from app.workbench.layers import LAYER_TITLES, LAYERS, XRAY_MODES, Layers
 
 HELP = """**Mouse:** drag to orbit, right-drag (or shift-drag) to pan, wheel to zoom.
-**Keys** (viser's own, with the scene focused): W A S D move, Q E down and up, arrows turn.
-**Click a contact marker** to see its forces below.
-
-viser 1.1 gives Python no keyboard events, so the layers have no shortcut keys: use these boxes."""
+**Keys:** press **?** for the workbench's shortcuts (layers, see-through, fit, views, undo);
+viser's own, with the scene focused: W A S D move, Q E down and up, arrows turn.
+**Click a contact marker** to see its forces below."""
 
 
 class ViewPanel:
@@ -32,6 +31,7 @@ class ViewPanel:
         on_joint: Callable[[str], None],
     ):
         self._on_layers = on_layers
+        self._on_frame = on_frame
         self.fit = gui.add_button("Fit view", hint="hand and object fill the view")
         self.preset = gui.add_button_group("View from", PRESETS)
         self.fit.on_click(lambda _: on_frame("fit"))
@@ -54,6 +54,25 @@ class ViewPanel:
         self.inspect = gui.add_markdown("*Click a contact marker to inspect it.*")
         with gui.add_folder("Help (?)", expand_by_default=False):
             gui.add_markdown(HELP)
+
+    def press(self, action: str) -> str:
+        """Do what a shortcut's `action` (app.workbench.shortcuts) names, through the control it stands for (the
+        box changes, its callback redraws); what it did, in words. Unknown actions: ValueError."""
+        kind, _, name = action.partition(":")
+        if kind == "layer":
+            box = self.joint_names if name == "joint_names" else self.boxes.get(name)
+            if box is None:
+                raise ValueError(f"no layer {name!r}")
+            box.value = not box.value  # type: ignore[misc]  # viser's setter (runs the box's callback)
+            return f"{box.label}: {'on' if box.value else 'off'}"
+        if kind == "xray":
+            following = XRAY_MODES[(XRAY_MODES.index(str(self.xray.value)) + 1) % len(XRAY_MODES)]
+            self.xray.value = following  # type: ignore[misc]
+            return f"see-through: {self.xray.value}"
+        if kind == "frame":
+            self._on_frame(name)
+            return f"view: {name}"
+        raise ValueError(f"no view action {action!r}")
 
     def read(self) -> Layers:
         flags = {name: bool(box.value) for name, box in self.boxes.items()}

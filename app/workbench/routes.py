@@ -1,4 +1,5 @@
-"""`GET /api/v1/workbench/sessions`: a read-only look at the open workbench sessions (one per tab).
+"""`GET /api/v1/workbench/sessions`: a read-only look at the open workbench sessions (one per tab); and
+`POST /api/v1/workbench/tabs/<tab key>/keys`, a shortcut key pressed in a tab (app.workbench.shortcuts).
 
 For debugging and for the browser tests, which check through it that a slider moved the server-side
 state of exactly one tab. It shows what the tab's own panel shows (joint values, the object, the
@@ -15,8 +16,8 @@ from __future__ import annotations
 
 from dataclasses import asdict
 
-from fastapi import APIRouter, HTTPException, Request
-from pydantic import BaseModel
+from fastapi import APIRouter, HTTPException, Path, Request
+from pydantic import BaseModel, Field
 
 router = APIRouter(prefix="/workbench", tags=["workbench"])
 
@@ -76,6 +77,36 @@ class SessionInfo(BaseModel):
 
 class SessionList(BaseModel):
     sessions: list[SessionInfo]
+
+
+class KeyPress(BaseModel):
+    """A shortcut key pressed in a workbench tab (app.workbench.shortcuts)."""
+
+    key: str = Field(max_length=32, description='KeyboardEvent.key, "ctrl+" in front when Ctrl or ⌘ is held')
+
+
+class KeyDone(BaseModel):
+    key: str
+    done: str  # what the shortcut did, e.g. "Contacts: off"
+
+
+@router.post("/tabs/{tab}/keys", response_model=KeyDone)
+def press_key(
+    request: Request, key: KeyPress, tab: str = Path(pattern=r"^[A-Za-z0-9_-]{8,64}$", description="the tab's key")
+) -> KeyDone:
+    """A keyboard shortcut from the workbench page of tab `tab` (the key its script made,
+    app/workbench/page.py): done on that tab as its control would do it. 404 when no open tab of this worker
+    has the key, 422 for a key that is no shortcut (the message lists them)."""
+    workbench = getattr(request.app.state, "workbench", None)
+    if workbench is None or not workbench.running:
+        raise HTTPException(status_code=503, detail="workbench not running")
+    try:
+        done = workbench.press(tab, key.key)
+    except LookupError as exc:
+        raise HTTPException(status_code=404, detail=str(exc)) from exc
+    except ValueError as exc:
+        raise HTTPException(status_code=422, detail=str(exc)) from exc
+    return KeyDone(key=key.key, done=done)
 
 
 @router.get("/sessions", response_model=SessionList)

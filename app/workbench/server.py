@@ -20,7 +20,7 @@ import viser
 import websockets.asyncio.server
 
 from app.core.errors import HandbenchError
-from app.workbench import tabkey
+from app.workbench import shortcuts, tabkey
 from app.workbench.hands import HandLibrary, HandListWatcher, HandUploads, hand_ids, initial_hand_id
 from app.workbench.scene_file import Scene
 from app.workbench.scene_store import SharedScenes, TabScenes
@@ -82,6 +82,7 @@ class Workbench:
         self._server: viser.ViserServer | None = None
         self._lock = threading.Lock()  # guards _sessions
         self._sessions: dict[int, Session] = {}
+        self._tab_views: dict[str, tuple[int, ClientView]] = {}  # tab key -> its newest session's id and view
         self._watcher: HandListWatcher | None = None
 
     @property
@@ -115,6 +116,7 @@ class Workbench:
         with self._lock:
             sessions = list(self._sessions.values())
             self._sessions.clear()
+            self._tab_views.clear()
         for session in sessions:
             session.close()
         if self._server is not None:
@@ -167,6 +169,8 @@ class Workbench:
         session = Session(client.client_id, self.library, view, shared=self.shared, keep=keep, uploads=self._uploads)
         with self._lock:
             self._sessions[client.client_id] = session
+            if tab is not None:
+                self._tab_views[tab] = (client.client_id, view)
         # Connect and disconnect callbacks share viser's pool and may run in either order; viser
         # forgets a client before its disconnect callbacks run, so this check closes the gap.
         assert self._server is not None
@@ -210,9 +214,24 @@ class Workbench:
             return None, f"{what} cannot be opened: {exc.message}"
         return scene, ""
 
+    def press(self, tab: str, key: str) -> str:
+        """A keyboard shortcut the page of tab `tab` sent (app.workbench.shortcuts): done on that tab's view; what
+        it did. LookupError: no open tab has that key; ValueError: not a shortcut."""
+        shortcut = shortcuts.find(key)
+        if shortcut is None:
+            valid = ", ".join(s.key for s in shortcuts.SHORTCUTS)
+            raise ValueError(f"{key[:20]!r} is not a workbench shortcut; valid: {valid}")
+        with self._lock:
+            entry = self._tab_views.get(tab)
+        if entry is None:
+            raise LookupError("no open workbench tab has that key (closed, or opened on another worker)")
+        return entry[1].press(shortcut.action)
+
     def _close_session(self, client: viser.ClientHandle) -> None:
         """viser disconnect callback (thread pool): free the tab's session."""
         with self._lock:
             session = self._sessions.pop(client.client_id, None)
+            for tab in [t for t, (cid, _) in self._tab_views.items() if cid == client.client_id]:
+                del self._tab_views[tab]
         if session is not None:
             session.close()

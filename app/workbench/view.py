@@ -313,6 +313,14 @@ class ClientView:
             self.sites.set_shown(layers.sensors, None if self._result is None else self._result.link_poses)
             self._see_through()
 
+    def press(self, action: str) -> str:
+        """A keyboard shortcut's action (app.workbench.shortcuts): the View tab's controls, or the Scene tab's
+        undo / redo as their buttons do it. What it did, in words."""
+        if action in ("undo", "redo"):
+            self.panels.guard.act(action)
+            return action
+        return self.view_panel.press(action)
+
     def frame(self, preset: str) -> None:
         """Fit the camera to the hand and the object, from `preset` (camera.PRESETS) or, for "fit",
         from the last preset; the panel's side of the canvas is left free."""

@@ -169,3 +169,35 @@ def test_layers_and_x_ray_change_what_is_drawn(context: Any, live_server: str, t
     wait_until(lambda: sessions(live_server)[session_id]["scene"]["xray"] == "x-ray", what="x-ray on")
     assert sessions(live_server)[session_id]["scene"]["see_through"] > auto, "x-ray: every link see-through"
     page.close()
+
+
+def test_shortcut_keys_toggle_layers_and_question_mark_lists_them(context: Any, live_server: str) -> None:
+    """The page's script sends shortcut keys to its own tab (app/workbench/shortcuts.py); the View tab's
+    controls change as if clicked, and `?` lists every shortcut. Keys typed into a text field are text."""
+    from app.workbench.shortcuts import SHORTCUTS
+
+    page, session_id = open_workbench(context, live_server)
+    close_on_the_preset(page, live_server, session_id, "tri8")
+    scene = lambda: sessions(live_server)[session_id]["scene"]  # noqa: E731
+    assert scene()["visible"]["contacts"] and scene()["xray"] == "auto"
+    close_notices(page)
+    page.keyboard.press("c")
+    wait_until(lambda: not scene()["visible"]["contacts"], what="c: contacts off")
+    view_tab(page)
+    assert not control(page, "Contacts").is_checked(), "the View tab's box follows the key"
+    page.keyboard.press("x")
+    wait_until(lambda: scene()["xray"] == "solid", what="x: see-through auto -> solid")
+    page.keyboard.press("c")
+    wait_until(lambda: scene()["visible"]["contacts"], what="c again: contacts on")
+    page.keyboard.press("?")
+    rows = page.locator("#handbench-shortcuts tr")
+    rows.first.wait_for(timeout=PATIENCE_MS)
+    assert rows.count() == len(SHORTCUTS) + 1, "every shortcut and ? itself"
+    page.keyboard.press("Escape")
+    page.locator("#handbench-shortcuts").wait_for(state="detached", timeout=PATIENCE_MS)
+    page.get_by_role("tab", name="Object").click()
+    control(page, "Friction μ").click()
+    page.keyboard.press("c")
+    page.wait_for_timeout(1000)
+    assert scene()["visible"]["contacts"], "a key typed into a field is text, not a shortcut"
+    page.close()

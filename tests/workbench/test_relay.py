@@ -89,3 +89,14 @@ def test_the_tab_key_and_scene_in_the_path_reach_viser_as_handshake_headers(clie
     with client.websocket_connect("/workbench/tab/not-a-key!", subprotocols=[SUBPROTOCOL]) as ws:
         ws.receive()
         assert (None, None, 1.0) in handshakes()  # (the first socket may not be forgotten by viser yet)
+
+
+def test_a_shortcut_for_no_open_tab_or_no_shortcut_is_a_4xx_naming_it(client: TestClient) -> None:
+    """POST /api/v1/workbench/tabs/<key>/keys (app/workbench/shortcuts.py): the uniform error body."""
+    r = client.post("/api/v1/workbench/tabs/0123456789abcdef01234567/keys", json={"key": "c"})
+    assert r.status_code == 404 and "no open workbench tab" in r.json()["error"]["message"]
+    r = client.post("/api/v1/workbench/tabs/0123456789abcdef01234567/keys", json={"key": "w"})
+    assert r.status_code == 422 and "not a workbench shortcut" in r.json()["error"]["message"]
+    assert "ctrl+z" in r.json()["error"]["message"], "the message lists the valid keys"
+    r = client.post("/api/v1/workbench/tabs/bad!/keys", json={"key": "c"})
+    assert r.status_code == 422
