@@ -86,8 +86,8 @@ class KeyPress(BaseModel):
 
 
 class KeyDone(BaseModel):
-    key: str
-    done: str  # what the shortcut did, e.g. "Contacts: off"
+    key: str = Field(description="the key, as sent")
+    done: str = Field(description='what the shortcut did, e.g. "Contacts: off"')
 
 
 @router.post("/tabs/{tab}/keys", response_model=KeyDone)
