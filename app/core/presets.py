@@ -19,7 +19,11 @@ or from a user's upload, so every field is checked and a bad one is named in an 
     mu = 0.3                     # default app.core.defaults.MU
     margin = 1.2                 # λ >= 1, default app.core.defaults.MARGIN
     gravity = [0, 0, -9.81]      # m/s², default app.core.defaults.GRAVITY (−z)
+    load_case = "palm down"      # a short name of the load case (optional; default: its gravity and λ)
     note = "..."
+
+Presets that differ only in their load case (margin, gravity, note) are one object with several load cases:
+the workbench offers them as one object entry with a load-case choice.
 """
 
 from __future__ import annotations
@@ -52,6 +56,34 @@ class GraspPreset:
     margin: float = defaults.MARGIN
     gravity: tuple[float, float, float] = defaults.GRAVITY
     note: str = ""
+    load_case: str = ""  # a short name of the load case ("" : `case_label` describes it by gravity and λ)
+
+    @property
+    def case_label(self) -> str:
+        """The load case in a few words: its own name, else its gravity and margin."""
+        if self.load_case:
+            return self.load_case
+        g = ", ".join(f"{v:g}" for v in self.gravity)
+        return f"g = ({g}) m/s², λ = {self.margin:g}"
+
+    @property
+    def object_key(self) -> tuple[object, ...]:
+        """Equal for presets of the same object in the same place, opened and closed the same way (they may
+        differ in their load case)."""
+
+        def rounded(xs: tuple[float, ...]) -> tuple[float, ...]:
+            return tuple(round(float(x), 7) for x in xs)  # 0.1 µm, 1e-7
+
+        return (
+            self.kind,
+            rounded(self.size),
+            round(self.mass, 9),
+            round(self.mu, 9),
+            rounded(self.position),
+            rounded(self.wxyz),
+            tuple(sorted((k, round(float(v), 7)) for k, v in self.open_q.items())),
+            self.fingers,
+        )
 
     def grasp_object(self, T_world_hand: np.ndarray | None = None) -> GraspObject:
         """The object at its preset pose (world = hand base unless `T_world_hand` is given)."""
@@ -129,6 +161,9 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
             field="fingers",
         )
     note = entry.get("note", "")
+    load_case = entry.get("load_case", "")
+    if not isinstance(load_case, str) or len(load_case) > 80:
+        raise InvalidInputError(f"{where}: 'load_case' must be a short text (80 characters at most)", field="load_case")
     size = numbers("size", None)
     x, y, z = numbers("xyz", 3)
     qw, qx, qy, qz = numbers("quat_wxyz", 4, (1.0, 0, 0, 0))
@@ -146,6 +181,7 @@ def read_preset(hand: HandModel, entry: object, index: int = 0) -> GraspPreset:
         margin,
         (gx, gy, gz),
         note if isinstance(note, str) else str(note),
+        load_case,
     )
     try:  # the object and the open pose must be buildable: size count and sign, unit quaternion, joint names
         preset.grasp_object()

@@ -3,7 +3,8 @@
 Choices, in the picker's order:
 - the hand's own grasp presets (`[[grasp_presets]]` of its hand.toml, read by `app.core.presets`:
   the document's object, its size, mass, friction and pose, the open pose from which closing touches
-  it, and its load case — margin λ and gravity), labelled "<name> (document)";
+  it, and its load case — margin λ and gravity), labelled "<name> (document)"; presets of one object that
+  differ only in their load case are one entry (the first one's name) with a load-case choice;
 - the core's named presets (`app.core.objects.presets()`), at the hand's first preset pose;
 - a primitive (sphere, cylinder, box, capsule) with the size typed in the panel;
 - an uploaded mesh, once one was uploaded (its bytes are kept in the session).
@@ -66,6 +67,7 @@ class ObjectInputs:
     mass_g: float
     mu: float
     mesh_units: str = "mm"
+    case: str = ""  # a document entry's load case (`GraspPreset.case_label`; "": its first)
 
 
 @dataclass(frozen=True)
@@ -96,14 +98,38 @@ _presets: PerHand[tuple[GraspPreset, ...]] = PerHand(_read_presets)  # hand -> i
 
 
 def own_presets(hand: HandModel) -> dict[str, GraspPreset]:
-    """The hand's presets by their picker label, "<name> (document)"."""
+    """The hand's presets by their label, "<name> (document)" (every preset: a scene file may name a load case's
+    own preset)."""
     return {p.name + DOCUMENT_SUFFIX: p for p in hand_presets(hand)}
 
 
-def load_case(hand: HandModel, choice: str) -> LoadCase | None:
+def entries(hand: HandModel) -> dict[str, tuple[GraspPreset, ...]]:
+    """The picker's document entries: one per object (`GraspPreset.object_key`), labelled by its first preset,
+    with its presets as load cases, in hand.toml order."""
+    groups: dict[tuple, list[GraspPreset]] = {}
+    for p in hand_presets(hand):
+        groups.setdefault(p.object_key, []).append(p)
+    return {g[0].name + DOCUMENT_SUFFIX: tuple(g) for g in groups.values()}
+
+
+def load_cases(hand: HandModel, choice: str) -> tuple[str, ...]:
+    """The load cases (`GraspPreset.case_label`) a document entry offers; () for other choices."""
+    return tuple(p.case_label for p in entries(hand).get(choice, ()))
+
+
+def document_preset(hand: HandModel, choice: str, case: str = "") -> GraspPreset | None:
+    """The preset of a document entry and load case (its first when `case` is not one of it); a preset's own
+    label; None for other choices."""
+    group = entries(hand).get(choice)
+    if group:
+        return next((p for p in group if p.case_label == case), group[0])
+    return own_presets(hand).get(choice)
+
+
+def load_case(hand: HandModel, choice: str, case: str = "") -> LoadCase | None:
     """The load case of a document preset (its margin and gravity, the defaults where it states
     none); None for other choices, which leave the Forces tab as it is."""
-    p = own_presets(hand).get(choice)
+    p = document_preset(hand, choice, case)
     return LoadCase(p.margin, p.gravity) if p is not None else None
 
 
@@ -121,12 +147,7 @@ def choices(hand: HandModel, upload: Upload | None = None) -> tuple[str, ...]:
     own = hand_presets(hand)
     documented = {(p.kind, _size_key(p.size)) for p in own}
     others = tuple(n for n in presets() if (preset(n).kind, _size_key(preset(n).size)) not in documented)
-    return (
-        tuple(p.name + DOCUMENT_SUFFIX for p in own)
-        + others
-        + PRIMITIVES
-        + ((upload_choice(upload),) if upload is not None else ())
-    )
+    return tuple(entries(hand)) + others + PRIMITIVES + ((upload_choice(upload),) if upload is not None else ())
 
 
 def _size_key(size: tuple[float, ...]) -> tuple[float, ...]:
@@ -167,7 +188,8 @@ def default_inputs(hand: HandModel, choice: str | None = None) -> ObjectInputs:
     choice = choice or next(iter(own), "sphere")
     if choice in own:
         p = own[choice]
-        return ObjectInputs(choice, tuple(s * 1e3 for s in p.size), p.mass * 1e3, p.mu)
+        cases = load_cases(hand, choice)
+        return ObjectInputs(choice, tuple(s * 1e3 for s in p.size), p.mass * 1e3, p.mu, case=cases[0] if cases else "")
     if choice in presets():
         obj = preset(choice)
         size = obj.size if obj.kind != "mesh" else ()

@@ -80,13 +80,18 @@ SCRIPT = """<script>/* handbench: one key per tab, kept across reloads; ?scene=<
 router = APIRouter()
 
 
+def page_script() -> str:
+    """The script, with the shortcut list (key, label) filled in."""
+    keys = json.dumps([[s.key, s.label] for s in SHORTCUTS], ensure_ascii=False).replace("</", "<\\/")
+    return SCRIPT.replace("__KEYS__", keys)
+
+
 @functools.cache
 def page_html() -> bytes:
     """viser's index.html with the script first in <head> (read once)."""
     html = (CLIENT_DIR / "index.html").read_text(encoding="utf-8")
     head = html.index("<head>") + len("<head>")
-    keys = json.dumps([[s.key, s.label] for s in SHORTCUTS], ensure_ascii=False).replace("</", "<\\/")
-    return (html[:head] + SCRIPT.replace("__KEYS__", keys) + html[head:]).encode()
+    return (html[:head] + page_script() + html[head:]).encode()
 
 
 @router.get(PREFIX + "/", include_in_schema=False)

@@ -25,8 +25,10 @@ from app.workbench.objects import (
     ObjectInputs,
     core_sizes,
     default_inputs,
+    document_preset,
     is_upload,
     kind_of,
+    load_cases,
     parse_sizes,
     shown_sizes,
 )
@@ -48,6 +50,12 @@ class ObjectPanel:
         self._guard = guard
         self._hand: HandModel | None = None
         self.picker = gui.add_dropdown("Object", ("sphere",), initial_value="sphere")
+        self.case = gui.add_dropdown(
+            "Load case",
+            ("-",),
+            visible=False,
+            hint="the document's load case: sets the Forces tab's margin, gravity",
+        )
         self.size = gui.add_text("Size (mm)", "30")
         self.size_hint = gui.add_markdown("")
         self.mass = gui.add_number("Mass (g)", 100.0, step=0.01)
@@ -70,6 +78,7 @@ class ObjectPanel:
         self.notice = gui.add_markdown("")  # upload / closing problems, until the next attempt
         self.note = gui.add_markdown("")
         self.picker.on_update(self._picked)
+        self.case.on_update(self._case_picked)
         for handle in (self.size, self.mass, self.mu):
             handle.on_update(guard.changed)
         self.density.on_update(self._density_changed)
@@ -90,6 +99,7 @@ class ObjectPanel:
                 float(self.mass.value),
                 float(self.mu.value),
                 self.units.value,
+                str(self.case.value) if self.case.visible else "",
             ), ""
 
     def set_volumes(self, volumes: Mapping[str, float]) -> None:
@@ -103,7 +113,6 @@ class ObjectPanel:
             self.picker.options = choices
             self.picker.value = inputs.choice  # type: ignore[misc]
             self._fill(inputs)
-            self.note.content = f"*{note}*" if note else ""
 
     def show_message(self, message: str, *, sticky: bool = False) -> None:
         with self._guard.lock:
@@ -123,6 +132,17 @@ class ObjectPanel:
         self.volume_note.content = volume_text(volume) if kind == "mesh" else ""
         self.mass.value = round(inputs.mass_g, 4)  # type: ignore[misc]
         self.mu.value = round(inputs.mu, 4) if math.isfinite(inputs.mu) else defaults.MU  # type: ignore[misc]
+        self._fill_case(inputs.choice, inputs.case)
+
+    def _fill_case(self, choice: str, case: str) -> None:
+        """The load-case choice of a document entry with several (hidden otherwise), and the preset's note."""
+        cases = load_cases(self._hand, choice) if self._hand is not None else ()
+        self.case.visible = len(cases) > 1
+        if cases:
+            self.case.options = cases
+            self.case.value = case if case in cases else cases[0]  # type: ignore[misc]
+        p = document_preset(self._hand, choice, str(self.case.value)) if self._hand is not None else None
+        self.note.content = f"*{p.note}*" if p is not None and p.note else ""
 
     def _density_changed(self, _: object) -> None:
         """A mesh's density: its mass is density × volume (then the pass uses it)."""
@@ -148,6 +168,15 @@ class ObjectPanel:
                     inputs = replace(inputs, mass_g=DEFAULT_DENSITY * volume * 1e3)
                 self._fill(inputs)
         self._guard.act("object_picked")
+
+    def _case_picked(self, _: object) -> None:
+        """Another load case of the document's object: its note, and (through the session) its margin and gravity."""
+        with self._guard.lock:
+            if self._hand is None or self._guard.is_muted():
+                return
+            with self._guard.muted():
+                self._fill_case(str(self.picker.value), str(self.case.value))
+        self._guard.act("load_case_picked")
 
     def _uploaded(self, event: viser.GuiEvent) -> None:
         upload = event.target.value

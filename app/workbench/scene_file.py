@@ -38,7 +38,7 @@ MAX_BYTES = 256 * 1024  # a scene file is a few kB; more is not one
 QUAT_TOLERANCE = 1e-6  # | ||q|| - 1 | above this is refused (as POST /grasp-plans does)
 SIZE_COUNT = {"sphere": 1, "cylinder": 2, "box": 3, "capsule": 2}
 PLAN_KEYS = ("hand_id", "q", "object", "friction", "gravity", "external_wrench", "method", "quality")
-WORKBENCH_KEYS = ("object", "live", "arrow_newtons_per_cm", "mesh_units", "note")
+WORKBENCH_KEYS = ("object", "load_case", "live", "arrow_newtons_per_cm", "mesh_units", "note")
 UPLOAD_NOTE = "the object is a mesh uploaded in the tab: not part of plan_request"
 
 
@@ -54,6 +54,7 @@ class SceneObject:
     position: tuple[float, float, float]  # m, world
     wxyz: tuple[float, float, float, float]  # unit quaternion
     mesh_units: str = "mm"  # the tab's mesh-units field
+    case: str = ""  # a document entry's load case (app.workbench.objects.load_cases)
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,15 @@ class Scene:
         if obj is not None:
             out["pose"] = tuple(round(float(x), 9) for x in (*obj.position, *obj.wxyz))
             sizes = tuple(round(float(x), 9) for x in obj.size)
-            out["object"] = (obj.choice, obj.kind, sizes, round(obj.mass, 9), round(obj.mu, 9), obj.mesh_units)
+            out["object"] = (
+                obj.choice,
+                obj.kind,
+                sizes,
+                round(obj.mass, 9),
+                round(obj.mu, 9),
+                obj.mesh_units,
+                obj.case,
+            )
         for f in fields(self.settings):
             value = getattr(self.settings, f.name)
             out[f"settings.{f.name}"] = tuple(round(float(v), 9) for v in value) if isinstance(value, tuple) else value
@@ -103,13 +112,23 @@ def scene_of(
     wxyz = tuple(float(c) / w for c in pose[1])
     position = tuple(float(x) for x in pose[0])
     size = () if kind in ("preset", "upload") else tuple(float(s) for s in obj.size)
-    placed = SceneObject(inputs.choice, kind, size, float(obj.mass), float(obj.mu), position, wxyz, inputs.mesh_units)  # type: ignore[arg-type]
+    placed = SceneObject(
+        inputs.choice,
+        kind,
+        size,
+        float(obj.mass),
+        float(obj.mu),
+        position,  # type: ignore[arg-type]
+        wxyz,  # type: ignore[arg-type]
+        inputs.mesh_units,
+        inputs.case,
+    )
     return Scene(hand_id, dict(q), placed, settings)
 
 
 def object_inputs(obj: SceneObject) -> ObjectInputs:
     """The Object tab's fields for `obj` (sizes mm, mass g)."""
-    return ObjectInputs(obj.choice, tuple(s * 1e3 for s in obj.size), obj.mass * 1e3, obj.mu, obj.mesh_units)
+    return ObjectInputs(obj.choice, tuple(s * 1e3 for s in obj.size), obj.mass * 1e3, obj.mu, obj.mesh_units, obj.case)
 
 
 def pose_of(obj: SceneObject) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -127,6 +146,8 @@ def to_document(scene: Scene) -> dict[str, Any]:
     workbench: dict[str, Any] = {"live": bool(s.live), "arrow_newtons_per_cm": float(s.newtons_per_cm)}
     if obj is not None:
         workbench["object"] = obj.choice
+        if obj.case:
+            workbench["load_case"] = obj.case
         workbench["mesh_units"] = obj.mesh_units
         if obj.kind == "upload":
             workbench["note"] = UPLOAD_NOTE
@@ -208,7 +229,11 @@ def from_document(doc: Any) -> Scene:
         wrench=_vector(plan.get("external_wrench", [0.0] * 6), 6, "plan_request.external_wrench"),
         newtons_per_cm=_number(bench.get("arrow_newtons_per_cm", 0.0), "workbench.arrow_newtons_per_cm", 0.0, 1e9),
     )
-    return Scene(hand_id, joints, _scene_object(plan, bench, friction), settings)
+    obj = _scene_object(plan, bench, friction)
+    case = bench.get("load_case", "")
+    if not isinstance(case, str) or len(case) > 80:
+        raise InvalidInputError("workbench.load_case must be a load case's name (text)", field="workbench.load_case")
+    return Scene(hand_id, joints, None if obj is None else replace(obj, case=case), settings)
 
 
 def _scene_object(plan: dict, bench: dict, friction: dict) -> SceneObject | None:

@@ -181,8 +181,8 @@ class Session:
 
     def _setup(self, hand: HandModel, q: np.ndarray) -> HandSetup:
         inputs = objects.default_inputs(hand)
-        own = {p.name + objects.DOCUMENT_SUFFIX: p for p in objects.hand_presets(hand)}
-        note = own[inputs.choice].note if inputs.choice in own else ""
+        preset = objects.document_preset(hand, inputs.choice, inputs.case)
+        note = preset.note if preset is not None else ""
         with self.state.lock:
             upload = self.state.upload
         return HandSetup(
@@ -192,7 +192,7 @@ class Session:
             inputs,
             objects.preset_pose(hand, inputs.choice, inputs, upload),
             note,
-            objects.load_case(hand, inputs.choice),
+            objects.load_case(hand, inputs.choice, inputs.case),
             objects.mesh_volumes(hand, upload),
         )
 

@@ -61,11 +61,10 @@ def use_mesh(session: Session, view: ClientView, mesh: trimesh.Trimesh) -> None:
     assert view.panels.object.picker.value == "capsule2000.stl" + UPLOAD_SUFFIX, view.panels.object.notice.content
 
 
-def use_preset(session: Session, view: ClientView, choice: str) -> None:
-    """Pick a document preset the way the object picker does (its load case comes with it)."""
-    view.panels.object.picker.value = choice  # runs the panel's callback, as a click does
+def use_case(session: Session, view: ClientView, case: str) -> None:
+    """Pick a document object's load case the way its picker does (its margin and gravity come with it)."""
+    view.panels.object.case.value = case  # runs the panel's callback, as a click does
     settle(session)
-    assert session.snapshot().object == choice.removesuffix(" (document)")
 
 
 def measure(session: Session, view: ClientView, updates: int = UPDATES) -> dict:
@@ -182,9 +181,10 @@ def main() -> None:
             session, view = open_tab(client, entry.id)
             hand = session.state.hand
             rows.append(row(entry.id, view.panels.object.picker.value, hand.n_act, measure(session, view)))
-            if entry.id == "quad4":
-                use_preset(session, view, "cylinder3kg_friction (document)")
-                rows.append(row(entry.id, view.panels.object.picker.value, hand.n_act, measure(session, view)))
+            if entry.id == "quad4":  # the cylinder's second load case (axis vertical: friction holds it)
+                use_case(session, view, view.panels.object.case.options[1])
+                label = f"{view.panels.object.picker.value}, {view.panels.object.case.value}"
+                rows.append(row(entry.id, label, hand.n_act, measure(session, view)))
             if entry.id == "dhmn5":
                 mesh = trimesh.creation.capsule(height=0.15, radius=0.032, count=[32, 32])
                 use_mesh(session, view, mesh)

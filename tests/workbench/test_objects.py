@@ -184,3 +184,28 @@ def test_a_big_object_picked_in_a_hand_with_presets_starts_clear_of_the_open_han
     assert min_gap(tri8, placed, q_open) >= 0.0
     ball = ObjectInputs("sphere", (10.0,), 10.0, 0.5)
     assert objects.preset_pose(tri8, "sphere", ball) == (p.position, p.wxyz), "a small ball keeps the preset place"
+
+
+def test_one_object_with_two_load_cases_is_one_entry_with_a_load_case_choice() -> None:
+    """quad4's 001 cylinder: two presets differing only in their load case (palm up / axis vertical) are one
+    object entry; each load case brings its own preset's margin and gravity, read from hand.toml."""
+    from app.core.library import get_hand
+    from app.core.presets import grasp_presets
+
+    hand = get_hand("quad4")
+    palm_up, vertical = grasp_presets(hand)
+    entries = [c for c in objects.choices(hand) if c.endswith(objects.DOCUMENT_SUFFIX)]
+    assert entries == ["cylinder3kg (document)"]
+    cases = objects.load_cases(hand, entries[0])
+    assert cases == (palm_up.case_label, vertical.case_label) and len(set(cases)) == 2
+    for p, case in zip((palm_up, vertical), cases, strict=True):
+        load = objects.load_case(hand, entries[0], case)
+        assert load is not None and load.gravity == p.gravity and load.margin == p.margin
+        assert objects.document_preset(hand, entries[0], case) == p
+    assert objects.load_case(hand, entries[0], "no such case").gravity == palm_up.gravity, "unknown: the first"
+    assert objects.default_inputs(hand, entries[0]).case == cases[0]
+    assert objects.load_cases(hand, "sphere") == () and objects.load_case(hand, "sphere", cases[0]) is None
+    # dhmn5's bottle and pencil are two objects: two entries, one load case each
+    dhmn5 = get_hand("dhmn5")
+    two = [c for c in objects.choices(dhmn5) if c.endswith(objects.DOCUMENT_SUFFIX)]
+    assert len(two) == 2 and all(len(objects.load_cases(dhmn5, c)) == 1 for c in two)

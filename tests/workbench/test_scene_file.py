@@ -45,6 +45,16 @@ def refused(document, field: str, *words: str) -> str:
         SPHERE,
         SceneObject("box", "box", (0.06, 0.04, 0.03), 0.2, 0.5, (0.01, 0.0, 0.1), (1.0, 0.0, 0.0, 0.0), "cm"),
         SceneObject("mug", "preset", (), 0.3, 0.6, (0.0, 0.0, 0.12), (0.0, 1.0, 0.0, 0.0)),
+        SceneObject(
+            "cylinder3kg (document)",
+            "cylinder",
+            (0.035, 0.2887),
+            3.0,
+            0.5,
+            (0.0475, 0.0, 0.1),
+            (1.0, 0.0, 0.0, 0.0),
+            case="axis vertical (friction holds it)",
+        ),
         None,
     ],
 )

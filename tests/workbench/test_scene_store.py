@@ -62,7 +62,7 @@ def test_only_a_tab_path_gives_handshake_headers() -> None:
 def test_the_page_is_viser_client_with_the_tab_script_first() -> None:
     html = page.page_html().decode()
     head = html.index("<head>")
-    assert html.index(page.SCRIPT) == head + len("<head>"), "before viser's own script reads the URL"
+    assert html.index(page.page_script()) == head + len("<head>"), "before viser's own script reads the URL"
     assert html.count("<script") == 1 + (page.CLIENT_DIR / "index.html").read_text().count("<script")
 
 

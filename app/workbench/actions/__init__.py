@@ -24,6 +24,7 @@ ACTIONS: Mapping[str, Action] = {
     "close": grasp.close,
     "plan": grasp.plan,
     "object_picked": scene_object.object_picked,
+    "load_case_picked": scene_object.load_case_picked,
     "reset_object_pose": scene_object.reset_pose,
     "upload": scene_object.upload_mesh,
     "plot_torques": plots.plot_torques,

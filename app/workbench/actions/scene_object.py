@@ -20,11 +20,21 @@ def object_picked(session: Session, hand: HandModel, _: Any) -> None:
     load case and opens the hand to its own open pose (a pinch's pre-grasp, say)."""
     inputs = session.view.read_inputs()
     if inputs.obj is not None:
-        load = objects.load_case(hand, inputs.obj.choice)
+        load = objects.load_case(hand, inputs.obj.choice, inputs.obj.case)
         if load is not None:
             session.view.set_load_case(load)
             session.set_q(hand, objects.open_pose(hand, inputs.obj.choice), update=False)
     reset_pose(session, hand, None)  # one pass for all of it
+
+
+def load_case_picked(session: Session, hand: HandModel, _: Any) -> None:
+    """Another load case of the document's object: its margin and gravity in the Forces tab."""
+    inputs = session.view.read_inputs()
+    if inputs.obj is not None:
+        load = objects.load_case(hand, inputs.obj.choice, inputs.obj.case)
+        if load is not None:
+            session.view.set_load_case(load)
+    session.request_update()
 
 
 def reset_pose(session: Session, hand: HandModel, _: Any) -> None:
