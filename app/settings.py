@@ -33,6 +33,9 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(16 * 1024 * 1024, gt=0, description="bytes of a JSON request body")
     max_contacts: int = Field(64, gt=0, description="explicit contacts in one grasp-plan request")
     max_samples: int = Field(10_000, gt=0, description="samples of one inverse-dynamics trajectory")
+    max_design_evaluations: int = Field(
+        80_000, gt=0, description="population × generations of one design optimization (003's run: 40000)"
+    )
     compute_timeout: float = Field(
         10.0, gt=0, description="s a request's numerical work may take before it is answered with 503"
     )

@@ -29,6 +29,8 @@ class Api:
     """Validates JSON bodies over `json_inline_bytes` in a child process (app.api.body)."""
     simulations: JobRegistry
     """The simulation jobs (app.api.simulations): their own threads, budgets and results."""
+    designs: JobRegistry
+    """The design optimization jobs (app.api.design_optimizations)."""
 
     async def run(self, fn, *args):
         """`fn(*args)` on the compute pool, with the time limit (see `ComputePool.run`)."""

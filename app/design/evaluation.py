@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from app.core.errors import InvalidInputError
 from app.core.linkage import document003 as doc
 from app.core.linkage import statics
 from app.core.linkage.finger import LinkageFinger, closure
@@ -41,12 +42,23 @@ class DesignCase:
     lower: Array = field(default_factory=lambda: doc.BOUNDS[:, 0].copy())  # (6,) m
     upper: Array = field(default_factory=lambda: doc.BOUNDS[:, 1].copy())  # (6,) m
     free_angles: bool = False  # also optimise δ, ψ3 (rad, in −π … π), which 003 leaves undefined
+    objectives: tuple[str, ...] = OBJECTIVES  # the objectives minimised (both reported either way)
 
     def bounds(self) -> tuple[Array, Array]:
         """(lower, upper) of every design variable: the six lengths (m), then δ, ψ3 (rad) when free."""
         if not self.free_angles:
             return self.lower, self.upper
         return np.r_[self.lower, -np.pi, -np.pi], np.r_[self.upper, np.pi, np.pi]
+
+    def objective_columns(self) -> list[int]:
+        """Columns of `Evaluation.objectives` minimised; InvalidInputError naming the valid ones otherwise."""
+        unknown = [o for o in self.objectives if o not in OBJECTIVES]
+        if unknown or not self.objectives or len(set(self.objectives)) != len(self.objectives):
+            raise InvalidInputError(
+                f"objectives {list(self.objectives)} must be distinct names from: {', '.join(OBJECTIVES)}",
+                field="objectives",
+            )
+        return [OBJECTIVES.index(o) for o in self.objectives]
 
     def names(self) -> tuple[str, ...]:
         return doc.VARIABLES + (doc.ANGLES if self.free_angles else ())

@@ -40,6 +40,8 @@ def result_json(r: DesignResult) -> dict[str, Any]:
             "mutation": s.mutation,
             "seed": s.seed,
         },
+        "objectives_minimised": list(r.case.objectives),
+        "transmission_bounds_rad": [float(v) for v in r.case.transmission],
         "bounds": {name: [float(lo), float(hi)] for name, lo, hi in zip(r.case.names(), *r.case.bounds(), strict=True)},
         "evaluations": r.evaluations,
         "feasible": r.feasible,

@@ -105,13 +105,14 @@ def points(x: Array, ev: Evaluation) -> tuple[DesignPoint, ...]:
 class _Finger(Problem):  # type: ignore[misc]  # pymoo is untyped
     def __init__(self, case: DesignCase):
         lower, upper = case.bounds()
-        super().__init__(n_var=len(lower), n_obj=2, n_ieq_constr=len(CONSTRAINTS), xl=lower, xu=upper)
+        self.columns = case.objective_columns()
+        super().__init__(n_var=len(lower), n_obj=len(self.columns), n_ieq_constr=len(CONSTRAINTS), xl=lower, xu=upper)
         self.case = case
 
     def _evaluate(self, x: Array, out: dict[str, Array], *args: object, **kwargs: object) -> None:
         budget.checkpoint()
         ev = evaluate(x, self.case)
-        out["F"], out["G"] = ev.objectives, ev.constraints
+        out["F"], out["G"] = ev.objectives[:, self.columns], ev.constraints
 
 
 class _Progress(Callback):  # type: ignore[misc]
@@ -130,6 +131,7 @@ def optimise(
 ) -> DesignResult:
     """One NSGA-II run (pymoo), reproducible for a seed; `progress` gets the fraction done each generation."""
     case = case or DesignCase()
+    columns = case.objective_columns()
     if np.any(case.lower >= case.upper) or case.lower.shape != (6,):
         raise InvalidInputError(
             f"bounds must be 6 increasing pairs (m), got {case.lower} … {case.upper}", field="bounds"
@@ -156,8 +158,9 @@ def optimise(
     if ok.size:
         _, first = np.unique(np.round(x[ok], 12), axis=0, return_index=True)
         ok = ok[first]
-        front = NonDominatedSorting().do(ev.objectives[ok], only_non_dominated_front=True)
-        idx = ok[front][np.argsort(ev.objectives[ok][front, 0])]
+        chosen = ev.objectives[ok][:, columns]
+        front = NonDominatedSorting().do(chosen, only_non_dominated_front=True)
+        idx = ok[front][np.argsort(chosen[front, 0], kind="stable")]
         pareto = points(x[idx], _take(ev, idx))
     else:
         _, first = np.unique(np.round(x, 12), axis=0, return_index=True)  # one of each distinct design

@@ -21,7 +21,12 @@ from app.settings import Settings  # noqa: E402
 
 MAX_EXAMPLES = 30  # per operation and generation phase; keeps the whole run well under a minute
 
-app = create_app(Settings(data_dir=tempfile.mkdtemp(prefix="handbench-fuzz-"), compute_timeout=20.0))
+# design optimisations: at most 20 designs a run (bigger ones are a 422, as documented), and no queue cap (the
+# generated runs then finish at once instead of piling up; the caps are tested in test_design_optimizations.py)
+app = create_app(
+    Settings(data_dir=tempfile.mkdtemp(prefix="handbench-fuzz-"), compute_timeout=20.0, max_design_evaluations=20)
+)
+app.state.api.designs.max_pending = 10**6
 
 schema = schemathesis.openapi.from_asgi("/openapi.json", app).exclude(path_regex="^/api/v1/workbench")
 
@@ -38,8 +43,12 @@ def flatmap_path_parameters(context, path_parameters):
 
 @schema.hook
 def flatmap_body(context, body):
-    """Grasp-plan bodies name a real hand half of the time."""
-    if context.operation is None or context.operation.path != "/api/v1/grasp-plans" or not isinstance(body, dict):
+    """Grasp-plan bodies name a real hand half of the time; design optimisations are small (10 × 2) half of the
+    time, so generated runs reach the optimiser."""
+    path = context.operation.path if context.operation is not None else None
+    if path == "/api/v1/design-optimizations" and isinstance(body, dict):
+        return st.sampled_from((body, {**body, "population": 10, "generations": 2}))
+    if path != "/api/v1/grasp-plans" or not isinstance(body, dict):
         return st.just(body)
     return st.sampled_from((body.get("hand_id"), *HANDS)).map(lambda h: {**body, "hand_id": h})
 

@@ -20,7 +20,7 @@ JOB_PARTS = ("sim", "synthesis", "design", "batch")  # job parts: they import co
 ALLOWED = {
     "core": {"core"},
     "storage": {"core", "storage"},
-    "api": {"core", "storage", "sim", "api", "settings"},
+    "api": {"core", "storage", "sim", "design", "api", "settings"},  # job parts run as REST jobs
     "workbench": {"core", "storage", "sim", "workbench", "settings"},
     "main": {"core", "storage", "sim", "api", "workbench", "settings", "main"},
     "cli": {"core", "storage", "sim", "api", "workbench", "settings", "main", "cli"},
