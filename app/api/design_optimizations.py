@@ -84,9 +84,7 @@ def linkage_hands(hands: HandCatalogue) -> list[str]:
     return [e.id for e in hands.list_hands() if LINKAGE_MARK in (e.metadata.get("extra") or {})]
 
 
-def prepare(
-    hands: HandCatalogue, body: DesignOptimizationRequest, max_evaluations: int
-) -> tuple[Settings, DesignCase]:
+def prepare(hands: HandCatalogue, body: DesignOptimizationRequest, max_evaluations: int) -> tuple[Settings, DesignCase]:
     """The run's settings and case (at most `max_evaluations` = population × generations designs, the setting
     `HANDBENCH_MAX_DESIGN_EVALUATIONS`); HandNotFoundError or InvalidInputError naming the field otherwise."""
     hands.origin(body.hand_id)  # 404 listing the hands if there is none

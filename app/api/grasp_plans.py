@@ -17,11 +17,12 @@ from app.api.convert import json_response, transform
 from app.api.deps import ApiDep
 from app.api.errors import responses as errors
 from app.api.objects import grasp_object
-from app.api.schemas import ExplicitContact, GraspPlanRequest, GraspPlanResponse
+from app.api.schemas import ExplicitContact, GraspPlanRequest, GraspPlanResponse, JointLoadsSpec
 from app.core import defaults
 from app.core.errors import HandbenchError, InvalidInputError
 from app.core.grasp import Contact, contact_from_normal
 from app.core.hand import HandModel
+from app.core.joint_loads import MATERIALS, Material, Pin, loads_json, plan_joint_loads
 from app.core.plan import GraspRequest, plan_grasp
 from app.core.plan_json import plan_answer
 from app.storage import HandCatalogue, Store
@@ -44,10 +45,27 @@ def plan(hands: HandCatalogue, store: Store, body: GraspPlanRequest) -> dict:
     """Build the core request, plan, and answer as plain data (runs on the compute pool)."""
     t0 = time.perf_counter()
     request = grasp_request(hands, store, body)
+    pin = pin_spec(body.joint_loads) if body.joint_loads is not None else None
     mu = defaults.mu_for(request.mu, request.obj.mu if request.obj is not None else None)
-    answer = plan_answer(plan_grasp(request), request.hand, mu)
+    result = plan_grasp(request)
+    answer = plan_answer(result, request.hand, mu)
+    answer["joint_loads"] = None
+    if body.joint_loads is not None:
+        answer["joint_loads"] = loads_json(plan_joint_loads(result, request, pin))
     answer["timings"]["request"] = time.perf_counter() - t0
     return answer
+
+
+def pin_spec(spec: JointLoadsSpec) -> Pin | None:
+    """The pin of a `joint_loads` block (None without a size); InvalidInputError naming the field otherwise."""
+    if (spec.pin_diameter is None) != (spec.pin_length is None):
+        missing = "pin_length" if spec.pin_length is None else "pin_diameter"
+        raise InvalidInputError("give both pin_diameter and pin_length (m), or neither", field=f"joint_loads.{missing}")
+    if spec.pin_diameter is None or spec.pin_length is None:
+        return None
+    m = spec.material
+    material = MATERIALS[m] if isinstance(m, str) else Material(m.name, m.yield_strength, m.safety_factor)
+    return Pin(spec.pin_diameter, spec.pin_length, spec.shear_planes, material)
 
 
 def grasp_request(hands: HandCatalogue, store: Store, body: GraspPlanRequest) -> GraspRequest:
@@ -61,6 +79,7 @@ def grasp_request(hands: HandCatalogue, store: Store, body: GraspPlanRequest) ->
                 ("close", body.close),
                 ("torque_limits", body.torque_limits),
                 ("hand_gravity", body.hand_gravity),
+                ("joint_loads", body.joint_loads),
             )
             if used
         ]

@@ -493,6 +493,31 @@ DOCUMENT_000: JsonDict = {  # three contacts on the great circle of the 60 mm sp
 }
 
 
+class MaterialSpec(In):
+    """A pin material: its yield strength and the safety factor the allowable stress is taken with."""
+
+    name: Name = Field(description="what it is, e.g. 'steel 45'")
+    yield_strength: float = Field(gt=0, le=1e11, allow_inf_nan=False, description="Pa, σ0.2")
+    safety_factor: float = Field(1.5, ge=1, le=100, allow_inf_nan=False, description="[σ] = yield / this")
+
+
+class JointLoadsSpec(In):
+    """Ask for the reaction at every joint and, with a pin's size, the pin's shear and bearing stress."""
+
+    pin_diameter: float | None = Field(
+        None, gt=0, le=1, allow_inf_nan=False, description="m; with pin_length: every revolute joint's pin checked"
+    )
+    pin_length: float | None = Field(
+        None, gt=0, le=1, allow_inf_nan=False, description="m, the pin's length in contact with its holes"
+    )
+    shear_planes: Literal[1, 2] = Field(
+        2, description="2: double shear (a clevis: plates on both sides of the next link, as in 001); 1: single"
+    )
+    material: Literal["LY12"] | MaterialSpec = Field(
+        "LY12", description="'LY12' (document 001: yield 260 MPa, safety factor 1.5 → [σ] = 173.3 MPa) or your own"
+    )
+
+
 class GraspPlanRequest(In):
     """What to plan: a hand and an object (contacts found by geometry) and/or explicit contacts."""
 
@@ -569,6 +594,9 @@ class GraspPlanRequest(In):
         allow_inf_nan=False,
         description=f"m: a plan whose hand is deeper than this inside the object is `penetrating`, not feasible "
         f"(default {defaults.PENETRATION_TOLERANCE * 1e3:g} mm)",
+    )
+    joint_loads: JointLoadsSpec | None = Field(
+        None, description="also report the reaction at every joint (and pin stresses with a pin size); needs a hand"
     )
 
 
@@ -650,6 +678,60 @@ class PenetrationOut(Out):
     position: list[float] = Field(description="m, world frame: the link's point deepest inside the object")
 
 
+class PinStressOut(Out):
+    """A joint's pin under its reaction (a pin formula, not an FEA)."""
+
+    shear: float = Field(description="Pa, τ = F_r / (n π d²/4), the section's average over the shear planes")
+    shear_equivalent: float = Field(description="Pa, √3 τ: the von Mises stress of that shear")
+    bearing: float = Field(description="Pa, F_r / (d L) + 6 M_b / (d L²)")
+    allowable: float = Field(description="Pa, [σ] = yield / safety factor")
+    utilisation: float = Field(description="max(√3 τ, bearing) / [σ]: > 1 fails")
+
+
+class JointLoadOut(Out):
+    """The reaction at one joint: the force and moment its parent applies to everything beyond it."""
+
+    joint: str = Field(description="joint name")
+    kind: str = Field(description="revolute | prismatic")
+    axis: list[float] = Field(description="unit axis, joint frame")
+    force: list[float] = Field(description="N, joint frame")
+    moment: list[float] = Field(description="N·m about the joint origin, joint frame")
+    force_world: list[float] = Field(description="N, world axes")
+    moment_world: list[float] = Field(description="N·m about the joint origin, world axes")
+    axial_force: float = Field(description="N along the axis (shoulders / thrust faces)")
+    radial_force: float = Field(description="N across the axis: the pin's shear and bearing load")
+    drive_torque: float = Field(description="N·m about the axis: what the motor, coupling or spring carries")
+    bending_moment: float = Field(description="N·m across the axis, carried by the pin in its holes")
+    pin: PinStressOut | None = Field(description="null without a pin size, and for a prismatic joint")
+
+
+class MaterialOut(Out):
+    """Part of the joint loads."""
+
+    name: str = Field(description="material")
+    yield_strength: float = Field(description="Pa")
+    safety_factor: float = Field(description="-")
+    allowable: float = Field(description="Pa, yield / safety factor")
+
+
+class PinOut(Out):
+    """Part of the joint loads."""
+
+    diameter: float = Field(description="m")
+    length: float = Field(description="m")
+    shear_planes: int = Field(description="2 double shear, 1 single")
+    material: MaterialOut = Field(description="the pin's material")
+
+
+class JointLoadsOut(Out):
+    """Every joint's reaction under the plan's contact forces and the links' weight."""
+
+    joints: list[JointLoadOut] = Field(description="every movable joint (empty when the plan has no forces)")
+    pin: PinOut | None = Field(description="the pin checked at every revolute joint, or null")
+    warnings: list[str] = Field(description="what to read beside these loads")
+    method: str = Field(description="how they were computed")
+
+
 class GraspPlanResponse(Out):
     """Where the hand touches, which forces hold the object, whether the motors can, how good it is."""
 
@@ -687,6 +769,7 @@ class GraspPlanResponse(Out):
     quality: Quality | None = Field(description="null when not asked for, without contacts, or penetrating")
     max_payload: Payload | None = Field(description="null without gravity, without quality, or penetrating")
     timings: Timings = Field(description="where the time went, s")
+    joint_loads: JointLoadsOut | None = Field(None, description="when asked for (`joint_loads` in the request)")
 
 
 class GraspPresetInfo(Out):

@@ -31,6 +31,11 @@ def _model(hand: HandModel, gravity: npt.ArrayLike) -> pin.Model:
     return _gravity_models(hand).get(g, lambda: _with_gravity(hand.model, g))
 
 
+def gravity_model(hand: HandModel, gravity: npt.ArrayLike) -> pin.Model:
+    """The hand's model with gravity `gravity` (3,) m/s², hand frame (kept for the last few vectors); read-only."""
+    return _model(hand, gravity)
+
+
 def _with_gravity(model: pin.Model, g: tuple[float, ...]) -> pin.Model:
     copy = pin.Model(model)
     copy.gravity = pin.Motion(np.array(g), np.zeros(3))
