@@ -49,7 +49,6 @@ def plan(hands: HandCatalogue, store: Store, body: GraspPlanRequest) -> dict:
     mu = defaults.mu_for(request.mu, request.obj.mu if request.obj is not None else None)
     result = plan_grasp(request)
     answer = plan_answer(result, request.hand, mu)
-    answer["joint_loads"] = None
     if body.joint_loads is not None:
         answer["joint_loads"] = loads_json(plan_joint_loads(result, request, pin))
     answer["timings"]["request"] = time.perf_counter() - t0

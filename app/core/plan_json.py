@@ -129,4 +129,5 @@ def plan_answer(p: GraspPlan, hand: HandModel | None, mu: float | None = None) -
         "quality": quality,
         "max_payload": payload,
         "timings": timings,
+        "joint_loads": None,  # filled when asked for (app.core.joint_loads.loads_json)
     }

@@ -164,3 +164,19 @@ def test_unknown_hand_and_run_are_404(http):
     for path in (f"{PATH}/design-0-0", f"{PATH}/design-0-0/pareto.csv"):
         assert http.get(path).status_code == 404
     assert http.delete(f"{PATH}/design-0-0").status_code == 404
+
+
+def test_the_readme_example_runs(url):
+    """The README's design-optimisation snippet, against this server: it prints what the README says."""
+    import contextlib
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    after = text[text.index("A relaxed design optimisation through the API") :]
+    code = re.search(r"```python\n(.*?)```", after, re.S).group(1)
+    stated = re.search(r"```text\n(.*?)```", after, re.S).group(1).splitlines()
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code.replace("http://127.0.0.1:8000", url), "README design example", "exec"), {})
+    assert out.getvalue().splitlines() == stated

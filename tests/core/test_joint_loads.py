@@ -145,7 +145,31 @@ def test_001_load_case_on_the_quad4_thumb():
     assert mcp.pin.shear_equivalent / 1e6 == pytest.approx(6.25, abs=0.01)  # vs 001's 4.86 MPa (README)
     assert loads["thumb_pip"].radial_force == pytest.approx(30.0, abs=1e-9)
     abd = loads["thumb_abd"].pin  # the flexion moment crosses the abduction axis: a bending couple on its pin
-    assert abd is not None and abd.bearing / 1e6 == pytest.approx(73.7, abs=0.1) and abd.utilisation < 1
+    assert abd is not None and abd.bearing / 1e6 == pytest.approx(73.7, abs=0.1)
+    assert abd.utilisation == pytest.approx(0.42, abs=0.005)
+    assert loads["thumb_abd"].bending_moment == pytest.approx(2.35, abs=0.005)
+    assert max(x.pin.utilisation for n, x in loads.items() if n != "thumb_abd" and x.pin) < 0.04
+    # the README's diameter at which the formula gives 001's 4.86 MPa (double and single shear)
+    for planes, d in ((2, 3.40e-3), (1, 4.81e-3)):
+        vm = pin_stress(mcp.radial_force, 0.0, Pin(d, 0.008, shear_planes=planes)).shear_equivalent
+        assert vm / 1e6 == pytest.approx(4.86, abs=0.01)
+
+
+def test_quad4_power_grasp_the_palm_carries_the_weight():
+    """quad4's 3 kg power grasp (palm up, the README's first case): the least-force split leaves the pins nearly
+    unloaded; what they carry is little more than the links' own weight."""
+    hand = get_hand("quad4")
+    request = preset_request(hand, grasp_preset(hand, "cylinder3kg"))
+    plan = plan_grasp(request)
+    assert plan.status == "feasible" and plan.forces is not None
+    fingers = [fn for c, fn in zip(plan.contacts, plan.forces.normal_force, strict=True) if c.link != "palm"]
+    assert max(fingers) <= 0.1
+    loads = plan_joint_loads(plan, request, Pin(0.003, 0.008)).loads
+    worst = max(loads, key=lambda x: x.radial_force)
+    assert worst.joint == "thumb_abd" and worst.radial_force == pytest.approx(0.9, abs=0.05)
+    assert worst.pin is not None and worst.pin.shear_equivalent / 1e6 == pytest.approx(0.11, abs=0.01)
+    weight = sum(hand.masses.values()) * 9.81
+    assert worst.radial_force < weight + sum(fingers)
 
 
 def test_contacts_off_the_joints_and_bad_pins():
