@@ -148,6 +148,8 @@ def test_001_load_case_on_the_quad4_thumb():
     assert abd is not None and abd.bearing / 1e6 == pytest.approx(73.7, abs=0.1)
     assert abd.utilisation == pytest.approx(0.42, abs=0.005)
     assert loads["thumb_abd"].bending_moment == pytest.approx(2.35, abs=0.005)
+    assert mcp.drive_torque == pytest.approx(2.35, abs=0.005)
+    assert mcp.drive_torque > (hand.joint("thumb_mcp").effort_limit or 0.0)  # quad4's assumed 1 N·m
     assert max(x.pin.utilisation for n, x in loads.items() if n != "thumb_abd" and x.pin) < 0.04
     # the README's diameter at which the formula gives 001's 4.86 MPa (double and single shear)
     for planes, d in ((2, 3.40e-3), (1, 4.81e-3)):
