@@ -27,6 +27,10 @@ app = create_app(
     Settings(data_dir=tempfile.mkdtemp(prefix="handbench-fuzz-"), compute_timeout=20.0, max_design_evaluations=20)
 )
 app.state.api.designs.max_pending = 10**6
+# simulations likewise: no queue cap (a loaded machine otherwise queues 4 and answers the 5th 503, busy), and a
+# 0.5 s budget each, so the generated runs cost little and stop (the caps: tests/api/test_simulations.py)
+app.state.api.simulations.max_pending = 10**6
+app.state.api.simulations.timeout = 0.5
 
 schema = schemathesis.openapi.from_asgi("/openapi.json", app).exclude(path_regex="^/api/v1/workbench")
 
