@@ -11,7 +11,7 @@ The relay (`app.workbench.relay`) passes them to viser as headers of its own han
 (`app.workbench.tabkey`), and the server (`app.workbench.server`) reads them back for the new session:
 the tab's latest scene if the key is known (a reload), else the shared scene, else the default hand.
 The script also sends the workbench's shortcut keys for the tab, and shows their list on `?`
-(`app.workbench.shortcuts`).
+(`app.workbench.shortcuts`), and a click on a torque bar (`data-hb-joint`) to highlight that joint.
 """
 
 from __future__ import annotations
@@ -61,6 +61,14 @@ SCRIPT = """<script>/* handbench: one key per tab, kept across reloads; ?scene=<
       "<tr><td><kbd>?</kbd></td><td>this list (Esc closes)</td></tr></table>";
     document.body.appendChild(help);
   }
+  document.addEventListener("click", function (e) {  /* a torque bar: its joint highlighted in the scene */
+    var row = e.target && e.target.closest ? e.target.closest("[data-hb-joint]") : null;
+    if (!row) return;
+    fetch("/api/v1/workbench/tabs/" + tab + "/highlight", {
+      method: "POST", credentials: "same-origin", headers: {"Content-Type": "application/json"},
+      body: JSON.stringify({joint: row.getAttribute("data-hb-joint")})
+    });
+  });
   window.addEventListener("keydown", function (e) {
     if (e.repeat || e.altKey || typing(e.target) || typing(document.activeElement)) return;
     if (e.key === "?") { toggleHelp(); e.preventDefault(); return; }

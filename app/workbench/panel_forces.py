@@ -32,8 +32,11 @@ def bar_color(u: float) -> str:
 
 @lru_cache(maxsize=512)
 def _row_head(name: str) -> str:
+    """A row's start; `data-hb-joint` makes a click on it highlight the joint in the scene (the page's script,
+    app/workbench/page.py)."""
     return (
-        '<div style="display:flex;align-items:center;gap:4px;margin:1px 0">'
+        f'<div data-hb-joint="{html.escape(name, quote=True)}" title="click: highlight {html.escape(name)} in the'
+        ' scene" style="display:flex;align-items:center;gap:4px;margin:1px 0;cursor:pointer">'
         '<span style="width:38%;overflow:hidden;text-overflow:ellipsis;white-space:nowrap">'
         f"{html.escape(name)}</span>"
         '<span style="flex:1;height:9px;background:#e8eaed;position:relative;border-radius:2px">'

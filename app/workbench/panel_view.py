@@ -74,6 +74,15 @@ class ViewPanel:
             return f"view: {name}"
         raise ValueError(f"no view action {action!r}")
 
+    def pick_joint(self, name: str) -> str:
+        """Highlight joint `name` through the joint picker, as picking it there does; the same joint again:
+        none. What is highlighted now. Not a joint of the hand: ValueError."""
+        options = tuple(self.joint.options)
+        if name not in options:
+            raise ValueError(f"{name[:64]!r} is no joint of this hand")
+        self.joint.value = "none" if self.joint.value == name else name  # type: ignore[misc]  # runs on_joint
+        return str(self.joint.value)
+
     def read(self) -> Layers:
         flags = {name: bool(box.value) for name, box in self.boxes.items()}
         return Layers(**flags, joint_names=bool(self.joint_names.value), xray=str(self.xray.value))

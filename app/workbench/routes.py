@@ -1,5 +1,6 @@
 """`GET /api/v1/workbench/sessions`: a read-only look at the open workbench sessions (one per tab); and
-`POST /api/v1/workbench/tabs/<tab key>/keys`, a shortcut key pressed in a tab (app.workbench.shortcuts).
+`POST /api/v1/workbench/tabs/<tab key>/keys`, a shortcut key pressed in a tab (app.workbench.shortcuts), and
+`POST …/tabs/<tab key>/highlight`, a torque bar clicked (its joint highlighted).
 
 For debugging and for the browser tests, which check through it that a slider moved the server-side
 state of exactly one tab. It shows what the tab's own panel shows (joint values, the object, the
@@ -14,7 +15,9 @@ worker took.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict
+from typing import Any
 
 from fastapi import APIRouter, HTTPException, Path, Request
 from pydantic import BaseModel, Field
@@ -97,16 +100,38 @@ def press_key(
     """A keyboard shortcut from the workbench page of tab `tab` (the key its script made,
     app/workbench/page.py): done on that tab as its control would do it. 404 when no open tab of this worker
     has the key, 422 for a key that is no shortcut (the message lists them)."""
+    return KeyDone(key=key.key, done=_on_tab(request, lambda bench: bench.press(tab, key.key)))
+
+
+class JointPick(BaseModel):
+    """A torque bar clicked in a workbench tab."""
+
+    joint: str = Field(max_length=256, description="the joint's name")
+
+
+class JointShown(BaseModel):
+    highlighted: str = Field(description='the joint highlighted now ("none" after a second click)')
+
+
+@router.post("/tabs/{tab}/highlight", response_model=JointShown)
+def highlight_joint(
+    request: Request, pick: JointPick, tab: str = Path(pattern=r"^[A-Za-z0-9_-]{8,64}$", description="the tab's key")
+) -> JointShown:
+    """A torque bar clicked in the workbench page of tab `tab`: its joint highlighted in that tab's scene, as the
+    View tab's joint picker does. 404: no open tab of this worker has the key; 422: no joint of its hand."""
+    return JointShown(highlighted=_on_tab(request, lambda bench: bench.highlight(tab, pick.joint)))
+
+
+def _on_tab(request: Request, act: Callable[[Any], str]) -> str:
     workbench = getattr(request.app.state, "workbench", None)
     if workbench is None or not workbench.running:
         raise HTTPException(status_code=503, detail="workbench not running")
     try:
-        done = workbench.press(tab, key.key)
+        return act(workbench)
     except LookupError as exc:
         raise HTTPException(status_code=404, detail=str(exc)) from exc
     except ValueError as exc:
         raise HTTPException(status_code=422, detail=str(exc)) from exc
-    return KeyDone(key=key.key, done=done)
 
 
 @router.get("/sessions", response_model=SessionList)

@@ -221,11 +221,19 @@ class Workbench:
         if shortcut is None:
             valid = ", ".join(s.key for s in shortcuts.SHORTCUTS)
             raise ValueError(f"{key[:20]!r} is not a workbench shortcut; valid: {valid}")
+        return self._tab_view(tab).press(shortcut.action)
+
+    def highlight(self, tab: str, joint: str) -> str:
+        """A torque bar clicked in tab `tab`: its joint highlighted there; what is highlighted now. LookupError:
+        no open tab has that key; ValueError: no joint of its hand."""
+        return self._tab_view(tab).pick_joint(joint)
+
+    def _tab_view(self, tab: str) -> ClientView:
         with self._lock:
             entry = self._tab_views.get(tab)
         if entry is None:
             raise LookupError("no open workbench tab has that key (closed, or opened on another worker)")
-        return entry[1].press(shortcut.action)
+        return entry[1]
 
     def _close_session(self, client: viser.ClientHandle) -> None:
         """viser disconnect callback (thread pool): free the tab's session."""

@@ -321,6 +321,10 @@ class ClientView:
             return action
         return self.view_panel.press(action)
 
+    def pick_joint(self, name: str) -> str:
+        """A torque bar clicked: joint `name` highlighted (again: none), as the View tab's picker does it."""
+        return self.view_panel.pick_joint(name)
+
     def frame(self, preset: str) -> None:
         """Fit the camera to the hand and the object, from `preset` (camera.PRESETS) or, for "fit",
         from the last preset; the panel's side of the canvas is left free."""

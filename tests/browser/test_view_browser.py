@@ -201,3 +201,24 @@ def test_shortcut_keys_toggle_layers_and_question_mark_lists_them(context: Any, 
     page.wait_for_timeout(1000)
     assert scene()["visible"]["contacts"], "a key typed into a field is text, not a shortcut"
     page.close()
+
+
+def test_a_clicked_torque_bar_highlights_its_joint_and_a_second_click_clears_it(context: Any, live_server: str) -> None:
+    """The status block's torque bars carry their joint (data-hb-joint); the page's script sends a click to the
+    tab (POST …/tabs/<key>/highlight), which sets the View tab's joint picker."""
+    page, session_id = open_workbench(context, live_server)
+    close_on_the_preset(page, live_server, session_id, "tri8")
+    close_notices(page)
+    scene = lambda: sessions(live_server)[session_id]["scene"]  # noqa: E731
+    assert scene()["joint_highlight"] == "none"
+    bars = page.locator("[data-hb-joint]")
+    bars.first.wait_for(timeout=PATIENCE_MS)
+    name = bars.nth(1).get_attribute("data-hb-joint")
+    assert name is not None and name != "none"
+    bars.nth(1).click()
+    wait_until(lambda: scene()["joint_highlight"] == name, what=f"{name} highlighted")
+    view_tab(page)
+    assert control(page, "Highlight joint").input_value() == name, "the View tab's picker follows"
+    page.locator(f'[data-hb-joint="{name}"]').first.click()
+    wait_until(lambda: scene()["joint_highlight"] == "none", what="a second click: none")
+    page.close()
