@@ -130,9 +130,10 @@ def every_contact_shows(context: Any, live_server: str, hand_id: str, tmp_path: 
         if not marks[max(i - 5, 0) : i + 6, max(j - 5, 0) : j + 6].any():  # within 5 px of its centre
             hidden.append(k)
     assert not hidden, f"{hand_id}: contacts {hidden} of {len(markers)} not visible (no magenta at their pixel)"
-    # WebGL warnings (issue 13): viser rebuilds a batched mesh when its opacity changes, and Chromium logs
-    # GL_INVALID_OPERATION at its first draw; the hand's see-through batches no longer change opacity, but
-    # 0-2 such lines per session still appear intermittently (cause not found): reported, not asserted.
+    # WebGL warnings (issue 13): viser's InstancedMesh2 draws a new batched mesh once before it has bound its
+    # integer instanceIndex attribute (created in its first onAfterRender), and Chromium logs
+    # GL_INVALID_OPERATION for that draw; the mesh draws from the next frame (the markers above are seen).
+    # One line per batch viser creates: reported, not asserted.
     print(f"{hand_id}: {len(errors)} WebGL error lines in the console", errors[:1])
     page.close()
 
