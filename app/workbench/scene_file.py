@@ -17,6 +17,7 @@ tab only: its scene has no `object` in `plan_request` (the file says so in `work
 
 from __future__ import annotations
 
+import base64
 import functools
 import json
 import math
@@ -34,12 +35,23 @@ from app.workbench.objects import MESH_UNITS, PRIMITIVES, ObjectInputs, Upload, 
 
 FORMAT = "handbench-scene"
 VERSION = 1
-MAX_BYTES = 256 * 1024  # a scene file is a few kB; more is not one
+MAX_BYTES = 256 * 1024  # a scene file is a few kB; more is not one ...
+MAX_MESH_BYTES = 16 * 1024 * 1024  # ... unless it carries the tab's uploaded mesh (base64: 4/3 of its bytes)
 QUAT_TOLERANCE = 1e-6  # | ||q|| - 1 | above this is refused (as POST /grasp-plans does)
 SIZE_COUNT = {"sphere": 1, "cylinder": 2, "box": 3, "capsule": 2}
 PLAN_KEYS = ("hand_id", "q", "object", "friction", "gravity", "external_wrench", "method", "quality")
-WORKBENCH_KEYS = ("object", "load_case", "live", "arrow_newtons_per_cm", "mesh_units", "note")
+WORKBENCH_KEYS = ("object", "load_case", "live", "arrow_newtons_per_cm", "mesh_units", "note", "mesh")
 UPLOAD_NOTE = "the object is a mesh uploaded in the tab: not part of plan_request"
+MESH_NOTE = "the object is a mesh uploaded in the tab, carried in workbench.mesh: not part of plan_request"
+
+
+@dataclass(frozen=True)
+class MeshFile:
+    """An uploaded mesh carried in a scene file (`workbench.mesh`): the file as uploaded."""
+
+    name: str  # the file's name (its suffix says the format)
+    units: str  # the unit its numbers are in (MESH_UNITS)
+    data: bytes = field(repr=False)
 
 
 @dataclass(frozen=True)
@@ -138,8 +150,9 @@ def pose_of(obj: SceneObject) -> tuple[tuple[float, ...], tuple[float, ...]]:
 # ---- writing -----------------------------------------------------------------------------------------
 
 
-def to_document(scene: Scene) -> dict[str, Any]:
-    """The JSON document (plain dicts and lists)."""
+def to_document(scene: Scene, mesh: MeshFile | None = None) -> dict[str, Any]:
+    """The JSON document (plain dicts and lists); `mesh`: the tab's uploaded mesh, carried along when the scene's
+    object is it."""
     s = scene.settings
     obj = scene.obj
     plan: dict[str, Any] = {"hand_id": scene.hand_id, "q": {k: float(v) for k, v in scene.q.items()}}
@@ -149,7 +162,16 @@ def to_document(scene: Scene) -> dict[str, Any]:
         if obj.case:
             workbench["load_case"] = obj.case
         workbench["mesh_units"] = obj.mesh_units
-        if obj.kind == "upload":
+        if obj.kind == "upload" and mesh is not None:
+            workbench["note"] = MESH_NOTE
+            workbench["mesh"] = {
+                "file": mesh.name,
+                "units": mesh.units,
+                "mass": float(obj.mass),
+                "pose": {"position": [float(x) for x in obj.position], "quaternion": [float(x) for x in obj.wxyz]},
+                "base64": base64.b64encode(mesh.data).decode(),
+            }
+        elif obj.kind == "upload":
             workbench["note"] = UPLOAD_NOTE
         else:
             plan["object"] = _object_body(obj)
@@ -174,9 +196,9 @@ def _object_body(obj: SceneObject) -> dict[str, Any]:
     return body
 
 
-def dumps(scene: Scene) -> bytes:
-    """The scene file's bytes (indented JSON, UTF-8)."""
-    return (json.dumps(to_document(scene), indent=2, ensure_ascii=False) + "\n").encode()
+def dumps(scene: Scene, mesh: MeshFile | None = None) -> bytes:
+    """The scene file's bytes (indented JSON, UTF-8), with `mesh` if the scene's object is that upload."""
+    return (json.dumps(to_document(scene, mesh), indent=2, ensure_ascii=False) + "\n").encode()
 
 
 # ---- reading -----------------------------------------------------------------------------------------
@@ -184,13 +206,62 @@ def dumps(scene: Scene) -> bytes:
 
 def loads(data: bytes | str) -> Scene:
     """A scene from a file's bytes; InvalidInputError naming what is wrong (field: the key's path)."""
-    if len(data) > MAX_BYTES:
-        raise InvalidInputError(f"a scene file is at most {MAX_BYTES // 1024} kB, this one is {len(data)} bytes")
+    return loads_with_mesh(data)[0]
+
+
+def loads_with_mesh(data: bytes | str) -> tuple[Scene, MeshFile | None]:
+    """A scene and the uploaded mesh it carries (None: it carries none)."""
+    cap = MAX_BYTES + MAX_MESH_BYTES * 4 // 3
+    if len(data) > cap:
+        raise InvalidInputError(
+            f"a scene file is at most {cap // 2**20} MiB (with its mesh), this one is {len(data)} bytes"
+        )
     try:
         doc = json.loads(data)
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InvalidInputError(f"not a scene file: not JSON ({exc})", field="scene") from None
-    return from_document(doc)
+    scene = from_document(doc)
+    entry = doc["workbench"].get("mesh") if isinstance(doc.get("workbench"), dict) else None
+    if entry is None:
+        return scene, None
+    mesh, placed = _mesh_file(entry)
+    if scene.obj is None or scene.obj.kind != "upload":
+        raise InvalidInputError("workbench.mesh: the scene's object is not an uploaded mesh", field="workbench.mesh")
+    return replace(scene, obj=replace(scene.obj, **placed)), mesh
+
+
+def _mesh_file(entry: Any) -> tuple[MeshFile, dict[str, Any]]:
+    """The mesh file and the object's mass and pose (SceneObject fields) a `workbench.mesh` entry holds."""
+    p = "workbench.mesh."
+    if not isinstance(entry, dict):
+        raise InvalidInputError("workbench.mesh must be a table (file, units, base64)", field="workbench.mesh")
+    _only(entry, ("file", "units", "mass", "pose", "base64"), p)
+    pose = _table(entry, "pose", p, required=False)
+    _only(pose, ("position", "quaternion"), p + "pose.")
+    position = _vector(pose.get("position", [0.0, 0.0, 0.0]), 3, p + "pose.position", 1e3)
+    wxyz = _vector(pose.get("quaternion", [1.0, 0.0, 0.0, 0.0]), 4, p + "pose.quaternion", 2.0)
+    norm = math.sqrt(sum(c * c for c in wxyz))
+    if abs(norm - 1.0) > QUAT_TOLERANCE:
+        raise InvalidInputError(f"{p}pose.quaternion must have unit norm, got {norm:.9g}", field=p + "pose.quaternion")
+    placed = {
+        "mass": _number(entry.get("mass", 0.1), p + "mass", 0.0, 1e4, open_low=True),
+        "position": position,
+        "wxyz": tuple(c / norm for c in wxyz),
+    }
+    name, units, text = entry.get("file"), entry.get("units", "mm"), entry.get("base64")
+    if not isinstance(name, str) or not name or len(name) > 255:
+        raise InvalidInputError(f"{p}file must be the mesh's file name", field=p + "file")
+    if units not in MESH_UNITS:
+        raise InvalidInputError(f"{p}units {units!r} is unknown; valid: {', '.join(MESH_UNITS)}", field=p + "units")
+    if not isinstance(text, str):
+        raise InvalidInputError(f"{p}base64 must be the file's bytes in base64", field=p + "base64")
+    try:
+        data = base64.b64decode(text, validate=True)
+    except ValueError:
+        raise InvalidInputError(f"{p}base64 is not base64", field=p + "base64") from None
+    if len(data) > MAX_MESH_BYTES:
+        raise InvalidInputError(f"{p}base64: a mesh is at most {MAX_MESH_BYTES // 2**20} MiB", field=p + "base64")
+    return MeshFile(name, units, data), placed
 
 
 def from_document(doc: Any) -> Scene:

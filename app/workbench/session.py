@@ -225,11 +225,12 @@ class Session:
         if self._keep is not None:
             self._keep(scene)
 
-    def check_scene(self, scene: Scene) -> Scene:
-        """`scene` checked against its hand (built if need be) and this tab's upload; InvalidInputError /
-        HandNotFoundError name what cannot be shown."""
-        with self.state.lock:
-            upload = self.state.upload
+    def check_scene(self, scene: Scene, upload: objects.Upload | None = None) -> Scene:
+        """`scene` checked against its hand (built if need be) and `upload` (default: this tab's upload);
+        InvalidInputError / HandNotFoundError name what cannot be shown."""
+        if upload is None:
+            with self.state.lock:
+                upload = self.state.upload
         return scene_file.resolve(self.library.get_hand(scene.hand_id), scene, upload)
 
     def open_scene(self, scene: Scene) -> None:

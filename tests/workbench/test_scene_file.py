@@ -109,7 +109,7 @@ def test_other_files_are_refused_naming_why() -> None:
     refused({"format": "something-else"}, "format", "handbench-scene", "something-else")
     refused([1, 2], "format", "list")
     refused({**doc(), "version": 7}, "version", "7", "reads 1")
-    refused(b" " * (scene_file.MAX_BYTES + 1), None, "at most")
+    refused(b" " * (scene_file.MAX_BYTES + scene_file.MAX_MESH_BYTES * 4 // 3 + 1), None, "at most")
 
 
 @pytest.mark.parametrize(
@@ -176,3 +176,25 @@ def test_against_the_hand_joint_names_and_offered_objects_are_checked() -> None:
         scene_file.resolve(
             hand, Scene("tri8", {}, SceneObject("teapot", "preset", (), 1, 1, (0, 0, 0), (1, 0, 0, 0))), None
         )
+
+
+def test_a_carried_mesh_comes_back_with_its_bytes_mass_and_pose_and_bad_entries_are_named() -> None:
+    upload = SceneObject(
+        "brick.stl" + objects.UPLOAD_SUFFIX, "upload", (), 0.25, 0.5, (0.01, 0.02, 0.1), (0.0, 1.0, 0.0, 0.0), "cm"
+    )
+    scene = Scene("tri8", {}, upload, SETTINGS)
+    mesh = scene_file.MeshFile("brick.stl", "cm", bytes(range(256)) * 3)
+    text = scene_file.dumps(scene, mesh)
+    back, carried = scene_file.loads_with_mesh(text)
+    assert carried == mesh and back == scene, "bytes, mass and pose as saved"
+    name_only, none = scene_file.loads_with_mesh(scene_file.dumps(scene))
+    assert none is None and name_only.obj is not None and name_only.obj.choice == upload.choice, "the name only"
+    d = json.loads(text)
+    d["workbench"]["mesh"]["base64"] = "not base64!"
+    with pytest.raises(InvalidInputError) as info:
+        scene_file.loads_with_mesh(json.dumps(d))
+    assert info.value.field == "workbench.mesh.base64"
+    d = json.loads(scene_file.dumps(TRI8))
+    d["workbench"]["mesh"] = json.loads(text)["workbench"]["mesh"]
+    with pytest.raises(InvalidInputError, match="not an uploaded mesh"):
+        scene_file.loads_with_mesh(json.dumps(d))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 import time
@@ -404,3 +405,34 @@ def test_a_failing_quality_job_says_so_in_the_panel_and_the_session_keeps_workin
     view.set_inputs(f0_prox=math.degrees(s.snapshot().q["f0_prox"]) + 1.0)
     s.request_update()
     assert s.snapshot().passes > passes and s.snapshot().status is not None, "the session keeps planning"
+
+
+def test_a_scene_file_carries_the_tabs_uploaded_mesh_to_a_fresh_tab(session) -> None:
+    """Save a scene whose object is the tab's mesh upload; a fresh tab loading the file has the same mesh (its
+    bytes), mass and pose, and plans the same grasp (issue 13: nothing a user uploaded is lost)."""
+    s, view = session("tiny3")
+    s.request_update()
+    data = trimesh.creation.icosphere(subdivisions=2, radius=18.0).export(file_type="stl")  # mm
+    s.request_action("upload", ("ball.stl", data, "mm"))
+    settle(s)
+    s.request_action("close")
+    settle(s)
+    before = s.snapshot()
+    s.request_action("save_scene")
+    settle(s)
+    [(name, file)] = view.files.items()
+    assert json.loads(file)["workbench"]["mesh"]["file"] == "ball.stl"
+
+    fresh, fresh_view = session("tiny3")
+    fresh.request_update()
+    settle(fresh)
+    assert fresh.state.upload is None
+    fresh.request_action("load_scene", (name, file))
+    settle(fresh)
+    after = fresh.snapshot()
+    assert fresh.state.upload is not None and fresh.state.upload.data == data, "the same bytes"
+    assert after.upload == "ball.stl" and after.object == before.object
+    assert after.object_position == pytest.approx(before.object_position, abs=1e-12)
+    assert after.q == pytest.approx(before.q, abs=1e-12)
+    assert after.contacts == before.contacts > 0
+    assert after.total_normal_force == pytest.approx(before.total_normal_force, rel=1e-9)

@@ -11,8 +11,9 @@ from typing import TYPE_CHECKING, Any
 
 from app.core.hand import HandModel
 from app.core.plan_json import plan_answer
-from app.workbench import export, scene_file
+from app.workbench import export, objects, scene_file
 from app.workbench.jobs import Job
+from app.workbench.objects import Upload
 from app.workbench.pipeline import error_message
 
 if TYPE_CHECKING:
@@ -43,20 +44,32 @@ def save_scene(session: Session, hand: HandModel, _: Any) -> None:
     if scene is None:
         session.say("scene", "nothing to save yet: the tab has not shown a scene")
         return
-    note = " (its object is a mesh uploaded in this tab: not in the file)" if _uploaded(scene) else ""
-    session.say("scene", f"saved{note}" if note else "")
-    session.view.send_file(f"{scene.hand_id}-scene.json", scene_file.dumps(scene))
+    mesh = None
+    if _uploaded(scene):
+        with session.state.lock:
+            upload = session.state.upload
+        if upload is not None and scene.obj is not None and scene.obj.choice == objects.upload_choice(upload):
+            mesh = scene_file.MeshFile(upload.name, upload.units, upload.data)
+    lost = _uploaded(scene) and mesh is None
+    session.say("scene", "saved (its object is a mesh this tab no longer has: not in the file)" if lost else "")
+    session.view.send_file(f"{scene.hand_id}-scene.json", scene_file.dumps(scene, mesh))
 
 
 def load_scene(session: Session, hand: HandModel, payload: Any) -> None:
     """Read an uploaded scene file (name, bytes) on the worker; show it if it checks out."""
     name, data = payload
 
-    def run() -> scene_file.Scene:
-        scene = scene_file.loads(data)
-        return session.check_scene(scene)
+    def run() -> tuple[scene_file.Scene, Upload | None]:
+        scene, mesh = scene_file.loads_with_mesh(data)
+        upload = None if mesh is None else objects.read_upload(mesh.name, mesh.data, mesh.units)
+        return session.check_scene(scene, upload), upload
 
-    def apply(scene: scene_file.Scene) -> None:
+    def apply(loaded: tuple[scene_file.Scene, Upload | None]) -> None:
+        scene, upload = loaded
+        if upload is not None:  # the file's mesh becomes the tab's upload, as if uploaded in the Object tab
+            with session.state.lock:
+                session.state.upload = upload
+            session.view.set_volumes(objects.mesh_volumes(session.library.get_hand(scene.hand_id), upload))
         session.say("scene", "")
         session.open_scene(scene)
 
