@@ -15,6 +15,7 @@ this module (only `app.cli` does), and there is no process-wide default of any o
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import os
@@ -84,6 +85,18 @@ def build_api(settings: Settings) -> Api:
     return Api(settings, store, HandCatalogue(store), compute, ParserProcess(), simulations, designs)
 
 
+def freeze_heap() -> None:
+    """Collect, then move every object alive now (the imported libraries, the app's long-lived parts) to the
+    garbage collector's permanent generation, which full collections skip. Measured on 2026-12-21: ~190k tracked
+    objects after start-up, a full collection of them 0.4-0.9 s on a 2-core box, once per ~2,000 plan requests,
+    pausing every request in flight (the load benchmark's p99); after the freeze a full collection of what is
+    left takes 0.3 ms (a hand model adds ~600 tracked objects: its numbers live in Pinocchio's C++). Frozen objects
+    are still freed by reference counting; only cycles among them would stay, and the start-up heap lives as long
+    as the process."""
+    gc.collect()
+    gc.freeze()
+
+
 def create_app(settings: Settings | None = None, *, library: HandLibrary | None = None) -> FastAPI:
     """Build the app and its parts. The workbench lists the API's hand catalogue, unless `library` replaces it
     (tests give the workbench a tiny one; the REST API keeps the catalogue)."""
@@ -110,6 +123,8 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
         app.state.workbench = workbench
         parts.store.sandbox.warm()  # a parsing process ready before the first upload
         parts.parser.warm()  # and one for the first big JSON body
+        if settings.freeze_heap:
+            freeze_heap()
         try:
             yield
         finally:

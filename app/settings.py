@@ -40,6 +40,11 @@ class Settings(BaseSettings):
         10.0, gt=0, description="s a request's numerical work may take before it is answered with 503"
     )
     compute_threads: int = Field(8, gt=0, le=64, description="threads per process running numerical work")
+    freeze_heap: bool = Field(
+        True,
+        description="move the objects alive after start-up to the garbage collector's permanent generation "
+        "(gc.freeze): a full collection of them (~190k, the imported libraries) paused every request 0.4-0.9 s",
+    )
     keepalive_requests: int = Field(
         100,
         ge=0,

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+# The test session creates many apps in one process: freezing each one's heap (app.main.freeze_heap) would keep
+# every finished test's app alive. Servers the tests start as processes inherit this too.
+os.environ.setdefault("HANDBENCH_FREEZE_HEAP", "0")
 
 PUBLIC_HANDS = Path(__file__).resolve().parents[2] / "shared" / "public-hands"
 
