@@ -13,7 +13,7 @@ Per actuated joint one actuator: a torque motor (ctrl = N·m, clipped to ± the 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import coal
@@ -24,9 +24,11 @@ from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.rotations import wxyz_from_matrices
+from app.sim.sensors import SensorSettings, add_pads
 from app.sim.settings import SimSettings
 
 OBJECT_BODY = "object"
+FIXTURE = "object/fixture"  # the weld holding the object until a lift (SimModel.fixture_eq)
 MIN_MASS = 1e-6  # kg: MuJoCo refuses a moving body without mass; such a link gets this (and a warning)
 MIN_INERTIA = 1e-12  # kg·m²
 _INTEGRATORS = {
@@ -69,6 +71,9 @@ class SimModel:
     links: tuple[str, ...]  # links that carry a collision geom, in order; per-link force sums use this order
     geom_link_index: np.ndarray  # (ngeom,) index into `links`, -1 for the object
     warnings: tuple[str, ...] = ()
+    sensor_sites: tuple[str, ...] = ()  # hand sensor sites with a pad and a touch sensor (sensordata order)
+    sensor_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # (n_sites,) sensordata index
+    fixture_eq: int = -1  # equality id of the weld holding the object until a lift (-1: none)
 
 
 def actuation_for(
@@ -105,8 +110,13 @@ def build_model(
     *,
     T_world_hand: np.ndarray | None = None,
     gravity: np.ndarray | tuple[float, float, float] = (0.0, 0.0, -9.81),
+    sensors: SensorSettings | None = None,
+    fixture: bool = False,
 ) -> SimModel:
-    """Compile the MuJoCo model of `hand` (its base at `T_world_hand`) and `obj` (a free body at its pose)."""
+    """Compile the MuJoCo model of `hand` (its base at `T_world_hand`) and `obj` (a free body at its pose);
+    with `sensors`, a pad and a touch sensor at each of the hand's sensor sites (app.sim.sensors); with
+    `fixture`, a soft weld holding the object near its pose (a holder: `SimSettings.fixture_solref`) until the run
+    switches it off (a lift)."""
     settings = settings or SimSettings()
     warnings: list[str] = []
     if actuation is None:
@@ -123,13 +133,30 @@ def build_model(
     _hand_geoms(spec, hand, bodies, settings)
     _couplings(spec, hand, settings)
     _actuators(spec, hand, actuation)
+    sites = add_pads(spec, hand, bodies, sensors) if sensors is not None else ()
     if obj is not None:
         _object(spec, obj, settings, warnings)
+        if fixture:
+            spec.add_equality(
+                type=mujoco.mjtEq.mjEQ_WELD,
+                name=FIXTURE,
+                objtype=mujoco.mjtObj.mjOBJ_BODY,
+                name1=OBJECT_BODY,
+                data=np.r_[np.zeros(10), 1.0, 0.0],  # anchor, relpose 0: from the model's pose; torquescale 1
+                solref=list(settings.fixture_solref),
+            )
     try:
         model = spec.compile()
     except ValueError as exc:
         raise InvalidInputError(f"MuJoCo could not compile hand '{hand.id}': {exc}") from None
-    return _indexed(model, hand, obj, actuation, tuple(warnings))
+    sim = _indexed(model, hand, obj, actuation, tuple(warnings))
+    if fixture and obj is not None:
+        sim = replace(sim, fixture_eq=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, FIXTURE))
+    if not sites:
+        return sim
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"touch/{n}") for n in sites]
+    adr = np.array([model.sensor_adr[i] for i in ids], dtype=int)
+    return replace(sim, sensor_sites=sites, sensor_adr=adr)
 
 
 def _options(spec: Any, settings: SimSettings, gravity: Any) -> None:

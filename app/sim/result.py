@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from app.sim.phases import PhaseEvent
+
 INDETERMINATE = (
     "A power grasp is statically indeterminate: many force splits hold the object. The simulated split follows "
     "the contact compliance and solver settings (SimSettings); the static plan's is the SOCP optimum. Neither is "
@@ -48,6 +50,13 @@ class SimSeries:
     link_normal_force: np.ndarray  # (T, n_links) N, summed normal force per link
     link_force_world: np.ndarray  # (T, n_links, 3) N, summed world force on the object per link
     contacts: ContactTable = field(repr=False)
+    sensor_sites: tuple[str, ...] = ()  # the hand's sensor sites with a pad (columns of `sensors`)
+    sensors: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)  # (T, n_sites) N, readings
+    # as a controller sees them (sampled, delayed, noisy, quantised; app.sim.sensors)
+    sensor_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)  # (T, n_sites) N, the
+    # true normal force inside each pad (MuJoCo touch sensor) at the sample's instant
+    ctrl: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)  # (T, n_act) actuator inputs
+    # (servo targets rad / motor torques N·m) in force during the step from the sample
 
 
 @dataclass(frozen=True)
@@ -62,6 +71,7 @@ class Events:
     first_touch: tuple[FirstTouch, ...]  # in time order
     slip_t: float | None  # s, when the object had moved slip_threshold relative to the palm (None: never)
     drop_t: float | None  # s, when it was drop_distance away with no contact (None: never)
+    phases: tuple[PhaseEvent, ...] = ()  # grasp phases entered, in order (closed-loop runs with phase rules)
 
 
 @dataclass(frozen=True)
@@ -104,3 +114,5 @@ class SimResult:
     steps: int
     wall_time: float  # s, the stepping loop (recording included)
     loop_cpu_time: float = 0.0  # s, the same loop in CPU time of the running thread
+    controller: str = ""  # the closed-loop controller, in words ("" open loop)
+    target_force: float | None = None  # N, the phase rules' total-force target F_q (None: no phase rules)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -28,9 +28,12 @@ from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.plan import GraspRequest, plan_grasp
 from app.core.rotations import matrices_from_wxyz
+from app.sim.control import ControlContext, Controller, Observation, check_controller, clip_command
 from app.sim.drives import Drive
 from app.sim.model import SimModel, actuation_for, build_model
+from app.sim.phases import PhaseRules, PhaseTracker
 from app.sim.result import ContactTable, Events, FirstTouch, SimResult, SimSeries, StaticComparison, Summary
+from app.sim.sensors import SensorBank, SensorSettings
 from app.sim.settings import SimSettings
 
 CHECK_EVERY = 50  # steps between budget checks, progress reports and divergence checks
@@ -50,6 +53,10 @@ class _Recorder:
     tau: list[np.ndarray] = field(default_factory=list)
     obj: list[np.ndarray] = field(default_factory=list)
     contacts: list[tuple[np.ndarray, ...]] = field(default_factory=list)
+    bank: SensorBank | None = None
+    readings: list[np.ndarray] = field(default_factory=list)
+    pads: list[np.ndarray] = field(default_factory=list)
+    ctrl: list[np.ndarray] = field(default_factory=list)
 
     def before(self, data: mujoco.MjData) -> tuple[float, np.ndarray, np.ndarray]:
         """The state a step starts from (time, qpos, qvel), copied."""
@@ -64,6 +71,10 @@ class _Recorder:
         self.qvel.append(qvel[sim.dof_joint])
         self.qacc.append(data.qacc[sim.dof_joint].copy())
         self.tau.append(data.actuator_force.copy())
+        self.ctrl.append(data.ctrl.copy())
+        if self.bank is not None:
+            self.readings.append(self.bank.read(t).copy())
+            self.pads.append(data.sensordata[sim.sensor_adr])
         if sim.object_qpos >= 0:
             self.obj.append(qpos[sim.object_qpos : sim.object_qpos + 7])
         n = data.ncon
@@ -124,6 +135,10 @@ class _Recorder:
             link_normal_force=per_link(f[:, 0]),
             link_force_world=np.stack([per_link(f_world[:, k]) for k in range(3)], axis=2),
             contacts=ContactTable(sample, link, pos, normal, f[:, 0], np.hypot(f[:, 1], f[:, 2]), -dist),
+            sensor_sites=sim.sensor_sites,
+            sensors=np.array(self.readings).reshape(T, len(sim.sensor_sites)),
+            sensor_force=np.array(self.pads).reshape(T, len(sim.sensor_sites)),
+            ctrl=np.array(self.ctrl).reshape(T, hand.n_act),
         )
 
 
@@ -143,43 +158,80 @@ def simulate(
     slip_from: float | None = None,
     gravity_ramp: tuple[float, float] | None = None,
     progress: Progress | None = None,
+    controller: Controller | None = None,
+    sensors: SensorSettings | None = None,
+    phases: PhaseRules | None = None,
+    fixed_until: float | None = None,
 ) -> SimResult:
     """Run `duration` s from the actuated pose `q0` (default neutral), object at rest at its pose.
 
-    `object_wrench`: (6,) N, N·m applied to the object at its centre of mass, world frame (beside gravity).
-    `slip_from`: s, from when the object must not move relative to the palm (default the drive's settle time).
-    `gravity_ramp`: (t0, t1) s, gravity (hand and object) switched on by STEP(t, t0, 0, t1, 1) instead of at t = 0.
+    Open loop: the actuators follow `drive`. Closed loop (`controller`, app.sim.control): every actuator is of the
+    controller's mode (servo or torque motor, with the drive's servo gains) and gets the controller's commands at
+    its rate; `phases` (app.sim.phases) then follows the grasp phases from the readings and logs them.
+    The hand's sensor sites become pads read with `sensors` (default `SensorSettings()`), in `series.sensors`.
+    `fixed_until`: s, the object is held near its pose by a soft weld (a holder, `SimSettings.fixture_solref`)
+    until then, then let go — a lift; the grasp is judged from then on unless `slip_from` says otherwise.
     Raises WorkCancelledError when the calling thread's budget runs out or is cancelled."""
     settings = settings or SimSettings()
     steps = _check_run(hand, duration, settings)
-    actuation, notes = actuation_for(hand, drive.servo, drive.kp, drive.kv, settings)
+    sensing = sensors or SensorSettings()
+    sensing.check(settings.timestep)
+    every_control = check_controller(controller, hand, settings.timestep) if controller is not None else 0
+    servo = drive.servo if controller is None else (controller.mode == "servo",) * hand.n_act
+    actuation, notes = actuation_for(hand, servo, drive.kp, drive.kv, settings)
     g = np.asarray(gravity, dtype=float).reshape(3)
-    sim = build_model(hand, obj, settings, actuation, T_world_hand=T_world_hand, gravity=g)
+    if fixed_until is not None and not (math.isfinite(fixed_until) and fixed_until >= 0):
+        raise InvalidInputError(f"fixed_until must be >= 0 s, got {fixed_until}", field="fixed_until")
+    sim = build_model(
+        hand,
+        obj,
+        settings,
+        actuation,
+        T_world_hand=T_world_hand,
+        gravity=g,
+        sensors=sensing,
+        fixture=fixed_until is not None,
+    )
+    release_step = settings.steps(fixed_until) if fixed_until is not None and sim.fixture_eq >= 0 else -1
     model, data = sim.model, mujoco.MjData(sim.model)
     q_start = hand.q_neutral if q0 is None else hand.check_q(np.asarray(q0, dtype=float), clip=True)
     data.qpos[sim.qpos_joint] = hand.q_joints(q_start)
     if object_wrench is not None and sim.object_body >= 0:
         data.xfrc_applied[sim.object_body] = np.asarray(object_wrench, dtype=float).reshape(6)
     times = np.arange(steps) * settings.timestep
-    controls = drive.controls(times)
+    bank = SensorBank(len(sim.sensor_sites), sensing, settings.timestep) if sim.sensor_sites else None
+    loop = None
+    if controller is not None:
+        loop = _Loop(sim, controller, q_start, every_control * settings.timestep, phases)
+        controls = np.zeros((0, hand.n_act))
+    else:
+        controls = drive.controls(times)
     g_scale = None
     if gravity_ramp is not None:
         g_scale = np.asarray(step(times, gravity_ramp[0], 0.0, gravity_ramp[1], 1.0)[0])
         model.opt.gravity[:] = 0.0
-    recorder = _Recorder(sim)
+    recorder = _Recorder(sim, bank=bank)
     every = settings.record_every()
     started, cpu_started = time.perf_counter(), time.thread_time()
     reason = ""
     for i in range(steps):
-        data.ctrl[:] = controls[i]
+        if loop is None:
+            data.ctrl[:] = controls[i]
+        elif i % every_control == 0:
+            loop.call(data, bank)
         if g_scale is not None:
             model.opt.gravity[:] = g * g_scale[i]
+        if i == release_step:
+            data.eq_active[sim.fixture_eq] = 0
+        t_step = data.time
         if i % every == 0:
             state = recorder.before(data)
             mujoco.mj_step(model, data)
             recorder.record(data, state)
         else:
             mujoco.mj_step(model, data)
+        if bank is not None:
+            bank.step(t_step, data.sensordata[sim.sensor_adr])
         if (i + 1) % CHECK_EVERY == 0 or i + 1 == steps:
             reason = _diverged(sim, data, settings)
             if reason:
@@ -189,15 +241,74 @@ def simulate(
                 progress((i + 1) / steps)
     wall, cpu = time.perf_counter() - started, time.thread_time() - cpu_started
     warnings = (*sim.warnings, *notes)
+    label = drive.label if controller is None else f"closed loop: {controller.label}"
+    control_label = "" if controller is None else str(controller.label)
+    target = None if phases is None else phases.target
     if reason:
         return SimResult(
-            "failed", reason, recorder.series(), None, None, None, warnings, drive.label, duration, i + 1, wall, cpu
+            "failed",
+            reason,
+            recorder.series(),
+            None,
+            None,
+            None,
+            warnings,
+            label,
+            duration,
+            i + 1,
+            wall,
+            cpu,
+            control_label,
+            target,
         )
     series = recorder.series()
-    settle = drive.settle_time if slip_from is None else slip_from
+    settle = (drive.settle_time if controller is None else 0.0) if slip_from is None else slip_from
+    if slip_from is None and fixed_until is not None:
+        settle = fixed_until
     events, summary = _judge(sim, series, settings, settle)
+    if loop is not None and loop.tracker is not None:
+        events = replace(events, phases=tuple(loop.tracker.log))
     static = _static(hand, obj, series, summary, T_world_hand, g, margin) if static_plan and obj is not None else None
-    return SimResult("done", "", series, events, summary, static, warnings, drive.label, duration, steps, wall, cpu)
+    return SimResult(
+        "done", "", series, events, summary, static, warnings, label, duration, steps, wall, cpu, control_label, target
+    )
+
+
+class _Loop:
+    """A controller in the loop: observations from the state and the pads, its commands into data.ctrl."""
+
+    def __init__(
+        self, sim: SimModel, controller: Controller, q0: np.ndarray, period: float, phases: PhaseRules | None
+    ) -> None:
+        hand = sim.hand
+        link_of = {s.name: s.link for s in hand.sensors}
+        finger_of = {link: f.name for f in hand.fingers for link in f.links}
+        links = tuple(link_of[n] for n in sim.sensor_sites)
+        fingers = tuple(finger_of.get(link) for link in links)
+        self.sim, self.controller = sim, controller
+        self.context = ControlContext(
+            hand=hand,
+            sites=sim.sensor_sites,
+            site_links=links,
+            site_fingers=fingers,
+            q0=np.asarray(q0, dtype=float).copy(),
+            period=period,
+            lower=hand.lower.copy(),
+            upper=hand.upper.copy(),
+            torque_limit=sim.actuation.limits.copy(),
+        )
+        self.tracker = PhaseTracker(phases, fingers) if phases is not None else None
+        self.qpos = sim.qpos_joint[sim.act_joint]
+        self.dof = sim.dof_joint[sim.act_joint]
+        self.empty = np.zeros(len(sim.sensor_sites))
+        controller.start(self.context)
+
+    def call(self, data: mujoco.MjData, bank: SensorBank | None) -> None:
+        t = float(data.time)
+        readings = bank.read(t).copy() if bank is not None else self.empty
+        phase = self.tracker.update(t, readings) if self.tracker is not None else ""
+        obs = Observation(t, data.qpos[self.qpos].copy(), data.qvel[self.dof].copy(), readings, phase)
+        data.ctrl[:] = clip_command(self.controller.command(obs), self.controller.mode, self.context)
 
 
 def _check_run(hand: HandModel, duration: float, settings: SimSettings) -> int:

@@ -51,6 +51,9 @@ class SimSettings:
     """(time constant s, damping ratio) of the joint-limit constraints."""
     limit_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
     """MuJoCo solimp of the joint limits."""
+    fixture_solref: tuple[float, float] = (0.02, 1.0)
+    """(time constant s, damping ratio) of the weld holding the object until a lift (`simulate(fixed_until=)`):
+    soft, a compliant holder, so the fingers' forces balance on the object as they would on a free one."""
     joint_damping: float = 0.0
     """N·m·s/rad viscous damping on every hand joint (0: none, as in the static model)."""
     default_torque_limit: float = DEFAULT_TORQUE_LIMIT

@@ -303,5 +303,14 @@ def _sensors(model: pin.Model, meta: dict[str, Any]) -> tuple[SensorSite, ...]:
         T = np.eye(4)
         T[:3, 3] = s.get("xyz", (0.0, 0.0, 0.0))
         T[:3, :3] = rpy_matrix(np.asarray(s.get("rpy", (0.0, 0.0, 0.0)), dtype=float))
-        sites.append(SensorSite(s["name"], s["link"], T))
+        size = s.get("size")
+        if size is not None:
+            half = np.asarray(size, dtype=float).reshape(-1)
+            if half.shape != (3,) or not np.all(np.isfinite(half)) or not np.all((half > 0) & (half <= 0.1)):
+                raise UrdfError(
+                    f"sensor '{s['name']}': size must be three pad half-extents in (0, 0.1] m, got {size}",
+                    field=s["name"],
+                )
+            size = (float(half[0]), float(half[1]), float(half[2]))
+        sites.append(SensorSite(s["name"], s["link"], T, size))
     return tuple(sites)

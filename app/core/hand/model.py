@@ -55,11 +55,14 @@ class CollisionShape:
 
 @dataclass(frozen=True)
 class SensorSite:
-    """A sensor (e.g. pressure pad) frame on a link."""
+    """A sensor (e.g. pressure pad) frame on a link: z the outward surface normal, x along the segment."""
 
     name: str
     link: str
     T_link_site: np.ndarray = field(repr=False)  # (4, 4)
+    half_size: tuple[float, float, float] | None = (
+        None  # m, the pad's box half-extents in the site frame (None: default)
+    )
 
 
 @dataclass(frozen=True, eq=False)
