@@ -64,17 +64,20 @@ class CffcaParams:
 
 @dataclass(frozen=True)
 class PiParams:
-    """A PI force controller in velocity form: servo speed = speed · clip(−(ki·e + kp·ec), −1, 1)."""
+    """A PI force controller on the servo targets of the same joints: the integral part moves them at
+    speed · clip(−ki·e, −1, 1) rad/s (the CFFCA's speed limit), the proportional part adds −kp·e rad on top
+    (e = ΔF / F_q). A derivative term on ec was tried and dropped: at the pads' noise (σ 2 mN, differenced at
+    100 Hz) it only shook the servos (README)."""
 
     speed: float = 0.5  # rad/s, the same saturation as the CFFCA's forward speed
-    ki: float = 2.0  # on e = ΔF / F_q (full speed at e ≤ −0.5, like the CFFCA)
-    kp: float = 0.1  # s, on ec = d(ΔF)/dt / F_q
+    ki: float = 1.0  # on e (full speed at e ≤ −1; 2 made the pencil oscillate, 0.5 the bottle: README)
+    kp: float = 0.0  # rad per unit e (0: integral only — kp = 0.01 lost the pencil, see the README)
 
     def __post_init__(self) -> None:
         _positive("speed", self.speed, 10.0)
         _positive("ki", self.ki, 100.0)
-        if not (np.isfinite(self.kp) and 0.0 <= self.kp <= 10.0):
-            raise InvalidInputError(f"kp must be in [0, 10] s, got {self.kp}", field="controller.kp")
+        if not (np.isfinite(self.kp) and 0.0 <= self.kp <= 1.0):
+            raise InvalidInputError(f"kp must be in [0, 1] rad, got {self.kp}", field="controller.kp")
 
 
 def _positive(name: str, value: float, cap: float) -> None:
@@ -98,9 +101,9 @@ def cffca_speed(e: npt.ArrayLike, ec: npt.ArrayLike, params: CffcaParams = Cffca
     return np.asarray(mu @ outputs / mu.sum(axis=-1))
 
 
-def pi_speed(e: npt.ArrayLike, ec: npt.ArrayLike, params: PiParams = PiParams()) -> np.ndarray:
-    """Servo speed as a fraction of `params.speed` of the PI baseline."""
-    return np.clip(-(params.ki * np.asarray(e, dtype=float) + params.kp * np.asarray(ec, dtype=float)), -1.0, 1.0)
+def pi_speed(e: npt.ArrayLike, params: PiParams = PiParams()) -> np.ndarray:
+    """Servo speed of the PI baseline's integral part as a fraction of `params.speed`."""
+    return np.clip(-params.ki * np.asarray(e, dtype=float), -1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -196,11 +199,18 @@ class ForceController:
         release = obs.phase == "release"
         v = -1.0 if release else self.fraction(e, ec)
         step = v * self.speed() * ctx.period
+        offset = 0.0 if release else self.offset(e)
+        out = np.zeros_like(self._target)
         for s in self._stages:
             active = s.joints if release or self.task.strategy == "precision" else self._active(s, obs.sensors)
             self._target[active] += self._dir[active] * step
+            out[active] = self._dir[active] * offset
         self._target = np.clip(self._target, ctx.lower, ctx.upper)
-        return self._target.copy()
+        return self._target + out
+
+    def offset(self, e: float) -> float:
+        """rad added to the active joints' targets in this command only (a proportional part; 0 by default)."""
+        return 0.0
 
     def _active(self, s: _Stages, readings: np.ndarray) -> list[int]:
         """The joint of a power grasp's finger that moves now (MP, then PIP, then DIP)."""
@@ -254,4 +264,7 @@ class PiForce(ForceController):
         return self.params.speed
 
     def fraction(self, e: float, ec: float) -> float:
-        return float(pi_speed(e, ec, self.params))
+        return float(pi_speed(e, self.params))
+
+    def offset(self, e: float) -> float:
+        return -self.params.kp * e

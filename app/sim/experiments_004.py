@@ -1,0 +1,154 @@
+"""Document 004's two experiments on dhmn5, closed loop; `python -m app.sim.experiments_004` prints their tables.
+
+- Bottle, power grasp (33.4 g, F_q = G / f at f = 0.2; 004: 1.6366 N, ±0.2 N, F14 = 0), all five fingers.
+- Pencil, precision grasp (4.33 g, thumb and index only; 004: F_q = 0.21217 N, ±0.03 N, F11 ≈ F21).
+Each with document 004's CFFCA and with the PI baseline on the same setpoint, joints and speed limit.
+
+The scenario (ours; 004 describes no fixture): the object starts at the preset's pose held by a soft holder (a weld,
+`SimSettings.fixture_solref`) and without gravity while the hand closes through its phases; at `lift_at` the holder
+lets go and gravity (along the preset's axis: −y, the object's axis, tangent to every contact) comes in over
+`GRAVITY_RAMP` s — the lift. Steady metrics are taken over the last `WINDOW` s before the lift, on ΣF as the
+controller reads it (pads above the noise floor).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.core.library import get_hand
+from app.core.presets import grasp_preset
+from app.sim.cffca import Cffca, CffcaParams, ForceController, GraspTask, PiForce, PiParams, preset_task
+from app.sim.control import ForceMetrics, force_metrics
+from app.sim.drives import servo_drive
+from app.sim.phases import CONTACT_FORCE
+from app.sim.result import SimResult
+from app.sim.run import simulate
+from app.sim.sensors import SensorSettings
+from app.sim.settings import SimSettings
+
+DOC = {
+    "bottle": {"F_q": 1.6366, "amplitude": 0.2, "mass": 0.0334},
+    "pencil": {"F_q": 0.21217, "amplitude": 0.03, "mass": 0.00433},
+}  # 004's printed numbers
+LIFT_AT = {"bottle": 6.0, "pencil": 3.0}  # s: the hand closes (holder on, no gravity) until then
+AFTER_LIFT = 1.5  # s simulated after the lift
+GRAVITY_RAMP = 0.2  # s
+WINDOW = 1.0  # s before the lift: the steady window
+SETTINGS = SimSettings(timestep=0.001)  # 1 ms: at the default 2 ms the bottle grasp chatters (README)
+
+
+@dataclass(frozen=True, eq=False)
+class GraspRun:
+    """One experiment run and what it measured."""
+
+    preset: str
+    controller: str  # cffca | pi
+    task: GraspTask
+    result: SimResult
+    lift_at: float  # s
+    metrics: ForceMetrics  # ΣF (readings) against F_q, steady window before the lift
+    site_force: dict[str, float]  # N, mean reading per pad over the steady window (pads above the floor)
+    held: bool  # the object neither slipped nor dropped after the lift
+    slip: float  # m, largest object motion relative to the palm after the lift
+
+
+def controller_for(name: str, task: GraspTask, speed: float | None = None) -> ForceController:
+    """The experiment's controller: "cffca" or "pi", default parameters (`speed` rad/s overrides both)."""
+    if name == "cffca":
+        return Cffca(task, params=CffcaParams() if speed is None else CffcaParams(speed=speed))
+    if name == "pi":
+        return PiForce(task, params=PiParams() if speed is None else PiParams(speed=speed))
+    raise ValueError(f"controller {name!r} unknown; valid: cffca, pi")
+
+
+def run(
+    preset: str,
+    controller: str = "cffca",
+    *,
+    lift_at: float | None = None,
+    after: float = AFTER_LIFT,
+    settings: SimSettings | None = None,
+    sensors: SensorSettings | None = None,
+    release_at: float | None = None,
+) -> GraspRun:
+    """One of 004's experiments (preset "bottle" or "pencil") with `controller` ("cffca" or "pi")."""
+    hand = get_hand("dhmn5")
+    p = grasp_preset(hand, preset)
+    task = preset_task(p, release_at=release_at)
+    lift = LIFT_AT[preset] if lift_at is None else lift_at
+    q0 = p.q_open(hand)
+    result = simulate(
+        hand,
+        p.grasp_object(),
+        servo_drive(hand, q0),
+        lift + after,
+        settings=SETTINGS if settings is None else settings,
+        q0=q0,
+        gravity=p.gravity,
+        controller=controller_for(controller, task),
+        sensors=sensors,
+        phases=task.phase_rules(),
+        fixed_until=lift,
+        gravity_ramp=(lift, lift + GRAVITY_RAMP),
+        static_plan=False,
+    )
+    s = result.series
+    assert s is not None and result.summary is not None
+    readings = np.where(s.sensors > CONTACT_FORCE, s.sensors, 0.0)
+    window = (lift - WINDOW, lift - s.t[1] + s.t[0])
+    before = s.t < lift
+    band = DOC[preset]["amplitude"]  # settle within 004's oscillation band
+    metrics = force_metrics(s.t[before], readings[before].sum(axis=1), task.target, window, band)
+    w = (s.t >= window[0]) & (s.t <= window[1])
+    mean = readings[w].mean(axis=0)
+    sites = {n: float(f) for n, f in zip(s.sensor_sites, mean, strict=True) if f > 0}
+    return GraspRun(preset, controller, task, result, lift, metrics, sites, result.summary.held, result.summary.slip)
+
+
+def site_of(hand_index: str) -> str:
+    """004's F_ij name (e.g. "F14") -> the dhmn5 sensor site."""
+    return str(get_hand("dhmn5").metadata["extra"]["sensor_index"][hand_index])
+
+
+def _fmt(x: float | None, unit: str = "", digits: int = 3) -> str:
+    return "—" if x is None else f"{x:.{digits}f}{unit}"
+
+
+def main() -> int:
+    runs = [run(p, c) for p in ("bottle", "pencil") for c in ("cffca", "pi")]
+    print("Document 004 on dhmn5, closed loop (holder until the lift, then gravity along −y)\n")
+    print(
+        "| experiment | controller | F_q (ours / 004) N | ΣF steady N | steady error N | amplitude N (004) "
+        "| std N | settling s | overshoot N | held after lift | slip mm |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in runs:
+        m, doc = r.metrics, DOC[r.preset]
+        print(
+            f"| {r.preset} | {r.controller} | {m.target:.4f} / {doc['F_q']} | {m.target + m.steady_error:.3f} | "
+            f"{m.steady_error:+.3f} | {m.amplitude:.3f} (±{doc['amplitude']}) | {m.steady_std:.3f} | "
+            f"{_fmt(m.settling_time, digits=2)} | {m.overshoot:.3f} | {'yes' if r.held else 'no'} | "
+            f"{r.slip * 1e3:.1f} |"
+        )
+    print("\nPhases (s):")
+    for r in runs:
+        assert r.result.events is not None
+        phases = ", ".join(f"{e.phase} {e.t:.2f}" for e in r.result.events.phases)
+        print(f"- {r.preset} / {r.controller}: {phases}")
+    print("\nSteady pad readings (N, mean over the window before the lift):")
+    for r in runs:
+        pads = ", ".join(f"{k.removesuffix('_sensor')} {v:.3f}" for k, v in sorted(r.site_force.items()))
+        print(f"- {r.preset} / {r.controller}: {pads}")
+    for r in runs:
+        f14, f11, f21 = (r.site_force.get(site_of(k), 0.0) for k in ("F14", "F11", "F21"))
+        if r.preset == "bottle":
+            print(f"- bottle / {r.controller}: F14 = {f14:.3f} N (004: 0)")
+        else:
+            print(f"- pencil / {r.controller}: F11 = {f11:.3f} N, F21 = {f21:.3f} N (004: F11 ≈ F21)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
