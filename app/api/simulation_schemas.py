@@ -84,6 +84,91 @@ class TableDrive(In):
 Drive = Annotated[DocumentDrive | TorqueDrive | ServoDrive | PlanDrive | TableDrive, Field(discriminator="kind")]
 
 
+class NoController(In):
+    """Open loop: the actuators follow `drive`."""
+
+    kind: Literal["none"] = Field(default="none", description="open loop")
+
+
+class ForceControllerBase(In):
+    """What document 004's force controllers regulate: ΣF over every pad toward `target` (app.sim.cffca)."""
+
+    target: float | None = Field(
+        default=None, gt=0, le=1000.0, allow_inf_nan=False, description="N, F_q; default G / f = m |g| / μ (004)"
+    )
+    fingers: list[Name] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=MAX_FINGERS,
+        description="fingers that close; default close_fingers, else all",
+    )
+    strategy: Literal["power", "precision"] | None = Field(
+        default=None,
+        description="power: MP, then PIP, then DIP per finger; precision: all at once; default power with more "
+        "than two fingers",
+    )
+    rate: float = Field(
+        default=100.0, gt=0, le=1000.0, allow_inf_nan=False, description="Hz, controller calls (<= 1 / dt)"
+    )
+    release_at: float | None = Field(
+        default=None,
+        ge=0,
+        le=MAX_DURATION,
+        allow_inf_nan=False,
+        description="s, open the hand from then on (phase release)",
+    )
+
+
+class CffcaController(ForceControllerBase):
+    """Document 004's CFFCA: our fuzzy reading of its printed rules (README "Closed-loop control")."""
+
+    kind: Literal["cffca"] = Field(description="004's contact force feedback control")
+    speed: float = Field(default=0.5, gt=0, le=10.0, allow_inf_nan=False, description="rad/s, servo speed forward")
+    slow: float = Field(
+        default=0.1, gt=0, le=1.0, allow_inf_nan=False, description="fraction of speed, −0.5 ≤ ΔF/F_q < 0"
+    )
+    reverse: float = Field(
+        default=0.1, gt=0, le=1.0, allow_inf_nan=False, description="fraction of speed back, ΔF > 0.1 F_q"
+    )
+    blend: float = Field(
+        default=0.04, gt=0, le=0.1, allow_inf_nan=False, description="membership ramp width (units of F_q)"
+    )
+    ec_gain: float = Field(
+        default=0.0, ge=0, le=10.0, allow_inf_nan=False, description="s, e + ec_gain·ec (0: as printed)"
+    )
+
+
+class PiController(ForceControllerBase):
+    """The PI baseline on the same setpoint, joints and speed limit."""
+
+    kind: Literal["pi"] = Field(description="PI force control")
+    speed: float = Field(default=0.5, gt=0, le=10.0, allow_inf_nan=False, description="rad/s, speed limit")
+    ki: float = Field(
+        default=1.0, gt=0, le=100.0, allow_inf_nan=False, description="integral gain (speed fraction per e)"
+    )
+    kp: float = Field(default=0.0, ge=0, le=1.0, allow_inf_nan=False, description="rad per unit e = ΔF / F_q")
+
+
+ControllerSpec = Annotated[NoController | CffcaController | PiController, Field(discriminator="kind")]
+
+
+class SensorsIn(In):
+    """The pads at the hand's sensor sites (app.sim.sensors; document 004 states none of these: assumed)."""
+
+    range: float = Field(default=10.0, gt=0, le=1000.0, allow_inf_nan=False, description="N, full scale")
+    resolution: float = Field(
+        default=10.0 / 4096, ge=0, le=1000.0, allow_inf_nan=False, description="N, quantisation step"
+    )
+    noise: float = Field(default=0.002, ge=0, le=1000.0, allow_inf_nan=False, description="N, noise standard deviation")
+    sample_rate: float = Field(default=100.0, gt=0, le=1000.0, allow_inf_nan=False, description="Hz (<= 1 / dt)")
+    latency: float = Field(default=0.01, ge=0, le=1.0, allow_inf_nan=False, description="s, sample to controller")
+    seed: int = Field(default=0, ge=0, le=2**31 - 1, description="noise seed")
+    pad_half_size: Annotated[list[Annotated[float, Field(gt=0, le=0.1)]], Field(min_length=3, max_length=3)] = Field(
+        default_factory=lambda: [0.024, 0.009, 0.005],
+        description="m, pad box half-extents in the site frame (sites may declare their own `size`)",
+    )
+
+
 class Physics(In):
     """The solver and contact settings a run may change (app.sim.settings.SimSettings; defaults stated there)."""
 
@@ -144,7 +229,20 @@ class SimulationRequest(In):
     physics: Physics = Field(default_factory=Physics, description="solver and contact settings")
     drive: Drive = Field(
         default_factory=lambda: DocumentDrive(kind="document"),
-        description="what the motors do; default the document's close",
+        description="what the motors do; default the document's close (with a controller: only a servo drive's "
+        "kp / kv are used)",
+    )
+    controller: ControllerSpec = Field(
+        default_factory=lambda: NoController(kind="none"), description="closed loop: none | cffca | pi"
+    )
+    sensors: SensorsIn = Field(default_factory=SensorsIn, description="the pads' characteristics")
+    lift_at: float | None = Field(
+        None,
+        ge=0,
+        le=MAX_DURATION,
+        allow_inf_nan=False,
+        description="s: until then the object is held by a soft holder without gravity; then it is let go and "
+        "gravity comes in over 0.2 s (a lift; the grasp is judged from then on)",
     )
 
 
@@ -163,12 +261,20 @@ class FirstTouchOut(Out):
     t: float = Field(description="s")
 
 
+class PhaseOut(Out):
+    """A grasp phase's start."""
+
+    phase: Literal["approach", "contact", "loading", "holding", "release"] = Field(description="004's phase")
+    t: float = Field(description="s")
+
+
 class EventsOut(Out):
     """Part of a simulation result."""
 
     first_touch: list[FirstTouchOut] = Field(description="each link's first contact, in time order")
     slip_t: float | None = Field(description="s, when the object had moved 2 mm relative to the palm; null: never")
     drop_t: float | None = Field(description="s, when it was 5 cm away with no contact; null: never")
+    phases: list[PhaseOut] = Field(description="grasp phases entered, in order (closed loop)")
 
 
 class SummaryOut(Out):
@@ -207,6 +313,9 @@ class SeriesOut(Out):
     object_quaternion: list[list[float]] = Field(description="(w, x, y, z)")
     links: list[str] = Field(description="links with collision geometry, the columns of link_normal_force")
     link_normal_force: list[list[float]] = Field(description="N, summed normal force per link per sample")
+    sensor_sites: list[str] = Field(description="the hand's sensor sites, the columns of sensors")
+    sensors: list[list[float]] = Field(description="N, pad readings per sample (as the controller sees them)")
+    sensor_force: list[list[float]] = Field(description="N, true normal force inside each pad per sample")
 
 
 class SimContactOut(Out):
@@ -225,6 +334,8 @@ class SimulationResult(Out):
     """What a finished run returns."""
 
     drive: str = Field(description="the drive, in words")
+    controller: str = Field(description="the closed-loop controller, in words (empty: open loop)")
+    target_force: float | None = Field(description="N, the force controller's F_q (null: open loop)")
     warnings: list[str] = Field(description="what to read beside the result (assumed torque limits, massless links)")
     duration: float = Field(description="s simulated")
     steps: int = Field(description="steps taken")

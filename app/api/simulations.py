@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated, Any
 
@@ -24,7 +25,9 @@ from app.api.errors import responses as errors
 from app.api.objects import grasp_object
 from app.api.simulation_schemas import (
     MAX_STEPS,
+    CffcaController,
     DocumentDrive,
+    NoController,
     PlanDrive,
     ServoDrive,
     SimulationCreated,
@@ -39,10 +42,12 @@ from app.core.errors import ConflictError, HandbenchError, InvalidInputError
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.plan import GraspRequest, plan_grasp
+from app.sim.cffca import Cffca, CffcaParams, ForceController, GraspTask, PiForce, PiParams, target_force
 from app.sim.documents import Scene, document_drive
 from app.sim.drives import Drive, Input, Step, plan_drive, servo_drive, table_drive, torque_drive
 from app.sim.result import SimResult
 from app.sim.run import simulate
+from app.sim.sensors import SensorSettings
 from app.sim.settings import SimSettings
 from app.storage import HandCatalogue, Store
 
@@ -64,6 +69,12 @@ class _Run:
     margin: float
     duration: float
     settings: SimSettings
+    sensors: SensorSettings
+    controller: Callable[[], ForceController] | None = None  # a fresh controller per run (they keep state)
+    lift_at: float | None = None
+
+
+LIFT_RAMP = 0.2  # s: gravity comes in over this after `lift_at`
 
 
 @router.post("/simulations", status_code=202, response_model=SimulationCreated, responses=errors(404, 413, 422, 503))
@@ -140,7 +151,19 @@ def prepare(hands: HandCatalogue, store: Store, body: SimulationRequest) -> _Run
     gravity = np.asarray(body.gravity, dtype=float)
     wrench = np.asarray(body.external_wrench, dtype=float)
     scene = Scene(q, obj, fingers, T)
-    drive = _named(lambda: _drive(hand, body, scene, gravity, wrench), "drive")
+    sensors = _named(lambda: _sensors(body, settings), "sensors")
+    controller = None
+    if isinstance(body.controller, NoController):
+        drive = _named(lambda: _drive(hand, body, scene, gravity, wrench), "drive")
+    else:
+        controller = _named(lambda: _controller(hand, body, obj, fingers, gravity), "controller")
+        d = body.drive
+        kp, kv = (d.kp, d.kv) if isinstance(d, ServoDrive) else (None, None)
+        drive = servo_drive(hand, q, kp=kp, kv=kv, label="servo gains for the controller")
+    if body.lift_at is not None and body.lift_at >= body.duration:
+        raise InvalidInputError(
+            f"lift_at ({body.lift_at:g} s) must come before the end of the run ({body.duration:g} s)", field="lift_at"
+        )
     return _Run(
         hand,
         obj,
@@ -152,7 +175,51 @@ def prepare(hands: HandCatalogue, store: Store, body: SimulationRequest) -> _Run
         body.friction.margin,
         body.duration,
         settings,
+        sensors,
+        controller,
+        body.lift_at,
     )
+
+
+def _sensors(body: SimulationRequest, settings: SimSettings) -> SensorSettings:
+    sn = body.sensors
+    half = (float(sn.pad_half_size[0]), float(sn.pad_half_size[1]), float(sn.pad_half_size[2]))
+    out = SensorSettings(sn.range, sn.resolution, sn.noise, sn.sample_rate, sn.latency, sn.seed, half)
+    out.check(settings.timestep)
+    return out
+
+
+def _controller(
+    hand: HandModel,
+    body: SimulationRequest,
+    obj: GraspObject,
+    fingers: tuple[str, ...] | None,
+    gravity: np.ndarray,
+) -> Callable[[], ForceController]:
+    """A factory of the requested force controller, its task checked now."""
+    c = body.controller
+    assert not isinstance(c, NoController)
+    if not hand.sensors:
+        raise InvalidInputError(
+            f"hand '{hand.id}' declares no sensor sites (hand.toml [[sensors]]): a force controller has nothing "
+            "to read; use controller kind 'none'",
+            field="kind",
+        )
+    if c.rate * body.dt > 1.0:
+        raise InvalidInputError(f"rate must be at most 1 / dt = {1 / body.dt:g} Hz", field="rate")
+    names = tuple(c.fingers) if c.fingers else fingers or tuple(f.name for f in hand.fingers)
+    for name in names:
+        _named(lambda n=name: hand.finger(n), "fingers")
+    target = c.target if c.target is not None else target_force(obj.mass, obj.mu, gravity)
+    strategy = c.strategy or ("power" if len(names) > 2 else "precision")
+    task = GraspTask(target, names, strategy, c.release_at)
+    if isinstance(c, CffcaController):
+        cp = CffcaParams(c.speed, c.slow, c.reverse, c.blend, c.ec_gain)
+        factory: Callable[[], ForceController] = lambda: Cffca(task, rate=c.rate, params=cp)  # noqa: E731
+    else:
+        pp = PiParams(c.speed, c.ki, c.kp)
+        factory = lambda: PiForce(task, rate=c.rate, params=pp)  # noqa: E731
+    return factory
 
 
 def _named(fn: Any, field: str) -> Any:
@@ -205,6 +272,7 @@ def _drive(hand: HandModel, body: SimulationRequest, scene: Scene, gravity: np.n
 
 
 def execute(run: _Run, progress: Any) -> tuple[dict[str, Any], str, str]:
+    controller = run.controller() if run.controller is not None else None
     result = simulate(
         run.hand,
         run.obj,
@@ -217,6 +285,11 @@ def execute(run: _Run, progress: Any) -> tuple[dict[str, Any], str, str]:
         object_wrench=run.wrench,
         margin=run.margin,
         progress=progress,
+        controller=controller,
+        sensors=run.sensors,
+        phases=controller.task.phase_rules() if controller is not None else None,
+        fixed_until=run.lift_at,
+        gravity_ramp=(run.lift_at, run.lift_at + LIFT_RAMP) if run.lift_at is not None else None,
     )
     if result.status != "done":
         return {}, "", result.reason
@@ -243,6 +316,8 @@ def result_json(hand: HandModel, r: SimResult) -> dict[str, Any]:
     limits = hand.torque_limits
     return {
         "drive": r.drive,
+        "controller": r.controller,
+        "target_force": r.target_force,
         "warnings": list(r.warnings),
         "duration": r.duration,
         "steps": r.steps,
@@ -251,6 +326,7 @@ def result_json(hand: HandModel, r: SimResult) -> dict[str, Any]:
             "first_touch": [{"link": f.link, "finger": f.finger, "t": f.t} for f in e.first_touch],
             "slip_t": e.slip_t,
             "drop_t": e.drop_t,
+            "phases": [{"phase": p.phase, "t": p.t} for p in e.phases],
         },
         "summary": {
             "held": m.held,
@@ -285,13 +361,16 @@ def result_json(hand: HandModel, r: SimResult) -> dict[str, Any]:
             "object_quaternion": rows(s.object_wxyz),
             "links": list(s.links),
             "link_normal_force": rows(s.link_normal_force),
+            "sensor_sites": list(s.sensor_sites),
+            "sensors": rows(s.sensors),
+            "sensor_force": rows(s.sensor_force),
         },
     }
 
 
 def series_csv(hand: HandModel, r: SimResult) -> str:
     """One row per sample: t (s), q:<joint> (rad), tau:<joint> (N·m), object position (m) and quaternion (w, x, y, z),
-    fn:<link> (N)."""
+    fn:<link> (N), pad:<site> (N, readings)."""
     assert r.series is not None
     s = r.series
     out = io.StringIO()
@@ -303,7 +382,8 @@ def series_csv(hand: HandModel, r: SimResult) -> str:
         + [f"tau:{n}" for n in names]
         + ["object_x", "object_y", "object_z", "object_qw", "object_qx", "object_qy", "object_qz"]
         + [f"fn:{link}" for link in s.links]
+        + [f"pad:{site}" for site in s.sensor_sites]
     )
-    table = np.column_stack([s.t, s.q, s.tau, s.object_position, s.object_wxyz, s.link_normal_force])
+    table = np.column_stack([s.t, s.q, s.tau, s.object_position, s.object_wxyz, s.link_normal_force, s.sensors])
     writer.writerows([f"{x:.9g}" for x in row] for row in table)
     return out.getvalue()
