@@ -1,4 +1,4 @@
-"""Document 004's two experiments on dhmn5, closed loop; `python -m app.sim.experiments_004` prints their tables.
+"""Document 004's two experiments on dhmn5, closed loop; `python -m tests.sim.experiments_004` prints their tables.
 
 - Bottle, power grasp (33.4 g, F_q = G / f at f = 0.2; 004: 1.6366 N, ±0.2 N, F14 = 0), all five fingers.
 - Pencil, precision grasp (4.33 g, thumb and index only; 004: F_q = 0.21217 N, ±0.03 N, F11 ≈ F21).
@@ -116,21 +116,30 @@ def _fmt(x: float | None, unit: str = "", digits: int = 3) -> str:
     return "—" if x is None else f"{x:.{digits}f}{unit}"
 
 
+def _after(r: GraspRun) -> str:
+    e = r.result.events
+    assert e is not None
+    if r.held:
+        return f"held (moved {r.slip * 1e3:.1f} mm)"
+    if e.drop_t is not None:
+        return f"dropped at {e.drop_t - r.lift_at:.2f} s"
+    return f"slipped at {(e.slip_t or r.lift_at) - r.lift_at:.2f} s"
+
+
 def main() -> int:
     runs = [run(p, c) for p in ("bottle", "pencil") for c in ("cffca", "pi")]
     print("Document 004 on dhmn5, closed loop (holder until the lift, then gravity along −y)\n")
     print(
         "| experiment | controller | F_q (ours / 004) N | ΣF steady N | steady error N | amplitude N (004) "
-        "| std N | settling s | overshoot N | held after lift | slip mm |"
+        "| std N | settling s | overshoot N | after the lift |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in runs:
         m, doc = r.metrics, DOC[r.preset]
         print(
             f"| {r.preset} | {r.controller} | {m.target:.4f} / {doc['F_q']} | {m.target + m.steady_error:.3f} | "
             f"{m.steady_error:+.3f} | {m.amplitude:.3f} (±{doc['amplitude']}) | {m.steady_std:.3f} | "
-            f"{_fmt(m.settling_time, digits=2)} | {m.overshoot:.3f} | {'yes' if r.held else 'no'} | "
-            f"{r.slip * 1e3:.1f} |"
+            f"{_fmt(m.settling_time, digits=2)} | {m.overshoot:.3f} | {_after(r)} |"
         )
     print("\nPhases (s):")
     for r in runs:
