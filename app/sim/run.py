@@ -200,6 +200,9 @@ def simulate(
         data.xfrc_applied[sim.object_body] = np.asarray(object_wrench, dtype=float).reshape(6)
     times = np.arange(steps) * settings.timestep
     bank = SensorBank(len(sim.sensor_sites), sensing, settings.timestep) if sim.sensor_sites else None
+    adr = sim.sensor_adr
+    contiguous = adr.size and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size))
+    pads = slice(int(adr[0]), int(adr[0]) + adr.size) if contiguous else adr  # a slice: a view, no copy a step
     loop = None
     if controller is not None:
         loop = _Loop(sim, controller, q_start, every_control * settings.timestep, phases)
@@ -231,7 +234,7 @@ def simulate(
         else:
             mujoco.mj_step(model, data)
         if bank is not None:
-            bank.step(t_step, data.sensordata[sim.sensor_adr])
+            bank.step(t_step, data.sensordata[pads])
         if (i + 1) % CHECK_EVERY == 0 or i + 1 == steps:
             reason = _diverged(sim, data, settings)
             if reason:
