@@ -156,7 +156,7 @@ def prepare(hands: HandCatalogue, store: Store, body: SimulationRequest) -> _Run
     if isinstance(body.controller, NoController):
         drive = _named(lambda: _drive(hand, body, scene, gravity, wrench), "drive")
     else:
-        controller = _named(lambda: _controller(hand, body, obj, fingers, gravity), "controller")
+        controller = _controller(hand, body, obj, fingers, gravity)  # its errors name controller.<field>
         d = body.drive
         kp, kv = (d.kp, d.kv) if isinstance(d, ServoDrive) else (None, None)
         drive = servo_drive(hand, q, kp=kp, kv=kv, label="servo gains for the controller")
@@ -203,13 +203,13 @@ def _controller(
         raise InvalidInputError(
             f"hand '{hand.id}' declares no sensor sites (hand.toml [[sensors]]): a force controller has nothing "
             "to read; use controller kind 'none'",
-            field="kind",
+            field="controller.kind",
         )
     if c.rate * body.dt > 1.0:
-        raise InvalidInputError(f"rate must be at most 1 / dt = {1 / body.dt:g} Hz", field="rate")
+        raise InvalidInputError(f"rate must be at most 1 / dt = {1 / body.dt:g} Hz", field="controller.rate")
     names = tuple(c.fingers) if c.fingers else fingers or tuple(f.name for f in hand.fingers)
     for name in names:
-        _named(lambda n=name: hand.finger(n), "fingers")
+        _named(lambda n=name: hand.finger(n), "controller.fingers")
     target = c.target if c.target is not None else target_force(obj.mass, obj.mu, gravity)
     strategy = c.strategy or ("power" if len(names) > 2 else "precision")
     task = GraspTask(target, names, strategy, c.release_at)

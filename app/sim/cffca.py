@@ -117,7 +117,11 @@ class GraspTask:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.target) and 0.0 < self.target <= 1000.0):
-            raise InvalidInputError(f"target force must be in (0, 1000] N, got {self.target}", field="controller")
+            raise InvalidInputError(
+                f"target force must be in (0, 1000] N, got {self.target} (F_q = m |g| / f is 0 without gravity: "
+                "give the controller a target)",
+                field="controller.target",
+            )
         if self.strategy not in STRATEGIES:
             raise InvalidInputError(
                 f"strategy {self.strategy!r} unknown; valid: {', '.join(STRATEGIES)}", field="controller.strategy"

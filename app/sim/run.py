@@ -170,7 +170,8 @@ def simulate(
     its rate; `phases` (app.sim.phases) then follows the grasp phases from the readings and logs them.
     The hand's sensor sites become pads read with `sensors` (default `SensorSettings()`), in `series.sensors`.
     `fixed_until`: s, the object is held near its pose by a soft weld (a holder, `SimSettings.fixture_solref`)
-    until then, then let go — a lift; the grasp is judged from then on unless `slip_from` says otherwise.
+    until then, then let go — a lift; the grasp is judged from then on unless `slip_from` says otherwise (a closed
+    loop without either is judged from its holding phase, or over the whole run if it never holds).
     Raises WorkCancelledError when the calling thread's budget runs out or is cancelled."""
     settings = settings or SimSettings()
     steps = _check_run(hand, duration, settings)
@@ -265,7 +266,10 @@ def simulate(
             target,
         )
     series = recorder.series()
-    settle = (drive.settle_time if controller is None else 0.0) if slip_from is None else slip_from
+    settle = drive.settle_time if slip_from is None else slip_from
+    if slip_from is None and loop is not None:  # closed loop: judged from the holding phase (else the whole run)
+        log = loop.tracker.log if loop.tracker is not None else []
+        settle = next((e.t for e in log if e.phase == "holding"), 0.0)
     if slip_from is None and fixed_until is not None:
         settle = fixed_until
     events, summary = _judge(sim, series, settings, settle)

@@ -64,6 +64,7 @@ def test_closed_loop_errors_are_422_naming_the_field(http, pencil):  # noqa: F81
         ({**pencil, "sensors": {"sample_rate": 1e6}}, "sensors"),
         ({**pencil, "sensors": {"pad_half_size": [0.01, 0.01]}}, "sensors"),
         ({**pencil, "lift_at": 2.0}, "lift_at"),
+        ({**pencil, "gravity": [0, 0, 0], "controller": {"kind": "cffca"}}, "controller.target"),
     ]
     for body, field in cases:
         r = http.post(f"{API}/simulations", json=body)
@@ -73,4 +74,5 @@ def test_closed_loop_errors_are_422_naming_the_field(http, pencil):  # noqa: F81
     quad4 = {**preset_body(http, "quad4", "cylinder3kg"), "duration": 0.5, "controller": {"kind": "pi"}}
     r = http.post(f"{API}/simulations", json=quad4)
     assert r.status_code == 422 and "sensor sites" in r.json()["error"]["message"]
+    assert r.json()["error"]["field"] == "controller.kind"
     assert http.get(f"{API}/health").status_code == 200
