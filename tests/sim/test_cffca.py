@@ -14,6 +14,7 @@ from app.sim.cffca import (
     GraspTask,
     PiParams,
     cffca_speed,
+    cffca_speed_scalar,
     memberships,
     pi_speed,
     preset_task,
@@ -59,6 +60,12 @@ def test_output_is_continuous_and_bounded_over_a_dense_sweep(params):
     de, dc = 2 / 800, 10 / 800
     assert np.abs(np.diff(v, axis=1)).max() <= lipschitz * de * (1 + 1e-9)
     assert np.abs(np.diff(v, axis=0)).max() <= lipschitz * params.ec_gain * dc * (1 + 1e-9) + 1e-15
+
+
+def test_the_controllers_scalar_path_equals_the_vector_one():
+    p = CffcaParams(slow=0.2, reverse=0.3, blend=0.02, ec_gain=0.1)
+    e, ec = SWEEP[::997], np.linspace(-2.0, 2.0, SWEEP[::997].size)
+    np.testing.assert_allclose([cffca_speed_scalar(a, b, p) for a, b in zip(e, ec, strict=True)], cffca_speed(e, ec, p))
 
 
 def test_the_printed_gaps_are_closed_in_between_their_neighbours():
