@@ -15,6 +15,7 @@ from app.core.closing import closing_directions
 from app.core.hand import HandModel
 from app.core.library import HandEntry
 from app.core.presets import GraspPreset, grasp_presets
+from app.sim.sensors import PAD_HALF_SIZE
 from app.storage import HandCatalogue
 
 router = APIRouter(prefix="/hands", tags=["hands"])
@@ -114,7 +115,15 @@ def _detail(hands: HandCatalogue, hand_id: str) -> dict:
         }
         for f in hand.fingers
     ]
-    sensors = [{"name": s.name, "link": s.link, "pose": frame_pose(s.T_link_site)} for s in hand.sensors]
+    sensors = [
+        {
+            "name": s.name,
+            "link": s.link,
+            "pose": frame_pose(s.T_link_site),
+            "pad_half_size": list(s.half_size or PAD_HALF_SIZE),
+        }
+        for s in hand.sensors
+    ]
     limits = {name: _limit(hand.joint(name).effort_limit) for name in hand.actuated_names}
     links = list(hand.doc.links) if hand.doc is not None else []
     return {

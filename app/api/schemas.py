@@ -175,6 +175,9 @@ class SensorInfo(Out):
     name: str = Field(description="sensor name")
     link: str = Field(description="link carrying the sensor")
     pose: FramePose = Field(description="placement in the link's frame")
+    pad_half_size: list[float] = Field(
+        description="m, the simulated pad's box half-extents in the site frame (hand.toml `size`, else the default)"
+    )
 
 
 class HandDetail(Out):

@@ -76,3 +76,30 @@ def test_closed_loop_errors_are_422_naming_the_field(http, pencil):  # noqa: F81
     assert r.status_code == 422 and "sensor sites" in r.json()["error"]["message"]
     assert r.json()["error"]["field"] == "controller.kind"
     assert http.get(f"{API}/health").status_code == 200
+
+
+def test_an_uploaded_hand_toml_declares_sensor_sites_and_pad_sizes(http, pencil):  # noqa: F811
+    """dhmn5's files uploaded as a zip, its index fingertip pad shrunk to 1 mm in hand.toml: the uploaded hand has
+    the 20 sites, and in the same pinch its shrunk pad reads nothing where dhmn5's reads the index's force."""
+    from pathlib import Path
+
+    from tests.api.conftest import zip_bytes
+
+    folder = Path(__file__).resolve().parents[2] / "hands" / "dhmn5"
+    toml = (folder / "hand.toml").read_text(encoding="utf-8")
+    block = 'name = "index_distal_sensor"\n'
+    assert block in toml
+    toml = toml.replace(block, block + "size = [0.001, 0.001, 0.001]\n")
+    data = zip_bytes({"pads/dhmn5.urdf": (folder / "dhmn5.urdf").read_text(encoding="utf-8"), "pads/hand.toml": toml})
+    r = http.post(f"{API}/hands", files={"file": ("pads.zip", data)}, data={"id": "pads"})
+    assert r.status_code == 201, r.text
+    sensors = {x["name"]: x for x in http.get(f"{API}/hands/pads").json()["sensors"]}
+    assert len(sensors) == 20 and sensors["index_distal_sensor"]["pad_half_size"] == [0.001, 0.001, 0.001]
+    assert sensors["thumb_distal_sensor"]["pad_half_size"] == [0.024, 0.009, 0.005]  # the default
+    readings = {}
+    for hand_id in ("dhmn5", "pads"):
+        body = {**pencil, "hand_id": hand_id, "controller": {"kind": "cffca"}}
+        s = wait(http, http.post(f"{API}/simulations", json=body).json()["id"])["result"]["series"]
+        k = s["sensor_sites"].index("index_distal_sensor")
+        readings[hand_id] = max(row[k] for row in s["sensor_force"])
+    assert readings["dhmn5"] > 0.05 and readings["pads"] == 0.0
