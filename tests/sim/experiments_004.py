@@ -32,6 +32,7 @@ DOC = {
     "bottle": {"F_q": 1.6366, "amplitude": 0.2, "mass": 0.0334},
     "pencil": {"F_q": 0.21217, "amplitude": 0.03, "mass": 0.00433},
 }  # 004's printed numbers
+DOC_BOTTLE_PHASE1_END_S = {"thumb": 2.8, "index": 2.8, "middle": 5.6, "ring": 2.8, "little": 2.8}  # 004's table
 LIFT_AT = {"bottle": 6.0, "pencil": 3.0}  # s: the hand closes (holder on, no gravity) until then
 AFTER_LIFT = 1.5  # s simulated after the lift
 GRAVITY_RAMP = 0.2  # s
@@ -150,6 +151,28 @@ def main() -> int:
     for r in runs:
         pads = ", ".join(f"{k.removesuffix('_sensor')} {v:.3f}" for k, v in sorted(r.site_force.items()))
         print(f"- {r.preset} / {r.controller}: {pads}")
+    for r in (x for x in runs if x.controller == "cffca"):
+        s = r.result.series
+        assert s is not None
+        fingers = r.task.fingers
+        cols = [[k for k, n in enumerate(s.sensor_sites) if n.startswith(f + "_")] for f in fingers]
+        pads = np.where(s.sensors > CONTACT_FORCE, s.sensors, 0.0)
+        print(f"\n{r.preset} / cffca: first pad touch per finger (s)")
+        print("| finger | simulated | 004 (end of its phase 1) |")
+        print("|---|---|---|")
+        for f, c in zip(fingers, cols, strict=True):
+            hit = np.nonzero(pads[:, c].max(axis=1) > 0)[0]
+            doc = DOC_BOTTLE_PHASE1_END_S.get(f) if r.preset == "bottle" else None
+            print(f"| {f} | {_fmt(float(s.t[hit[0]]) if hit.size else None, digits=2)} | {_fmt(doc, digits=1)} |")
+        print(f"\n{r.preset} / cffca: ΣF and per-finger pad sums (N) against time, F_q = {r.task.target:.4f} N")
+        print("| t (s) | ΣF | ΣF − F_q | " + " | ".join(fingers) + " |")
+        print("|---|---|---|" + "---|" * len(fingers))
+        step = 0.5 if r.preset == "bottle" else 0.25
+        for t in np.arange(step, r.lift_at + r.result.duration - r.lift_at + 1e-9, step):
+            k = min(int(np.searchsorted(s.t, t - 1e-9)), len(s.t) - 1)
+            per = " | ".join(f"{pads[k, c].sum():.3f}" for c in cols)
+            total = pads[k].sum()
+            print(f"| {s.t[k]:.2f} | {total:.3f} | {total - r.task.target:+.3f} | {per} |")
     for r in runs:
         f14, f11, f21 = (r.site_force.get(site_of(k), 0.0) for k in ("F14", "F11", "F21"))
         if r.preset == "bottle":
