@@ -132,14 +132,14 @@ def main() -> int:
     print("Document 004 on dhmn5, closed loop (holder until the lift, then gravity along −y)\n")
     print(
         "| experiment | controller | F_q (ours / 004) N | ΣF steady N | steady error N | amplitude N (004) "
-        "| std N | settling s | overshoot N | after the lift |"
+        "| variance N² | settling s | overshoot N | after the lift |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in runs:
         m, doc = r.metrics, DOC[r.preset]
         print(
             f"| {r.preset} | {r.controller} | {m.target:.4f} / {doc['F_q']} | {m.target + m.steady_error:.3f} | "
-            f"{m.steady_error:+.3f} | {m.amplitude:.3f} (±{doc['amplitude']}) | {m.steady_std:.3f} | "
+            f"{m.steady_error:+.3f} | {m.amplitude:.3f} (±{doc['amplitude']}) | {m.steady_std**2:.1e} | "
             f"{_fmt(m.settling_time, digits=2)} | {m.overshoot:.3f} | {_after(r)} |"
         )
     print("\nPhases (s):")
