@@ -165,6 +165,9 @@ def simulate(
 ) -> SimResult:
     """Run `duration` s from the actuated pose `q0` (default neutral), object at rest at its pose.
 
+    `object_wrench`: (6,) N, N·m applied to the object at its centre of mass, world frame (beside gravity).
+    `slip_from`: s, from when the object must not move relative to the palm (default the drive's settle time).
+    `gravity_ramp`: (t0, t1) s, gravity (hand and object) switched on by STEP(t, t0, 0, t1, 1) instead of at t = 0.
     Open loop: the actuators follow `drive`. Closed loop (`controller`, app.sim.control): every actuator is of the
     controller's mode (servo or torque motor, with the drive's servo gains) and gets the controller's commands at
     its rate; `phases` (app.sim.phases) then follows the grasp phases from the readings and logs them.

@@ -60,9 +60,7 @@ class SensorSite:
     name: str
     link: str
     T_link_site: np.ndarray = field(repr=False)  # (4, 4)
-    half_size: tuple[float, float, float] | None = (
-        None  # m, the pad's box half-extents in the site frame (None: default)
-    )
+    half_size: tuple[float, float, float] | None = None  # m, pad box half-extents in the site frame; None: default
 
 
 @dataclass(frozen=True, eq=False)
