@@ -39,7 +39,6 @@ from app.sim.control import DEFAULT_RATE, ControlContext, Observation
 from app.sim.phases import CONTACT_FORCE, PhaseRules
 
 STRATEGIES = ("power", "precision")
-CONTROLLERS = ("cffca", "pi")
 RULE_EDGES = (-0.5, 0.0, 0.1)  # e = ΔF / F_q: 004's printed boundaries FAR | NEAR | DONE | OVER
 
 
@@ -170,11 +169,11 @@ class ForceController:
     mode: str = "servo"
     label: str = "force controller"
     contact_force: float = CONTACT_FORCE
-    _ctx: ControlContext | None = field(default=None, repr=False)
-    _target: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
-    _dir: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
-    _stages: list[_Stages] = field(default_factory=list, repr=False)
-    _previous: float | None = field(default=None, repr=False)
+    _ctx: ControlContext | None = field(default=None, init=False, repr=False)
+    _target: np.ndarray = field(default_factory=lambda: np.zeros(0), init=False, repr=False)  # (n_act,) rad
+    _dir: np.ndarray = field(default_factory=lambda: np.zeros(0), init=False, repr=False)  # (n_act,) ±1 / 0
+    _stages: list[_Stages] = field(default_factory=list, init=False, repr=False)
+    _previous: float | None = field(default=None, init=False, repr=False)  # N, the last call's ΣF
 
     def speed(self) -> float:
         raise NotImplementedError
