@@ -39,6 +39,7 @@ from app.sim.settings import SimSettings
 CHECK_EVERY = 50  # steps between budget checks, progress reports and divergence checks
 STEADY_FRACTION = 0.1  # the steady state averages the last 10 % of the samples
 TOUCH_FORCE = 1e-3  # N: a link whose summed normal force first exceeds this has touched
+CLOSED_LOOP_DT = 0.001  # s: closed-loop runs with a longer step carry a warning (README "Closed-loop control")
 
 Progress = Callable[[float], None]
 
@@ -248,6 +249,11 @@ def simulate(
                 progress((i + 1) / steps)
     wall, cpu = time.perf_counter() - started, time.thread_time() - cpu_started
     warnings = (*sim.warnings, *notes)
+    if controller is not None and settings.timestep > CLOSED_LOOP_DT:
+        warnings += (
+            f"closed loop at dt = {settings.timestep * 1e3:g} ms: document 004's bottle grasp on dhmn5 chattered at "
+            "2 ms (pad sums swinging 1.5–3.5 N) and was still at 1 ms; if the readings jump, use dt = 0.001",
+        )
     label = drive.label if controller is None else f"closed loop: {controller.label}"
     control_label = "" if controller is None else str(controller.label)
     target = None if phases is None else phases.target

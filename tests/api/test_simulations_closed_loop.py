@@ -28,7 +28,7 @@ def test_cffca_pencil_over_rest_returns_sensors_and_phases(http, pencil):  # noq
     # F_q = G / f from the request's own object (004: m g / f), independently of the server's code
     mass, mu = body["object"]["mass"], body["friction"]["mu"] or body["object"]["mu"]
     assert r["target_force"] == pytest.approx(mass * float(np.linalg.norm(body["gravity"])) / mu, rel=1e-12)
-    assert "CFFCA" in r["controller"]
+    assert "CFFCA" in r["controller"] and not any("chattered" in w for w in r["warnings"])  # dt = 1 ms
     phases = r["events"]["phases"]
     names = [p["phase"] for p in phases]
     assert names == list(PHASES[: len(names)]) and "holding" in names  # in 004's order, none skipped

@@ -137,6 +137,7 @@ def test_torque_commands_are_clipped_to_the_motor_limits_and_bad_ones_refused():
     hand = get_hand("dhmn5")
     r = simulate(hand, None, servo_drive(hand, hand.q_neutral), 0.1, controller=Push(), static_plan=False)
     assert np.allclose(r.series.ctrl, hand.torque_limits) and np.all(np.abs(r.series.tau) <= hand.torque_limits)
+    assert any("dt = 0.001" in w for w in r.warnings)  # 2 ms closed loop: the chatter warning
     with pytest.raises(InvalidInputError, match="one per actuated joint"):
         simulate(hand, None, servo_drive(hand, hand.q_neutral), 0.1, controller=Push(3), static_plan=False)
     bad = Push()
