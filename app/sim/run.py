@@ -175,7 +175,9 @@ def simulate(
     The hand's sensor sites become pads read with `sensors` (default `SensorSettings()`), in `series.sensors`.
     `fixed_until`: s, the object is held near its pose by a soft weld (a holder, `SimSettings.fixture_solref`)
     until then, then let go — a lift; the grasp is judged from then on unless `slip_from` says otherwise (a closed
-    loop without either is judged from its holding phase, or over the whole run if it never holds).
+    loop without either is judged from its holding phase, or over the whole run if it never holds). Gravity still
+    acts while it holds (the soft weld sags by about g τ², 4 mm at 20 ms): pair it with `gravity_ramp` starting at
+    `fixed_until` for a lift without sag (REST `lift_at` does).
     Raises WorkCancelledError when the calling thread's budget runs out or is cancelled."""
     settings = settings or SimSettings()
     steps = _check_run(hand, duration, settings)

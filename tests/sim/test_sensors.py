@@ -139,3 +139,36 @@ def test_hand_toml_may_declare_a_pad_size(tmp_path):
     meta["sensors"][0]["size"] = [0.01, 0.005]
     with pytest.raises(UrdfError, match="three pad half-extents"):
         load_hand(urdf, metadata=meta, hand_id="dhmn5_pads")
+
+
+def test_a_reading_is_the_quantised_mean_of_the_true_pad_force_over_its_sample_period():
+    """Noise off, no latency: what the controller reads at a sample is the mean of MuJoCo's pad force over the
+    sample period before it, quantised — checked on every sample of a real closing, against the recorded forces."""
+    hand = get_hand("dhmn5")
+    p = grasp_preset(hand, "pencil")
+    task = preset_task(p)
+    q0 = p.q_open(hand)
+    sensors = SensorSettings(noise=0.0, latency=0.0)
+    r = simulate(
+        hand,
+        p.grasp_object(),
+        servo_drive(hand, q0),
+        1.0,
+        settings=SimSettings(timestep=0.001, sample_rate=1000),
+        q0=q0,
+        gravity=(0.0, 0.0, 0.0),
+        controller=Cffca(task),
+        sensors=sensors,
+        phases=task.phase_rules(),
+        fixed_until=1.0,
+        static_plan=False,
+    )
+    s, every = r.series, 10  # 100 Hz pads at 1 ms steps
+    res = sensors.resolution
+    checked = 0
+    for k in range(2 * every, len(s.t), every):  # the sample over steps k-10 … k-1 is readable from step k on
+        expected = np.clip(np.round(s.sensor_force[k - every : k].mean(axis=0) / res) * res, 0.0, sensors.range)
+        np.testing.assert_allclose(s.sensors[k], expected, atol=1e-9)
+        np.testing.assert_array_equal(s.sensors[k + 1 : k + every], np.broadcast_to(s.sensors[k], (every - 1, 20)))
+        checked += int(expected.max() > 0.05)
+    assert checked > 30
