@@ -34,11 +34,11 @@ from fastapi_offline import FastAPIOffline
 from starlette.concurrency import run_in_threadpool
 
 from app import __version__
-from app.api import analysis, grasp_plans, hands, health, objects, simulations
+from app.api import analysis, grasp_plans, grasp_searches, hands, health, objects, simulations
 from app.api.body import ParserProcess
 from app.api.compute import ComputePool
 from app.api.deps import Api
-from app.api.errors import SimulationNotFoundError, register_error_handlers
+from app.api.errors import GraspSearchNotFoundError, SimulationNotFoundError, register_error_handlers
 from app.api.jobs import JobRegistry
 from app.api.keepalive import KeepAliveRecycleMiddleware
 from app.api.limits import BodyLimitMiddleware
@@ -75,12 +75,13 @@ def build_catalogue(settings: Settings) -> HandCatalogue:
 
 def build_api(settings: Settings) -> Api:
     """The API's long-lived parts: the store (its crash leftovers cleaned), its catalogue, the compute pool, the
-    process validating big JSON bodies, the simulation jobs."""
+    process validating big JSON bodies, the simulation and grasp-search jobs."""
     store = build_store(settings)
     store.clean_staging()
     compute = ComputePool(settings.compute_threads, settings.compute_timeout)
     simulations = JobRegistry("simulation", SimulationNotFoundError)
-    return Api(settings, store, HandCatalogue(store), compute, ParserProcess(), simulations)
+    searches = JobRegistry("grasp search", GraspSearchNotFoundError, prefix="search")
+    return Api(settings, store, HandCatalogue(store), compute, ParserProcess(), simulations, searches)
 
 
 def create_app(settings: Settings | None = None, *, library: HandLibrary | None = None) -> FastAPI:
@@ -118,6 +119,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
             parts.parser.shutdown()
             parts.compute.shutdown()
             parts.simulations.shutdown()
+            parts.searches.shutdown()
 
     app = FastAPIOffline(  # /docs loads Swagger UI from this server (offline, the docker demo)
         redoc_url=None,  # ReDoc's page still fetches its logo from a CDN: not served
@@ -142,7 +144,8 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
     app.add_middleware(SecurityMiddleware, policy=app.state.security)  # outermost: refusals cost nothing else
     register_error_handlers(app)
     app.include_router(health.router, prefix=API_PREFIX)
-    for api in (grasp_plans, hands, analysis, objects, simulations):  # the hot route first: matched in order
+    # the hot route first: matched in order
+    for api in (grasp_plans, hands, analysis, objects, simulations, grasp_searches):
         app.include_router(api.router, prefix=API_PREFIX)
     app.include_router(routes.router, prefix=API_PREFIX)
     app.include_router(relay.router)  # the websocket route must come before the /workbench mount

@@ -29,6 +29,8 @@ class Api:
     """Validates JSON bodies over `json_inline_bytes` in a child process (app.api.body)."""
     simulations: JobRegistry
     """The simulation jobs (app.api.simulations): their own threads, budgets and results."""
+    searches: JobRegistry
+    """The grasp searches (app.api.grasp_searches): their own threads, so a search never stalls a plan."""
 
     async def run(self, fn, *args):
         """`fn(*args)` on the compute pool, with the time limit (see `ComputePool.run`)."""

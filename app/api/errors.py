@@ -45,11 +45,18 @@ class SimulationNotFoundError(HandbenchError):
     code = "simulation_not_found"
 
 
+class GraspSearchNotFoundError(HandbenchError):
+    """No grasp search with that id (unknown, cancelled, or forgotten) (404)."""
+
+    code = "grasp_search_not_found"
+
+
 #: HTTP status per error class; the most derived class listed wins, unknown subclasses get 400.
 STATUS_BY_ERROR: dict[type[HandbenchError], int] = {
     HandNotFoundError: 404,
     ObjectNotFoundError: 404,
     SimulationNotFoundError: 404,
+    GraspSearchNotFoundError: 404,
     InvalidInputError: 422,
     UrdfError: 422,
     MeshError: 422,

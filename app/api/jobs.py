@@ -92,7 +92,7 @@ class JobRegistry:
             self._jobs[job.id] = job
             self._forget_old()
             if self._executor is None:
-                self._executor = ThreadPoolExecutor(self.threads, thread_name_prefix="handbench-sim")
+                self._executor = ThreadPoolExecutor(self.threads, thread_name_prefix=f"handbench-{self.prefix}")
             executor = self._executor
         executor.submit(self._run, job, work)
         return job

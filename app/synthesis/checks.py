@@ -29,7 +29,7 @@ from app.core.quality import closure_from_epsilon, epsilon_of_wrenches, primitiv
 from app.synthesis.candidates import Candidate
 
 MIN_CONTACTS = 2
-STAGES = ("clearance", "contacts", "penetration", "closure", "forces", "passed")
+STAGES = ("region", "clearance", "contacts", "penetration", "closure", "forces", "passed")
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,9 @@ its next checkpoint), or `budget.cancel()` from another thread. What was found u
 `stopped` saying why (refinement runs after the sampling, within the same budgets; each step it keeps is
 applied at once, so a search stopped mid-refinement keeps what it gained). `budget`, when given, replaces
 the `time_limit` deadline (the caller keeps it to cancel). `progress` is called after every candidate and
-every refined grasp with a `SearchProgress`; it runs on the searching thread, so it must be quick.
+every refined grasp with a `SearchProgress` (the ranked grasps so far included); it runs on the searching
+thread, so it must be quick. `region`, when given, is a world box the hand base origin must lie in: candidates
+whose backed-off pose lies outside are skipped (stage "region"), refinement steps out of it are refused.
 """
 
 from __future__ import annotations
@@ -54,6 +56,14 @@ class SearchSettings:
     merge_joints: float = 0.2  # rad, near-duplicate closed joints (largest difference)
     refine_top: int = 3  # grasps refined after the sampling
     refine_steps: int = 6  # perturbations tried per refined grasp
+    region: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None  # (lower, upper) m, world
+
+    def in_region(self, T_world_hand: np.ndarray) -> bool:
+        """Whether the hand base origin lies in `region` (always, without one)."""
+        if self.region is None:
+            return True
+        p = T_world_hand[:3, 3]
+        return bool(np.all(p >= np.asarray(self.region[0])) and np.all(p <= np.asarray(self.region[1])))
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,6 +101,7 @@ class SearchProgress:
     time_limit: float  # s
     passed: int  # candidates that passed every check so far
     best: float | None  # the best metric so far
+    grasps: tuple[FoundGrasp, ...] = ()  # the ranked grasps so far, best first, at most max_grasps
 
     @property
     def fraction(self) -> float:
@@ -131,6 +142,12 @@ def check_settings(hand: HandModel, s: SearchSettings) -> None:
     g = np.asarray(s.conditions.gravity, dtype=float)
     if g.shape != (3,) or not np.all(np.isfinite(g)):
         raise InvalidInputError("gravity must be 3 finite numbers (m/s^2)", field="gravity")
+    if s.region is not None:
+        box = np.asarray(s.region, dtype=float)
+        if box.shape != (2, 3) or not np.all(np.isfinite(box)) or np.any(box[0] > box[1]):
+            raise InvalidInputError(
+                "region must be (lower, upper) corners, 3 finite numbers each (m), lower <= upper", field="region"
+            )
 
 
 class _Ranked:
@@ -196,7 +213,7 @@ def search_grasps(
 
     def attempt(candidate: Candidate) -> tuple[Outcome, float] | None:
         backed = back_off(hand, obj, candidate, max_travel)
-        if backed is None:
+        if backed is None or not s.in_region(backed.T_world_hand):
             return None
         outcome = evaluate(hand, obj, backed, s.conditions)
         if not outcome.passed:
@@ -208,7 +225,8 @@ def search_grasps(
         if progress is not None:
             best = ranked.items[0].metric if ranked.items else None
             elapsed = time.perf_counter() - t0
-            progress(SearchProgress(checked, s.max_candidates, elapsed, s.time_limit, stages["passed"], best))
+            top = tuple(ranked.items[: s.max_grasps])
+            progress(SearchProgress(checked, s.max_candidates, elapsed, s.time_limit, stages["passed"], best, top))
 
     try:
         with within(budget):
@@ -217,9 +235,10 @@ def search_grasps(
                     break
                 budget.check()
                 backed = back_off(hand, obj, candidate, max_travel)
-                outcome = evaluate(hand, obj, backed, s.conditions) if backed is not None else None
+                inside = backed is None or s.in_region(backed.T_world_hand)
+                outcome = evaluate(hand, obj, backed, s.conditions) if backed is not None and inside else None
                 checked += 1
-                stages[outcome.stage if outcome is not None else "clearance"] += 1
+                stages[outcome.stage if outcome is not None else ("clearance" if inside else "region")] += 1
                 if outcome is not None and outcome.passed:
                     assert outcome.plan is not None
                     first = first if first is not None else time.perf_counter() - t0

@@ -20,10 +20,10 @@ JOB_PARTS = ("sim", "synthesis", "design", "batch")  # job parts: they import co
 ALLOWED = {
     "core": {"core"},
     "storage": {"core", "storage"},
-    "api": {"core", "storage", "sim", "api", "settings"},
-    "workbench": {"core", "storage", "sim", "workbench", "settings"},
-    "main": {"core", "storage", "sim", "api", "workbench", "settings", "main"},
-    "cli": {"core", "storage", "sim", "api", "workbench", "settings", "main", "cli"},
+    "api": {"core", "storage", "sim", "synthesis", "api", "settings"},
+    "workbench": {"core", "storage", "sim", "synthesis", "workbench", "settings"},
+    "main": {"core", "storage", "sim", "synthesis", "api", "workbench", "settings", "main"},
+    "cli": {"core", "storage", "sim", "synthesis", "api", "workbench", "settings", "main", "cli"},
     "settings": {"settings"},
     **{part: {"core", "storage", part} for part in JOB_PARTS},
     "sim": {"core", "sim"},  # the simulation engine needs the core only
