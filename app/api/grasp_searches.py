@@ -52,7 +52,7 @@ class _Search:
 async def create_grasp_search(body: GraspSearchRequest, api: ApiDep) -> Response:
     """Start a search (202 with its id); poll GET /grasp-searches/{id}."""
     search = await api.run(prepare, api.hands, api.store, body)
-    job = api.searches.submit(lambda progress: execute(search, progress))
+    job = api.searches.submit(lambda progress: execute(search, progress), candidates_checked=0, grasps=[])
     return json_response({"id": job.id, "status": job.status}, status_code=202)
 
 

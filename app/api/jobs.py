@@ -57,6 +57,11 @@ class Job:
         }
 
 
+def plural(noun: str) -> str:
+    """ "simulation" -> "simulations", "grasp search" -> "grasp searches"."""
+    return noun + ("es" if noun.endswith(("s", "sh", "ch", "x")) else "s")
+
+
 class JobRegistry:
     def __init__(
         self,
@@ -78,17 +83,18 @@ class JobRegistry:
         self._executor: ThreadPoolExecutor | None = None
         self._count = itertools.count(1)
 
-    def submit(self, work: Work) -> Job:
-        """Queue `work`; ServiceBusyError when `max_pending` jobs are queued or running already."""
+    def submit(self, work: Work, **fields: Any) -> Job:
+        """Queue `work` (`fields`: the partial results' state before it reports any); ServiceBusyError when
+        `max_pending` jobs are queued or running already."""
         with self._lock:
             pending = sum(1 for j in self._jobs.values() if j.status in ("queued", "running"))
             if pending >= self.max_pending:
                 raise ServiceBusyError(
-                    f"{pending} {self.noun}s are queued or running (the cap is {self.max_pending}); "
+                    f"{pending} {plural(self.noun)} are queued or running (the cap is {self.max_pending}); "
                     "retry when one has finished, or DELETE one"
                 )
             budget = Budget(self.timeout, what=f"the {self.noun}")
-            job = Job(f"{self.prefix}-{next(self._count)}-{secrets.token_hex(4)}", budget)
+            job = Job(f"{self.prefix}-{next(self._count)}-{secrets.token_hex(4)}", budget, fields=dict(fields))
             self._jobs[job.id] = job
             self._forget_old()
             if self._executor is None:

@@ -134,8 +134,12 @@ def check_settings(hand: HandModel, s: SearchSettings) -> None:
     if s.fingers is not None:
         if not s.fingers:
             raise InvalidInputError("fingers names no finger (leave it out to close each preshape's)", field="fingers")
+        known = [f.name for f in hand.fingers]
         for name in s.fingers:
-            hand.finger(name)
+            if name not in known:
+                raise InvalidInputError(
+                    f"finger {name!r} not found; available: {', '.join(known)}", field=f"fingers.{name}"
+                )
     mu = s.conditions.mu
     if mu is not None and not (isinstance(mu, int | float) and math.isfinite(mu) and mu >= 0):
         raise InvalidInputError(f"friction coefficient mu must be a finite number >= 0, got {mu!r}", field="mu")

@@ -36,11 +36,30 @@ def flatmap_path_parameters(context, path_parameters):
     return st.sampled_from((path_parameters["hand_id"], *HANDS)).map(lambda h: {**path_parameters, "hand_id": h})
 
 
+SEARCH_BUDGETS = {"time_limit": 0.5, "max_candidates": 4}  # generated searches that reach a real hand stay short
+app.state.api.searches.max_pending = 1_000  # ... and queue: a busy registry's 503: tests/api/test_grasp_searches.py
+
+
+def _short(body: dict) -> dict:
+    """A grasp-search body whose budgets are at most SEARCH_BUDGETS (the caps themselves are tested in
+    tests/api/test_grasp_searches.py); an invalid value is left as generated."""
+    short = dict(body)
+    for key, cap in SEARCH_BUDGETS.items():
+        value = short.get(key, cap)
+        if isinstance(value, int | float) and not isinstance(value, bool) and value > cap:
+            short[key] = cap
+        short.setdefault(key, cap)
+    return short
+
+
 @schema.hook
 def flatmap_body(context, body):
-    """Grasp-plan bodies name a real hand half of the time."""
-    if context.operation is None or context.operation.path != "/api/v1/grasp-plans" or not isinstance(body, dict):
+    """Grasp-plan and grasp-search bodies name a real hand half of the time (searches kept short)."""
+    path = None if context.operation is None else context.operation.path
+    if path not in ("/api/v1/grasp-plans", "/api/v1/grasp-searches") or not isinstance(body, dict):
         return st.just(body)
+    if path == "/api/v1/grasp-searches":
+        body = _short(body)
     return st.sampled_from((body.get("hand_id"), *HANDS)).map(lambda h: {**body, "hand_id": h})
 
 

@@ -240,7 +240,7 @@ def test_named_fingers_close_only_those() -> None:
         ({"max_grasps": 10_001}, "max_grasps"),
         ({"time_limit": math.inf}, "time_limit"),
         ({"time_limit": 0.0}, "time_limit"),
-        ({"fingers": ("sixth",)}, "sixth"),
+        ({"fingers": ("sixth",)}, "fingers.sixth"),
         ({"fingers": ()}, "fingers"),
     ],
 )
