@@ -9,7 +9,7 @@ viser, the tests with a fake); the frozen dataclasses are what crosses it: the u
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -21,6 +21,7 @@ from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest
 from app.workbench.objects import LoadCase, ObjectInputs
 from app.workbench.overlay import Drawn
+from app.workbench.panel_grasps import GraspRow, GraspSearchInputs
 
 
 @dataclass(frozen=True)
@@ -214,3 +215,12 @@ class SessionView(Protocol):
 
     def scene_state(self) -> SceneState | None:
         """The tab's camera and gizmo (None before the browser reported its camera)."""
+
+    def read_grasp_inputs(self) -> GraspSearchInputs:
+        """The Grasps tab's metric, budget and fingers; InvalidInputError naming a bad field."""
+
+    def show_grasps(self, rows: Sequence[GraspRow], selected: int | None, message: str) -> None:
+        """The Grasps tab's ranked list (best first), the selected entry, and a message (Markdown)."""
+
+    def show_grasp_progress(self, fraction: float | None) -> None:
+        """The Grasps tab's progress bar at `fraction` (0–1) while a search runs; None: no search runs."""

@@ -1,5 +1,5 @@
 """The GUI panel of one tab: the status block on top (`app.workbench.status`, always in view), then the tabs
-— Hand, Object, Forces, Plots, Scene (and View, added by `ClientView`). The status texts are built here, one way
+— Hand, Object, Forces, Plots, Scene, Grasps (and View, added by `ClientView`). The status texts are built here, one way
 for every hand: units N, N·m, g / kg, ms; symbols μ, λ, ε, ΣFn.
 
 All elements are created through the tab's own `client.gui`, so they are local to that tab.
@@ -23,6 +23,7 @@ from app.core.plan import GraspPlan
 from app.core.quality import PayloadResult
 from app.workbench.guard import Guard
 from app.workbench.panel_forces import ForcesPanel, bar_color, torque_bars_html
+from app.workbench.panel_grasps import GraspsPanel
 from app.workbench.panel_hand import HandPanel, joint_groups
 from app.workbench.panel_object import ObjectPanel
 from app.workbench.panel_plots import PlotsPanel
@@ -161,6 +162,8 @@ class Panels:
             self.plots = PlotsPanel(gui, self.guard, plots_tab)
         with tabs.add_tab("Scene", viser.Icon.DEVICE_FLOPPY):
             self.scene = ScenePanel(gui, self.guard)
+        with tabs.add_tab("Grasps", viser.Icon.HAND_GRAB) as grasps_tab:
+            self.grasps = GraspsPanel(gui, self.guard, grasps_tab)
         self.tabs = tabs
 
     @property
@@ -247,3 +250,4 @@ class Panels:
     def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
         self.hand.show_hand(hand, q)
         self.plots.show_hand(hand)
+        self.grasps.show_hand(hand)

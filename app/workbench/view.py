@@ -31,6 +31,7 @@ from app.workbench.overlay import (
     point_instances,
     scale_from_newtons_per_cm,
 )
+from app.workbench.panel_grasps import GraspRow, GraspSearchInputs
 from app.workbench.panel_view import ViewPanel
 from app.workbench.panels import Panels, plan_line, quality_line
 from app.workbench.sites import SensorSites
@@ -113,6 +114,15 @@ class ClientView:
 
     def read_plot_inputs(self) -> tuple[str, tuple[float, ...] | None]:
         return self.panels.plots.read()
+
+    def read_grasp_inputs(self) -> GraspSearchInputs:
+        return self.panels.grasps.read()
+
+    def show_grasps(self, rows: Sequence[GraspRow], selected: int | None, message: str) -> None:
+        self.panels.grasps.show_list(rows, selected, message)
+
+    def show_grasp_progress(self, fraction: float | None) -> None:
+        self.panels.grasps.show_running(fraction)
 
     def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
         self.panels.show_hand(hand, setup.q)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
-from app.workbench.actions import grasp, hand_upload, joints, plots, scene, scene_object
+from app.workbench.actions import grasp, grasps, hand_upload, joints, plots, scene, scene_object
 
 if TYPE_CHECKING:
     from app.core.hand import HandModel
@@ -41,6 +41,11 @@ ACTIONS: Mapping[str, Action] = {
     "upload_hand": hand_upload.upload_hand,
     "add_hand": hand_upload.add_hand,
     "cancel_hand": hand_upload.cancel_hand,
+    "find_grasps": grasps.find_grasps,
+    "stop_grasps": grasps.stop_grasps,
+    "show_grasp": grasps.show_grasp,
+    "step_grasp": grasps.step_grasp,
+    "export_grasps": grasps.export_grasps,
 }
 
 __all__ = ["ACTIONS", "Action"]
