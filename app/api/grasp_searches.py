@@ -132,8 +132,9 @@ def no_grasp_reason(stages: dict[str, int], checked: int) -> str:
     """Why a search found nothing, from where its candidates stopped."""
     if checked == 0:
         return "no candidate was checked within the time limit: give it more time"
-    worst = max((k for k in stages if k != "passed"), key=lambda k: stages[k])
+    counts = sorted(((n, k) for k, n in stages.items() if n and k != "passed"), reverse=True)
+    where = ", ".join(f"{k} {n}" for n, k in counts)
     return (
-        f"none of {checked} candidates passed every check; most stopped at {worst} ({stages[worst]}): "
-        "raise max_candidates or time_limit, change the metric's load (gravity, friction) or the fingers"
+        f"none of {checked} candidates passed every check (stopped at: {where}): raise max_candidates or "
+        "time_limit, or change the load (gravity, friction, mass), the object's pose or the fingers"
     )

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import threading
+import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
@@ -60,6 +61,11 @@ class ContactScene:
         for i in range(len(hand.collisions)):
             self.model.addCollisionPair(pin.CollisionPair(i, self.object_id))
         self.data = self.model.createData()
+        with warnings.catch_warnings():  # coal marks the flag deprecated, yet it is on and overrides the guess
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for request in self.data.distanceRequests:  # GJK from coal's default guess, never the last call's:
+                request.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess  # a line or face contact's witness
+                request.enable_cached_gjk_guess = False  # point would otherwise depend on the scene's history
         # handles on the results in place (the vector is never resized): reading through them is
         # cheaper than indexing or iterating data.distanceResults on every call
         self._results = list(self.data.distanceResults)

@@ -252,3 +252,14 @@ def test_a_full_registry_is_503_and_frees_on_delete(http):
     for search_id in ids:
         assert http.delete(f"{API}/grasp-searches/{search_id}").status_code == 204
     search(http, {**TRI8, "max_candidates": 4})
+
+
+def test_a_load_no_grasp_holds_is_done_with_no_grasps_and_the_reason(http):
+    heavy = {**TRI8, "object": {**SPHERE, "mass": 50.0}, "max_candidates": 12}  # 50 kg: beyond tri8's motors
+    state = search(http, heavy)
+    stages = state["result"]["stages"]
+    assert state["grasps"] == [] and stages["passed"] == 0 and stages["forces"] > 0
+    assert (
+        "none of 12 candidates" in state["result"]["reason"]
+        and f"forces {stages['forces']}" in state["result"]["reason"]
+    )

@@ -95,3 +95,33 @@ def test_find_grasps_browse_and_export(context: Any, live_server: str) -> None:
     page.get_by_role("button", name="Previous grasp").click()
     wait_until(lambda: sessions(live_server)[session_id]["q"] == pytest.approx(second["q"], abs=1e-12), what="previous")
     page.close()
+
+
+def test_dhmn5_on_its_bottle_shows_its_best_grasp(context: Any, live_server: str) -> None:
+    """The 20-DOF hand on its document bottle: the best grasp shown is the exported one (ΣFn to 1e-6)."""
+    page, session_id = open_workbench(context, live_server)
+    pick(page, "Hand", "dhmn5")
+    wait_for_hand(page, "dhmn5")
+    wait_until(lambda: sessions(live_server)[session_id]["hand_id"] == "dhmn5", what="dhmn5")
+    page.get_by_role("tab", name="Grasps").click()
+    page.get_by_role("button", name="Find grasps").click()
+    page.get_by_text(re.compile(r"grasps from \d+ candidates")).wait_for(timeout=PATIENCE_MS)
+    wait_until(lambda: not sessions(live_server)[session_id]["busy"], what="the search to end")
+    rows = page.get_by_role("button", name=re.compile(r"^(▶ )?#\d+ · "))
+    with page.expect_download(timeout=PATIENCE_MS) as info:
+        page.get_by_role("button", name="Export grasps (JSON)").click()
+    best = json.loads(Path(info.value.path()).read_bytes())["grasps"][0]
+    rows.first.click()
+    wait_until(
+        lambda: (
+            (s := sessions(live_server)[session_id])["q"] == pytest.approx(best["q"], abs=1e-12)
+            and not s["busy"]
+            and s["contacts"] > 0
+        ),
+        what="the tab to show grasp 1",
+    )
+    state = sessions(live_server)[session_id]
+    assert state["object"] == "bottle" and state["status"] == "feasible"
+    assert state["total_normal_force"] == pytest.approx(best["plan"]["total_normal_force"], abs=1e-6)
+    page.screenshot(path=str(SHOTS / "grasps-dhmn5-bottle.png"))
+    page.close()

@@ -16,6 +16,7 @@ from app.core.plan import GraspPlan
 from app.workbench.contract import HandSetup, PlanSettings, SessionInputs, SessionResult
 from app.workbench.objects import ObjectInputs
 from app.workbench.overlay import Drawn
+from app.workbench.panel_grasps import GraspRow, GraspSearchInputs
 
 
 class FakeView:
@@ -48,6 +49,9 @@ class FakeView:
         self.link = ""  # the share link shown
         self.files: dict[str, bytes] = {}  # files sent for download, by name
         self.png = b"\x89PNG fake"  # what render_png returns
+        self.grasp_inputs = GraspSearchInputs("epsilon", 5.0, None)  # the Grasps tab's fields
+        self.grasp_lists: list[tuple[list[GraspRow], int | None, str]] = []  # every list shown, in order
+        self.grasp_progress: list[float | None] = []  # every progress bar value (None: hidden)
 
     # -- what the test does -----------------------------------------------------------------------
     def set_inputs(self, hand_id: str | None = None, **q_deg: float) -> None:
@@ -168,3 +172,14 @@ class FakeView:
 
     def scene_state(self) -> None:
         return None
+
+    def read_grasp_inputs(self) -> GraspSearchInputs:
+        return self.grasp_inputs
+
+    def show_grasps(self, rows, selected: int | None, message: str) -> None:
+        with self._lock:
+            self.grasp_lists.append((list(rows), selected, message))
+
+    def show_grasp_progress(self, fraction: float | None) -> None:
+        with self._lock:
+            self.grasp_progress.append(fraction)

@@ -181,11 +181,15 @@ def summary(result: SearchResult) -> str:
         return head + ": press one to show it."
     if result.candidates_checked == 0:
         return "**⚠ no grasp found:** no candidate was checked within the budget; give it more seconds."
-    worst = max((k for k in result.stages if k != "passed"), key=lambda k: result.stages[k])
-    return (
-        f"**⚠ no grasp found** in {result.candidates_checked} candidates: most stopped at the {worst} check "
-        f"({result.stages[worst]}). Give it more seconds, another object pose, other fingers or a lighter load."
+    return f"**⚠ no grasp found** in {result.candidates_checked} candidates: {stopped_at(result.stages)}. " + (
+        "Give it more seconds, another object pose, other fingers or a lighter load."
     )
+
+
+def stopped_at(stages: dict[str, int]) -> str:
+    """Where the candidates stopped, most first: "closure 47, forces 27, contacts 10"."""
+    counts = sorted(((n, k) for k, n in stages.items() if n and k != "passed"), reverse=True)
+    return "stopped at the check of " + ", ".join(f"{k} {n}" for n, k in counts)
 
 
 def stop_grasps(session: Session, hand: HandModel, _: Any) -> None:
