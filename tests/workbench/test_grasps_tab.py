@@ -116,3 +116,19 @@ def test_bad_fingers_and_an_extra_wrench_are_refused_with_the_reason(session) ->
     view.set_settings(wrench=(1.0, 0, 0, 0, 0, 0))
     s.request_action("find_grasps")
     assert "wrench" in view.grasp_lists[-1][2]
+
+
+def test_stop_ends_a_running_search_and_keeps_what_it_found(session) -> None:
+    s, view = session("tiny3")
+    view.grasp_inputs = GraspSearchInputs("epsilon", 30.0, None)  # would run 30 s
+    s.request_action("find_grasps")
+    deadline = time.monotonic() + 20
+    while not any(f is not None and f > 0 for f in view.grasp_progress):
+        assert time.monotonic() < deadline, "the search never reported progress"
+        time.sleep(0.05)
+    t0 = time.monotonic()
+    s.request_action("stop_grasps")
+    assert s.worker.wait_idle(10.0) and time.monotonic() - t0 < 10.0, "stopped long before its 30 s"
+    rows, _, message = view.grasp_lists[-1]
+    assert message.startswith("Stopped:") and len(rows) == len(grasps_actions.found(s).grasps)
+    assert view.grasp_progress[-1] is None

@@ -118,8 +118,9 @@ def find_grasps(session: Session, hand: HandModel, _: Any) -> None:
         shown: list[tuple[int, ...]] = [()]
 
         def progress(p: SearchProgress) -> None:
-            if job is not None and job.expired():
+            if (job is not None and job.expired()) or session.state.hand is not hand:  # stopped, or another hand
                 budget.cancel()
+                return
             session.view.show_grasp_progress(p.fraction)
             ids = tuple(map(id, p.grasps))
             if ids != shown[0]:
@@ -219,15 +220,12 @@ def show_grasp(session: Session, hand: HandModel, index: Any) -> None:
     pose = (tuple(map(float, T_hand_object[:3, 3])), tuple(map(float, wxyz)))
     gravity = g.T_world_hand[:3, :3].T @ np.asarray(settings.gravity, dtype=float)
     gx, gy, gz = map(float, gravity)
-    session.view.set_settings(dataclasses.replace(settings_now(session, hand), gravity=(gx, gy, gz)))
+    now = session.current(hand)[2]  # the Forces tab as it is, its gravity turned into the hand frame
+    session.view.set_settings(dataclasses.replace(now, gravity=(gx, gy, gz)))
     session.view.set_object(hand, None, None, pose)
     message = f"Grasp #{index + 1} of {len(grasps)}: {g.preshape}, fingers {', '.join(g.fingers)}."
     session.view.show_grasps([row(x, metric) for x in grasps], index, message)
     session.set_q(hand, g.q)
-
-
-def settings_now(session: Session, hand: HandModel) -> PlanSettings:
-    return session.current(hand)[2]
 
 
 def step_grasp(session: Session, hand: HandModel, step: Any) -> None:
