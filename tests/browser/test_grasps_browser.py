@@ -40,6 +40,7 @@ def test_find_grasps_browse_and_export(context: Any, live_server: str) -> None:
     page.get_by_role("button", name="Find grasps").click()
     rows = page.get_by_role("button", name=re.compile(r"^(▶ )?#\d+ · "))
     rows.nth(1).wait_for(timeout=PATIENCE_MS)  # the list fills (at least two grasps)
+    page.screenshot(path=str(SHOTS / "grasps-tri8-running.png"))  # the bar fills while the list grows
     page.get_by_text(re.compile(r"grasps from \d+ candidates")).wait_for(timeout=PATIENCE_MS)
     wait_until(lambda: not sessions(live_server)[session_id]["busy"], what="the search to end")
 
