@@ -113,8 +113,8 @@ def execute(search: _Search, progress: Any) -> tuple[dict[str, Any], None, str]:
         progress(p.fraction, **fields)
 
     result = search_grasps(search.hand, search.obj, search.settings, progress=report, budget=budget)
-    if result.stopped == "cancelled":  # DELETE: the registry forgets the job; nothing to report
-        return {}, None, "cancelled"
+    if result.stopped == "cancelled" and job is not None:
+        job.check()  # raises: DELETE (cancelled) or the job's own timeout, queueing included; the registry says which
     progress(1.0, candidates_checked=result.candidates_checked, grasps=serialize(result.grasps))
     reason = "" if result.grasps else no_grasp_reason(result.stages, result.candidates_checked)
     summary = {

@@ -263,3 +263,20 @@ def test_a_load_no_grasp_holds_is_done_with_no_grasps_and_the_reason(http):
         "none of 12 candidates" in state["result"]["reason"]
         and f"forces {stages['forces']}" in state["result"]["reason"]
     )
+
+
+def test_a_search_past_the_registry_timeout_fails_saying_so(tmp_path):
+    """The job budget (queueing included) ends a search that its own time limit would let run on."""
+    from fastapi.testclient import TestClient
+
+    app = create_app(Settings(data_dir=tmp_path))
+    app.state.api.searches.timeout = 1.0  # s, the registry's budget per job
+    with TestClient(app) as client:
+        body = {**TRI8, "max_candidates": 10_000, "time_limit": 20.0}
+        search_id = client.post(f"{API}/grasp-searches", json=body).json()["id"]
+        t0 = time.monotonic()
+        while (state := client.get(f"{API}/grasp-searches/{search_id}").json())["status"] in ("queued", "running"):
+            assert time.monotonic() - t0 < 15.0, "the job's 1 s budget did not stop it"
+            time.sleep(0.05)
+        assert state["status"] == "failed" and state["error"]["code"] == "timeout"
+        assert "1 s" in state["error"]["message"] and state["result"] is None
