@@ -35,11 +35,16 @@ from fastapi_offline import FastAPIOffline
 from starlette.concurrency import run_in_threadpool
 
 from app import __version__
-from app.api import analysis, design_optimizations, grasp_plans, hands, health, objects, simulations
+from app.api import analysis, design_optimizations, grasp_plans, grasp_searches, hands, health, objects, simulations
 from app.api.body import ParserProcess
 from app.api.compute import ComputePool
 from app.api.deps import Api
-from app.api.errors import DesignNotFoundError, SimulationNotFoundError, register_error_handlers
+from app.api.errors import (
+    DesignNotFoundError,
+    GraspSearchNotFoundError,
+    SimulationNotFoundError,
+    register_error_handlers,
+)
 from app.api.jobs import JobRegistry
 from app.api.keepalive import KeepAliveRecycleMiddleware
 from app.api.limits import BodyLimitMiddleware
@@ -76,13 +81,14 @@ def build_catalogue(settings: Settings) -> HandCatalogue:
 
 def build_api(settings: Settings) -> Api:
     """The API's long-lived parts: the store (its crash leftovers cleaned), its catalogue, the compute pool, the
-    process validating big JSON bodies, the simulation jobs."""
+    process validating big JSON bodies, the simulation and grasp-search jobs."""
     store = build_store(settings)
     store.clean_staging()
     compute = ComputePool(settings.compute_threads, settings.compute_timeout)
     simulations = JobRegistry("simulation", SimulationNotFoundError)
     designs = JobRegistry("design optimization", DesignNotFoundError, prefix="design", timeout=600.0)
-    return Api(settings, store, HandCatalogue(store), compute, ParserProcess(), simulations, designs)
+    searches = JobRegistry("grasp search", GraspSearchNotFoundError, prefix="search")
+    return Api(settings, store, HandCatalogue(store), compute, ParserProcess(), simulations, designs, searches)
 
 
 def freeze_heap() -> None:
@@ -135,6 +141,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
             parts.compute.shutdown()
             parts.simulations.shutdown()
             parts.designs.shutdown()
+            parts.searches.shutdown()
 
     app = FastAPIOffline(  # /docs loads Swagger UI from this server (offline, the docker demo)
         redoc_url=None,  # ReDoc's page still fetches its logo from a CDN: not served
@@ -160,7 +167,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
     register_error_handlers(app)
     app.include_router(health.router, prefix=API_PREFIX)
     # the hot route first: matched in order
-    for api in (grasp_plans, hands, analysis, objects, simulations, design_optimizations):
+    for api in (grasp_plans, hands, analysis, objects, simulations, design_optimizations, grasp_searches):
         app.include_router(api.router, prefix=API_PREFIX)
     app.include_router(routes.router, prefix=API_PREFIX)
     app.include_router(relay.router)  # the websocket route must come before the /workbench mount

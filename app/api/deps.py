@@ -31,6 +31,8 @@ class Api:
     """The simulation jobs (app.api.simulations): their own threads, budgets and results."""
     designs: JobRegistry
     """The design optimization jobs (app.api.design_optimizations)."""
+    searches: JobRegistry
+    """The grasp searches (app.api.grasp_searches): their own threads, so a search never stalls a plan."""
 
     async def run(self, fn, *args):
         """`fn(*args)` on the compute pool, with the time limit (see `ComputePool.run`)."""
