@@ -15,7 +15,8 @@ from app.workbench.panels import plan_line, quality_line
 
 def test_one_torque_bar_per_joint_red_past_100_percent() -> None:
     html = torque_bars_html(("a_mcp", "b_pip", "c_dip"), np.array([0.4, 1.3, np.nan]))
-    assert html.count("a_mcp") == 1 and html.count("b_pip") == 1 and html.count("c_dip") == 1
+    for name in ("a_mcp", "b_pip", "c_dip"):  # one row each, named once, and clickable (data-hb-joint)
+        assert html.count(f'data-hb-joint="{name}"') == 1 and html.count(f">{name}</span>") == 1
     assert "40 %" in html and "130 %" in html and "limit ?" in html
     assert bar_color(1.3) == "#e02d2d" in html, "past 100 %: red"
     assert bar_color(0.4) == "#2eb85c" and bar_color(0.9) == "#f0b41e" and bar_color(math.nan) == "#9aa0a6"

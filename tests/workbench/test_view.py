@@ -62,7 +62,7 @@ def test_closing_draws_one_arrows_node_and_one_cones_node(tab) -> None:
     assert np.all(cones.batched_scales[3:] == 0) and np.all(cones.batched_scales[:3] > 0), "5 hidden instances"
     assert view.overlay._arrows is not None and view.overlay._arrows.points.shape == (3, 2, 3)
     assert "feasible" in view.panels.status_text and "ε =" in view.panels.quality_text
-    assert view.panels.header.content.count("f0_") == 2, "one torque bar per actuated joint"
+    assert view.panels.header.content.count('data-hb-joint="f0_') == 2, "one torque bar per actuated joint"
     assert float(view.panels.hand.sliders["f0_prox"].value) > -8.0
 
 
