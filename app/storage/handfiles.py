@@ -17,7 +17,7 @@ from app.core.presets import grasp_presets
 from app.core.report import check_lines
 
 # the tables an upload's hand.toml may set
-HAND_TABLES = ("title", "fingers", "thumb", "joints", "actuators", "sensors", "grasp_presets")
+HAND_TABLES = ("title", "fingers", "thumb", "joints", "actuators", "linkages", "sensors", "grasp_presets")
 MAX_TOML_NUMBER = 1e9  # |x| of any number in an uploaded hand.toml (SI units): beyond it the value is absurd
 
 

@@ -59,6 +59,7 @@ class Hand:
         self.sensors: list[SensorSpec] = []
         self.presets: list[GraspPresetSpec] = []
         self.extra: dict = {}
+        self.linkages: list[dict] = []
         self.params: list[Param] = []
         self.notes: list[str] = []  # README prose, markdown lines
 
@@ -148,7 +149,7 @@ class Hand:
         return HandSpec(
             self.id, self.title, self.source, f"{self.id}.urdf", self.summary, counts, tuple(self.fingers),
             tuple(self.joint_specs[j.name] for j in mov), tuple(self.actuators), tuple(self.sensors),
-            tuple(self.presets), self.extra,
+            tuple(self.presets), self.extra, tuple(self.linkages),
         )
 
     def urdf(self) -> str:

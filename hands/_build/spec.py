@@ -94,6 +94,7 @@ class HandSpec:
     sensors: tuple[SensorSpec, ...]
     grasp_presets: tuple[GraspPresetSpec, ...]
     extra: dict  # free-form document data (SI), written as nested `[extra.*]` tables
+    linkages: tuple[dict, ...] = ()  # `[[linkages]]`: fingers driven through four-bars (app/core/hand/linkages.py)
 
 
 def _entry(table: str, row) -> list[str]:
@@ -112,6 +113,8 @@ def toml_text(spec: HandSpec) -> str:
     for table in ("fingers", "joints", "actuators", "sensors", "grasp_presets"):
         for row in getattr(spec, table):
             lines += _entry(table, row)
+    for linkage in spec.linkages:
+        lines += ["", "[[linkages]]"] + toml_pairs(linkage.items())
     if spec.extra:
         lines += toml_table("extra", spec.extra)
     return "\n".join(lines) + "\n"

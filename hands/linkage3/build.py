@@ -1,4 +1,5 @@
-"""linkage3 — document 003's underactuated linkage hand with a variable palm, modelled as its open chain."""
+"""linkage3 — document 003's underactuated linkage hand with a variable palm: its open chain in the URDF, the
+four-bar transmission of each finger in hand.toml's `[[linkages]]`."""
 
 from __future__ import annotations
 
@@ -32,8 +33,8 @@ def build() -> Hand:
         "Underactuated linkage hand with variable palm, 10 DOF / 4 actuators",
         "003_c04659a870a4ef1f.txt",
         "Three modular linkage-driven fingers (phalanges 45 / 30 / 24 mm) on a 59 mm variable palm on which "
-        "two fingers turn oppositely under one palm actuator; modelled as its open kinematic chain (θ1 "
-        "motor-driven, θ2, θ3 passive spring-loaded).",
+        "two fingers turn oppositely under one palm actuator; each finger's motor drives θ1, θ2, θ3 through "
+        "003's two four-bars (hand.toml [[linkages]]), θ2, θ3 passive and spring-loaded.",
     )
     d = _dimensions(h)
     h.notes += _notes(d)
@@ -43,7 +44,32 @@ def build() -> Hand:
     h.add_actuator("M_palm", ["palm_left", "palm_right"])
     _preset(h, d)
     h.extra = _extra(d)
+    h.linkages = [_linkage(name, d) for name in ("thumb", "left", "right")]
     return h
+
+
+# what document 003 leaves undefined (app/core/linkage/document003.py says how they were chosen)
+TERNARY = 1.18983326  # δ, rad: from o2p2 to o2p3 on the ternary link
+DISTAL_OFFSET = 5.32713721  # ψ3, rad: o3p4 from the distal phalanx's axis
+SPRING_LEVER = 5.0  # mm, assumed: 003's extension springs (N/mm) on a 5 mm lever -> k r² N·m/rad
+
+
+def _linkage(name: str, d: SimpleNamespace) -> dict:
+    """A `[[linkages]]` entry: 003's averaged four-bars driving θ1, θ2, θ3 with the springs as torsion."""
+    fb, springs = d.fb, d.springs
+    torsion = [round(k * (SPRING_LEVER * 1e-3) ** 2, 12) for k in springs]  # N/m · m² = N·m/rad
+    return {
+        "finger": name,
+        "motor": f"{name}_motor",
+        "joints": [f"{name}_theta{k}" for k in (1, 2, 3)],
+        "mode": "enveloping",
+        "phalanges": list(d.Ls),
+        "ternary": TERNARY,
+        "distal_offset": DISTAL_OFFSET,
+        "springs": [{"stiffness": t, "preload": 0.0} for t in torsion],
+        "linkage1": {"crank": fb[0], "coupler": fb[1], "rocker": fb[2], "branch": 1},
+        "linkage2": {"crank": fb[3], "coupler": fb[4], "rocker": fb[5], "branch": 1},
+    }
 
 
 def _dimensions(h: Hand) -> SimpleNamespace:
@@ -115,13 +141,14 @@ def _notes(d: SimpleNamespace) -> list[str]:
         "20° outward, 120° leans 30° over the palm. θ2, θ3 are relative (003's v2, v3 use cos θ2, cos θ3 "
         "between neighbouring phalanges), so T_base_tip = Rz(θ1)·Tx(l1)·Rz(θ2)·Tx(l2)·Rz(θ3)·Tx(l3) (tested).",
         "",
-        "**What the URDF does not model.** The two four-bar linkages (o1o2p2p1, o2o3p4p3), the springs and "
-        "the finger motor's input link o1p1 are not in the URDF: θ2 and θ3 are `passive` joints "
-        "(spring-loaded in 003; their transmission is a later issue). The finger motor is modelled as "
-        "driving θ1 directly with 003's T_o1p1 = 1000 N·mm = 1.0 N·m. 003's design data (four-bar "
-        "variables, bounds, springs, the analysis case) are in hand.toml `[extra]` for that later work. "
-        "URDF effort on the passive joints = 1.0 N·m (what the finger motor can send through the linkage; "
-        "not a motor rating).",
+        "**The transmission is in hand.toml, not in the URDF.** The two four-bar linkages (o1o2p2p1, "
+        "o2o3p4p3), the springs and the finger motor's input link o1p1 are not URDF joints: each finger's "
+        "`[[linkages]]` entry gives 003's averaged a1, b1, c1, a2, b2, c2, the ternary angle δ and distal "
+        "offset ψ3 that 003 leaves undefined (chosen in app/core/linkage/document003.py), and the springs "
+        f"(003's 1, 0.7, 1.2 N/mm on an assumed {SPRING_LEVER:g} mm lever, no preload). The motor `<f>_motor` "
+        "turns o1p1 with 003's T_o1p1 = 1000 N·mm = 1.0 N·m (θ1's torque limit); θ2 and θ3 are `passive`: "
+        "their torques are fixed by the springs and the linkage, never free motors. URDF effort on the passive "
+        "joints = 1.0 N·m is not used by the grasp-force solver.",
         "",
         "## What 003 leaves open or gets wrong",
         "",

@@ -18,7 +18,9 @@ from app.core.budget import checkpoint
 from app.core.errors import UrdfError
 from app.core.geometry import bounding_radius, convex_hull, load_mesh_file, primitive
 from app.core.hand.fingers import Finger, infer_fingers
+from app.core.hand.linkages import linkage_drives
 from app.core.hand.model import CollisionShape, HandModel, JointInfo, SensorSite
+from app.core.hand.transmission import Transmission
 from app.core.plausibility import hand_flags
 from app.core.urdf import UrdfDoc, UrdfJoint, parse_urdf, rpy_matrix
 
@@ -59,6 +61,7 @@ def load_hand(
     read_stated(list(meta_joints.values()), actuated)  # a bad `closing` entry names its joint
     infos = tuple(_joint_info(joints_by_name[n], sources.get(n), meta_joints.get(n), problems) for n in movable)
     S, offset = _actuation_map(movable, actuated, sources)
+    transmission = Transmission(actuated, S, offset, linkage_drives(doc, meta, actuated))
     path = _source_path(source)
     fingers, thumb = _fingers(doc, meta, sources)
     _add_tip_frames(model, fingers)
@@ -94,6 +97,7 @@ def load_hand(
         geometry_model=_geometry_model(model, collisions),
         thumb=thumb,
         flags=hand_flags(doc, infos, collisions),
+        transmission=transmission,
     )
 
 

@@ -1,9 +1,11 @@
-"""HandModel: a URDF made into a Pinocchio model, coal collision shapes and an actuation map.
+"""HandModel: a URDF made into a Pinocchio model, coal collision shapes and its transmission.
 
 Couplings are folded in once, as a constant linear map from actuated coordinates to joint
 coordinates: q_joints = S @ q_act + offset. Pinocchio's own mimic support refuses a mimic joint
 that comes before its source; one map for every ordering keeps kinematics, statics and dynamics
 on a single path (J_act = J @ S, tau_act = S.T @ tau, M_act = S.T @ M @ S). build.py makes one.
+`transmission` (transmission.py) owns that map and adds the motors: how they drive the coordinates
+(linear: one per coordinate; linkage fingers: document 003's four-bars), springs and stops.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import pinocchio as pin
 
 from app.core.errors import InvalidInputError
 from app.core.hand.fingers import Finger
+from app.core.hand.transmission import Transmission, linear
 from app.core.plausibility import Flag
 from app.core.urdf import UrdfDoc
 
@@ -86,6 +89,11 @@ class HandModel:
     geometry_model: Any = field(default=None, repr=False)  # pin.GeometryModel: collisions[i] is object i
     thumb: str | None = None  # name of the finger that is the thumb (see app.core.hand.fingers), None: no thumb
     flags: tuple[Flag, ...] = ()  # implausible values of the file (placeholder limits, inertias, mimic ranges)
+    transmission: Transmission = field(default=None, repr=False)  # type: ignore[assignment]  # None: linear S
+
+    def __post_init__(self) -> None:
+        if self.transmission is None:
+            object.__setattr__(self, "transmission", linear(self.actuated_names, self.S, self.offset))
 
     # ---- plausibility -------------------------------------------------------------------------------------------
     def flagged_joints(self, kind: str = "effort") -> set[str]:
@@ -130,6 +138,11 @@ class HandModel:
     def torque_limits(self) -> np.ndarray:
         """(n_act,) motor torque limits, N·m; NaN where unknown."""
         return np.array([np.nan if (e := self.joint(n).effort_limit) is None else e for n in self.actuated_names])
+
+    @property
+    def motor_limits(self) -> np.ndarray:
+        """(n_motors,) N·m, the transmission's motor torque limits (a linkage motor's is its θ1 joint's)."""
+        return cast(np.ndarray, self.torque_limits[self.transmission.drivers])
 
     @property
     def q_neutral(self) -> np.ndarray:
@@ -180,7 +193,7 @@ class HandModel:
 
     def q_joints(self, q_act: np.ndarray) -> np.ndarray:
         """Every movable joint's coordinate (= Pinocchio q), couplings applied."""
-        return cast(np.ndarray, self.S @ np.asarray(q_act, dtype=float) + self.offset)
+        return self.transmission.joints(q_act)
 
     def joint_values(self, q_act: np.ndarray) -> dict[str, float]:
         """{joint name: value} for every movable joint, couplings applied."""
