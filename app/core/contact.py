@@ -20,6 +20,7 @@ import pinocchio as pin
 
 from app.core.budget import checkpoint
 from app.core.defaults import CONTACT_BAND
+from app.core.enveloping import close_linkage_finger
 from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, frames_from_normals
 from app.core.hand import CollisionShape, HandModel
@@ -300,8 +301,10 @@ def close_until_contact(
     Each actuator moves in its closing direction (`app.core.closing.closing_directions`: +1 toward the
     upper limit, −1 toward the lower) and is closed once, even when it drives several fingers, and it
     stops when ANY shape it moves touches (`moved_shapes`). An actuator whose direction is ambiguous is
-    tried both ways when its first way touches nothing. Returns the closed actuated configuration; the
-    object does not move.
+    tried both ways when its first way touches nothing. A finger of a linkage transmission closes through its
+    motor instead (`app.core.enveloping`: the proximal phalanx stops on contact, the distal ones keep
+    wrapping through the linkage and springs). Returns the closed actuated configuration; the object does
+    not move.
     """
     from app.core.closing import closing_directions  # closing imports this module: import here
 
@@ -310,7 +313,12 @@ def close_until_contact(
     data = hand.create_data()
     scene = _scene(hand, obj, None)
     directions = closing_directions(hand)
-    for i in closing_order(hand, fingers or [f.name for f in hand.fingers], q):
+    names = fingers or [f.name for f in hand.fingers]
+    linkages = {f.name: d for d in hand.transmission.linkages for f in hand.fingers if d.joints[0] in f.joints}
+    driven = {i for d in linkages.values() for i in d.index}  # closed by their motor, not joint by joint
+    for i in closing_order(hand, names, q):
+        if i in driven:
+            continue
         shapes = moved_shapes(hand, i)
         if not shapes:
             continue
@@ -320,6 +328,11 @@ def close_until_contact(
             other, touched_other = _close_joint(hand, q, i, -sign, shapes, obj, T, band, data, scene)
             value = other if touched_other else value
         q[i] = value
+    for name in names:  # an underactuated finger: its motor turns, the phalanges stop and wrap (enveloping.py)
+        if name in linkages:
+            q, _ = close_linkage_finger(
+                hand, q, linkages[name], obj, T_world_hand=T, band=band, scene=scene, step=CLOSE_STEP
+            )
     return q
 
 

@@ -328,12 +328,7 @@ def _problem(
         tau_offset = None
         if request.hand_gravity:
             tau_offset = gravity_torques(hand, kin.q, R.T @ np.asarray(request.gravity, dtype=float))
-        joint = dict(
-            J_h=hand_jacobian(contacts, J_points),
-            tau_max=tau_max,
-            tau_offset=tau_offset,
-            joint_names=hand.actuated_names,
-        )
+        joint = hand.transmission.force_terms(kin.q, hand_jacobian(contacts, J_points), tau_offset, tau_max)
     return force_problem(
         contacts, w_ext, p_world_ref=ref, mu=mu, margin=request.margin, f_max=request.force_cap, **joint
     )

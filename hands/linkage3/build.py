@@ -52,12 +52,14 @@ def build() -> Hand:
 TERNARY = 1.18983326  # δ, rad: from o2p2 to o2p3 on the ternary link
 DISTAL_OFFSET = 5.32713721  # ψ3, rad: o3p4 from the distal phalanx's axis
 SPRING_LEVER = 5.0  # mm, assumed: 003's extension springs (N/mm) on a 5 mm lever -> k r² N·m/rad
+SPRING_PRETENSION = 2.0  # mm, assumed: each spring stretched 2 mm at its lower stop -> preload k x r N·m
 
 
 def _linkage(name: str, d: SimpleNamespace) -> dict:
     """A `[[linkages]]` entry: 003's averaged four-bars driving θ1, θ2, θ3 with the springs as torsion."""
     fb, springs = d.fb, d.springs
     torsion = [round(k * (SPRING_LEVER * 1e-3) ** 2, 12) for k in springs]  # N/m · m² = N·m/rad
+    preload = [round(k * SPRING_PRETENSION * SPRING_LEVER * 1e-6, 12) for k in springs]  # N/m · m · m = N·m
     return {
         "finger": name,
         "motor": f"{name}_motor",
@@ -66,7 +68,7 @@ def _linkage(name: str, d: SimpleNamespace) -> dict:
         "phalanges": list(d.Ls),
         "ternary": TERNARY,
         "distal_offset": DISTAL_OFFSET,
-        "springs": [{"stiffness": t, "preload": 0.0} for t in torsion],
+        "springs": [{"stiffness": t, "preload": p} for t, p in zip(torsion, preload, strict=True)],
         "linkage1": {"crank": fb[0], "coupler": fb[1], "rocker": fb[2], "branch": 1},
         "linkage2": {"crank": fb[3], "coupler": fb[4], "rocker": fb[5], "branch": 1},
     }
@@ -145,7 +147,8 @@ def _notes(d: SimpleNamespace) -> list[str]:
         "o2o3p4p3), the springs and the finger motor's input link o1p1 are not URDF joints: each finger's "
         "`[[linkages]]` entry gives 003's averaged a1, b1, c1, a2, b2, c2, the ternary angle δ and distal "
         "offset ψ3 that 003 leaves undefined (chosen in app/core/linkage/document003.py), and the springs "
-        f"(003's 1, 0.7, 1.2 N/mm on an assumed {SPRING_LEVER:g} mm lever, no preload). The motor `<f>_motor` "
+        f"(003's 1, 0.7, 1.2 N/mm on an assumed {SPRING_LEVER:g} mm lever, pretensioned by an assumed "
+        f"{SPRING_PRETENSION:g} mm so that the free finger swings as one body). The motor `<f>_motor` "
         "turns o1p1 with 003's T_o1p1 = 1000 N·mm = 1.0 N·m (θ1's torque limit); θ2 and θ3 are `passive`: "
         "their torques are fixed by the springs and the linkage, never free motors. URDF effort on the passive "
         "joints = 1.0 N·m is not used by the grasp-force solver.",
@@ -250,6 +253,21 @@ def _preset(h: Hand, d: SimpleNamespace) -> None:
         "θ1 = 70° (fingers leaning out), sphere 3 mm above the palm at the 120° layout's centre; closing "
         "θ1 brings the proximal phalanges onto it first, then θ2, θ3 wrap. Palm up: weight along −z.",
         mu=h.p("friction coefficient, phalanges on the sphere", 0.5, "-", "assumed (003 states no μ)"),
+    )
+    rest = h.p("sphere clearance above the palm, resting case", 0.5, "mm", "assumed (within the 1 mm contact band)")
+    h.add_preset(
+        "sphere35_on_palm",
+        "sphere",
+        [d.sph],
+        d.sph_m,
+        (d.c, 0.0, d.z_pt + d.sph + rest),
+        np.eye(3),
+        open_q,
+        ["thumb", "left", "right"],
+        "sphere35 resting on the palm (0.5 mm, within the contact band): the enveloping fingers press it onto "
+        "the palm, which carries what their squeeze pushes down. Without the palm (sphere35) the passive "
+        "joints' springs and linkages fix the phalanx forces and the motors would need far more than 1 N·m.",
+        mu=0.5,
     )
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.core.errors import InvalidInputError
 from app.core.gfo import object_wrench
 from app.core.grasp import grasp_matrix
 from app.core.library import get_hand, list_hands
@@ -93,6 +94,12 @@ def test_tri8_document_sphere_is_solved_by_the_iterative_method():
 
 @pytest.mark.parametrize(("hand_id", "p"), list(document_grasps()))
 def test_every_document_grasp_is_solved_or_the_iterative_method_says_why_not(hand_id: str, p: GraspPreset):
+    hand = get_hand(hand_id)
+    if hand.transmission.passive:  # document 000's method has no passive-joint rows: refused, naming them
+        with pytest.raises(InvalidInputError, match="passive-joint") as err:
+            iterative_plan(hand_id, p)
+        assert all(name in err.value.message for name in hand.transmission.passive_names())
+        return
     request, plan = iterative_plan(hand_id, p)
     assert plan.contacts, "closing touches the object"
     free = socp_without_torque_limits(plan, request, p)

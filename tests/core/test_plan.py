@@ -68,7 +68,16 @@ def test_closing_on_the_documents_object_gives_a_checked_plan(hand_id, name):
         assert plan.closure.closed == (plan.epsilon.value > 0)
     else:
         assert plan.reason  # an infeasible plan says why
-    assert np.allclose(recomputed_torques(plan, hand), f.joint_torque, atol=1e-9)
+    # the motors' torques through the transmission, the springs and any stop reactions balance J^T f on every
+    # coordinate (linear hands: the motor torques are J^T f itself)
+    transmission = hand.transmission
+    reactions = np.zeros(hand.n_act)
+    reactions[[hand.actuated_names.index(n) for n in f.passive_names]] = f.passive_reaction
+    balance = transmission.coordinate_torques(plan.q, f.joint_torque) + reactions
+    assert np.allclose(recomputed_torques(plan, hand), balance, atol=1e-9)
+    if plan.status == "feasible":  # off its stops, a passive joint is balanced by its spring and linkage alone
+        _, _, stops, _ = transmission.statics(plan.q)
+        assert np.all(np.abs(f.passive_reaction[stops == 0]) < 1e-9)
     world = np.einsum("mij,mj->mi", np.stack([c.R_world_contact for c in plan.contacts]), f.f_contact[:, :3])
     assert np.allclose(world, f.f_world, atol=1e-12)
 

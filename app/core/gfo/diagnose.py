@@ -16,7 +16,8 @@ def diagnose(p: ForceProblem, full: SocpRun | None = None) -> tuple[tuple[str, .
     Friction comes first: if the cones alone (no hand limits) cannot hold the load, the cause is
     'friction' ('geometry' if even free tangential forces cannot). Otherwise the hand's limits are
     at fault: each of 'torque' / 'force_cap' whose relaxation alone restores feasibility (both if
-    only relaxing both does).
+    only relaxing both does). An underactuated hand's passive joints are physics, not limits: they are the
+    cause ('transmission') only when relaxing the hand's limits fails and relaxing them too succeeds.
     """
     hand = [fam for fam, on in (("torque", p.torque_mask.any()), ("force_cap", p.cap_mask.any())) if on]
     full = full if full is not None else socp.run_socp(p, "min_normal")  # the failed main solve, when it was this one
@@ -31,6 +32,12 @@ def diagnose(p: ForceProblem, full: SocpRun | None = None) -> tuple[tuple[str, .
         reason = f"force_cap: normal_budget {p.normal_budget:.4g} N is below the least total normal force {total:.4g} N"
         return ("force_cap",), (), reason, full.f
     if not (socp.run_socp(p, "min_normal", frozenset(hand)) if hand else full).ok:
+        if p.n_passive and (moved := socp.run_socp(p, "min_normal", frozenset([*hand, "transmission"]))).ok:
+            reason = (
+                "transmission: the passive joints' springs and linkages cannot balance these contacts within the "
+                f"friction cones ({', '.join(p.passive_names)}): the fingers would keep moving"
+            )
+            return ("transmission",), (), reason, moved.f
         free = socp.run_socp(p, "min_normal", frozenset(FAMILIES))
         if not free.ok:
             reason = "geometry: the contacts cannot balance the external wrench even with free tangential forces"

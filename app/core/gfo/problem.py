@@ -4,6 +4,10 @@ Sign conventions (see grasp.py): f is the force the hand applies to the object, 
 equilibrium is G f = -w_ext, w_ext the external wrench on the object (weight + disturbance) about
 `p_world_ref`; the motor torques are tau = tau_offset + J_h^T f, tau_offset e.g. the hand's own gravity
 torques, and must satisfy |tau| <= tau_max on joints with a known (finite) limit.
+
+An underactuated hand (a linkage transmission, `app.core.hand.transmission`) adds passive rows: each
+passive joint's balance leaves a stop reaction s = J_p^T f + tau_p that must be 0 (the spring and the
+linkage fix the joint's torque: an equality, not a free motor), >= 0 on its lower stop, <= 0 on its upper.
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -56,6 +60,32 @@ class ForceProblem:
     """N, bound on the total normal force; needed by 'max_margin' unless every contact has f_max."""
     joint_names: tuple[str, ...] = ()
     """Names of the n actuated joints (defaults to q0, q1, ...)."""
+    J_p: np.ndarray | None = None
+    """(k m, e) passive rows: a passive joint's stop reaction is J_p^T f + tau_p (N m); None = none."""
+    tau_p: np.ndarray | None = None
+    """(e,) N m, the reactions' constant part (springs, gravity)."""
+    stops: np.ndarray | None = None
+    """(e,) 0: reaction = 0 (equality), +1: >= 0 (on the lower stop), -1: <= 0 (on the upper stop)."""
+    passive_names: tuple[str, ...] = ()
+    """Names of the e passive joints."""
+
+    @property
+    def n_passive(self) -> int:
+        return 0 if self.J_p is None else self.J_p.shape[1]
+
+    def passive_reaction(self, f: np.ndarray) -> np.ndarray:
+        """(e,) N m, each passive joint's stop reaction J_p^T f + tau_p for forces f (k m,)."""
+        if self.J_p is None or self.tau_p is None:
+            return np.zeros(0)
+        return cast(np.ndarray, self.J_p.T @ np.asarray(f, dtype=float).reshape(-1) + self.tau_p)
+
+    def passive_violation(self, f: np.ndarray) -> float:
+        """N m, how far forces f break the passive rows (0: every passive joint is balanced)."""
+        if self.stops is None:
+            return 0.0
+        s = self.passive_reaction(f)
+        bad = np.where(self.stops == 0, np.abs(s), np.maximum(0.0, -self.stops * s))
+        return float(np.max(bad, initial=0.0))
 
     @property
     def n_contacts(self) -> int:
@@ -139,6 +169,10 @@ def force_problem(
     f_max: npt.ArrayLike | None = None,
     normal_budget: float | None = None,
     joint_names: Sequence[str] | None = None,
+    J_p: npt.ArrayLike | None = None,
+    tau_p: npt.ArrayLike | None = None,
+    stops: npt.ArrayLike | None = None,
+    passive_names: Sequence[str] = (),
 ) -> ForceProblem:
     """Validate inputs and build a ForceProblem from contacts (see ForceProblem for the fields)."""
     m = len(contacts)
@@ -166,7 +200,33 @@ def force_problem(
         f_max=fcap,
         normal_budget=normal_budget,
         joint_names=names,
+        **_passive_data(J_p, tau_p, stops, passive_names, G.shape[1]),
     )
+
+
+def _passive_data(
+    J_p: npt.ArrayLike | None,
+    tau_p: npt.ArrayLike | None,
+    stops: npt.ArrayLike | None,
+    names: Sequence[str],
+    n_rows: int,
+) -> dict[str, Any]:
+    if J_p is None:
+        return {}
+    J = np.asarray(J_p, dtype=float)
+    if J.ndim != 2 or J.shape[0] != n_rows or not np.all(np.isfinite(J)):
+        raise InvalidInputError(f"J_p must be a finite ({n_rows}, e) matrix, got shape {J.shape}", field="J_p")
+    e = J.shape[1]
+    if e == 0:
+        return {}
+    s = np.zeros(e) if stops is None else _vector(stops, e, "stops")
+    if not np.all(np.isin(s, (-1.0, 0.0, 1.0))):
+        raise InvalidInputError("stops must be 0, 1 or -1 per passive joint", field="stops")
+    labels = tuple(names) if names else tuple(f"p{j}" for j in range(e))
+    if len(labels) != e:
+        raise InvalidInputError(f"passive_names must name all {e} passive joints", field="passive_names")
+    t = np.zeros(e) if tau_p is None else _vector(tau_p, e, "tau_p")
+    return {"J_p": J, "tau_p": t, "stops": s, "passive_names": labels}
 
 
 def _joint_data(

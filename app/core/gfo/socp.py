@@ -19,7 +19,7 @@ from scipy.linalg import lapack
 from app.core.errors import InvalidInputError
 from app.core.gfo.problem import ForceProblem
 
-FAMILIES = ("friction", "torque", "force_cap")
+FAMILIES = ("friction", "torque", "force_cap", "transmission")
 """Constraint families a program can relax (`run_socp(relax=...)`)."""
 
 
@@ -139,6 +139,9 @@ class _Program:
             self.pattern = pattern = p.J_h[:, self.torque] != 0
             self.torque_variables = _use_torque_variables(int(pattern.sum()), k, n_tau)
         self.cap = p.cap_mask if "force_cap" not in relax else np.zeros(m, bool)
+        stops = p.stops if p.stops is not None and "transmission" not in relax else np.zeros(0)
+        self.peq, self.pstop = stops == 0, stops != 0  # passive rows: equalities, stop inequalities
+        self.stop_sign = stops[self.pstop]
         self.friction = "friction" not in relax
         implied = self.friction and objective != "max_margin"
         self.unilateral = ~(implied & (p.mu > 0))
@@ -157,8 +160,9 @@ class _Program:
         self.n_eq = 6 if self.basis is None else self.basis.shape[1]
         # first row of each block
         n_cap = int(self.cap.sum())
-        self.n_zero = self.n_eq + (n_tau if self.torque_variables else 0)
-        self.r_up = self.n_zero
+        self.r_tau = self.n_eq + int(self.peq.sum())  # first torque-variable row (after the passive equalities)
+        self.n_zero = self.r_tau + (n_tau if self.torque_variables else 0)
+        self.r_up = self.n_zero + int(self.pstop.sum())  # stop rows sit between the zero block and r_up
         self.r_down = self.r_up + n_tau
         self.r_e = self.r_down + n_tau
         self.r_cap = self.r_e + (n_tau if objective == "min_torque_excess" else 0)
@@ -177,6 +181,9 @@ class _Program:
             p.model,
             p.n_joints,
             self.n_eq,
+            self.peq.tobytes(),
+            self.pstop.tobytes(),
+            self.stop_sign.tobytes(),
             self.torque.tobytes(),
             self.cap.tobytes(),
             pattern,
@@ -197,7 +204,8 @@ class _Program:
             mask[rows, cols] = True
 
         normals = np.arange(m) * k + 2
-        mask[: self.n_eq, :nf] = True
+        mask[: self.r_tau, :nf] = True  # equilibrium and passive equalities: dense over the forces
+        mask[self.n_zero : self.r_up, :nf] = True  # passive stop rows
         if self.objective == "max_load":
             mask[: self.n_eq, extra] = True
         up, down = np.arange(self.r_up, self.r_down), np.arange(self.r_down, self.r_e)
@@ -205,8 +213,8 @@ class _Program:
         if n_tau and self.torque_variables:
             assert pattern is not None  # set whenever n_tau > 0
             tau = np.arange(nf, nf + n_tau)
-            mask[self.n_eq : self.n_zero, :nf] = pattern.T  # J_h^T f - tau = -tau_offset
-            put(np.arange(self.n_eq, self.n_zero), tau, -1.0)
+            mask[self.r_tau : self.n_zero, :nf] = pattern.T  # J_h^T f - tau = -tau_offset
+            put(np.arange(self.r_tau, self.n_zero), tau, -1.0)
             put(up, tau, 1.0)  # tau <= tau_max
             put(down, tau, -1.0)  # -tau <= tau_max
         elif n_tau:
@@ -251,13 +259,21 @@ class _Program:
         b[:n_eq] = -p.w_ext if U is None else -(U.T @ p.w_ext)
         if self.objective == "max_load":
             A[:n_eq, self.extra] = self.load if U is None else U.T @ self.load
+        if self.peq.size:  # passive rows: J_p^T f + tau_p = 0, or its sign on a stop
+            assert p.J_p is not None and p.tau_p is not None  # stops come with J_p
+            Jp, tp = p.J_p.T, p.tau_p
+            A[n_eq : self.r_tau, :nf] = Jp[self.peq]
+            b[n_eq : self.r_tau] = -tp[self.peq]
+            sign = self.stop_sign[:, None]  # +1: J_p^T f + tau_p >= 0, i.e. -(J_p^T f) <= tau_p
+            A[self.n_zero : self.r_up, :nf] = -sign * Jp[self.pstop]
+            b[self.n_zero : self.r_up] = self.stop_sign * tp[self.pstop]
         if self.n_tau:
             assert p.J_h is not None and p.tau_max is not None and p.tau_offset is not None  # limited joints
             Jt = p.J_h.T[self.torque]
             tmax, toff = p.tau_max[self.torque], p.tau_offset[self.torque]
             if self.torque_variables:
-                A[n_eq : self.n_zero, :nf] = Jt
-                b[n_eq : self.n_zero] = -toff
+                A[self.r_tau : self.n_zero, :nf] = Jt
+                b[self.r_tau : self.n_zero] = -toff
                 b[self.r_up : self.r_down] = b[self.r_down : self.r_e] = tmax
             else:
                 A[self.r_up : self.r_down, :nf] = Jt

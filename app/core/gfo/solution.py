@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -66,6 +66,10 @@ class ForceSolution:
     """Interior-point iterations (socp, main solve) or scalings of alpha (iterative)."""
     solve_time: float
     """s, wall time of the whole solve including diagnosis."""
+    passive_names: tuple[str, ...] = ()
+    """(e,) an underactuated hand's passive joints (see ForceProblem.J_p)."""
+    passive_reaction: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """(e,) N m, each passive joint's stop reaction (0 off its stops: the springs and linkage balance it)."""
 
     @property
     def feasible(self) -> bool:
@@ -132,4 +136,6 @@ def force_solution(
         force_cap_excess=0.0 if p.f_max is None else max(0.0, float(np.max(fn - p.f_max))),
         iterations=int(iterations),
         solve_time=time.perf_counter() - start,
+        passive_names=p.passive_names,
+        passive_reaction=p.passive_reaction(fc.reshape(-1)),
     )

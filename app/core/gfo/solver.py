@@ -42,6 +42,12 @@ def solve(
     if method == "socp":
         return _solve_socp(problem, objective, start, diagnose)
     if method == "iterative":
+        if problem.n_passive:
+            raise InvalidInputError(
+                "method 'iterative' (document 000) has no passive-joint constraints, which this underactuated "
+                f"hand needs ({', '.join(problem.passive_names)}); use 'socp'",
+                field="method",
+            )
         return solve_iterative(problem, alpha0, beta, max_iter, start)
     raise InvalidInputError(f"unknown force method {method!r}; valid: {', '.join(METHODS)}", field="method")
 

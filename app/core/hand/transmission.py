@@ -23,7 +23,7 @@ is at a dead point raise UnassemblableError / SingularConfigurationError (never 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -164,6 +164,32 @@ class Transmission:
             elif q[i] >= d.finger.upper[j] - STOP_TOLERANCE:
                 stops[r] = -1.0
         return P, E, stops, self.spring_torques(q)
+
+    def force_terms(
+        self, q: np.ndarray, J_h: np.ndarray, tau_offset: np.ndarray | None, tau_max: np.ndarray
+    ) -> dict[str, Any]:
+        """The hand arguments of `app.core.gfo.force_problem` for a grasp at q: J_h (k m, n_q) the contact
+        Jacobian over the coordinates, tau_offset (n_q,) N·m or None, tau_max (n_q,) N·m per coordinate.
+
+        Linear: those arrays as they are (today's problem). Linkage: the motors' rows, t = P (J_hᵀ f +
+        tau_offset + τ_s) bounded by the motors' limits (their θ1 coordinate's), and one passive row per
+        spring-loaded joint, J_p = J_h Eᵀ, tau_p = E (tau_offset + τ_s), with its stop sign (`statics`)."""
+        names = [self.coordinates[i] for i in range(self.n_q)]
+        if not self.linkages:
+            return {"J_h": J_h, "tau_max": tau_max, "tau_offset": tau_offset, "joint_names": tuple(names)}
+        P, E, stops, tau_s = self.statics(q)
+        base = (np.zeros(self.n_q) if tau_offset is None else np.asarray(tau_offset, dtype=float)) + tau_s
+        rows = [i for d in self.linkages if d.mode == "enveloping" for i in d.index[1:]]
+        return {
+            "J_h": J_h @ P.T,
+            "tau_max": np.asarray(tau_max, dtype=float)[self.drivers],
+            "tau_offset": P @ base,
+            "joint_names": self.motors,
+            "J_p": J_h @ E.T,
+            "tau_p": E @ base,
+            "stops": stops,
+            "passive_names": tuple(names[i] for i in rows),
+        }
 
     # ---- free motion --------------------------------------------------------------------------------------
     def free_configuration(self, motors: np.ndarray, q: np.ndarray) -> np.ndarray:

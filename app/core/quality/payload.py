@@ -86,7 +86,12 @@ def max_payload(
     if _carried_for_free(problem, unit, position_tolerance):
         return PayloadResult("unbounded", math.inf, math.inf, (), (), _FREE_REASON, None)
     weight = float(run.x[-1])
-    present = {"friction": True, "torque": bool(problem.torque_mask.any()), "force_cap": bool(problem.cap_mask.any())}
+    present = {
+        "friction": True,
+        "torque": bool(problem.torque_mask.any()),
+        "force_cap": bool(problem.cap_mask.any()),
+        "transmission": problem.n_passive > 0,
+    }
     limiting = tuple(fam for fam in FAMILIES if present[fam] and _relaxing_helps(problem, unit, fam, weight))
     loaded = force_solution(_with_load(problem, weight * unit), run.f, "socp", run.iterations, 0.0)
     joints = tuple(n for n, u in zip(loaded.joint_names, loaded.torque_utilisation, strict=True) if u >= 1 - 1e-5)
@@ -104,7 +109,8 @@ _FREE_REASON = (
 
 def _carried_for_free(p: ForceProblem, unit: np.ndarray, lever: float = 0.0) -> bool:
     """Whether the program max s has a recession direction with ds = 1: some df in the friction cones
-    with G df = -unit, J_h^T df = 0 on the torque-limited joints and df_n = 0 where f_n is capped.
+    with G df = -unit, J_h^T df = 0 on the torque-limited joints, J_p^T df = 0 on the passive ones and df_n = 0
+    where f_n is capped.
 
     Adding t df to a feasible force raises the load by t and keeps every constraint, so a feasible
     grasp then holds any load. `lever` (m) relaxes the moment balance to |G_m df + unit_m| <= lever
@@ -119,6 +125,9 @@ def _carried_for_free(p: ForceProblem, unit: np.ndarray, lever: float = 0.0) -> 
         limited = p.torque_mask & p.touched_mask
         rows.append(p.J_h[:, limited].T)
         rhs.append(np.zeros(int(limited.sum())))
+    if p.J_p is not None:  # an underactuated hand's passive joints must stay balanced (stops: kept too)
+        rows.append(p.J_p.T)
+        rhs.append(np.zeros(p.n_passive))
     capped = np.flatnonzero(p.cap_mask)
     if capped.size:
         rows.append(np.eye(nf)[normals[capped]])
