@@ -23,7 +23,11 @@ from app.core.presets import GraspPreset, grasp_preset, grasp_presets, read_pres
 from app.core.quality import min_friction
 
 HANDS = ("tri8", "quad4", "tri9", "linkage3", "dhmn5")
-EXPECTED_INFEASIBLE = {("quad4", "cylinder3kg_friction")}
+# preset -> a joint (or motor) it names as over its limit. linkage3's sphere35 floats 3 mm above the palm: the
+# passive joints' springs and linkages fix the phalanx forces, whose squeeze pushes the sphere down (the medial
+# and distal contacts are above its equator), so the motors would need ~3.7 N·m of their 1 N·m (its
+# sphere35_on_palm, resting on the palm, is held)
+EXPECTED_INFEASIBLE = {("quad4", "cylinder3kg_friction"): "index_mcp", ("linkage3", "sphere35"): "thumb_motor"}
 
 
 def presets():
@@ -49,7 +53,8 @@ def test_the_document_object_is_held_under_its_load_case(hand_id: str, p: GraspP
     assert {c.finger for c in plan.contacts if c.finger} == set(p.fingers), "every finger of the grasp touches"
     if (hand_id, p.name) in EXPECTED_INFEASIBLE:
         assert plan.status == "infeasible" and "torque" in f.causes, plan.reason
-        assert "index_mcp" in f.limiting_joints and "index_mcp" in plan.reason
+        joint = EXPECTED_INFEASIBLE[hand_id, p.name]
+        assert joint in f.limiting_joints and joint in plan.reason
         return
     assert plan.status == "feasible", plan.reason
     weight = p.mass * 9.81
