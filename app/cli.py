@@ -26,6 +26,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from app.storage.handfiles import hand_tables
 
     urdf = Path(args.path)
+    if urdf.is_dir():  # a hand's folder (hands/<id>/): its one URDF
+        found = sorted(urdf.glob("*.urdf"))
+        if len(found) != 1:
+            print(f"error: {urdf} holds {len(found)} .urdf files; name one", file=sys.stderr)
+            return 2
+        urdf = found[0]
     try:
         tables, toml_path = hand_tables(urdf, urdf.parent)  # a hand.toml beside the URDF, read as an upload's
         hand = load_hand(urdf, metadata=tables or None)
@@ -53,7 +59,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("hands", help="list the hand library").set_defaults(func=_cmd_hands)
     check = sub.add_parser("check", help="load any URDF and print what the workbench sees")
-    check.add_argument("path", help="a URDF file (meshes next to it, or in its ROS package: package://<name>/...)")
+    check.add_argument(
+        "path",
+        help="a URDF file or a hand's folder holding one (meshes next to it, or in its ROS package: package://<name>/...)",
+    )
     check.set_defaults(func=_cmd_check)
     serve = sub.add_parser("serve", help="run the web server: API, landing page and workbench on one port")
     serve.add_argument("--host", help="interface to bind (env HANDBENCH_HOST, default 127.0.0.1)")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from app.core.hand import HandModel
 
 
@@ -25,6 +27,45 @@ def closing_lines(hand: HandModel) -> list[str]:
         detail = f"  ({'; '.join(clues)})" if clues and d.direction else ""
         sign = {1: "+1", -1: "-1"}.get(d.direction, "0")
         lines.append(f"  {d.joint:24s} {sign:>2s}  {d.evidence}{detail}")
+    return lines
+
+
+def _mm(value: object) -> float:
+    """m -> mm of a one-design length (a hand's four-bar lengths are floats)."""
+    return 1e3 * float(np.asarray(value, dtype=float))
+
+
+def transmission_lines(hand: HandModel) -> list[str]:
+    """The transmission (app.core.hand.transmission): its motors, what each drives, the passive joints' springs
+    and stops, and each linkage finger's four-bars."""
+    t = hand.transmission
+    if t.kind == "linear":
+        return ["", f"transmission: linear ({t.n_motors} motors, one per actuated joint; couplings as listed above)"]
+    lines = [
+        "",
+        f"transmission: {t.kind} ({t.n_motors} motors, {len(t.passive)} passive joints)",
+        f"  {'motor':22s} {'torque limit':>14s}  drives",
+    ]
+    for name, limit, driver in zip(t.motors, hand.motor_limits, t.drivers, strict=True):
+        drive = next((d for d in t.linkages if d.motor == name), None)
+        what = t.coordinates[driver] if drive is None else f"{', '.join(drive.joints)} ({drive.mode} mode)"
+        lines.append(f"  {name:22s} {_limit(None if math.isnan(limit) else float(limit)):>14s}  {what}")
+    for d in t.linkages:
+        f = d.finger
+        bars = ", ".join(
+            f"{label} crank/coupler/rocker {_mm(b.crank):.2f}/{_mm(b.coupler):.2f}/{_mm(b.rocker):.2f} mm on "
+            f"{_mm(b.ground):.1f} mm (branch {b.branch:+d})"
+            for label, b in (("linkage1", f.linkage1), ("linkage2", f.linkage2))
+        )
+        delta, psi3 = (math.degrees(_mm(x) * 1e-3) for x in (f.ternary, f.distal_offset))
+        lines.append(f"  {d.motor}: {bars}; δ = {delta:.3f}°, ψ3 = {psi3:.3f}°")
+        for k, joint in enumerate(d.joints):
+            s = f.springs[k]
+            kind = "passive" if k else "driven"
+            lines.append(
+                f"    {joint:22s} {kind:8s} spring {s.stiffness:.4g} N·m/rad, preload {s.preload:.4g} N·m; "
+                f"stops [{math.degrees(f.lower[k]):.1f}, {math.degrees(f.upper[k]):.1f}]°"
+            )
     return lines
 
 
@@ -64,6 +105,7 @@ def check_lines(hand: HandModel) -> list[str]:
     lines.append(f"collision shapes: {len(hand.collisions)} ({', '.join(sorted({c.kind for c in hand.collisions}))})")
     if hand.sensors:
         lines.append(f"sensor sites: {len(hand.sensors)}")
+    lines += transmission_lines(hand)
     lines += closing_lines(hand)
     lines += ["", f"problems found: {len(hand.problems)}"]
     lines += [f"  - {p}" for p in hand.problems]

@@ -10,6 +10,7 @@ by coal, and for linear hands the identity (one motor per coordinate, today's nu
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -265,3 +266,18 @@ def test_an_upload_may_carry_linkages():
     tables = read_tables(HANDS_DIR / "linkage3" / "hand.toml")
     h = load_hand(HANDS_DIR / "linkage3" / "linkage3.urdf", metadata=tables)
     assert h.transmission.kind == "linkage" and len(h.transmission.linkages) == 3
+
+
+def test_check_reports_the_transmission(capsys):
+    """`handbench check hands/linkage3` (a hand's folder) lists the motors, the passive joints and the springs."""
+    from app.cli import main
+
+    assert main(["check", str(HANDS_DIR / "linkage3")]) == 0
+    out = capsys.readouterr().out
+    assert "transmission: linkage (4 motors, 6 passive joints)" in out
+    for f in FINGERS:
+        assert re.search(rf"^  {f}_motor\s+1 N·m  {f}_theta1, {f}_theta2, {f}_theta3 \(enveloping mode\)$", out, re.M)
+        assert re.search(rf"^    {f}_theta2\s+passive  spring 0.0175 N·m/rad, preload 0.007 N·m", out, re.M)
+    assert "linkage1 crank/coupler/rocker 32.92/40.57/17.82 mm on 45.0 mm" in out  # 003's Table 2 average
+    assert main(["check", str(HANDS_DIR / "tri8" / "tri8.urdf")]) == 0
+    assert "transmission: linear" in capsys.readouterr().out
