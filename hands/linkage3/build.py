@@ -234,26 +234,14 @@ def _finger_meta(h: Hand, name: str, T: float) -> None:
 
 
 def _preset(h: Hand, d: SimpleNamespace) -> None:
-    """003's medium sphere at the centre of the 120° layout, fingers leaning out."""
+    """003's medium sphere at the centre of the 120° layout, fingers leaning out: resting on the palm (first:
+    the one the workbench opens with) and 3 mm above it."""
     open_q = {}
     for j in h.movable():
         if j.mimic:
             continue
         open_q[j.name] = 60 * DEG if j.name == "palm_left" else (d.t1[0] if j.name.endswith("theta1") else 0.0)
-    h.add_preset(
-        "sphere35",
-        "sphere",
-        [d.sph],
-        d.sph_m,
-        (d.c, 0.0, d.z_pt + d.sph + d.gap),
-        np.eye(3),
-        open_q,
-        ["thumb", "left", "right"],
-        "003's medium sphere (R = 35 mm) for an enveloping grasp: palm at 60° (three-finger opposing), "
-        "θ1 = 70° (fingers leaning out), sphere 3 mm above the palm at the 120° layout's centre; closing "
-        "θ1 brings the proximal phalanges onto it first, then θ2, θ3 wrap. Palm up: weight along −z.",
-        mu=h.p("friction coefficient, phalanges on the sphere", 0.5, "-", "assumed (003 states no μ)"),
-    )
+    mu = h.p("friction coefficient, phalanges on the sphere", 0.5, "-", "assumed (003 states no μ)")
     rest = h.p("sphere clearance above the palm, resting case", 0.5, "mm", "assumed (within the 1 mm contact band)")
     h.add_preset(
         "sphere35_on_palm",
@@ -267,7 +255,22 @@ def _preset(h: Hand, d: SimpleNamespace) -> None:
         "sphere35 resting on the palm (0.5 mm, within the contact band): the enveloping fingers press it onto "
         "the palm, which carries what their squeeze pushes down. Without the palm (sphere35) the passive "
         "joints' springs and linkages fix the phalanx forces and the motors would need far more than 1 N·m.",
-        mu=0.5,
+        mu=mu,
+    )
+
+    h.add_preset(
+        "sphere35",
+        "sphere",
+        [d.sph],
+        d.sph_m,
+        (d.c, 0.0, d.z_pt + d.sph + d.gap),
+        np.eye(3),
+        open_q,
+        ["thumb", "left", "right"],
+        "003's medium sphere (R = 35 mm) for an enveloping grasp: palm at 60° (three-finger opposing), "
+        "θ1 = 70° (fingers leaning out), sphere 3 mm above the palm at the 120° layout's centre; closing "
+        "θ1 brings the proximal phalanges onto it first, then θ2, θ3 wrap. Palm up: weight along −z.",
+        mu=mu,
     )
 
 

@@ -80,7 +80,9 @@ def test_one_entry_per_object_the_document_s_when_it_is_one() -> None:
             own = objects.own_presets(hand).get(entry)
             obj = own.grasp_object() if own is not None else preset(entry)
             shapes.append((obj.kind, tuple(round(s * 1e6) for s in obj.size)))
-        assert len(shapes) == len(set(shapes)) or hand_id == "quad4", (hand_id, entries)
+        # quad4 and linkage3 have two load cases of one object (quad4's cylinder with two μ; linkage3's sphere
+        # resting on the palm and 3 mm above it)
+        assert len(shapes) == len(set(shapes)) or hand_id in ("quad4", "linkage3"), (hand_id, entries)
     tri8 = objects.choices(get_hand("tri8"))
     assert "sphere60 (document)" in tri8 and "sphere60" not in tri8
     dhmn5 = objects.choices(get_hand("dhmn5"))
