@@ -244,7 +244,7 @@ def flexion_joints(hand: HandModel, finger: str, q: np.ndarray) -> list[int]:
     for name in chain:
         row = hand.joint_names.index(name)
         for i in cols:
-            if hand.S[row, i] != 0.0:
+            if hand.transmission.S[row, i] != 0.0:
                 order.setdefault(i, f.joints.index(name))
     return sorted(order, key=order.__getitem__)
 
@@ -254,7 +254,7 @@ _moved_shapes: PerHand[dict[int, list[int]]] = PerHand(lambda hand: {})  # hand 
 
 def moved_shapes(hand: HandModel, actuated_index: int) -> list[int]:
     """Indices into `hand.collisions` of every shape an actuator moves (GraspIt!'s rule): the shapes on
-    links distal to ANY joint whose column of the actuation map `hand.S` is nonzero for it, across all
+    links distal to ANY joint whose column of the actuation map `hand.transmission.S` is nonzero for it, across all
     fingers (a gripper's one motor moves both jaws and their linkages)."""
     cache = _moved_shapes(hand)
     if actuated_index not in cache:
@@ -264,7 +264,7 @@ def moved_shapes(hand: HandModel, actuated_index: int) -> list[int]:
             children.setdefault(j.parent, []).append(j.child)
         driven = {
             hand.doc.joint(n).child
-            for n, s in zip(hand.joint_names, hand.S[:, actuated_index], strict=True)
+            for n, s in zip(hand.joint_names, hand.transmission.S[:, actuated_index], strict=True)
             if s != 0.0
         }
         links, todo = set(), list(driven)
@@ -408,7 +408,7 @@ def moved_speeds(hand: HandModel, actuated_index: int) -> np.ndarray:
     if actuated_index not in cache:
         assert hand.doc is not None  # load_hand keeps the parsed URDF
         into = {j.child: j for j in hand.doc.joints}  # link -> the joint that carries it
-        column = dict(zip(hand.joint_names, hand.S[:, actuated_index], strict=True))
+        column = dict(zip(hand.joint_names, hand.transmission.S[:, actuated_index], strict=True))
         speeds = []
         for k in moved_shapes(hand, actuated_index):
             shape = hand.collisions[k]

@@ -45,10 +45,12 @@ def _vec(hand: HandModel, x: npt.ArrayLike, what: str) -> np.ndarray:
 
 
 def gravity_torques(hand: HandModel, q: np.ndarray, gravity: npt.ArrayLike = GRAVITY) -> np.ndarray:
-    """(n_act,) N·m the motors must deliver to hold the hand still against gravity."""
+    """(n_act,) N·m on the actuated coordinates that hold the hand still against gravity: the motors' torques
+    for a linear transmission (a linkage hand's motors: `hand.transmission.force_terms`)."""
     model = _model(hand, gravity)
     return cast(
-        np.ndarray, hand.S.T @ pin.computeGeneralizedGravity(model, _data(model), hand.q_joints(hand.check_q(q)))
+        np.ndarray,
+        hand.transmission.S.T @ pin.computeGeneralizedGravity(model, _data(model), hand.q_joints(hand.check_q(q))),
     )
 
 
@@ -65,7 +67,7 @@ def inverse_dynamics(
         raise InvalidInputError("trajectory contains NaN or inf", field="trajectory")
     model = _model(hand, gravity)
     data = _data(model)
-    S = hand.S
+    S = hand.transmission.S
     return np.array(
         [S.T @ pin.rnea(model, data, hand.q_joints(q), S @ v, S @ a) for q, v, a in zip(Q, V, A, strict=True)]
     )
@@ -75,7 +77,7 @@ def mass_matrix(hand: HandModel, q: np.ndarray) -> np.ndarray:
     """(n_act, n_act) kg·m^2, M_a = S^T M S."""
     M = pin.crba(hand.model, _data(hand.model), hand.q_joints(hand.check_q(q)))
     M = np.triu(M) + np.triu(M, 1).T
-    return cast(np.ndarray, hand.S.T @ M @ hand.S)
+    return cast(np.ndarray, hand.transmission.S.T @ M @ hand.transmission.S)
 
 
 def forward_dynamics(
@@ -84,13 +86,13 @@ def forward_dynamics(
     """(n_act,) accelerations rad/s^2 for motor torques tau, couplings respected."""
     q, v, tau = _vec(hand, q, "q"), _vec(hand, v, "v"), _vec(hand, tau, "tau")
     model = _model(hand, gravity)
-    nle = pin.nonLinearEffects(model, _data(model), hand.q_joints(q), hand.S @ v)
+    nle = pin.nonLinearEffects(model, _data(model), hand.q_joints(q), hand.transmission.S @ v)
     M = mass_matrix(hand, q)
     try:
         L = np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
         raise SingularConfigurationError("the mass matrix is singular: some actuated joint moves no mass") from None
-    return np.linalg.solve(L.T, np.linalg.solve(L, tau - hand.S.T @ nle))
+    return np.linalg.solve(L.T, np.linalg.solve(L, tau - hand.transmission.S.T @ nle))
 
 
 def step(

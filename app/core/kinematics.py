@@ -44,7 +44,7 @@ class Kinematics:
     def frame_jacobian(self, frame: str) -> np.ndarray:
         """(6, n_act) spatial Jacobian of a frame's origin, linear rows first, base-frame axes."""
         J = pin.getFrameJacobian(self.hand.model, self.data, self.hand.frame_id(frame), WORLD_ALIGNED)
-        return cast(np.ndarray, J @ self.hand.S)
+        return cast(np.ndarray, J @ self.hand.transmission.S)
 
     def point_jacobian(self, frame: str, p_world: np.ndarray | None = None) -> np.ndarray:
         """(3, n_act) Jacobian of a point rigidly attached to `frame` (default its origin), base axes."""
@@ -65,7 +65,7 @@ class Kinematics:
         r = np.asarray(points, dtype=float).reshape(-1, 3) - np.stack([data.oMf[i].translation for i in ids])
         # v_p = v_o + w x r = J_lin q' - r x (J_ang q'): column-wise cross products
         lin = J[:, :3] - np.cross(r[:, None, :], J[:, 3:].transpose(0, 2, 1)).transpose(0, 2, 1)
-        return cast(np.ndarray, lin @ self.hand.S)
+        return cast(np.ndarray, lin @ self.hand.transmission.S)
 
 
 _local = threading.local()
@@ -110,7 +110,7 @@ def kinematics(hand: HandModel, q_act: np.ndarray, data: Any = None, *, jacobian
 def finger_actuated(hand: HandModel, finger: str) -> list[int]:
     """Indices (in actuated order) of the actuated joints that move a finger's tip."""
     names = set(hand.finger(finger).joints)
-    cols = hand.S[[hand.joint_names.index(n) for n in names]] if names else np.zeros((0, hand.n_act))
+    cols = hand.transmission.S[[hand.joint_names.index(n) for n in names]] if names else np.zeros((0, hand.n_act))
     return [i for i in range(hand.n_act) if np.any(cols[:, i] != 0.0)]
 
 
