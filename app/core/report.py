@@ -40,7 +40,8 @@ def transmission_lines(hand: HandModel) -> list[str]:
     and stops, and each linkage finger's four-bars."""
     t = hand.transmission
     if t.kind == "linear":
-        return ["", f"transmission: linear ({t.n_motors} motors, one per actuated joint; couplings as listed above)"]
+        words = "θ = q: each coordinate its own motor; couplings as listed above"
+        return ["", f"transmission: linear ({t.n_motors} motors, {words})"]
     lines = [
         "",
         f"transmission: {t.kind} ({t.n_motors} motors, {len(t.passive)} passive joints)",
