@@ -673,7 +673,8 @@ class GraspPlanResponse(Out):
         description="links deeper than the tolerance, deepest first (non-empty iff status is penetrating)"
     )
     causes: list[str] = Field(
-        description="penetration, friction, torque, force_cap, geometry (solver: a numerical failure)"
+        description="penetration, friction, torque, force_cap, transmission (an underactuated hand's passive "
+        "joints cannot be balanced), geometry (solver: a numerical failure)"
     )
     limiting_joints: list[str] = Field(description="joints whose torque limit cannot be met")
     method: str = Field(description="socp or iterative; empty without contacts")
@@ -681,7 +682,15 @@ class GraspPlanResponse(Out):
     q: dict[str, float] | None = Field(description="rad (m) by actuated joint, the configuration planned at")
     reference_point: list[float] = Field(description="m, world point moments are taken about")
     contacts: list[ContactOut] = Field(description="found and explicit contacts, with their forces")
-    joint_torques: dict[str, JointTorque] = Field(description="by actuated joint (with links and a hand)")
+    joint_torques: dict[str, JointTorque] = Field(
+        description="by motor (with links and a hand): the actuated joints, or a linkage hand's motors "
+        "(hand.toml [[linkages]]: one per finger, its θ2, θ3 passive)"
+    )
+    passive_joints: dict[str, float] = Field(
+        default_factory=dict,
+        description="N·m by passive joint of an underactuated hand: its stop's reaction (0 off its stops, where "
+        "its spring and linkage alone balance it); empty for other hands",
+    )
     total_normal_force: float | None = Field(description="N")
     equilibrium_residual: float | None = Field(description="|G f + w_ext| (N and N·m)")
     quality: Quality | None = Field(description="null when not asked for, without contacts, or penetrating")

@@ -124,6 +124,9 @@ def plan_answer(p: GraspPlan, hand: HandModel | None, mu: float | None = None) -
         "reference_point": p.p_world_ref.tolist(),
         "contacts": contacts,
         "joint_torques": torques,
+        "passive_joints": {}
+        if f is None
+        else {n: num(r) for n, r in zip(f.passive_names, f.passive_reaction, strict=True)},
         "total_normal_force": num(f.total_normal_force) if f is not None else None,
         "equilibrium_residual": num(f.equilibrium_residual) if f is not None else None,
         "quality": quality,

@@ -199,3 +199,23 @@ def test_solver_time_limit_is_a_503(tmp_path):
     r = client.post(f"{API}/grasp-plans", json=document_000_body())
     assert r.status_code == 503
     assert r.json()["error"]["code"] == "timeout" and r.headers["retry-after"] == "1"
+
+
+def test_linkage3_plan_reports_motors_and_passive_joints(client):
+    """An underactuated hand (hand.toml [[linkages]]): torques by motor, the passive joints' stop reactions
+    (0 off the stops: spring + linkage balance them), and the motors within their 1 N·m (document 003)."""
+    preset = client.get(f"{API}/hands/linkage3").json()["grasp_presets"][0]
+    assert preset["name"] == "sphere35_on_palm"
+    r = client.post(f"{API}/grasp-plans", json=preset["plan"])
+    assert r.status_code == 200, r.text
+    plan = r.json()
+    assert plan["status"] == "feasible", plan["reason"]
+    assert set(plan["joint_torques"]) == {"palm_left", "thumb_motor", "left_motor", "right_motor"}
+    passive = {f"{f}_theta{k}" for f in ("thumb", "left", "right") for k in (2, 3)}
+    assert set(plan["passive_joints"]) == passive and set(plan["q"]) > passive
+    assert all(abs(v) < 1e-9 for v in plan["passive_joints"].values())
+    for name in ("thumb_motor", "left_motor", "right_motor"):
+        t = plan["joint_torques"][name]
+        assert t["limit"] == 1.0 and 0.0 < t["torque"] <= 1.0
+    iterative = client.post(f"{API}/grasp-plans", json=preset["plan"] | {"method": "iterative"})
+    assert iterative.status_code == 422 and iterative.json()["error"]["field"] == "method"
