@@ -281,3 +281,34 @@ def test_check_reports_the_transmission(capsys):
     assert "linkage1 crank/coupler/rocker 32.92/40.57/17.82 mm on 45.0 mm" in out  # 003's Table 2 average
     assert main(["check", str(HANDS_DIR / "tri8" / "tri8.urdf")]) == 0
     assert "transmission: linear" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("preset", ["sphere35", "sphere35_on_palm"])
+def test_at_first_touch_the_stops_carry_what_the_springs_do_not(hand, preset):
+    """Each finger at the motor angle where its proximal phalanx first touches (θ2, θ3 on their lower stops):
+    only the proximal phalanges press, so each stop's reaction is what the linkage sends that joint minus its
+    spring, r2 = τ_s2 − T[0, 1] t and r3 = τ_s3 − T[0, 2] t (T from app.core.linkage), and must be ≥ 0 (a stop
+    only pushes): the motors are bounded by the stops' preloads, t ≤ preload2 / R1."""
+    p = grasp_preset(hand, preset)
+    obj = p.grasp_object()
+    scene = _scene(hand, obj, None)
+    q = p.q_open(hand).copy()
+    for d in hand.transmission.linkages:
+        _, env = close_linkage_finger(
+            hand, p.q_open(hand), d, obj, T_world_hand=np.eye(4), band=CONTACT_BAND, scene=scene, step=CLOSE_STEP
+        )
+        q[list(d.index)] = env.touches[0].theta
+    plan = plan_grasp(preset_request(hand, p, q=q, close=False, close_fingers=None))
+    assert plan.status == "feasible", plan.reason
+    assert {c.link.split("_")[1] for c in plan.contacts if c.finger} == {"proximal"}
+    f = plan.forces
+    reactions = dict(zip(f.passive_names, f.passive_reaction, strict=True))
+    for k, d in enumerate(hand.transmission.linkages):
+        theta = q[list(d.index)]
+        T = linkage.transmission_matrix(linkage.checked(d.finger, theta))
+        t = f.joint_torque[1 + k]
+        springs = linkage_statics.spring_torques(d.finger, theta)
+        assert reactions[d.joints[1]] == pytest.approx(springs[1] - T[0, 1] * t, abs=1e-9)
+        assert reactions[d.joints[2]] == pytest.approx(springs[2] - T[0, 2] * t, abs=1e-9)
+        assert min(reactions[d.joints[1]], reactions[d.joints[2]]) >= -1e-9
+        assert 0.0 < t <= d.finger.springs[1].preload / T[0, 1] + 1e-9
