@@ -23,6 +23,7 @@ is at a dead point raise UnassemblableError / SingularConfigurationError (never 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, cast
 
 import numpy as np
@@ -66,7 +67,7 @@ class Transmission:
     def n_q(self) -> int:
         return len(self.coordinates)
 
-    @property
+    @cached_property
     def motors(self) -> tuple[str, ...]:
         """Motor names: one per coordinate no linkage drives (named as it), then one per linkage finger."""
         return tuple(self.coordinates[i] for i in self.direct) + tuple(d.motor for d in self.linkages)
@@ -75,18 +76,18 @@ class Transmission:
     def n_motors(self) -> int:
         return len(self.motors)
 
-    @property
+    @cached_property
     def direct(self) -> tuple[int, ...]:
         """Coordinates that are motors themselves (linear drive)."""
         driven = {i for d in self.linkages for i in d.index}
         return tuple(i for i in range(self.n_q) if i not in driven)
 
-    @property
+    @cached_property
     def drivers(self) -> np.ndarray:
         """(n_motors,) the coordinate each motor's torque acts on directly (a linkage's θ1)."""
         return np.array([*self.direct, *(d.index[0] for d in self.linkages)], dtype=int)
 
-    @property
+    @cached_property
     def passive(self) -> tuple[int, ...]:
         """Coordinates no motor drives directly: a linkage finger's θ2, θ3 (in either mode)."""
         return tuple(i for d in self.linkages for i in d.index[1:])
@@ -116,14 +117,30 @@ class Transmission:
         A = np.zeros((self.n_motors, self.n_q))
         for row, i in enumerate(self.direct):
             A[row, i] = 1.0
+        rows = self._transmission_rows(q)
         for k, d in enumerate(self.linkages):
-            row = len(self.direct) + k
-            if d.mode == "pinch":
-                A[row, d.index[0]] = 1.0
-            else:
-                t = linkage.transmission_matrix(linkage.checked(d.finger, self._theta(q, d)))
-                A[row, list(d.index)] = t[0]
+            A[len(self.direct) + k, list(d.index)] = rows[k]
         return A
+
+    @cached_property
+    def _groups(self) -> tuple[tuple[LinkageFinger, tuple[int, ...]], ...]:
+        """The enveloping-mode linkage fingers grouped by geometry: (finger, their indices in `linkages`)."""
+        groups: dict[LinkageFinger, list[int]] = {}
+        for k, d in enumerate(self.linkages):
+            if d.mode == "enveloping":
+                groups.setdefault(d.finger, []).append(k)
+        return tuple((f, tuple(m)) for f, m in groups.items())
+
+    def _transmission_rows(self, q: np.ndarray) -> list[np.ndarray]:
+        """Each linkage finger's row of A over its θ1, θ2, θ3: [1, R1, R1 R2] (pinch: [1, 0, 0]). Fingers of one
+        geometry close their loops in one vectorised call (the live update calls this per plan)."""
+        rows: list[np.ndarray] = [np.array([1.0, 0.0, 0.0]) for _ in self.linkages]
+        for finger, members in self._groups:
+            theta = np.stack([self._theta(q, self.linkages[k]) for k in members])
+            t = linkage.transmission_matrix(linkage.checked(finger, theta))
+            for k, row in zip(members, t[:, 0], strict=True):
+                rows[k] = row
+        return rows
 
     def spring_torques(self, q: np.ndarray) -> np.ndarray:
         """τ_s (n_q,) N·m: the passive springs' torques resisting flexion (preload + stiffness·(θ − lower));
