@@ -165,7 +165,8 @@ class Transmission:
         τ_req (N·m) are t = P (τ_req + τ_s), and the passive joints' balance leaves the stop reactions
         E (τ_req + τ_s), which must be 0 (stops = 0), ≥ 0 (+1: on its lower stop) or ≤ 0 (−1: upper stop).
         P (n_motors, n_q) picks each motor's driver coordinate; E (n_passive, n_q) = rows of I − Aᵀ P.
-        A pinch-mode finger's θ2, θ3 have no rows (the lock takes any torque). Linear: P = I, E empty."""
+        A pinch-mode finger's θ2, θ3 have no rows (the lock takes any torque). Linear: P = I, E empty. θ1's own
+        stops carry nothing here: the motor holds θ1 (its torque is θ1's balance)."""
         A = self.motor_jacobian(q)
         P = np.zeros((self.n_motors, self.n_q))
         P[np.arange(self.n_motors), self.drivers] = 1.0
