@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from fastapi.testclient import TestClient
 
@@ -231,3 +233,25 @@ def test_caps_on_size_unpacked_size_and_file_count_are_413(tmp_path):
     many = zip_bytes({"g.urdf": gripper_urdf(), **{f"f{i}.txt": "x" for i in range(10)}})
     r = upload_hand(client, many, "many.zip")
     assert r.status_code == 413 and "files" in r.json()["error"]["message"]
+
+
+def linkage3_zip(toml_text: str) -> bytes:
+    folder = Path(__file__).resolve().parents[2] / "hands" / "linkage3"
+    return zip_bytes({"l/linkage3.urdf": (folder / "linkage3.urdf").read_text(), "l/hand.toml": toml_text})
+
+
+def test_an_uploaded_hand_toml_may_carry_linkages(client):
+    """An upload's [[linkages]] (document 003's four-bar fingers) become its transmission: its plans are by motor."""
+    toml_text = (Path(__file__).resolve().parents[2] / "hands" / "linkage3" / "hand.toml").read_text()
+    r = upload_hand(client, linkage3_zip(toml_text), "l.zip", id="my-linkage")
+    assert r.status_code == 201, r.text
+    preset = client.get(f"{API}/hands/my-linkage").json()["grasp_presets"][0]
+    plan = client.post(f"{API}/grasp-plans", json=preset["plan"] | {"quality": False}).json()
+    assert set(plan["joint_torques"]) == {"palm_left", "thumb_motor", "left_motor", "right_motor"}
+    assert len(plan["passive_joints"]) == 6
+    bad = toml_text.replace('mode = "enveloping"', 'mode = "grip"', 1)
+    r = upload_hand(client, linkage3_zip(bad), "l.zip", id="bad-linkage")
+    assert r.status_code == 422, r.text
+    error = r.json()["error"]
+    assert error["field"] == "linkages[0].mode" and "valid: enveloping, pinch" in error["message"]
+    assert client.get(f"{API}/hands/bad-linkage").status_code == 404
