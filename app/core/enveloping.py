@@ -138,12 +138,13 @@ def close_linkage_finger(
             ended = "linkage"
             break
         j = frozen + 1
-        if nxt[j] >= drive.finger.upper[j]:  # the next joint reaches its upper stop
-            theta = theta.copy()
-            theta[j] = drive.finger.upper[j]
-            with contextlib.suppress(UnassemblableError, SingularConfigurationError):  # else: stays at the stop
-                theta = finger_configuration(drive, motor + step, theta, j) if j < 2 else theta
-            motor = float(linkage.motor_angle(drive.finger, theta))
+        if nxt[j] >= drive.finger.upper[j]:  # the next joint reaches its upper stop: it stays there
+            at_stop = theta.copy()
+            at_stop[j] = drive.finger.upper[j]
+            with contextlib.suppress(UnassemblableError, SingularConfigurationError):
+                if min(gaps(at_stop).values(), default=math.inf) >= 0.0:  # else it stops where it is, clear
+                    theta = at_stop
+                    motor = float(linkage.motor_angle(drive.finger, theta))
             touches.append(Touch(j, motor, _triple(theta), True))
             frozen = j
             continue
@@ -155,7 +156,7 @@ def close_linkage_finger(
             theta, motor = nxt, motor + step
         else:  # penetrating: back off (bisection on the motor) to the first touch within the band
             configure = partial(_configure, drive, theta, frozen)
-            theta, motor, g = _bisect(configure, gaps, motor, step, band)
+            theta, motor, g = _bisect(configure, gaps, motor, step, band, g)
         phalanx = touched(g)
         assert phalanx is not None  # _bisect ends within the band or on the side of its touching gap
         touches.append(Touch(phalanx, motor, _triple(theta), False))
@@ -169,14 +170,14 @@ def _configure(drive: LinkageDrive, theta: np.ndarray, frozen: int, motor: float
 
 
 def _bisect(
-    configure: Any, gaps: Any, lo: float, step: float, band: float
+    configure: Any, gaps: Any, lo: float, step: float, band: float, g_hi: dict[int, float]
 ) -> tuple[np.ndarray, float, dict[int, float]]:
-    """(θ, motor, gaps) at the first motor angle in (lo, lo + step] where the smallest gap is in [0, band]; after
-    BISECTIONS halvings without one, the clear side (gaps > band, within 2^-40 step of the touch) with the
-    touching side's gaps (so the phalanx that touches is known)."""
+    """(θ, motor, gaps) at the first motor angle in (lo, lo + step] where the smallest gap is in [0, band], given
+    the gaps `g_hi` at lo + step (some shape inside the object); after BISECTIONS halvings without one, the
+    clear side (gaps > band, within 2^-40 step of the touch) with the touching side's gaps (so the phalanx
+    that touches is known)."""
     hi = lo + step
     th_lo = configure(lo)
-    g_hi: dict[int, float] = {}
     for _ in range(BISECTIONS):
         mid = 0.5 * (lo + hi)
         th_mid = configure(mid)

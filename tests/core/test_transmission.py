@@ -9,6 +9,7 @@ by coal, and for linear hands the identity (one motor per coordinate, today's nu
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -312,3 +313,22 @@ def test_at_first_touch_the_stops_carry_what_the_springs_do_not(hand, preset):
         assert reactions[d.joints[2]] == pytest.approx(springs[2] - T[0, 2] * t, abs=1e-9)
         assert min(reactions[d.joints[1]], reactions[d.joints[2]]) >= -1e-9
         assert 0.0 < t <= d.finger.springs[1].preload / T[0, 1] + 1e-9
+
+
+def test_with_nothing_to_touch_each_joint_ends_on_its_upper_stop(hand):
+    """An object out of reach: θ1 swings to its stop, then θ2, then θ3 (each a stop event, no contact)."""
+    far = dataclasses.replace(grasp_preset(hand, "sphere35"), position=(0.0, 0.0, 1.0)).grasp_object()
+    d = hand.transmission.linkages[0]
+    q, env = close_linkage_finger(
+        hand,
+        hand.q_neutral,
+        d,
+        far,
+        T_world_hand=np.eye(4),
+        band=CONTACT_BAND,
+        scene=_scene(hand, far, None),
+        step=CLOSE_STEP,
+    )
+    assert env.ended == "enveloped" and [(t.phalanx, t.stop) for t in env.touches] == [(0, True), (1, True), (2, True)]
+    assert env.theta == pytest.approx(d.finger.upper, abs=1e-12)
+    assert q[list(d.index)] == pytest.approx(d.finger.upper, abs=1e-12)
