@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from app.core.budget import checkpoint
 from app.core.defaults import CONTACT_BAND
+from app.core.enveloping import close_linkage_finger
 from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, frames_from_normals
 from app.core.hand import CollisionShape, HandModel
@@ -249,7 +250,7 @@ def flexion_joints(hand: HandModel, finger: str, q: np.ndarray) -> list[int]:
     for name in chain:
         row = hand.joint_names.index(name)
         for i in cols:
-            if hand.S[row, i] != 0.0:
+            if hand.transmission.S[row, i] != 0.0:
                 order.setdefault(i, f.joints.index(name))
     return sorted(order, key=order.__getitem__)
 
@@ -259,7 +260,7 @@ _moved_shapes: PerHand[dict[int, list[int]]] = PerHand(lambda hand: {})  # hand 
 
 def moved_shapes(hand: HandModel, actuated_index: int) -> list[int]:
     """Indices into `hand.collisions` of every shape an actuator moves (GraspIt!'s rule): the shapes on
-    links distal to ANY joint whose column of the actuation map `hand.S` is nonzero for it, across all
+    links distal to ANY joint whose column of the actuation map `hand.transmission.S` is nonzero for it, across all
     fingers (a gripper's one motor moves both jaws and their linkages)."""
     cache = _moved_shapes(hand)
     if actuated_index not in cache:
@@ -269,7 +270,7 @@ def moved_shapes(hand: HandModel, actuated_index: int) -> list[int]:
             children.setdefault(j.parent, []).append(j.child)
         driven = {
             hand.doc.joint(n).child
-            for n, s in zip(hand.joint_names, hand.S[:, actuated_index], strict=True)
+            for n, s in zip(hand.joint_names, hand.transmission.S[:, actuated_index], strict=True)
             if s != 0.0
         }
         links, todo = set(), list(driven)
@@ -306,8 +307,10 @@ def close_until_contact(
     Each actuator moves in its closing direction (`app.core.closing.closing_directions`: +1 toward the
     upper limit, −1 toward the lower) and is closed once, even when it drives several fingers, and it
     stops when ANY shape it moves touches (`moved_shapes`). An actuator whose direction is ambiguous is
-    tried both ways when its first way touches nothing. Returns the closed actuated configuration; the
-    object does not move.
+    tried both ways when its first way touches nothing. A finger of a linkage transmission closes through its
+    motor instead (`app.core.enveloping`: the proximal phalanx stops on contact, the distal ones keep
+    wrapping through the linkage and springs). Returns the closed actuated configuration; the object does
+    not move.
     """
     from app.core.closing import closing_directions  # closing imports this module: import here
 
@@ -316,7 +319,12 @@ def close_until_contact(
     data = hand.create_data()
     scene = _scene(hand, obj, None)
     directions = closing_directions(hand)
-    for i in closing_order(hand, fingers or [f.name for f in hand.fingers], q):
+    names = fingers or [f.name for f in hand.fingers]
+    linkages = {f.name: d for d in hand.transmission.linkages for f in hand.fingers if d.joints[0] in f.joints}
+    driven = {i for d in linkages.values() for i in d.index}  # closed by their motor, not joint by joint
+    for i in closing_order(hand, names, q):
+        if i in driven:
+            continue
         shapes = moved_shapes(hand, i)
         if not shapes:
             continue
@@ -326,6 +334,11 @@ def close_until_contact(
             other, touched_other = _close_joint(hand, q, i, -sign, shapes, obj, T, band, data, scene)
             value = other if touched_other else value
         q[i] = value
+    for name in names:  # an underactuated finger: its motor turns, the phalanges stop and wrap (enveloping.py)
+        if name in linkages:
+            q, _ = close_linkage_finger(
+                hand, q, linkages[name], obj, T_world_hand=T, band=band, scene=scene, step=CLOSE_STEP
+            )
     return q
 
 
@@ -401,7 +414,7 @@ def moved_speeds(hand: HandModel, actuated_index: int) -> np.ndarray:
     if actuated_index not in cache:
         assert hand.doc is not None  # load_hand keeps the parsed URDF
         into = {j.child: j for j in hand.doc.joints}  # link -> the joint that carries it
-        column = dict(zip(hand.joint_names, hand.S[:, actuated_index], strict=True))
+        column = dict(zip(hand.joint_names, hand.transmission.S[:, actuated_index], strict=True))
         speeds = []
         for k in moved_shapes(hand, actuated_index):
             shape = hand.collisions[k]
