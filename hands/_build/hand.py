@@ -128,16 +128,19 @@ class Hand:
         """A `[[sensors]]` entry (xyz m, rpy rad in the frame of `link`)."""
         self.sensors.append(SensorSpec(name, link, tuple(xyz), tuple(rpy)))
 
-    def add_preset(self, name, obj, size, mass, xyz, R, open_q, fingers, note, *, mu, margin=1.2, gravity=(0.0, 0.0, -G)):
+    def add_preset(
+        self, name, obj, size, mass, xyz, R, open_q, fingers, note, *, mu, margin=1.2, gravity=(0.0, 0.0, -G),
+        load_case=None,
+    ):
         """One `[[grasp_presets]]` entry: the document's object (size m, mass kg, centre `xyz` m, rotation
         `R`), its open pose `open_q` (rad) and load case — friction coefficient `mu`, cone margin `margin`
         (λ, document 000's 1.2 by default) and the gravity vector in the hand base frame (m/s², default:
-        fingers pointing up, weight along −z)."""
+        fingers pointing up, weight along −z), with a short name `load_case` (default: none)."""
         self.presets.append(
             GraspPresetSpec(
                 name, obj, tuple(float(s) for s in size), float(mass), tuple(float(v) for v in xyz),
                 tuple(float(v) for v in quat_wxyz_of(R)), {k: float(v) for k, v in open_q.items()},
-                tuple(fingers), float(mu), float(margin), tuple(float(g) for g in gravity), note,
+                tuple(fingers), float(mu), float(margin), tuple(float(g) for g in gravity), load_case, note,
             )
         )
 

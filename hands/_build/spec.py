@@ -66,6 +66,7 @@ class GraspPresetSpec:
     mu: float  # friction coefficient
     margin: float  # cone margin λ (document 000's 1.2 by default)
     gravity: tuple[float, float, float]  # m/s², gravity in the hand base frame
+    load_case: str | None  # a short name of the load case (None: app.core.presets names it by gravity and λ)
     note: str  # placement and load case, in words
 
 

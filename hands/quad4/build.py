@@ -301,15 +301,17 @@ def _presets(h: Hand, d: SimpleNamespace) -> None:
         "palm, resting on it (0.5 mm) above the open thumb; the fingers wrap it from above, the thumb from "
         "below (power grasp). "
     )
-    for name, load, gravity in (
+    for name, case, load, gravity in (
         (
             "cylinder3kg",
+            "palm up (the palm carries it)",
             "Load case: palm up (gravity along −x, into the palm), so the palm carries the weight and "
             "the fingers hold the cylinder on it.",
             (-G, 0.0, 0.0),
         ),
         (
             "cylinder3kg_friction",
+            "axis vertical (friction holds it)",
             "Load case: 001's claim that friction balances the weight — cylinder axis "
             "vertical, thumb up (gravity along −y, tangent to every contact). Infeasible within the assumed motor "
             "limits: index_mcp and thumb_mcp saturate (see README).",
@@ -328,6 +330,7 @@ def _presets(h: Hand, d: SimpleNamespace) -> None:
             cyl_place + load,
             mu=d.cyl_mu,
             gravity=gravity,
+            load_case=case,
         )
 
 
