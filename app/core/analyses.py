@@ -185,7 +185,7 @@ def friction_use(f_contact: np.ndarray, mu: float) -> np.ndarray:
     magnitude = np.hypot(tangential, normal)
     finite = magnitude[np.isfinite(magnitude)]
     negligible = UNLOADED * (finite.max() if finite.size else 0.0)  # solver noise on an unloaded contact
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # inf and NaN are sorted out below
         used = tangential / (mu * normal)
     used = np.where(magnitude <= negligible, 0.0, used)  # no force (or only noise): nothing to slip
     used = np.where((tangential == 0.0) & (normal >= 0.0), 0.0, used)  # a purely normal force
