@@ -7,9 +7,7 @@ request is a 4xx at once; the run itself goes to the job registry's own threads 
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 from dataclasses import dataclass
 from typing import Annotated, Any
 
@@ -18,7 +16,7 @@ from fastapi import APIRouter, Path
 from fastapi.responses import Response
 
 from app.api.body import JsonBodyRoute, body_cap
-from app.api.convert import json_response, num, rows, transform
+from app.api.convert import json_response, transform
 from app.api.deps import ApiDep
 from app.api.errors import responses as errors
 from app.api.objects import grasp_object
@@ -41,7 +39,7 @@ from app.core.objects import GraspObject
 from app.core.plan import GraspRequest, plan_grasp
 from app.sim.documents import Scene, document_drive
 from app.sim.drives import Drive, Input, Step, plan_drive, servo_drive, table_drive, torque_drive
-from app.sim.result import SimResult
+from app.sim.export import result_json, series_csv
 from app.sim.run import simulate
 from app.sim.settings import SimSettings
 from app.storage import HandCatalogue, Store
@@ -221,89 +219,3 @@ def execute(run: _Run, progress: Any) -> tuple[dict[str, Any], str, str]:
     if result.status != "done":
         return {}, "", result.reason
     return result_json(run.hand, result), series_csv(run.hand, result), ""
-
-
-def result_json(hand: HandModel, r: SimResult) -> dict[str, Any]:
-    assert r.series is not None and r.events is not None and r.summary is not None
-    s, e, m = r.series, r.events, r.summary
-    finger_of = dict(zip(s.links, s.fingers, strict=True))
-    c = s.contacts
-    last = c.sample == (len(s.t) - 1)
-    static = None
-    if r.static_plan is not None:
-        sp = r.static_plan
-        static = {
-            "status": sp.status,
-            "reason": sp.reason,
-            "forces_per_link": sp.forces_per_link,
-            "simulated_per_link": sp.simulated_per_link,
-            "max_payload": num(sp.max_payload) if sp.max_payload is not None else None,
-            "caveat": sp.caveat,
-        }
-    limits = hand.torque_limits
-    return {
-        "drive": r.drive,
-        "warnings": list(r.warnings),
-        "duration": r.duration,
-        "steps": r.steps,
-        "wall_time": r.wall_time,
-        "events": {
-            "first_touch": [{"link": f.link, "finger": f.finger, "t": f.t} for f in e.first_touch],
-            "slip_t": e.slip_t,
-            "drop_t": e.drop_t,
-        },
-        "summary": {
-            "held": m.held,
-            "object_displacement": m.object_displacement,
-            "slip": m.slip,
-            "slip_from": m.slip_from,
-            "max_penetration": m.max_penetration,
-            "peak_penetration": m.peak_penetration,
-            "forces_per_link": m.forces_per_link,
-            "coupling_residual": m.coupling_residual,
-        },
-        "static_plan": static,
-        "contacts": [
-            {
-                "link": s.links[k],
-                "finger": finger_of[s.links[k]],
-                "position": c.position[i].tolist(),
-                "normal": c.normal[i].tolist(),
-                "normal_force": float(c.normal_force[i]),
-                "tangential_force": float(c.tangential_force[i]),
-                "penetration": float(c.penetration[i]),
-            }
-            for i, k in zip(np.nonzero(last)[0], c.link[last], strict=True)
-        ],
-        "series": {
-            "t": s.t.tolist(),
-            "joint_names": list(hand.actuated_names),
-            "q": rows(s.q),
-            "tau": rows(s.tau),
-            "torque_limits": [x if np.isfinite(x) else SimSettings().default_torque_limit for x in limits.tolist()],
-            "object_position": rows(s.object_position),
-            "object_quaternion": rows(s.object_wxyz),
-            "links": list(s.links),
-            "link_normal_force": rows(s.link_normal_force),
-        },
-    }
-
-
-def series_csv(hand: HandModel, r: SimResult) -> str:
-    """One row per sample: t (s), q:<joint> (rad), tau:<joint> (N·m), object position (m) and quaternion (w, x, y, z),
-    fn:<link> (N)."""
-    assert r.series is not None
-    s = r.series
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    names = hand.actuated_names
-    writer.writerow(
-        ["t"]
-        + [f"q:{n}" for n in names]
-        + [f"tau:{n}" for n in names]
-        + ["object_x", "object_y", "object_z", "object_qw", "object_qx", "object_qy", "object_qz"]
-        + [f"fn:{link}" for link in s.links]
-    )
-    table = np.column_stack([s.t, s.q, s.tau, s.object_position, s.object_wxyz, s.link_normal_force])
-    writer.writerows([f"{x:.9g}" for x in row] for row in table)
-    return out.getvalue()

@@ -29,6 +29,7 @@ class ContactTable:
     normal_force: np.ndarray  # (K,) N
     tangential_force: np.ndarray  # (K,) N, magnitude
     penetration: np.ndarray  # (K,) m, > 0 inside the object
+    force_world: np.ndarray  # (K, 3) N, world: the force the hand link applies to the object (normal + friction)
 
 
 @dataclass(frozen=True, eq=False)

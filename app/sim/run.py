@@ -123,7 +123,7 @@ class _Recorder:
             fingers=tuple(finger_of.get(link) for link in sim.links),
             link_normal_force=per_link(f[:, 0]),
             link_force_world=np.stack([per_link(f_world[:, k]) for k in range(3)], axis=2),
-            contacts=ContactTable(sample, link, pos, normal, f[:, 0], np.hypot(f[:, 1], f[:, 2]), -dist),
+            contacts=ContactTable(sample, link, pos, normal, f[:, 0], np.hypot(f[:, 1], f[:, 2]), -dist, f_world),
         )
 
 

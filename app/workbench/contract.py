@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -21,6 +21,9 @@ from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest
 from app.workbench.objects import LoadCase, ObjectInputs
 from app.workbench.overlay import Drawn
+
+if TYPE_CHECKING:
+    from app.workbench.simulation import SimInputs, SimRun
 
 
 @dataclass(frozen=True)
@@ -99,6 +102,7 @@ class SceneState:
     inspect: str = ""  # what the View tab says about the clicked contact
     markers: tuple[tuple[float, float, float], ...] = ()  # m, world: the contact markers drawn
     framed: tuple[tuple[float, float, float], ...] = ()  # m, world: the points the last fit kept in view
+    playback: dict[str, Any] | None = None  # the Simulate tab's playback as drawn (None: the live analysis)
 
 
 @dataclass(frozen=True)
@@ -145,6 +149,12 @@ class SessionView(Protocol):
 
     def read_plot_inputs(self) -> tuple[str, tuple[float, ...] | None]:
         """The plots tab's finger and motor torques (N·m; None = limits); InvalidInputError if unparsable."""
+
+    def read_sim_inputs(self) -> SimInputs:
+        """The Simulate tab's drive, duration and gravity switch."""
+
+    def show_simulation(self, run: SimRun | None, message: str) -> None:
+        """A finished run (its summary, plots and playback), or None and a message (empty: clear it)."""
 
     def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
         """Rebuild the hand-dependent GUI and drawing for `hand`."""

@@ -1,6 +1,6 @@
 """The GUI panel of one tab: the status block on top (`app.workbench.status`, always in view), then the tabs
-— Hand, Object, Forces, Plots, Scene (and View, added by `ClientView`). The status texts are built here, one way
-for every hand: units N, N·m, g / kg, ms; symbols μ, λ, ε, ΣFn.
+— Hand, Object, Forces, Plots, Simulate, Scene (and View, added by `ClientView`). The status texts are built
+here, one way for every hand: units N, N·m, g / kg, ms; symbols μ, λ, ε, ΣFn.
 
 All elements are created through the tab's own `client.gui`, so they are local to that tab.
 Programmatic changes are muted (`Guard`): only the user's edits reach the session.
@@ -27,6 +27,7 @@ from app.workbench.panel_hand import HandPanel, joint_groups
 from app.workbench.panel_object import ObjectPanel
 from app.workbench.panel_plots import PlotsPanel
 from app.workbench.panel_scene import ScenePanel
+from app.workbench.panel_simulate import SimulatePanel
 from app.workbench.status import STYLE, StatusBlock
 
 FORCE_RESOLUTION_N = 1e-6  # N: a total force below this is solver round-off (e.g. -2e-17 N), shown as 0
@@ -159,6 +160,8 @@ class Panels:
             self.forces = ForcesPanel(gui, self.guard, forces_tab)
         with tabs.add_tab("Plots", viser.Icon.CHART_LINE) as plots_tab:
             self.plots = PlotsPanel(gui, self.guard, plots_tab)
+        with tabs.add_tab("Simulate", viser.Icon.PLAYER_PLAY) as simulate_tab:
+            self.simulate = SimulatePanel(gui, self.guard, simulate_tab)
         with tabs.add_tab("Scene", viser.Icon.DEVICE_FLOPPY):
             self.scene = ScenePanel(gui, self.guard)
         self.tabs = tabs
@@ -247,3 +250,4 @@ class Panels:
     def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
         self.hand.show_hand(hand, q)
         self.plots.show_hand(hand)
+        self.simulate.show_hand(hand)

@@ -14,6 +14,7 @@ worker took.
 from __future__ import annotations
 
 from dataclasses import asdict
+from typing import Any
 
 from fastapi import APIRouter, HTTPException, Request
 from pydantic import BaseModel
@@ -40,6 +41,7 @@ class SceneInfo(BaseModel):
     inspect: str  # what the View tab says about the clicked contact
     markers: list[tuple[float, float, float]]  # m, world: the contact markers drawn
     framed: list[tuple[float, float, float]]  # m, world: hand and object points the last fit kept in view
+    playback: dict[str, Any] | None = None  # Simulate tab: t, sample, playing, q and object pose drawn, fps, cpu_ms
 
 
 class SessionInfo(BaseModel):

@@ -107,6 +107,9 @@ class Session:
         self._poses = PoseMemo()
         self._pose_memo: tuple[object, np.ndarray] = (None, np.eye(4))  # (gizmo pose, its T_world_object)
         self.worker = Worker(f"session-{session_id}-jobs", on_progress=view.show_progress)
+        self.sim_worker = Worker(
+            f"session-{session_id}-sim", on_progress=lambda label: view.show_progress(label, "sim")
+        )
         view.bind(self.request_update, self.request_action)
 
     # ---- the fast path ------------------------------------------------------------------------
@@ -303,7 +306,7 @@ class Session:
     # ---- state --------------------------------------------------------------------------------
     def snapshot(self) -> SessionSnapshot:
         """A consistent copy of the state."""
-        return self.state.snapshot(self.session_id, self.worker.busy, self.view.scene_state())
+        return self.state.snapshot(self.session_id, self.worker.busy + self.sim_worker.busy, self.view.scene_state())
 
     @property
     def result(self) -> SessionResult | None:
@@ -315,6 +318,7 @@ class Session:
         """Stop updating (the tab is gone); a pass in flight finishes without drawing."""
         self.state.close()
         self.worker.close()
+        self.sim_worker.close()
 
     @property
     def closed(self) -> bool:

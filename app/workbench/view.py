@@ -33,6 +33,8 @@ from app.workbench.overlay import (
 )
 from app.workbench.panel_view import ViewPanel
 from app.workbench.panels import Panels, plan_line, quality_line
+from app.workbench.sim_view import SimulationView
+from app.workbench.simulation import SimInputs, SimRun
 from app.workbench.sites import SensorSites
 
 DEFAULT_LENGTH = 0.03  # m, the object size assumed without an object
@@ -92,12 +94,14 @@ class ClientView:
         with self.panels.tabs.add_tab("View", viser.Icon.EYE):
             self.view_panel = ViewPanel(client.gui, self.apply_layers, self.frame, self.highlight_joint)
         self.overlay.on_click_point = self.inspect_contact
+        self.simulation = SimulationView(self)  # the Simulate tab's runs and their playback
         client.camera.on_update(self._camera_reported)
 
     def bind(self, on_change: Callable[[], None], on_action: Callable[[str, Any], None]) -> None:
         self.panels.guard.bind(on_change, on_action)
 
     def read_inputs(self) -> SessionInputs:
+        self.simulation.playback.leave()  # a pass is coming: the gizmo back at the live pose first
         panels = self.panels
         with panels.guard.lock:
             obj, error = panels.object.read()
@@ -114,7 +118,14 @@ class ClientView:
     def read_plot_inputs(self) -> tuple[str, tuple[float, ...] | None]:
         return self.panels.plots.read()
 
+    def read_sim_inputs(self) -> SimInputs:
+        return self.panels.simulate.read()
+
+    def show_simulation(self, run: SimRun | None, message: str) -> None:
+        self.simulation.show(run, message)
+
     def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
+        self.simulation.forget()
         self.panels.show_hand(hand, setup.q)
         self.panels.object.set_volumes(setup.object_volumes)
         self.panels.object.show(hand, setup.object_choices, setup.object_inputs, setup.object_note)
@@ -172,6 +183,7 @@ class ClientView:
         self.panels.forces.set_load_case(load.margin, load.gravity)
 
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
+        self.simulation.playback.leave()
         with self._lock, self.client.atomic(), self.panels.batch():  # pose, forces and status in one frame
             self.drawing.show_pose(result.link_poses)
             self.names.move(self.drawing.link_origins(result.link_poses))
@@ -261,6 +273,7 @@ class ClientView:
                 str(self.view_panel.inspect.content),
                 self._markers(),
                 tuple((float(p[0]), float(p[1]), float(p[2])) for p in self._framed),
+                self.simulation.state(),
             )
 
     def _show_object(self, result: SessionResult) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
-from app.workbench.actions import grasp, hand_upload, joints, plots, scene, scene_object
+from app.workbench.actions import grasp, hand_upload, joints, plots, scene, scene_object, simulate
 
 if TYPE_CHECKING:
     from app.core.hand import HandModel
@@ -41,6 +41,8 @@ ACTIONS: Mapping[str, Action] = {
     "upload_hand": hand_upload.upload_hand,
     "add_hand": hand_upload.add_hand,
     "cancel_hand": hand_upload.cancel_hand,
+    "simulate": simulate.simulate,
+    "cancel_simulation": simulate.cancel,
 }
 
 __all__ = ["ACTIONS", "Action"]

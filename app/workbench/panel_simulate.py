@@ -1,0 +1,125 @@
+"""The "Simulate" tab: drive, duration and gravity, Run / Cancel (a job on the tab's simulation thread, its
+progress in the status block); then the run's playback in the scene (play, pause, a time slider, speed, back
+to the live analysis), its summary, its plots and its downloads (JSON, CSV).
+
+Run and Cancel reach the session (`actions/simulate.py`); playback and downloads are the view's own
+(`ClientView` binds them: `bind`), like the View tab's controls. A time-slider value the server sets (each
+frame) arrives with no client and is not a seek.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import plotly.graph_objects as go
+import viser
+
+from app.core.hand import HandModel
+from app.workbench.guard import Guard
+from app.workbench.panel_plots import PLOT_ASPECT
+from app.workbench.playback import SPEEDS
+from app.workbench.sim_plots import FIGURES
+from app.workbench.simulation import DRIVE_LABELS, MAX_DURATION_S, SimInputs, SimRun, document_label
+
+_DRIVE_OF = {label: key for key, label in DRIVE_LABELS.items()}
+_SPEED_LABELS = tuple(f"{s:g}×" for s in SPEEDS)
+
+
+class SimulatePanel:
+    def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle):
+        self._gui, self._guard, self._container = gui, guard, container
+        self.drive = gui.add_dropdown("Drive", tuple(DRIVE_LABELS.values()), initial_value=DRIVE_LABELS["document"])
+        self.drive_note = gui.add_markdown("")
+        self.duration = gui.add_number("Duration (s)", 3.0, min=0.1, max=MAX_DURATION_S, step=0.1)
+        self.gravity = gui.add_checkbox("Gravity", True, hint="the Forces tab's gravity, on the hand and the object")
+        self.run = gui.add_button("Run simulation", color="blue", hint="MuJoCo, 2 ms steps, recorded at 100 Hz")
+        self.cancel = gui.add_button("Cancel", hint="stop the run")
+        self.message = gui.add_markdown("")
+        with gui.add_folder("Playback") as self.playback_folder:
+            self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
+            self.pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+            self.time = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01, initial_value=0.0)
+            self.speed = gui.add_dropdown("Speed", _SPEED_LABELS, initial_value="1×")
+            self.live = gui.add_button("Back to live analysis", hint="the sliders' pose and its static plan")
+            self.download_json = gui.add_button("Download JSON", icon=viser.Icon.DOWNLOAD)
+            self.download_csv = gui.add_button("Download CSV", icon=viser.Icon.DOWNLOAD)
+        self.playback_folder.visible = False
+        self.summary = gui.add_markdown("")
+        self._plots: dict[str, viser.GuiPlotlyHandle] = {}
+        self.run.on_click(guard.action("simulate"))
+        self.cancel.on_click(guard.action("cancel_simulation"))
+
+    def bind(
+        self,
+        *,
+        play: Callable[[], None],
+        pause: Callable[[], None],
+        seek: Callable[[float], None],
+        speed: Callable[[float], None],
+        live: Callable[[], None],
+        download: Callable[[str], None],
+    ) -> None:
+        """The view's playback and download callbacks."""
+        self.play.on_click(lambda _: play())
+        self.pause.on_click(lambda _: pause())
+        self.live.on_click(lambda _: live())
+        self.download_json.on_click(lambda _: download("json"))
+        self.download_csv.on_click(lambda _: download("csv"))
+
+        def seeked(event: Any) -> None:
+            if event.client is not None:  # the user's drag, not the frame clock
+                seek(float(self.time.value))
+
+        def sped(event: Any) -> None:
+            speed(SPEEDS[_SPEED_LABELS.index(self.speed.value)])
+
+        self.time.on_update(seeked)
+        self.speed.on_update(sped)
+
+    def show_hand(self, hand: HandModel) -> None:
+        with self._guard.muted():
+            self.drive_note.content = f"*document drive for {hand.id}: {document_label(hand)}*"
+            self.message.content = self.summary.content = ""
+            self.playback_folder.visible = False
+            for plot in self._plots.values():
+                plot.visible = False
+
+    def read(self) -> SimInputs:
+        with self._guard.lock:
+            return SimInputs(_DRIVE_OF[self.drive.value], float(self.duration.value), bool(self.gravity.value))
+
+    def show_message(self, message: str) -> None:
+        with self._guard.lock:
+            self.message.content = f"**{message}**" if message else ""
+
+    def show_run(self, run: SimRun) -> None:
+        """A finished run: its summary; with a series, the playback controls and the plots."""
+        with self._guard.muted():
+            self.message.content = ""
+            self.summary.content = run.summary
+            playable = run.track is not None
+            self.playback_folder.visible = playable
+            if run.track is not None:
+                self.time.max = max(run.track.end, 0.01)
+                self.time.value = run.track.start  # type: ignore[misc]  # viser's setter
+            for key in FIGURES:
+                figure = run.figures.get(key)
+                if figure is None:
+                    if key in self._plots:
+                        self._plots[key].visible = False
+                    continue
+                self._show_plot(key, figure)
+
+    def show_time(self, t: float) -> None:
+        with self._guard.muted():
+            self.time.value = round(t, 2)  # type: ignore[misc]
+
+    def _show_plot(self, key: str, figure: go.Figure) -> None:
+        plot = self._plots.get(key)
+        if plot is None:
+            with self._container:
+                self._plots[key] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
+        else:
+            plot.figure = figure
+            plot.visible = True
