@@ -186,7 +186,7 @@ def summary_markdown(r: SimResult) -> str:
     ]
     if m.slip_from >= 0.9 * r.duration:
         lines.append(
-            f"⚠ the drive was still changing until {m.slip_from:.2f} s, near the run's end: run longer to judge the hold"
+            f"⚠ the drive was still changing until {m.slip_from:.2f} s, near the end: run longer to judge the hold"
         )
     lines += [f"⚠ {w}" for w in r.warnings]
     text = "  \n".join(lines)
