@@ -144,9 +144,8 @@ class Clock:
 
     def play(self, wall: float) -> None:
         """Run from where it is (from the start again once at the end)."""
-        if self.at_end(wall):
-            self._t = self.start
-        self._t, self._wall, self.playing = self.time(wall), wall, True
+        self._t = self.start if self.at_end(wall) else self.time(wall)
+        self._wall, self.playing = wall, True
 
     def pause(self, wall: float) -> None:
         self._t, self.playing = self.time(wall), False

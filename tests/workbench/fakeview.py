@@ -16,6 +16,7 @@ from app.core.plan import GraspPlan
 from app.workbench.contract import HandSetup, PlanSettings, SessionInputs, SessionResult
 from app.workbench.objects import ObjectInputs
 from app.workbench.overlay import Drawn
+from app.workbench.simulation import SimInputs, SimRun
 
 
 class FakeView:
@@ -37,6 +38,7 @@ class FakeView:
         self.errors: list[tuple[str, str | None]] = []
         self.messages: dict[str, str] = {}
         self.progress: list[str] = []
+        self.progress_slots: list[str] = []  # the slot of each progress label
         self.previews: list[dict | None] = []  # hand upload windows shown (None: closed)
         self.plots: dict[str, Any] = {}
         self.choices: tuple[str, ...] = ()
@@ -48,6 +50,8 @@ class FakeView:
         self.link = ""  # the share link shown
         self.files: dict[str, bytes] = {}  # files sent for download, by name
         self.png = b"\x89PNG fake"  # what render_png returns
+        self.sim_inputs = SimInputs()  # the Simulate tab's fields
+        self.simulations: list[tuple[SimRun | None, str]] = []  # (run, message) shown, in order
 
     # -- what the test does -----------------------------------------------------------------------
     def set_inputs(self, hand_id: str | None = None, **q_deg: float) -> None:
@@ -92,6 +96,13 @@ class FakeView:
 
     def read_plot_inputs(self) -> tuple[str, tuple[float, ...] | None]:
         return self.plot_inputs
+
+    def read_sim_inputs(self) -> SimInputs:
+        return self.sim_inputs
+
+    def show_simulation(self, run: SimRun | None, message: str) -> None:
+        with self._lock:
+            self.simulations.append((run, message))
 
     def show_hand(self, hand: HandModel, setup: HandSetup) -> None:
         if hand.id in self.fail_show_hand:
@@ -150,6 +161,7 @@ class FakeView:
 
     def show_progress(self, label: str, slot: str = "job") -> None:
         self.progress.append(label)
+        self.progress_slots.append(slot)
 
     def show_plot(self, key: str, figure: Any) -> None:
         self.plots[key] = figure
