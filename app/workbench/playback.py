@@ -197,8 +197,7 @@ class Playback:
         self.frame: Frame | None = None  # the last frame drawn
         self.frames = 0  # frames drawn since the last load
         self.cpu_s: list[float] = []  # CPU time of the last frames (s each, at most 300 kept)
-        self._played_at: tuple[float, int] = (0.0, 0)  # (wall, frames) when play was pressed
-        self._last_at = 0.0  # wall time of the last frame drawn
+        self._ticks: list[float] = []  # wall times of the frames the clock drew since play was last pressed
         self._closed = False
         self._thread: threading.Thread | None = None
         self._generation = 0  # bumped by leave and load: a frame computed before either is not drawn
@@ -218,7 +217,7 @@ class Playback:
                 return
             now = time.monotonic()
             self.clock.play(now)
-            self._played_at = (now, self.frames)
+            self._ticks = []
             self._ensure_thread()
             self._cond.notify_all()
         self._show_now()
@@ -259,11 +258,10 @@ class Playback:
 
     @property
     def fps(self) -> float:
-        """Frames a second drawn from the last press of play to the last frame drawn (0 before)."""
+        """Frames a second the clock drew since play was last pressed (seeks not counted; 0 before two)."""
         with self._cond:
-            wall, frames = self._played_at
-            elapsed = self._last_at - wall
-            return (self.frames - frames - 1) / elapsed if wall and elapsed > 0 else 0.0
+            ticks = self._ticks
+            return (len(ticks) - 1) / (ticks[-1] - ticks[0]) if len(ticks) > 1 and ticks[-1] > ticks[0] else 0.0
 
     # ---- drawing -----------------------------------------------------------------------------------
     def _show_now(self) -> None:
@@ -274,7 +272,7 @@ class Playback:
             t, playing, generation = self.clock.time(time.monotonic()), self.clock.playing, self._generation
         self._render(t, playing, generation)
 
-    def _render(self, t: float, playing: bool, generation: int) -> None:
+    def _render(self, t: float, playing: bool, generation: int, *, tick: bool = False) -> None:
         cpu = time.thread_time()
         with self._lock:
             with self._cond:
@@ -291,7 +289,8 @@ class Playback:
             with self._cond:
                 self.frame = frame
                 self.frames += 1
-                self._last_at = time.monotonic()
+                if tick:
+                    self._ticks = [*self._ticks[-299:], time.monotonic()]
                 self.cpu_s = [*self.cpu_s[-299:], time.thread_time() - cpu]
 
     def _ensure_thread(self) -> None:
@@ -313,7 +312,7 @@ class Playback:
                 if done:
                     self.clock.pause(now)
                 generation = self._generation
-            self._render(t, not done, generation)
+            self._render(t, not done, generation, tick=True)
             next_at += period
             time.sleep(max(0.0, next_at - time.monotonic()))
             if time.monotonic() - next_at > period:

@@ -1,0 +1,124 @@
+"""The Simulate tab in real Chromium (issue 14, "In the workbench" and "Done when"): quad4 and its 3 kg cylinder,
+Run 0.5 s with progress in the status block, the run plays, Play again, the time slider taken to its end shows
+the series' last sample (the object's pose read back from its gizmo, the joints drawn), the three plots are
+there, and the CSV download has the rows REST's `series.csv` gives for the same request."""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+from app.workbench.panel_object import size_text
+from tests.browser.test_workbench_browser import (
+    PATIENCE_MS,
+    control,
+    open_workbench,
+    pick,
+    scroll_to_center,
+    sessions,
+    wait_for_hand,
+    wait_until,
+)
+
+pytestmark = pytest.mark.timeout(300)
+DURATION = 0.5  # s simulated
+
+
+def playback(base: str, session_id: int) -> dict[str, Any] | None:
+    scene = sessions(base)[session_id]["scene"]
+    return None if scene is None else scene["playback"]
+
+
+def rest_csv(base: str, tab: dict[str, Any]) -> str:
+    """series.csv of REST's default run for quad4's first preset in the tab's scene: its joints, and the object
+    as the tab has it — where its gizmo holds it, and the size its Object tab shows (4 significant digits: the
+    cylinder is 288.7 mm long there, 288.716 mm in the preset; the run is that sensitive)."""
+    api = f"{base}/api/v1"
+    preset = httpx.get(f"{api}/hands/quad4").raise_for_status().json()["grasp_presets"][0]
+    body = {**preset["plan"], "duration": DURATION, "q": tab["q"]}
+    pose = {"position": tab["object_position"], "quaternion": tab["object_wxyz"]}
+    size_mm = size_text(tuple(x * 1e3 for x in body["object"]["size"]))  # as the Object tab writes it
+    size = [float(x) * 1e-3 for x in size_mm.split(",")]
+    body["object"] = {**body["object"], "pose": pose, "size": size}
+    body.pop("close")
+    sim = httpx.post(f"{api}/simulations", json=body).raise_for_status().json()
+    deadline = time.monotonic() + 60
+    while httpx.get(f"{api}/simulations/{sim['id']}").json()["status"] in ("queued", "running"):
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    return httpx.get(f"{api}/simulations/{sim['id']}/series.csv").raise_for_status().text
+
+
+def table(text: str) -> tuple[list[str], np.ndarray]:
+    rows = list(csv.reader(io.StringIO(text)))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_quad4_runs_plays_and_scrubs_to_its_last_sample(context: Any, live_server: str) -> None:
+    page, session_id = open_workbench(context, live_server)
+    pick(page, "Hand", "quad4")
+    wait_for_hand(page, "quad4")
+    wait_until(lambda: sessions(live_server)[session_id]["object"] == "cylinder3kg", what="the cylinder")
+    tab = sessions(live_server)[session_id]
+    page.get_by_role("tab", name="Simulate").click()
+    page.evaluate(
+        """() => { window.__progress = [];
+        new MutationObserver(() => { const p = document.querySelector('.hb-progress');
+          if (p) window.__progress.push(p.textContent); })
+        .observe(document.body, {subtree: true, childList: true, characterData: true}); }"""
+    )
+    duration = control(page, "Duration (s)")
+    duration.fill(str(DURATION))
+    duration.press("Tab")
+    page.wait_for_timeout(300)  # the number reaches the server
+    page.get_by_role("button", name="Run simulation").click()
+    page.get_by_text("Steady normal forces").wait_for(timeout=PATIENCE_MS)
+    summary = page.get_by_text("document 001's STEP torques;").inner_text()
+    assert f"; {DURATION:g} s in" in summary, summary
+    assert any("Simulating quad4, 0.5 s" in label for label in page.evaluate("() => window.__progress"))
+
+    wait_until(lambda: (p := playback(live_server, session_id)) is not None and not p["playing"], what="the run")
+    frames = playback(live_server, session_id)["frames"]  # type: ignore[index]
+    page.get_by_role("button", name="Play", exact=True).click()
+    wait_until(lambda: playback(live_server, session_id)["frames"] > frames + 5, what="playing again")  # type: ignore[index]
+    thumb = control(page, "Time (s)").locator('[role="slider"]')
+    scroll_to_center(thumb)
+    thumb.focus()
+    thumb.press("End")  # the slider's end: the run's last sample
+    end = DURATION - 0.01  # s, the last sample's time at 100 Hz
+    wait_until(
+        lambda: (p := playback(live_server, session_id)) is not None and not p["playing"] and abs(p["t"] - end) < 1e-9,
+        timeout_s=20,
+        what=f"the last sample (now {playback(live_server, session_id)})",
+    )
+    state = playback(live_server, session_id)
+    assert state is not None
+
+    with page.expect_download(timeout=PATIENCE_MS) as info:
+        page.get_by_role("button", name="Download CSV").click()
+    assert info.value.suggested_filename == "quad4-simulation.csv"
+    header, ours = table(Path(info.value.path()).read_text())
+    rest_header, rest = table(rest_csv(live_server, tab))
+    assert header == rest_header and ours.shape == rest.shape == (50, len(header))
+    np.testing.assert_allclose(ours, rest, rtol=1e-6, atol=1e-9)
+
+    column = {name: k for k, name in enumerate(header)}
+    q_last = [ours[-1, column[f"q:{name}"]] for name in state["q"]]
+    np.testing.assert_allclose(list(state["q"].values()), q_last, atol=1e-8)
+    pose = [ours[-1, column[f"object_{c}"]] for c in ("x", "y", "z")]
+    np.testing.assert_allclose(state["object_position"], pose, atol=1e-8)  # the gizmo's pose, read back
+    wxyz = [ours[-1, column[f"object_q{c}"]] for c in ("w", "x", "y", "z")]
+    assert abs(float(np.dot(state["object_wxyz"], wxyz))) == pytest.approx(1.0, abs=1e-7)
+    assert state["contacts"] > 0 and state["arrows"] > 0, "contact markers and arrows drawn with the sample"
+    assert state["fps"] >= 20, state  # 30 frames a second asked; software WebGL on 2 shared cores
+    titles = page.evaluate("() => [...document.querySelectorAll('.js-plotly-plot .gtitle')].map(e => e.textContent)")
+    for title in ("Normal force per link", "Object displacement", "Motor torques"):
+        assert any(t.startswith(title) for t in titles), titles
+    page.close()
