@@ -172,6 +172,8 @@ def summary_markdown(r: SimResult) -> str:
     e, m = r.events, r.summary
     if e.drop_t is not None:
         head = f"✗ **dropped** at t = {e.drop_t:.2f} s"
+        if not e.first_touch or e.first_touch[0].t > e.drop_t:
+            head += " — it fell before the hand touched it: start closed (Close, Hand tab), or run without gravity"
     elif e.slip_t is not None:
         head = f"⚠ **slipped** {_mm(m.slip)} relative to the palm (from t = {e.slip_t:.2f} s)"
     else:
