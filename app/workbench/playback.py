@@ -70,8 +70,11 @@ class Track:
         return float(self.t[-1])
 
     def newtons_per_cm(self, hand_size: float) -> float | None:
-        """One arrow scale for the whole run (N per cm; None: no force to draw), `hand_size` m."""
-        return arrow_scale(self.contact_force, hand_size)
+        """One arrow scale for the whole run (N per cm; None: no force to draw), `hand_size` m: the settled
+        grasp's forces (the last sample's) drawn as the live analysis draws a plan's — an impact's peak
+        would shrink them to nothing; the run's largest force sets it only when the last sample has none."""
+        last = self.contact_force[int(self.contact_start[-2]) :]
+        return arrow_scale(last if len(last) else self.contact_force, hand_size)
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,6 +1,9 @@
 """Screenshots of every library hand closed on its first document preset, in real Chromium.
 
-Run: python -m tests.browser.shots [folder]   (default /tmp/shots; one <hand>.png each)
+Run: python -m tests.browser.shots [folder]            (default /tmp/shots; one <hand>.png each)
+     python -m tests.browser.shots [folder] simulate   (the Simulate tab: quad4 holding its cylinder and tri9's
+                                                         envelope mid-playback, <hand>-sim.png, and their plots,
+                                                         <hand>-sim-plots.png)
 
 Not a test: a way to look at what the workbench draws (palm, fingers, phalanges, the object in the
 hand). Same server and browser as the browser tests, at a larger window.
@@ -15,13 +18,52 @@ import time
 from pathlib import Path
 
 from tests.browser.conftest import CHROMIUM, CHROMIUM_ARGS, LiveServer
-from tests.browser.test_workbench_browser import close_on_the_preset, open_workbench, sessions
+from tests.browser.test_workbench_browser import (
+    PATIENCE_MS,
+    close_on_the_preset,
+    control,
+    open_workbench,
+    pick,
+    scroll_to_center,
+    sessions,
+    wait_for_hand,
+    wait_until,
+)
 
 HANDS = ("tri8", "quad4", "tri9", "linkage3", "dhmn5")
 WINDOW = {"width": 1280, "height": 800}
+SIMULATE = (("quad4", 3.0, 0.8), ("tri9", 1.5, 0.7))  # hand, s simulated, where to stop playback (fraction)
 
 
-def main(folder: Path) -> None:
+def simulate_shots(page, base: str, session_id: int, folder: Path) -> None:  # type: ignore[no-untyped-def]
+    """Each SIMULATE hand: run its document drive, stop playback at a fraction of the run, screenshot the scene
+    and then the tab's plots."""
+    for hand_id, duration, fraction in SIMULATE:
+        page.get_by_role("tab", name="Hand").click()
+        pick(page, "Hand", hand_id)
+        wait_for_hand(page, hand_id)
+        page.get_by_role("tab", name="Simulate").click()
+        field = control(page, "Duration (s)")
+        field.fill(f"{duration:g}")
+        field.press("Tab")
+        page.wait_for_timeout(300)
+        page.get_by_role("button", name="Run simulation").click()
+        page.get_by_text("Steady normal forces").wait_for(timeout=PATIENCE_MS)
+        wait_until(lambda: not (sessions(base)[session_id]["scene"]["playback"] or {}).get("playing", True))
+        thumb = control(page, "Time (s)").locator('[role="slider"]')
+        scroll_to_center(thumb)
+        track = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
+        page.mouse.click(track["x"] + fraction * track["width"], track["y"] + track["height"] / 2)
+        time.sleep(2.5)  # the software renderer draws the frame
+        page.locator(".hb-status").first.evaluate("e => e.scrollIntoView()")
+        page.screenshot(path=str(folder / f"{hand_id}-sim.png"))
+        page.locator(".js-plotly-plot").first.evaluate("e => e.scrollIntoView({block: 'start'})")
+        time.sleep(1.0)
+        page.screenshot(path=str(folder / f"{hand_id}-sim-plots.png"))
+        print(f"{hand_id}: {sessions(base)[session_id]['scene']['playback']}", flush=True)
+
+
+def main(folder: Path, simulate: bool = False) -> None:
     from playwright.sync_api import sync_playwright
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -36,7 +78,7 @@ def main(folder: Path) -> None:
             close_notices = page.locator(".mantine-Notification-root button")  # "software WebGL" notice
             if close_notices.count():
                 close_notices.first.click()
-            for hand_id in HANDS:
+            for hand_id in () if simulate else HANDS:
                 state = close_on_the_preset(page, base, session_id, hand_id)
                 time.sleep(2.0)  # let the software renderer draw the grasp
                 page.screenshot(path=str(folder / f"{hand_id}.png"))
@@ -46,6 +88,8 @@ def main(folder: Path) -> None:
                     f"{state['reason']}".rstrip(),
                     flush=True,
                 )
+            if simulate:
+                simulate_shots(page, base, session_id, folder)
             browser.close()
     finally:
         server.stop()
@@ -53,4 +97,4 @@ def main(folder: Path) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("/tmp/shots"))
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("/tmp/shots"), simulate="simulate" in sys.argv[2:])

@@ -14,6 +14,7 @@ from app.core import library
 from app.core.presets import grasp_presets
 from app.sim.documents import document_drive, preset_scene
 from app.sim.run import simulate
+from app.workbench.layers import ARROW_FRACTION
 from app.workbench.pipeline import link_poses
 from app.workbench.playback import Clock, HandPoser, Track, frame_at
 
@@ -105,3 +106,16 @@ def test_the_clock_maps_wall_time_to_simulated_time() -> None:
     assert c.time(261.0) == 0.0
     with pytest.raises(ValueError, match="positive"):
         c.set_speed(0.0, 0.0)
+
+
+def test_arrows_are_scaled_for_the_settled_grasp(run) -> None:
+    """The last sample's largest force is drawn 40 … 100 % of ARROW_FRACTION of the hand's size (the live
+    analysis's rule); without contacts there, the run's largest."""
+    hand, s, track = run
+    last = s.contacts.sample == len(s.t) - 1
+    forces = s.contacts.force_world[last] if last.any() else s.contacts.force_world
+    largest = float(np.linalg.norm(forces, axis=1).max())
+    scale = track.newtons_per_cm(0.2)
+    assert scale is not None
+    longest_cm = ARROW_FRACTION * 0.2 * 100
+    assert 0.4 * longest_cm <= largest / scale <= longest_cm * (1 + 1e-9)
