@@ -180,15 +180,16 @@ Draw = Callable[[Frame], None]
 
 
 class Playback:
-    """One tab's player. `draw(frame)` moves the scene (called under `lock`); `enter()` / `leave()` run when the
-    scene starts / stops showing the run; `tick(t, playing)` tells the panel where it is."""
+    """One tab's player. `draw(frame)` moves the scene (called under `lock`); `enter()` / `leave(redraw)` run when
+    the scene starts / stops showing the run (redraw: put the live analysis back too); `tick(t, playing)` tells
+    the panel where it is."""
 
     def __init__(
         self,
         lock: Any,
         draw: Draw,
         enter: Callable[[], None],
-        leave: Callable[[], None],
+        leave: Callable[[bool], None],
         tick: Callable[[float, bool], None],
     ):
         self._lock = lock  # the view's drawing lock (re-entrant)
@@ -208,7 +209,7 @@ class Playback:
     # ---- the panel's controls ----------------------------------------------------------------------
     def load(self, track: Track | None) -> None:
         """A new run (None: none); the scene goes back to live first."""
-        self.leave()
+        self.leave(redraw=False)
         with self._cond:
             self.track = track
             self.clock = Clock(track.start, track.end) if track is not None else Clock(0.0, 0.0)
@@ -242,8 +243,9 @@ class Playback:
         with self._cond:
             self.clock.set_speed(speed, time.monotonic())
 
-    def leave(self) -> None:
-        """Back to the live analysis: stop, and let `leave` restore what playback changed (idempotent)."""
+    def leave(self, *, redraw: bool = True) -> None:
+        """Back to the live analysis: stop, and let `leave` restore what playback changed (idempotent); without
+        `redraw` the caller draws the live analysis itself."""
         with self._lock:
             with self._cond:
                 was = self.active
@@ -251,7 +253,7 @@ class Playback:
                 self._generation += 1
                 self.clock.pause(time.monotonic())
             if was:
-                self._leave()
+                self._leave(redraw)
 
     def close(self) -> None:
         with self._cond:

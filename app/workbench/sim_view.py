@@ -25,6 +25,10 @@ from app.workbench.simulation import SimRun
 if TYPE_CHECKING:
     from app.workbench.view import ClientView
 
+PLAYBACK_STATUS = (
+    "▶ **showing the simulated run** (Simulate tab) — the live pose's plan returns with *Back to live analysis* "
+    "or any edit"
+)
 _NO_CONES = Instances(np.zeros((0, 3)), np.zeros((0, 4)), np.zeros((0, 3)), np.zeros((0, 3), np.uint8))
 
 
@@ -63,15 +67,12 @@ class SimulationView:
 
     def forget(self) -> None:
         """A new hand: the run is not this hand's."""
-        self.playback.load(None)
+        self.playback.load(None)  # no redraw: the new hand is drawn next
         self.run = None
 
     def back_to_live(self) -> None:
         """Leave playback and redraw the last live pass."""
         self.playback.leave()
-        view = self._view
-        if view._hand is not None and view._result is not None:
-            view.show_result(0, view._hand, view._result)
 
     def download(self, kind: str) -> None:
         """The run as JSON (REST's `result`) or CSV (REST's series.csv)."""
@@ -115,12 +116,18 @@ class SimulationView:
         view = self._view
         self._live_pose = view.object.pose()
         view.object.set_gizmo_shown(False)
+        with view.panels.batch():  # the status block describes the live pose: say it is not what is drawn
+            view.panels.show_status(view._hand, PLAYBACK_STATUS)
+            view.panels.show_quality("")
+            view.panels.show_torques(view._hand)
 
-    def _leave(self) -> None:
+    def _leave(self, redraw: bool) -> None:
         view = self._view
         if self._live_pose is not None:
             view.object.set_pose(*self._live_pose)
         view.object.set_gizmo_shown(view.layers.gizmo)
+        if redraw and view._hand is not None and view._result is not None:
+            view.show_result(0, view._hand, view._result)  # the live pass's hand, forces and status again
 
     def _draw(self, frame: Frame) -> None:
         view, poser = self._view, self._poser

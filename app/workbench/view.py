@@ -183,7 +183,7 @@ class ClientView:
         self.panels.forces.set_load_case(load.margin, load.gravity)
 
     def show_result(self, session_id: int, hand: HandModel, result: SessionResult) -> Drawn:
-        self.simulation.playback.leave()
+        self.simulation.playback.leave(redraw=False)  # drawn here
         with self._lock, self.client.atomic(), self.panels.batch():  # pose, forces and status in one frame
             self.drawing.show_pose(result.link_poses)
             self.names.move(self.drawing.link_origins(result.link_poses))

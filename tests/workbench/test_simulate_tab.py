@@ -157,6 +157,8 @@ def test_playback_draws_the_series_into_the_scene_s_nodes_then_gives_them_back(t
     drawn = view.drawing._last_poses
     np.testing.assert_allclose(drawn, link_poses(run.hand, s.q[-1]), atol=5e-4)  # couplings as simulated
     assert view.object.gizmo.disable_axes, "no gizmo to drag while the run is shown"
+    assert "showing the simulated run" in view.panels.status_text, "the status block does not claim the live plan"
+    live_status = "contacts" if session.result.plan is not None and session.result.plan.forces else "contact"
 
     view.simulation.playback.seek(0.1)
     state = view.scene_state().playback
@@ -169,11 +171,16 @@ def test_playback_draws_the_series_into_the_scene_s_nodes_then_gives_them_back(t
     np.testing.assert_allclose(view.object.pose()[0], live_pose[0], atol=1e-12)
     assert not view.object.gizmo.disable_axes
     np.testing.assert_allclose(view.drawing._last_poses, session.result.link_poses, atol=1e-12)
+    assert "showing the simulated run" not in view.panels.status_text and live_status in view.panels.status_text
 
+    before = view.simulation.playback.frames
     view.simulation.playback.play()
     assert view.scene_state().playback is not None
-    inputs = view.read_inputs()  # a pass starts: playback gives the scene back first
+    wait(lambda: view.simulation.playback.frames > before + 3)  # playing
+    inputs = view.read_inputs()  # e.g. a pass starts: playback gives the scene back first
     assert view.scene_state().playback is None and inputs.object_pose[0] == pytest.approx(live_pose[0])
+    np.testing.assert_allclose(view.drawing._last_poses, session.result.link_poses, atol=1e-12)
+    assert "showing the simulated run" not in view.panels.status_text
 
 
 def test_downloads_are_the_rest_writers_output(tab, monkeypatch) -> None:
