@@ -201,3 +201,37 @@ def test_downloads_are_the_rest_writers_output(tab, monkeypatch) -> None:
     assert rows[0][:2] == ["t", f"q:{run.hand.actuated_names[0]}"]
     np.testing.assert_allclose([float(r[0]) for r in rows[1:]], body["series"]["t"], rtol=1e-9)
     np.testing.assert_allclose([[float(x) for x in r[1 : 1 + run.hand.n_act]] for r in rows[1:]], body["series"]["q"])
+
+
+def test_the_servo_and_plan_drives_start_where_they_say_and_go_where_they_say() -> None:
+    """Closed on the cylinder: the servo drive starts at the preset's open pose and ends at the tab's (touching)
+    pose; the plan drive starts at the tab's pose and holds the plan's torques."""
+    view = FakeView("quad4")
+    session = quad4_tab(view)
+    try:
+        q_open = view.last.q.copy()
+        session.request_action("close")
+        assert session.worker.wait_idle(60.0)
+        q = session.result.q
+        assert session.result.plan is not None and session.result.plan.forces is not None
+        assert np.abs(q - q_open).max() > 0.1, "closing moved the fingers"
+
+        view.sim_inputs = SimInputs("servo", 1.0, True)
+        session.request_action("simulate")
+        assert session.sim_worker.wait_idle(60.0)
+        run = last_run(view)
+        assert run is not None and run.result.status == "done", view.simulations[-1]
+        s = run.result.series
+        np.testing.assert_allclose(s.q[0], q_open, atol=1e-9)
+        assert np.abs(s.q[-1] - q).max() < 0.05, "the servos reach the touching pose"
+        assert "servo from the open to the current pose" in run.summary
+
+        view.sim_inputs = SimInputs("plan", 0.5, True)
+        session.request_action("simulate")
+        assert session.sim_worker.wait_idle(60.0)
+        run = last_run(view)
+        assert run is not None and run.result.status == "done", view.simulations[-1]
+        np.testing.assert_allclose(run.result.series.q[0], q, atol=1e-9)
+        assert "the static plan's torques" in run.summary
+    finally:
+        session.close()
