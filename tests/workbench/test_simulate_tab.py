@@ -173,6 +173,8 @@ def test_playback_draws_the_series_into_the_scene_s_nodes_then_gives_them_back(t
     np.testing.assert_allclose(view.drawing._last_poses, session.result.link_poses, atol=1e-12)
     assert "showing the simulated run" not in view.panels.status_text and live_status in view.panels.status_text
 
+    view.panels.simulate.speed.value = "0.25×"
+    assert view.simulation.playback.clock.speed == 0.25
     before = view.simulation.playback.frames
     view.simulation.playback.play()
     assert view.scene_state().playback is not None
