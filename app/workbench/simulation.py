@@ -89,10 +89,12 @@ def make_drive(
     obj: GraspObject,
     plan: GraspPlan | None,
     gravity: np.ndarray,
+    fingers: tuple[str, ...] | None = None,
 ) -> tuple[Drive, np.ndarray]:
-    """The drive and the start pose (rad) of a run from the tab's pose `q` (rad), open pose `q_open`."""
+    """The drive and the start pose (rad) of a run from the tab's pose `q` (rad), open pose `q_open`; `fingers`:
+    those the object's preset closes (None: every finger), as "Close until contact" and REST's `close_fingers`."""
     if inputs.drive == "document":
-        return document_drive(hand, Scene(q, obj)), q
+        return document_drive(hand, Scene(q, obj, fingers)), q
     if inputs.drive == "servo":
         targets: dict[str, Input] = {
             n: Step(0.0, float(q_open[i]), SERVO_CLOSE_S, float(q[i]))

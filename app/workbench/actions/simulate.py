@@ -35,6 +35,7 @@ def simulate(session: Session, hand: HandModel, _: Any) -> None:
         return
     choice = session.view.read_inputs().obj
     q_open = objects.open_pose(hand, choice.choice if choice else None)
+    fingers = objects.closing_fingers(hand, choice.choice) if choice is not None else None
     plan = session.result.plan if session.result is not None else None
     gravity = np.asarray(settings.gravity if inputs.gravity else (0.0, 0.0, 0.0), dtype=float)
     wrench = np.asarray(settings.wrench, dtype=float)
@@ -45,7 +46,7 @@ def simulate(session: Session, hand: HandModel, _: Any) -> None:
         view.show_progress(f"Simulating {hand.id}, {inputs.duration:g} s: {fraction:.0%}", SLOT)
 
     def run() -> simulation.SimRun:
-        drive, q0 = simulation.make_drive(hand, inputs, q, q_open, obj, plan, gravity)
+        drive, q0 = simulation.make_drive(hand, inputs, q, q_open, obj, plan, gravity, fingers)
         return simulation.run(
             hand,
             obj,
