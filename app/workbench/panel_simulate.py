@@ -24,6 +24,8 @@ from app.workbench.simulation import DRIVE_LABELS, MAX_DURATION_S, SimInputs, Si
 
 _DRIVE_OF = {label: key for key, label in DRIVE_LABELS.items()}
 _SPEED_LABELS = tuple(f"{s:g}×" for s in SPEEDS)
+_GRAVITY_OF = {"on from the start": "on", "on once the hand has closed": "after closing", "off": "off"}
+GRAVITY_HINT = "the Forces tab's gravity, on the hand and the object; 'once closed': when the drive has settled"
 
 
 class SimulatePanel:
@@ -32,7 +34,9 @@ class SimulatePanel:
         self.drive = gui.add_dropdown("Drive", tuple(DRIVE_LABELS.values()), initial_value=DRIVE_LABELS["document"])
         self.drive_note = gui.add_markdown("")
         self.duration = gui.add_number("Duration (s)", 3.0, min=0.1, max=MAX_DURATION_S, step=0.1)
-        self.gravity = gui.add_checkbox("Gravity", True, hint="the Forces tab's gravity, on the hand and the object")
+        self.gravity = gui.add_dropdown(
+            "Gravity", tuple(_GRAVITY_OF), initial_value=next(iter(_GRAVITY_OF)), hint=GRAVITY_HINT
+        )
         self.run = gui.add_button("Run simulation", color="blue", hint="MuJoCo, 2 ms steps, recorded at 100 Hz")
         self.cancel = gui.add_button("Cancel", hint="stop the run")
         self.message = gui.add_markdown("")
@@ -87,7 +91,7 @@ class SimulatePanel:
 
     def read(self) -> SimInputs:
         with self._guard.lock:
-            return SimInputs(_DRIVE_OF[self.drive.value], float(self.duration.value), bool(self.gravity.value))
+            return SimInputs(_DRIVE_OF[self.drive.value], float(self.duration.value), _GRAVITY_OF[self.gravity.value])
 
     def show_message(self, message: str) -> None:
         with self._guard.lock:

@@ -7,6 +7,10 @@ Drives (`DRIVES`):
   contact finds), starting from the tab's current pose — the REST default drive for the same scene;
 - `servo`: position servos from the hand's open pose to the tab's current pose, a STEP over `SERVO_CLOSE_S`;
 - `plan`: the current static plan's torques (`app.sim.drives.plan_drive`), from the current pose: a hold test.
+
+Gravity (`GRAVITY_MODES`, the Forces tab's vector): `on` from the start; `after closing` switched on by a STEP
+over `GRAVITY_RAMP_S` once the drive stops changing (an object the open hand does not carry, e.g. dhmn5's bottle,
+is grasped before it can fall); `off`.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ DRIVE_LABELS = {
     "servo": "servo from open to the current pose",
     "plan": "the current plan's torques (hold test)",
 }
+GRAVITY_MODES = ("on", "after closing", "off")
+GRAVITY_RAMP_S = 0.2  # s, gravity's STEP from 0 to full once the drive has settled ("after closing")
 MAX_DURATION_S = 10.0  # s simulated at most from the tab (5,000 steps at 2 ms)
 SERVO_CLOSE_S = 0.5  # s, the servo drive's STEP from the open to the current pose
 PROGRESS_EVERY_S = 0.1  # s between two progress updates in the status block
@@ -48,7 +54,7 @@ class SimInputs:
 
     drive: str = "document"  # one of DRIVES
     duration: float = 3.0  # s simulated
-    gravity: bool = True  # the Forces tab's gravity on the hand and the object (else none)
+    gravity: str = "on"  # one of GRAVITY_MODES: the Forces tab's gravity on the hand and the object, and when
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,6 +81,10 @@ def document_label(hand: HandModel) -> str:
 def check_inputs(inputs: SimInputs) -> None:
     if inputs.drive not in DRIVES:
         raise InvalidInputError(f"unknown drive {inputs.drive!r}; valid: {', '.join(DRIVES)}", field="drive")
+    if inputs.gravity not in GRAVITY_MODES:
+        raise InvalidInputError(
+            f"unknown gravity mode {inputs.gravity!r}; valid: {', '.join(GRAVITY_MODES)}", field="gravity"
+        )
     if not (math.isfinite(inputs.duration) and 0 < inputs.duration <= MAX_DURATION_S):
         raise InvalidInputError(
             f"duration must be in (0, {MAX_DURATION_S:g}] s, got {inputs.duration:g}", field="duration"
@@ -115,6 +125,21 @@ def make_drive(
     return plan_drive(hand, plan, gravity), q
 
 
+def gravity_ramp(inputs: SimInputs, drive: Drive) -> tuple[float, float] | None:
+    """(t0, t1) s of gravity's STEP for `after closing` (None: gravity as given from the start); InvalidInputError
+    when the run ends before it."""
+    if inputs.gravity != "after closing":
+        return None
+    t0 = drive.settle_time
+    if t0 + GRAVITY_RAMP_S >= inputs.duration:
+        raise InvalidInputError(
+            f"gravity after closing comes on at {t0:g} s (when the drive stops changing) over {GRAVITY_RAMP_S:g} s: "
+            f"run longer than {t0 + GRAVITY_RAMP_S:g} s, or choose gravity on or off",
+            field="duration",
+        )
+    return t0, t0 + GRAVITY_RAMP_S
+
+
 def run(
     hand: HandModel,
     obj: GraspObject,
@@ -125,6 +150,7 @@ def run(
     gravity: np.ndarray,
     wrench: np.ndarray,
     margin: float,
+    ramp: tuple[float, float] | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> SimRun:
     """Simulate and prepare what the tab shows (on the tab's simulation thread, under its budget)."""
@@ -139,6 +165,7 @@ def run(
         gravity=gravity,
         object_wrench=wrench if np.any(wrench) else None,
         margin=margin,
+        gravity_ramp=ramp,
         progress=progress,
     )
     if result.status != "done" or result.series is None:
@@ -175,7 +202,10 @@ def summary_markdown(r: SimResult) -> str:
     if e.drop_t is not None:
         head = f"✗ **dropped** at t = {e.drop_t:.2f} s"
         if not e.first_touch or e.first_touch[0].t > e.drop_t:
-            head += " — it fell before the hand touched it: start closed (Close, Hand tab), or run without gravity"
+            head += (
+                " — it fell before the hand touched it: start closed (Close, Hand tab), or turn gravity on once "
+                "the hand has closed"
+            )
     elif e.slip_t is not None:
         head = f"⚠ **slipped** {_mm(m.slip)} relative to the palm (from t = {e.slip_t:.2f} s)"
     else:

@@ -21,12 +21,17 @@ from app.workbench.view import ClientView
 from tests.benchmarks.common import print_table
 from tests.workbench.headless import headless_client
 
-# hand, s simulated, gravity (dhmn5's bottle, unsupported by its open hand, falls before the fingers close)
-CASES = (("quad4", 3.0, True), ("tri9", 1.5, True), ("dhmn5", 1.0, False))
+# hand, s simulated, the Gravity menu (dhmn5's bottle, unsupported by its open hand, would fall before the
+# fingers close: gravity comes once they have)
+CASES = (
+    ("quad4", 3.0, "on from the start"),
+    ("tri9", 1.5, "on from the start"),
+    ("dhmn5", 1.5, "on once the hand has closed"),
+)
 BUDGET_CPU_MS, TARGET_FPS = 5.0, 30.0
 
 
-def measure(hand_id: str, duration: float, gravity: bool) -> list[object]:
+def measure(hand_id: str, duration: float, gravity: str) -> list[object]:
     with headless_client(timeout_s=60.0) as (_, client):
         view = ClientView(client, [e.id for e in library.list_hands()], hand_id)
         session = Session(client.client_id, library, view)
@@ -49,7 +54,7 @@ def measure(hand_id: str, duration: float, gravity: bool) -> list[object]:
             fps = player.fps
             verdict = "ok" if median <= BUDGET_CPU_MS and fps >= 0.95 * TARGET_FPS else "MISSED"
             contacts = int(run.track.contact_start[-1] / max(len(run.track.t), 1))
-            run_s = f"{duration:g}" + ("" if gravity else ", no g")
+            run_s = f"{duration:g}" + ("" if gravity == "on from the start" else ", g once closed")
             return [hand_id, run_s, len(cpu), contacts, f"{median:.2f}", f"{p99:.2f}", f"{fps:.1f}", verdict]
         finally:
             view.simulation.playback.close()

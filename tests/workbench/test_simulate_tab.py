@@ -37,7 +37,7 @@ def last_run(view: FakeView) -> SimRun | None:
 
 def test_run_is_a_job_of_the_tab_s_simulation_thread_with_progress() -> None:
     view = FakeView("quad4")
-    view.sim_inputs = SimInputs("document", 0.4, True)
+    view.sim_inputs = SimInputs("document", 0.4, "on")
     session = quad4_tab(view)
     try:
         session.request_action("simulate")
@@ -58,7 +58,7 @@ def test_run_is_a_job_of_the_tab_s_simulation_thread_with_progress() -> None:
 
 def test_cancel_stops_the_run_and_drops_it() -> None:
     view = FakeView("quad4")
-    view.sim_inputs = SimInputs("document", 10.0, True)
+    view.sim_inputs = SimInputs("document", 10.0, "on")
     session = quad4_tab(view)
     try:
         session.request_action("simulate")
@@ -78,20 +78,20 @@ def test_a_diverging_run_says_what_to_change_and_bad_inputs_say_what_is_wrong() 
     session = quad4_tab(view)
     try:
         view.set_settings(wrench=(1e7, 0.0, 0.0, 0.0, 0.0, 0.0))  # 10 MN on a 3 kg cylinder
-        view.sim_inputs = SimInputs("document", 0.5, True)
+        view.sim_inputs = SimInputs("document", 0.5, "on")
         session.request_action("simulate")
         assert session.sim_worker.wait_idle(60.0)
         run = last_run(view)
         assert run is not None and run.result.status == "failed" and run.track is None
         assert "diverged" in run.summary and "smaller timestep" in run.summary, run.summary
 
-        view.sim_inputs = SimInputs("document", 60.0, True)
+        view.sim_inputs = SimInputs("document", 60.0, "on")
         session.request_action("simulate")
         assert view.simulations[-1] == (None, "duration must be in (0, 10] s, got 60")
 
         view.set_settings(live=False, wrench=(0.0,) * 6)
         session.request_update()  # no plan shown now
-        view.sim_inputs = SimInputs("plan", 0.5, True)
+        view.sim_inputs = SimInputs("plan", 0.5, "on")
         session.request_action("simulate")
         assert session.sim_worker.wait_idle(60.0)
         assert "no plan with contacts" in view.simulations[-1][1]
@@ -103,7 +103,7 @@ def test_live_updates_of_another_tab_and_of_the_same_tab_are_answered_during_a_r
     a_view, b_view = FakeView("quad4"), FakeView("quad4")
     a, b = quad4_tab(a_view), quad4_tab(b_view)
     try:
-        a_view.sim_inputs = SimInputs("document", 10.0, True)
+        a_view.sim_inputs = SimInputs("document", 10.0, "on")
         a.request_action("simulate")
         b_before, a_before = b.snapshot().passes, a.snapshot().passes
         b_view.set_inputs(thumb_pip=20.0)
@@ -218,7 +218,7 @@ def test_the_servo_and_plan_drives_start_where_they_say_and_go_where_they_say() 
         assert session.result.plan is not None and session.result.plan.forces is not None
         assert np.abs(q - q_open).max() > 0.1, "closing moved the fingers"
 
-        view.sim_inputs = SimInputs("servo", 1.0, True)
+        view.sim_inputs = SimInputs("servo", 1.0, "on")
         session.request_action("simulate")
         assert session.sim_worker.wait_idle(60.0)
         run = last_run(view)
@@ -228,12 +228,46 @@ def test_the_servo_and_plan_drives_start_where_they_say_and_go_where_they_say() 
         assert np.abs(s.q[-1] - q).max() < 0.05, "the servos reach the touching pose"
         assert "servo from the open to the current pose" in run.summary
 
-        view.sim_inputs = SimInputs("plan", 0.5, True)
+        view.sim_inputs = SimInputs("plan", 0.5, "on")
         session.request_action("simulate")
         assert session.sim_worker.wait_idle(60.0)
         run = last_run(view)
         assert run is not None and run.result.status == "done", view.simulations[-1]
         np.testing.assert_allclose(run.result.series.q[0], q, atol=1e-9)
         assert "the static plan's torques" in run.summary
+    finally:
+        session.close()
+
+
+def test_gravity_after_closing_lets_the_open_hand_grasp_what_it_does_not_carry() -> None:
+    """dhmn5's bottle hangs beside the open hand: with gravity from the start it falls before any touch (and the
+    summary says how to start instead); with gravity once the servos settled (0.5 s) the fingers touch it first
+    and it is not dropped. quad4's 001 drive settles at 5 s: a shorter run says so."""
+    view = FakeView("dhmn5")
+    session = quad4_tab(view)
+    try:
+        view.sim_inputs = SimInputs("document", 1.0, "on")
+        session.request_action("simulate")
+        assert session.sim_worker.wait_idle(60.0)
+        run = last_run(view)
+        assert run is not None and run.result.events.drop_t is not None and not run.result.events.first_touch
+        assert "fell before the hand touched it" in run.summary
+
+        view.sim_inputs = SimInputs("document", 1.5, "after closing")
+        session.request_action("simulate")
+        assert session.sim_worker.wait_idle(60.0)
+        run = last_run(view)
+        assert run is not None and run.result.status == "done", view.simulations[-1]
+        assert run.result.events.drop_t is None, run.summary
+        assert run.result.events.first_touch[0].t < 0.5, "touched before gravity came on"
+    finally:
+        session.close()
+    view = FakeView("quad4")
+    session = quad4_tab(view)
+    try:
+        view.sim_inputs = SimInputs("document", 2.0, "after closing")
+        session.request_action("simulate")
+        assert session.sim_worker.wait_idle(60.0)
+        assert "run longer than 5.2 s" in view.simulations[-1][1], view.simulations[-1]
     finally:
         session.close()

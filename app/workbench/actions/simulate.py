@@ -37,7 +37,7 @@ def simulate(session: Session, hand: HandModel, _: Any) -> None:
     q_open = objects.open_pose(hand, choice.choice if choice else None)
     fingers = objects.closing_fingers(hand, choice.choice) if choice is not None else None
     plan = session.result.plan if session.result is not None else None
-    gravity = np.asarray(settings.gravity if inputs.gravity else (0.0, 0.0, 0.0), dtype=float)
+    gravity = np.asarray(settings.gravity if inputs.gravity != "off" else (0.0, 0.0, 0.0), dtype=float)
     wrench = np.asarray(settings.wrench, dtype=float)
     label = f"Simulating {hand.id}, {inputs.duration:g} s…"
     view = session.view
@@ -47,6 +47,7 @@ def simulate(session: Session, hand: HandModel, _: Any) -> None:
 
     def run() -> simulation.SimRun:
         drive, q0 = simulation.make_drive(hand, inputs, q, q_open, obj, plan, gravity, fingers)
+        ramp = simulation.gravity_ramp(inputs, drive)
         return simulation.run(
             hand,
             obj,
@@ -56,6 +57,7 @@ def simulate(session: Session, hand: HandModel, _: Any) -> None:
             gravity=gravity,
             wrench=wrench,
             margin=settings.margin,
+            ramp=ramp,
             progress=simulation.throttled(report),
         )
 
