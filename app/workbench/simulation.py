@@ -36,10 +36,10 @@ from app.workbench import sim_plots
 from app.workbench.playback import Track
 
 DRIVES = ("document", "servo", "plan")
-DRIVE_LABELS = {
-    "document": "the hand's document (or close until contact)",
-    "servo": "servo from open to the current pose",
-    "plan": "the current plan's torques (hold test)",
+DRIVE_LABELS = {  # the Drive menu's words (short: the menu is ~30 characters wide; the note below it says more)
+    "document": "the hand's document drive",
+    "servo": "servo to the current pose",
+    "plan": "the plan's torques (hold test)",
 }
 GRAVITY_MODES = ("on", "after closing", "off")
 GRAVITY_RAMP_S = 0.2  # s, gravity's STEP from 0 to full once the drive has settled ("after closing")

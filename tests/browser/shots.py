@@ -47,6 +47,7 @@ def simulate_shots(page, base: str, session_id: int, folder: Path) -> None:  # t
         field.fill(f"{duration:g}")
         field.press("Tab")
         page.wait_for_timeout(300)
+        page.screenshot(path=str(folder / f"{hand_id}-sim-panel.png"))
         page.get_by_role("button", name="Run simulation").click()
         page.get_by_text("Steady normal forces").wait_for(timeout=PATIENCE_MS)
         wait_until(lambda: not (sessions(base)[session_id]["scene"]["playback"] or {}).get("playing", True))
