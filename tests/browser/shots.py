@@ -45,7 +45,7 @@ def simulate_shots(page, base: str, session_id: int, folder: Path) -> None:  # t
         page.get_by_role("tab", name="Simulate").click()
         field = control(page, "Duration (s)")
         field.fill(f"{duration:g}")
-        field.press("Tab")
+        field.evaluate("e => e.blur()")  # (Tab would open the Gravity menu over Run)
         page.wait_for_timeout(300)
         page.screenshot(path=str(folder / f"{hand_id}-sim-panel.png"))
         page.get_by_role("button", name="Run simulation").click()

@@ -76,7 +76,7 @@ def test_quad4_runs_plays_and_scrubs_to_its_last_sample(context: Any, live_serve
     )
     duration = control(page, "Duration (s)")
     duration.fill(str(DURATION))
-    duration.press("Tab")
+    duration.evaluate("e => e.blur()")  # (Tab would open the Gravity menu over Run)
     page.wait_for_timeout(300)  # the number reaches the server
     page.get_by_role("button", name="Run simulation").click()
     page.get_by_text("Steady normal forces").wait_for(timeout=PATIENCE_MS)
