@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
-from app.workbench.actions import grasp, grasps, hand_upload, joints, plots, scene, scene_object
+from app.workbench.actions import grasp, grasps, hand_upload, joints, plots, scene, scene_object, simulate
 
 if TYPE_CHECKING:
     from app.core.hand import HandModel
@@ -47,6 +47,8 @@ ACTIONS: Mapping[str, Action] = {
     "show_grasp": grasps.show_grasp,
     "step_grasp": grasps.step_grasp,
     "export_grasps": grasps.export_grasps,
+    "simulate": simulate.simulate,
+    "cancel_simulation": simulate.cancel,
 }
 
 __all__ = ["ACTIONS", "Action"]
