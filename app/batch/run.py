@@ -1,0 +1,132 @@
+"""`run_batch`: check a spec, open (or resume) its output, run the jobs not finished on an engine, write as they
+finish, report progress; Ctrl-C (KeyboardInterrupt) stops cleanly, keeping every finished job's rows.
+
+    from app.batch import run_batch
+    summary = run_batch("spec.toml", engine="local", workers=2)
+
+Finished jobs are written in groups (every `flush_seconds`, and at the end or the stop), each group's rows
+first and its done lines after, so a kill loses at most the last group's work and never half a job.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from collections.abc import Callable, Generator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from app.batch.local import run_local
+from app.batch.results import ResultFile
+from app.batch.sources import check_sources
+from app.batch.spec import BatchSpec, Job, load_spec, parse_spec
+from app.batch.worker import JobResult
+from app.core.errors import InvalidInputError
+
+ENGINES = ("local", "ray")
+MAX_WORKERS = 1024
+
+
+@dataclass(frozen=True)
+class BatchProgress:
+    """How far a batch is (reported after every finished job)."""
+
+    done: int  # jobs finished, resumed ones included
+    total: int  # jobs of the spec
+    resumed: int  # jobs finished by an earlier run (skipped by this one)
+    grasps: int  # rows written by this run
+    elapsed: float  # s since this run started
+
+
+@dataclass(frozen=True)
+class BatchSummary:
+    """How a batch run ended."""
+
+    status: str  # "done" (every job finished) or "interrupted" (Ctrl-C: finished jobs kept, resume to go on)
+    output: Path
+    total: int
+    done: int
+    resumed: int
+    grasps: int  # rows written by this run
+    timed_out: int  # jobs of this run stopped by their time limit (their rows may differ from run to run)
+    elapsed: float  # s
+
+
+def run_batch(
+    spec: BatchSpec | str | Path | dict[str, Any],
+    *,
+    engine: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    progress: Callable[[BatchProgress], None] | None = None,
+    flush_seconds: float = 2.0,
+    base: Path | None = None,
+) -> BatchSummary:
+    """Run (or resume) a batch: `spec` a BatchSpec, a TOML file, or its data as a dict (paths from `base`, default
+    the working directory). `workers`: processes (local, default the CPU count) or actors (Ray, default the
+    cluster's CPUs); `address`: an existing Ray cluster."""
+    t0 = time.perf_counter()
+    spec = _spec(spec, base)
+    if engine not in ENGINES:
+        raise InvalidInputError(f"unknown engine {engine!r}; valid: {', '.join(ENGINES)}", field="engine")
+    if workers is not None and not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
+        raise InvalidInputError(f"workers must be an integer from 1 to {MAX_WORKERS}, got {workers!r}", field="workers")
+    if address is not None and engine != "ray":
+        raise InvalidInputError("an address is for the Ray engine (--engine ray)", field="address")
+    check_sources(spec)
+    out = ResultFile(spec)
+    finished = out.open()
+    jobs = [j for j in spec.jobs() if j.key not in finished]
+    total, resumed = len(spec.jobs()), len(finished)
+    grasps = timed_out = 0
+    buffer: list[JobResult] = []
+    last_flush = time.perf_counter()
+
+    def report() -> None:
+        if progress is not None:
+            done = len(out.done) + len(buffer)
+            progress(BatchProgress(done, total, resumed, grasps, time.perf_counter() - t0))
+
+    report()
+    if jobs:
+        with contextlib.closing(_engine(spec, jobs, engine, workers, address)) as results:
+            try:
+                for result in results:
+                    if result.cancelled:
+                        continue
+                    buffer.append(result)
+                    grasps += len(result.rows)
+                    timed_out += result.record["stopped"] == "time"
+                    if time.perf_counter() - last_flush >= flush_seconds:
+                        group, buffer = buffer, []  # a stop inside the write must not write the group twice
+                        out.write(group)
+                        last_flush = time.perf_counter()
+                    report()
+            except KeyboardInterrupt:
+                pass  # stop: the finished jobs are written below, the rest left for a resume
+    group, buffer = buffer, []
+    out.write(group)
+    report()
+    done = len(out.done)
+    status = "done" if done == total else "interrupted"
+    return BatchSummary(status, spec.output, total, done, resumed, grasps, timed_out, time.perf_counter() - t0)
+
+
+def _spec(spec: BatchSpec | str | Path | dict[str, Any], base: Path | None) -> BatchSpec:
+    if isinstance(spec, BatchSpec):
+        return spec
+    if isinstance(spec, dict):
+        return parse_spec(spec, (base or Path.cwd()).resolve())
+    return load_spec(spec)
+
+
+def _engine(
+    spec: BatchSpec, jobs: list[Job], engine: str, workers: int | None, address: str | None
+) -> Generator[JobResult, None, None]:
+    if engine == "ray":
+        from app.batch.ray_engine import run_ray
+
+        return run_ray(spec, jobs, workers, address)
+    return run_local(spec, jobs, min(workers or os.cpu_count() or 1, len(jobs)))

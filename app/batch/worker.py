@@ -1,0 +1,75 @@
+"""One job run where it runs (a pool process, a Ray actor): the search, its rows and its done-log record.
+
+`JobRunner` is what each engine keeps per worker: a `Loader` (hands and objects built once) and `run(job)`.
+Both engines call it, so the local pool and Ray write the same rows for the same seeds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+from dataclasses import dataclass, field
+from typing import Any
+
+from app.batch.rows import result_rows
+from app.batch.sources import Loader
+from app.batch.spec import BatchSpec, Job
+from app.core import defaults
+from app.core.budget import Budget
+from app.synthesis import search_grasps
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """A finished (or cancelled) job."""
+
+    job: Job
+    rows: list[dict[str, Any]]  # rows.grasp_row dicts, best first
+    record: dict[str, Any] = field(default_factory=dict)  # its done-log line: candidates, stages, stopped, elapsed
+
+    @property
+    def cancelled(self) -> bool:
+        """Stopped by the batch's stop (Ctrl-C): neither written nor recorded, so a resume runs it again."""
+        return self.record.get("stopped") == "cancelled"
+
+
+class JobRunner:
+    """Runs jobs of one spec in this process; `cancel()` (from another thread) stops the running one."""
+
+    def __init__(self, spec: BatchSpec):
+        self.spec = spec
+        self.loader = Loader(spec)
+        self._lock = threading.Lock()
+        self._budget: Budget | None = None
+        self._cancelled = False
+
+    def run(self, job: Job) -> JobResult:
+        hand, obj = self.loader.hand(job.hand), self.loader.object(job.object)
+        settings = dataclasses.replace(self.spec.search, seed=job.seed)
+        budget = Budget(settings.time_limit, what=f"batch job {job.key}")
+        with self._lock:
+            self._budget = budget
+            if self._cancelled:
+                budget.cancel()
+        try:
+            result = search_grasps(hand, obj, settings, budget=budget)
+        finally:
+            with self._lock:
+                self._budget = None
+        mu = defaults.mu_for(settings.conditions.mu, obj.mu)
+        record = {
+            "job": job.key,
+            "grasps": len(result.grasps),
+            "candidates_checked": result.candidates_checked,
+            "stopped": result.stopped,
+            "stages": result.stages,
+            "elapsed": round(result.elapsed, 4),
+        }
+        return JobResult(job, [] if result.stopped == "cancelled" else result_rows(job, result, hand, mu), record)
+
+    def cancel(self) -> None:
+        """Stop the running job at its next checkpoint, and every later one at once."""
+        with self._lock:
+            self._cancelled = True
+            if self._budget is not None:
+                self._budget.cancel()
