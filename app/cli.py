@@ -1,4 +1,5 @@
-"""The `handbench` command: `handbench hands`, `handbench check PATH.urdf`, `handbench serve`."""
+"""The `handbench` command: `handbench hands`, `handbench check PATH.urdf`, `handbench serve`, `handbench batch
+SPEC`."""
 
 from __future__ import annotations
 
@@ -48,6 +49,46 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from app.batch import BatchProgress, run_batch
+    from app.core.errors import HandbenchError
+
+    bar: tqdm | None = None
+
+    def progress(p: BatchProgress) -> None:
+        nonlocal bar
+        if args.quiet:
+            return
+        if bar is None:
+            bar = tqdm(total=p.total, initial=p.done, unit="job", desc="batch", dynamic_ncols=True)
+        bar.update(p.done - bar.n)
+        bar.set_postfix(grasps=p.grasps, refresh=False)
+
+    try:
+        summary = run_batch(
+            args.spec, engine=args.engine, workers=args.workers, address=args.address, progress=progress
+        )
+    except HandbenchError as exc:
+        print(f"error: {exc.message}" + (f" (field: {exc.field})" if exc.field else ""), file=sys.stderr)
+        return 2
+    finally:
+        if bar is not None:
+            bar.close()
+    line = (
+        f"{summary.done}/{summary.total} jobs done ({summary.resumed} from an earlier run), {summary.grasps} grasps "
+        f"written in {summary.elapsed:.1f} s to {summary.output}"
+    )
+    if summary.timed_out:
+        line += f"; {summary.timed_out} jobs hit their time limit (their grasps depend on the machine's speed)"
+    print(line)
+    if summary.status != "done":
+        print("stopped: run the same command again to resume", file=sys.stderr)
+        return 130
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="handbench", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -66,6 +107,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="server processes sharing the port (default 1; each has its own workbench sessions)",
     )
     serve.set_defaults(func=_cmd_serve)
+    batch = sub.add_parser("batch", help="search grasps for hands × objects × seeds of a spec file (resumable)")
+    batch.add_argument("spec", help="a TOML spec (README, section Batch): output, hands, objects, seeds, [search]")
+    batch.add_argument("--engine", choices=("local", "ray"), default="local", help="local processes or Ray")
+    batch.add_argument("--workers", type=int, help="processes (local, default the CPU count) or Ray actors")
+    batch.add_argument("--address", help='an existing Ray cluster ("auto", "ray://host:10001"); needs --engine ray')
+    batch.add_argument("--quiet", action="store_true", help="no progress bar")
+    batch.set_defaults(func=_cmd_batch)
     return parser
 
 

@@ -3,8 +3,9 @@ once, by the pool's initializer and at first use).
 
 Processes come from a fork server, not a fork of this process (a fork of a process with threads can deadlock):
 the server imports the worker's modules once (numpy, pinocchio, pyarrow, the core) and each worker is a fork of
-it, so N workers start in about the time of one import. Workers ignore SIGINT: Ctrl-C reaches the parent, which sets the shared stop event; each worker's
-watcher thread then cancels its running search, and the jobs not started are cancelled in the pool.
+it, so N workers start in about the time of one import. Workers ignore SIGINT: Ctrl-C reaches the parent, which
+sets the shared stop event; each worker's watcher thread then cancels its running search, and the jobs not
+started are cancelled in the pool.
 """
 
 from __future__ import annotations

@@ -37,7 +37,7 @@ import math
 import tomllib
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from app.core import defaults
 from app.core.errors import InvalidInputError
@@ -117,13 +117,14 @@ class BatchSpec:
         """The run's settings as plain JSON data (recorded with the results; resuming requires the same)."""
         search = asdict(self.search)
         search.pop("seed")
-        return {
+        settings = {
             "format": self.format,
             "hands": [asdict(h) for h in self.hands],
             "objects": [asdict(o) for o in self.objects],
             "seeds": list(self.seeds),
-            "search": json.loads(json.dumps(search)),
+            "search": search,
         }
+        return cast(dict[str, Any], json.loads(json.dumps(settings)))
 
 
 def load_spec(path: str | Path) -> BatchSpec:
