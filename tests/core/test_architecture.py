@@ -23,12 +23,13 @@ ALLOWED = {
     "api": {"core", "storage", "sim", "api", "settings"},
     "workbench": {"core", "storage", "sim", "workbench", "settings"},
     "main": {"core", "storage", "sim", "api", "workbench", "settings", "main"},
-    "cli": {"core", "storage", "sim", "api", "workbench", "settings", "main", "cli"},
+    "cli": {"core", "storage", "sim", "api", "workbench", "settings", "main", "batch", "cli"},
     "settings": {"settings"},
     **{part: {"core", "storage", part} for part in JOB_PARTS},
     "sim": {"core", "sim"},  # the simulation engine needs the core only
     "design": {"core", "design"},  # linkage design optimisation: pure numerics on the core, no storage
     "synthesis": {"core", "synthesis"},  # the grasp search sits on the core alone (issue 15): no storage either
+    "batch": {"core", "storage", "synthesis", "batch"},  # batches run the search on hands from files (issue 15)
 }
 NO_WEB = {"core", "storage", *JOB_PARTS}  # parts that must not import a web package either
 
@@ -198,3 +199,22 @@ def test_the_checker_finds_late_relative_and_dynamic_imports(tmp_path, name, exp
     assert len(bad) == len(expected), bad
     for text in expected:
         assert any(text in b for b in bad), (text, bad)
+
+
+def test_only_the_ray_engine_imports_ray():
+    """Ray is an optional extra: one module of app/batch imports it (DESIGN.md's layout), late, so that the
+    rest of handbench, the batch command's local engine included, runs without it."""
+    importers = sorted(
+        str(p.relative_to(APP.parent)) for p in MODULES if any(m.split(".")[0] == "ray" for m, _, _ in imports(p))
+    )
+    assert importers == ["app/batch/ray_engine.py"], importers
+    body = ast.parse((APP / "batch" / "ray_engine.py").read_text()).body
+    module_level = [n for n in body if isinstance(n, ast.Import)]
+    assert not any(a.name.split(".")[0] == "ray" for n in module_level for a in n.names)
+
+
+def test_batch_may_not_import_the_web_layers(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text("from app.synthesis import search_grasps\nfrom app.api import deps\nimport fastapi\n")
+    found = violations(probe, "app.batch.probe")
+    assert len(found) == 2 and "batch imports app.api" in found[0] and "fastapi" in found[1], found
