@@ -15,7 +15,6 @@ from pathlib import Path
 
 from app.batch.spec import BatchSpec, HandSource, ObjectSource
 from app.core.errors import HandbenchError, HandNotFoundError
-from app.core.grasp import check_margin
 from app.core.hand import HandModel, load_hand
 from app.core.library import LibraryFolder, load_library_hand
 from app.core.objects import GraspObject, load_mesh, mesh_object, preset, primitive
@@ -61,10 +60,9 @@ def load_object_source(src: ObjectSource) -> GraspObject:
 class Loader:
     """A process's hands and objects, each built at its first use and kept (a worker loads its hands once)."""
 
-    def __init__(self, spec: BatchSpec):
-        self.spec = spec
-        self._hand_sources = {h.name: h for h in spec.hands}
-        self._object_sources = {o.name: o for o in spec.objects}
+    def __init__(self, hands: tuple[HandSource, ...], objects: tuple[ObjectSource, ...]):
+        self._hand_sources = {h.name: h for h in hands}
+        self._object_sources = {o.name: o for o in objects}
         self._hands: dict[str, HandModel] = {}
         self._objects: dict[str, GraspObject] = {}
         self._scratch: Path | None = None
@@ -86,8 +84,7 @@ class Loader:
 def check_sources(spec: BatchSpec, loader: Loader | None = None) -> Loader:
     """Load every hand and object of `spec` once and check the search settings against each hand; the first
     problem is raised with the field it comes from (`hands[1]`, `objects[3]`, `search.fingers`)."""
-    loader = loader or Loader(spec)
-    check_margin(spec.search.conditions.margin, "search.")
+    loader = loader or Loader(spec.hands, spec.objects)
     for i, src in enumerate(spec.hands):
         where = f"hands[{i}] ({src.name})"
         try:

@@ -41,6 +41,7 @@ from typing import Any, cast
 
 from app.core import defaults
 from app.core.errors import InvalidInputError
+from app.core.grasp import check_margin
 from app.core.objects import KINDS, MESH_FORMATS, presets
 from app.synthesis import METRICS, Conditions, SearchSettings
 
@@ -283,6 +284,21 @@ def _objects(item: Any, base: Path, i: int) -> list[ObjectSource]:
     return [ObjectSource(p.stem, "mesh", str(p), (), mass, density, mu, scale) for p in files]
 
 
+def _margin(value: Any) -> float:
+    try:
+        return check_margin(_number(value, "search.margin"), "search.")
+    except InvalidInputError as exc:
+        raise InvalidInputError(exc.message, field="search.margin") from None
+
+
+def sources(settings: dict[str, Any]) -> tuple[tuple[HandSource, ...], tuple[ObjectSource, ...]]:
+    """The hand and object sources a result file's recorded settings name (`read_results`' header["settings"]):
+    `Loader(*sources(settings))` rebuilds the hands and objects of its rows."""
+    hands = tuple(HandSource(**h) for h in settings["hands"])
+    objects = tuple(ObjectSource(**{**o, "size": tuple(o["size"])}) for o in settings["objects"])
+    return hands, objects
+
+
 def _search(table: Any) -> SearchSettings:
     if not isinstance(table, dict):
         raise InvalidInputError("[search] must be a table", field="search")
@@ -303,7 +319,7 @@ def _search(table: Any) -> SearchSettings:
     conditions = Conditions(
         mu=None if mu is None else _number(mu, "search.mu"),
         gravity=(g[0], g[1], g[2]),
-        margin=_number(table.get("margin", defaults.MARGIN), "search.margin", positive=True),
+        margin=_margin(table.get("margin", defaults.MARGIN)),
     )
     base = SearchSettings()
     ints = {k: _int(table.get(k, getattr(base, k)), f"search.{k}", 0, 10**9) for k in ("refine_top", "refine_steps")}

@@ -1,7 +1,10 @@
 """One job run where it runs (a pool process, a Ray actor): the search, its rows and its done-log record.
 
 `JobRunner` is what each engine keeps per worker: a `Loader` (hands and objects built once) and `run(job)`.
-Both engines call it, so the local pool and Ray write the same rows for the same seeds.
+Both engines call it, so the local pool and Ray write the same rows for the same seeds. Each job starts with an
+empty clarabel solver cache (`app.core.gfo.socp`): a cached solver is updated in place between solves, and its
+answers then differ in the last digits (~1e-9 N) with the jobs a worker happened to run before; with the cache
+cleared a job's numbers depend on its hand, object and seed only, whichever worker runs it.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from app.batch.sources import Loader
 from app.batch.spec import BatchSpec, Job
 from app.core import defaults
 from app.core.budget import Budget
+from app.core.gfo.socp import clear_cache
 from app.synthesis import search_grasps
 
 
@@ -38,7 +42,7 @@ class JobRunner:
 
     def __init__(self, spec: BatchSpec):
         self.spec = spec
-        self.loader = Loader(spec)
+        self.loader = Loader(spec.hands, spec.objects)
         self._lock = threading.Lock()
         self._budget: Budget | None = None
         self._cancelled = False
@@ -47,6 +51,7 @@ class JobRunner:
         hand, obj = self.loader.hand(job.hand), self.loader.object(job.object)
         settings = dataclasses.replace(self.spec.search, seed=job.seed)
         budget = Budget(settings.time_limit, what=f"batch job {job.key}")
+        clear_cache()
         with self._lock:
             self._budget = budget
             if self._cancelled:
