@@ -5,12 +5,14 @@ Processes come from a fork server, not a fork of this process (a fork of a proce
 the server imports the worker's modules once (numpy, pinocchio, pyarrow, the core) and each worker is a fork of
 it, so N workers start in about the time of one import. Workers ignore SIGINT: Ctrl-C reaches the parent, which
 sets the shared stop event; each worker's watcher thread then cancels its running search, and the jobs not
-started are cancelled in the pool.
+started are cancelled in the pool. The watcher also checks every second that the batch process is alive: after
+a kill -9 of the batch the workers exit instead of finishing jobs nobody will record.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
 import threading
 from collections.abc import Generator
@@ -20,17 +22,22 @@ from multiprocessing.synchronize import Event
 from app.batch.spec import BatchSpec, Job
 from app.batch.worker import JobResult, JobRunner
 
+WATCH_S = 1.0  # s between a worker's checks that the batch process is alive
 _runner: JobRunner | None = None  # this worker process's runner (set by the pool's initializer)
 
 
-def _init(spec: BatchSpec, stop: Event) -> None:
+def _init(spec: BatchSpec, stop: Event, batch_pid: int) -> None:
     global _runner
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _runner = JobRunner(spec)
     runner = _runner
 
     def watch() -> None:
-        stop.wait()
+        while not stop.wait(WATCH_S):
+            try:
+                os.kill(batch_pid, 0)
+            except ProcessLookupError:  # the batch was killed (kill -9): no one reads our results
+                os._exit(1)
         runner.cancel()
 
     threading.Thread(target=watch, daemon=True, name="batch-stop").start()
@@ -47,7 +54,8 @@ def run_local(spec: BatchSpec, jobs: list[Job], workers: int) -> Generator[JobRe
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload([__name__])
     stop = ctx.Event()
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init, initargs=(spec, stop))
+    args = (spec, stop, os.getpid())
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init, initargs=args)
     pending: set[Future[JobResult]] = set()
     try:
         pending = {pool.submit(_run, job) for job in jobs}

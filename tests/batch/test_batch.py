@@ -326,3 +326,31 @@ def test_resume_refuses_other_settings(local_run) -> None:
     assert info.value.field == "search" and "other 'search' settings" in info.value.message
     summary = run_batch(small_spec(out), workers=1)  # the same spec: nothing left to do
     assert summary.status == "done" and summary.resumed == 4 and summary.grasps == 0
+
+
+@pytest.mark.parametrize(
+    ("options", "field", "words"),
+    [
+        ({"engine": "dask"}, "engine", "valid: local, ray"),
+        ({"workers": 0}, "workers", "integer from 1"),
+        ({"address": "auto"}, "address", "--engine ray"),
+    ],
+)
+def test_run_options_are_checked_before_anything_runs(tmp_path, options, field, words) -> None:
+    out = tmp_path / "never.parquet"
+    with pytest.raises(InvalidInputError) as info:
+        run_batch(small_spec(out), **options)
+    assert info.value.field == field and words in info.value.message
+    assert not out.exists()
+
+
+def test_cli_names_the_field_and_exits_2(tmp_path, capsys) -> None:
+    from app.cli import main
+
+    (tmp_path / "spec.toml").write_text(
+        'output = "o.jsonl"\nhands = ["tri8"]\nobjects = ["sphere60"]\nseeds = [0]\n[search]\nmetric = "beauty"\n'
+    )
+    assert main(["batch", str(tmp_path / "spec.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "unknown metric 'beauty'; valid: epsilon" in err and "(field: search.metric)" in err
+    assert not (tmp_path / "o.jsonl").exists()
