@@ -80,6 +80,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         f"{summary.done}/{summary.total} jobs done ({summary.resumed} from an earlier run), {summary.grasps} grasps "
         f"written in {summary.elapsed:.1f} s to {summary.output}"
     )
+    if summary.failed:
+        line += f"; {summary.failed} jobs failed (their errors are in the done-log)"
     if summary.timed_out:
         line += f"; {summary.timed_out} jobs hit their time limit (their grasps depend on the machine's speed)"
     print(line)

@@ -57,6 +57,11 @@ class ResultFile:
     def open(self) -> set[str]:
         """Create the output, or check and reconcile an earlier run's; the keys of the jobs finished already."""
         if self.log.exists():
+            if not self.output.exists():
+                raise InvalidInputError(
+                    f"the done-log {str(self.log)!r} is there but not its output: delete the done-log to start again",
+                    field="output",
+                )
             self._resume()
         elif self.output.exists():
             raise InvalidInputError(

@@ -51,6 +51,7 @@ class BatchSummary:
     resumed: int
     grasps: int  # rows written by this run
     timed_out: int  # jobs of this run stopped by their time limit (their rows may differ from run to run)
+    failed: int  # jobs of this run that failed (their done line has the error; a resume does not retry them)
     elapsed: float  # s
 
 
@@ -80,7 +81,8 @@ def run_batch(
     finished = out.open()
     jobs = [j for j in spec.jobs() if j.key not in finished]
     total, resumed = len(spec.jobs()), len(finished)
-    grasps = timed_out = 0
+    grasps = 0
+    stopped: dict[str, int] = {}  # jobs of this run by how they stopped
     buffer: list[JobResult] = []
     last_flush = time.perf_counter()
 
@@ -90,28 +92,39 @@ def run_batch(
             progress(BatchProgress(done, total, resumed, grasps, time.perf_counter() - t0))
 
     report()
-    if jobs:
-        with contextlib.closing(_engine(spec, jobs, engine, workers, address)) as results:
-            try:
+    try:
+        if jobs:
+            with contextlib.closing(_engine(spec, jobs, engine, workers, address)) as results:
                 for result in results:
                     if result.cancelled:
                         continue
                     buffer.append(result)
                     grasps += len(result.rows)
-                    timed_out += result.record["stopped"] == "time"
+                    stopped[result.record["stopped"]] = stopped.get(result.record["stopped"], 0) + 1
                     if time.perf_counter() - last_flush >= flush_seconds:
                         group, buffer = buffer, []  # a stop inside the write must not write the group twice
                         out.write(group)
                         last_flush = time.perf_counter()
                     report()
-            except KeyboardInterrupt:
-                pass  # stop: the finished jobs are written below, the rest left for a resume
-    group, buffer = buffer, []
-    out.write(group)
+    except KeyboardInterrupt:
+        pass  # stop: the finished jobs are written below, the rest left for a resume
+    finally:  # also when an engine fails: what finished is kept
+        group, buffer = buffer, []
+        out.write(group)
     report()
     done = len(out.done)
     status = "done" if done == total else "interrupted"
-    return BatchSummary(status, spec.output, total, done, resumed, grasps, timed_out, time.perf_counter() - t0)
+    return BatchSummary(
+        status,
+        spec.output,
+        total,
+        done,
+        resumed,
+        grasps,
+        stopped.get("time", 0),
+        stopped.get("failed", 0),
+        time.perf_counter() - t0,
+    )
 
 
 def _spec(spec: BatchSpec | str | Path | dict[str, Any], base: Path | None) -> BatchSpec:

@@ -19,6 +19,7 @@ from app.batch.sources import Loader
 from app.batch.spec import BatchSpec, Job
 from app.core import defaults
 from app.core.budget import Budget
+from app.core.errors import HandbenchError
 from app.core.gfo.socp import clear_cache
 from app.synthesis import search_grasps
 
@@ -30,6 +31,7 @@ class JobResult:
     job: Job
     rows: list[dict[str, Any]]  # rows.grasp_row dicts, best first
     record: dict[str, Any] = field(default_factory=dict)  # its done-log line: candidates, stages, stopped, elapsed
+    # (stopped: candidates | time | cancelled, or failed with the error's message)
 
     @property
     def cancelled(self) -> bool:
@@ -58,6 +60,8 @@ class JobRunner:
                 budget.cancel()
         try:
             result = search_grasps(hand, obj, settings, budget=budget)
+        except HandbenchError as exc:  # a problem of this job's input: recorded, the batch goes on
+            return JobResult(job, [], {"job": job.key, "grasps": 0, "stopped": "failed", "error": exc.message})
         finally:
             with self._lock:
                 self._budget = None

@@ -354,3 +354,19 @@ def test_cli_names_the_field_and_exits_2(tmp_path, capsys) -> None:
     err = capsys.readouterr().err
     assert "unknown metric 'beauty'; valid: epsilon" in err and "(field: search.metric)" in err
     assert not (tmp_path / "o.jsonl").exists()
+
+
+def test_the_readme_spec_parses(tmp_path) -> None:
+    """The README's example spec is valid TOML and a valid spec (its example files replaced by real ones)."""
+    import re
+    import tomllib
+
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"## Batch generation.*?```toml\n(.*?)```", text, re.S)
+    assert block is not None
+    data = tomllib.loads(block.group(1))
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "cube.stl").write_bytes(b"")
+    spec = parse_spec(data | {"hands": ["tri8", "dhmn5"]}, tmp_path)
+    assert [o.name for o in spec.objects] == ["sphere60", "box60", "cube"] and spec.search.fingers == ("thumb", "index")
+    assert spec.format == "parquet" and len(spec.jobs()) == 2 * 3 * 3 and spec.search.max_candidates == 200

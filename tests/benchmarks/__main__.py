@@ -13,7 +13,7 @@ import importlib
 import sys
 import time
 
-ORDER = ("core", "contact", "gfo", "quality", "update", "pick", "sim", "design", "synthesis", "load")
+ORDER = ("core", "contact", "gfo", "quality", "update", "pick", "sim", "design", "synthesis", "batch", "load")
 
 
 def main(argv: list[str]) -> int:

@@ -1,0 +1,97 @@
+"""Batch throughput (issue 15): 200 jobs (the library hands × 10 preset objects × 4 seeds, 8 candidates each, so
+that the work is fixed by the candidate budget, not the clock) on 1 and 2 local worker processes and on a local
+Ray instance; each configuration run `REPEATS` times, interleaved, medians reported.
+
+    python -m tests.benchmarks.bench_batch            # or: python -m tests.benchmarks batch
+
+Wall time is the whole `run_batch` call: spec check (every hand and object loaded once), the pool or Ray start,
+the jobs, the writes. The rows of every run are compared with the first one's: the same seeds must give the
+same rows on every engine. The machine's load average is printed beside: on a shared box other processes take
+CPU from the workers, and the 2-worker ratio is then below what two free cores give.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from app.batch import read_results, run_batch
+from app.core.library import list_library_hands
+from app.core.objects import presets
+from tests.benchmarks.common import print_table
+
+REPEATS = 3
+SEEDS = (0, 1, 2, 3)
+OBJECTS = 10  # the first presets
+CONFIGS = (("local", 1), ("local", 2), ("ray", 2))
+
+
+def spec(output: Path) -> dict:
+    hands = [e.id for e in list_library_hands()]
+    return {
+        "output": str(output),
+        "hands": hands,
+        "objects": list(presets()[:OBJECTS]),
+        "seeds": list(SEEDS),
+        "search": {"max_candidates": 8, "refine_steps": 2, "time_limit": 300.0},
+    }
+
+
+def main() -> int:
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        configs = CONFIGS[:2]
+        print('ray is not installed (pip install "handbench[ray]"): the Ray row is left out')
+    else:
+        configs = CONFIGS
+    folder = Path(tempfile.mkdtemp(prefix="bench-batch-"))
+    walls: dict[tuple[str, int], list[float]] = {c: [] for c in configs}
+    reference = None
+    same = True
+    jobs = grasps = 0
+    try:
+        for i in range(REPEATS):
+            for engine, workers in configs:
+                out = folder / f"{engine}-{workers}-{i}.parquet"
+                load = os.getloadavg()[0]
+                t0 = time.perf_counter()
+                summary = run_batch(spec(out), engine=engine, workers=workers)
+                walls[(engine, workers)].append(time.perf_counter() - t0)
+                print(f"  {engine} x{workers} run {i + 1}: {walls[(engine, workers)][-1]:.1f} s (load {load:.1f})")
+                assert summary.status == "done", summary
+                jobs, grasps = summary.total, summary.grasps
+                rows = read_results(out)
+                reference = reference or rows
+                same = same and rows == reference
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    base = statistics.median(walls[("local", 1)])
+    table = []
+    for (engine, workers), samples in walls.items():
+        wall = statistics.median(samples)
+        table.append(
+            [
+                f"{engine}, {workers} worker{'s' if workers > 1 else ''}",
+                f"{wall:.1f}",
+                f"{jobs / wall:.1f}",
+                f"{grasps / wall:.1f}",
+                f"{base / wall:.2f}x",
+            ]
+        )
+    title = (
+        f"{jobs} jobs ({len(spec(folder)['hands'])} library hands x {OBJECTS} presets x {len(SEEDS)} seeds, "
+        f"8 candidates each), {grasps} grasps; medians of {REPEATS}; {os.cpu_count()} CPUs, load average now "
+        f"{os.getloadavg()[0]:.1f}"
+    )
+    print_table(["engine", "wall s", "jobs/s", "grasps/s", "vs 1 worker"], table, title=title)
+    print(f"same rows on every run and engine: {'yes' if same else 'NO'}")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
