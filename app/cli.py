@@ -73,6 +73,9 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     except HandbenchError as exc:
         print(f"error: {exc.message}" + (f" (field: {exc.field})" if exc.field else ""), file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # outside the jobs' loop (loading, the last write): what was written stays
+        print("\nstopped: run the same command again to resume", file=sys.stderr)
+        return 130
     finally:
         if bar is not None:
             bar.close()

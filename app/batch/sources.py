@@ -43,8 +43,9 @@ def load_hand_source(src: HandSource, scratch: Path) -> HandModel:
         path.read_bytes(), dest, max_files=limits.max_files, max_unzipped_bytes=limits.max_unzipped_bytes
     )
     tables, _ = hand_tables(urdf, dest)
-    hand, _ = validate_hand(urdf, dest, tables)
-    return hand
+    _, base_dir = validate_hand(urdf, dest, tables)  # the upload's checks (hand.toml against the URDF, presets)
+    meta = tables | {"id": src.name, "title": str(tables.get("title", src.name)), "source": str(path)}
+    return load_hand(urdf, base_dir=base_dir, metadata=meta, hand_id=src.name, mesh_root=dest)
 
 
 def load_object_source(src: ObjectSource) -> GraspObject:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -58,6 +59,7 @@ class JobRunner:
             self._budget = budget
             if self._cancelled:
                 budget.cancel()
+        cpu = time.process_time()
         try:
             result = search_grasps(hand, obj, settings, budget=budget)
         except HandbenchError as exc:  # a problem of this job's input: recorded, the batch goes on
@@ -72,7 +74,8 @@ class JobRunner:
             "candidates_checked": result.candidates_checked,
             "stopped": result.stopped,
             "stages": result.stages,
-            "elapsed": round(result.elapsed, 4),
+            "elapsed": round(result.elapsed, 4),  # s, wall time of the search
+            "cpu": round(time.process_time() - cpu, 4),  # s, CPU time of the worker process meanwhile
         }
         return JobResult(job, [] if result.stopped == "cancelled" else result_rows(job, result, hand, mu), record)
 

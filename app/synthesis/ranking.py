@@ -8,6 +8,12 @@ Metrics, each "higher is better" (`metric_value`):
 Two grasps are near-duplicates when their hand poses are within `merge_distance` (m, the base origins) and
 `merge_angle` (rad, the relative rotation) and their closed joints within `merge_joints` (rad, largest
 difference): the better one is kept.
+
+Metrics are compared to `TIE_DIGITS` significant digits (`significant`): two values closer than that are a
+tie, broken by the candidate's index (the sampler's order). A symmetric object gives symmetric grasps whose
+metrics agree to the last bits, and the last bits differ between processes (vectorised sums in Eigen and coal
+depend on memory alignment, ~1e-16 relative): compared exactly, such a pair would swap ranks (and which one is
+refined first) from one process to the next, and one seed would not give the same grasps everywhere.
 """
 
 from __future__ import annotations
@@ -20,6 +26,17 @@ from app.core.errors import InvalidInputError
 from app.core.plan import GraspPlan
 
 METRICS = ("epsilon", "payload", "min_normal", "torque_margin")
+TIE_DIGITS = 9  # significant digits a metric is compared to (differences below: floating-point noise, a tie)
+
+
+def significant(value: float) -> float:
+    """`value` rounded to TIE_DIGITS significant digits (±inf and NaN unchanged): the value ranks compare."""
+    return float(f"{value:.{TIE_DIGITS}g}")
+
+
+def improves(new: float, old: float) -> bool:
+    """Whether metric `new` is better than `old` beyond a tie."""
+    return significant(new) > significant(old)
 
 
 def check_metric(metric: str) -> str:

@@ -4,7 +4,7 @@ A seeded hill climb: each step moves the hand base by a random translation (σ `
 about the palm origin by a random rotation (σ `STEP_RAD` per axis), perturbs the preshape's open joints
 (σ `STEP_Q`, clipped into the limits), backs the open hand off the object again, and runs the candidate
 through every check (`app.synthesis.checks.evaluate`). A step is kept when it passes and its metric is
-strictly higher; so refinement never lowers the metric.
+higher beyond a tie (`ranking.improves`: to 9 significant digits); so refinement never lowers the metric.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import pinocchio as pin
 from app.synthesis.candidates import Candidate
 from app.synthesis.checks import Outcome
 from app.synthesis.preshapes import Preshape
+from app.synthesis.ranking import improves
 
 STEP_M = 0.002  # m
 STEP_RAD = np.radians(3.0)  # rad
@@ -55,7 +56,7 @@ def refine(
     best, best_value, kept = start, value, 0
     for _ in range(steps):
         result = attempt(perturb(best.candidate, pivot, rng, *limits))
-        if result is not None and result[1] > best_value:
+        if result is not None and improves(result[1], best_value):
             best, best_value, kept = result[0], result[1], kept + 1
             if on_better is not None:
                 on_better(best, best_value)

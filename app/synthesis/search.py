@@ -29,7 +29,7 @@ from app.core.plan import GraspPlan
 from app.synthesis.candidates import Candidate, back_off, sample_candidates
 from app.synthesis.checks import STAGES, Conditions, Outcome, evaluate
 from app.synthesis.preshapes import preshapes
-from app.synthesis.ranking import check_metric, metric_value, near_duplicate
+from app.synthesis.ranking import check_metric, improves, metric_value, near_duplicate, significant
 from app.synthesis.refine import refine
 
 MAX_CANDIDATES = 100_000  # the largest candidate budget a search accepts
@@ -145,16 +145,21 @@ class _Ranked:
             if near_duplicate(
                 g.T_world_hand, g.q, other.T_world_hand, other.q, s.merge_distance, s.merge_angle, s.merge_joints
             ):
-                if g.metric > other.metric:
+                if improves(g.metric, other.metric):
                     self.items[i] = g
-                    self.items.sort(key=lambda x: (-x.metric, x.candidate))
+                    self.items.sort(key=_rank)
                 return
         self.items.append(g)
-        self.items.sort(key=lambda x: (-x.metric, x.candidate))
+        self.items.sort(key=_rank)
 
     def replace(self, old: FoundGrasp, new: FoundGrasp) -> None:
         self.items = [x for x in self.items if x is not old]
         self.add(new)
+
+
+def _rank(g: FoundGrasp) -> tuple[float, int]:
+    """Best first; metrics equal to TIE_DIGITS significant digits in the sampler's order."""
+    return (-significant(g.metric), g.candidate)
 
 
 def _found(outcome: Outcome, value: float, refined: int = 0) -> FoundGrasp:

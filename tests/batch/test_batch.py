@@ -48,6 +48,45 @@ def small_spec(output: Path, seeds=(0,), **search) -> dict:
     }
 
 
+EXACT = ("job", "hand", "object", "seed", "rank", "fingers", "preshape", "candidate", "refined", "contacts")
+EXACT += ("force_closure",)
+
+
+def _close(a, b, where: str, rel: float = 1e-4, abs: float = 1e-6) -> None:
+    """Numbers equal to `rel` relative (+ `abs`), recursively; everything else exactly."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), where
+        for k in a:
+            _close(a[k], b[k], f"{where}.{k}", rel, abs)
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _close(x, y, f"{where}[{i}]", rel, abs)
+    elif isinstance(a, float) and not isinstance(b, bool):
+        assert b == pytest.approx(a, rel=rel, abs=abs), (where, a, b)
+    else:
+        assert a == b, (where, a, b)
+
+
+def assert_same_rows(got: list[dict], want: list[dict]) -> None:
+    """The same grasps: every discrete column equal (job, rank, candidate, preshape, refinement steps, fingers,
+    contact count, closure, the contacts' links, the plan's status), the poses and joints to 1e-9 (m, rad), the
+    quality numbers to 1 %. Not bit for bit: coal's and Eigen's vectorised sums differ in the last
+    bits from one process to another (~1e-12 m in the poses), and a pad flat on a face has a witness point
+    anywhere on the overlap, so the contact points, and the ε and forces made from them, follow that noise
+    (tri8 on the cube: 3.7e-4 relative seen in an ε, 2.2e-3 in a payload, 2e-5 in a force)."""
+    assert [(r["job"], r["rank"]) for r in got] == [(r["job"], r["rank"]) for r in want]
+    for a, b in zip(got, want, strict=True):
+        assert {k: a[k] for k in EXACT} == {k: b[k] for k in EXACT}
+        for k in ("T_world_hand", "q"):
+            _close(a[k], b[k], f"{a['job']} {k}", 0.0, 1e-9)
+        for k in ("metric", "epsilon", "payload", "torque_margin", "total_normal_force"):
+            _close(a[k], b[k], f"{a['job']} {k}", 1e-2, 1e-6)
+        plan_a, plan_b = json.loads(a["plan"]), json.loads(b["plan"])
+        assert plan_a["status"] == plan_b["status"] and plan_a["hand_id"] == plan_b["hand_id"]
+        assert [c["link"] for c in plan_a["contacts"]] == [c["link"] for c in plan_b["contacts"]]
+
+
 @pytest.fixture(scope="module")
 def local_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("local") / "grasps.parquet"
@@ -143,9 +182,10 @@ def test_local_rows_are_the_search_run_directly(local_run) -> None:
         mine = [r for r in rows if r["job"] == job.key]
         assert [r["rank"] for r in mine] == list(range(1, len(result.grasps) + 1))
         for r, g in zip(mine, result.grasps, strict=True):
-            assert r["T_world_hand"] == g.T_world_hand.reshape(-1).tolist()
-            assert r["q"] == dict(zip(hand.actuated_names, g.q.tolist(), strict=True))
-            assert r["metric"] == g.metric and r["candidate"] == g.candidate and r["preshape"] == g.preshape
+            assert r["candidate"] == g.candidate and r["preshape"] == g.preshape and r["refined"] == g.refined
+            assert np.allclose(r["T_world_hand"], g.T_world_hand.reshape(-1), rtol=0, atol=1e-9)
+            assert np.allclose([r["q"][n] for n in hand.actuated_names], g.q, rtol=0, atol=1e-9)
+            assert r["metric"] == pytest.approx(g.metric, rel=1e-7)
     done = read_done(out)
     assert sorted(done) == sorted(j.key for j in spec.jobs())
     for key, record in done.items():  # row-less jobs are known by their done line alone
@@ -218,7 +258,9 @@ def test_ray_engine_writes_the_same_rows(local_run, tmp_path) -> None:
     ray_out = tmp_path / "ray.parquet"
     summary = run_batch(small_spec(ray_out), engine="ray", workers=2)
     assert summary.status == "done" and summary.done == 4
-    assert read_results(ray_out) == read_results(out)
+    (got, got_head), (want, want_head) = read_results(ray_out), read_results(out)
+    assert got_head == want_head
+    assert_same_rows(got, want)
 
 
 def test_zip_and_urdf_paths_load_like_the_library(local_run, tmp_path) -> None:
@@ -233,10 +275,13 @@ def test_zip_and_urdf_paths_load_like_the_library(local_run, tmp_path) -> None:
     assert run_batch(spec, workers=1).status == "done"
     got, _ = read_results(zip_out)
     want = [r for r in read_results(out)[0] if r["job"] == "tri8/sphere60/0"]
-    strip = ("job", "hand", "plan")
-    assert got and [{k: v for k, v in r.items() if k not in strip} for r in got] == [
-        {k: v for k, v in r.items() if k not in strip} for r in want
+    assert got and len(got) == len(want)
+    assert all(json.loads(r["plan"])["hand_id"] == "tri8copy" for r in got)
+    renamed = [
+        r | {"job": w["job"], "hand": "tri8", "plan": r["plan"].replace("tri8copy", "tri8")}
+        for r, w in zip(got, want, strict=True)
     ]
+    assert_same_rows(renamed, want)
 
 
 def test_a_public_hand_by_urdf_path(tmp_path) -> None:
@@ -291,15 +336,13 @@ def test_resume_after_kill_9_ends_with_the_rows_of_an_uninterrupted_run(tmp_path
     assert run_batch(small_spec(reference, seeds=(0, 1, 2, 3)), workers=2).status == "done"
     (got, got_head), (want, want_head) = read_results(out), read_results(reference)
     assert got_head == want_head
-    assert len(got) == len(want)
-    for a, b in zip(got, want, strict=True):
-        assert a == b, {k: (a[k], b[k]) for k in a if a[k] != b[k]}
+    assert_same_rows(got, want)
 
 
 def test_ctrl_c_keeps_the_finished_rows_and_resumes(tmp_path) -> None:
     out = tmp_path / "stopped.parquet"
     spec_file = tmp_path / "spec.toml"
-    seeds = list(range(6))
+    seeds = list(range(12))
     spec_file.write_text(
         f'output = "{out.name}"\nhands = ["tri8", "quad4"]\nobjects = ["sphere60"]\nseeds = {seeds}\n'
         "[search]\nmax_candidates = 8\nrefine_steps = 2\ntime_limit = 120.0\n"
@@ -313,9 +356,9 @@ def test_ctrl_c_keeps_the_finished_rows_and_resumes(tmp_path) -> None:
     assert "run the same command again to resume" in err.decode() and "Traceback" not in err.decode()
     rows, _ = read_results(out)
     done = read_done(out)
-    assert 1 <= len(done) < 12 and len(rows) == sum(r["grasps"] for r in done.values())
+    assert 1 <= len(done) < 24 and len(rows) == sum(r["grasps"] for r in done.values())
     summary = run_batch(spec_file, workers=1)
-    assert summary.status == "done" and summary.resumed == len(done) and summary.done == 12
+    assert summary.status == "done" and summary.resumed == len(done) and summary.done == 24
     assert pq.read_table(out).num_rows == len(read_results(out)[0])
 
 

@@ -5,9 +5,12 @@ Ray instance; each configuration run `REPEATS` times, interleaved, medians repor
     python -m tests.benchmarks.bench_batch            # or: python -m tests.benchmarks batch
 
 Wall time is the whole `run_batch` call: spec check (every hand and object loaded once), the pool or Ray start,
-the jobs, the writes. The rows of every run are compared with the first one's: the same seeds must give the
-same rows on every engine. The machine's load average is printed beside: on a shared box other processes take
-CPU from the workers, and the 2-worker ratio is then below what two free cores give.
+the jobs, the writes. "first job" is the time from the call to the first finished job (the start-up), "CPUs used"
+the jobs' CPU time (their done lines) over the wall time after the first job: the cores the workers got (at
+most the worker count; below it when other processes take the CPUs), "CPU ms/job" the median job's CPU time. The
+rows of every run are compared with the first one's: the same seeds must give the same rows on every engine.
+The machine's load average is printed beside: on a shared box other processes take CPU from the workers, and
+the 2-worker ratio is then below what two free cores give.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from app.batch import read_results, run_batch
+from app.batch import BatchProgress, read_done, read_results, run_batch
 from app.core.library import list_library_hands
 from app.core.objects import presets
 from tests.benchmarks.common import print_table
@@ -51,6 +54,9 @@ def main() -> int:
         configs = CONFIGS
     folder = Path(tempfile.mkdtemp(prefix="bench-batch-"))
     walls: dict[tuple[str, int], list[float]] = {c: [] for c in configs}
+    firsts: dict[tuple[str, int], list[float]] = {c: [] for c in configs}
+    parallel: dict[tuple[str, int], list[float]] = {c: [] for c in configs}
+    cpus: dict[tuple[str, int], list[float]] = {c: [] for c in configs}
     reference = None
     same = True
     jobs = grasps = 0
@@ -59,10 +65,26 @@ def main() -> int:
             for engine, workers in configs:
                 out = folder / f"{engine}-{workers}-{i}.parquet"
                 load = os.getloadavg()[0]
+                first: list[float] = []
+
+                def seen(p: BatchProgress, first: list[float] = first) -> None:
+                    if p.done and not first:
+                        first.append(p.elapsed)
+
                 t0 = time.perf_counter()
-                summary = run_batch(spec(out), engine=engine, workers=workers)
-                walls[(engine, workers)].append(time.perf_counter() - t0)
-                print(f"  {engine} x{workers} run {i + 1}: {walls[(engine, workers)][-1]:.1f} s (load {load:.1f})")
+                summary = run_batch(spec(out), engine=engine, workers=workers, progress=seen)
+                wall = time.perf_counter() - t0
+                done = read_done(out).values()
+                in_jobs = sum(r["cpu"] for r in done)
+                cpus[(engine, workers)].append(statistics.median(r["cpu"] for r in done))
+                walls[(engine, workers)].append(wall)
+                firsts[(engine, workers)].append(first[0])
+                parallel[(engine, workers)].append(in_jobs / (wall - first[0]))
+                print(
+                    f"  {engine} x{workers} run {i + 1}: {wall:.1f} s, first job {first[0]:.1f} s, "
+                    f"CPUs used {parallel[(engine, workers)][-1]:.2f} (load average {load:.1f})",
+                    flush=True,
+                )
                 assert summary.status == "done", summary
                 jobs, grasps = summary.total, summary.grasps
                 rows = read_results(out)
@@ -74,21 +96,18 @@ def main() -> int:
     table = []
     for (engine, workers), samples in walls.items():
         wall = statistics.median(samples)
-        table.append(
-            [
-                f"{engine}, {workers} worker{'s' if workers > 1 else ''}",
-                f"{wall:.1f}",
-                f"{jobs / wall:.1f}",
-                f"{grasps / wall:.1f}",
-                f"{base / wall:.2f}x",
-            ]
-        )
+        name = f"{engine}, {workers} worker{'s' if workers > 1 else ''}"
+        first, par = statistics.median(firsts[(engine, workers)]), statistics.median(parallel[(engine, workers)])
+        cpu = statistics.median(cpus[(engine, workers)]) * 1e3
+        cells = [f"{wall:.1f}", f"{first:.1f}", f"{par:.2f}", f"{cpu:.0f}", f"{jobs / wall:.2f}", f"{base / wall:.2f}x"]
+        table.append([name, *cells])
     title = (
         f"{jobs} jobs ({len(spec(folder)['hands'])} library hands x {OBJECTS} presets x {len(SEEDS)} seeds, "
         f"8 candidates each), {grasps} grasps; medians of {REPEATS}; {os.cpu_count()} CPUs, load average now "
         f"{os.getloadavg()[0]:.1f}"
     )
-    print_table(["engine", "wall s", "jobs/s", "grasps/s", "vs 1 worker"], table, title=title)
+    headers = ["engine", "wall s", "first job s", "CPUs used", "CPU ms/job", "jobs/s", "vs 1 worker"]
+    print_table(headers, table, title=title)
     print(f"same rows on every run and engine: {'yes' if same else 'NO'}")
     return 0 if same else 1
 

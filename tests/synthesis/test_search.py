@@ -22,6 +22,7 @@ from app.core.library import get_hand
 from app.core.objects import primitive
 from app.core.quality import force_closure
 from app.synthesis import Conditions, SearchSettings, metric_value, search_grasps
+from app.synthesis.ranking import significant
 from tests.conftest import public_hand
 from tests.core.gripper import gripper_urdf
 from tests.core.test_closing import load_mirror, mirror_q
@@ -90,7 +91,7 @@ def test_every_returned_grasp_passes_independent_checks(name) -> None:
 def test_ranked_by_the_metric_and_no_near_duplicates(name) -> None:
     hand, obj, result = searched(name)
     s = result.settings
-    values = [g.metric for g in result.grasps]
+    values = [significant(g.metric) for g in result.grasps]  # ties (to 9 digits) in the sampler's order
     assert values == sorted(values, reverse=True)
     for g in result.grasps:  # the reported metric is the plan's ε, recomputed from the plan
         assert g.metric == pytest.approx(g.plan.epsilon.value, abs=1e-12)
@@ -182,7 +183,7 @@ def test_refinement_never_lowers_the_metric() -> None:
     assert any(g.refined for g in refined.grasps), "some step raised the metric"
     for g in refined.grasps:
         if g.refined:
-            assert g.metric > plain[g.candidate]
+            assert significant(g.metric) > significant(plain[g.candidate])
             assert g.metric == metric_value(g.plan, "epsilon")
 
 
@@ -201,7 +202,7 @@ def test_other_metrics_rank_by_their_recomputed_value(metric) -> None:
         else:
             expected = g.plan.payload.weight
         assert g.metric == pytest.approx(expected, rel=1e-9, abs=1e-12)
-    values = [g.metric for g in result.grasps]
+    values = [significant(g.metric) for g in result.grasps]  # ties (to 9 digits) in the sampler's order
     assert values == sorted(values, reverse=True)
 
 
