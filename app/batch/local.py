@@ -17,11 +17,13 @@ import signal
 import threading
 from collections.abc import Generator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from multiprocessing.synchronize import Event
 
 from app.batch.spec import BatchSpec, Job
 from app.batch.worker import JobResult, JobRunner
 
+GUARD = 'a script that calls run_batch must call it under `if __name__ == "__main__":`'
 WATCH_S = 1.0  # s between a worker's checks that the batch process is alive
 _runner: JobRunner | None = None  # this worker process's runner (set by the pool's initializer)
 
@@ -62,7 +64,11 @@ def run_local(spec: BatchSpec, jobs: list[Job], workers: int) -> Generator[JobRe
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in finished:
-                yield future.result()
+                try:
+                    result = future.result()
+                except BrokenProcessPool as exc:
+                    raise RuntimeError(f"a batch worker process died ({exc}); {GUARD}") from exc
+                yield result
     finally:
         stop.set()
         for future in pending:

@@ -11,6 +11,7 @@ first and its done lines after, so a kill loses at most the last group's work an
 from __future__ import annotations
 
 import contextlib
+import multiprocessing
 import os
 import time
 from collections.abc import Callable, Generator
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from app.batch.local import run_local
+from app.batch.local import GUARD, run_local
 from app.batch.results import ResultFile
 from app.batch.sources import check_sources
 from app.batch.spec import BatchSpec, Job, load_spec, parse_spec
@@ -68,6 +69,9 @@ def run_batch(
     """Run (or resume) a batch: `spec` a BatchSpec, a TOML file, or its data as a dict (paths from `base`, default
     the working directory). `workers`: processes (local, default the CPU count) or actors (Ray, default the
     cluster's CPUs); `address`: an existing Ray cluster."""
+    # multiprocessing's own test for "a new process is importing the main module" (spawn._check_not_importing_main)
+    if engine == "local" and getattr(multiprocessing.current_process(), "_inheriting", False):  # before any file
+        raise RuntimeError(f"{GUARD} (run_batch was called in a worker process importing the main module)")
     t0 = time.perf_counter()
     spec = _spec(spec, base)
     if engine not in ENGINES:

@@ -413,3 +413,17 @@ def test_the_readme_spec_parses(tmp_path) -> None:
     spec = parse_spec(data | {"hands": ["tri8", "dhmn5"]}, tmp_path)
     assert [o.name for o in spec.objects] == ["sphere60", "box60", "cube"] and spec.search.fingers == ("thumb", "index")
     assert spec.format == "parquet" and len(spec.jobs()) == 2 * 3 * 3 and spec.search.max_candidates == 200
+
+
+def test_an_unguarded_script_gets_a_clear_error(tmp_path) -> None:
+    """The local engine's workers import the caller's main module: a script without the `__main__` guard is
+    told so, and the re-imported call touches no file."""
+    script = tmp_path / "unguarded.py"
+    out = tmp_path / "o.jsonl"
+    spec = {"output": str(out), "hands": ["tri8"], "objects": ["sphere60"], "seeds": [0], "search": SEARCH}
+    script.write_text(f"from app.batch import run_batch\nrun_batch({spec!r}, workers=1)\n")
+    env = os.environ | {"PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0
+    assert 'must call it under `if __name__ == "__main__":`' in proc.stderr.splitlines()[-1], proc.stderr[-2000:]
+    assert out.read_text().count("\n") == 1 and read_done(out) == {}  # the header only: no job recorded
