@@ -8,7 +8,8 @@ Wall time is the whole `run_batch` call: spec check (every hand and object loade
 the jobs, the writes. "first job" is the time from the call to the first finished job (the start-up), "CPUs used"
 the jobs' CPU time (their done lines) over the wall time after the first job: the cores the workers got (at
 most the worker count; below it when other processes take the CPUs), "CPU ms/job" the median job's CPU time. The
-rows of every run are compared with the first one's: the same seeds must give the same rows on every engine.
+rows of every run are compared with the first one's: the same seeds must give the same grasps on every engine
+(`tests/batch/compare.py`: the same grasps, not the same bits).
 The machine's load average is printed beside: on a shared box other processes take CPU from the workers, and
 the 2-worker ratio is then below what two free cores give.
 """
@@ -25,6 +26,7 @@ from pathlib import Path
 from app.batch import BatchProgress, read_done, read_results, run_batch
 from app.core.library import list_library_hands
 from app.core.objects import presets
+from tests.batch.compare import assert_same_rows
 from tests.benchmarks.common import print_table
 
 REPEATS = 3
@@ -87,9 +89,13 @@ def main() -> int:
                 )
                 assert summary.status == "done", summary
                 jobs, grasps = summary.total, summary.grasps
-                rows = read_results(out)
+                rows, _ = read_results(out)
                 reference = reference or rows
-                same = same and rows == reference
+                try:
+                    assert_same_rows(rows, reference)
+                except AssertionError as exc:
+                    print(f"  not the same grasps as the first run: {exc}")
+                    same = False
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     base = statistics.median(walls[("local", 1)])
@@ -108,7 +114,7 @@ def main() -> int:
     )
     headers = ["engine", "wall s", "first job s", "CPUs used", "CPU ms/job", "jobs/s", "vs 1 worker"]
     print_table(headers, table, title=title)
-    print(f"same rows on every run and engine: {'yes' if same else 'NO'}")
+    print(f"the same grasps on every run and engine (tests/batch/compare.py): {'yes' if same else 'NO'}")
     return 0 if same else 1
 
 
