@@ -1,10 +1,11 @@
 """One job run where it runs (a pool process, a Ray actor): the search, its rows and its done-log record.
 
 `JobRunner` is what each engine keeps per worker: a `Loader` (hands and objects built once) and `run(job)`.
-Both engines call it, so the local pool and Ray write the same rows for the same seeds. Each job starts with an
-empty clarabel solver cache (`app.core.gfo.socp`): a cached solver is updated in place between solves, and its
-answers then differ in the last digits (~1e-9 N) with the jobs a worker happened to run before; with the cache
-cleared a job's numbers depend on its hand, object and seed only, whichever worker runs it.
+Both engines call it, so the local pool and Ray write the same grasps for the same seeds. Each job starts with an
+empty clarabel solver cache (`app.core.gfo.socp`: a cached solver is updated in place between solves, and its
+answers then differ in the last digits with the jobs a worker happened to run before) and no cached contact
+scene (`app.core.contact.forget_scenes`: a scene's queries are warm-started from its earlier ones), so that a
+job's grasps depend on its hand, object and seed, not on the worker that runs it or what it ran before.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from app.batch.sources import Loader
 from app.batch.spec import BatchSpec, Job
 from app.core import defaults
 from app.core.budget import Budget
+from app.core.contact import forget_scenes
 from app.core.errors import HandbenchError
 from app.core.gfo.socp import clear_cache
 from app.synthesis import search_grasps
@@ -55,6 +57,7 @@ class JobRunner:
         settings = dataclasses.replace(self.spec.search, seed=job.seed)
         budget = Budget(settings.time_limit, what=f"batch job {job.key}")
         clear_cache()
+        forget_scenes()
         with self._lock:
             self._budget = budget
             if self._cancelled:

@@ -193,6 +193,13 @@ def _scene(hand: HandModel, obj: GraspObject, scene: ContactScene | None) -> Con
     return cached
 
 
+def forget_scenes() -> None:
+    """Drop this thread's cached scenes: the next query builds a fresh one. A scene's distance queries are
+    warm-started from its previous ones, so contacts depend (by ~0.3 µm) on the queries before; a batch job
+    starts from none, so that its contacts depend on its own inputs only (`app.batch.worker`)."""
+    _local.__dict__.pop("scenes", None)
+
+
 def shape_gaps(kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None) -> list[float]:
     """Signed distance (m) of every hand shape to the object, in `hand.collisions` order (this thread's
     cached scene; no witness points, so cheaper than `shape_distances`)."""
