@@ -134,6 +134,7 @@ class ClientView:
 
     def show_grasp_progress(self, fraction: float | None) -> None:
         self.panels.grasps.show_running(fraction)
+
     def read_sim_inputs(self) -> SimInputs:
         return self.panels.simulate.read()
 

@@ -13,7 +13,20 @@ import importlib
 import sys
 import time
 
-ORDER = ("core", "contact", "gfo", "quality", "update", "pick", "sim", "playback", "design", "synthesis", "load")
+ORDER = (
+    "core",
+    "contact",
+    "gfo",
+    "quality",
+    "update",
+    "pick",
+    "sim",
+    "playback",
+    "design",
+    "synthesis",
+    "batch",
+    "load",
+)
 
 
 def main(argv: list[str]) -> int:

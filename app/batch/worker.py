@@ -1,0 +1,90 @@
+"""One job run where it runs (a pool process, a Ray actor): the search, its rows and its done-log record.
+
+`JobRunner` is what each engine keeps per worker: a `Loader` (hands and objects built once) and `run(job)`.
+Both engines call it, so the local pool and Ray write the same grasps for the same seeds. Each job starts with an
+empty clarabel solver cache (`app.core.gfo.socp`: a cached solver is updated in place between solves, and its
+answers then differ in the last digits with the jobs a worker happened to run before) and no cached contact
+scene (`app.core.contact.forget_scenes`: a scene's queries are warm-started from its earlier ones), so that a
+job's grasps depend on its hand, object and seed, not on the worker that runs it or what it ran before.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from app.batch.rows import result_rows
+from app.batch.sources import Loader
+from app.batch.spec import BatchSpec, Job
+from app.core import defaults
+from app.core.budget import Budget
+from app.core.contact import forget_scenes
+from app.core.errors import HandbenchError
+from app.core.gfo.socp import clear_cache
+from app.synthesis import search_grasps
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """A finished (or cancelled) job."""
+
+    job: Job
+    rows: list[dict[str, Any]]  # rows.grasp_row dicts, best first
+    record: dict[str, Any] = field(default_factory=dict)  # its done-log line: candidates, stages, stopped, elapsed
+    # (stopped: candidates | time | cancelled, or failed with the error's message)
+
+    @property
+    def cancelled(self) -> bool:
+        """Stopped by the batch's stop (Ctrl-C): neither written nor recorded, so a resume runs it again."""
+        return self.record.get("stopped") == "cancelled"
+
+
+class JobRunner:
+    """Runs jobs of one spec in this process; `cancel()` (from another thread) stops the running one."""
+
+    def __init__(self, spec: BatchSpec):
+        self.spec = spec
+        self.loader = Loader(spec.hands, spec.objects)
+        self._lock = threading.Lock()
+        self._budget: Budget | None = None
+        self._cancelled = False
+
+    def run(self, job: Job) -> JobResult:
+        hand, obj = self.loader.hand(job.hand), self.loader.object(job.object)
+        settings = dataclasses.replace(self.spec.search, seed=job.seed)
+        budget = Budget(settings.time_limit, what=f"batch job {job.key}")
+        clear_cache()
+        forget_scenes()
+        with self._lock:
+            self._budget = budget
+            if self._cancelled:
+                budget.cancel()
+        cpu = time.process_time()
+        try:
+            result = search_grasps(hand, obj, settings, budget=budget)
+        except HandbenchError as exc:  # a problem of this job's input: recorded, the batch goes on
+            return JobResult(job, [], {"job": job.key, "grasps": 0, "stopped": "failed", "error": exc.message})
+        finally:
+            with self._lock:
+                self._budget = None
+        mu = defaults.mu_for(settings.conditions.mu, obj.mu)
+        record = {
+            "job": job.key,
+            "grasps": len(result.grasps),
+            "candidates_checked": result.candidates_checked,
+            "stopped": result.stopped,
+            "stages": result.stages,
+            "elapsed": round(result.elapsed, 4),  # s, wall time of the search
+            "cpu": round(time.process_time() - cpu, 4),  # s, CPU time of the worker process meanwhile
+        }
+        return JobResult(job, [] if result.stopped == "cancelled" else result_rows(job, result, hand, mu), record)
+
+    def cancel(self) -> None:
+        """Stop the running job at its next checkpoint, and every later one at once."""
+        with self._lock:
+            self._cancelled = True
+            if self._budget is not None:
+                self._budget.cancel()
