@@ -24,8 +24,10 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import multiprocessing
+import os
 import signal
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -43,6 +45,7 @@ from app.api.errors import ServiceBusyError
 
 F = TypeVar("F", bound=Callable[..., Any])
 BODY_CAP_ATTRIBUTE = "__handbench_body_cap__"
+PARENT_POLL_S = 1.0  # s, how often the parser process checks that the server process is still there
 REQUEST_KWARG = "_handbench_request"  # the name under which FastAPI hands the wrapper the Request
 
 
@@ -80,10 +83,20 @@ def parse_compact(model: type[BaseModel], raw: bytes) -> tuple[str, Any]:
     return "ok", parsed.model_copy(update={k: v for k, v in arrays.items() if isinstance(v, np.ndarray)})
 
 
-def _ignore_interrupts() -> None:
-    """In the parser process: Ctrl-C (sent to the whole process group) is the server's to handle; the
-    process ends when the server shuts its pool down or exits."""
+def _child_start() -> None:
+    """In the parser process: Ctrl-C (sent to the whole process group) is the server's to handle; the process
+    ends when the server shuts its pool down, or (a watch thread) when the server process is gone — a server
+    killed with SIGKILL never shuts its pool down, and the pool's worker would wait on its queue for good (seen:
+    orphaned 190 MB parser processes after the test runs)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(0)
+
+    threading.Thread(target=watch, name="handbench-parent-watch", daemon=True).start()
 
 
 def _ready() -> bool:
@@ -112,7 +125,7 @@ class ParserProcess:
             if self._pool is None or self._started is None:
                 # spawn, not fork: the server process has threads (compute pool, viser) a fork would copy mid-work
                 self._pool = ProcessPoolExecutor(
-                    1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupts
+                    1, mp_context=multiprocessing.get_context("spawn"), initializer=_child_start
                 )
                 self._started = self._pool.submit(_ready)
             return self._pool, self._started

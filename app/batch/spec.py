@@ -326,11 +326,13 @@ def _search(table: Any) -> SearchSettings:
     for k in ("max_grasps", "max_candidates"):
         ints[k] = _int(table.get(k, getattr(base, k)), f"search.{k}", 1, 10**9)
     time_limit = _number(table.get("time_limit", 60.0), "search.time_limit", positive=True)
-    s = SearchSettings(
+    return SearchSettings(
         metric=metric,
         time_limit=time_limit,
         fingers=None if fingers is None else tuple(fingers),
         conditions=conditions,
-        **ints,
+        max_grasps=ints["max_grasps"],
+        max_candidates=ints["max_candidates"],
+        refine_top=ints["refine_top"],
+        refine_steps=ints["refine_steps"],
     )
-    return s

@@ -154,3 +154,41 @@ def test_the_parser_process_start_up_does_not_count_against_a_body_s_time_limit(
         assert parsed == GraspPlanRequest.model_validate_json(raw)
     finally:
         parser.shutdown()
+
+
+def test_the_parser_process_ends_when_the_server_process_is_killed() -> None:
+    """A server killed with SIGKILL never shuts its parser pool down: the parser process must notice on its own
+    (app.api.body._child_start) instead of waiting on its queue for good."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    script = (
+        "import os, sys, time\n"
+        "from app.api.body import ParserProcess\n"
+        "p = ParserProcess(); pool, started = p._executor(); started.result(120)\n"
+        "print(list(pool._processes)[0], flush=True); time.sleep(600)\n"
+    )
+    root = Path(__file__).resolve().parents[2]
+    server = subprocess.Popen(
+        [sys.executable, "-c", script],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(root)},
+    )
+    child = int(server.stdout.readline())  # type: ignore[union-attr]
+    os.kill(child, 0)  # alive
+    server.kill()
+    server.wait()
+    deadline = time.monotonic() + 15.0
+    while time.monotonic() < deadline:
+        status = Path(f"/proc/{child}/status")
+        if not status.exists() or "\nState:\tZ" in status.read_text():  # gone, or exited and not reaped yet
+            return
+        time.sleep(0.2)
+    os.kill(child, signal.SIGKILL)
+    raise AssertionError(f"parser process {child} still running 15 s after its server was killed")
