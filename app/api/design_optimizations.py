@@ -24,7 +24,7 @@ from app.api.design_schemas import (
     DesignOptimizationState,
 )
 from app.api.errors import responses as errors
-from app.core.errors import ConflictError, InvalidInputError
+from app.core.errors import InvalidInputError
 from app.core.linkage.document003 import BOUNDS, TRANSMISSION_BOUNDS, VARIABLES
 from app.design.evaluation import CONSTRAINTS, DesignCase
 from app.design.export import result_csv, result_json
@@ -63,10 +63,7 @@ async def get_design_optimization(api: ApiDep, design_id: DesignId) -> Response:
 )
 async def get_pareto_csv(api: ApiDep, design_id: DesignId) -> Response:
     """A finished run's designs as CSV: set (pareto / nearest / document), variables, objectives, constraints."""
-    job = api.designs.get(design_id)
-    if job.csv is None:
-        raise ConflictError(f"design optimization {design_id} has no result yet (status {job.status})", field="id")
-    return Response(job.csv, media_type="text/csv")
+    return Response(api.designs.csv_of(design_id, "result"), media_type="text/csv")
 
 
 @router.delete("/design-optimizations/{design_id}", status_code=204, responses=errors(404, 422))

@@ -26,7 +26,7 @@ from typing import Any
 
 from app.api.errors import ServiceBusyError
 from app.core.budget import Budget, within
-from app.core.errors import HandbenchError, WorkCancelledError
+from app.core.errors import ConflictError, HandbenchError, WorkCancelledError
 
 Progress = Callable[..., None]  # progress(fraction, **fields shown in the job's state while it runs)
 Work = Callable[[Progress], tuple[dict[str, Any], str | None, str]]  # -> (result, CSV or None, failure or "")
@@ -112,6 +112,13 @@ class JobRegistry:
                 field="id",
             )
         return job
+
+    def csv_of(self, job_id: str, what: str) -> str:
+        """A finished job's CSV; ConflictError (409) naming `what` it lacks while the job has none yet."""
+        job = self.get(job_id)
+        if job.csv is None:
+            raise ConflictError(f"{self.noun} {job_id} has no {what} yet (status {job.status})", field="id")
+        return job.csv
 
     def cancel(self, job_id: str) -> None:
         """Stop the job (if it still runs) and forget it."""

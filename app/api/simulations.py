@@ -36,7 +36,7 @@ from app.api.simulation_schemas import (
     TorqueDrive,
 )
 from app.core.contact import close_until_contact
-from app.core.errors import ConflictError, HandbenchError, InvalidInputError
+from app.core.errors import HandbenchError, InvalidInputError
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.plan import GraspRequest, plan_grasp
@@ -96,10 +96,7 @@ async def get_simulation(api: ApiDep, sim_id: SimId) -> Response:
 )
 async def get_series_csv(api: ApiDep, sim_id: SimId) -> Response:
     """The sampled series of a finished run as CSV: t, q and tau per joint, object pose, normal force per link."""
-    job = api.simulations.get(sim_id)
-    if job.csv is None:
-        raise ConflictError(f"simulation {sim_id} has no series yet (status {job.status})", field="id")
-    return Response(job.csv, media_type="text/csv")
+    return Response(api.simulations.csv_of(sim_id, "series"), media_type="text/csv")
 
 
 @router.delete("/simulations/{sim_id}", status_code=204, responses=errors(404, 422))
