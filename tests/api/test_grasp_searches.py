@@ -20,6 +20,7 @@ from app.core.library import get_hand
 from app.core.objects import primitive
 from app.main import create_app
 from app.settings import Settings
+from app.synthesis.ranking import significant
 from tests.api.conftest import API
 from tests.api.test_live_server import serve_in_thread
 from tests.conftest import public_hand
@@ -97,7 +98,7 @@ def recheck(hand, obj, grasps: list[dict], *, closure: bool) -> None:
         if closure:
             assert g["force_closure"] and plan["quality"]["force_closure"]
             assert g["metric"] == pytest.approx(plan["quality"]["epsilon"], abs=1e-12)  # ranked by ε
-    metrics = [g["metric"] for g in grasps]
+    metrics = [significant(g["metric"]) for g in grasps]  # ties (to 9 digits) in the sampler's order
     assert metrics == sorted(metrics, reverse=True)
 
 

@@ -15,6 +15,7 @@ from typing import Any
 import httpx
 import pytest
 
+from app.synthesis.ranking import significant
 from tests.browser.test_workbench_browser import (
     HAND,
     PATIENCE_MS,
@@ -50,7 +51,7 @@ def test_find_grasps_browse_and_export(context: Any, live_server: str) -> None:
     assert exported["hand_id"] == HAND
     grasps = exported["grasps"]
     assert len(grasps) == rows.count() >= 2, "the export is the list"
-    metrics = [g["metric"] for g in grasps]
+    metrics = [significant(g["metric"]) for g in grasps]  # ties (to 9 digits) in the sampler's order
     assert metrics == sorted(metrics, reverse=True)
     for i, g in enumerate(grasps):  # each row states its grasp's ε and contacts
         label = rows.nth(i).inner_text()
