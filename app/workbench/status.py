@@ -5,7 +5,9 @@ One HTML element (viser's `add_html`), kept in view while the panel scrolls (`po
 element's own wrapper, found with `:has()`), so the status is never scrolled away under the sliders. A
 wrapper between it and the panel's scroll area has `overflow: hidden`, which would make that wrapper the
 sticky element's scroll container (it never scrolls): the wrappers get `overflow: clip` instead, which
-clips the same way without being a scroll container.
+clips the same way without being a scroll container. The panel's divs get `min-width: 0`: viser stacks a tab
+group's panels in a CSS grid, whose items default to `min-width: auto`, so one wide child (a plot, a long line)
+widened the whole panel past its 320 px and every row was clipped ~15 px at the right edge.
 Its lines are written in Markdown (`**bold**`, `` `code` ``, two spaces + newline for a line break,
 as `app.workbench.panels` builds them) and rendered to HTML by markdown-it (escaping everything else).
 
@@ -23,6 +25,7 @@ from typing import Any
 from markdown_it import MarkdownIt
 
 STYLE = """<style>
+.mantine-ScrollArea-content div{min-width:0}
 .mantine-ScrollArea-content div:has(div > .hb-status){overflow:clip !important}
 div:has(> .hb-status){position:sticky;top:0;z-index:20;background:var(--mantine-color-body);
   border-bottom:1px solid var(--mantine-color-default-border);margin-bottom:4px}

@@ -121,4 +121,12 @@ def test_quad4_runs_plays_and_scrubs_to_its_last_sample(context: Any, live_serve
     titles = page.evaluate("() => [...document.querySelectorAll('.js-plotly-plot .gtitle')].map(e => e.textContent)")
     for title in ("Normal force per link", "Object displacement", "Motor torques"):
         assert any(t.startswith(title) for t in titles), titles
+    widths = page.evaluate(
+        """() => { const status = document.querySelector('.hb-status');
+        const view = status.closest('.mantine-ScrollArea-viewport');
+        const plots = [...view.querySelectorAll('.js-plotly-plot')].map(e => e.getBoundingClientRect().right);
+        return {view: view.getBoundingClientRect().right, status: status.getBoundingClientRect().right, plots}; }"""
+    )
+    assert widths["status"] <= widths["view"] + 0.5, f"the panel is wider than its box: {widths}"
+    assert all(right <= widths["view"] + 0.5 for right in widths["plots"]), f"a plot is clipped: {widths}"
     page.close()
