@@ -18,6 +18,7 @@ from app.synthesis import METRICS
 
 MAX_TIME_LIMIT = 60.0  # s of wall time per search over REST (the core accepts up to app.synthesis.search.MAX_TIME)
 MAX_GRASPS = 100  # grasps returned per search
+MAX_PHYSICS_CHECKS = 10  # grasps held in simulation after a search (each ~1.5 s of simulated time)
 MAX_CANDIDATES = 10_000  # candidates checked per search
 
 Metric = Literal["epsilon", "payload", "min_normal", "torque_margin"]
@@ -70,6 +71,13 @@ class GraspSearchRequest(In):
         description="close only these fingers (a pinch); null: each preshape's own",
     )
     max_grasps: int = Field(10, ge=1, le=MAX_GRASPS, description=f"grasps returned, at most {MAX_GRASPS}")
+    physics_check: int = Field(
+        0,
+        ge=0,
+        le=MAX_PHYSICS_CHECKS,
+        description="hold the best N grasps in simulation for 1 s under gravity (their plans' torques, "
+        f"app.sim.hold_test) and report the share held; 0: none, at most {MAX_PHYSICS_CHECKS}",
+    )
     time_limit: float = Field(
         5.0, gt=0, le=MAX_TIME_LIMIT, allow_inf_nan=False, description=f"s of wall time, at most {MAX_TIME_LIMIT:g}"
     )
@@ -109,6 +117,24 @@ class FoundGraspOut(Out):
     plan: GraspPlanResponse = Field(description="the plan at this pose, as POST /grasp-plans answers it")
 
 
+class HeldGrasp(Out):
+    """One grasp held in simulation (app.sim.hold_test: its plan's torques, then gravity)."""
+
+    rank: int = Field(description="the grasp's index in `grasps` (0: the best)")
+    verdict: Literal["held", "slipped", "dropped", "failed"] = Field(
+        description="held: moved < 2 mm relative to the palm; failed: the simulation did not finish"
+    )
+    slip: float | None = Field(description="m, the object's largest displacement relative to the palm")
+
+
+class PhysicsCheck(Out):
+    """The best grasps each held in MuJoCo for `duration` s under the search's gravity."""
+
+    duration: float = Field(description="s of gravity after the grasp settled")
+    grasps: list[HeldGrasp] = Field(description="one per checked grasp, best first")
+    held_fraction: float = Field(description="share of the checked grasps that were held (0-1)")
+
+
 class SearchSummary(Out):
     """How a finished search went."""
 
@@ -121,6 +147,7 @@ class SearchSummary(Out):
     )
     time_to_first: float | None = Field(description="s to the first passing candidate; null: none passed")
     reason: str = Field(description="why no grasp was found (empty when some were)")
+    physics: PhysicsCheck | None = Field(None, description="the hold test of the best grasps (physics_check > 0)")
 
 
 class GraspSearchState(Out):

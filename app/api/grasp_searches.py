@@ -10,6 +10,7 @@ answers plans.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Annotated, Any
 
@@ -23,13 +24,18 @@ from app.api.errors import responses as errors
 from app.api.grasp_search_schemas import GraspSearchCreated, GraspSearchRequest, GraspSearchState
 from app.api.objects import grasp_object
 from app.core import defaults
-from app.core.budget import Budget, current
+from app.core.budget import Budget, checkpoint, current
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
+from app.core.plan_json import num
+from app.sim.hold import HOLD_DURATION, hold_test
 from app.storage import HandCatalogue, Store
 from app.synthesis import Conditions, SearchProgress, SearchSettings, search_grasps
+from app.synthesis.checks import request as grasp_request
 from app.synthesis.grasp_json import GraspList
-from app.synthesis.search import check_settings
+from app.synthesis.search import FoundGrasp, check_settings
+
+HOLD_MODE = "servo"  # physics_check: servos at the plan's pose, preloaded with its torques (app.sim.hold)
 
 router = APIRouter(tags=["grasp searches"], route_class=JsonBodyRoute)
 SearchId = Annotated[str, Path(min_length=1, max_length=100, description="search id (POST /grasp-searches)")]
@@ -43,6 +49,7 @@ class _Search:
     obj: GraspObject
     settings: SearchSettings
     mu: float  # the friction coefficient the plans use (the request's, else the object's)
+    physics_check: int = 0  # the best grasps held in simulation afterwards
 
 
 @router.post(
@@ -92,7 +99,7 @@ def prepare(hands: HandCatalogue, store: Store, body: GraspSearchRequest) -> _Se
         region=region,
     )
     check_settings(hand, settings)
-    return _Search(hand, obj, settings, defaults.mu_for(body.friction.mu, obj.mu))
+    return _Search(hand, obj, settings, defaults.mu_for(body.friction.mu, obj.mu), body.physics_check)
 
 
 def execute(search: _Search, progress: Any) -> tuple[dict[str, Any], None, str]:
@@ -117,6 +124,7 @@ def execute(search: _Search, progress: Any) -> tuple[dict[str, Any], None, str]:
         job.check()  # raises: DELETE (cancelled) or the job's own timeout, queueing included; the registry says which
     progress(1.0, candidates_checked=result.candidates_checked, grasps=serialize(result.grasps))
     reason = "" if result.grasps else no_grasp_reason(result.stages, result.candidates_checked)
+    physics = physics_check(search, result.grasps[: search.physics_check]) if search.physics_check else None
     summary = {
         "stopped": result.stopped,
         "elapsed": result.elapsed,
@@ -124,8 +132,23 @@ def execute(search: _Search, progress: Any) -> tuple[dict[str, Any], None, str]:
         "stages": dict(result.stages),
         "time_to_first": result.time_to_first,
         "reason": reason,
+        "physics": physics,
     }
     return summary, None, ""
+
+
+def physics_check(search: _Search, grasps: Sequence[FoundGrasp]) -> dict[str, Any] | None:
+    """Each grasp held in MuJoCo (`hold_test`: its plan's torques, gravity after it settles, HOLD_DURATION s)."""
+    if not grasps:
+        return None
+    held = []
+    for rank, g in enumerate(grasps):
+        checkpoint()
+        request = grasp_request(search.hand, search.obj, g.T_world_hand, g.q, search.settings.conditions)
+        h = hold_test(request, g.plan, mode=HOLD_MODE, duration=HOLD_DURATION)
+        held.append({"rank": rank, "verdict": h.verdict, "slip": num(h.slip)})
+    share = sum(h["verdict"] == "held" for h in held) / len(held)
+    return {"duration": HOLD_DURATION, "grasps": held, "held_fraction": share}
 
 
 def no_grasp_reason(stages: dict[str, int], checked: int) -> str:

@@ -281,3 +281,29 @@ def test_a_search_past_the_registry_timeout_fails_saying_so(tmp_path):
             time.sleep(0.05)
         assert state["status"] == "failed" and state["error"]["code"] == "timeout"
         assert "1 s" in state["error"]["message"] and state["result"] is None
+
+
+def test_the_physics_check_holds_the_best_grasps_in_simulation_as_hold_test_does(http):
+    """physics_check = 2: the best two grasps each held in MuJoCo (app.sim.hold_test, servo at the plan's pose):
+    the verdicts and slips equal a hold test run here on the grasps rebuilt from the JSON alone, and the share
+    held is theirs."""
+    from app.core.plan import plan_grasp
+    from app.sim.hold import hold_test
+    from app.synthesis import Conditions
+    from app.synthesis.checks import request as grasp_request
+
+    state = search(http, {**TRI8, "physics_check": 2})
+    physics = state["result"]["physics"]
+    assert physics is not None and [h["rank"] for h in physics["grasps"]] == [0, 1]
+    hand, obj = get_hand("tri8"), primitive("sphere", (0.03,), mass=0.04, mu=0.3)
+    conditions = Conditions(mu=None, gravity=tuple(GRAVITY), margin=defaults.MARGIN)
+    verdicts = []
+    for h, g in zip(physics["grasps"], state["grasps"], strict=False):
+        q = hand.q_from_names(g["q"])
+        request = grasp_request(hand, obj, np.array(g["T_world_hand"]), q, conditions)
+        again = hold_test(request, plan_grasp(request), mode="servo", duration=physics["duration"])
+        assert h["verdict"] == again.verdict and h["slip"] == pytest.approx(again.slip, rel=1e-6, abs=1e-9)
+        verdicts.append(again.verdict)
+    assert physics["held_fraction"] == pytest.approx(verdicts.count("held") / len(verdicts))
+    r = http.post(f"{API}/grasp-searches", json={**TRI8, "physics_check": 11})
+    assert r.status_code == 422 and r.json()["error"]["field"].endswith("physics_check")

@@ -45,7 +45,8 @@ def flatmap_path_parameters(context, path_parameters):
     return st.sampled_from((path_parameters["hand_id"], *HANDS)).map(lambda h: {**path_parameters, "hand_id": h})
 
 
-SEARCH_BUDGETS = {"time_limit": 0.5, "max_candidates": 4}  # generated searches that reach a real hand stay short
+# generated searches that reach a real hand stay short (and hold at most one grasp in simulation)
+SEARCH_BUDGETS = {"time_limit": 0.5, "max_candidates": 4, "physics_check": 1}
 app.state.api.searches.max_pending = 1_000  # ... and queue: a busy registry's 503: tests/api/test_grasp_searches.py
 
 
