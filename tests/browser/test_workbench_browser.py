@@ -159,7 +159,8 @@ def test_landing_page_opens_the_workbench(context: Any, live_server: str) -> Non
     page.get_by_text(re.compile("server ok")).wait_for(timeout=PATIENCE_MS)
 
     page.get_by_role("link", name="Open the workbench").click()
-    page.wait_for_url(re.compile(r"/workbench/(\?websocket=[^&]+/workbench/tab/[0-9a-f]{24})?$"))  # the tab's key
+    # the tab's key (and the screen's pixel ratio, app/workbench/page.py) in the websocket path
+    page.wait_for_url(re.compile(r"/workbench/(\?websocket=[^&]+/workbench/tab/[0-9a-f]{24}(/dpr/[0-9]{3})?)?$"))
     session_id = session_id_of(page)
 
     state = sessions(live_server)[session_id]
