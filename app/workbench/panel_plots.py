@@ -10,13 +10,12 @@ from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
 from app.workbench.guard import Guard
 from app.workbench.objects import parse_sizes
-
-PLOT_ASPECT = 1.1  # height / width of a plot (viser's `aspect`), in the panel and in its expanded window
+from app.workbench.plot_slots import PlotSlots
 
 
 class PlotsPanel:
     def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle):
-        self._gui, self._guard, self._container = gui, guard, container
+        self._guard = guard
         self.finger = gui.add_dropdown("Finger", ("-",), initial_value="-")
         self.trajectory = gui.add_button("Plot joint torques (3 s STEP, open → closed)")
         self.torques = gui.add_text(
@@ -26,7 +25,7 @@ class PlotsPanel:
         self.message = gui.add_markdown("")
         self.trajectory.on_click(guard.action("plot_torques"))
         self.force_map.on_click(guard.action("plot_force_map"))
-        self._plots: dict[str, viser.GuiPlotlyHandle] = {}
+        self._plots = PlotSlots(gui, container)
 
     def show_hand(self, hand: HandModel) -> None:
         with self._guard.muted():
@@ -39,8 +38,7 @@ class PlotsPanel:
             self.finger.value = preferred  # type: ignore[misc]
             self.torques.value = ""  # type: ignore[misc]
             self.message.content = ""
-            for plot in self._plots.values():
-                plot.visible = False
+            self._plots.hide_all()
 
     def read(self) -> tuple[str, tuple[float, ...] | None]:
         """The chosen finger and the typed motor torques (N·m; None: the limits)."""
@@ -57,13 +55,7 @@ class PlotsPanel:
     def show_plot(self, key: str, figure: go.Figure) -> None:
         with self._guard.lock:
             self.message.content = ""
-            plot = self._plots.get(key)
-            if plot is None:
-                with self._container:
-                    self._plots[key] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
-            else:
-                plot.figure = figure
-                plot.visible = True
+            self._plots.show(key, figure)
 
     def show_message(self, message: str) -> None:
         with self._guard.lock:

@@ -12,13 +12,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-import plotly.graph_objects as go
 import viser
 
 from app.core.hand import HandModel
 from app.workbench.guard import Guard
-from app.workbench.panel_plots import PLOT_ASPECT
 from app.workbench.playback import SPEEDS
+from app.workbench.plot_slots import PlotSlots
 from app.workbench.sim_plots import FIGURES
 from app.workbench.simulation import DRIVE_LABELS, MAX_DURATION_S, SimInputs, SimRun, document_label
 
@@ -30,7 +29,7 @@ GRAVITY_HINT = "the Forces tab's gravity, on the hand and the object; 'once clos
 
 class SimulatePanel:
     def __init__(self, gui: viser.GuiApi, guard: Guard, container: viser.GuiTabHandle):
-        self._gui, self._guard, self._container = gui, guard, container
+        self._guard = guard
         self.drive = gui.add_dropdown("Drive", tuple(DRIVE_LABELS.values()), initial_value=DRIVE_LABELS["document"])
         self.drive_note = gui.add_markdown("")
         self.duration = gui.add_number("Duration (s)", 3.0, min=0.1, max=MAX_DURATION_S, step=0.1)
@@ -50,7 +49,7 @@ class SimulatePanel:
             self.download_csv = gui.add_button("Download CSV", icon=viser.Icon.DOWNLOAD)
         self.playback_folder.visible = False
         self.summary = gui.add_markdown("")
-        self._plots: dict[str, viser.GuiPlotlyHandle] = {}
+        self._plots = PlotSlots(gui, container)
         self.run.on_click(guard.action("simulate"))
         self.cancel.on_click(guard.action("cancel_simulation"))
 
@@ -86,8 +85,7 @@ class SimulatePanel:
             self.drive_note.content = f"*document drive for {hand.id}: {document_label(hand)}*"
             self.message.content = self.summary.content = ""
             self.playback_folder.visible = False
-            for plot in self._plots.values():
-                plot.visible = False
+            self._plots.hide_all()
 
     def read(self) -> SimInputs:
         with self._guard.lock:
@@ -110,20 +108,10 @@ class SimulatePanel:
             for key in FIGURES:
                 figure = run.figures.get(key)
                 if figure is None:
-                    if key in self._plots:
-                        self._plots[key].visible = False
-                    continue
-                self._show_plot(key, figure)
+                    self._plots.hide(key)
+                else:
+                    self._plots.show(key, figure)
 
     def show_time(self, t: float) -> None:
         with self._guard.muted():
             self.time.value = round(t, 2)  # type: ignore[misc]
-
-    def _show_plot(self, key: str, figure: go.Figure) -> None:
-        plot = self._plots.get(key)
-        if plot is None:
-            with self._container:
-                self._plots[key] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
-        else:
-            plot.figure = figure
-            plot.visible = True

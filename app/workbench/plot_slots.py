@@ -1,0 +1,33 @@
+"""A panel's plotly plots, one slot per figure key: created on first show inside the panel's tab, then updated
+in place (viser re-sends only the figure) and hidden or shown, so a panel never stacks stale plots."""
+
+from __future__ import annotations
+
+import plotly.graph_objects as go
+import viser
+
+PLOT_ASPECT = 1.1  # height / width of a plot (viser's `aspect`), in the panel and in its expanded window
+
+
+class PlotSlots:
+    def __init__(self, gui: viser.GuiApi, container: viser.GuiTabHandle):
+        self._gui, self._container = gui, container
+        self._plots: dict[str, viser.GuiPlotlyHandle] = {}
+
+    def show(self, key: str, figure: go.Figure) -> None:
+        """Draw `figure` in the slot `key` (the caller holds the panel's lock)."""
+        plot = self._plots.get(key)
+        if plot is None:
+            with self._container:
+                self._plots[key] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
+        else:
+            plot.figure = figure
+            plot.visible = True
+
+    def hide(self, key: str) -> None:
+        if key in self._plots:
+            self._plots[key].visible = False
+
+    def hide_all(self) -> None:
+        for plot in self._plots.values():
+            plot.visible = False
