@@ -22,6 +22,7 @@ Validation errors are the usual 422 (RequestValidationError with locations under
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import dataclasses
 import multiprocessing
 import os
@@ -45,6 +46,7 @@ from app.api.errors import ServiceBusyError
 
 F = TypeVar("F", bound=Callable[..., Any])
 BODY_CAP_ATTRIBUTE = "__handbench_body_cap__"
+PARSER_NICE = 10  # added to the parser process's nice value (lower CPU priority than the server's loop)
 PARENT_POLL_S = 1.0  # s, how often the parser process checks that the server process is still there
 REQUEST_KWARG = "_handbench_request"  # the name under which FastAPI hands the wrapper the Request
 
@@ -83,16 +85,22 @@ def parse_compact(model: type[BaseModel], raw: bytes) -> tuple[str, Any]:
     return "ok", parsed.model_copy(update={k: v for k, v in arrays.items() if isinstance(v, np.ndarray)})
 
 
-def _child_start() -> None:
+def _child_start(server_pid: int) -> None:
     """In the parser process: Ctrl-C (sent to the whole process group) is the server's to handle; the process
     ends when the server shuts its pool down, or (a watch thread) when the server process is gone — a server
     killed with SIGKILL never shuts its pool down, and the pool's worker would wait on its queue for good (seen:
-    orphaned 190 MB parser processes after the test runs)."""
+    orphaned 190 MB parser processes after the test runs). The server's pid is passed in, not read here: a
+    server killed while this process was still starting (imports take seconds on a loaded machine) has already
+    handed it to init, and `os.getppid()` read now would be init's pid, which never changes.
+
+    The process also lowers its CPU priority (nice +10): parsing a big body is batch work, while the server's
+    event loop it serves is latency-bound (live updates, /health) and should win the cores when both run."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
+    with contextlib.suppress(OSError):
+        os.nice(PARSER_NICE)
 
     def watch() -> None:
-        while os.getppid() == parent:
+        while os.getppid() == server_pid:
             time.sleep(PARENT_POLL_S)
         os._exit(0)
 
@@ -125,7 +133,10 @@ class ParserProcess:
             if self._pool is None or self._started is None:
                 # spawn, not fork: the server process has threads (compute pool, viser) a fork would copy mid-work
                 self._pool = ProcessPoolExecutor(
-                    1, mp_context=multiprocessing.get_context("spawn"), initializer=_child_start
+                    1,
+                    mp_context=multiprocessing.get_context("spawn"),
+                    initializer=_child_start,
+                    initargs=(os.getpid(),),
                 )
                 self._started = self._pool.submit(_ready)
             return self._pool, self._started

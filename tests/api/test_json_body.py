@@ -156,20 +156,19 @@ def test_the_parser_process_start_up_does_not_count_against_a_body_s_time_limit(
         parser.shutdown()
 
 
-def test_the_parser_process_ends_when_the_server_process_is_killed() -> None:
-    """A server killed with SIGKILL never shuts its parser pool down: the parser process must notice on its own
-    (app.api.body._child_start) instead of waiting on its queue for good."""
+def _parser_of_killed_server(*, wait_until_up: bool) -> int:
+    """Start a server-like process with a ParserProcess, SIGKILL it (after its parser answered, or at once, while
+    the parser is still importing) and return the parser process's pid."""
     import os
-    import signal
     import subprocess
     import sys
-    import time
     from pathlib import Path
 
     script = (
         "import os, sys, time\n"
         "from app.api.body import ParserProcess\n"
-        "p = ParserProcess(); pool, started = p._executor(); started.result(120)\n"
+        "p = ParserProcess(); pool, started = p._executor()\n"
+        f"{'started.result(120)' if wait_until_up else 'pass'}\n"
         "print(list(pool._processes)[0], flush=True); time.sleep(600)\n"
     )
     root = Path(__file__).resolve().parents[2]
@@ -182,13 +181,39 @@ def test_the_parser_process_ends_when_the_server_process_is_killed() -> None:
     )
     child = int(server.stdout.readline())  # type: ignore[union-attr]
     os.kill(child, 0)  # alive
+    if wait_until_up:
+        from app.api.body import PARSER_NICE
+
+        # the parser runs at a lower CPU priority than the server (its nice value is PARSER_NICE higher)
+        assert os.getpriority(os.PRIO_PROCESS, child) == os.getpriority(os.PRIO_PROCESS, server.pid) + PARSER_NICE
     server.kill()
     server.wait()
-    deadline = time.monotonic() + 15.0
+    return child
+
+
+def _assert_ends(child: int, within_s: float) -> None:
+    import os
+    import signal
+    import time
+    from pathlib import Path
+
+    deadline = time.monotonic() + within_s
     while time.monotonic() < deadline:
         status = Path(f"/proc/{child}/status")
         if not status.exists() or "\nState:\tZ" in status.read_text():  # gone, or exited and not reaped yet
             return
         time.sleep(0.2)
     os.kill(child, signal.SIGKILL)
-    raise AssertionError(f"parser process {child} still running 15 s after its server was killed")
+    raise AssertionError(f"parser process {child} still running {within_s:.0f} s after its server was killed")
+
+
+def test_the_parser_process_ends_when_the_server_process_is_killed() -> None:
+    """A server killed with SIGKILL never shuts its parser pool down: the parser process must notice on its own
+    (app.api.body._child_start) instead of waiting on its queue for good."""
+    _assert_ends(_parser_of_killed_server(wait_until_up=True), within_s=15.0)
+
+
+def test_the_parser_process_ends_when_its_server_was_killed_while_it_started() -> None:
+    """Killed before the parser process finished its imports: by then the process belongs to init, so it must
+    compare with the server's pid it was given, not with the parent it finds (seen: orphans with PPID 1)."""
+    _assert_ends(_parser_of_killed_server(wait_until_up=False), within_s=60.0)
