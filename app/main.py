@@ -131,6 +131,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
         parts.parser.warm()  # and one for the first big JSON body
         if settings.freeze_heap:
             freeze_heap()
+        sys.setswitchinterval(settings.gil_switch_interval)  # the loop's wait for the GIL (see the setting)
         try:
             yield
         finally:

@@ -45,6 +45,14 @@ class Settings(BaseSettings):
         description="move the objects alive after start-up to the garbage collector's permanent generation "
         "(gc.freeze): a full collection of them (~190k, the imported libraries) paused every request 0.4-0.9 s",
     )
+    gil_switch_interval: float = Field(
+        0.001,
+        gt=0,
+        le=0.1,
+        description="s, the interpreter's thread switch interval in a server process (sys.setswitchinterval; "
+        "Python's default 0.005): how long a compute thread may hold the GIL while the event loop waits for it. "
+        "Measured: /health during a 10,000-sample inverse dynamics waited up to 7-12 ms at 0.005, 2-4 ms at 0.001",
+    )
     keepalive_requests: int = Field(
         100,
         ge=0,
