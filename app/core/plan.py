@@ -177,7 +177,8 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
     if request.quality and not penetrations:  # a hand inside the object: no closure, ε or payload to claim
         mu = problem.mu
         length = request.obj.characteristic_length if request.obj is not None else None
-        W, length = primitive_wrenches(contacts, mu, ref, length=length)  # one set for both measures
+        R_obj = request.obj.T_world_object[:3, :3] if request.obj is not None else None  # pyramids fixed on it
+        W, length = primitive_wrenches(contacts, mu, ref, length=length, R_world_ref=R_obj)  # one set for both
         rank = wrench_rank(W)  # shared by both measures
         eps = epsilon_of_wrenches(W, length, rank=rank)
         closure = closure_from_epsilon(eps, rank)  # exact ε decides closure: no LP

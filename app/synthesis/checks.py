@@ -103,7 +103,8 @@ def evaluate(hand: HandModel, obj: GraspObject, candidate: Candidate, c: Conditi
     closed = False
     if needs_closure(hand):
         mu = defaults.mu_for(c.mu, obj.mu)
-        W, length = primitive_wrenches(found, mu, obj.com_world, length=obj.characteristic_length)
+        R_obj = obj.T_world_object[:3, :3]  # the pyramids fixed on the object, as plan_grasp orients them
+        W, length = primitive_wrenches(found, mu, obj.com_world, length=obj.characteristic_length, R_world_ref=R_obj)
         rank = wrench_rank(W)
         closed = rank == 6 and closure_from_epsilon(epsilon_of_wrenches(W, length, rank=rank), rank).closed
         if not closed:

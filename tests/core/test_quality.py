@@ -378,11 +378,55 @@ def test_epsilon_of_library_grasps_equals_the_baseline_and_qhull_stays_silent(ha
     assert "qhull" not in (out + err).lower() and "precision" not in (out + err).lower()
     if not plan.contacts:
         pytest.skip("the preset does not touch")
-    W, _ = quality.primitive_wrenches(list(plan.contacts), obj.mu, plan.p_world_ref, length=obj.characteristic_length)
+    W, _ = quality.primitive_wrenches(
+        list(plan.contacts),
+        obj.mu,
+        plan.p_world_ref,
+        length=obj.characteristic_length,
+        R_world_ref=obj.T_world_object[:3, :3],
+    )
     baseline = quality.epsilon_hull_baseline(W)
     assert abs(plan.epsilon.value - baseline) <= 1e-9 * max(baseline, 1e-12)
     lp = quality.closure_of_wrenches(W)  # the plan reads closure from ε; the LP must agree
     assert plan.closure.closed == lp.closed and plan.closure.rank == lp.rank
+
+
+@pytest.mark.parametrize(
+    ("hand_id", "preset_name"), [("tri8", "sphere60"), ("tri9", "cylinder_envelope"), ("dhmn5", "bottle")]
+)
+def test_epsilon_and_closure_do_not_change_when_the_whole_scene_turns(hand_id, preset_name):
+    """The same grasp with hand, object and gravity turned together by a rotation: the cone pyramids are fixed on
+    the object (primitive_wrenches' R_world_ref), so epsilon and closure stay; pyramids oriented by the world
+    axes (the contacts' own frames) read another epsilon for the same contacts."""
+    from scipy.spatial.transform import Rotation
+
+    from app.core.plan import GraspRequest, plan_grasp
+    from app.core.presets import grasp_preset
+
+    hand, obj, plan = _closed_plan(hand_id, preset_name)
+    preset = grasp_preset(hand, preset_name)
+    assert plan.epsilon is not None and plan.epsilon.value > 0
+    turned = []
+    for seed in (1, 2):
+        T = np.eye(4)
+        T[:3, :3] = Rotation.random(random_state=seed).as_matrix()
+        request = GraspRequest(
+            hand=hand,
+            q=plan.q,
+            T_world_hand=T,
+            obj=obj.with_pose(T @ obj.T_world_object),
+            margin=preset.margin,
+            gravity=T[:3, :3] @ np.asarray(preset.gravity, dtype=float),
+        )
+        again = plan_grasp(request)
+        assert len(again.contacts) == len(plan.contacts)
+        assert again.epsilon.value == pytest.approx(plan.epsilon.value, rel=1e-6)
+        assert again.closure.closed == plan.closure.closed
+        world_axes, _ = quality.primitive_wrenches(
+            list(again.contacts), obj.mu, again.p_world_ref, length=obj.characteristic_length
+        )
+        turned.append(quality.epsilon_of_wrenches(world_axes, obj.characteristic_length).value)
+    assert max(abs(e / plan.epsilon.value - 1) for e in turned) > 1e-3  # what the world-axis pyramids gave
 
 
 # --- maximum payload: unbounded when free contact forces carry the load; bounded checked by bisection --------------

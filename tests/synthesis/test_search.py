@@ -83,7 +83,7 @@ def test_every_returned_grasp_passes_independent_checks(name) -> None:
         assert np.all(np.abs(tau[known]) <= limits[known] * (1 + 1e-6) + 1e-9)
         # force closure, by the LP (a second method beside the ε the search used)
         if len(hand.fingers) >= 3:
-            assert force_closure(plan.contacts, mu, obj.com_world).closed
+            assert force_closure(plan.contacts, mu, obj.com_world, R_world_ref=obj.T_world_object[:3, :3]).closed
             assert g.force_closure and plan.epsilon.value > 0
 
 

@@ -34,10 +34,17 @@ class ClosureResult:
 
 
 def force_closure(
-    contacts: Sequence[Contact], mu: npt.ArrayLike, p_world_ref: npt.ArrayLike, *, n_edges: int = 8, tol: float = 1e-9
+    contacts: Sequence[Contact],
+    mu: npt.ArrayLike,
+    p_world_ref: npt.ArrayLike,
+    *,
+    n_edges: int = 8,
+    tol: float = 1e-9,
+    R_world_ref: np.ndarray | None = None,
 ) -> ClosureResult:
-    """Force closure of frictional point contacts (polyhedral cones), see ClosureResult."""
-    W, _ = primitive_wrenches(contacts, mu, p_world_ref, n_edges=n_edges)
+    """Force closure of frictional point contacts (polyhedral cones), see ClosureResult; `R_world_ref`: the
+    object's orientation, which orients the cone pyramids (`primitive_wrenches`)."""
+    W, _ = primitive_wrenches(contacts, mu, p_world_ref, n_edges=n_edges, R_world_ref=R_world_ref)
     return closure_of_wrenches(W, tol)
 
 

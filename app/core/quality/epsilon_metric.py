@@ -53,9 +53,11 @@ def epsilon(
     n_edges: int = 8,
     length: float | None = None,
     tol: float = 1e-10,
+    R_world_ref: np.ndarray | None = None,
 ) -> EpsilonResult:
-    """Ferrari-Canny epsilon of frictional point contacts (see the module docstring)."""
-    W, length = primitive_wrenches(contacts, mu, p_world_ref, n_edges=n_edges, length=length)
+    """Ferrari-Canny epsilon of frictional point contacts (see the module docstring); `R_world_ref`: the
+    object's orientation, which orients the cone pyramids (`primitive_wrenches`)."""
+    W, length = primitive_wrenches(contacts, mu, p_world_ref, n_edges=n_edges, length=length, R_world_ref=R_world_ref)
     return epsilon_of_wrenches(W, length, tol)
 
 
