@@ -7,6 +7,9 @@ cylinders, capsules, spheres, convex hulls of meshes). Couplings of the actuatio
 joint equality constraints. Hand geoms collide with the object only (contype 1 / conaffinity 0 on the hand,
 1 / 1 on the object), unless `SimSettings.hand_collisions`. The object is a free body with its mass and inertia.
 
+A linkage transmission (hand.toml `[[linkages]]`) is built as its mechanism by `app.sim.linkages`: loop bodies and
+`connect` equalities, the passive joints' springs and stops; the motor is actuated, the passive joints are not.
+
 Per actuated joint one actuator: a torque motor (ctrl = N·m, clipped to ± the torque limit) or a position servo
 (ctrl = target rad; gain kp N·m/rad, damping kv N·m·s/rad, force clipped to ± the limit).
 """
@@ -24,6 +27,7 @@ from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.rotations import wxyz_from_matrices
+from app.sim.linkages import LoopJoints, add_linkages, loop_joints
 from app.sim.sensors import SensorSettings, add_pads
 from app.sim.settings import SimSettings
 
@@ -74,6 +78,7 @@ class SimModel:
     sensor_sites: tuple[str, ...] = ()  # hand sensor sites with a pad and a touch sensor (sensordata order)
     sensor_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # (n_sites,) sensordata index
     fixture_eq: int = -1  # equality id of the weld holding the object until a lift (-1: none)
+    loops: tuple[LoopJoints, ...] = ()  # linkage fingers' loop hinges (app.sim.linkages.set_loops fills them)
 
 
 def actuation_for(
@@ -132,7 +137,8 @@ def build_model(
     )
     _hand_geoms(spec, hand, bodies, settings)
     _couplings(spec, hand, settings)
-    _actuators(spec, hand, actuation)
+    targets = add_linkages(spec, hand, bodies, settings)
+    _actuators(spec, hand, actuation, targets)
     sites = add_pads(spec, hand, bodies, sensors) if sensors is not None else ()
     if obj is not None:
         _object(spec, obj, settings, warnings)
@@ -149,7 +155,7 @@ def build_model(
         model = spec.compile()
     except ValueError as exc:
         raise InvalidInputError(f"MuJoCo could not compile hand '{hand.id}': {exc}") from None
-    sim = _indexed(model, hand, obj, actuation, tuple(warnings))
+    sim = replace(_indexed(model, hand, obj, actuation, tuple(warnings)), loops=loop_joints(model, hand))
     if fixture and obj is not None:
         sim = replace(sim, fixture_eq=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, FIXTURE))
     if not sites:
@@ -305,10 +311,18 @@ def _couplings(spec: Any, hand: HandModel, settings: SimSettings) -> None:
         )
 
 
-def _actuators(spec: Any, hand: HandModel, actuation: Actuation) -> None:
+def _actuators(spec: Any, hand: HandModel, actuation: Actuation, targets: dict[str, str | None]) -> None:
+    """One actuator per coordinate, on its joint or where `targets` moves it (a linkage finger's motor); a
+    coordinate `targets` maps to None (a passive joint) keeps an inert slot: no gain, no force."""
     for k, name in enumerate(hand.actuated_names):
         limit = float(actuation.limits[k])
-        act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        target = targets.get(name, name)
+        act = spec.add_actuator(name=name, target=target or name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        if target is None:
+            act.set_to_motor()
+            act.gainprm[0] = 0.0
+            act.ctrllimited = False
+            continue
         if actuation.servo[k]:
             act.set_to_position(kp=float(actuation.kp[k]), kv=float(actuation.kv[k]))
             act.ctrllimited = False  # a target past a limit or inside the object: the servo pushes, clipped below

@@ -30,6 +30,7 @@ from app.core.plan import GraspRequest, plan_grasp
 from app.core.rotations import matrices_from_wxyz
 from app.sim.control import ControlContext, Controller, Observation, check_controller, clip_command
 from app.sim.drives import Drive
+from app.sim.linkages import motor_inputs, set_loops
 from app.sim.model import SimModel, actuation_for, build_model
 from app.sim.phases import PhaseRules, PhaseTracker
 from app.sim.result import ContactTable, Events, FirstTouch, SimResult, SimSeries, StaticComparison, Summary
@@ -203,6 +204,7 @@ def simulate(
     model, data = sim.model, mujoco.MjData(sim.model)
     q_start = hand.q_neutral if q0 is None else hand.check_q(np.asarray(q0, dtype=float), clip=True)
     data.qpos[sim.qpos_joint] = hand.q_joints(q_start)
+    set_loops(sim.loops, data.qpos, q_start)
     if object_wrench is not None and sim.object_body >= 0:
         data.xfrc_applied[sim.object_body] = np.asarray(object_wrench, dtype=float).reshape(6)
     times = np.arange(steps) * settings.timestep
@@ -215,7 +217,7 @@ def simulate(
         loop = _Loop(sim, controller, q_start, every_control * settings.timestep, phases)
         controls = np.zeros((0, hand.n_act))
     else:
-        controls = drive.controls(times)
+        controls = motor_inputs(hand, actuation.servo, drive.controls(times))
     g_scale = None
     if gravity_ramp is not None:
         g_scale = np.asarray(step(times, gravity_ramp[0], 0.0, gravity_ramp[1], 1.0)[0])
@@ -326,7 +328,8 @@ class _Loop:
         readings = bank.read(t).copy() if bank is not None else self.empty
         phase = self.tracker.update(t, readings) if self.tracker is not None else ""
         obs = Observation(t, data.qpos[self.qpos].copy(), data.qvel[self.dof].copy(), readings, phase)
-        data.ctrl[:] = clip_command(self.controller.command(obs), self.controller.mode, self.context)
+        command = clip_command(self.controller.command(obs), self.controller.mode, self.context)
+        data.ctrl[:] = motor_inputs(self.sim.hand, self.sim.actuation.servo, command[None, :])[0]
 
 
 def _check_run(hand: HandModel, duration: float, settings: SimSettings) -> int:

@@ -44,6 +44,9 @@ def test_mass_matrix_and_masses_equal_pinocchio(hand_id):
     hand = get_hand(hand_id)
     sim = build_model(hand)
     model, data = sim.model, mujoco.MjData(sim.model)
+    for loop in sim.loops:  # a linkage finger's loop bodies (app.sim.linkages) are not in the Pinocchio model
+        model.body_mass[list(loop.bodies)] = 0.0
+        model.body_inertia[list(loop.bodies)] = 0.0
     pdata = hand.model.createData()
     masses = {link: i.mass for link, i in hand.doc.inertials.items()}
     for link, m in masses.items():
