@@ -219,18 +219,20 @@ def _step_torques(hands: HandCatalogue, hand_id: str, body: StepTorquesRequest) 
         "q": result.q.tolist(),
         "torques": result.tau.tolist(),
         "limits": {n: num(x) for n, x in zip(result.joints, result.limits, strict=True)},
+        "passive": {n: result.passive_tau[:, k].tolist() for k, n in enumerate(result.passive)},
     }
 
 
 def _map_torques(hand: HandModel, finger: str, torques: dict[str, float] | None) -> np.ndarray | None:
-    """(k,) N·m in the finger's actuated order from torques by name (unnamed 0); None: the core's default."""
+    """(k,) N·m in the order of the finger's motors (`analyses.finger_motors`; a linear hand's: its actuated
+    joints) from torques by name (unnamed 0); None: the core's default."""
     if torques is None:
         return None
-    names = [hand.actuated_names[i] for i in finger_actuated(hand, finger)]
+    names = [hand.transmission.motors[m] for m in analyses.finger_motors(hand, finger)]
     unknown = sorted(set(torques) - set(names))
     if unknown:
         raise InvalidInputError(
-            f"{', '.join(unknown)}: not actuated joints of finger '{finger}'; valid: {', '.join(names)}",
+            f"{', '.join(unknown)}: not motors of finger '{finger}'; valid: {', '.join(names)}",
             field="torques",
         )
     return np.array([torques.get(n, 0.0) for n in names])

@@ -7,6 +7,12 @@
   two joints' operating ranges (`app.core.statics.fingertip_force_map`). For a hand whose metadata
   has a planar model (tri8: A ∈ [−30°, 0], B ∈ [30°, 60°], `[extra.planar_model]`) those ranges are
   used; otherwise the finger's first two actuated joints (flexion first) over their limits.
+- Both are transmission-aware (`app.core.hand.transmission`): the inputs are the finger's motors
+  (`finger_motors`). A linear hand's motors are its coordinates, so nothing changes there. A linkage finger
+  (linkage3) has one motor for θ1, θ2, θ3: along the motion its torque is t = P (τ_req + τ_s) (θ1's balance),
+  and what the passive joints need beyond their springs and the linkage, E (τ_req + τ_s), is reported as
+  `passive_tau` (it must come from the stops or an object; the motor cannot supply it); the force map's
+  coordinate torques are τ = Aᵀ t − τ_s, not independent motors.
 - Friction use (`friction_use`, `margin_class_index`): ||f_t|| / (μ f_n) per contact, measured against
   the physical cone μ (not the λ-tightened one), and its class: inside, near the boundary, violated.
 
@@ -15,7 +21,7 @@ Pure numerics: the REST API serves these results and the workbench draws them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -23,10 +29,10 @@ import numpy.typing as npt
 from app.core.contact import flexion_joints
 from app.core.defaults import GRAVITY
 from app.core.dynamics import inverse_dynamics, step
-from app.core.errors import InvalidInputError
+from app.core.errors import InvalidInputError, SingularConfigurationError, UnassemblableError
 from app.core.hand import HandModel
 from app.core.kinematics import finger_actuated
-from app.core.statics import fingertip_force_map
+from app.core.statics import SINGULAR_RCOND, finger_jacobian, fingertip_force_map, tip_force
 
 STEP_DURATION_S = 3.0  # s, document 000: the motion takes 3 s
 STEP_SAMPLES = 151  # samples along the motion, both ends included
@@ -42,16 +48,29 @@ MARGIN_CLASSES = ("inside", "near", "violated", "unknown")
 # ---- dynamic analysis: torques along the STEP motion -------------------------------------------------
 
 
+def finger_motors(hand: HandModel, finger: str) -> list[int]:
+    """Indices (in `hand.transmission.motors`) of the motors that move a finger: a linear hand's are
+    `finger_actuated`; a linkage finger's θ1, θ2, θ3 count as its one motor."""
+    tr, cols = hand.transmission, set(finger_actuated(hand, finger))
+    direct = [k for k, i in enumerate(tr.direct) if i in cols]
+    linked = [len(tr.direct) + k for k, d in enumerate(tr.linkages) if cols & set(d.index)]
+    return direct + linked
+
+
 @dataclass(frozen=True)
 class StepTorques:
     """Motor torques of one finger along STEP(t, 0, q_open, duration, q_closed)."""
 
     finger: str
-    joints: tuple[str, ...]  # (k,) the finger's actuated joints, in the hand's actuated order
+    joints: tuple[str, ...]  # (k,) the finger's motors (`finger_motors`; a linear hand's: its actuated joints)
     t: np.ndarray  # (T,) s, from 0 to the duration
-    q: np.ndarray  # (T, k) rad (m for prismatic), the joints' values along the motion
+    q: np.ndarray  # (T, k) rad (m for prismatic), the motors' angles along the motion
     tau: np.ndarray  # (T, k) N·m (N), the torque each motor delivers
     limits: np.ndarray  # (k,) N·m (N), the motors' limits; NaN or inf where unknown
+    passive: tuple[str, ...] = ()  # (p,) the finger's spring-loaded passive joints (linkage fingers)
+    passive_tau: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (T, p) N·m: what each passive
+    # joint needs beyond its spring and the linkage, E (τ_req + τ_s): from a stop (≥ 0 on its lower stop) or an
+    # object, never from the motor. 0 everywhere: the motor alone drives this motion.
 
 
 def step_torques(
@@ -79,8 +98,29 @@ def step_torques(
     for i in cols:
         Q[:, i], V[:, i], A[:, i] = step(t, 0.0, float(q_open[i]), duration, float(q_closed[i]))
     tau = inverse_dynamics(hand, Q, V, A, gravity)
-    names = tuple(hand.actuated_names[i] for i in cols)
-    return StepTorques(finger, names, t, Q[:, cols], tau[:, cols], hand.torque_limits[cols])
+    tr = hand.transmission
+    if tr.kind == "linear":
+        names = tuple(hand.actuated_names[i] for i in cols)
+        return StepTorques(finger, names, t, Q[:, cols], tau[:, cols], hand.torque_limits[cols])
+    motors = finger_motors(hand, finger)
+    rows = [i for d in tr.linkages if d.mode == "enveloping" for i in d.index[1:]]  # statics' E rows
+    own = [r for r, i in enumerate(rows) if i in cols]
+    theta, t_motor, passive = np.zeros((samples, len(motors))), np.zeros((samples, len(motors))), []
+    for k in range(samples):
+        P, E, _, tau_s = tr.statics(Q[k])
+        theta[k] = tr.motor_angles(Q[k])[motors]
+        t_motor[k] = (P @ (tau[k] + tau_s))[motors]
+        passive.append((E @ (tau[k] + tau_s))[own])
+    return StepTorques(
+        finger,
+        tuple(tr.motors[m] for m in motors),
+        t,
+        theta,
+        t_motor,
+        hand.motor_limits[motors],
+        tuple(hand.actuated_names[rows[r]] for r in own),
+        np.array(passive).reshape(samples, len(own)),
+    )
 
 
 # ---- static analysis: the fingertip force map --------------------------------------------------------
@@ -107,8 +147,8 @@ class ForceMap:
     a: np.ndarray  # (na,) rad
     b: np.ndarray  # (nb,) rad
     force: np.ndarray  # (na, nb) N, NaN where the Jacobian is singular
-    tau: np.ndarray  # (k,) N·m, the finger's actuated joints (`joints`)
-    joints: tuple[str, ...]  # (k,) the finger's actuated joints, in the hand's actuated order
+    tau: np.ndarray  # (k,) N·m, the finger's motors (`joints`)
+    joints: tuple[str, ...]  # (k,) the finger's motors (`finger_motors`; a linear hand's: its actuated joints)
     ranges_from: str  # where the angle ranges come from
 
 
@@ -145,9 +185,36 @@ def swept_joints(hand: HandModel, finger: str, q: np.ndarray, grid: int = FORCE_
 
 
 def default_map_torques(hand: HandModel, finger: str) -> np.ndarray:
-    """(k,) N·m: the finger's motor limits, `DEFAULT_MAP_TORQUE` where a limit is unknown."""
-    limits = hand.torque_limits[finger_actuated(hand, finger)]
+    """(k,) N·m: the finger's motor limits (`finger_motors`), `DEFAULT_MAP_TORQUE` where a limit is unknown."""
+    limits = hand.motor_limits[finger_motors(hand, finger)]
     return np.where(np.isfinite(limits), limits, DEFAULT_MAP_TORQUE)
+
+
+def _linkage_force_map(
+    hand: HandModel, finger: str, motors: list[int], tau: np.ndarray, swept: SweptJoints, q: np.ndarray
+) -> np.ndarray:
+    """|F| (N) over the grid for a finger with a linkage: the coordinates carry τ = Aᵀ t − τ_s (the finger's
+    motors at `tau`, the hand's others at 0) and F = (Jᵀ)⁺ τ, least squares: a planar finger's tip Jacobian has
+    rank 2 over its 3 joints, so one combination of the joint torques is not a tip force (the stops or the pinch
+    lock carry it). NaN where the loop cannot close, is at a dead point, or J has rank < 2."""
+    tr = hand.transmission
+    t_all = np.zeros(tr.n_motors)
+    t_all[motors] = tau
+    out = np.full((swept.a.size, swept.b.size), np.nan)
+    qq = np.array(q, dtype=float)
+    for i, a in enumerate(swept.a):
+        for j, b in enumerate(swept.b):
+            qq[swept.index_a], qq[swept.index_b] = a, b
+            try:
+                coordinate = tr.coordinate_torques(qq, t_all)
+            except (UnassemblableError, SingularConfigurationError):
+                continue
+            J, cols = finger_jacobian(hand, qq, finger)
+            sv = np.linalg.svd(J, compute_uv=False)
+            if sv.size < 2 or sv[1] < SINGULAR_RCOND * sv[0]:
+                continue
+            out[i, j] = np.linalg.norm(tip_force(J, coordinate[cols]).force)
+    return out
 
 
 def force_map(
@@ -155,20 +222,22 @@ def force_map(
 ) -> ForceMap:
     """|F| over the swept joints for motor torques `tau` (N·m, the finger's actuated joints; default their
     limits), the hand's other joints at `q` (rad)."""
-    cols = finger_actuated(hand, finger)
+    motors = finger_motors(hand, finger)
     tau = default_map_torques(hand, finger) if tau is None else np.asarray(tau, dtype=float).reshape(-1)
-    if tau.size != len(cols):
-        listed = ", ".join(hand.actuated_names[i] for i in cols)
-        raise InvalidInputError(f"give {len(cols)} motor torques in mN·m ({listed}), got {tau.size}", field="torques")
+    motor_names = tuple(hand.transmission.motors[m] for m in motors)
+    if tau.size != len(motors):
+        listed = ", ".join(motor_names)
+        raise InvalidInputError(f"give {len(motors)} motor torques in mN·m ({listed}), got {tau.size}", field="torques")
     if grid < 2:
         raise InvalidInputError(f"the force map needs at least 2 angles per joint, got {grid}", field="grid")
     swept = swept_joints(hand, finger, q, grid)
     names = hand.actuated_names
     name_a, name_b = names[swept.index_a], names[swept.index_b]
-    force = fingertip_force_map(hand, finger, tau, {name_a: swept.a, name_b: swept.b}, q_base=q)
-    return ForceMap(
-        finger, name_a, name_b, swept.a, swept.b, force, tau, tuple(names[i] for i in cols), swept.ranges_from
-    )
+    if hand.transmission.kind == "linear":
+        force = fingertip_force_map(hand, finger, tau, {name_a: swept.a, name_b: swept.b}, q_base=q)
+    else:
+        force = _linkage_force_map(hand, finger, motors, tau, swept, q)
+    return ForceMap(finger, name_a, name_b, swept.a, swept.b, force, tau, motor_names, swept.ranges_from)
 
 
 # ---- friction use of contact forces ------------------------------------------------------------------

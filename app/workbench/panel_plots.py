@@ -19,7 +19,7 @@ class PlotsPanel:
         self.finger = gui.add_dropdown("Finger", ("-",), initial_value="-")
         self.trajectory = gui.add_button("Plot joint torques (3 s STEP, open → closed)")
         self.torques = gui.add_text(
-            "Motor torques (mN·m)", "", hint="the finger's actuated joints; empty: their limits"
+            "Motor torques (mN·m)", "", hint="the finger's motors (a linkage finger: one); empty: their limits"
         )
         self.force_map = gui.add_button("Plot fingertip force map")
         self.message = gui.add_markdown("")

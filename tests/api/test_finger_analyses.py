@@ -21,8 +21,9 @@ def test_step_torques_answer_the_cores_numbers(client):
     r = client.post(f"{API}/hands/tri8/step-torques", json=STEP)
     assert r.status_code == 200
     body = r.json()
-    assert set(body) == {"finger", "joint_names", "t", "q", "torques", "limits"}
+    assert set(body) == {"finger", "joint_names", "t", "q", "torques", "limits", "passive"}
     assert body["finger"] == "middle" and body["joint_names"] == ["middle_mcp", "middle_ip"]
+    assert body["passive"] == {}  # a linear hand: every actuated joint is a motor
     hand = get_hand("tri8")
     core = analyses.step_torques(
         hand, "middle", hand.q_from_names(STEP["q_open"]), hand.q_from_names(STEP["q_closed"]), STEP["gravity"]
@@ -31,6 +32,27 @@ def test_step_torques_answer_the_cores_numbers(client):
     assert np.array_equal(body["torques"], core.tau)
     assert body["limits"] == {"middle_mcp": 0.1, "middle_ip": 0.05}
     assert body["q"][0] == [-0.5, 0.5] and np.allclose(body["q"][-1], [-0.2, 0.8], atol=1e-15)
+
+
+def test_step_torques_of_a_linkage_finger_are_its_motors(client):
+    """linkage3's thumb: one motor drives θ1, θ2, θ3; the passive joints' outside torques come back by name."""
+    hand = get_hand("linkage3")
+    q_open = hand.q_neutral
+    q_closed = q_open.copy()
+    q_closed[hand.actuated_names.index("thumb_theta2")] = 0.4
+    body = {
+        "finger": "thumb",
+        "q_open": dict(zip(hand.actuated_names, q_open.tolist(), strict=True)),
+        "q_closed": dict(zip(hand.actuated_names, q_closed.tolist(), strict=True)),
+        "samples": 11,
+    }
+    r = client.post(f"{API}/hands/linkage3/step-torques", json=body)
+    assert r.status_code == 200
+    out = r.json()
+    core = analyses.step_torques(hand, "thumb", q_open, q_closed, samples=11)
+    assert out["joint_names"] == ["thumb_motor"] and np.array_equal(out["torques"], core.tau)
+    assert set(out["passive"]) == {"thumb_theta2", "thumb_theta3"}
+    assert np.array_equal(out["passive"]["thumb_theta2"], core.passive_tau[:, 0])
 
 
 def test_step_torques_take_a_duration_and_a_sample_count(client):
