@@ -17,11 +17,15 @@ import plotly.graph_objects as go
 import viser
 
 from app.core import defaults  # a tab's load case until a preset states one
+from app.core.errors import InvalidInputError
 from app.core.gfo import METHODS
+from app.core.joint_loads import MATERIALS, Pin
 from app.workbench.contract import PlanSettings
 from app.workbench.guard import Guard
 
 NEAR_LIMIT = 0.8
+PIN_DIAMETER_MM, PIN_LENGTH_MM = 3.0, 8.0  # the pin check's default pin (assumed; 001 gives none: README)
+SHEAR = {"double shear": 2, "single shear": 1}
 
 
 def bar_color(u: float) -> str:
@@ -99,8 +103,18 @@ class ForcesPanel:
             "(μ and the mass: Object tab); green uses ≤ 90 % of the friction, amber 90–100 %, red slips, "
             "grey: forces not known yet."
         )
+        with gui.add_folder("Pin check (document 001)"):
+            self.pin_check = gui.add_checkbox("Check pins", True, hint="joint pins' shear and bearing vs [σ]")
+            self.pin_diameter = gui.add_number("Pin diameter (mm)", PIN_DIAMETER_MM, min=0.1, step=0.1)
+            self.pin_length = gui.add_number("Pin length (mm)", PIN_LENGTH_MM, min=0.1, step=0.1)
+            self.pin_shear = gui.add_dropdown("Pin shear", tuple(SHEAR), initial_value="double shear")
+            self.pin_material = gui.add_dropdown("Pin material", tuple(MATERIALS), initial_value="LY12")
+            self.pins = gui.add_html("")
         self._chart: viser.GuiPlotlyHandle | None = None
+        pin_inputs = (self.pin_check, self.pin_diameter, self.pin_length, self.pin_shear, self.pin_material)
         for handle in (self.live, self.method, self.margin, self.gravity, self.force, self.moment, self.scale):
+            handle.on_update(guard.changed)
+        for handle in pin_inputs:
             handle.on_update(guard.changed)
         self.plan.on_click(guard.action("plan"))
 
@@ -114,6 +128,23 @@ class ForcesPanel:
                 wrench=tuple(float(v) for v in (*self.force.value, *self.moment.value)),
                 newtons_per_cm=float(self.scale.value),
             )
+
+    def read_pin(self) -> Pin | None:
+        """The pin every revolute joint is checked with (None: the check is off); InvalidInputError naming the
+        field for a size out of range."""
+        with self._guard.lock:
+            if not self.pin_check.value:
+                return None
+            d, L = float(self.pin_diameter.value) * 1e-3, float(self.pin_length.value) * 1e-3
+            shear, material = SHEAR[self.pin_shear.value], MATERIALS[self.pin_material.value]
+        if not (math.isfinite(d) and math.isfinite(L)):
+            raise InvalidInputError("pin diameter and length must be numbers (mm)", field="pin_diameter")
+        return Pin(d, L, shear, material)
+
+    def show_pins(self, content: str) -> None:
+        with self._guard.lock:
+            if self.pins.content != content:
+                self.pins.content = content
 
     def set_load_case(self, margin: float, gravity: tuple[float, float, float]) -> None:
         """A preset's λ and gravity (m/s², world), not reported as a user edit."""

@@ -11,7 +11,9 @@ import viser
 
 from app.core.analyses import margin_class_index
 from app.core.defaults import mu_for
+from app.core.errors import HandbenchError
 from app.core.hand import HandModel
+from app.core.joint_loads import plan_joint_loads
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan
 from app.workbench.camera import CameraShot, fit_view, preset_direction
@@ -34,6 +36,7 @@ from app.workbench.overlay import (
 from app.workbench.panel_grasps import GraspRow, GraspSearchInputs
 from app.workbench.panel_view import ViewPanel
 from app.workbench.panels import Panels, plan_line, quality_line
+from app.workbench.pin_bars import pin_bars_html
 from app.workbench.sim_view import SimulationView
 from app.workbench.simulation import SimInputs, SimRun
 from app.workbench.sites import SensorSites
@@ -303,6 +306,7 @@ class ClientView:
 
     def _show_forces(self, hand: HandModel, result: SessionResult) -> tuple[Drawn, float | None]:
         plan = result.plan
+        self._show_pins(result)
         if plan is None or plan.forces is None or result.request is None:
             self.panels.show_torques(hand)
             return self.overlay.clear(), None
@@ -321,6 +325,22 @@ class ClientView:
         drawn = self.overlay.show(points, cones, arrows, newtons_per_cm, markers)
         self.panels.show_torques(hand, f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
+
+    def _show_pins(self, result: SessionResult) -> None:
+        """The Forces tab's pin check for the plan shown (app.core.joint_loads), or why there is none."""
+        forces = self.panels.forces
+        try:
+            pin_ = forces.read_pin()
+            plan = result.plan
+            if pin_ is None:
+                content = ""
+            elif plan is None or plan.forces is None or result.request is None:
+                content = pin_bars_html(None, "pins: no forces to check")
+            else:
+                content = pin_bars_html(plan_joint_loads(plan, result.request, pin_))
+        except HandbenchError as exc:
+            content = pin_bars_html(None, f"pins: {exc.message}")
+        forces.show_pins(content)
 
     # ---- the View tab ---------------------------------------------------------------------------
     def apply_layers(self, layers: Layers) -> None:
