@@ -1,4 +1,11 @@
-"""The "Hand" tab: hand picker, open / close-until-contact / reset, one slider per actuated joint (degrees)."""
+"""The "Hand" tab: hand picker, open / close-until-contact / reset, one slider per actuated joint (degrees).
+
+A hand whose transmission has passive joints (a linkage finger, hand.toml `[[linkages]]`) gets a slider per
+linkage **motor** instead: the finger's θ1, θ2, θ3 sliders become read-only readouts ("follows motor",
+"passive") that the motor moves through the free motion q(θ) of `app.core.linkage.finger` (nothing touching:
+θ2, θ3 on their stops, held by their springs, θ1 from the loop). "Close until contact" closes such a finger
+through its motor (`app.core.enveloping`) and the readouts show where the linkage wrapped.
+"""
 
 from __future__ import annotations
 
@@ -10,7 +17,10 @@ import numpy as np
 import viser
 from viser._gui_handles import GuiModalHandle  # not re-exported by viser 1.1.1
 
+from app.core.errors import HandbenchError
 from app.core.hand import HandModel
+from app.core.hand.transmission import LinkageDrive
+from app.core.linkage.finger import motor_angle, solve_joint
 from app.workbench.guard import Guard
 
 SLIDER_STEP_DEG = 0.1
@@ -33,6 +43,29 @@ def slider_hint(hand: HandModel, name: str) -> str:
     limit = "unknown" if j.effort_limit is None else f"{j.effort_limit:.3g} N·m"
     span = f"{math.degrees(j.lower):.1f} … {math.degrees(j.upper):.1f} deg"
     return f"{name}: {drive}; range {span}" + (f"; torque limit {limit}" if j.drive != "passive" else "")
+
+
+def motor_range(d: LinkageDrive) -> tuple[float, float]:
+    """(min, max) deg of a linkage motor's slider: the free motion's θa from θ1's lower to its upper stop (θ2, θ3
+    on their lower stops), rounded inward to the slider's step."""
+    f = d.finger
+    if d.mode == "pinch":
+        lo, hi = f.lower[0], f.upper[0]
+    else:
+        lo = motor_angle(f, [f.lower[0], f.lower[1], f.lower[2]])
+        hi = motor_angle(f, [f.upper[0], f.lower[1], f.lower[2]])
+    step = SLIDER_STEP_DEG
+    return math.ceil(math.degrees(lo) / step - 1e-9) * step, math.floor(math.degrees(hi) / step + 1e-9) * step
+
+
+def free_motion(d: LinkageDrive, motor: float) -> np.ndarray:
+    """θ1, θ2, θ3 (rad) of a linkage finger whose motor is at `motor` (rad) with nothing touching."""
+    f = d.finger
+    if d.mode == "pinch":
+        return np.array([motor, f.lower[1], f.lower[2]])
+    theta = solve_joint(f, motor, [0.0, f.lower[1], f.lower[2]], 0)
+    theta[0] = min(max(theta[0], f.lower[0]), f.upper[0])  # the slider's rounded ends: within 0.05° of a stop
+    return theta
 
 
 def coupling_lines(hand: HandModel, names: tuple[str, ...] | None = None) -> list[str]:
@@ -107,11 +140,19 @@ class HandPanel:
         self.reset.on_click(guard.action("reset"))
         self._folder: viser.GuiFolderHandle | None = None
         self.sliders: dict[str, viser.GuiSliderHandle] = {}
+        self.motors: dict[str, viser.GuiSliderHandle] = {}  # linkage motors (deg), by motor name
+        self._drives: dict[str, LinkageDrive] = {}
+        self._exact: dict[str, tuple[float, float]] = {}  # readout name -> (value shown, deg; exact value, rad)
+        self._readouts: frozenset[str] = frozenset()  # joints a linkage motor moves (read-only sliders)
 
     def read_q(self) -> dict[str, float]:
-        """Slider values in rad."""
+        """Slider values in rad (a readout the motor moved: its exact value, not the slider's 0.1° rounding)."""
         with self._guard.lock:
-            return {name: math.radians(s.value) for name, s in self.sliders.items()}
+            out = {}
+            for name, s in self.sliders.items():
+                shown, exact = self._exact.get(name, (math.nan, 0.0))
+                out[name] = exact if s.value == shown else math.radians(s.value)
+            return out
 
     def show_hand(self, hand: HandModel, q: np.ndarray) -> None:
         """Replace the sliders by `hand`'s, within its limits, at `q` (rad): one folder per finger, thumb
@@ -119,7 +160,10 @@ class HandPanel:
         with self._guard.muted():
             if self._folder is not None:
                 self._folder.remove()
-            self.sliders = {}
+            self.sliders, self.motors, self._exact = {}, {}, {}
+            self._drives = {d.motor: d for d in hand.transmission.linkages}
+            driven = {n: d for d in hand.transmission.linkages for n in d.joints}
+            self._readouts = frozenset(driven)
             self.picker.value = hand.id  # type: ignore[misc]  # viser's setter, hidden by its typing
             values = dict(zip(hand.actuated_names, q, strict=True))
             with self._container, self._gui.add_folder(None) as folder:  # back into the Hand tab
@@ -132,33 +176,94 @@ class HandPanel:
                     with self._gui.add_folder(f"{group} (deg)"):
                         for name in names:
                             joint = hand.joint(name)
+                            d = driven.get(name)
+                            if d is not None and name == d.joints[0]:
+                                self._add_motor(hand, d, q)
                             if joint.actuated:
-                                self._add_slider(hand, name, values[name])
+                                self._add_slider(hand, name, values[name], readout=d is not None)
                         lines = coupling_lines(hand, names)
                         if lines:
                             self._gui.add_markdown("coupled (follow their source):  \n" + "  \n".join(lines))
 
-    def _add_slider(self, hand: HandModel, name: str, value: float) -> None:
+    def _add_slider(self, hand: HandModel, name: str, value: float, *, readout: bool = False) -> None:
+        """A joint's slider; a `readout` (a joint a linkage motor moves) is read-only."""
         joint = hand.joint(name)
         passive = joint.drive == "passive"
+        label = f"{name} · passive" if passive else (f"{name} · follows motor" if readout else name)
+        hint = slider_hint(hand, name) + ("; read-only: set by its linkage motor" if readout else "")
         slider = self._gui.add_slider(
-            f"{name} · passive" if passive else name,
+            label,
             min=round(math.degrees(joint.lower), 1),
             max=round(math.degrees(joint.upper), 1),
             step=SLIDER_STEP_DEG,
             initial_value=round(math.degrees(value), 1),
-            hint=slider_hint(hand, name),
+            hint=hint,
+            disabled=readout,
         )
         slider.on_update(self._guard.changed)
         self.sliders[name] = slider
 
+    def _add_motor(self, hand: HandModel, d: LinkageDrive, q: np.ndarray) -> None:
+        """A linkage motor's slider (deg): moving it moves the finger's readouts through the free motion."""
+        lo, hi = motor_range(d)
+        value = self._motor_value(hand, q, d)
+        slider = self._gui.add_slider(
+            f"{d.motor} · motor",
+            min=round(lo, 1),
+            max=round(hi, 1),
+            step=SLIDER_STEP_DEG,
+            initial_value=float(np.clip(round(value, 1), lo, hi)),
+            hint=(
+                f"{d.motor}: the finger's motor (angle of its input link, deg); it turns "
+                f"{', '.join(d.joints)} through the four-bars. With nothing touching, θ2, θ3 stay on their stops "
+                "(springs) and θ1 follows; torque limit "
+                f"{hand.joint(d.joints[0]).effort_limit or float('nan'):.3g} N·m"
+            ),
+        )
+        slider.on_update(lambda _: self.motor_moved(d.motor))
+        self.motors[d.motor] = slider
+
+    @staticmethod
+    def _motor_value(hand: HandModel, q: np.ndarray, d: LinkageDrive) -> float:
+        """The motor angle (deg) at coordinates q; the lower end of its range where the loop cannot close."""
+        try:
+            theta = np.asarray(q, dtype=float)[list(d.index)]
+            return math.degrees(theta[0] if d.mode == "pinch" else motor_angle(d.finger, theta))
+        except HandbenchError:
+            return motor_range(d)[0]
+
+    def motor_moved(self, motor: str) -> None:
+        """A user moved a linkage motor: its finger's readouts follow the free motion, then the pass runs."""
+        with self._guard.lock:
+            if self._guard.is_muted() or motor not in self.motors:
+                return
+            d = self._drives[motor]
+            try:
+                theta = free_motion(d, math.radians(self.motors[motor].value))
+            except HandbenchError as exc:
+                self.show_message(exc.message)
+                return
+            with self._guard.muted():
+                for name, value in zip(d.joints, theta, strict=True):
+                    slider = self.sliders[name]
+                    shown = float(np.clip(round(math.degrees(value), 1), slider.min, slider.max))
+                    slider.value = shown  # type: ignore[misc]  # viser's setter
+                    self._exact[name] = (shown, float(value))
+        self._guard.changed()
+
     def set_q(self, hand: HandModel, q: np.ndarray) -> None:
         """Move the sliders to `q` (rad), without reporting it as a user edit."""
         with self._guard.muted():
+            self._exact = {}
             for name, value in zip(hand.actuated_names, q, strict=True):
                 slider = self.sliders.get(name)
                 if slider is not None:
                     slider.value = float(np.clip(round(math.degrees(value), 1), slider.min, slider.max))  # type: ignore[misc]
+                    if name in self._readouts:  # set by the session (closed, opened): keep its exact value
+                        self._exact[name] = (slider.value, float(value))
+            for motor, slider in self.motors.items():
+                value = self._motor_value(hand, q, self._drives[motor])
+                slider.value = float(np.clip(round(value, 1), slider.min, slider.max))  # type: ignore[misc]
 
     def set_hand_ids(self, hand_ids: Sequence[str]) -> None:
         """Offer these hands; the one picked stays picked (and listed, even if it was just deleted:

@@ -1,0 +1,88 @@
+"""Hand tab sliders of an underactuated hand (issue 16 part 2): linkage3's fingers get one slider per motor; their
+θ1, θ2, θ3 sliders are read-only readouts that follow the core's free motion q(θ)
+(app.core.hand.transmission.free_configuration); closing wraps them through the linkage (app.core.enveloping);
+a hand without passive joints keeps one slider per actuated joint. A real viser server and session."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from app.core import library
+from app.workbench.session import Session
+from app.workbench.view import ClientView
+from tests.workbench.headless import headless_client
+
+
+@pytest.fixture
+def tab():
+    with headless_client() as (_, client):
+        view = ClientView(client, ["linkage3", "quad4"], "linkage3")
+        session = Session(client.client_id, library, view)
+        session.request_update()
+        assert session.worker.wait_idle(30.0)
+        yield session, view
+        session.close()
+
+
+def test_linkage_fingers_have_motor_sliders_and_readouts(tab) -> None:
+    session, view = tab
+    panel = view.panels.hand
+    hand = library.get_hand("linkage3")
+    assert set(panel.motors) == {"thumb_motor", "left_motor", "right_motor"}
+    driven = {n for d in hand.transmission.linkages for n in d.joints}
+    assert {n for n, s in panel.sliders.items() if s.disabled} == driven
+    assert not panel.sliders["palm_left"].disabled, "the palm motor drives its joint directly"
+    assert "passive" in panel.sliders["thumb_theta2"].label and "follows motor" in panel.sliders["thumb_theta1"].label
+
+
+def test_a_motor_moves_its_finger_along_the_free_motion(tab) -> None:
+    session, view = tab
+    panel = view.panels.hand
+    hand = library.get_hand("linkage3")
+    tr = hand.transmission
+    slider = panel.motors["left_motor"]
+    slider.value = round((slider.min + slider.max) / 2, 1)
+    panel.motor_moved("left_motor")  # what the slider's callback runs
+    assert session.worker.wait_idle(30.0)
+    q_panel = hand.q_from_names(panel.read_q())
+    motors = tr.motor_angles(q_panel)
+    k = tr.motors.index("left_motor")
+    assert motors[k] == pytest.approx(math.radians(slider.value), abs=1e-12), "the loop closes at the motor angle"
+    expected = tr.free_configuration(motors, q_panel)  # the core's q(θ)
+    np.testing.assert_allclose(q_panel, expected, atol=1e-12)
+    d = tr.linkages[k - len(tr.direct)]
+    assert q_panel[d.index[0]] > d.finger.lower[0] + 0.1, "θ1 moved"
+    shown = [math.radians(panel.sliders[n].value) for n in d.joints]
+    np.testing.assert_allclose(shown, q_panel[list(d.index)], atol=math.radians(0.05))  # 0.1° slider steps
+    session.request_update()
+    assert session.worker.wait_idle(30.0)
+    np.testing.assert_allclose(session.result.q, expected, atol=1e-12)  # the pass ran at q(θ)
+
+
+def test_closing_wraps_the_readouts_and_sets_the_motors(tab) -> None:
+    session, view = tab
+    panel = view.panels.hand
+    hand = library.get_hand("linkage3")
+    session.request_action("close")
+    assert session.worker.wait_idle(60.0)
+    q = hand.q_from_names(panel.read_q())
+    tr = hand.transmission
+    motors = tr.motor_angles(q)
+    for d in tr.linkages:
+        assert q[d.index[1]] > 0.1, "θ2 wrapped (the proximal phalanx stopped on the sphere)"
+        k = tr.motors.index(d.motor)
+        assert panel.motors[d.motor].value == pytest.approx(math.degrees(motors[k]), abs=0.051)
+
+
+def test_a_hand_without_passive_joints_keeps_its_joint_sliders(tab) -> None:
+    session, view = tab
+    view.panels.hand.picker.value = "quad4"
+    session.request_update()
+    assert session.worker.wait_idle(60.0)
+    panel = view.panels.hand
+    hand = library.get_hand("quad4")
+    assert panel.motors == {} and set(panel.sliders) == set(hand.actuated_names)
+    assert not any(s.disabled for s in panel.sliders.values())
