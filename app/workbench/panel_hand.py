@@ -55,7 +55,8 @@ def motor_range(d: LinkageDrive) -> tuple[float, float]:
         lo = motor_angle(f, [f.lower[0], f.lower[1], f.lower[2]])
         hi = motor_angle(f, [f.upper[0], f.lower[1], f.lower[2]])
     step = SLIDER_STEP_DEG
-    return math.ceil(math.degrees(lo) / step - 1e-9) * step, math.floor(math.degrees(hi) / step + 1e-9) * step
+    inward = math.ceil(math.degrees(lo) / step - 1e-9) * step, math.floor(math.degrees(hi) / step + 1e-9) * step
+    return round(inward[0], 1), round(inward[1], 1)
 
 
 def free_motion(d: LinkageDrive, motor: float) -> np.ndarray:
@@ -212,7 +213,7 @@ class HandPanel:
             min=round(lo, 1),
             max=round(hi, 1),
             step=SLIDER_STEP_DEG,
-            initial_value=float(np.clip(round(value, 1), lo, hi)),
+            initial_value=round(float(np.clip(value, lo, hi)), 1),
             hint=(
                 f"{d.motor}: the finger's motor (angle of its input link, deg); it turns "
                 f"{', '.join(d.joints)} through the four-bars. With nothing touching, θ2, θ3 stay on their stops "
@@ -263,7 +264,7 @@ class HandPanel:
                         self._exact[name] = (slider.value, float(value))
             for motor, slider in self.motors.items():
                 value = self._motor_value(hand, q, self._drives[motor])
-                slider.value = float(np.clip(round(value, 1), slider.min, slider.max))  # type: ignore[misc]
+                slider.value = round(float(np.clip(value, slider.min, slider.max)), 1)  # type: ignore[misc]
 
     def set_hand_ids(self, hand_ids: Sequence[str]) -> None:
         """Offer these hands; the one picked stays picked (and listed, even if it was just deleted:
