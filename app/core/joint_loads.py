@@ -158,7 +158,7 @@ def joint_loads(
             continue  # the base: no joint between it and the ground
         p = T_hand_world[:3, :3] @ c.p_world + T_hand_world[:3, 3]
         f = -(R.T @ f_world[i])  # the object pushes the hand back
-        m = np.cross(p, f)
+        m = _cross(p, f)
         if torsion is not None:
             m = m - float(torsion[i]) * (R.T @ c.normal)
         fext[j] = fext[j] + data.oMi[j].actInv(pin.Force(f, m))
@@ -170,12 +170,12 @@ def joint_loads(
         S = np.asarray(data.joints[j].S).reshape(6, -1)[:, 0]
         revolute = info.type != "prismatic"
         axis = S[3:] if revolute else S[:3]
-        axis = axis / np.linalg.norm(axis)
+        axis = axis / _norm(axis)
         F, M = data.f[j].linear.copy(), data.f[j].angular.copy()
         axial = float(axis @ F)
         drive = float(axis @ M) if revolute else axial
-        radial = float(np.linalg.norm(F - axial * axis))
-        bending = float(np.linalg.norm(M - float(axis @ M) * axis)) if revolute else float(np.linalg.norm(M))
+        radial = _norm(F - axial * axis)
+        bending = _norm(M - float(axis @ M) * axis) if revolute else _norm(M)
         R_world_joint = R @ data.oMi[j].rotation
         loads.append(
             JointLoad(
@@ -194,6 +194,15 @@ def joint_loads(
             )
         )
     return tuple(loads)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors (np.cross costs ~40 µs a call here; the live pass calls this per contact)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _norm(v: np.ndarray) -> float:
+    return math.sqrt(float(v @ v))
 
 
 @dataclass(frozen=True, eq=False)

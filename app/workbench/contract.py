@@ -17,6 +17,7 @@ import numpy as np
 
 from app.core import defaults
 from app.core.hand import HandModel
+from app.core.joint_loads import Pin
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest
 from app.workbench.objects import LoadCase, ObjectInputs
@@ -192,6 +193,12 @@ class SessionView(Protocol):
 
     def show_quality(self, plan: GraspPlan) -> None:
         """Show ε, force closure and payload of `plan` (a plan with quality)."""
+
+    def read_pin(self) -> Pin | None:
+        """The Forces tab's pin for the pin check (None: the check is off); InvalidInputError if out of range."""
+
+    def show_pins(self, content: str) -> None:
+        """The pin check's bars (HTML, `app.workbench.pin_bars`), or empty."""
 
     def show_error(self, session_id: int, message: str, hand: HandModel | None) -> None:
         """Tell the user a pass failed, and put the picker back on `hand`."""

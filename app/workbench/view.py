@@ -11,9 +11,8 @@ import viser
 
 from app.core.analyses import margin_class_index
 from app.core.defaults import mu_for
-from app.core.errors import HandbenchError
 from app.core.hand import HandModel
-from app.core.joint_loads import plan_joint_loads
+from app.core.joint_loads import Pin
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan
 from app.workbench.camera import CameraShot, fit_view, preset_direction
@@ -36,7 +35,6 @@ from app.workbench.overlay import (
 from app.workbench.panel_grasps import GraspRow, GraspSearchInputs
 from app.workbench.panel_view import ViewPanel
 from app.workbench.panels import Panels, plan_line, quality_line
-from app.workbench.pin_bars import pin_bars_html
 from app.workbench.sim_view import SimulationView
 from app.workbench.simulation import SimInputs, SimRun
 from app.workbench.sites import SensorSites
@@ -306,7 +304,6 @@ class ClientView:
 
     def _show_forces(self, hand: HandModel, result: SessionResult) -> tuple[Drawn, float | None]:
         plan = result.plan
-        self._show_pins(result)
         if plan is None or plan.forces is None or result.request is None:
             self.panels.show_torques(hand)
             return self.overlay.clear(), None
@@ -326,21 +323,11 @@ class ClientView:
         self.panels.show_torques(hand, f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
 
-    def _show_pins(self, result: SessionResult) -> None:
-        """The Forces tab's pin check for the plan shown (app.core.joint_loads), or why there is none."""
-        forces = self.panels.forces
-        try:
-            pin_ = forces.read_pin()
-            plan = result.plan
-            if pin_ is None:
-                content = ""
-            elif plan is None or plan.forces is None or result.request is None:
-                content = pin_bars_html(None, "pins: no forces to check")
-            else:
-                content = pin_bars_html(plan_joint_loads(plan, result.request, pin_))
-        except HandbenchError as exc:
-            content = pin_bars_html(None, f"pins: {exc.message}")
-        forces.show_pins(content)
+    def read_pin(self) -> Pin | None:
+        return self.panels.forces.read_pin()
+
+    def show_pins(self, content: str) -> None:
+        self.panels.forces.show_pins(content)
 
     # ---- the View tab ---------------------------------------------------------------------------
     def apply_layers(self, layers: Layers) -> None:

@@ -56,6 +56,8 @@ class FakeView:
         self.grasp_progress: list[float | None] = []  # every progress bar value (None: hidden)
         self.sim_inputs = SimInputs()  # the Simulate tab's fields
         self.simulations: list[tuple[SimRun | None, str]] = []  # (run, message) shown, in order
+        self.pin: Any = None  # the Forces tab's pin (None: the pin check is off)
+        self.pins = ""  # the pin bars shown
 
     # -- what the test does -----------------------------------------------------------------------
     def set_inputs(self, hand_id: str | None = None, **q_deg: float) -> None:
@@ -153,6 +155,12 @@ class FakeView:
 
     def show_quality(self, plan: GraspPlan) -> None:
         self.qualities.append(plan)
+
+    def read_pin(self) -> Any:
+        return self.pin
+
+    def show_pins(self, content: str) -> None:
+        self.pins = content
 
     def show_error(self, session_id: int, message: str, hand: HandModel | None) -> None:
         self.errors.append((message, None if hand is None else hand.id))

@@ -1,6 +1,7 @@
-"""The grasp's slow work: close the hand on the object, plan on demand, and the quality of a pass's plan.
+"""The grasp's slow work: close the hand on the object, plan on demand, the quality of a pass's plan and its
+pin check (document 001, `app.core.joint_loads`).
 
-All three run on the session's worker. Quality (ε, payload, and the cause of an infeasible plan)
+All run on the session's worker. Quality (ε, payload, and the cause of an infeasible plan)
 waits for a pause in the updates (`QUALITY_DELAY_S`) and belongs to one pass (its generation): a
 newer pass makes it stale.
 """
@@ -8,15 +9,19 @@ newer pass makes it stale.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from app.core.contact import close_until_contact
+from app.core.errors import HandbenchError
 from app.core.hand import HandModel
+from app.core.joint_loads import plan_joint_loads
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
 from app.workbench import objects, plots
 from app.workbench.contract import SessionResult
 from app.workbench.jobs import Job
+from app.workbench.pin_bars import pin_bars_html
 from app.workbench.pipeline import error_message, grasp_request, status_changed
 
 if TYPE_CHECKING:
@@ -78,6 +83,7 @@ def show_plan(session: Session, hand: HandModel, answer: GraspPlan, request: Gra
         drawn = session.view.show_result(session.session_id, hand, shown)
         session.view.show_quality(answer)
         state.record_drawn(answer, drawn)
+    check_pins(session, answer, request)
     if answer.forces is not None:
         session.view.show_plot(
             "utilisation", plots.utilisation_figure(answer.forces.joint_names, answer.forces.torque_utilisation)
@@ -88,6 +94,7 @@ def after_pass(session: Session, hand: HandModel, result: SessionResult, generat
     """Queue quality (and the cause of an infeasible plan) for this pass's plan, once the updates pause
     (not for a penetrating plan: its status line is final)."""
     live, request = result.plan, result.request
+    check_pins(session, live, request, lambda: session.state.generation == generation)
     if live is None or live.forces is None or request is None or live.status == "penetrating":
         session.worker.cancel("quality")  # a penetrating plan has no quality (plan_grasp skips it)
         return
@@ -128,3 +135,33 @@ def show_quality(
             drawn = session.view.show_result(session.session_id, hand, replace(result, plan=full, request=request))
         session.view.show_quality(full)
         state.record_drawn(full, drawn)
+
+
+def check_pins(
+    session: Session,
+    plan: GraspPlan | None,
+    request: GraspRequest | None,
+    is_current: Callable[[], bool] = lambda: True,
+) -> None:
+    """The Forces tab's pin check of `plan` (its joint loads with the tab's pin), on the worker once the updates
+    pause like quality; without a pin, forces or a valid size it says so at once."""
+    view = session.view
+    try:
+        pin_ = view.read_pin()
+    except HandbenchError as exc:
+        view.show_pins(pin_bars_html(None, f"pins: {exc.message}"))
+        return
+    if pin_ is None or plan is None or plan.forces is None or request is None:
+        view.show_pins("" if pin_ is None else pin_bars_html(None, "pins: no forces to check"))
+        session.worker.cancel("pins")
+        return
+    session.worker.submit(
+        Job(
+            "pins",
+            run=lambda: pin_bars_html(plan_joint_loads(plan, request, pin_)),
+            apply=view.show_pins,
+            fail=lambda exc: view.show_pins(pin_bars_html(None, f"pins: {error_message(exc)}")),
+            is_current=is_current,
+        ),
+        delay=QUALITY_DELAY_S,
+    )
