@@ -15,6 +15,7 @@ from app.core.enveloping import close_linkage_finger
 from app.core.library import get_hand
 from app.core.linkage.finger import motor_angle, solve_joint
 from app.core.presets import grasp_preset
+from app.sim.documents import document_drive, preset_scene
 from app.sim.drives import Step, servo_drive, torque_drive
 from app.sim.linkages import motor_inputs, set_loops
 from app.sim.model import actuation_for, build_model
@@ -191,3 +192,19 @@ def test_motor_torque_balances_the_contacts_through_the_transmission(hand):
     for d in tr.linkages:
         np.testing.assert_allclose(balance[list(d.index)], 0.0, atol=STATIC_TOLERANCE)
         assert np.all(np.abs(tau_contact[sim.dof_joint][sim.act_joint][list(d.index)]) > 0.05)  # loaded
+
+
+def test_the_document_drive_closes_linkage3_through_its_motors(hand):
+    """The Simulate tab's drive for linkage3 (servos toward the closed pose, app.sim.documents): the motors wrap
+    all nine phalanges onto 003's sphere, which stays in the hand; θ2, θ3 carry no actuator force; each motor's
+    torque stays within its 1 N·m limit."""
+    scene = preset_scene(hand, grasp_preset(hand, "sphere35"))
+    result = simulate(hand, scene.obj, document_drive(hand, scene), 1.5, q0=scene.q_open)
+    assert result.status == "done", result.reason
+    assert result.summary.held
+    for f in hand.fingers:
+        for link in f.links[-3:]:
+            assert result.summary.forces_per_link.get(link, 0.0) > 1.0, link  # N: every phalanx presses
+    tau = result.series.tau
+    np.testing.assert_allclose(tau[:, list(hand.transmission.passive)], 0.0)
+    assert np.abs(tau).max() <= 1.0 + 1e-9
