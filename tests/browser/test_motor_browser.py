@@ -56,6 +56,30 @@ def test_dragging_a_motor_moves_the_passive_readouts_to_q_of_theta(context: Any,
     assert readout.get_attribute("aria-disabled") == "true" or readout.get_attribute("data-disabled") is not None
     if SHOTS:
         page.screenshot(path=os.path.join(SHOTS, "linkage3-motor.png"))
+
+    moved = sessions(live_server)[session_id]["q"]  # the left finger was dragged into the sphere: open first
+    page.get_by_role("button", name="Open", exact=True).click()
+    wait_until(lambda: sessions(live_server)[session_id]["q"] != moved, what="the open pose")
+    moved = sessions(live_server)[session_id]["q"]
+    page.get_by_role("button", name="Close until contact").click()  # the enveloping closing, through the motors
+    wait_until(lambda: sessions(live_server)[session_id]["q"] != moved, what="the closed pose")
+    wait_until(lambda: not sessions(live_server)[session_id]["busy"], what="the pass to finish")
+    q = hand.q_from_names(sessions(live_server)[session_id]["q"])
+    theta = tr.motor_angles(q)
+    for d in tr.linkages:
+        assert q[d.index[1]] > 0.1, f"{d.motor}: θ2 wrapped"
+        wait_until(
+            lambda d=d: (
+                abs(
+                    float(slider_thumb(page, f"{d.motor} · motor").get_attribute("aria-valuenow"))
+                    - math.degrees(theta[tr.motors.index(d.motor)])
+                )
+                <= 0.051
+            ),
+            what=f"{d.motor}'s slider at the closed pose's motor angle",
+        )
+    if SHOTS:
+        page.screenshot(path=os.path.join(SHOTS, "linkage3-closed.png"))
         page.get_by_role("tab", name="Forces").click()
         page.get_by_text("Pin check (document 001)").scroll_into_view_if_needed()
         page.wait_for_timeout(1000)
