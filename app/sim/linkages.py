@@ -124,9 +124,17 @@ def _body(parent: Any, name: str, pos: np.ndarray, quat: np.ndarray | None = Non
     return body
 
 
-def add_linkages(spec: Any, hand: HandModel, bodies: dict[str, Any], settings: SimSettings) -> dict[str, str | None]:
-    """Add every linkage finger's loop, springs and stops to `spec`; returns, per coordinate whose actuator
-    changes, the joint it now drives (the motor) or None (a passive joint: an inert slot)."""
+def add_linkages(
+    spec: Any, hand: HandModel, bodies: dict[str, Any], settings: SimSettings, warnings: list[str]
+) -> dict[str, str | None]:
+    """Add every linkage finger's loop, springs and stops to `spec` (and what the run assumes for them to
+    `warnings`); returns, per coordinate whose actuator changes, the joint it now drives (the motor) or None (a
+    passive joint: an inert slot)."""
+    if any(d.mode != "pinch" for d in hand.transmission.linkages):
+        warnings.append(
+            f"linkage fingers simulated as their four-bars with assumed loop links ({LINK_MASS * 1e3:g} g each) and "
+            f"motor inertia ({MOTOR_ARMATURE:g} kg·m²); a linkage finger's θ1 torque is its motor's, θ2, θ3 have none"
+        )
     assert hand.doc is not None
     by_name = {j.name: j for j in hand.doc.joints}
     targets: dict[str, str | None] = {}

@@ -137,7 +137,7 @@ def build_model(
     )
     _hand_geoms(spec, hand, bodies, settings)
     _couplings(spec, hand, settings)
-    targets = add_linkages(spec, hand, bodies, settings)
+    targets = add_linkages(spec, hand, bodies, settings, warnings)
     _actuators(spec, hand, actuation, targets)
     sites = add_pads(spec, hand, bodies, sensors) if sensors is not None else ()
     if obj is not None:

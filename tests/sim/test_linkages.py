@@ -202,6 +202,7 @@ def test_the_document_drive_closes_linkage3_through_its_motors(hand):
     result = simulate(hand, scene.obj, document_drive(hand, scene), 1.5, q0=scene.q_open)
     assert result.status == "done", result.reason
     assert result.summary.held
+    assert any("assumed loop links" in w for w in result.warnings), "the assumed linkage masses are stated"
     for f in hand.fingers:
         for link in f.links[-3:]:
             assert result.summary.forces_per_link.get(link, 0.0) > 1.0, link  # N: every phalanx presses
