@@ -261,6 +261,6 @@ def motor_inputs(hand: HandModel, servo: tuple[bool, ...], controls: np.ndarray)
         i1 = d.index[0]
         if not servo[i1] or d.mode == "pinch":
             continue
-        for r in range(out.shape[0]):
-            out[r, i1] = closure_.motor_angle(d.finger, out[r, list(d.index)])
+        out[:, i1] = closure_.checked(d.finger, out[:, list(d.index)]).motor  # every row at once; raises if one
+        # cannot close
     return out

@@ -209,3 +209,20 @@ def test_the_document_drive_closes_linkage3_through_its_motors(hand):
     tau = result.series.tau
     np.testing.assert_allclose(tau[:, list(hand.transmission.passive)], 0.0)
     assert np.abs(tau).max() <= 1.0 + 1e-9
+
+
+def test_servo_targets_become_motor_angles(hand):
+    """A servo's coordinate target on a linkage finger's θ1 becomes the motor angle θa(target) of the core; torque
+    inputs and the other coordinates pass unchanged."""
+    tr = hand.transmission
+    rng = np.random.default_rng(5)
+    rows = rng.uniform(hand.lower, hand.upper, size=(4, hand.n_act))
+    servo = (True,) * hand.n_act
+    out = motor_inputs(hand, servo, rows)
+    for r in range(4):
+        theta = tr.motor_angles(rows[r])
+        for d in tr.linkages:
+            assert out[r, d.index[0]] == pytest.approx(theta[tr.motors.index(d.motor)], abs=1e-12)
+    others = [i for i in range(hand.n_act) if i not in {d.index[0] for d in tr.linkages}]
+    np.testing.assert_array_equal(out[:, others], rows[:, others])
+    np.testing.assert_array_equal(motor_inputs(hand, (False,) * hand.n_act, rows), rows)
