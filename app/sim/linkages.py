@@ -159,7 +159,7 @@ def add_linkages(
                     type=mujoco.mjtEq.mjEQ_JOINT,
                     name=f"pinch/{name}",
                     name1=name,
-                    data=np.array([lower, *([0.0] * 10)]),
+                    data=np.array([lower, *([0.0] * 11)]),  # θ = lower (polynomial with no θ_source terms)
                     **eq,
                 )
                 targets[name] = None

@@ -226,3 +226,21 @@ def test_servo_targets_become_motor_angles(hand):
     others = [i for i in range(hand.n_act) if i not in {d.index[0] for d in tr.linkages}]
     np.testing.assert_array_equal(out[:, others], rows[:, others])
     np.testing.assert_array_equal(motor_inputs(hand, (False,) * hand.n_act, rows), rows)
+
+
+def test_pinch_mode_locks_the_distal_joints(hand):
+    """003's pinch mode (the parallel four-bar locks θ2, θ3): the motor drives θ1 directly and θ2, θ3 stay at their
+    lower stops while the finger swings under gravity and a motor torque."""
+    from dataclasses import replace
+
+    tr = hand.transmission
+    pinch = replace(hand, transmission=replace(tr, linkages=tuple(replace(d, mode="pinch") for d in tr.linkages)))
+    sim = build_model(pinch)
+    assert sim.model.neq == 1 + 3 * 2 and all(loop.geometry is None for loop in sim.loops)  # joint locks, no loops
+    motors = {d.joints[0]: 0.05 for d in tr.linkages}
+    result = simulate(pinch, None, torque_drive(pinch, motors), 0.5)
+    assert result.status == "done", result.reason
+    q = result.series.q
+    for d in tr.linkages:
+        assert q[-1, d.index[0]] - q[0, d.index[0]] > 0.2  # θ1 swung
+        np.testing.assert_allclose(q[:, list(d.index[1:])], 0.0, atol=2e-3)  # rad: the soft lock
