@@ -38,6 +38,7 @@ from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
 from app.core.hand.transmission import LinkageDrive
 from app.core.linkage import finger as closure_
+from app.core.rotations import wxyz_from_matrices
 from app.sim.settings import SimSettings
 
 LINK_MASS = 1e-3  # kg per loop body (input link, couplers, ternary; assumed: a 35 mm link of 1 g)
@@ -72,7 +73,6 @@ class LoopJoints:
     geometry: LoopGeometry | None  # None: a pinch-mode finger (no loop bodies)
     qpos: tuple[int, int, int, int]  # motor, coupler1, ternary, coupler2 (−1 each for pinch)
     bodies: tuple[int, int, int, int] = (-1, -1, -1, -1)  # their body ids (same order)
-    dof: int = -1  # the motor hinge's dof address
 
 
 def geometry(drive: LinkageDrive) -> LoopGeometry:
@@ -100,11 +100,10 @@ def _check_planar(hand: HandModel, drive: LinkageDrive) -> None:
     for k, name in enumerate(drive.joints):
         j = by_name[name]
         ok = np.allclose(np.asarray(j.axis, dtype=float), [0.0, 0.0, 1.0], atol=AXIS_TOLERANCE)
-        if k:
-            ground = (drive.finger.phalanges[k - 1],)
+        if k:  # θ2, θ3: on the previous link's x axis, one phalanx length out
             T = np.asarray(j.origin)
             ok &= np.allclose(T[:3, :3], np.eye(3), atol=AXIS_TOLERANCE)
-            ok &= np.allclose(T[:3, 3], [ground[0], 0.0, 0.0], atol=1e-6)
+            ok &= np.allclose(T[:3, 3], [drive.finger.phalanges[k - 1], 0.0, 0.0], atol=1e-6)
         if not ok:
             raise InvalidInputError(
                 f"linkage finger {drive.motor}: joint {name} must turn about its link's z axis, and θ2, θ3 sit on "
@@ -168,7 +167,7 @@ def add_linkages(
         g = geometry(d)
         j1, j2, j3 = (by_name[n] for n in d.joints)
         origin = np.asarray(j1.origin)
-        pos, quat = origin[:3, 3].copy(), _wxyz(origin[:3, :3])
+        pos, quat = origin[:3, 3].copy(), wxyz_from_matrices(origin[:3, :3])[0]
         motor = _body(bodies[j1.parent], d.motor, pos, quat, ref=g.motor0)
         spec.joint(d.motor).armature = MOTOR_ARMATURE
         motor.add_site(name=f"{d.motor}/p1", pos=_xyz(g.p1))
@@ -194,12 +193,6 @@ def add_linkages(
     return targets
 
 
-def _wxyz(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).reshape(9))
-    return q
-
-
 def loop_joints(model: Any, hand: HandModel) -> tuple[LoopJoints, ...]:
     """The qpos addresses of every linkage finger's loop hinges in a compiled model."""
 
@@ -213,8 +206,7 @@ def loop_joints(model: Any, hand: HandModel) -> tuple[LoopJoints, ...]:
             continue
         names = (d.motor, f"{d.motor}/coupler1", f"{d.motor}/ternary", f"{d.motor}/coupler2")
         bodies = tuple(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n) for n in names)
-        dof = int(model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, d.motor)])
-        out.append(LoopJoints(d, geometry(d), tuple(adr(n) for n in names), bodies, dof))  # type: ignore[arg-type]
+        out.append(LoopJoints(d, geometry(d), tuple(adr(n) for n in names), bodies))  # type: ignore[arg-type]
     return tuple(out)
 
 
