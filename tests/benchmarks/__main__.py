@@ -19,6 +19,7 @@ ORDER = (
     "gfo",
     "quality",
     "update",
+    "pins",
     "pick",
     "sim",
     "playback",
