@@ -12,15 +12,17 @@ from __future__ import annotations
 import html
 import math
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 import viser
 from viser._gui_handles import GuiModalHandle  # not re-exported by viser 1.1.1
 
-from app.core.errors import HandbenchError
+from app.core.enveloping import finger_configuration
+from app.core.errors import HandbenchError, InvalidInputError
 from app.core.hand import HandModel
 from app.core.hand.transmission import LinkageDrive
-from app.core.linkage.finger import motor_angle, solve_joint
+from app.core.linkage.finger import LinkageFinger, motor_angle, solve_joint
 from app.workbench.guard import Guard
 
 SLIDER_STEP_DEG = 0.1
@@ -45,25 +47,64 @@ def slider_hint(hand: HandModel, name: str) -> str:
     return f"{name}: {drive}; range {span}" + (f"; torque limit {limit}" if j.drive != "passive" else "")
 
 
-def motor_range(d: LinkageDrive) -> tuple[float, float]:
-    """(min, max) deg of a linkage motor's slider: the free motion's θa from θ1's lower to its upper stop (θ2, θ3
-    on their lower stops), rounded inward to the slider's step."""
+WRAP_STEP = math.radians(2.0)  # rad: the search for the end of the spring-balanced wrap past θ1's upper stop
+
+
+def _free_end(d: LinkageDrive) -> float:
+    """θa (rad) where the free finger's θ1 reaches its upper stop (θ2, θ3 on their lower stops)."""
     f = d.finger
+    return f.upper[0] if d.mode == "pinch" else motor_angle(f, [f.upper[0], f.lower[1], f.lower[2]])
+
+
+def _wrapped(d: LinkageDrive, motor: float) -> np.ndarray | None:
+    """θ past the free end: θ1 on its upper stop, θ2, θ3 where their springs balance the linkage
+    (`app.core.enveloping.finger_configuration`); None where the loop cannot close or a joint passes its stop."""
+    f = d.finger
+    try:
+        theta = finger_configuration(d, motor, np.array([f.upper[0], f.lower[1], f.lower[2]]), 0)
+    except HandbenchError:
+        return None
+    return theta if np.all(theta[1:] <= np.asarray(f.upper[1:]) + 1e-9) else None
+
+
+def motor_range(d: LinkageDrive) -> tuple[float, float]:
+    """(min, max) deg of a linkage motor's slider, rounded inward to the slider's step: from the open finger
+    (θ1 on its lower stop, θ2, θ3 on theirs) through the free swing to θ1's upper stop, then on while θ2, θ3 wrap
+    against their springs, until a joint reaches its upper stop or the loop cannot turn further."""
+    return _range(d.finger, d.mode)
+
+
+@lru_cache(maxsize=16)
+def _range(f: LinkageFinger, mode: str) -> tuple[float, float]:
+    """`motor_range` of a finger geometry (fingers of one design share it: ~0.1 s of closures, once)."""
+    d = LinkageDrive("", ("", "", ""), f, mode)
     if d.mode == "pinch":
         lo, hi = f.lower[0], f.upper[0]
     else:
-        lo = motor_angle(f, [f.lower[0], f.lower[1], f.lower[2]])
-        hi = motor_angle(f, [f.upper[0], f.lower[1], f.lower[2]])
-    step = SLIDER_STEP_DEG
-    inward = math.ceil(math.degrees(lo) / step - 1e-9) * step, math.floor(math.degrees(hi) / step + 1e-9) * step
+        lo, hi = motor_angle(f, [f.lower[0], f.lower[1], f.lower[2]]), _free_end(d)
+        while _wrapped(d, hi + WRAP_STEP) is not None:
+            hi += WRAP_STEP
+        step = WRAP_STEP
+        for _ in range(30):  # bisect the last step to ~1e-9 rad
+            step /= 2.0
+            if _wrapped(d, hi + step) is not None:
+                hi += step
+    grid = SLIDER_STEP_DEG
+    inward = math.ceil(math.degrees(lo) / grid - 1e-9) * grid, math.floor(math.degrees(hi) / grid + 1e-9) * grid
     return round(inward[0], 1), round(inward[1], 1)
 
 
 def free_motion(d: LinkageDrive, motor: float) -> np.ndarray:
-    """θ1, θ2, θ3 (rad) of a linkage finger whose motor is at `motor` (rad) with nothing touching."""
+    """θ1, θ2, θ3 (rad) of a linkage finger whose motor is at `motor` (rad) with nothing touching: the free swing
+    (θ2, θ3 on their stops, held by their springs) up to θ1's upper stop, then the springs' balance (`_wrapped`)."""
     f = d.finger
     if d.mode == "pinch":
-        return np.array([motor, f.lower[1], f.lower[2]])
+        return np.array([min(max(motor, f.lower[0]), f.upper[0]), f.lower[1], f.lower[2]])
+    if motor > _free_end(d):
+        theta = _wrapped(d, motor)
+        if theta is None:
+            raise InvalidInputError(f"motor {d.motor} at {math.degrees(motor):.1f}° is past its range", field=d.motor)
+        return theta
     theta = solve_joint(f, motor, [0.0, f.lower[1], f.lower[2]], 0)
     theta[0] = min(max(theta[0], f.lower[0]), f.upper[0])  # the slider's rounded ends: within 0.05° of a stop
     return theta
@@ -217,7 +258,7 @@ class HandPanel:
             hint=(
                 f"{d.motor}: the finger's motor (angle of its input link, deg); it turns "
                 f"{', '.join(d.joints)} through the four-bars. With nothing touching, θ2, θ3 stay on their stops "
-                "(springs) and θ1 follows; torque limit "
+                "(springs) and θ1 follows; past θ1's upper stop θ2, θ3 wrap where their springs balance; torque limit "
                 f"{hand.joint(d.joints[0]).effort_limit or float('nan'):.3g} N·m"
             ),
         )

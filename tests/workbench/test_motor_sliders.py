@@ -86,3 +86,28 @@ def test_a_hand_without_passive_joints_keeps_its_joint_sliders(tab) -> None:
     hand = library.get_hand("quad4")
     assert panel.motors == {} and set(panel.sliders) == set(hand.actuated_names)
     assert not any(s.disabled for s in panel.sliders.values())
+
+
+def test_past_the_upper_stop_the_springs_balance_the_wrap(tab) -> None:
+    """The motor slider's far end: θ1 on its upper stop, θ2 (and θ3) turned until the springs balance the linkage.
+    Checked by the statics of the core's transmission (A = motor_jacobian): the motor torque that balances θ2,
+    t = τ_s2 / A2, leaves θ3's stop pushing (≥ 0) or θ3 balanced, and θ1's upper stop holding back (≤ 0)."""
+    session, view = tab
+    panel = view.panels.hand
+    hand = library.get_hand("linkage3")
+    tr = hand.transmission
+    slider = panel.motors["thumb_motor"]
+    slider.value = slider.max
+    panel.motor_moved("thumb_motor")
+    assert session.worker.wait_idle(30.0)
+    q = hand.q_from_names(panel.read_q())
+    d = tr.linkages[[x.motor for x in tr.linkages].index("thumb_motor")]
+    i1, i2, i3 = d.index
+    assert q[i1] == pytest.approx(d.finger.upper[0], abs=1e-12) and q[i2] > 1.0
+    A = tr.motor_jacobian(q)[tr.motors.index("thumb_motor")]
+    tau_s = tr.spring_torques(q)
+    t = tau_s[i2] / A[i2]
+    stop3 = tau_s[i3] - A[i3] * t  # θ3's stop reaction
+    assert stop3 >= -1e-9 and (q[i3] <= d.finger.lower[2] + 1e-9 or abs(stop3) < 1e-9)
+    assert tau_s[i1] - A[i1] * t <= 1e-9, "θ1's upper stop holds the finger back"
+    assert tr.motor_angles(q)[tr.motors.index("thumb_motor")] == pytest.approx(math.radians(slider.value), abs=1e-9)
