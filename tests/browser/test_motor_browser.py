@@ -33,7 +33,7 @@ def test_dragging_a_motor_moves_the_passive_readouts_to_q_of_theta(context: Any,
     before = dict(sessions(live_server)[session_id]["q"])
 
     _, root, y = press_slider(page, "left_motor · motor")
-    page.mouse.move(root["x"] + 0.6 * root["width"], y)
+    page.mouse.move(root["x"] + 0.3 * root["width"], y)  # in the free swing (it ends at 58 % of the track)
     page.mouse.up()
     wait_until(lambda: sessions(live_server)[session_id]["q"]["left_theta1"] != before["left_theta1"], what="a pass")
     wait_until(lambda: not sessions(live_server)[session_id]["busy"], what="the pass to finish")
