@@ -12,6 +12,7 @@ import viser
 from app.core.analyses import margin_class_index
 from app.core.defaults import mu_for
 from app.core.hand import HandModel
+from app.core.joint_loads import Pin
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan
 from app.workbench.camera import CameraShot, fit_view, preset_direction
@@ -321,6 +322,12 @@ class ClientView:
         drawn = self.overlay.show(points, cones, arrows, newtons_per_cm, markers)
         self.panels.show_torques(hand, f.joint_names, f.torque_utilisation)
         return drawn, newtons_per_cm
+
+    def read_pin(self) -> Pin | None:
+        return self.panels.forces.read_pin()
+
+    def show_pins(self, content: str) -> None:
+        self.panels.forces.show_pins(content)
 
     # ---- the View tab ---------------------------------------------------------------------------
     def apply_layers(self, layers: Layers) -> None:
