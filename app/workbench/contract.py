@@ -24,6 +24,7 @@ from app.workbench.overlay import Drawn
 from app.workbench.panel_grasps import GraspRow, GraspSearchInputs
 
 if TYPE_CHECKING:
+    from app.workbench.design_study import DesignInputs, DesignRun
     from app.workbench.simulation import SimInputs, SimRun
 
 
@@ -234,3 +235,12 @@ class SessionView(Protocol):
 
     def show_grasp_progress(self, fraction: float | None) -> None:
         """The Grasps tab's progress bar at `fraction` (0–1) while a search runs; None: no search runs."""
+
+    def read_design_inputs(self) -> DesignInputs:
+        """The Design tab's population, generations, seed and transmission band; InvalidInputError if bad."""
+
+    def show_design(self, run: DesignRun | None, picked: int | None, message: str) -> None:
+        """The Design tab's run (its front, the design `picked` marked; None: none yet) and a message."""
+
+    def show_design_progress(self, fraction: float | None) -> None:
+        """The Design tab's progress bar at `fraction` (0–1) while a run runs; None: no run."""

@@ -178,7 +178,10 @@ class HandPanel:
             self.upload_note.content = f"**⚠ {message}**" if message else ""
 
     def select(self, hand_id: str) -> None:
+        """Put the picker on `hand_id`, offering it if it is not (a hand the Design tab rebuilt)."""
         with self._guard.muted():
+            if hand_id not in self.picker.options:
+                self.picker.options = (*self.picker.options, hand_id)
             self.picker.value = hand_id  # type: ignore[misc]
 
 

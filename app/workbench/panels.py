@@ -1,5 +1,5 @@
 """The GUI panel of one tab: the status block on top (`app.workbench.status`, always in view), then the tabs
-— Hand, Object, Forces, Plots, Simulate, Scene, Grasps (and View, added by `ClientView`). The status texts are
+— Hand, Object, Forces, Plots, Simulate, Scene, Grasps, Design (and View, added by `ClientView`). The status texts are
 built here, one way for every hand: units N, N·m, g / kg, ms; symbols μ, λ, ε, ΣFn.
 
 All elements are created through the tab's own `client.gui`, so they are local to that tab.
@@ -22,6 +22,7 @@ from app.core.memo import PerHand
 from app.core.plan import GraspPlan
 from app.core.quality import PayloadResult
 from app.workbench.guard import Guard
+from app.workbench.panel_design import DesignPanel
 from app.workbench.panel_forces import ForcesPanel, bar_color, torque_bars_html
 from app.workbench.panel_grasps import GraspsPanel
 from app.workbench.panel_hand import HandPanel, joint_groups
@@ -167,6 +168,8 @@ class Panels:
             self.scene = ScenePanel(gui, self.guard)
         with tabs.add_tab("Grasps", viser.Icon.HAND_GRAB) as grasps_tab:
             self.grasps = GraspsPanel(gui, self.guard, grasps_tab)
+        with tabs.add_tab("Design", viser.Icon.RULER_2) as design_tab:
+            self.design = DesignPanel(gui, self.guard, design_tab)
         self.tabs = tabs
 
     @property
@@ -255,3 +258,4 @@ class Panels:
         self.plots.show_hand(hand)
         self.grasps.show_hand(hand)
         self.simulate.show_hand(hand)
+        self.design.show_hand(hand)

@@ -39,6 +39,8 @@ from app.workbench.contract import (
     SessionSnapshot,
     SessionView,
 )
+from app.workbench.design_study import DesignRun
+from app.workbench.designed_hands import DesignedHands
 from app.workbench.hands import HandLibrary, HandUploads
 from app.workbench.history import History
 from app.workbench.jobs import Worker
@@ -96,7 +98,7 @@ class Session:
         """`shared`: where "Share link" stores scenes; `keep`: called with the scene of every pass (the
         tab's latest, for a reload); `uploads`: adds hands uploaded in the tab (None: not offered)."""
         self.session_id = session_id
-        self.library = library
+        self.library = DesignedHands(library)  # the app's hands and the ones this tab's Design tab rebuilt
         self.uploads = uploads  # adds hands uploaded in the tab (None: not offered)
         self.view = view
         self.state = SessionState()
@@ -110,6 +112,10 @@ class Session:
         self.sim_worker = Worker(
             f"session-{session_id}-sim", on_progress=lambda label: view.show_progress(label, "sim")
         )
+        self.design_worker = Worker(
+            f"session-{session_id}-design", on_progress=lambda label: view.show_progress(label, "design")
+        )
+        self.design_run: DesignRun | None = None  # the Design tab's last finished run
         view.bind(self.request_update, self.request_action)
 
     # ---- the fast path ------------------------------------------------------------------------
@@ -307,7 +313,8 @@ class Session:
     # ---- state --------------------------------------------------------------------------------
     def snapshot(self) -> SessionSnapshot:
         """A consistent copy of the state."""
-        return self.state.snapshot(self.session_id, self.worker.busy + self.sim_worker.busy, self.view.scene_state())
+        busy = self.worker.busy + self.sim_worker.busy + self.design_worker.busy
+        return self.state.snapshot(self.session_id, busy, self.view.scene_state())
 
     @property
     def result(self) -> SessionResult | None:
@@ -320,6 +327,7 @@ class Session:
         self.state.close()
         self.worker.close()
         self.sim_worker.close()
+        self.design_worker.close()
 
     @property
     def closed(self) -> bool:

@@ -17,6 +17,7 @@ from app.core.plan import GraspPlan
 from app.workbench.camera import CameraShot, fit_view, preset_direction
 from app.workbench.contact_card import contact_card
 from app.workbench.contract import HandSetup, PlanSettings, SceneState, SessionInputs, SessionResult
+from app.workbench.design_study import DesignInputs, DesignRun
 from app.workbench.drawing import HandDrawing, ObjectDrawing, view_direction
 from app.workbench.layers import Layers, arrow_scale, cone_height, marker_radius
 from app.workbench.names import SceneNames
@@ -135,6 +136,16 @@ class ClientView:
     def show_grasp_progress(self, fraction: float | None) -> None:
         self.panels.grasps.show_running(fraction)
 
+    def read_design_inputs(self) -> DesignInputs:
+        return self.panels.design.read()
+
+    def show_design(self, run: DesignRun | None, picked: int | None, message: str) -> None:
+        self.panels.design.show_run(run, picked)
+        self.panels.design.show_message(message)
+
+    def show_design_progress(self, fraction: float | None) -> None:
+        self.panels.design.show_running(fraction)
+
     def read_sim_inputs(self) -> SimInputs:
         return self.panels.simulate.read()
 
@@ -215,6 +226,7 @@ class ClientView:
             forces = result.plan is not None and result.plan.forces is not None
             self.panels.forces.show_scale(newtons_per_cm, auto=not result.settings.newtons_per_cm, forces=forces)
             self.panels.show_quality(quality_line(result.plan))
+            self.panels.design.show_forces(hand, result.plan)
         return drawn
 
     def show_quality(self, plan: GraspPlan) -> None:

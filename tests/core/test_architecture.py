@@ -21,9 +21,9 @@ ALLOWED = {
     "core": {"core"},
     "storage": {"core", "storage"},
     "api": {"core", "storage", "sim", "design", "synthesis", "api", "settings"},  # job parts run as REST jobs
-    "workbench": {"core", "storage", "sim", "synthesis", "workbench", "settings"},
-    "main": {"core", "storage", "sim", "synthesis", "api", "workbench", "settings", "main"},
-    "cli": {"core", "storage", "sim", "synthesis", "api", "workbench", "settings", "main", "batch", "cli"},
+    "workbench": {"core", "storage", "sim", "synthesis", "design", "workbench", "settings"},  # + the Design tab
+    "main": {"core", "storage", "sim", "synthesis", "design", "api", "workbench", "settings", "main"},
+    "cli": {"core", "storage", "sim", "synthesis", "design", "api", "workbench", "settings", "main", "batch", "cli"},
     "settings": {"settings"},
     **{part: {"core", "storage", part} for part in JOB_PARTS},
     "sim": {"core", "sim"},  # the simulation engine needs the core only

@@ -14,6 +14,7 @@ import numpy as np
 from app.core.hand import HandModel
 from app.core.plan import GraspPlan
 from app.workbench.contract import HandSetup, PlanSettings, SessionInputs, SessionResult
+from app.workbench.design_study import DesignInputs, DesignRun
 from app.workbench.objects import ObjectInputs
 from app.workbench.overlay import Drawn
 from app.workbench.panel_grasps import GraspRow, GraspSearchInputs
@@ -56,6 +57,9 @@ class FakeView:
         self.grasp_progress: list[float | None] = []  # every progress bar value (None: hidden)
         self.sim_inputs = SimInputs()  # the Simulate tab's fields
         self.simulations: list[tuple[SimRun | None, str]] = []  # (run, message) shown, in order
+        self.design_inputs = DesignInputs()  # the Design tab's fields
+        self.designs: list[tuple[DesignRun | None, int | None, str]] = []  # (run, picked, message) shown, in order
+        self.design_progress: list[float | None] = []  # every progress bar value (None: hidden)
 
     # -- what the test does -----------------------------------------------------------------------
     def set_inputs(self, hand_id: str | None = None, **q_deg: float) -> None:
@@ -195,3 +199,14 @@ class FakeView:
     def show_grasp_progress(self, fraction: float | None) -> None:
         with self._lock:
             self.grasp_progress.append(fraction)
+
+    def read_design_inputs(self) -> DesignInputs:
+        return self.design_inputs
+
+    def show_design(self, run: DesignRun | None, picked: int | None, message: str) -> None:
+        with self._lock:
+            self.designs.append((run, picked, message))
+
+    def show_design_progress(self, fraction: float | None) -> None:
+        with self._lock:
+            self.design_progress.append(fraction)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
-from app.workbench.actions import grasp, grasps, hand_upload, joints, plots, scene, scene_object, simulate
+from app.workbench.actions import design, grasp, grasps, hand_upload, joints, plots, scene, scene_object, simulate
 
 if TYPE_CHECKING:
     from app.core.hand import HandModel
@@ -49,6 +49,10 @@ ACTIONS: Mapping[str, Action] = {
     "export_grasps": grasps.export_grasps,
     "simulate": simulate.simulate,
     "cancel_simulation": simulate.cancel,
+    "run_design": design.run_design,
+    "cancel_design": design.cancel_design,
+    "pick_design": design.pick_design,
+    "export_design": design.export_design,
 }
 
 __all__ = ["ACTIONS", "Action"]

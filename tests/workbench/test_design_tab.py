@@ -1,0 +1,209 @@
+"""The Design tab's session side (issue 16; document 003, `003_c04659a870a4ef1f.txt`): Run is a job of the
+tab's own design thread (never a viser callback thread) with progress per generation, Cancel stops it, the run
+equals `app.design` run in-process with the same seed, picking a design rebuilds the tab's hand (its
+transmission is the core's rebuild) which the tab then closes and plans like any other, the exports are the
+REST writers' output; and with a real viser client the panel shows the front, the rows and the analysis."""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from app.core import library
+from app.core.hand.redesign import redesigned
+from app.design.evaluation import DesignCase
+from app.design.export import result_csv, result_json
+from app.design.nsga import Settings, optimise
+from app.workbench import design_study as study
+from app.workbench.design_study import DesignInputs
+from app.workbench.session import Session
+from app.workbench.view import ClientView
+from tests.workbench.fakeview import FakeView
+from tests.workbench.headless import headless_client
+
+SMALL = DesignInputs(20, 5, 2, (5.0, 175.0))  # relaxed band: a front exists (003's own band has none)
+SMALL_CASE = DesignCase(transmission=(math.radians(5.0), math.radians(175.0)))
+
+
+def linkage3_tab(view) -> Session:
+    session = Session(1, library, view)
+    session.request_update()
+    assert session.worker.wait_idle(60.0)
+    return session
+
+
+def finished(view: FakeView):
+    runs = [run for run, _, _ in view.designs if run is not None]
+    return runs[-1] if runs else None
+
+
+def test_run_is_a_job_of_the_design_thread_with_progress_and_equals_app_design() -> None:
+    view = FakeView("linkage3")
+    view.design_inputs = SMALL
+    threads: list[str] = []
+    shown = view.show_design_progress
+
+    def progress(fraction):
+        threads.append(threading.current_thread().name)
+        shown(fraction)
+
+    view.show_design_progress = progress  # type: ignore[method-assign]
+    session = linkage3_tab(view)
+    try:
+        session.request_action("run_design")
+        assert "design" not in session.worker.busy and "design" not in session.sim_worker.busy
+        assert session.design_worker.wait_idle(60.0)
+        run = finished(view)
+        assert run is not None and session.design_run is run and run.base_id == "linkage3"
+        fractions = [f for f in view.design_progress if f is not None]
+        assert fractions[0] == 0.0 and fractions[-1] == 1.0 and len(fractions) >= 6  # 0, then one per generation
+        assert all(b >= a for a, b in zip(fractions, fractions[1:], strict=False)), fractions
+        assert view.design_progress[-1] is None, "the bar goes when the run ends"
+        assert set(threads[1:]) == {"session-1-design"}, threads  # the first: the action, which only shows 0
+        labels = [label for label, slot in zip(view.progress, view.progress_slots, strict=True) if slot == "design"]
+        assert "Optimising linkage3's linkages: generation 5 of 5" in labels and labels[-1] == ""
+        reference = optimise(Settings(20, 5, seed=2), SMALL_CASE)
+        assert len(run.points) == len(reference.pareto) > 0
+        for a, b in zip(run.points, reference.pareto, strict=True):
+            assert np.array_equal(a.variables, b.variables) and np.array_equal(a.objectives, b.objectives)
+    finally:
+        session.close()
+
+
+def test_cancel_stops_the_run_and_drops_it() -> None:
+    view = FakeView("linkage3")
+    view.design_inputs = DesignInputs(200, 200, 1)  # 003's size: seconds of work
+    session = linkage3_tab(view)
+    try:
+        session.request_action("run_design")
+        deadline = time.monotonic() + 30
+        while not any(f for f in view.design_progress if f):  # a generation has run
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        session.request_action("cancel_design")
+        assert session.design_worker.wait_idle(5.0)
+        assert view.designs[-1] == (None, None, "run cancelled")
+        assert session.design_run is None and finished(view) is None, "no result shown"
+        assert max(f for f in view.design_progress if f is not None) < 1.0
+        session.request_action("cancel_design")
+        assert view.designs[-1][2] == "no run to cancel"
+    finally:
+        session.close()
+
+
+def test_picking_a_design_rebuilds_the_tabs_hand_as_the_core_does() -> None:
+    view = FakeView("linkage3")
+    view.design_inputs = SMALL
+    session = linkage3_tab(view)
+    try:
+        session.request_action("run_design")
+        assert session.design_worker.wait_idle(60.0)
+        run = session.design_run
+        assert run is not None
+        session.request_action("pick_design", 1)
+        assert session.design_worker.wait_idle(10.0) and session.worker.wait_idle(60.0)
+        hand = session.state.hand
+        assert hand is not None and hand.id == "linkage3-s2-2" == view.hand_id == view.hands_shown[-1]
+        assert view.designs[-1][1] == 1 and "linkage3-s2-2" in view.designs[-1][2]
+        core = redesigned(library.get_hand("linkage3"), study.variables(run.points[1]))
+        original = library.get_hand("linkage3")
+        rng = np.random.default_rng(4)
+        for q in rng.uniform(hand.lower, hand.upper, size=(5, hand.n_act)):
+            assert np.max(np.abs(hand.transmission.motor_angles(q) - core.transmission.motor_angles(q))) < 1e-12
+            assert np.max(np.abs(hand.transmission.motor_jacobian(q) - core.transmission.motor_jacobian(q))) < 1e-12
+            assert np.max(np.abs(hand.transmission.motor_angles(q) - original.transmission.motor_angles(q))) > 1e-3
+        session.request_action("close")  # closed and planned like any other hand
+        assert session.worker.wait_idle(60.0)
+        last = view.last
+        assert last.hand_id == "linkage3-s2-2" and last.plan is not None and last.plan.forces is not None
+        forces = study.phalanx_forces(hand, last.plan)
+        assert set(forces) == {"thumb", "left", "right"} and all(f.sum() > 0 for f in forces.values())
+
+        session.request_action("pick_design", None)  # 003's averaged design: linkage3's transmission
+        assert session.design_worker.wait_idle(10.0) and session.worker.wait_idle(60.0)
+        doc_hand = session.state.hand
+        assert doc_hand is not None and doc_hand.id == "linkage3-s2-003"
+        q = original.q_neutral
+        assert np.max(np.abs(doc_hand.transmission.motor_angles(q) - original.transmission.motor_angles(q))) < 1e-9
+
+        session.request_action("pick_design", 99)
+        assert view.designs[-1][2] == f"design #100 unknown; valid: #1 … #{len(run.points)}"
+    finally:
+        session.close()
+
+
+def test_exports_are_the_rest_writers_output_and_other_hands_get_a_note() -> None:
+    view = FakeView("linkage3")
+    view.design_inputs = SMALL
+    session = linkage3_tab(view)
+    try:
+        session.request_action("export_design", "json")
+        assert view.designs[-1][2] == "nothing to export: run the optimisation first"
+        session.request_action("run_design")
+        assert session.design_worker.wait_idle(60.0)
+        run = session.design_run
+        session.request_action("export_design", "json")
+        session.request_action("export_design", "csv")
+        assert json.loads(view.files["linkage3-design-s2.json"]) == json.loads(json.dumps(result_json(run.result)))
+        assert view.files["linkage3-design-s2.csv"].decode() == result_csv(run.result)
+
+        view.design_inputs = DesignInputs(500, 500, 1)
+        session.request_action("run_design")
+        assert view.designs[-1][2] == "population × generations = 250,000 is past the cap of 80,000"
+        view.design_inputs = DesignInputs(20, 5, 1, (130.0, 40.0))
+        session.request_action("run_design")
+        assert "0 ≤ low < high ≤ 180°" in view.designs[-1][2]
+
+        view.set_inputs("quad4")
+        session.request_update()
+        session.request_action("run_design")
+        assert view.designs[-1] == (None, None, "quad4 has no four-bar linkages to optimise")
+    finally:
+        session.close()
+
+
+@pytest.fixture
+def tab():
+    with headless_client() as (_, client):
+        view = ClientView(client, ["linkage3", "quad4"], "linkage3")
+        session = Session(client.client_id, library, view)
+        session.request_update()
+        assert session.worker.wait_idle(60.0)
+        yield session, view
+        session.close()
+
+
+def test_the_panel_shows_the_front_the_rows_and_the_analysis(tab) -> None:
+    session, view = tab
+    panel = view.panels.design
+    assert panel.controls.visible and panel.note.content == ""
+    assert "a1, b1, c1, a2, b2, c2 = 32.92, 40.57, 17.82, 30.14, 36.81, 13.14 mm" in panel.design.content
+    panel.population.value, panel.generations.value, panel.seed.value = 20, 5, 2
+    panel.band.value = (5.0, 175.0)
+    session.request_action("run_design")
+    assert session.design_worker.wait_idle(60.0)
+    run = session.design_run
+    assert run is not None
+    visible = [b for b in panel.rows if b.visible]
+    assert len(visible) == min(len(run.points), len(panel.rows))
+    assert visible[0].label == study.point_label(1, run.points[0], False)
+    assert f"Σf {-run.points[0].objectives[0]:.2f} N" in visible[0].label
+    assert "feasible non-dominated designs" in panel.summary.content
+    session.request_action("pick_design", 0)
+    assert session.design_worker.wait_idle(10.0) and session.worker.wait_idle(60.0)
+    assert view.panels.hand.picker.value == "linkage3-s2-1"
+    assert panel.rows[0].label.startswith("▶ #1"), "the picked design stays marked on the rebuilt hand"
+    mm = ", ".join(f"{v * 1e3:.2f}" for v in run.points[0].variables[:6])
+    assert f"a1, b1, c1, a2, b2, c2 = {mm} mm" in panel.design.content
+    session.request_action("close")
+    assert session.worker.wait_idle(60.0)
+    assert "| thumb |" in panel.forces.content and "isotropy" in panel.forces.content
+    view.panels.hand.picker.value = "quad4"
+    session.request_update()
+    assert session.worker.wait_idle(60.0)
+    assert not panel.controls.visible and "no four-bar linkages" in panel.note.content
