@@ -28,6 +28,7 @@ LINKAGE_MARK = "four_bar_003"  # the hand.toml [extra] table of a hand built on 
 MAX_EVALUATIONS = 80_000  # population × generations per run (REST's default cap: twice 003's 200 × 200)
 PHALANGES = ("proximal", "medial", "distal")
 PATH_SAMPLES = 60  # per phase of the motor-range path (θ1, then θ2, then θ3)
+FORCE_SHOWN_N = 5e-3  # N: the table's resolution (2 decimals)
 MAP_SAMPLES = 37  # per joint of the ejection map over θ2 × θ3 (2.5° steps over 0–90°)
 
 
@@ -158,7 +159,7 @@ def front_figure(run: DesignRun, picked: int | None) -> go.Figure:
             )
         )
     fig.update_layout(
-        title=dict(text="Pareto front: total force vs force spread (003's F1, F2)", **TITLE),
+        title=dict(text="Pareto front (003's F1, F2)", **TITLE),
         xaxis_title="Σf = −F1 (N)",
         yaxis_title="F2 = Σ(f̄ − f_i)² (N²)",
         **LAYOUT,
@@ -204,8 +205,8 @@ def transmission_figure(hand: HandModel, band: tuple[float, float] = tuple(doc.T
             )
         )
     fig.update_layout(
-        title=dict(text=f"Transmission angles, {drive.motor}: θ1, then θ2, then θ3 to their stops", **TITLE),
-        xaxis_title="motor angle θa (deg)",
+        title=dict(text=f"Transmission angles ({drive.motor})", **TITLE),
+        xaxis_title="motor angle θa (deg): θ1, θ2, θ3 in turn",
         yaxis_title="μ (deg)",
         **LAYOUT,
     )
@@ -231,24 +232,17 @@ def ejection_figure(hand: HandModel) -> go.Figure:
             zmin=-span,
             zmax=span,
             colorscale="RdBu",
-            colorbar=dict(title="min f (N)"),
+            colorbar=dict(title="N"),
             hovertemplate="θ2 %{x:.1f}°, θ3 %{y:.1f}°: min f %{z:.2f} N<extra></extra>",
         )
     )
     fig.update_layout(
-        title=dict(text=f"Ejection map: smallest phalanx force; red < 0 ({share:.0%} of θ2 × θ3)", **TITLE),
-        xaxis_title="θ2 (deg)",
+        title=dict(text=f"Ejection map: min phalanx force, < 0 on {share:.0%}", **TITLE),
+        xaxis_title="θ2 (deg); k = 22.5 / 15 / 12 mm, 1 N·m, springs",
         yaxis_title="θ3 (deg)",
         **LAYOUT,
     )
     return fig
-
-
-def ejection_share(hand: HandModel) -> float:
-    """The share of θ2 × θ3 (MAP_SAMPLES²) where some phalanx force of the first linkage finger is < 0."""
-    f = hand.transmission.linkages[0].finger
-    forces = statics.force_map(f, statics.range_grid(f, MAP_SAMPLES), doc.CONTACTS, doc.MOTOR_TORQUE)
-    return float(np.mean(statics.ejection_map(forces)))
 
 
 def phalanx_forces(hand: HandModel, plan: GraspPlan | None) -> dict[str, np.ndarray]:
@@ -274,6 +268,7 @@ def forces_markdown(hand: HandModel, plan: GraspPlan | None) -> str:
         return "*Phalanx forces: no grasp with forces yet (close the hand on the object, Hand tab).*"
     rows = []
     for name, f in forces.items():
+        f = np.where(np.abs(f) < FORCE_SHOWN_N, 0.0, f)  # no "-0.00" for a phalanx that does not touch
         iso = statics.isotropy_index(f) if np.sum(f) > 0 else float("nan")
         rows.append(f"| {name} | {f[0]:.2f} | {f[1]:.2f} | {f[2]:.2f} | {np.sum(f):.2f} | {iso:.3f} |")
     head = "| finger | f1 (N) | f2 (N) | f3 (N) | Σ (N) | isotropy |\n|---|---:|---:|---:|---:|---:|"

@@ -24,6 +24,12 @@ class PlotSlots:
             plot.figure = figure
             plot.visible = True
 
+    def reserve(self, key: str) -> None:
+        """Create the slot `key` hidden, where the GUI adds elements now (the caller is inside the container):
+        a panel that wants its plots between its other rows reserves them in order."""
+        if key not in self._plots:
+            self._plots[key] = self._gui.add_plotly(go.Figure(), aspect=PLOT_ASPECT, visible=False)
+
     def hide(self, key: str) -> None:
         if key in self._plots:
             self._plots[key].visible = False

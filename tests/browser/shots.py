@@ -4,6 +4,8 @@ Run: python -m tests.browser.shots [folder]            (default /tmp/shots; one 
      python -m tests.browser.shots [folder] simulate   (the Simulate tab: quad4 holding its cylinder and tri9's
                                                          envelope mid-playback, <hand>-sim.png, and their plots,
                                                          <hand>-sim-plots.png)
+     python -m tests.browser.shots [folder] design     (the Design tab on linkage3: a 40 × 25 run with the μ band
+                                                         relaxed, design #2 picked and closed: design-*.png)
 
 Not a test: a way to look at what the workbench draws (palm, fingers, phalanges, the object in the
 hand). Same server and browser as the browser tests, at a larger window.
@@ -11,6 +13,7 @@ hand). Same server and browser as the browser tests, at a larger window.
 
 from __future__ import annotations
 
+import re
 import shutil
 import sys
 import tempfile
@@ -64,7 +67,41 @@ def simulate_shots(page, base: str, session_id: int, folder: Path) -> None:  # t
         print(f"{hand_id}: {sessions(base)[session_id]['scene']['playback']}", flush=True)
 
 
-def main(folder: Path, simulate: bool = False) -> None:
+def design_shots(page, base: str, session_id: int, folder: Path) -> None:  # type: ignore[no-untyped-def]
+    """linkage3's Design tab: a run (μ band 5°–175°: 003's has no feasible design), design #2 picked, the hand
+    closed; the panel at each step, then each of its plots scrolled to the panel's bottom edge."""
+    page.get_by_role("tab", name="Hand").click()
+    pick(page, "Hand", "linkage3")
+    wait_for_hand(page, "linkage3")
+    page.get_by_role("tab", name="Design").click()
+    band = control(page, "μ band (deg)").locator("xpath=ancestor::*[4]").locator("input")
+    for k, value in enumerate(("5", "175")):
+        band.nth(k).fill(value)
+        band.nth(k).evaluate("e => e.blur()")
+    page.wait_for_timeout(400)
+    page.screenshot(path=str(folder / "design-panel.png"))
+    page.get_by_role("button", name="Run optimisation").click()
+    page.get_by_text("feasible non-dominated designs").wait_for(timeout=PATIENCE_MS)
+    page.get_by_role("button", name=re.compile(r"^#1 · Σf")).evaluate("e => e.scrollIntoView({block: 'center'})")
+    time.sleep(1.0)
+    page.screenshot(path=str(folder / "design-run.png"))
+    page.get_by_role("button", name=re.compile(r"^#2 · Σf")).click()
+    wait_for_hand(page, "linkage3-s1-2")
+    page.get_by_role("tab", name="Hand").click()
+    page.get_by_role("button", name="Close until contact").click()
+    wait_until(lambda: (s := sessions(base)[session_id])["contacts"] > 0 and not s["busy"] and s["epsilon"] is not None)
+    page.get_by_role("tab", name="Design").click()
+    page.get_by_text("Phalanx forces of the current grasp").evaluate("e => e.scrollIntoView({block: 'end'})")
+    time.sleep(2.0)
+    page.screenshot(path=str(folder / "design-picked.png"))
+    plots = page.locator(".js-plotly-plot")
+    for k in range(plots.count()):
+        plots.nth(k).evaluate("e => e.scrollIntoView({block: 'end'})")
+        time.sleep(1.0)
+        page.screenshot(path=str(folder / f"design-plot-{k}.png"))
+
+
+def main(folder: Path, simulate: bool = False, design: bool = False) -> None:
     from playwright.sync_api import sync_playwright
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -79,7 +116,7 @@ def main(folder: Path, simulate: bool = False) -> None:
             close_notices = page.locator(".mantine-Notification-root button")  # "software WebGL" notice
             if close_notices.count():
                 close_notices.first.click()
-            for hand_id in () if simulate else HANDS:
+            for hand_id in () if simulate or design else HANDS:
                 state = close_on_the_preset(page, base, session_id, hand_id)
                 time.sleep(2.0)  # let the software renderer draw the grasp
                 page.screenshot(path=str(folder / f"{hand_id}.png"))
@@ -91,6 +128,8 @@ def main(folder: Path, simulate: bool = False) -> None:
                 )
             if simulate:
                 simulate_shots(page, base, session_id, folder)
+            if design:
+                design_shots(page, base, session_id, folder)
             browser.close()
     finally:
         server.stop()
@@ -98,4 +137,5 @@ def main(folder: Path, simulate: bool = False) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("/tmp/shots"), simulate="simulate" in sys.argv[2:])
+    folder = Path(sys.argv[1]) if len(sys.argv) > 1 else Path("/tmp/shots")
+    main(folder, simulate="simulate" in sys.argv[2:], design="design" in sys.argv[2:])
