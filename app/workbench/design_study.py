@@ -272,7 +272,16 @@ def forces_markdown(hand: HandModel, plan: GraspPlan | None) -> str:
         iso = statics.isotropy_index(f) if np.sum(f) > 0 else float("nan")
         rows.append(f"| {name} | {f[0]:.2f} | {f[1]:.2f} | {f[2]:.2f} | {np.sum(f):.2f} | {iso:.3f} |")
     head = "| finger | f1 (N) | f2 (N) | f3 (N) | Σ (N) | isotropy |\n|---|---:|---:|---:|---:|---:|"
-    status = "" if plan is None else f"*the current plan ({plan.status}); isotropy 1 − σ/f̄ (003), 1 = equal forces*"
+    assert plan is not None and plan.q is not None  # a plan with forces has its configuration
+    q = plan.q
+    angles = ", ".join(
+        f"{d.joints[0].removesuffix('_theta1')} {math.degrees(q[d.index[1]]):.1f}° / {math.degrees(q[d.index[2]]):.1f}°"
+        for d in hand.transmission.linkages
+    )
+    status = (
+        f"*the current plan ({plan.status}); isotropy 1 − σ/f̄ (003), 1 = equal forces; θ2 / θ3 (the ejection "
+        f"map's axes): {angles}*"
+    )
     return "**Phalanx forces of the current grasp**\n\n" + head + "\n" + "\n".join(rows) + "\n\n" + status
 
 

@@ -207,3 +207,59 @@ def test_the_panel_shows_the_front_the_rows_and_the_analysis(tab) -> None:
     session.request_update()
     assert session.worker.wait_idle(60.0)
     assert not panel.controls.visible and "no four-bar linkages" in panel.note.content
+
+
+def test_the_analysis_figures_and_forces_against_second_methods() -> None:
+    """The transmission curve against μ from the law of cosines in triangle P, Q, G of loops closed by hand; the
+    ejection map against `phalanx_forces` (the checked scalar solve) at sample cells; the phalanx forces of a
+    plan against its contact forces projected on the contact normals, and the isotropy against 1 − σ/f̄."""
+    from app.core.linkage import document003 as doc
+    from app.core.linkage import statics
+    from app.core.plan import plan_grasp
+    from app.core.presets import grasp_preset
+    from tests.plans import preset_request
+
+    hand = library.get_hand("linkage3")
+    finger = hand.transmission.linkages[0].finger
+    fig = study.transmission_figure(hand)
+    x, mu1, mu2 = np.radians(fig.data[0].x), np.radians(fig.data[0].y), np.radians(fig.data[1].y)
+    path = study.motor_path(finger, finger.upper[0])
+    l1, l2 = doc.PHALANGES[:2]
+    for i in range(0, len(path), 17):
+        t1, t2, t3 = path[i]
+        angles = []
+        alpha = None
+        for ground, bar, phi in ((l2, finger.linkage2, t3 + doc.DISTAL_OFFSET), (l1, finger.linkage1, None)):
+            phi = phi if phi is not None else alpha + t2 - doc.TERNARY
+            a, b, c = (float(bar.crank), float(bar.coupler), float(bar.rocker))
+            q = np.array([ground + c * math.cos(phi), c * math.sin(phi)])
+            r = float(np.hypot(*q))
+            alpha = math.atan2(q[1], q[0]) + math.acos((a * a + r * r - b * b) / (2 * a * r))
+            p = a * np.array([math.cos(alpha), math.sin(alpha)])
+            pg = float(np.hypot(*(p - [ground, 0.0])))
+            angles.append(math.acos((b * b + c * c - pg * pg) / (2 * b * c)))
+        assert mu2[i] == pytest.approx(angles[0], abs=1e-9) and mu1[i] == pytest.approx(angles[1], abs=1e-9)
+        assert abs(math.remainder(x[i] - (t1 + alpha), 2 * math.pi)) < 1e-9
+
+    heat = study.ejection_figure(hand).data[0]
+    z = np.asarray(heat.z)  # (θ3, θ2)
+    for i, j in ((0, 0), (5, 30), (36, 36), (20, 10)):
+        theta = [finger.lower[0], math.radians(heat.x[j]), math.radians(heat.y[i])]
+        f = statics.phalanx_forces(finger, theta, doc.CONTACTS, doc.MOTOR_TORQUE)
+        assert z[i, j] == pytest.approx(f.min(), abs=1e-9)
+
+    plan = plan_grasp(preset_request(hand, grasp_preset(hand, "sphere35_on_palm")))
+    forces = study.phalanx_forces(hand, plan)
+    for name, f in forces.items():
+        for k, link in enumerate(f"{name}_{p}" for p in study.PHALANGES):
+            normal = sum(
+                float((c.R_world_contact @ fc) @ c.normal)
+                for c, fc in zip(plan.contacts, plan.forces.f_contact, strict=True)
+                if c.link == link
+            )
+            assert f[k] == pytest.approx(normal, abs=1e-9)
+    text = study.forces_markdown(hand, plan)
+    f = forces["thumb"]
+    row = f"| thumb | {f[0]:.2f} | {f[1]:.2f} | {f[2]:.2f} | {f.sum():.2f} | {1 - f.std() / f.mean():.3f} |"
+    assert row.replace("-0.00", "0.00") in text  # a phalanx that does not touch: 0.00, not -0.00
+    assert "θ2 / θ3 (the ejection map's axes): thumb 66.2° / 10.9°" in text
