@@ -127,6 +127,16 @@ def test_a_small_run_picks_a_design_that_rebuilds_the_hand(context: Any, live_se
         row = page.locator("tr", has=page.locator("td", has_text=re.compile(rf"^{finger}$"))).first
         cells = [float(c) for c in row.locator("td").all_inner_texts()[1:5]]
         assert cells[:3] == pytest.approx(list(f), abs=0.005) and cells[3] == pytest.approx(f.sum(), abs=0.005)
+    titles = page.evaluate("() => [...document.querySelectorAll('.js-plotly-plot .gtitle')].map(e => e.textContent)")
+    for title in ("Pareto front", "Transmission angles (thumb_motor)", "Ejection map"):
+        assert any(t.startswith(title) for t in titles), titles
+    widths = page.evaluate(
+        """() => { const status = document.querySelector('.hb-status');
+        const view = status.closest('.mantine-ScrollArea-viewport');
+        const shown = [...view.querySelectorAll('.js-plotly-plot, button')].filter(e => e.offsetParent !== null);
+        return {view: view.getBoundingClientRect().right, right: shown.map(e => e.getBoundingClientRect().right)}; }"""
+    )
+    assert all(right <= widths["view"] + 0.5 for right in widths["right"]), f"a plot or row is clipped: {widths}"
     table.evaluate("e => e.scrollIntoView({block: 'center'})")
     shot(page, "design-forces")
     if SHOTS:
