@@ -48,6 +48,7 @@ class DesignRun:
 
     base_id: str  # the hand the run was started for (designs rebuild this one)
     result: DesignResult
+    number: int = 1  # the tab's run count: the rebuilt hands' ids say which run they come from
 
     @property
     def points(self) -> tuple[DesignPoint, ...]:
@@ -92,9 +93,10 @@ def point_label(rank: int, p: DesignPoint, selected: bool) -> str:
 
 
 def designed_id(run: DesignRun, index: int | None) -> str:
-    """The id of the hand a point rebuilds: `<base>-s<seed>-<n>` (n from 1), `<base>-s<seed>-003` (the document)."""
+    """The id of the hand a point rebuilds: `<base>-run<r>-<n>` (the tab's r-th run, its design #n), or
+    `<base>-run<r>-003` (003's design). Unique per run: a pick always loads its own hand."""
     tag = "003" if index is None else f"{index + 1}"
-    return f"{run.base_id}-s{run.result.settings.seed}-{tag}"
+    return f"{run.base_id}-run{run.number}-{tag}"
 
 
 def summary(run: DesignRun) -> str:

@@ -116,6 +116,7 @@ class Session:
             f"session-{session_id}-design", on_progress=lambda label: view.show_progress(label, "design")
         )
         self.design_run: DesignRun | None = None  # the Design tab's last finished run
+        self.design_runs = 0  # runs started in this tab
         view.bind(self.request_update, self.request_action)
 
     # ---- the fast path ------------------------------------------------------------------------

@@ -86,7 +86,7 @@ def design_shots(page, base: str, session_id: int, folder: Path) -> None:  # typ
     time.sleep(1.0)
     page.screenshot(path=str(folder / "design-run.png"))
     page.get_by_role("button", name=re.compile(r"^#2 · Σf")).click()
-    wait_for_hand(page, "linkage3-s1-2")
+    wait_for_hand(page, "linkage3-run1-2")
     page.get_by_role("tab", name="Hand").click()
     page.get_by_role("button", name="Close until contact").click()
     wait_until(lambda: (s := sessions(base)[session_id])["contacts"] > 0 and not s["busy"] and s["epsilon"] is not None)

@@ -100,8 +100,8 @@ def test_a_small_run_picks_a_design_that_rebuilds_the_hand(context: Any, live_se
         assert total == pytest.approx(-front[k]["objectives"]["F1_neg_total_force_N"], abs=0.005), (k, text)
 
     rows.nth(1).click()
-    wait_until(lambda: sessions(live_server)[session_id]["hand_id"] == "linkage3-s2-2", what="the rebuilt hand")
-    wait_for_hand(page, "linkage3-s2-2")
+    wait_until(lambda: sessions(live_server)[session_id]["hand_id"] == "linkage3-run1-2", what="the rebuilt hand")
+    wait_for_hand(page, "linkage3-run1-2")
     picked = front[1]["variables"]
     mm = ", ".join(f"{picked[k] * 1e3:.2f}" for k in ("a1", "b1", "c1", "a2", "b2", "c2"))
     page.get_by_role("tab", name="Design").click()

@@ -108,8 +108,8 @@ def test_picking_a_design_rebuilds_the_tabs_hand_as_the_core_does() -> None:
         session.request_action("pick_design", 1)
         assert session.design_worker.wait_idle(10.0) and session.worker.wait_idle(60.0)
         hand = session.state.hand
-        assert hand is not None and hand.id == "linkage3-s2-2" == view.hand_id == view.hands_shown[-1]
-        assert view.designs[-1][1] == 1 and "linkage3-s2-2" in view.designs[-1][2]
+        assert hand is not None and hand.id == "linkage3-run1-2" == view.hand_id == view.hands_shown[-1]
+        assert view.designs[-1][1] == 1 and "linkage3-run1-2" in view.designs[-1][2]
         core = redesigned(library.get_hand("linkage3"), study.variables(run.points[1]))
         original = library.get_hand("linkage3")
         rng = np.random.default_rng(4)
@@ -120,19 +120,31 @@ def test_picking_a_design_rebuilds_the_tabs_hand_as_the_core_does() -> None:
         session.request_action("close")  # closed and planned like any other hand
         assert session.worker.wait_idle(60.0)
         last = view.last
-        assert last.hand_id == "linkage3-s2-2" and last.plan is not None and last.plan.forces is not None
+        assert last.hand_id == "linkage3-run1-2" and last.plan is not None and last.plan.forces is not None
         forces = study.phalanx_forces(hand, last.plan)
         assert set(forces) == {"thumb", "left", "right"} and all(f.sum() > 0 for f in forces.values())
 
         session.request_action("pick_design", None)  # 003's averaged design: linkage3's transmission
         assert session.design_worker.wait_idle(10.0) and session.worker.wait_idle(60.0)
         doc_hand = session.state.hand
-        assert doc_hand is not None and doc_hand.id == "linkage3-s2-003"
+        assert doc_hand is not None and doc_hand.id == "linkage3-run1-003"
         q = original.q_neutral
         assert np.max(np.abs(doc_hand.transmission.motor_angles(q) - original.transmission.motor_angles(q))) < 1e-9
 
+        view.design_inputs = DesignInputs(20, 5, 3, (5.0, 175.0))  # another run: its designs get their own ids
+        session.request_action("run_design")
+        assert session.design_worker.wait_idle(60.0)
+        second = session.design_run
+        assert second is not None and second is not run
+        session.request_action("pick_design", 1)
+        assert session.design_worker.wait_idle(10.0) and session.worker.wait_idle(60.0)
+        again = session.state.hand
+        assert again is not None and again.id == "linkage3-run2-2" == view.hands_shown[-1]
+        core2 = redesigned(original, study.variables(second.points[1]))
+        assert np.max(np.abs(again.transmission.motor_angles(q) - core2.transmission.motor_angles(q))) < 1e-12
+
         session.request_action("pick_design", 99)
-        assert view.designs[-1][2] == f"design #100 unknown; valid: #1 … #{len(run.points)}"
+        assert view.designs[-1][2] == f"design #100 unknown; valid: #1 … #{len(second.points)}"
     finally:
         session.close()
 
@@ -196,7 +208,7 @@ def test_the_panel_shows_the_front_the_rows_and_the_analysis(tab) -> None:
     assert "feasible non-dominated designs" in panel.summary.content
     session.request_action("pick_design", 0)
     assert session.design_worker.wait_idle(10.0) and session.worker.wait_idle(60.0)
-    assert view.panels.hand.picker.value == "linkage3-s2-1"
+    assert view.panels.hand.picker.value == "linkage3-run1-1"
     assert panel.rows[0].label.startswith("▶ #1"), "the picked design stays marked on the rebuilt hand"
     mm = ", ".join(f"{v * 1e3:.2f}" for v in run.points[0].variables[:6])
     assert f"a1, b1, c1, a2, b2, c2 = {mm} mm" in panel.design.content

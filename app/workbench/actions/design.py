@@ -37,6 +37,8 @@ def run_design(session: Session, hand: HandModel, _: Any) -> None:
         view.show_design(session.design_run, None, exc.message)
         return
     base, gens = study.base_of(hand), settings.generations
+    session.design_runs += 1
+    number = session.design_runs
 
     def report(fraction: float) -> None:
         view.show_design_progress(fraction)
@@ -56,7 +58,7 @@ def run_design(session: Session, hand: HandModel, _: Any) -> None:
     session.design_worker.submit(
         Job(
             KIND,
-            run=lambda: study.DesignRun(base, optimise(settings, case, progress=report)),
+            run=lambda: study.DesignRun(base, optimise(settings, case, progress=report), number),
             apply=apply,
             fail=fail,
             label=f"Optimising {base}'s linkages: {settings.population} × {gens}…",
