@@ -18,6 +18,7 @@ import viser
 
 from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
+from app.core.memo import PerHand
 from app.core.plan import GraspPlan
 from app.design.nsga import MAX_GENERATIONS, MAX_POPULATION
 from app.workbench import design_study as study
@@ -25,6 +26,8 @@ from app.workbench.guard import Guard
 from app.workbench.plot_slots import PlotSlots
 
 MAX_ROWS = 12  # designs listed at most (the front is sorted by total force)
+# a linkage hand's transmission-angle and ejection figures (~0.1 s to make), once per hand for every tab
+_analysis = PerHand(lambda hand: (study.transmission_figure(hand), study.ejection_figure(hand)))
 
 
 class DesignPanel:
@@ -97,8 +100,9 @@ class DesignPanel:
             self.design.content = study.design_markdown(hand) if linkage else ""
             self.forces.content = self._forces = ""
             if linkage:
-                self._plots.show("transmission", study.transmission_figure(hand))
-                self._plots.show("ejection", study.ejection_figure(hand))
+                transmission, ejection = _analysis(hand)
+                self._plots.show("transmission", transmission)
+                self._plots.show("ejection", ejection)
             else:
                 self._plots.hide_all()
         self.show_run(run, picked) if keep else self.show_run(None, None)
