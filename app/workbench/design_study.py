@@ -266,13 +266,13 @@ def phalanx_forces(hand: HandModel, plan: GraspPlan | None) -> dict[str, np.ndar
 def forces_markdown(hand: HandModel, plan: GraspPlan | None) -> str:
     """The current grasp's phalanx forces and 003's isotropy index 1 − σ/f̄ per finger, as a table."""
     forces = phalanx_forces(hand, plan)
-    if not forces:
-        return "*Phalanx forces: no grasp with forces yet (close the hand on the object, Hand tab).*"
+    if not any(np.any(np.abs(f) >= FORCE_SHOWN_N) for f in forces.values()):
+        return "*Phalanx forces: no phalanx pushes on the object yet (close the hand on it, Hand tab).*"
     rows = []
     for name, f in forces.items():
         f = np.where(np.abs(f) < FORCE_SHOWN_N, 0.0, f)  # no "-0.00" for a phalanx that does not touch
-        iso = statics.isotropy_index(f) if np.sum(f) > 0 else float("nan")
-        rows.append(f"| {name} | {f[0]:.2f} | {f[1]:.2f} | {f[2]:.2f} | {np.sum(f):.2f} | {iso:.3f} |")
+        iso = f"{statics.isotropy_index(f):.3f}" if np.sum(f) > 0 else "–"
+        rows.append(f"| {name} | {f[0]:.2f} | {f[1]:.2f} | {f[2]:.2f} | {np.sum(f):.2f} | {iso} |")
     head = "| finger | f1 (N) | f2 (N) | f3 (N) | Σ (N) | isotropy |\n|---|---:|---:|---:|---:|---:|"
     assert plan is not None and plan.q is not None  # a plan with forces has its configuration
     q = plan.q

@@ -275,3 +275,7 @@ def test_the_analysis_figures_and_forces_against_second_methods() -> None:
     row = f"| thumb | {f[0]:.2f} | {f[1]:.2f} | {f[2]:.2f} | {f.sum():.2f} | {1 - f.std() / f.mean():.3f} |"
     assert row.replace("-0.00", "0.00") in text  # a phalanx that does not touch: 0.00, not -0.00
     assert "θ2 / θ3 (the ejection map's axes): thumb 66.2° / 10.9°" in text
+    preset = grasp_preset(hand, "sphere35_on_palm")
+    open_plan = plan_grasp(preset_request(hand, preset, close=False, close_fingers=None))
+    assert open_plan.forces is not None and not any(f.any() for f in study.phalanx_forces(hand, open_plan).values())
+    assert study.forces_markdown(hand, open_plan).startswith("*Phalanx forces: no phalanx pushes")  # the palm only
