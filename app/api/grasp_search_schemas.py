@@ -75,8 +75,9 @@ class GraspSearchRequest(In):
         0,
         ge=0,
         le=MAX_PHYSICS_CHECKS,
-        description="hold the best N grasps in simulation for 1 s under gravity (their plans' torques, "
-        f"app.sim.hold_test) and report the share held; 0: none, at most {MAX_PHYSICS_CHECKS}",
+        description="hold the best N grasps in simulation for 1 s under gravity (servos at each plan's pose, "
+        "crossing its contact gaps, preloaded with its torques × the grip factor; app.sim.hold_test) and report "
+        f"the share held; 0: none, at most {MAX_PHYSICS_CHECKS}",
     )
     time_limit: float = Field(
         5.0, gt=0, le=MAX_TIME_LIMIT, allow_inf_nan=False, description=f"s of wall time, at most {MAX_TIME_LIMIT:g}"
@@ -118,7 +119,8 @@ class FoundGraspOut(Out):
 
 
 class HeldGrasp(Out):
-    """One grasp held in simulation (app.sim.hold_test: its plan's torques, then gravity)."""
+    """One grasp held in simulation (app.sim.hold_test: servos preloaded with its plan's torques × the grip factor,
+    the object in a holder until they have closed, then let go)."""
 
     rank: int = Field(description="the grasp's index in `grasps` (0: the best)")
     verdict: Literal["held", "slipped", "dropped", "failed"] = Field(
@@ -130,7 +132,8 @@ class HeldGrasp(Out):
 class PhysicsCheck(Out):
     """The best grasps each held in MuJoCo for `duration` s under the search's gravity."""
 
-    duration: float = Field(description="s of gravity after the grasp settled")
+    duration: float = Field(description="s the object is watched after the holder lets it go")
+    grip: float = Field(description="the grip factor: the plans' contact torques × this (a safety factor >= 1)")
     grasps: list[HeldGrasp] = Field(description="one per checked grasp, best first")
     held_fraction: float = Field(description="share of the checked grasps that were held (0-1)")
 

@@ -28,14 +28,14 @@ from app.core.budget import Budget, checkpoint, current
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.plan_json import num
-from app.sim.hold import HOLD_DURATION, hold_test
+from app.sim.hold import GRIP, HOLD_DURATION, hold_test
 from app.storage import HandCatalogue, Store
 from app.synthesis import Conditions, SearchProgress, SearchSettings, search_grasps
 from app.synthesis.checks import request as grasp_request
 from app.synthesis.grasp_json import GraspList
 from app.synthesis.search import FoundGrasp, check_settings
 
-HOLD_MODE = "servo"  # physics_check: servos at the plan's pose, preloaded with its torques (app.sim.hold)
+HOLD_MODE = "servo"  # physics_check: servos at the plan's pose, preloaded with its torques × GRIP (app.sim.hold)
 
 router = APIRouter(tags=["grasp searches"], route_class=JsonBodyRoute)
 SearchId = Annotated[str, Path(min_length=1, max_length=100, description="search id (POST /grasp-searches)")]
@@ -138,17 +138,18 @@ def execute(search: _Search, progress: Any) -> tuple[dict[str, Any], None, str]:
 
 
 def physics_check(search: _Search, grasps: Sequence[FoundGrasp]) -> dict[str, Any] | None:
-    """Each grasp held in MuJoCo (`hold_test`: its plan's torques, gravity after it settles, HOLD_DURATION s)."""
+    """Each grasp held in MuJoCo (`hold_test`: servos preloaded with its plan's torques × GRIP, the object let go
+    once they have closed, then HOLD_DURATION s)."""
     if not grasps:
         return None
     held = []
     for rank, g in enumerate(grasps):
         checkpoint()
         request = grasp_request(search.hand, search.obj, g.T_world_hand, g.q, search.settings.conditions)
-        h = hold_test(request, g.plan, mode=HOLD_MODE, duration=HOLD_DURATION)
+        h = hold_test(request, g.plan, mode=HOLD_MODE, duration=HOLD_DURATION, grip=GRIP)
         held.append({"rank": rank, "verdict": h.verdict, "slip": num(h.slip)})
     share = sum(h["verdict"] == "held" for h in held) / len(held)
-    return {"duration": HOLD_DURATION, "grasps": held, "held_fraction": share}
+    return {"duration": HOLD_DURATION, "grip": GRIP, "grasps": held, "held_fraction": share}
 
 
 def no_grasp_reason(stages: dict[str, int], checked: int) -> str:

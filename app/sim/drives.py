@@ -11,6 +11,7 @@ Constructors: `torque_drive`, `servo_drive`, `plan_drive` (a static plan's torqu
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -20,11 +21,13 @@ import numpy.typing as npt
 from app.core.dynamics import gravity_torques, step
 from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
+from app.core.kinematics import kinematics
 from app.core.plan import GraspPlan
 
 MODES = ("torque", "servo")
 SERVO_STIFFNESS = 10.0  # 1/rad: default kp = 10 × the torque limit (the servo saturates 0.1 rad off its target)
 SERVO_TIME = 0.02  # s: default kv = kp × 20 ms
+CLOSE_DAMPING = 0.001  # m/rad: damping of the least-squares solve that closes a plan's contact gaps (see `gap_closure`)
 
 
 @dataclass(frozen=True)
@@ -145,9 +148,11 @@ def servo_drive(
     return Drive(("servo",) * hand.n_act, inputs, kp_a, kv_a, label=label)
 
 
-def plan_torques(hand: HandModel, plan: GraspPlan, gravity: npt.ArrayLike) -> tuple[np.ndarray, set[int]]:
-    """(n_act,) N·m a static plan's motors deliver (its contact torques + the hand's own gravity torques), and the
-    actuated joints of the fingers its contacts load."""
+def plan_torques(
+    hand: HandModel, plan: GraspPlan, gravity: npt.ArrayLike, *, grip: float = 1.0
+) -> tuple[np.ndarray, set[int]]:
+    """(n_act,) N·m a static plan's motors deliver (its contact torques × `grip` + the hand's own gravity torques),
+    and the actuated joints of the fingers its contacts load."""
     if plan.forces is None or plan.q is None:
         raise InvalidInputError("the plan has no forces to apply (no contacts)", field="plan")
     tau = np.asarray(plan.forces.joint_torque, dtype=float)
@@ -157,11 +162,47 @@ def plan_torques(hand: HandModel, plan: GraspPlan, gravity: npt.ArrayLike) -> tu
     joints = {
         i for i, n in enumerate(hand.actuated_names) if any(n in f.joints for f in hand.fingers if f.name in loaded)
     }
-    return tau + gravity_torques(hand, plan.q, gravity), joints
+    return grip * tau + gravity_torques(hand, plan.q, gravity), joints
+
+
+def gap_closure(hand: HandModel, plan: GraspPlan, T_world_hand: npt.ArrayLike) -> np.ndarray:
+    """(n_act,) rad: the joint motion that brings the plan's loaded contacts (normal force > 0) onto the object.
+
+    A plan's contacts lie within the contact band: each has a gap (up to ~1 mm) the static model ignores. A servo at
+    the plan's pose never crosses it (its preload τ/kp moves a fingertip ~0.1 mm), so the object falls onto the
+    fingers (measured: tri8's best five grasps slipped 2.5–10.5 mm, none touching when gravity came on). The motion
+    solves nᵢᵀ Jᵢ Δq = gapᵢ for every loaded contact i (Jᵢ its point Jacobian, nᵢ its normal into the object) by
+    damped least squares (`CLOSE_DAMPING`): two contacts on one link whose gaps disagree (a link across a curved
+    surface) asked for 1e11 rad undamped; at 1 mm/rad the largest motion on the search's best grasps of tri8, tri9
+    and dhmn5 is 0.18 rad and the loaded finger contacts close to 0.06 mm. A contact on a link no joint moves (the
+    palm) keeps its gap: the object settles onto it."""
+    if plan.forces is None or plan.q is None:
+        raise InvalidInputError("the plan has no forces to apply (no contacts)", field="plan")
+    T = np.asarray(T_world_hand, dtype=float)
+    R, o = T[:3, :3], T[:3, 3]
+    kin = kinematics(hand, plan.q)
+    rows, gaps = [], []
+    for c, fn in zip(plan.contacts, plan.forces.normal_force, strict=True):
+        if c.link is None or not fn > 0.0:
+            continue
+        J = kin.point_jacobian(c.link, R.T @ (c.p_world - o))  # base frame
+        rows.append((R.T @ c.R_world_contact[:, 2]) @ J)
+        gaps.append(max(c.gap, 0.0))
+    if not rows:
+        return np.zeros(hand.n_act)
+    A, b = np.array(rows), np.array(gaps)
+    return np.asarray(A.T @ np.linalg.solve(A @ A.T + CLOSE_DAMPING**2 * np.eye(b.size), b), dtype=float)
 
 
 def plan_drive(
-    hand: HandModel, plan: GraspPlan, gravity: npt.ArrayLike, *, servo: bool = False, ramp: float = 0.05
+    hand: HandModel,
+    plan: GraspPlan,
+    gravity: npt.ArrayLike,
+    *,
+    servo: bool = False,
+    ramp: float = 0.05,
+    grip: float = 1.0,
+    T_world_hand: npt.ArrayLike | None = None,
 ) -> Drive:
     """A static plan's torques, ramped in by a STEP over `ramp` s, on the fingers its contacts load; the other
     joints servo-hold the plan's pose.
@@ -169,20 +210,26 @@ def plan_drive(
     servo=False: pure torque motors (a finger not yet touching accelerates along M⁻¹τ, and may miss).
     servo=True: position servos at the plan's pose preloaded with its torques (target q + τ/kp), so at the planned
     pose each delivers the plan's torque and resists being moved (an impedance controller): a fingertip short of
-    its contact moves by J K⁻¹ Jᵀ f, toward the planned force."""
-    tau, loaded = plan_torques(hand, plan, gravity)
+    its contact moves by J K⁻¹ Jᵀ f, toward the planned force. With `T_world_hand` (the plan's hand pose) the
+    targets also cross the contacts' gaps (`gap_closure`), so the preload is delivered at the touching pose.
+    `grip` ≥ 1 scales the contact part of the torques (the hand's own gravity torques are not scaled): the grip
+    safety factor of a real grasp controller, which squeezes harder than the least force that holds."""
+    if not (math.isfinite(grip) and grip >= 1.0):
+        raise InvalidInputError(f"grip must be a finite factor >= 1, got {grip}", field="grip")
+    tau, loaded = plan_torques(hand, plan, gravity, grip=grip)
     assert plan.q is not None  # plan_torques checks it
     kp, kv = _gains(hand, None, None)
     if servo:
+        close = gap_closure(hand, plan, T_world_hand) if T_world_hand is not None else np.zeros(hand.n_act)
         targets: dict[str, Input] = {
-            n: Step(0.0, float(plan.q[i]), ramp, float(plan.q[i] + (tau[i] / kp[i] if i in loaded else 0.0)))
+            n: Step(0.0, float(plan.q[i]), ramp, float(plan.q[i] + (close[i] + tau[i] / kp[i] if i in loaded else 0.0)))
             for i, n in enumerate(hand.actuated_names)
         }
-        return servo_drive(
-            hand, targets, base=plan.q, label=f"servo at the static plan's pose and torques ({plan.status})"
-        )
+        what = f"servo at the static plan's pose and torques ({plan.status})"
+        return servo_drive(hand, targets, base=plan.q, label=what if grip == 1.0 else f"{what}, grip × {grip:g}")
     torques: dict[str, Input] = {hand.actuated_names[i]: Step(0.0, 0.0, ramp, float(tau[i])) for i in sorted(loaded)}
-    return torque_drive(hand, torques, hold=plan.q, label=f"the static plan's torques ({plan.status})")
+    what = f"the static plan's torques ({plan.status})"
+    return torque_drive(hand, torques, hold=plan.q, label=what if grip == 1.0 else f"{what}, grip × {grip:g}")
 
 
 def table_drive(

@@ -301,9 +301,11 @@ def test_the_physics_check_holds_the_best_grasps_in_simulation_as_hold_test_does
     for h, g in zip(physics["grasps"], state["grasps"], strict=False):
         q = hand.q_from_names(g["q"])
         request = grasp_request(hand, obj, np.array(g["T_world_hand"]), q, conditions)
-        again = hold_test(request, plan_grasp(request), mode="servo", duration=physics["duration"])
+        plan = plan_grasp(request)
+        again = hold_test(request, plan, mode="servo", duration=physics["duration"], grip=physics["grip"])
         assert h["verdict"] == again.verdict and h["slip"] == pytest.approx(again.slip, rel=1e-6, abs=1e-9)
         verdicts.append(again.verdict)
     assert physics["held_fraction"] == pytest.approx(verdicts.count("held") / len(verdicts))
+    assert physics["grip"] == 3.0 and verdicts == ["held", "held"]  # tri8's best two hold (README, physics check)
     r = http.post(f"{API}/grasp-searches", json={**TRI8, "physics_check": 11})
     assert r.status_code == 422 and r.json()["error"]["field"].endswith("physics_check")
