@@ -10,13 +10,17 @@ Columns (SI units, world frame: the object at the origin):
   gravity within friction and torque limits; inf: unlimited), `torque_margin` (1 − the largest |τ| / τ_max),
   `total_normal_force` (N);
 - `plan`: the grasp's plan as JSON text, the body `POST /api/v1/grasp-plans` answers (`app.core.plan_json`)
-  without its timings (so that the same seed writes the same bytes).
+  without its timings (so that the same seed writes the same bytes);
+- `physics`: the grasp's verdict in MuJoCo when the spec's `physics_check` reaches its rank (`app.sim.hold_test`,
+  servos preloaded with the plan's torques × the grip factor, 1 s after the holder lets go): held | slipped |
+  dropped | failed, else null; `physics_slip`: m, the object's largest motion relative to the palm (null).
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import pyarrow as pa
@@ -24,6 +28,7 @@ import pyarrow as pa
 from app.batch.spec import Job
 from app.core.hand import HandModel
 from app.core.plan_json import plan_answer
+from app.sim.hold import HoldResult
 from app.synthesis import FoundGrasp, SearchResult, metric_value
 
 SCHEMA = pa.schema(
@@ -47,13 +52,18 @@ SCHEMA = pa.schema(
         ("torque_margin", pa.float64()),
         ("total_normal_force", pa.float64()),
         ("plan", pa.string()),
+        ("physics", pa.string()),
+        ("physics_slip", pa.float64()),
     ]
 )
 COLUMNS = tuple(SCHEMA.names)
 
 
-def grasp_row(job: Job, rank: int, g: FoundGrasp, hand: HandModel, mu: float) -> dict[str, Any]:
-    """The row of the `rank`-th grasp of `job` (`mu`: the friction coefficient its plan was made with)."""
+def grasp_row(
+    job: Job, rank: int, g: FoundGrasp, hand: HandModel, mu: float, held: HoldResult | None = None
+) -> dict[str, Any]:
+    """The row of the `rank`-th grasp of `job` (`mu`: the friction coefficient its plan was made with; `held`: its
+    hold test, if one ran)."""
     plan = plan_answer(g.plan, hand, mu)
     plan.pop("timings")
     forces = g.plan.forces
@@ -77,12 +87,16 @@ def grasp_row(job: Job, rank: int, g: FoundGrasp, hand: HandModel, mu: float) ->
         "torque_margin": _nullable(metric_value(g.plan, "torque_margin")),
         "total_normal_force": None if forces is None else float(forces.total_normal_force),
         "plan": json.dumps(plan, separators=(",", ":"), sort_keys=True),
+        "physics": None if held is None else held.verdict,
+        "physics_slip": None if held is None or not math.isfinite(held.slip) else float(held.slip),
     }
 
 
-def result_rows(job: Job, result: SearchResult, hand: HandModel, mu: float) -> list[dict[str, Any]]:
-    """Every grasp of a job's search, best first."""
-    return [grasp_row(job, i + 1, g, hand, mu) for i, g in enumerate(result.grasps)]
+def result_rows(
+    job: Job, result: SearchResult, hand: HandModel, mu: float, held: Sequence[HoldResult] = ()
+) -> list[dict[str, Any]]:
+    """Every grasp of a job's search, best first; `held[i]` is the hold test of the i-th (the first few)."""
+    return [grasp_row(job, i + 1, g, hand, mu, held[i] if i < len(held) else None) for i, g in enumerate(result.grasps)]
 
 
 def _nullable(x: float) -> float | None:

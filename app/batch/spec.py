@@ -24,6 +24,7 @@
     fingers = ["thumb", "index"]     # close only these (every hand must have them)
     mu = 0.5                         # default: each object's
     gravity = [0.0, 0.0, -9.81]      # m/s^2, world (objects sit at the world origin)
+    physics_check = 3                # hold each job's best N grasps in MuJoCo (app.sim.hold_test); default 0
 
 `parse_spec` checks everything that can be checked without loading a file: unknown keys, types, ranges, the
 job cap; an `InvalidInputError` names the field (`hands[2]`, `search.max_candidates`). Loading each hand and
@@ -53,7 +54,8 @@ FORMATS = ("parquet", "jsonl")
 HAND_FILES = (".urdf", ".zip")
 TOP_KEYS = ("output", "format", "hands", "objects", "seeds", "search")
 SEARCH_KEYS: tuple[str, ...] = ("metric", "max_grasps", "max_candidates", "time_limit", "fingers", "mu", "gravity")
-SEARCH_KEYS += ("margin", "refine_top", "refine_steps")
+SEARCH_KEYS += ("margin", "refine_top", "refine_steps", "physics_check")
+MAX_PHYSICS_CHECKS = 10  # grasps per job held in simulation (as POST /grasp-searches caps it)
 OBJECT_KEYS = {
     "preset": ("preset", "name"),
     "primitive": ("primitive", "size", "mass", "density", "mu", "name"),
@@ -109,6 +111,7 @@ class BatchSpec:
     objects: tuple[ObjectSource, ...]
     seeds: tuple[int, ...]
     search: SearchSettings  # its seed is replaced by each job's
+    physics_check: int = 0  # each job's best N grasps held in MuJoCo (rows' `physics`, `physics_slip`)
 
     def jobs(self) -> list[Job]:
         """hands × objects × seeds, hand-major (a worker mostly meets the hands it has loaded)."""
@@ -124,6 +127,7 @@ class BatchSpec:
             "objects": [asdict(o) for o in self.objects],
             "seeds": list(self.seeds),
             "search": search,
+            "physics_check": self.physics_check,
         }
         return cast(dict[str, Any], json.loads(json.dumps(settings)))
 
@@ -172,7 +176,13 @@ def parse_spec(data: dict[str, Any], base: Path) -> BatchSpec:
             f"{MAX_JOBS}; split the batch",
             field="seeds",
         )
-    return BatchSpec(output, fmt, hands, objects, seeds, _search(data.get("search", {})))
+    table = data.get("search", {})
+    physics = (
+        _int(table.get("physics_check", 0), "search.physics_check", 0, MAX_PHYSICS_CHECKS)
+        if isinstance(table, dict)
+        else 0
+    )
+    return BatchSpec(output, fmt, hands, objects, seeds, _search(table), physics)
 
 
 def _known(table: dict[str, Any], keys: tuple[str, ...], where: str) -> None:

@@ -6,6 +6,8 @@ empty clarabel solver cache (`app.core.gfo.socp`: a cached solver is updated in 
 answers then differ in the last digits with the jobs a worker happened to run before) and no cached contact
 scene (`app.core.contact.forget_scenes`: a scene's queries are warm-started from its earlier ones), so that a
 job's grasps depend on its hand, object and seed, not on the worker that runs it or what it ran before.
+With the spec's `physics_check`, the job's best grasps are then each held in MuJoCo (`app.sim.hold_test`, the
+grasp search's physics check: servos preloaded with the plan's torques × `GRIP`), their verdicts in the rows.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,7 +27,11 @@ from app.core.budget import Budget
 from app.core.contact import forget_scenes
 from app.core.errors import HandbenchError
 from app.core.gfo.socp import clear_cache
-from app.synthesis import search_grasps
+from app.core.hand import HandModel
+from app.core.objects import GraspObject
+from app.sim.hold import GRIP, HoldResult, hold_test
+from app.synthesis import Conditions, FoundGrasp, search_grasps
+from app.synthesis.checks import request as grasp_request
 
 
 @dataclass(frozen=True)
@@ -65,6 +72,11 @@ class JobRunner:
         cpu = time.process_time()
         try:
             result = search_grasps(hand, obj, settings, budget=budget)
+            held = (
+                []
+                if result.stopped == "cancelled"
+                else physics_check(hand, obj, result.grasps, settings.conditions, self.spec.physics_check)
+            )
         except HandbenchError as exc:  # a problem of this job's input: recorded, the batch goes on
             return JobResult(job, [], {"job": job.key, "grasps": 0, "stopped": "failed", "error": exc.message})
         finally:
@@ -80,7 +92,10 @@ class JobRunner:
             "elapsed": round(result.elapsed, 4),  # s, wall time of the search
             "cpu": round(time.process_time() - cpu, 4),  # s, CPU time of the worker process meanwhile
         }
-        return JobResult(job, [] if result.stopped == "cancelled" else result_rows(job, result, hand, mu), record)
+        if held:
+            record["held"] = sum(h.verdict == "held" for h in held)
+        rows = [] if result.stopped == "cancelled" else result_rows(job, result, hand, mu, held)
+        return JobResult(job, rows, record)
 
     def cancel(self) -> None:
         """Stop the running job at its next checkpoint, and every later one at once."""
@@ -88,3 +103,13 @@ class JobRunner:
             self._cancelled = True
             if self._budget is not None:
                 self._budget.cancel()
+
+
+def physics_check(
+    hand: HandModel, obj: GraspObject, grasps: Sequence[FoundGrasp], conditions: Conditions, n: int
+) -> list[HoldResult]:
+    """The best `n` grasps each held in MuJoCo as the grasp search's physics check holds them (servo, `GRIP`)."""
+    return [
+        hold_test(grasp_request(hand, obj, g.T_world_hand, g.q, conditions), g.plan, mode="servo", grip=GRIP)
+        for g in grasps[:n]
+    ]

@@ -172,6 +172,13 @@ def _options(spec: Any, settings: SimSettings, gravity: Any) -> None:
             f"integrator must be one of {', '.join(_INTEGRATORS)} and cone one of {', '.join(_CONES)}; "
             f"got {settings.integrator!r}, {settings.cone!r}"
         )
+    if settings.contact_condim not in (3, 4) or not (
+        np.isfinite(settings.torsional_friction) and settings.torsional_friction >= 0
+    ):
+        raise InvalidInputError(
+            f"contact_condim must be 3 or 4 and torsional_friction a length >= 0 m; got {settings.contact_condim}, "
+            f"{settings.torsional_friction}"
+        )
     opt.integrator = _INTEGRATORS[settings.integrator]
     opt.cone = _CONES[settings.cone]
     opt.impratio = settings.impratio
@@ -215,9 +222,11 @@ def _hand_bodies(
                     solref_limit=list(settings.limit_solref),
                     solimp_limit=list(settings.limit_solimp),
                     damping=settings.joint_damping,
+                    actgravcomp=settings.gravity_compensation,
                 )
             stack.append(j.child)
     for link, body in bodies.items():
+        body.gravcomp = 1.0 if settings.gravity_compensation and link != doc.root_link else 0.0
         inertial = doc.inertials.get(link)
         mass = inertial.mass if inertial is not None else 0.0
         moving = link in jointed  # MuJoCo needs mass on a body with a joint (a fixed child may have none)
@@ -342,11 +351,11 @@ def _object(spec: Any, obj: GraspObject, settings: SimSettings, warnings: list[s
         np.eye(4),
         contype=1,
         conaffinity=1,
-        condim=3,
+        condim=settings.contact_condim,  # MuJoCo takes the larger condim of a pair: the object's decides
         margin=0.0,
         solref=list(settings.contact_solref),
         solimp=list(settings.contact_solimp),
-        friction=[obj.mu, 0.0, 0.0],
+        friction=[obj.mu, settings.torsional_friction, 0.0],
     )
 
 

@@ -39,6 +39,12 @@ class SimSettings:
     """Constraint-solver tolerance."""
     noslip_iterations: int = 0
     """Extra noslip iterations (0: off, MuJoCo's default)."""
+    contact_condim: int = 3
+    """MuJoCo condim of the hand–object contacts: 3 (point contacts with friction) or 4 (soft finger: also
+    torsional friction about the normal, `torsional_friction`)."""
+    torsional_friction: float = 0.0
+    """m, MuJoCo's torsional friction coefficient (condim 4): the largest moment about the normal is this × the
+    normal force (a pressure patch of radius a at friction μ: (2/3) μ a)."""
     contact_solref: tuple[float, float] = (0.004, 1.0)
     """(time constant s, damping ratio) of every hand–object contact."""
     contact_solimp: tuple[float, float, float, float, float] = (0.99, 0.999, 0.001, 0.5, 2.0)
@@ -58,6 +64,11 @@ class SimSettings:
     """N·m·s/rad viscous damping on every hand joint (0: none, as in the static model)."""
     default_torque_limit: float = DEFAULT_TORQUE_LIMIT
     """N·m for a motor whose limit is unknown (the result's warnings say which joints used it)."""
+    gravity_compensation: bool = False
+    """The actuators carry the hand's own weight (MuJoCo `gravcomp` on every hand link, through the actuators:
+    `actuatorgravcomp`, so it counts against their force limits), as a geared servo hand's own stiffness does;
+    False: the servos' kp alone holds the fingers up (dhmn5's abduction servos sag 0.05 rad under the fingers'
+    weight, taking a pinched pencil 7 mm down with them)."""
     hand_collisions: bool = False
     """Collide hand links with each other (False: only hand–object and palm–object contacts)."""
     max_steps: int = 200_000

@@ -91,6 +91,7 @@ def _error(data: dict, tmp_path: Path) -> HandbenchError:
         ({"search": SEARCH | {"margin": 0.5}}, "search.margin", "margin λ must be >= 1"),
         ({"search": SEARCH | {"fingers": ["thumb", "pinky"]}}, "search.fingers", "finger 'thumb' not found"),
         ({"search": SEARCH | {"budget": 3}}, "search.budget", "unknown key 'budget' in search"),
+        ({"search": SEARCH | {"physics_check": 11}}, "search.physics_check", "from 0 to 10"),
     ],
 )
 def test_spec_errors_name_their_field(tmp_path, change, field, words) -> None:
@@ -198,6 +199,43 @@ def test_every_row_rechecked_from_the_file_alone(local_run) -> None:
         assert r["metric"] == r["epsilon"]  # the default metric
         if r["force_closure"]:
             assert r["epsilon"] > 0
+
+
+def test_a_row_s_physics_verdict_is_hold_test_on_the_grasp_rebuilt_from_the_file(tmp_path) -> None:
+    """`physics_check = 2`: the best two grasps of the job carry a verdict and a slip, the others none; each equals
+    `app.sim.hold_test` (servo, the grip factor) run here on the grasp rebuilt from the file alone (hand, object
+    and load case from its recorded settings, T and q from the row, the plan re-made by the pipeline)."""
+    from app.core.contact import forget_scenes
+    from app.core.gfo.socp import clear_cache
+    from app.core.plan import plan_grasp
+    from app.sim.hold import GRIP, hold_test
+    from app.synthesis import Conditions
+    from app.synthesis.checks import request as grasp_request
+
+    out = tmp_path / "held.jsonl"
+    spec = {**small_spec(out, max_candidates=24), "hands": ["tri8"], "objects": ["sphere60"]}
+    spec["search"] = spec["search"] | {"physics_check": 2}
+    summary = run_batch(spec, workers=1)
+    assert summary.status == "done"
+    rows, head = read_results(out)
+    assert len(rows) >= 3 and head["settings"]["physics_check"] == 2
+    loader = Loader(*sources(head["settings"]))
+    c = head["settings"]["search"]["conditions"]
+    conditions = Conditions(mu=c["mu"], gravity=tuple(c["gravity"]), margin=c["margin"])
+    for r in rows:
+        if r["rank"] > 2:
+            assert r["physics"] is None and r["physics_slip"] is None
+            continue
+        hand, obj = loader.hand(r["hand"]), loader.object(r["object"])
+        q = np.array([r["q"][n] for n in hand.actuated_names])
+        request = grasp_request(hand, obj, np.array(r["T_world_hand"]).reshape(4, 4), q, conditions)
+        clear_cache()  # as the worker does: a warm solver's last digits depend on what it solved before, and a
+        forget_scenes()  # 1 s of contact dynamics turns them into ~2 % of the slip (the verdict is the same)
+        again = hold_test(request, plan_grasp(request), mode="servo", grip=GRIP)
+        assert r["physics"] == again.verdict and r["physics_slip"] == pytest.approx(again.slip, rel=1e-6, abs=1e-9)
+    verdicts = [r["physics"] for r in rows if r["rank"] <= 2]
+    assert verdicts == ["held", "held"], verdicts  # tri8's best grasps hold (README, the physics check)
+    assert read_done(out)["tri8/sphere60/0"]["held"] == 2
 
 
 def test_parquet_is_readable_by_pyarrow_with_the_settings(local_run) -> None:

@@ -29,7 +29,7 @@ ALLOWED = {
     "sim": {"core", "sim"},  # the simulation engine needs the core only
     "design": {"core", "design"},  # linkage design optimisation: pure numerics on the core, no storage
     "synthesis": {"core", "synthesis"},  # the grasp search sits on the core alone (issue 15): no storage either
-    "batch": {"core", "storage", "synthesis", "batch"},  # batches run the search on hands from files (issue 15)
+    "batch": {"core", "storage", "sim", "synthesis", "batch"},  # the search on hands from files, its physics check
 }
 NO_WEB = {"core", "storage", *JOB_PARTS}  # parts that must not import a web package either
 

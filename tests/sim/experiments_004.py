@@ -13,7 +13,7 @@ controller reads it (pads above the noise floor).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,7 +37,13 @@ LIFT_AT = {"bottle": 6.0, "pencil": 3.0}  # s: the hand closes (holder on, no gr
 AFTER_LIFT = 1.5  # s simulated after the lift
 GRAVITY_RAMP = 0.2  # s
 WINDOW = 1.0  # s before the lift: the steady window
-SETTINGS = SimSettings(timestep=0.001)  # 1 ms: at the default 2 ms the bottle grasp chatters (README)
+TORSION = 0.0004  # m: (2/3) μ a for a pad pressed into a 3 mm radius patch at 004's f = 0.2
+SETTINGS = SimSettings(
+    timestep=0.001,  # at the default 2 ms the bottle grasp chatters (README)
+    gravity_compensation=True,  # geared servos hold the fingers' own weight (without: the pinch sags 7 mm)
+    contact_condim=4,  # soft-finger pads: torsional friction about each normal (without: the pencil pivots)
+    torsional_friction=TORSION,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,11 +79,16 @@ def run(
     settings: SimSettings | None = None,
     sensors: SensorSettings | None = None,
     release_at: float | None = None,
+    setpoint: float = 1.0,
+    position: tuple[float, float, float] | None = None,
 ) -> GraspRun:
-    """One of 004's experiments (preset "bottle" or "pencil") with `controller` ("cffca" or "pi")."""
+    """One of 004's experiments (preset "bottle" or "pencil") with `controller` ("cffca" or "pi"), regulating ΣF
+    to `setpoint` × F_q (004: 1); `position` (m, hand frame) moves the object from the preset's place."""
     hand = get_hand("dhmn5")
     p = grasp_preset(hand, preset)
+    p = p if position is None else replace(p, position=position)
     task = preset_task(p, release_at=release_at)
+    task = replace(task, target=task.target * setpoint)
     lift = LIFT_AT[preset] if lift_at is None else lift_at
     q0 = p.q_open(hand)
     result = simulate(
