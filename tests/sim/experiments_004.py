@@ -138,6 +138,9 @@ def _after(r: GraspRun) -> str:
     return f"slipped at {(e.slip_t or r.lift_at) - r.lift_at:.2f} s"
 
 
+SETPOINTS = (1.0, 1.5, 2.0, 2.5, 3.0)  # × F_q: the sweep for the smallest setpoint that holds after the lift
+
+
 def main() -> int:
     runs = [run(p, c) for p in ("bottle", "pencil") for c in ("cffca", "pi")]
     print("Document 004 on dhmn5, closed loop (holder until the lift, then gravity along −y)\n")
@@ -190,6 +193,13 @@ def main() -> int:
             print(f"- bottle / {r.controller}: F14 = {f14:.3f} N (004: 0)")
         else:
             print(f"- pencil / {r.controller}: F11 = {f11:.3f} N, F21 = {f21:.3f} N (004: F11 ≈ F21)")
+    print("\nHeld after the lift against the setpoint (× F_q; held: < 2 mm in the 1.5 s after the holder lets go)")
+    print("| experiment | controller | " + " | ".join(f"{k:g} × F_q" for k in SETPOINTS) + " |")
+    print("|---|---|" + "---|" * len(SETPOINTS))
+    for preset in ("bottle", "pencil"):
+        for controller in ("cffca", "pi"):
+            cells = [_after(run(preset, controller, setpoint=k)) for k in SETPOINTS]
+            print(f"| {preset} | {controller} | " + " | ".join(cells) + " |")
     return 0
 
 

@@ -162,3 +162,90 @@ def test_a_controller_without_sensor_sites_sees_no_pads():
 
     r = simulate(hand, None, servo_drive(hand, hand.q_neutral), 0.05, controller=Record(), static_plan=False)
     assert seen[0] == () and set(seen[1:]) == {0} and r.series.sensors.shape == (len(r.series.t), 0)
+
+
+# --- held after the lift (004's lifting condition Σ f F = G: the weight along every contact's tangent) ------------
+
+
+def _link_contacts(run: exp.GraspRun, t: float) -> dict[str, tuple[np.ndarray, float]]:
+    """Per hand link at time t: (its contacts' force-weighted mean normal, their normal force sum)."""
+    s = run.result.series
+    c = s.contacts
+    k = int(np.searchsorted(s.t, t))
+    out: dict[str, tuple[np.ndarray, float]] = {}
+    for link in {s.links[c.link[j]] for j in np.nonzero(c.sample == k)[0]}:
+        rows = np.nonzero((c.sample == k) & (np.array(s.links)[c.link] == link))[0]
+        fn = c.normal_force[rows]
+        n = (c.normal[rows] * fn[:, None]).sum(axis=0)
+        out[link] = (n / np.linalg.norm(n), float(fn.sum()))
+    return out
+
+
+def _pad(run: exp.GraspRun, link: str, t: float) -> float:
+    s = run.result.series
+    k = int(np.searchsorted(s.t, t))
+    return float(sum(f for n, f in zip(s.sensor_sites, s.sensor_force[k], strict=True) if n == f"{link}_sensor"))
+
+
+@pytest.fixture(scope="module")
+def pencil_lifted():
+    return exp.run("pencil", "cffca", lift_at=1.5, after=1.0)
+
+
+def test_the_pencil_pinch_is_opposed_within_the_friction_cone_on_both_pads(pencil_lifted):
+    """The preset puts the pencil where the precision closing meets it (tests/sim/pencil_pose.py): just before the
+    lift the thumb's and the index's contact normals are within the friction cone's half-angle atan(f) = 11.3° of
+    opposed (they were 44° apart), and each lies on its distal pad (the pad reads its link's whole contact force)."""
+    r, t = pencil_lifted, pencil_lifted.lift_at - 0.02
+    links = _link_contacts(r, t)
+    assert set(links) == {"thumb_distal", "index_distal"}, links
+    (n_t, f_t), (n_i, f_i) = links["thumb_distal"], links["index_distal"]
+    apart = np.degrees(np.arccos(np.clip(-n_t @ n_i, -1.0, 1.0)))
+    assert apart < np.degrees(np.arctan(0.2)), apart
+    for link, f in (("thumb_distal", f_t), ("index_distal", f_i)):
+        assert _pad(r, link, t) == pytest.approx(f, rel=1e-6), link
+
+
+def test_the_pencil_is_held_after_the_lift_at_004s_setpoint(pencil_lifted):
+    """At F_q (CFFCA: ΣF settles ~5 % above it, its completion zone) the pencil moves less than the slip threshold
+    in the 1 s after the holder lets go, and the pads still carry it (ΣF within 20 % of the steady value)."""
+    r = pencil_lifted
+    assert r.held and r.slip < 0.002, (r.held, r.slip)
+    s = r.result.series
+    end = s.sensor_force[-10:].sum(axis=1).mean()
+    assert end == pytest.approx(r.metrics.target + r.metrics.steady_error, rel=0.2)
+
+
+def test_f_q_leaves_no_margin_the_pi_at_exactly_f_q_drops_the_pencil():
+    """004's F_q = G / f is the lifting condition with equality: the PI, which settles on F_q itself (error ≈ 0),
+    loses the pencil once the holder lets go; 1.5 × F_q holds it."""
+    at = exp.run("pencil", "pi", lift_at=1.5, after=1.0)
+    assert abs(at.metrics.steady_error) < 0.01 * at.metrics.target
+    assert not at.held and at.slip > 0.02, (at.held, at.slip)
+    above = exp.run("pencil", "pi", lift_at=1.5, after=1.0, setpoint=1.5)
+    assert above.held and above.slip < 0.002, (above.held, above.slip)
+
+
+def test_the_bottle_rests_on_the_thumb_s_pad_and_holds_at_three_times_f_q_not_at_f_q():
+    """The preset's bottle (43, 0, 130) mm: the thumb's contact lies on its medial pad (the pad reads the link's
+    whole contact force; before, 1.56 of 3.24 N lay beside it); at F_q the bottle is dropped, at 3 × F_q — the
+    smallest setpoint measured to hold (README) — it moves less than the slip threshold."""
+    at = exp.run("bottle", "cffca", lift_at=4.0, after=1.0)
+    t = at.lift_at - 0.02
+    links = _link_contacts(at, t)
+    assert "thumb_medial" in links and _pad(at, "thumb_medial", t) == pytest.approx(links["thumb_medial"][1], rel=1e-6)
+    assert not at.held and at.slip > 0.02, (at.held, at.slip)
+    firm = exp.run("bottle", "cffca", lift_at=4.0, after=1.0, setpoint=3.0)
+    assert firm.held and firm.slip < 0.002, (firm.held, firm.slip)
+
+
+def test_the_pencil_preset_is_where_the_pinch_meets_it():
+    """tests/sim/pencil_pose.py recomputes the preset's pencil from the core's kinematics and collision shapes: the
+    axis where the precision closing brings both distal phalanges 2r apart (xz, within 0.2 mm of the preset's),
+    0.04 rad of closing from the open pose."""
+    from tests.sim.pencil_pose import pinch
+
+    found = pinch()
+    p = exp.grasp_preset(get_hand("dhmn5"), "pencil")
+    assert np.allclose(found.axis_xz, [p.position[0], p.position[2]], atol=2e-4), (found.axis_xz, p.position)
+    assert found.s == pytest.approx(0.04, abs=2e-3) and found.apart < 1.0
