@@ -8,7 +8,9 @@ The scenario (ours; 004 describes no fixture): the object starts at the preset's
 `SimSettings.fixture_solref`) and without gravity while the hand closes through its phases; at `lift_at` the holder
 lets go and gravity (along the preset's axis: −y, the object's axis, tangent to every contact) comes in over
 `GRAVITY_RAMP` s — the lift. Steady metrics are taken over the last `WINDOW` s before the lift, on ΣF as the
-controller reads it (pads above the noise floor).
+controller reads it (pads above the noise floor). Held after the lift: the object moves < 2 mm relative to the palm
+in the `AFTER_LIFT` s after it; the last table sweeps the setpoint (`SETPOINTS` × F_q) for the smallest that holds.
+The physics (`SETTINGS`): 1 ms steps, the hand's weight carried by its servos, soft-finger pads (README).
 """
 
 from __future__ import annotations
@@ -135,7 +137,7 @@ def _after(r: GraspRun) -> str:
         return f"held (moved {r.slip * 1e3:.1f} mm)"
     if e.drop_t is not None:
         return f"dropped at {e.drop_t - r.lift_at:.2f} s"
-    return f"slipped at {(e.slip_t or r.lift_at) - r.lift_at:.2f} s"
+    return f"slipped {r.slip * 1e3:.1f} mm (2 mm at {(e.slip_t or r.lift_at) - r.lift_at:.2f} s)"
 
 
 SETPOINTS = (1.0, 1.5, 2.0, 2.5, 3.0)  # × F_q: the sweep for the smallest setpoint that holds after the lift

@@ -2,7 +2,7 @@
 controller interface (a user's controller from the README, torque mode, bad commands), release.
 
 Bands are 004's (±0.03 N pencil, ±0.2 N bottle) and were measured here first (`python -m tests.sim.experiments_004`:
-steady amplitude 0.022 N pencil / 0.039 N bottle under the CFFCA, 0.012 / 0.010 N under the PI)."""
+steady amplitude 0.020 N pencil / 0.063 N bottle under the CFFCA, 0.015 / 0.020 N under the PI)."""
 
 from __future__ import annotations
 
