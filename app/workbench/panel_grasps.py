@@ -23,6 +23,7 @@ from app.workbench.guard import Guard
 MAX_ROWS = 20  # grasps listed at most
 DEFAULT_BUDGET_S = 2.0  # s, the search's time limit
 MAX_BUDGET_S = 30.0
+MAX_PHYSICS = 10  # grasps the physics check holds at most (as REST caps it)
 METRIC_LABELS = {"epsilon": "ε", "payload": "payload", "min_normal": "least ΣFn", "torque_margin": "torque margin"}
 
 
@@ -34,6 +35,7 @@ class GraspSearchInputs:
     budget: float  # s, the search's time limit
     fingers: tuple[str, ...] | None  # close only these; None: each preshape's own
     max_grasps: int = 10
+    physics_check: int = 0  # the best N grasps held in MuJoCo afterwards (app.sim.hold_test, the search's check)
 
 
 @dataclass(frozen=True)
@@ -44,11 +46,13 @@ class GraspRow:
     contacts: int
     payload: str  # e.g. "248 g", "unlimited", "–"
     torque_margin: float  # 1 − the largest motor's |τ| / τ_max (nan: unknown)
+    physics: str = ""  # the physics check's verdict in words ("held 0.3 mm"), "" when none ran
 
     def label(self, rank: int, selected: bool) -> str:
         margin = "–" if math.isnan(self.torque_margin) else f"{self.torque_margin:.0%}"
         mark = "▶ " if selected else ""
-        return f"{mark}#{rank} · {self.metric} · {self.contacts} contacts · {self.payload} · τ margin {margin}"
+        held = f" · {self.physics}" if self.physics else ""
+        return f"{mark}#{rank} · {self.metric} · {self.contacts} contacts · {self.payload} · τ margin {margin}{held}"
 
 
 class GraspsPanel:
@@ -57,6 +61,9 @@ class GraspsPanel:
         self.metric = gui.add_dropdown("Metric", tuple(METRICS), initial_value="epsilon")
         self.budget = gui.add_number("Budget (s)", DEFAULT_BUDGET_S, min=0.1, max=MAX_BUDGET_S, step=0.1)
         self.fingers = gui.add_text("Fingers", "", hint="comma-separated finger names; empty: every preshape's")
+        self.physics = gui.add_number(
+            "Physics check", 0, min=0, max=MAX_PHYSICS, step=1, hint="hold the best N in MuJoCo for 1 s (0: none)"
+        )
         self.find = gui.add_button("Find grasps", icon=viser.Icon.SEARCH)
         self.stop = gui.add_button("Stop search", visible=False)
         self.progress = gui.add_progress_bar(0.0, visible=False)
@@ -88,10 +95,16 @@ class GraspsPanel:
         """The metric, budget (s) and fingers; InvalidInputError naming a bad field."""
         with self._guard.lock:
             metric, budget, text = self.metric.value, float(self.budget.value), self.fingers.value.strip()
+            physics = float(self.physics.value)
         if not (math.isfinite(budget) and 0 < budget <= MAX_BUDGET_S):
             raise InvalidInputError(f"the budget must be in (0, {MAX_BUDGET_S:g}] s, got {budget:g}", field="budget")
+        if not (physics == int(physics) and 0 <= physics <= MAX_PHYSICS):
+            raise InvalidInputError(
+                f"the physics check takes a whole number of grasps from 0 to {MAX_PHYSICS}, got {physics:g}",
+                field="physics",
+            )
         fingers = tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
-        return GraspSearchInputs(metric, budget, fingers)
+        return GraspSearchInputs(metric, budget, fingers, physics_check=int(physics))
 
     def show_running(self, fraction: float | None) -> None:
         """The progress bar at `fraction` (0–1) while a search runs; None hides it."""

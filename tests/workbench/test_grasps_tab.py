@@ -132,3 +132,28 @@ def test_stop_ends_a_running_search_and_keeps_what_it_found(session) -> None:
     rows, _, message = view.grasp_lists[-1]
     assert message.startswith("Stopped:") and len(rows) == len(grasps_actions.found(s).grasps)
     assert view.grasp_progress[-1] is None
+
+
+def test_the_physics_check_labels_the_best_rows_with_hold_test_s_verdict(session, library) -> None:
+    """Physics check 2: while it runs the tab says so; then the best two rows carry the verdict and slip of
+    `app.sim.hold_test` (servo, the grip factor) on the same grasp, run here, and the other rows carry none."""
+    from app.sim.hold import GRIP, hold_test
+    from app.synthesis.checks import request as grasp_request
+
+    s, view = session("tiny3")
+    view.grasp_inputs = GraspSearchInputs("epsilon", 5.0, None, physics_check=2)
+    s.request_action("find_grasps")
+    settle(s)
+    rows, _, message = view.grasp_lists[-1]
+    state = grasps_actions.found(s)
+    assert len(rows) >= 3 and "grasps from" in message, message
+    assert any("Holding grasp 2 in MuJoCo" in m for _, _, m in view.grasp_lists)
+    hand = library.get_hand("tiny3")
+    conditions = grasps_actions.Conditions(gravity=state.settings.gravity, margin=state.settings.margin)
+    for r, g in zip(rows[:2], state.grasps[:2], strict=True):
+        again = hold_test(
+            grasp_request(hand, state.obj, g.T_world_hand, g.q, conditions), g.plan, mode="servo", grip=GRIP
+        )
+        assert r.physics == f"{again.verdict} {again.slip * 1e3:.1f} mm", (r.physics, again.verdict, again.slip)
+        assert r.physics in r.label(1, False)
+    assert all(r.physics == "" for r in rows[2:])

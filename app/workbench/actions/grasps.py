@@ -25,7 +25,9 @@ from app.core.errors import HandbenchError
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.rotations import wxyz_from_matrices
+from app.sim.hold import GRIP, HoldResult, hold_test
 from app.synthesis import Conditions, FoundGrasp, SearchProgress, SearchResult, SearchSettings, search_grasps
+from app.synthesis.checks import request as grasp_request
 from app.synthesis.grasp_json import GraspList
 from app.synthesis.palm import palm_frames
 from app.workbench.jobs import Job
@@ -64,8 +66,8 @@ def found(session: Session) -> Found:
         return _found.setdefault(session, Found())
 
 
-def row(g: FoundGrasp, metric: str) -> GraspRow:
-    """What the list shows of `g`."""
+def row(g: FoundGrasp, metric: str, held: HoldResult | None = None) -> GraspRow:
+    """What the list shows of `g` (with its physics check's verdict, if one ran)."""
     plan = g.plan
     payload = "–"
     if plan.payload is not None:
@@ -79,7 +81,10 @@ def row(g: FoundGrasp, metric: str) -> GraspRow:
         value = f"ΣFn {-g.metric:.3g} N"
     elif metric == "payload" and math.isfinite(g.metric):
         value = f"payload {g.metric:.3g} N"
-    return GraspRow(value, len(plan.contacts), payload, margin)
+    physics = "" if held is None else held.verdict
+    if held is not None and math.isfinite(held.slip):
+        physics += f" {held.slip * 1e3:.1f} mm"
+    return GraspRow(value, len(plan.contacts), payload, margin, physics)
 
 
 def find_grasps(session: Session, hand: HandModel, _: Any) -> None:
@@ -112,7 +117,7 @@ def find_grasps(session: Session, hand: HandModel, _: Any) -> None:
     session.view.show_grasps([], None, "Searching…")
     session.view.show_grasp_progress(0.0)
 
-    def run() -> SearchResult:
+    def run() -> tuple[SearchResult, list[HoldResult]]:
         job = current()  # the worker's budget: Stop, a newer search or a closed tab cancels it
         budget = Budget(s.time_limit, what="the grasp search")
         shown: list[tuple[int, ...]] = [()]
@@ -130,13 +135,22 @@ def find_grasps(session: Session, hand: HandModel, _: Any) -> None:
                 rows = [row(g, s.metric) for g in p.grasps]
                 session.view.show_grasps(rows, None, f"Searching… {p.candidates_checked} candidates checked")
 
-        return search_grasps(hand, obj, s, progress=progress, budget=budget)
+        result = search_grasps(hand, obj, s, progress=progress, budget=budget)
+        held = []
+        for k, g in enumerate(result.grasps[: asked.physics_check]):
+            session.view.show_grasps(
+                [row(x, s.metric) for x in result.grasps], None, f"Holding grasp {k + 1} in MuJoCo for 1 s…"
+            )
+            request = grasp_request(hand, obj, g.T_world_hand, g.q, s.conditions)
+            held.append(hold_test(request, g.plan, mode="servo", grip=GRIP))
+        return result, held
 
-    def apply(result: SearchResult) -> None:
+    def apply(found_held: tuple[SearchResult, list[HoldResult]]) -> None:
+        result, held = found_held
         with state.lock:
             state.grasps = result.grasps
         session.view.show_grasp_progress(None)
-        rows = [row(g, s.metric) for g in result.grasps]
+        rows = [row(g, s.metric, held[i] if i < len(held) else None) for i, g in enumerate(result.grasps)]
         session.view.show_grasps(rows, None, summary(result))
 
     def fail(exc: Exception) -> None:
