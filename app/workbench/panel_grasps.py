@@ -51,8 +51,8 @@ class GraspRow:
     def label(self, rank: int, selected: bool) -> str:
         margin = "–" if math.isnan(self.torque_margin) else f"{self.torque_margin:.0%}"
         mark = "▶ " if selected else ""
-        held = f" · {self.physics}" if self.physics else ""
-        return f"{mark}#{rank} · {self.metric} · {self.contacts} contacts · {self.payload} · τ margin {margin}{held}"
+        held = f"{self.physics} · " if self.physics else ""  # first: the row is clipped at the panel's edge
+        return f"{mark}#{rank} · {held}{self.metric} · {self.contacts} contacts · {self.payload} · τ {margin}"
 
 
 class GraspsPanel:

@@ -19,6 +19,7 @@ from app.synthesis.ranking import significant
 from tests.browser.test_workbench_browser import (
     HAND,
     PATIENCE_MS,
+    control,
     open_workbench,
     pick,
     sessions,
@@ -126,4 +127,28 @@ def test_dhmn5_on_its_bottle_shows_its_best_grasp(context: Any, live_server: str
     assert state["object"] == "bottle" and state["status"] == "feasible"
     assert state["total_normal_force"] == pytest.approx(best["plan"]["total_normal_force"], abs=1e-6)
     page.screenshot(path=str(SHOTS / "grasps-dhmn5-bottle.png"))
+    page.close()
+
+
+def test_the_physics_check_labels_the_best_rows(context: Any, live_server: str) -> None:
+    """Physics check 2 on tri8's sphere: the best two rows start with the hold test's verdict and slip (held /
+    slipped / dropped, mm), the third has none."""
+    page, session_id = open_workbench(context, live_server)
+    pick(page, "Hand", HAND)
+    wait_for_hand(page, HAND)
+    wait_until(lambda: sessions(live_server)[session_id]["passes"] > 0, what="the first pass")
+    page.get_by_role("tab", name="Grasps").click()
+    physics = control(page, "Physics check")
+    physics.fill("2")
+    physics.evaluate("e => e.blur()")
+    page.wait_for_timeout(300)  # the number reaches the server
+    page.get_by_role("button", name="Find grasps").click()
+    page.get_by_text(re.compile(r"grasps from \d+ candidates")).wait_for(timeout=PATIENCE_MS)
+    wait_until(lambda: not sessions(live_server)[session_id]["busy"], what="the search and its check to end")
+    rows = page.get_by_role("button", name=re.compile(r"^(▶ )?#\d+ · "))
+    assert rows.count() >= 3
+    verdict = re.compile(r"^(▶ )?#\d+ · (held|slipped|dropped) \d+\.\d mm · ε ")
+    assert verdict.search(rows.nth(0).inner_text()) and verdict.search(rows.nth(1).inner_text())
+    assert not verdict.search(rows.nth(2).inner_text())
+    page.screenshot(path=str(SHOTS / "grasps-tri8-physics.png"))
     page.close()
