@@ -264,17 +264,22 @@ def _sensor(h: Hand, sg: Seg, k: int) -> str:
 
 
 def _bottle(h: Hand, d: SimpleNamespace, q_open: dict) -> None:
-    """004's bottle across the palm on the metacarpals: a power grasp, weight tangent to the contacts."""
+    """004's bottle across the palm in front of the fingers: a power grasp, weight tangent to the contacts."""
     r_mc, fric = d.r_mc, d.fric
     bd, bh = d.bottle
     b_gap = h.p(
         "bottle clearance in front of the metacarpals (open pose)",
-        0.8,
+        2.5,
         "mm",
-        "assumed: the bottle rests on the metacarpals, inside the 1 mm contact band (a power grasp loads the palm)",
+        "chosen (issue 17) by a closed-loop sweep (README 'Closed-loop control'): the CFFCA's thumb meets the bottle "
+        "on its medial pad and the fingers wrap it with medial and proximal phalanges; at 0.8 mm (before) the "
+        "thumb's contact lay beside its pad; nearer, the bottle penetrates the fingers at the open pose",
     )
     z_b = h.p(
-        "bottle axis height", 120, "mm", "assumed: in front of the MP joints / proximal phalanges, above the open thumb"
+        "bottle axis height",
+        130,
+        "mm",
+        "chosen with the clearance (was 120 mm, at the MP level): the proximal–medial level, above the open thumb",
     )
     x_b = r_mc + bd / 2 + b_gap
     h.add_preset(
@@ -286,9 +291,9 @@ def _bottle(h: Hand, d: SimpleNamespace, q_open: dict) -> None:
         rot_x(math.pi / 2),
         q_open,
         NAMES,
-        "004's empty plastic bottle, power grasp: axis along y across the palm, touching the metacarpals "
-        "at the MP level, above the open thumb; fingers 2–5 wrap it from above (MP, then PIP, then DIP), the "
-        "thumb from below and in front. Load case: 004's lifting condition Σ f·F_ij = G — the bottle "
+        "004's empty plastic bottle, power grasp: axis along y across the palm, 2.5 mm in front of the "
+        "metacarpals at the proximal–medial level, above the open thumb; fingers 2–5 wrap it from above (MP, then "
+        "PIP, then DIP), the thumb from below and in front, meeting it on its medial pad. Load case: 004's lifting condition Σ f·F_ij = G — the bottle "
         "stands upright, thumb up (gravity along −y, tangent to every contact), f = 0.2.",
         mu=fric,
         gravity=(0.0, -G, 0.0),
@@ -303,7 +308,14 @@ def _pencil(h: Hand, d: SimpleNamespace, q_open: dict) -> None:
         "found once by a numerical search over the thumb and index joints (fingertip-sphere centres "
         "2·8.5 + 6.5 mm apart, pads facing the pencil within 37°, posture close to a relaxed pinch), rounded"
     )
-    pen_c = h.p("pencil centre at the thumb–index pinch", [112.5, 38.6, 187.5], "mm", srch)
+    pen_c = h.p(
+        "pencil centre at the thumb–index pinch",
+        [110.78, 38.6, 184.83],
+        "mm",
+        "computed (issue 17, `python -m tests.sim.pencil_pose`): where closing every thumb and index flexion joint "
+        "at one rate (the closed loop's precision strategy) brings both distal phalanges 2r apart across the axis, "
+        "so their contact normals are opposed (was [112.5, 38.6, 187.5] mm: 44° from opposed in the closed loop)",
+    )
     pinch = h.p(
         "pinch pose: thumb CMC, MP, PIP, DIP; index CMC, MP, PIP, DIP",
         [-2.3, 30.4, 11.7, 11.2, 1.3, 29.2, 20.0, 13.5],
@@ -311,10 +323,17 @@ def _pencil(h: Hand, d: SimpleNamespace, q_open: dict) -> None:
         srch + "; the test checks the contact",
     )
     back = h.p("pencil pre-grasp: MP opened from the pinch pose by", 12, "deg", "assumed")
+    ahead = h.p(
+        "pencil open pose: that pre-grasp closed along every flexion joint by",
+        4.4233,
+        "deg",
+        "chosen (issue 17): the closed loop's pinch (above) lies 0.04 rad ahead, so the static closing meets the "
+        "pencil within 5° of opposed too",
+    )
     pen_q = dict(q_open)
     for fn, vals in (("thumb", pinch[:4]), ("index", pinch[4:])):
         for jn, v in zip(JOINTS, vals, strict=True):
-            pen_q[f"{fn}_{jn}"] = v - (back if jn == "mp" else 0.0)
+            pen_q[f"{fn}_{jn}"] = v - (back if jn == "mp" else 0.0) + (ahead if jn != "cmc" else 0.0)
     h.add_preset(
         "pencil",
         "cylinder",
@@ -324,9 +343,9 @@ def _pencil(h: Hand, d: SimpleNamespace, q_open: dict) -> None:
         rot_x(math.pi / 2),
         pen_q,
         ["thumb", "index"],
-        "004's pencil, thumb–index precision grasp: pencil axis along y where the thumb and index "
-        "fingertips meet in a relaxed pinch (thumb MP ≈30°, index MP ≈29°); the open pose backs both MP "
-        "joints off by 12°, the other fingers stay straight; closing MP brings both fingertip pads onto it. "
+        "004's pencil, thumb–index precision grasp: pencil axis along y where closing every thumb and index "
+        "flexion joint at one rate brings both distal pads onto it with opposed normals "
+        "(tests/sim/pencil_pose.py); the open pose is 0.04 rad short of that pinch, the other fingers stay straight. "
         "Load case: 004's Σ f·F = G with f = 0.2 — pencil upright, weight along −y, held by friction.",
         mu=fric,
         gravity=(0.0, -G, 0.0),
