@@ -293,8 +293,9 @@ def _bottle(h: Hand, d: SimpleNamespace, q_open: dict) -> None:
         NAMES,
         "004's empty plastic bottle, power grasp: axis along y across the palm, 2.5 mm in front of the "
         "metacarpals at the proximal–medial level, above the open thumb; fingers 2–5 wrap it from above (MP, then "
-        "PIP, then DIP), the thumb from below and in front, meeting it on its medial pad. Load case: 004's lifting condition Σ f·F_ij = G — the bottle "
-        "stands upright, thumb up (gravity along −y, tangent to every contact), f = 0.2.",
+        "PIP, then DIP), the thumb from below and in front, meeting it on its medial pad. Load case: 004's "
+        "lifting condition Σ f·F_ij = G — the bottle stands upright, thumb up (gravity along −y, tangent to every "
+        "contact), f = 0.2.",
         mu=fric,
         gravity=(0.0, -G, 0.0),
     )
