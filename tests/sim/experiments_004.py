@@ -8,12 +8,14 @@ The scenario (ours; 004 describes no fixture): the object starts at the preset's
 `SimSettings.fixture_solref`) and without gravity while the hand closes through its phases; at `lift_at` the holder
 lets go and gravity (along the preset's axis: −y, the object's axis, tangent to every contact) comes in over
 `GRAVITY_RAMP` s — the lift. Steady metrics are taken over the last `WINDOW` s before the lift, on ΣF as the
-controller reads it (pads above the noise floor).
+controller reads it (pads above the noise floor). Held after the lift: the object moves < 2 mm relative to the palm
+in the `AFTER_LIFT` s after it; the last table sweeps the setpoint (`SETPOINTS` × F_q) for the smallest that holds.
+The physics (`SETTINGS`): 1 ms steps, the hand's weight carried by its servos, soft-finger pads (README).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,7 +39,13 @@ LIFT_AT = {"bottle": 6.0, "pencil": 3.0}  # s: the hand closes (holder on, no gr
 AFTER_LIFT = 1.5  # s simulated after the lift
 GRAVITY_RAMP = 0.2  # s
 WINDOW = 1.0  # s before the lift: the steady window
-SETTINGS = SimSettings(timestep=0.001)  # 1 ms: at the default 2 ms the bottle grasp chatters (README)
+TORSION = 0.0004  # m: (2/3) μ a for a pad pressed into a 3 mm radius patch at 004's f = 0.2
+SETTINGS = SimSettings(
+    timestep=0.001,  # at the default 2 ms the bottle grasp chatters (README)
+    gravity_compensation=True,  # geared servos hold the fingers' own weight (without: the pinch sags 7 mm)
+    contact_condim=4,  # soft-finger pads: torsional friction about each normal (without: the pencil pivots)
+    torsional_friction=TORSION,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,11 +81,16 @@ def run(
     settings: SimSettings | None = None,
     sensors: SensorSettings | None = None,
     release_at: float | None = None,
+    setpoint: float = 1.0,
+    position: tuple[float, float, float] | None = None,
 ) -> GraspRun:
-    """One of 004's experiments (preset "bottle" or "pencil") with `controller` ("cffca" or "pi")."""
+    """One of 004's experiments (preset "bottle" or "pencil") with `controller` ("cffca" or "pi"), regulating ΣF
+    to `setpoint` × F_q (004: 1); `position` (m, hand frame) moves the object from the preset's place."""
     hand = get_hand("dhmn5")
     p = grasp_preset(hand, preset)
+    p = p if position is None else replace(p, position=position)
     task = preset_task(p, release_at=release_at)
+    task = replace(task, target=task.target * setpoint)
     lift = LIFT_AT[preset] if lift_at is None else lift_at
     q0 = p.q_open(hand)
     result = simulate(
@@ -124,7 +137,10 @@ def _after(r: GraspRun) -> str:
         return f"held (moved {r.slip * 1e3:.1f} mm)"
     if e.drop_t is not None:
         return f"dropped at {e.drop_t - r.lift_at:.2f} s"
-    return f"slipped at {(e.slip_t or r.lift_at) - r.lift_at:.2f} s"
+    return f"slipped {r.slip * 1e3:.1f} mm (2 mm at {(e.slip_t or r.lift_at) - r.lift_at:.2f} s)"
+
+
+SETPOINTS = (1.0, 1.5, 2.0, 2.5, 3.0)  # × F_q: the sweep for the smallest setpoint that holds after the lift
 
 
 def main() -> int:
@@ -179,6 +195,13 @@ def main() -> int:
             print(f"- bottle / {r.controller}: F14 = {f14:.3f} N (004: 0)")
         else:
             print(f"- pencil / {r.controller}: F11 = {f11:.3f} N, F21 = {f21:.3f} N (004: F11 ≈ F21)")
+    print("\nHeld after the lift against the setpoint (× F_q; held: < 2 mm in the 1.5 s after the holder lets go)")
+    print("| experiment | controller | " + " | ".join(f"{k:g} × F_q" for k in SETPOINTS) + " |")
+    print("|---|---|" + "---|" * len(SETPOINTS))
+    for preset in ("bottle", "pencil"):
+        for controller in ("cffca", "pi"):
+            cells = [_after(run(preset, controller, setpoint=k)) for k in SETPOINTS]
+            print(f"| {preset} | {controller} | " + " | ".join(cells) + " |")
     return 0
 
 
