@@ -14,6 +14,9 @@ from pydantic import Field
 from app.api.errors import ErrorDetail
 from app.api.schemas import MAX_FINGERS, Finite, Friction, In, JointValues, Name, ObjectSpec, Out, Pose, Vec3, Wrench
 from app.core import defaults
+from app.sim.cffca import CffcaParams, PiParams
+from app.sim.control import DEFAULT_RATE
+from app.sim.sensors import SensorSettings
 
 MAX_DURATION = 30.0  # s of simulated time per run
 MAX_STEPS = 60_000  # steps per run (duration / dt)
@@ -108,7 +111,7 @@ class ForceControllerBase(In):
         "than two fingers",
     )
     rate: float = Field(
-        default=100.0, gt=0, le=1000.0, allow_inf_nan=False, description="Hz, controller calls (<= 1 / dt)"
+        default=DEFAULT_RATE, gt=0, le=1000.0, allow_inf_nan=False, description="Hz, controller calls (<= 1 / dt)"
     )
     release_at: float | None = Field(
         default=None,
@@ -123,18 +126,24 @@ class CffcaController(ForceControllerBase):
     """Document 004's CFFCA: our fuzzy reading of its printed rules (README "Closed-loop control")."""
 
     kind: Literal["cffca"] = Field(description="004's contact force feedback control")
-    speed: float = Field(default=0.5, gt=0, le=10.0, allow_inf_nan=False, description="rad/s, servo speed forward")
+    speed: float = Field(
+        default=CffcaParams.speed, gt=0, le=10.0, allow_inf_nan=False, description="rad/s, servo speed forward"
+    )
     slow: float = Field(
-        default=0.1, gt=0, le=1.0, allow_inf_nan=False, description="fraction of speed, −0.5 ≤ ΔF/F_q < 0"
+        default=CffcaParams.slow, gt=0, le=1.0, allow_inf_nan=False, description="fraction of speed, −0.5 ≤ ΔF/F_q < 0"
     )
     reverse: float = Field(
-        default=0.1, gt=0, le=1.0, allow_inf_nan=False, description="fraction of speed back, ΔF > 0.1 F_q"
+        default=CffcaParams.reverse,
+        gt=0,
+        le=1.0,
+        allow_inf_nan=False,
+        description="fraction of speed back, ΔF > 0.1 F_q",
     )
     blend: float = Field(
-        default=0.04, gt=0, le=0.1, allow_inf_nan=False, description="membership ramp width (units of F_q)"
+        default=CffcaParams.blend, gt=0, le=0.1, allow_inf_nan=False, description="membership ramp width (units of F_q)"
     )
     ec_gain: float = Field(
-        default=0.0, ge=0, le=10.0, allow_inf_nan=False, description="s, e + ec_gain·ec (0: as printed)"
+        default=CffcaParams.ec_gain, ge=0, le=10.0, allow_inf_nan=False, description="s, e + ec_gain·ec (0: as printed)"
     )
 
 
@@ -142,11 +151,11 @@ class PiController(ForceControllerBase):
     """The PI baseline on the same setpoint, joints and speed limit."""
 
     kind: Literal["pi"] = Field(description="PI force control")
-    speed: float = Field(default=0.5, gt=0, le=10.0, allow_inf_nan=False, description="rad/s, speed limit")
+    speed: float = Field(default=PiParams.speed, gt=0, le=10.0, allow_inf_nan=False, description="rad/s, speed limit")
     ki: float = Field(
-        default=1.0, gt=0, le=100.0, allow_inf_nan=False, description="integral gain (speed fraction per e)"
+        default=PiParams.ki, gt=0, le=100.0, allow_inf_nan=False, description="integral gain (speed fraction per e)"
     )
-    kp: float = Field(default=0.0, ge=0, le=1.0, allow_inf_nan=False, description="rad per unit e = ΔF / F_q")
+    kp: float = Field(default=PiParams.kp, ge=0, le=1.0, allow_inf_nan=False, description="rad per unit e = ΔF / F_q")
 
 
 ControllerSpec = Annotated[NoController | CffcaController | PiController, Field(discriminator="kind")]
@@ -155,16 +164,24 @@ ControllerSpec = Annotated[NoController | CffcaController | PiController, Field(
 class SensorsIn(In):
     """The pads at the hand's sensor sites (app.sim.sensors; document 004 states none of these: assumed)."""
 
-    range: float = Field(default=10.0, gt=0, le=1000.0, allow_inf_nan=False, description="N, full scale")
-    resolution: float = Field(
-        default=10.0 / 4096, ge=0, le=1000.0, allow_inf_nan=False, description="N, quantisation step"
+    range: float = Field(
+        default=SensorSettings.range, gt=0, le=1000.0, allow_inf_nan=False, description="N, full scale"
     )
-    noise: float = Field(default=0.002, ge=0, le=1000.0, allow_inf_nan=False, description="N, noise standard deviation")
-    sample_rate: float = Field(default=100.0, gt=0, le=1000.0, allow_inf_nan=False, description="Hz (<= 1 / dt)")
-    latency: float = Field(default=0.01, ge=0, le=1.0, allow_inf_nan=False, description="s, sample to controller")
-    seed: int = Field(default=0, ge=0, le=2**31 - 1, description="noise seed")
+    resolution: float = Field(
+        default=SensorSettings.resolution, ge=0, le=1000.0, allow_inf_nan=False, description="N, quantisation step"
+    )
+    noise: float = Field(
+        default=SensorSettings.noise, ge=0, le=1000.0, allow_inf_nan=False, description="N, noise standard deviation"
+    )
+    sample_rate: float = Field(
+        default=SensorSettings.sample_rate, gt=0, le=1000.0, allow_inf_nan=False, description="Hz (<= 1 / dt)"
+    )
+    latency: float = Field(
+        default=SensorSettings.latency, ge=0, le=1.0, allow_inf_nan=False, description="s, sample to controller"
+    )
+    seed: int = Field(default=SensorSettings.seed, ge=0, le=2**31 - 1, description="noise seed")
     pad_half_size: Annotated[list[Annotated[float, Field(gt=0, le=0.1)]], Field(min_length=3, max_length=3)] = Field(
-        default_factory=lambda: [0.024, 0.009, 0.005],
+        default_factory=lambda: list(SensorSettings.pad_half_size),
         description="m, pad box half-extents in the site frame (sites may declare their own `size`)",
     )
 

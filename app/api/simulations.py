@@ -40,7 +40,8 @@ from app.core.errors import HandbenchError, InvalidInputError
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.plan import GraspRequest, plan_grasp
-from app.sim.cffca import Cffca, CffcaParams, ForceController, GraspTask, PiForce, PiParams, target_force
+from app.sim.cffca import CffcaParams, ForceController, PiParams
+from app.sim.closed_loop import ForceControl, force_controller, lift
 from app.sim.documents import Scene, document_drive
 from app.sim.drives import Drive, Input, Step, plan_drive, servo_drive, table_drive, torque_drive
 from app.sim.export import result_json, series_csv
@@ -70,9 +71,6 @@ class _Run:
     sensors: SensorSettings
     controller: Callable[[], ForceController] | None = None  # a fresh controller per run (they keep state)
     lift_at: float | None = None
-
-
-LIFT_RAMP = 0.2  # s: gravity comes in over this after `lift_at`
 
 
 @router.post("/simulations", status_code=202, response_model=SimulationCreated, responses=errors(404, 413, 422, 503))
@@ -191,30 +189,23 @@ def _controller(
     fingers: tuple[str, ...] | None,
     gravity: np.ndarray,
 ) -> Callable[[], ForceController]:
-    """A factory of the requested force controller, its task checked now."""
+    """A factory of the requested force controller (app.sim.closed_loop, as the workbench builds it)."""
     c = body.controller
     assert not isinstance(c, NoController)
-    if not hand.sensors:
-        raise InvalidInputError(
-            f"hand '{hand.id}' declares no sensor sites (hand.toml [[sensors]]): a force controller has nothing "
-            "to read; use controller kind 'none'",
-            field="controller.kind",
-        )
-    if c.rate * body.dt > 1.0:
-        raise InvalidInputError(f"rate must be at most 1 / dt = {1 / body.dt:g} Hz", field="controller.rate")
-    names = tuple(c.fingers) if c.fingers else fingers or tuple(f.name for f in hand.fingers)
-    for name in names:
-        _named(lambda n=name: hand.finger(n), "controller.fingers")
-    target = c.target if c.target is not None else target_force(obj.mass, obj.mu, gravity)
-    strategy = c.strategy or ("power" if len(names) > 2 else "precision")
-    task = GraspTask(target, names, strategy, c.release_at)
     if isinstance(c, CffcaController):
-        cp = CffcaParams(c.speed, c.slow, c.reverse, c.blend, c.ec_gain)
-        factory: Callable[[], ForceController] = lambda: Cffca(task, rate=c.rate, params=cp)  # noqa: E731
+        params: dict[str, Any] = {"cffca": CffcaParams(c.speed, c.slow, c.reverse, c.blend, c.ec_gain)}
     else:
-        pp = PiParams(c.speed, c.ki, c.kp)
-        factory = lambda: PiForce(task, rate=c.rate, params=pp)  # noqa: E731
-    return factory
+        params = {"pi": PiParams(c.speed, c.ki, c.kp)}
+    control = ForceControl(
+        c.kind,
+        c.target,
+        tuple(c.fingers) if c.fingers else None,
+        c.strategy,
+        c.rate,
+        c.release_at,
+        **params,
+    )
+    return force_controller(hand, control, mass=obj.mass, mu=obj.mu, gravity=gravity, timestep=body.dt, closing=fingers)
 
 
 def _named(fn: Any, field: str) -> Any:
@@ -268,6 +259,7 @@ def _drive(hand: HandModel, body: SimulationRequest, scene: Scene, gravity: np.n
 
 def execute(run: _Run, progress: Any) -> tuple[dict[str, Any], str, str]:
     controller = run.controller() if run.controller is not None else None
+    fixed_until, ramp = lift(run.lift_at)
     result = simulate(
         run.hand,
         run.obj,
@@ -283,8 +275,8 @@ def execute(run: _Run, progress: Any) -> tuple[dict[str, Any], str, str]:
         controller=controller,
         sensors=run.sensors,
         phases=controller.task.phase_rules() if controller is not None else None,
-        fixed_until=run.lift_at,
-        gravity_ramp=(run.lift_at, run.lift_at + LIFT_RAMP) if run.lift_at is not None else None,
+        fixed_until=fixed_until,
+        gravity_ramp=ramp,
     )
     if result.status != "done":
         return {}, "", result.reason

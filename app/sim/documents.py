@@ -104,3 +104,23 @@ def document_drive(hand: HandModel, scene: Scene) -> Drive:
     if hand.id == "tri9":
         return drive_002(hand, scene)
     return drive_close(hand, scene)
+
+
+@dataclass(frozen=True)
+class DocumentSetpoint:
+    """A document's printed force setpoint for one of the hand's grasp presets (004's F_q and its ±band)."""
+
+    target: float  # N, F_q as printed
+    band: float | None  # N, the oscillation the document reports about it (None: not printed)
+    source: str  # where it is printed, e.g. "document 004"
+
+
+def document_setpoint(hand: HandModel, preset: str) -> DocumentSetpoint | None:
+    """The setpoint hand.toml `[extra.cffca_004]` states for preset `preset` (`Fq_<preset>_N`, `band_<preset>_N`:
+    dhmn5's bottle and pencil), else None."""
+    table = hand.metadata.get("extra", {}).get("cffca_004", {})
+    target = table.get(f"Fq_{preset}_N")
+    if target is None:
+        return None
+    band = table.get(f"band_{preset}_N")
+    return DocumentSetpoint(float(target), None if band is None else float(band), "document 004")

@@ -14,12 +14,12 @@ class PlotSlots:
         self._gui, self._container = gui, container
         self._plots: dict[str, viser.GuiPlotlyHandle] = {}
 
-    def show(self, key: str, figure: go.Figure) -> None:
-        """Draw `figure` in the slot `key` (the caller holds the panel's lock)."""
+    def show(self, key: str, figure: go.Figure, aspect: float = PLOT_ASPECT) -> None:
+        """Draw `figure` in the slot `key` (the caller holds the panel's lock); `aspect` when the slot is made."""
         plot = self._plots.get(key)
         if plot is None:
             with self._container:
-                self._plots[key] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
+                self._plots[key] = self._gui.add_plotly(figure, aspect=aspect)
         else:
             plot.figure = figure
             plot.visible = True

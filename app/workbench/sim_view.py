@@ -4,9 +4,12 @@ with the live analysis's own nodes, and downloaded.
 A frame moves the hand's batched visuals (`HandDrawing.show_pose`, link poses from the run's joint coordinates),
 the object (its gizmo: the mesh is the gizmo's child), the finger labels and sensor sites, and the contact
 overlay (markers and force arrows of the nearest sample, one arrow scale for the whole run; no friction cones:
-they belong to the static plan) — all in one `client.atomic()` message batch. Entering playback keeps the
-object's live pose and hides the gizmo's handles (a drag would be read as the user's new pose); leaving puts
-both back, and the live analysis redraws.
+they belong to the static plan) — all in one `client.atomic()` message batch. A run with pad readings also
+colours the sensor pads by the readings of the frame's sample (`pad_readings.PadScale`, shown whatever the View
+tab's layer says), writes them into the Simulate tab's bar panel, and names the grasp phase of that sample in the
+status block. Entering playback keeps the object's live pose and hides the gizmo's handles (a drag would be read
+as the user's new pose); leaving puts both back (the pads cyan again, as the layer says), and the live analysis
+redraws.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 from app.sim.export import result_json, series_csv
 from app.workbench.layers import marker_radius
 from app.workbench.overlay import ContactArrays, Instances, arrow_points, point_instances, scale_from_newtons_per_cm
+from app.workbench.pad_readings import PadScale, pad_bars_html, phase_at, site_labels
 from app.workbench.playback import Frame, HandPoser, Playback
 from app.workbench.simulation import SimRun
 
@@ -39,6 +43,10 @@ class SimulationView:
         self._poser: HandPoser | None = None
         self._live_pose: tuple[tuple[float, ...], tuple[float, ...]] | None = None
         self._newtons_per_cm: float | None = None
+        self.pads: PadScale | None = None  # the run's pad colours (None: no readings)
+        self._pad_order = np.zeros(0, dtype=int)  # drawn site k shows series column _pad_order[k]
+        self._labels: tuple[str, ...] = ()  # the bar panel's rows (series column order)
+        self._phase: str | None = None  # the phase the status block names now
         self.playback = Playback(view._lock, self._draw, self._enter, self._leave, self._tick)
         view.panels.simulate.bind(
             play=self.playback.play,
@@ -62,8 +70,23 @@ class SimulationView:
             return
         self._poser = HandPoser(run.hand)
         self._newtons_per_cm = run.track.newtons_per_cm(self._view.drawing.size)
+        self._load_pads(run)
+        panel.show_pads("", self.pads.legend() if self.pads is not None else "")
         self.playback.load(run.track)
         self.playback.play()
+
+    def _load_pads(self, run: SimRun) -> None:
+        s = run.result.series
+        self.pads = None
+        if s is None or not s.sensor_sites or not s.sensors.size:
+            return
+        column = {name: k for k, name in enumerate(s.sensor_sites)}
+        drawn = self._view.sites.names
+        if any(name not in column for name in drawn):
+            return  # the drawing is not of this run's hand
+        self._pad_order = np.array([column[name] for name in drawn], dtype=int)
+        self._labels = site_labels(run.hand, s.sensor_sites)
+        self.pads = PadScale.of(s, run.sensor_range)
 
     def forget(self) -> None:
         """A new hand: the run is not this hand's."""
@@ -107,8 +130,23 @@ class SimulationView:
             "contacts": view.overlay.drawn.contacts,
             "arrows": view.overlay.drawn.arrows,
             "frames": p.frames,
+            "pads": self._pads_state(frame.sample),
             "fps": p.fps,
             "cpu_ms": 1e3 * cpu[len(cpu) // 2] if cpu else None,
+        }
+
+    def _pads_state(self, sample: int) -> dict[str, Any] | None:
+        """The pads as drawn: their sites, the colours sent, the phase named (None: no readings)."""
+        run, sites = self.run, self._view.sites
+        if self.pads is None or run is None or run.result.series is None:
+            return None
+        return {
+            "sample": sample,
+            "sites": list(sites.names),
+            "colors": sites.colors.tolist(),
+            "shown": sites.visible,
+            "vmax": self.pads.vmax,
+            "phase": self._phase,
         }
 
     # ---- the player's hooks (under the view's lock) ------------------------------------------------------
@@ -116,6 +154,9 @@ class SimulationView:
         view = self._view
         self._live_pose = view.object.pose()
         view.object.set_gizmo_shown(False)
+        self._phase = None
+        if self.pads is not None:
+            view.sites.force_shown(True)
         with view.panels.batch():  # the status block describes the live pose: say it is not what is drawn
             view.panels.show_status(view._hand, PLAYBACK_STATUS)
             view.panels.show_quality("")
@@ -126,6 +167,8 @@ class SimulationView:
         if self._live_pose is not None:
             view.object.set_pose(*self._live_pose)
         view.object.set_gizmo_shown(view.layers.gizmo)
+        view.sites.set_colors(None)
+        view.sites.force_shown(False)
         if redraw and view._hand is not None and view._result is not None:
             view.show_result(0, view._hand, view._result)  # the live pass's hand, forces and status again
 
@@ -148,6 +191,24 @@ class SimulationView:
                 np.zeros((0, 2, 3)) if arrows is None else arrows,
                 npc,
             )
+            if self.pads is not None:
+                self._draw_pads(frame)
+
+    def _draw_pads(self, frame: Frame) -> None:
+        """The pads' colours, the bar panel and the phase of the frame's sample."""
+        view, pads, run = self._view, self.pads, self.run
+        assert pads is not None and run is not None and run.result.series is not None
+        s, k = run.result.series, frame.sample
+        view.sites.set_colors(pads.colors[k][self._pad_order])
+        target = run.setpoint.target if run.setpoint is not None else None
+        t = float(s.t[k])
+        view.panels.simulate.show_pads(pad_bars_html(self._labels, s.sensors[k], pads.colors[k], pads.vmax, t, target))
+        phases = run.result.events.phases if run.result.events is not None else ()
+        p = phase_at(phases, t)
+        if p is not None and p.phase != self._phase:
+            self._phase = p.phase
+            line = f"{PLAYBACK_STATUS}  \nphase **{p.phase}** (from {p.t:.2f} s; {len(phases)} phases logged)"
+            view.panels.show_status(view._hand, line)
 
     def _tick(self, t: float, playing: bool) -> None:
         self._view.panels.simulate.show_time(t)

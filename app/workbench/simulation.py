@@ -11,6 +11,15 @@ Drives (`DRIVES`):
 Gravity (`GRAVITY_MODES`, the Forces tab's vector): `on` from the start; `after closing` switched on by a STEP
 over `GRAVITY_RAMP_S` once the drive stops changing (an object the open hand does not carry, e.g. dhmn5's bottle,
 is grasped before it can fall); `off`.
+
+Closed loop (`CONTROLLERS`, issue 17): document 004's CFFCA or the PI baseline (`app.sim.closed_loop`, the
+function REST's `controller` goes through, with the controllers' default parameters) reads the hand's pads and
+commands servos from the tab's current pose; the drive is then unused. Its setpoint F_q (`SETPOINTS`): the
+document's printed value for a document object that has one (dhmn5's bottle and pencil, 004) — while the object's
+mass and μ are the document's — else G / f = m |g| / μ (REST's default); or typed. Closed-loop runs step at
+`CLOSED_LOOP_DT` (at REST's default 2 ms the bottle grasp chatters). A lift (any run): the object is held by a soft
+holder without gravity until `lift_at` s, then let go as gravity comes in over `closed_loop.LIFT_RAMP` s (REST's
+`lift_at`).
 """
 
 from __future__ import annotations
@@ -27,10 +36,16 @@ from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan
-from app.sim.documents import Scene, document_drive
+from app.core.presets import GraspPreset
+from app.sim import closed_loop
+from app.sim.cffca import ForceController, target_force
+from app.sim.closed_loop import CONTROLLERS, ForceControl
+from app.sim.documents import Scene, document_drive, document_setpoint
 from app.sim.drives import Drive, Input, Step, plan_drive, servo_drive
+from app.sim.phases import CONTACT_FORCE
 from app.sim.result import SimResult
-from app.sim.run import simulate
+from app.sim.run import CLOSED_LOOP_DT, simulate
+from app.sim.sensors import SensorSettings
 from app.sim.settings import SimSettings
 from app.workbench import sim_plots
 from app.workbench.playback import Track
@@ -42,6 +57,12 @@ DRIVE_LABELS = {  # the Drive menu's words (short: the menu is ~30 characters wi
     "plan": "the plan's torques (hold test)",
 }
 GRAVITY_MODES = ("on", "after closing", "off")
+CONTROLLER_LABELS = {  # the Controller menu's words, in `closed_loop.CONTROLLERS` order
+    "none": "open loop (the drive)",
+    "cffca": "CFFCA (document 004)",
+    "pi": "PI force control (baseline)",
+}
+SETPOINTS = ("document", "typed")  # F_q: the document's (else G / f), or the typed value
 GRAVITY_RAMP_S = 0.2  # s, gravity's STEP from 0 to full once the drive has settled ("after closing")
 MAX_DURATION_S = 10.0  # s simulated at most from the tab (5,000 steps at 2 ms)
 SERVO_CLOSE_S = 0.5  # s, the servo drive's STEP from the open to the current pose
@@ -55,6 +76,19 @@ class SimInputs:
     drive: str = "document"  # one of DRIVES
     duration: float = 3.0  # s simulated
     gravity: str = "on"  # one of GRAVITY_MODES: the Forces tab's gravity on the hand and the object, and when
+    controller: str = "none"  # one of closed_loop.CONTROLLERS
+    setpoint: str = "document"  # one of SETPOINTS
+    target: float = 1.0  # N, the typed F_q (setpoint "typed")
+    lift_at: float | None = None  # s: the object is held until then, then lifted (None: no holder)
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """The F_q a closed-loop run regulates ΣF to, and where it comes from."""
+
+    target: float  # N
+    band: float | None  # N, the document's reported ± oscillation about it (None: none printed)
+    source: str  # in words, for the panel
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,6 +101,9 @@ class SimRun:
     summary: str  # Markdown
     track: Track | None = None  # None: nothing to play (the run failed)
     figures: dict[str, go.Figure] = field(default_factory=dict)
+    setpoint: Setpoint | None = None  # closed loop: F_q (None: open loop)
+    lift_at: float | None = None  # s, the lift (None: none)
+    sensor_range: float = SensorSettings.range  # N, the pads' full scale
 
 
 def document_label(hand: HandModel) -> str:
@@ -89,6 +126,65 @@ def check_inputs(inputs: SimInputs) -> None:
         raise InvalidInputError(
             f"duration must be in (0, {MAX_DURATION_S:g}] s, got {inputs.duration:g}", field="duration"
         )
+    if inputs.controller not in CONTROLLERS:
+        raise InvalidInputError(
+            f"unknown controller {inputs.controller!r}; valid: {', '.join(CONTROLLERS)}", field="controller"
+        )
+    if inputs.setpoint not in SETPOINTS:
+        raise InvalidInputError(
+            f"unknown setpoint {inputs.setpoint!r}; valid: {', '.join(SETPOINTS)}", field="setpoint"
+        )
+    if inputs.lift_at is not None:
+        if not (math.isfinite(inputs.lift_at) and 0 <= inputs.lift_at < inputs.duration):
+            raise InvalidInputError(
+                f"the lift must come before the end of the run: lift at {inputs.lift_at:g} s, duration "
+                f"{inputs.duration:g} s",
+                field="lift_at",
+            )
+        if inputs.gravity == "after closing":
+            raise InvalidInputError(
+                "a lift brings gravity in itself (at the lift, over 0.2 s): choose gravity on (or off) with a lift",
+                field="gravity",
+            )
+
+
+def setpoint(
+    hand: HandModel, inputs: SimInputs, obj: GraspObject, gravity: np.ndarray, preset: GraspPreset | None
+) -> Setpoint:
+    """The F_q of a closed-loop run: typed; or the document's for a document object with one, while its mass and μ
+    are the document's; else G / f of the object (REST's default)."""
+    if inputs.setpoint == "typed":
+        if not (math.isfinite(inputs.target) and 0 < inputs.target <= 1000.0):
+            raise InvalidInputError(f"F_q must be in (0, 1000] N, got {inputs.target:g}", field="target")
+        return Setpoint(inputs.target, None, "typed")
+    g_over_f = target_force(obj.mass, obj.mu, gravity)
+    doc = document_setpoint(hand, preset.name) if preset is not None else None
+    if doc is not None and preset is not None:
+        same = math.isclose(obj.mass, preset.mass, rel_tol=1e-9) and math.isclose(obj.mu, preset.mu, rel_tol=1e-9)
+        if same:
+            return Setpoint(doc.target, doc.band, f"{doc.source}'s for the {preset.name} (G / f = {g_over_f:.4f} N)")
+        return Setpoint(
+            g_over_f,
+            None,
+            f"G / f = m |g| / μ: the object's mass or μ is not {doc.source}'s {preset.name} "
+            f"({preset.mass * 1e3:g} g, μ {preset.mu:g})",
+        )
+    return Setpoint(g_over_f, None, "G / f = m |g| / μ of the object (document 004's rule)")
+
+
+def force_controller(
+    hand: HandModel,
+    inputs: SimInputs,
+    target: Setpoint,
+    obj: GraspObject,
+    gravity: np.ndarray,
+    fingers: tuple[str, ...] | None,
+) -> Callable[[], ForceController]:
+    """The chosen controller's factory (`closed_loop.force_controller`, as REST builds it)."""
+    control = ForceControl(inputs.controller, target.target)
+    return closed_loop.force_controller(
+        hand, control, mass=obj.mass, mu=obj.mu, gravity=gravity, timestep=CLOSED_LOOP_DT, closing=fingers
+    )
 
 
 def make_drive(
@@ -130,6 +226,12 @@ def gravity_ramp(inputs: SimInputs, drive: Drive) -> tuple[float, float] | None:
     when the run ends before it."""
     if inputs.gravity != "after closing":
         return None
+    if inputs.controller != "none":
+        raise InvalidInputError(
+            "gravity once closed follows the open-loop drive: with a controller, choose a lift (the object is held "
+            "until then) or gravity on / off",
+            field="gravity",
+        )
     t0 = drive.settle_time
     if t0 + GRAVITY_RAMP_S >= inputs.duration:
         raise InvalidInputError(
@@ -152,9 +254,15 @@ def run(
     margin: float,
     ramp: tuple[float, float] | None = None,
     progress: Callable[[float], None] | None = None,
+    controller: Callable[[], ForceController] | None = None,
+    target: Setpoint | None = None,
+    lift_at: float | None = None,
 ) -> SimRun:
-    """Simulate and prepare what the tab shows (on the tab's simulation thread, under its budget)."""
-    settings = SimSettings()
+    """Simulate and prepare what the tab shows (on the tab's simulation thread, under its budget); closed loop
+    with `controller` (a factory, `force_controller`) on `target`, a lift at `lift_at` s."""
+    settings = SimSettings(timestep=CLOSED_LOOP_DT) if controller is not None else SimSettings()
+    control = controller() if controller is not None else None
+    fixed_until, lift_ramp = closed_loop.lift(lift_at)
     result = simulate(
         hand,
         obj,
@@ -165,13 +273,19 @@ def run(
         gravity=gravity,
         object_wrench=wrench if np.any(wrench) else None,
         margin=margin,
-        gravity_ramp=ramp,
+        gravity_ramp=lift_ramp or ramp,
         progress=progress,
+        controller=control,
+        sensors=SensorSettings(),
+        phases=control.task.phase_rules() if control is not None else None,
+        fixed_until=fixed_until,
     )
     if result.status != "done" or result.series is None:
-        return SimRun(hand, result, settings, failed_markdown(result))
+        return SimRun(hand, result, settings, failed_markdown(result), setpoint=target, lift_at=lift_at)
     track = Track.of(result.series)
-    return SimRun(hand, result, settings, summary_markdown(result), track, sim_plots.figures(hand, result, settings))
+    figures = sim_plots.figures(hand, result, settings, target, lift_at)
+    summary = summary_markdown(result, target)
+    return SimRun(hand, result, settings, summary, track, figures, target, lift_at)
 
 
 def throttled(report: Callable[[float], None], every_s: float = PROGRESS_EVERY_S) -> Callable[[float], None]:
@@ -195,8 +309,25 @@ def _mm(x: float) -> str:
     return f"{x * 1e3:.2f} mm"
 
 
-def summary_markdown(r: SimResult) -> str:
-    """Held / slipped / dropped, first touches, penetration, and the static plan beside the simulated forces."""
+def closed_loop_lines(r: SimResult, target: Setpoint | None) -> list[str]:
+    """F_q and where it comes from, the phases entered, and ΣF of the last sample as the controller read it."""
+    if target is None or r.events is None or r.series is None:
+        return []
+    s = r.series
+    last = s.sensors[-1] if s.sensors.size else np.zeros(0)
+    total = float(last[last > CONTACT_FORCE].sum())
+    band = f" ± {target.band:g} N" if target.band is not None else ""
+    phases = ", ".join(f"{p.phase} {p.t:.2f} s" for p in r.events.phases) or "none"
+    return [
+        f"F_q = **{target.target:.5g} N**{band} ({target.source}); ΣF at the end {total:.3f} N "
+        f"(ΔF {total - target.target:+.3f} N, pads above {CONTACT_FORCE * 1e3:g} mN)",
+        f"phases: {phases}",
+    ]
+
+
+def summary_markdown(r: SimResult, target: Setpoint | None = None) -> str:
+    """Held / slipped / dropped, first touches, penetration, and the static plan beside the simulated forces;
+    closed loop: F_q, the phases and the final ΣF."""
     assert r.events is not None and r.summary is not None
     e, m = r.events, r.summary
     if e.drop_t is not None:
@@ -214,6 +345,7 @@ def summary_markdown(r: SimResult) -> str:
     lines = [
         head,
         f"{r.drive}; {r.duration:g} s in {r.wall_time:.2f} s ({real:.0f}× real time)",
+        *closed_loop_lines(r, target),
         "first touch: " + (", ".join(f"{f.link} {f.t:.2f} s" for f in e.first_touch) or "none"),
         f"penetration: {_mm(m.max_penetration)} settled, {_mm(m.peak_penetration)} peak · object moved "
         f"{_mm(m.object_displacement)} · coupling residual {m.coupling_residual:.4f} rad",

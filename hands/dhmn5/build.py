@@ -62,7 +62,13 @@ def build() -> Hand:
             "ik_coupling_note": "004's IK assumes theta4 = 2/3 theta3; the hardware (and URDF) keep it free",
         },
         "sensor_index": sensor_index,
-        "cffca_004": {"friction": fric, "Fq_bottle_N": 1.6366, "Fq_pencil_N": 0.21217},
+        "cffca_004": {
+            "friction": fric,
+            "Fq_bottle_N": 1.6366,
+            "Fq_pencil_N": 0.21217,
+            "band_bottle_N": 0.2,
+            "band_pencil_N": 0.03,
+        },
     }
     return h
 

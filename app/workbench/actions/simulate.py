@@ -10,6 +10,7 @@ import numpy as np
 
 from app.core.errors import HandbenchError, InvalidInputError
 from app.core.hand import HandModel
+from app.sim.drives import servo_drive
 from app.workbench import objects, simulation
 from app.workbench.jobs import Job
 from app.workbench.pipeline import error_message
@@ -22,7 +23,7 @@ SLOT = "sim"  # the status block's progress slot of the simulation thread
 
 
 def simulate(session: Session, hand: HandModel, _: Any) -> None:
-    """Run the tab's scene under the chosen drive (a newer Run replaces a running one)."""
+    """Run the tab's scene under the chosen drive or controller (a newer Run replaces a running one)."""
     try:
         inputs = session.view.read_sim_inputs()
         simulation.check_inputs(inputs)
@@ -36,9 +37,18 @@ def simulate(session: Session, hand: HandModel, _: Any) -> None:
     choice = session.view.read_inputs().obj
     q_open = objects.open_pose(hand, choice.choice if choice else None)
     fingers = objects.closing_fingers(hand, choice.choice) if choice is not None else None
+    preset = objects.document_preset(hand, choice.choice, choice.case) if choice is not None else None
     plan = session.result.plan if session.result is not None else None
     gravity = np.asarray(settings.gravity if inputs.gravity != "off" else (0.0, 0.0, 0.0), dtype=float)
     wrench = np.asarray(settings.wrench, dtype=float)
+    target, controller = None, None
+    if inputs.controller != "none":
+        try:
+            target = simulation.setpoint(hand, inputs, obj, np.asarray(settings.gravity, dtype=float), preset)
+            controller = simulation.force_controller(hand, inputs, target, obj, gravity, fingers)
+        except HandbenchError as exc:
+            session.view.show_simulation(None, exc.message)
+            return
     label = f"Simulating {hand.id}, {inputs.duration:g} s…"
     view = session.view
 
@@ -46,7 +56,10 @@ def simulate(session: Session, hand: HandModel, _: Any) -> None:
         view.show_progress(f"Simulating {hand.id}, {inputs.duration:g} s: {fraction:.0%}", SLOT)
 
     def run() -> simulation.SimRun:
-        drive, q0 = simulation.make_drive(hand, inputs, q, q_open, obj, plan, gravity, fingers)
+        if controller is not None:  # the controller moves the servos from the current pose (REST: `q`)
+            drive, q0 = servo_drive(hand, q, label="servo gains for the controller"), q
+        else:
+            drive, q0 = simulation.make_drive(hand, inputs, q, q_open, obj, plan, gravity, fingers)
         ramp = simulation.gravity_ramp(inputs, drive)
         return simulation.run(
             hand,
@@ -59,6 +72,9 @@ def simulate(session: Session, hand: HandModel, _: Any) -> None:
             margin=settings.margin,
             ramp=ramp,
             progress=simulation.throttled(report),
+            controller=controller,
+            target=target,
+            lift_at=inputs.lift_at,
         )
 
     view.show_simulation(None, "")
