@@ -2,7 +2,7 @@
 pad, the phase at a sample (issue 17).
 
 - `PadScale`: one colour scale for the whole run, from 0 N to the run's largest reading (the sensor range when
-  nothing was read), on plotly's Plasma colours (dark blue: nothing, yellow: the largest), linearly interpolated
+  nothing was read), on plotly's YlOrRd colours (pale yellow: nothing, dark red: the largest), linearly interpolated
   between its stops; its legend line says so. The colours of every sample are computed once per run (T × sites),
   so a frame only indexes them.
 - `pad_bars_html`: one row per pad — its name (and the document's F_ij where the hand names it), a bar of the
@@ -18,14 +18,16 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from plotly.colors import hex_to_rgb, sequential
+from plotly.colors import hex_to_rgb, sequential, unlabel_rgb
 
 from app.core.hand import HandModel
 from app.sim.phases import CONTACT_FORCE, PhaseEvent
 from app.sim.result import SimSeries
 
-COLORSCALE = "Plasma"  # plotly's name: the scale's stops
-_STOPS = np.array([hex_to_rgb(c) for c in sequential.Plasma], dtype=float)  # (S, 3), evenly spaced on [0, 1]
+COLORSCALE = "YlOrRd"  # plotly's name: the scale's stops
+_STOPS = np.array(  # (S, 3) 0–255, evenly spaced on [0, 1] (plotly writes some scales in hex, some as rgb())
+    [hex_to_rgb(c) if c.startswith("#") else unlabel_rgb(c) for c in getattr(sequential, COLORSCALE)], dtype=float
+)
 IDLE_COLOR = (0, 190, 230)  # the sites' colour outside playback (app.workbench.sites.SITE_COLOR)
 
 
@@ -54,7 +56,7 @@ class PadScale:
     def legend(self) -> str:
         """The legend line (Markdown)."""
         top = "the sensor range (nothing was read)" if self.of_range else "the run's largest reading"
-        return f"pads coloured by their reading: 0 N dark blue → {self.vmax:.3f} N yellow ({top}; {COLORSCALE})"
+        return f"pads coloured by their reading: 0 N pale yellow → {self.vmax:.3f} N dark red ({top}; {COLORSCALE})"
 
 
 def site_labels(hand: HandModel, sites: tuple[str, ...]) -> tuple[str, ...]:

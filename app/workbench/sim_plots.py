@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 
 FIGURES = ("total", "phases", "pads", "forces", "displacement", "torques")  # the Simulate tab's plots, in order
 ASPECT = {"phases": 0.55}  # height / width of a plot that is not the default's (a timeline is flat)
+LOW_LEGEND = dict(orientation="h", x=0.0, y=-0.3, yanchor="top")  # clear of the x axis title when the entries wrap one per row
 PHASE_COLORS = dict(zip(PHASES, ("#adb5bd", "#4dabf7", "#fcc419", "#51cf66", "#b197fc"), strict=True))
 
 
@@ -90,6 +91,7 @@ def total_figure(result: SimResult, target: Setpoint, lift_at: float | None = No
             x=t_span + t_span[::-1],
             y=[fq, fq, 1.1 * fq, 1.1 * fq],
             fill="toself",
+            mode="lines",
             fillcolor="rgba(81,207,102,0.25)",
             line=dict(width=0),
             name="004's completion 0 < ΔF < 0.1 F_q",
@@ -119,7 +121,7 @@ def total_figure(result: SimResult, target: Setpoint, lift_at: float | None = No
         title=dict(text="Total pad force against F_q<br><sub>background: the phases (timeline below)</sub>", **TITLE),
         xaxis_title="t (s)",
         yaxis_title="ΣF (N)",
-        **LAYOUT,
+        **{**LAYOUT, "legend": LOW_LEGEND},
     )
     return fig
 
@@ -174,7 +176,7 @@ def pad_figure(hand: HandModel, result: SimResult) -> go.Figure:
         title=dict(text=f"{title}<br><sub>as the controller reads them (sampled, delayed, noisy)</sub>", **TITLE),
         xaxis_title="t (s)",
         yaxis_title="reading (N)",
-        **LAYOUT,
+        **{**LAYOUT, "legend": LOW_LEGEND},
     )
     return fig
 

@@ -332,11 +332,13 @@ def summary_markdown(r: SimResult, target: Setpoint | None = None) -> str:
     e, m = r.events, r.summary
     if e.drop_t is not None:
         head = f"✗ **dropped** at t = {e.drop_t:.2f} s"
-        if not e.first_touch or e.first_touch[0].t > e.drop_t:
+        if (not e.first_touch or e.first_touch[0].t > e.drop_t) and not r.controller:
             head += (
                 " — it fell before the hand touched it: start closed (Close, Hand tab), or turn gravity on once "
                 "the hand has closed"
             )
+        elif r.controller and (not e.phases or e.phases[-1].phase != "holding" or e.phases[-1].t > e.drop_t):
+            head += " — before the controller held it: hold it until a lift (Hold until a lift) after the grasp"
     elif e.slip_t is not None:
         head = f"⚠ **slipped** {_mm(m.slip)} relative to the palm (from t = {e.slip_t:.2f} s)"
     else:

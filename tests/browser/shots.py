@@ -4,6 +4,9 @@ Run: python -m tests.browser.shots [folder]            (default /tmp/shots; one 
      python -m tests.browser.shots [folder] simulate   (the Simulate tab: quad4 holding its cylinder and tri9's
                                                          envelope mid-playback, <hand>-sim.png, and their plots,
                                                          <hand>-sim-plots.png)
+     python -m tests.browser.shots [folder] closedloop (dhmn5 + bottle under CFFCA: the pads coloured mid-playback,
+                                                         dhmn5-cffca.png, the bar panel, dhmn5-cffca-pads.png,
+                                                         the plots, dhmn5-cffca-plots*.png)
 
 Not a test: a way to look at what the workbench draws (palm, fingers, phalanges, the object in the
 hand). Same server and browser as the browser tests, at a larger window.
@@ -64,7 +67,52 @@ def simulate_shots(page, base: str, session_id: int, folder: Path) -> None:  # t
         print(f"{hand_id}: {sessions(base)[session_id]['scene']['playback']}", flush=True)
 
 
-def main(folder: Path, simulate: bool = False) -> None:
+CLOSED_LOOP = ("dhmn5", 3.0, 2.0, 0.6)  # hand, s simulated, lift at (s), where to stop playback (fraction)
+
+
+def closed_loop_shots(page, base: str, session_id: int, folder: Path) -> None:  # type: ignore[no-untyped-def]
+    """dhmn5 and its bottle under document 004's CFFCA with a lift: the scene mid-playback (pads coloured), the
+    bar panel, and the plots."""
+    hand_id, duration, lift_at, fraction = CLOSED_LOOP
+    page.get_by_role("tab", name="Hand").click()
+    pick(page, "Hand", hand_id)
+    wait_for_hand(page, hand_id)
+    page.get_by_role("tab", name="Simulate").click()
+    pick(page, "Controller", "CFFCA (document 004)")
+    field = control(page, "Duration (s)")
+    field.fill(f"{duration:g}")
+    field.evaluate("e => e.blur()")
+    control(page, "Hold until a lift").check()
+    field = control(page, "Lift at (s)")
+    field.fill(f"{lift_at:g}")
+    field.evaluate("e => e.blur()")
+    page.wait_for_timeout(300)
+    page.screenshot(path=str(folder / f"{hand_id}-cffca-panel.png"))
+    page.get_by_role("button", name="Run simulation").click()
+    page.get_by_text("Steady normal forces").wait_for(timeout=PATIENCE_MS)
+    wait_until(lambda: not (sessions(base)[session_id]["scene"]["playback"] or {}).get("playing", True))
+    thumb = control(page, "Time (s)").locator('[role="slider"]')
+    scroll_to_center(thumb)
+    track = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
+    page.mouse.click(track["x"] + fraction * track["width"], track["y"] + track["height"] / 2)
+    time.sleep(2.5)
+    page.screenshot(path=str(folder / f"{hand_id}-cffca-pads.png"))
+    page.locator(".hb-status").first.evaluate("e => e.scrollIntoView()")
+    page.screenshot(path=str(folder / f"{hand_id}-cffca.png"))
+    for key, view in (("2", "palm"), ("3", "side")):  # the pressed pads face the bottle
+        page.evaluate("() => document.activeElement && document.activeElement.blur()")
+        page.keyboard.press(key)
+        time.sleep(2.5)
+        page.screenshot(path=str(folder / f"{hand_id}-cffca-{view}.png"))
+    plots = page.locator(".js-plotly-plot")
+    for k in range(plots.count()):
+        plots.nth(k).evaluate("e => e.scrollIntoView({block: 'end'})")
+        time.sleep(1.0)
+        page.screenshot(path=str(folder / f"{hand_id}-cffca-plots{k}.png"))
+    print(f"{hand_id}: {sessions(base)[session_id]['scene']['playback']}", flush=True)
+
+
+def main(folder: Path, simulate: bool = False, closed_loop: bool = False) -> None:
     from playwright.sync_api import sync_playwright
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -79,7 +127,7 @@ def main(folder: Path, simulate: bool = False) -> None:
             close_notices = page.locator(".mantine-Notification-root button")  # "software WebGL" notice
             if close_notices.count():
                 close_notices.first.click()
-            for hand_id in () if simulate else HANDS:
+            for hand_id in () if simulate or closed_loop else HANDS:
                 state = close_on_the_preset(page, base, session_id, hand_id)
                 time.sleep(2.0)  # let the software renderer draw the grasp
                 page.screenshot(path=str(folder / f"{hand_id}.png"))
@@ -91,6 +139,8 @@ def main(folder: Path, simulate: bool = False) -> None:
                 )
             if simulate:
                 simulate_shots(page, base, session_id, folder)
+            if closed_loop:
+                closed_loop_shots(page, base, session_id, folder)
             browser.close()
     finally:
         server.stop()
@@ -98,4 +148,8 @@ def main(folder: Path, simulate: bool = False) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("/tmp/shots"), simulate="simulate" in sys.argv[2:])
+    main(
+        Path(sys.argv[1]) if len(sys.argv) > 1 else Path("/tmp/shots"),
+        simulate="simulate" in sys.argv[2:],
+        closed_loop="closedloop" in sys.argv[2:],
+    )
