@@ -22,16 +22,19 @@ from tests.benchmarks.common import print_table
 from tests.workbench.headless import headless_client
 
 # hand, s simulated, the Gravity menu (dhmn5's bottle, unsupported by its open hand, would fall before the
-# fingers close: gravity comes once they have)
+# fingers close: gravity comes once they have), the controller (closed loop: the pads coloured, the bar panel and
+# the phase redrawn every frame; the bottle held until a lift at 2 s)
 CASES = (
-    ("quad4", 3.0, "on from the start"),
-    ("tri9", 1.5, "on from the start"),
-    ("dhmn5", 1.5, "on once the hand has closed"),
+    ("quad4", 3.0, "on from the start", None),
+    ("tri9", 1.5, "on from the start", None),
+    ("dhmn5", 1.5, "on once the hand has closed", None),
+    ("dhmn5", 3.0, "on from the start", "CFFCA (document 004)"),
 )
+LIFT_AT = 2.0  # s, closed-loop cases
 BUDGET_CPU_MS, TARGET_FPS = 5.0, 30.0
 
 
-def measure(hand_id: str, duration: float, gravity: str) -> list[object]:
+def measure(hand_id: str, duration: float, gravity: str, controller: str | None) -> list[object]:
     with headless_client(timeout_s=60.0) as (_, client):
         view = ClientView(client, [e.id for e in library.list_hands()], hand_id)
         session = Session(client.client_id, library, view)
@@ -40,6 +43,10 @@ def measure(hand_id: str, duration: float, gravity: str) -> list[object]:
             session.worker.wait_idle(120.0)
             view.panels.simulate.duration.value = duration  # type: ignore[misc]  # viser's setter
             view.panels.simulate.gravity.value = gravity  # type: ignore[misc]
+            if controller is not None:
+                view.panels.simulate.controller.value = controller  # type: ignore[misc]
+                view.panels.simulate.lift.value = True  # type: ignore[misc]
+                view.panels.simulate.lift_at.value = LIFT_AT  # type: ignore[misc]
             session.request_action("simulate")
             session.sim_worker.wait_idle(120.0)
             run = view.simulation.run
@@ -55,6 +62,9 @@ def measure(hand_id: str, duration: float, gravity: str) -> list[object]:
             verdict = "ok" if median <= BUDGET_CPU_MS and fps >= 0.95 * TARGET_FPS else "MISSED"
             contacts = int(run.track.contact_start[-1] / max(len(run.track.t), 1))
             run_s = f"{duration:g}" + ("" if gravity == "on from the start" else ", g once closed")
+            if controller is not None:
+                assert view.simulation.pads is not None, "a closed-loop run colours the pads"
+                run_s += f", {controller.split()[0]}, pads on, lift {LIFT_AT:g}"
             return [hand_id, run_s, len(cpu), contacts, f"{median:.2f}", f"{p99:.2f}", f"{fps:.1f}", verdict]
         finally:
             view.simulation.playback.close()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import time
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,7 @@ import httpx
 import numpy as np
 import pytest
 
+from app.core import library
 from app.workbench.panel_object import size_text
 from tests.browser.test_workbench_browser import (
     PATIENCE_MS,
@@ -130,3 +132,95 @@ def test_quad4_runs_plays_and_scrubs_to_its_last_sample(context: Any, live_serve
     assert widths["status"] <= widths["view"] + 0.5, f"the panel is wider than its box: {widths}"
     assert all(right <= widths["view"] + 0.5 for right in widths["plots"]), f"a plot is clipped: {widths}"
     page.close()
+
+
+CLOSED_LOOP_S, LIFT_S = 1.5, 1.2  # s simulated, the lift
+
+
+def test_dhmn5_bottle_under_cffca_bars_equal_the_csv_and_the_phase_is_the_result_s(
+    context: Any, live_server: str
+) -> None:
+    """Issue 17 in the tab: dhmn5 and its bottle, CFFCA, held until a lift, 1.5 s; scrubbed to 60 % of the run,
+    the bar panel's numbers are the downloaded CSV's `pad:` columns at that sample (1e-6), the phase the status
+    names is the one `events.phases` of the downloaded JSON gives for that time, the pads are drawn, and the bar
+    panel lies inside the panel's box."""
+    page, session_id = open_workbench(context, live_server)
+    pick(page, "Hand", "dhmn5")
+    wait_for_hand(page, "dhmn5")
+    wait_until(lambda: sessions(live_server)[session_id]["object"] == "bottle", what="the bottle")
+    page.get_by_role("tab", name="Simulate").click()
+    pick(page, "Controller", "CFFCA (document 004)")
+    duration = control(page, "Duration (s)")
+    duration.fill(str(CLOSED_LOOP_S))
+    duration.evaluate("e => e.blur()")
+    control(page, "Hold until a lift").check()
+    lift = control(page, "Lift at (s)")
+    lift.fill(str(LIFT_S))
+    lift.evaluate("e => e.blur()")
+    page.wait_for_timeout(300)
+    page.get_by_role("button", name="Run simulation").click()
+    page.get_by_text("F_q = ").first.wait_for(timeout=PATIENCE_MS)
+    summary = page.get_by_text("F_q = ").first.inner_text()
+    assert "1.6366 N" in summary and "document 004" in summary, summary
+    wait_until(lambda: (p := playback(live_server, session_id)) is not None and not p["playing"], what="the run")
+
+    thumb = control(page, "Time (s)").locator('[role="slider"]')
+    scroll_to_center(thumb)
+    track = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
+    page.mouse.click(track["x"] + 0.6 * track["width"], track["y"] + track["height"] / 2)
+    wait_until(
+        lambda: (
+            (p := playback(live_server, session_id)) is not None and 0.4 * CLOSED_LOOP_S < p["t"] < 0.8 * CLOSED_LOOP_S
+        ),
+        what="the scrubbed time",
+    )
+    state = playback(live_server, session_id)
+    assert state is not None and state["pads"] is not None and state["pads"]["shown"], state
+    k = state["sample"]
+
+    def bars() -> list[tuple[str, str, str]]:
+        return page.evaluate(
+            """() => [...document.querySelectorAll('[data-hb-site]')].map(e => [e.dataset.hbSite,
+                e.dataset.hbValue, e.querySelector('.hb-pad-value').textContent])"""
+        )
+
+    head = page.locator(".hb-pads-head")
+    wait_until(lambda: f"t = {state['t']:.2f} s" in head.inner_text(), what="the bar panel at the scrubbed time")
+    rows = bars()
+    assert len(rows) == 20
+
+    with page.expect_download(timeout=PATIENCE_MS) as info:
+        page.get_by_role("button", name="Download CSV").click()
+    header, ours = table(Path(info.value.path()).read_text())
+    with page.expect_download(timeout=PATIENCE_MS) as info:
+        page.get_by_role("button", name="Download JSON").click()
+    result = json.loads(Path(info.value.path()).read_text())
+    t_k = ours[k, header.index("t")]
+    assert abs(t_k - state["t"]) < 0.006, (t_k, state["t"])  # the frame shows its nearest sample
+    sites = result["series"]["sensor_sites"]
+    expected = [ours[k, header.index(f"pad:{site}")] for site in sites]
+    np.testing.assert_allclose([float(v) for _, v, _ in rows], expected, rtol=0, atol=1e-6)
+    np.testing.assert_allclose([float(text.split()[0]) for _, _, text in rows], expected, atol=5e-4)  # 3 decimals
+    assert [label.split()[0] for label, _, _ in rows] == [
+        next(f for f, s in sensor_index().items() if s == site) for site in sites
+    ], "each row is labelled with its pad's F_ij"
+
+    phases = result["events"]["phases"]
+    assert phases and phases[0]["phase"] == "approach"
+    now = [p for p in phases if p["t"] <= t_k + 1e-9][-1]
+    status = page.locator(".hb-status").first.inner_text()
+    assert f"phase {now['phase']} (from {now['t']:.2f} s" in status, status
+    assert state["pads"]["phase"] == now["phase"]
+
+    box = page.evaluate(
+        """() => { const pads = document.querySelector('.hb-pads');
+        const view = pads.closest('.mantine-ScrollArea-viewport');
+        return {view: view.getBoundingClientRect().right, pads: pads.getBoundingClientRect().right}; }"""
+    )
+    assert box["pads"] <= box["view"] + 0.5, f"the bar panel is wider than the panel: {box}"
+    page.close()
+
+
+def sensor_index() -> dict[str, str]:
+    """dhmn5's F_ij -> sensor site (hand.toml [extra.sensor_index])."""
+    return dict(library.get_hand("dhmn5").metadata["extra"]["sensor_index"])
