@@ -19,7 +19,7 @@ import viser
 from app.core.hand import HandModel
 from app.workbench.guard import Guard
 from app.workbench.playback import SPEEDS
-from app.workbench.plot_slots import PLOT_ASPECT, PlotSlots
+from app.workbench.plot_slots import PlotSlots
 from app.workbench.sim_plots import ASPECT, FIGURES
 from app.workbench.simulation import (
     CONTROLLER_LABELS,
@@ -169,12 +169,14 @@ class SimulatePanel:
             if run.track is not None:
                 self.time.max = max(run.track.end, 0.01)
                 self.time.value = run.track.start  # type: ignore[misc]  # viser's setter
+            if run.figures:
+                self._plots.reserve(FIGURES, ASPECT)  # every slot in panel order, whichever run comes first
             for key in FIGURES:
                 figure = run.figures.get(key)
                 if figure is None:
                     self._plots.hide(key)
                 else:
-                    self._plots.show(key, figure, ASPECT.get(key, PLOT_ASPECT))
+                    self._plots.show(key, figure)
 
     def show_pads(self, bars: str, legend: str | None = None) -> None:
         """The per-pad bar panel (HTML, `pad_readings.pad_bars_html`) and, with a new run, its legend line."""

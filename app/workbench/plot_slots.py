@@ -24,6 +24,14 @@ class PlotSlots:
             plot.figure = figure
             plot.visible = True
 
+    def reserve(self, keys: tuple[str, ...], aspects: dict[str, float] | None = None) -> None:
+        """Make the slots `keys` not made yet, hidden, in this order (so a figure shown later keeps its place)."""
+        for key in keys:
+            if key not in self._plots:
+                with self._container:
+                    aspect = (aspects or {}).get(key, PLOT_ASPECT)
+                    self._plots[key] = self._gui.add_plotly(go.Figure(), aspect=aspect, visible=False)
+
     def hide(self, key: str) -> None:
         if key in self._plots:
             self._plots[key].visible = False
