@@ -153,9 +153,7 @@ def setpoint(
 ) -> Setpoint:
     """The F_q of a closed-loop run: typed; or the document's for a document object with one, while its mass and μ
     are the document's; else G / f of the object (REST's default)."""
-    if inputs.setpoint == "typed":
-        if not (math.isfinite(inputs.target) and 0 < inputs.target <= 1000.0):
-            raise InvalidInputError(f"F_q must be in (0, 1000] N, got {inputs.target:g}", field="target")
+    if inputs.setpoint == "typed":  # checked where REST's is: GraspTask (app.sim.cffca), in force_controller
         return Setpoint(inputs.target, None, "typed")
     g_over_f = target_force(obj.mass, obj.mu, gravity)
     doc = document_setpoint(hand, preset.name) if preset is not None else None

@@ -17,6 +17,7 @@ from plotly.colors import sample_colorscale, unlabel_rgb
 
 import app.api.simulations as rest
 from app.core import library
+from app.core.errors import InvalidInputError
 from app.core.rotations import wxyz_from_matrices
 from app.main import create_app
 from app.settings import Settings
@@ -146,8 +147,10 @@ def test_document_objects_pick_004_s_setpoints_and_other_objects_g_over_f() -> N
         assert "not document 004's" in sp.source, "it says why the printed value is not used"
         typed = simulation.setpoint(hand, SimInputs(controller="pi", setpoint="typed", target=0.5), obj, g, p)
         assert typed.target == 0.5
-    with pytest.raises(Exception, match="F_q must be in"):
-        simulation.setpoint(hand, SimInputs(setpoint="typed", target=-1.0), obj, g, p)
+    bad = SimInputs(controller="cffca", setpoint="typed", target=2000.0)
+    with pytest.raises(InvalidInputError, match=r"target force must be in \(0, 1000\] N, got 2000") as error:
+        simulation.force_controller(hand, bad, simulation.setpoint(hand, bad, obj, g, p), obj, g, p.fingers)
+    assert error.value.field == "controller.target", "REST's check and field name"
 
 
 def test_bad_closed_loop_inputs_say_what_is_wrong() -> None:
