@@ -1,7 +1,7 @@
 """The Simulate tab's closed loop (issue 17, "In the workbench"): the controller choice reaches `simulate` with the
 settings REST builds for the same request (REST over real HTTP, its body parsed by the schema); document 004's
-setpoints for dhmn5's bottle and pencil; a hand without sensor sites offers no closed loop; and with a real viser
-client, during playback the pads' colours are the run's scale applied to `series.sensors` at the frame's sample, the
+setpoints for dhmn5's bottle and pencil; a hand without sensor sites offers no closed loop; the pads are drawn on
+MuJoCo's pad sites; and with a real viser client, during playback the pads' colours are the run's scale applied to `series.sensors` at the frame's sample, the
 bar panel's numbers are that sample's readings, and the status names the phase `events.phases` gives for it."""
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ import re
 import time
 
 import httpx
+import mujoco
 import numpy as np
 import pytest
 from plotly.colors import sample_colorscale, unlabel_rgb
@@ -22,11 +23,13 @@ from app.core.rotations import wxyz_from_matrices
 from app.main import create_app
 from app.settings import Settings
 from app.sim import closed_loop
+from app.sim.model import build_model
+from app.sim.sensors import SensorSettings
 from app.workbench import objects, simulation
 from app.workbench.pad_readings import COLORSCALE
 from app.workbench.session import Session
 from app.workbench.simulation import SimInputs
-from app.workbench.sites import SITE_COLOR
+from app.workbench.sites import PAD_LIFT, PAD_THICKNESS, SITE_COLOR
 from app.workbench.view import ClientView
 from tests.api.conftest import API
 from tests.api.test_live_server import serve_in_thread
@@ -253,3 +256,27 @@ def test_a_hand_without_sensor_sites_offers_no_closed_loop(tab) -> None:
     panel = view.panels.simulate
     assert panel.controller.disabled and panel.controller.options == ("open loop (the drive)",)
     assert "quad4 declares no sensor sites" in panel.controller_note.content
+
+
+def test_the_drawn_pads_are_mujoco_s_pad_sites(tab) -> None:
+    """Each drawn pad (app.workbench.sites) sits on MuJoCo's pad site of the same name (its centre PAD_LIFT out
+    along the site's normal), turned as it is, with its footprint: the simulator's model at the tab's pose is the
+    independent reference."""
+    session, view = tab
+    hand, q = session.state.hand, session.result.q
+    sim = build_model(hand, None, sensors=SensorSettings())
+    data = mujoco.MjData(sim.model)
+    data.qpos[sim.qpos_joint] = hand.q_joints(q)
+    mujoco.mj_forward(sim.model, data)
+    node = view.sites._node
+    positions, wxyzs = np.asarray(node.batched_positions), np.asarray(node.batched_wxyzs)
+    scales = np.asarray(node.batched_scales)
+    assert len(view.sites.names) == 20
+    for k, name in enumerate(view.sites.names):
+        i = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_SITE, f"pad/{name}")
+        R = data.site_xmat[i].reshape(3, 3)
+        np.testing.assert_allclose(positions[k], data.site_xpos[i] + R[:, 2] * PAD_LIFT, atol=1e-6)
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, data.site_xmat[i])
+        assert abs(float(np.dot(quat, wxyzs[k]))) == pytest.approx(1.0, abs=1e-6)
+        np.testing.assert_allclose(scales[k], [*(2 * sim.model.site_size[i][:2]), PAD_THICKNESS], atol=1e-9)
