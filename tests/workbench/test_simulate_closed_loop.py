@@ -1,8 +1,9 @@
 """The Simulate tab's closed loop (issue 17, "In the workbench"): the controller choice reaches `simulate` with the
 settings REST builds for the same request (REST over real HTTP, its body parsed by the schema); document 004's
 setpoints for dhmn5's bottle and pencil; a hand without sensor sites offers no closed loop; the pads are drawn on
-MuJoCo's pad sites; and with a real viser client, during playback the pads' colours are the run's scale applied to `series.sensors` at the frame's sample, the
-bar panel's numbers are that sample's readings, and the status names the phase `events.phases` gives for it."""
+MuJoCo's pad sites; and with a real viser client, during playback the pads' colours are the run's scale applied
+to `series.sensors` at the frame's sample, the bar panel's numbers are that sample's readings, and the status names
+the phase `events.phases` gives for it."""
 
 from __future__ import annotations
 
