@@ -282,7 +282,7 @@ def run(
         return SimRun(hand, result, settings, failed_markdown(result), setpoint=target, lift_at=lift_at)
     track = Track.of(result.series)
     figures = sim_plots.figures(hand, result, settings, target, lift_at)
-    summary = summary_markdown(result, target)
+    summary = summary_markdown(result, target, lift_at)
     return SimRun(hand, result, settings, summary, track, figures, target, lift_at)
 
 
@@ -323,7 +323,7 @@ def closed_loop_lines(r: SimResult, target: Setpoint | None) -> list[str]:
     ]
 
 
-def summary_markdown(r: SimResult, target: Setpoint | None = None) -> str:
+def summary_markdown(r: SimResult, target: Setpoint | None = None, lift_at: float | None = None) -> str:
     """Held / slipped / dropped, first touches, penetration, and the static plan beside the simulated forces;
     closed loop: F_q, the phases and the final ΣF."""
     assert r.events is not None and r.summary is not None
@@ -335,8 +335,10 @@ def summary_markdown(r: SimResult, target: Setpoint | None = None) -> str:
                 " — it fell before the hand touched it: start closed (Close, Hand tab), or turn gravity on once "
                 "the hand has closed"
             )
-        elif r.controller and (not e.phases or e.phases[-1].phase != "holding" or e.phases[-1].t > e.drop_t):
-            head += " — before the controller held it: hold it until a lift (Hold until a lift) after the grasp"
+        elif r.controller and not any(p.phase == "holding" and p.t < e.drop_t for p in e.phases):
+            head += " — the controller had not reached its holding phase (0 < ΔF < 0.1 F_q for 0.2 s)"
+            if lift_at is None:
+                head += ": hold the object until a lift (Hold until a lift) later than the grasp takes"
     elif e.slip_t is not None:
         head = f"⚠ **slipped** {_mm(m.slip)} relative to the palm (from t = {e.slip_t:.2f} s)"
     else:

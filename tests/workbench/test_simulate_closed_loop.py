@@ -281,3 +281,29 @@ def test_the_drawn_pads_are_mujoco_s_pad_sites(tab) -> None:
         mujoco.mju_mat2Quat(quat, data.site_xmat[i])
         assert abs(float(np.dot(quat, wxyzs[k]))) == pytest.approx(1.0, abs=1e-6)
         np.testing.assert_allclose(scales[k], [*(2 * sim.model.site_size[i][:2]), PAD_THICKNESS], atol=1e-9)
+
+
+def test_the_pencil_pinch_closes_thumb_and_index_only_toward_004_s_setpoint(monkeypatch) -> None:
+    """Picked in the tab, the pencil brings its preset's fingers (thumb, index: a precision grasp) and 004's
+    0.21217 N; the summary's F_q and phases are the run's."""
+    view = FakeView("dhmn5")
+    session = dhmn5_tab(view)
+    spy = Spy(simulation.simulate)
+    monkeypatch.setattr(simulation, "simulate", spy)
+    try:
+        hand = library.get_hand("dhmn5")
+        view.set_object(inputs=objects.default_inputs(hand, "pencil (document)"))
+        session.request_action("object_picked")
+        assert session.worker.wait_idle(60.0)
+        view.sim_inputs = SimInputs("document", 1.5, "on", "cffca", lift_at=1.3)
+        session.request_action("simulate")
+        assert session.sim_worker.wait_idle(120.0)
+        run = view.simulations[-1][0]
+        assert run is not None and run.result.status == "done", view.simulations[-1]
+        task = spy.calls[-1][1]["controller"].task
+        assert (task.target, task.fingers, task.strategy) == (0.21217, ("thumb", "index"), "precision")
+        assert "F_q = **0.21217 N** ± 0.03 N (document 004's for the pencil" in run.summary
+        phases = ", ".join(f"{p.phase} {p.t:.2f} s" for p in run.result.events.phases)
+        assert f"phases: {phases}" in run.summary and "contact" in phases
+    finally:
+        session.close()
