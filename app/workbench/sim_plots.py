@@ -32,7 +32,7 @@ if TYPE_CHECKING:
 
 FIGURES = ("total", "phases", "pads", "forces", "displacement", "torques")  # the Simulate tab's plots, in order
 ASPECT = {"phases": 0.55}  # height / width of a plot that is not the default's (a timeline is flat)
-LOW_LEGEND = dict(orientation="h", x=0.0, y=-0.3, yanchor="top")  # clear of the x title when entries wrap
+LOW_LEGEND = dict(orientation="h", x=0.0, y=-0.36, yanchor="top")  # clear of the x title when entries wrap
 PHASE_COLORS = dict(zip(PHASES, ("#adb5bd", "#4dabf7", "#fcc419", "#51cf66", "#b197fc"), strict=True))
 
 
