@@ -14,21 +14,24 @@ class PlotSlots:
         self._gui, self._container = gui, container
         self._plots: dict[str, viser.GuiPlotlyHandle] = {}
 
-    def show(self, key: str, figure: go.Figure) -> None:
-        """Draw `figure` in the slot `key` (the caller holds the panel's lock)."""
+    def show(self, key: str, figure: go.Figure, aspect: float = PLOT_ASPECT) -> None:
+        """Draw `figure` in the slot `key` (the caller holds the panel's lock); `aspect` when the slot is made."""
         plot = self._plots.get(key)
         if plot is None:
             with self._container:
-                self._plots[key] = self._gui.add_plotly(figure, aspect=PLOT_ASPECT)
+                self._plots[key] = self._gui.add_plotly(figure, aspect=aspect)
         else:
             plot.figure = figure
             plot.visible = True
 
-    def reserve(self, key: str) -> None:
-        """Create the slot `key` hidden, where the GUI adds elements now (the caller is inside the container):
-        a panel that wants its plots between its other rows reserves them in order."""
-        if key not in self._plots:
-            self._plots[key] = self._gui.add_plotly(go.Figure(), aspect=PLOT_ASPECT, visible=False)
+    def reserve(self, keys: tuple[str, ...], aspects: dict[str, float] | None = None) -> None:
+        """Make the slots `keys` not made yet, hidden, in this order, at the end of the panel's tab as it is now
+        (so a figure shown later keeps its place, e.g. between the panel's other rows)."""
+        for key in keys:
+            if key not in self._plots:
+                with self._container:
+                    aspect = (aspects or {}).get(key, PLOT_ASPECT)
+                    self._plots[key] = self._gui.add_plotly(go.Figure(), aspect=aspect, visible=False)
 
     def hide(self, key: str) -> None:
         if key in self._plots:
