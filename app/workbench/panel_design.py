@@ -51,14 +51,15 @@ class DesignPanel:
         self.rows = [gui.add_button(f"design {i + 1}", visible=False) for i in range(MAX_ROWS)]
         self.document = gui.add_button("003's averaged design", visible=False)
         self._plots = PlotSlots(gui, container)
-        self._plots.reserve(("front",))  # the front below its list, the analysis below the hand's design line
+        # the front below its list, the analysis below the hand's design line
+        self._plots.reserve(("front",), here=True)
         with gui.add_folder("Export", expand_by_default=False) as self.exports:
             self.export_json = gui.add_button("Download front (JSON)", icon=viser.Icon.DOWNLOAD)
             self.export_csv = gui.add_button("Download front (CSV)", icon=viser.Icon.DOWNLOAD)
         self.exports.visible = False
         self.design = gui.add_markdown("")
         self.forces = gui.add_markdown("")
-        self._plots.reserve(("transmission", "ejection"))
+        self._plots.reserve(("transmission", "ejection"), here=True)
         self._labels = [""] * MAX_ROWS
         self._forces = ""
         self._shown: tuple[study.DesignRun | None, int | None] = (None, None)  # the run shown, the point picked

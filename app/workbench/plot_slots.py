@@ -3,6 +3,8 @@ in place (viser re-sends only the figure) and hidden or shown, so a panel never 
 
 from __future__ import annotations
 
+import contextlib
+
 import plotly.graph_objects as go
 import viser
 
@@ -24,13 +26,14 @@ class PlotSlots:
             plot.figure = figure
             plot.visible = True
 
-    def reserve(self, keys: tuple[str, ...], aspects: dict[str, float] | None = None) -> None:
+    def reserve(self, keys: tuple[str, ...], aspects: dict[str, float] | None = None, *, here: bool = False) -> None:
         """Make the slots `keys` not made yet, hidden, in this order, at the end of the panel's tab as it is now
-        (so a figure shown later keeps its place, e.g. between the panel's other rows)."""
+        (so a figure shown later keeps its place, e.g. between the panel's other rows). `here`: the caller is
+        building the tab inside its `with` block (viser refuses a second one), so add where the GUI adds now."""
         for key in keys:
             if key not in self._plots:
-                with self._container:
-                    aspect = (aspects or {}).get(key, PLOT_ASPECT)
+                aspect = (aspects or {}).get(key, PLOT_ASPECT)
+                with contextlib.nullcontext() if here else self._container:
                     self._plots[key] = self._gui.add_plotly(go.Figure(), aspect=aspect, visible=False)
 
     def hide(self, key: str) -> None:
