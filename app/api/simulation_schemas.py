@@ -200,6 +200,22 @@ class Physics(In):
     contact_damping_ratio: float = Field(
         default=1.0, gt=0, le=10.0, allow_inf_nan=False, description="contact solref[1]"
     )
+    contact_condim: Literal[3, 4] = Field(
+        default=3, description="3: point contacts with friction; 4: soft-finger pads (torsional friction too)"
+    )
+    torsional_friction: float = Field(
+        default=0.0,
+        ge=0.0,
+        le=0.05,
+        allow_inf_nan=False,
+        description="m, torsional friction coefficient with contact_condim 4 ((2/3) μ a for a pad patch of radius a; "
+        "004's experiments: 0.0004)",
+    )
+    gravity_compensation: bool = Field(
+        default=False,
+        description="the actuators carry the hand's own weight (MuJoCo gravcomp through the actuators, within "
+        "their force limits), as a geared servo hand's does; 004's experiments: true",
+    )
 
 
 class SimulationRequest(In):

@@ -122,6 +122,9 @@ def prepare(hands: HandCatalogue, store: Store, body: SimulationRequest) -> _Run
         impratio=ph.impratio,
         noslip_iterations=ph.noslip_iterations,
         contact_solref=(ph.contact_time_constant, ph.contact_damping_ratio),
+        contact_condim=ph.contact_condim,
+        torsional_friction=ph.torsional_friction,
+        gravity_compensation=ph.gravity_compensation,
     )
     steps = settings.steps(body.duration)
     if steps > MAX_STEPS:

@@ -19,9 +19,20 @@ from app.core.errors import InvalidInputError
 from app.core.hand import HandModel
 from app.sim.cffca import Cffca, CffcaParams, ForceController, GraspTask, PiForce, PiParams, target_force
 from app.sim.control import DEFAULT_RATE
+from app.sim.run import CLOSED_LOOP_DT
+from app.sim.settings import SimSettings
 
 CONTROLLERS = ("none", "cffca", "pi")  # open loop, document 004's CFFCA, the PI baseline
 LIFT_RAMP = 0.2  # s: after `lift_at` gravity comes in over this
+PAD_TORSION = 0.0004  # m: (2/3) μ a for a pad pressed into a 3 mm radius patch at 004's f = 0.2
+
+
+def closed_loop_physics(timestep: float = CLOSED_LOOP_DT) -> SimSettings:
+    """The physics a sensor-driven grasp needs (the 004 experiments, the Simulate tab's closed loop): 1 ms steps
+    (at 2 ms the bottle grasp chatters), geared servos that hold the fingers' own weight (without: the pinch sags
+    7 mm), soft-finger pads with torsional friction (without: the pencil pivots 13° in 1.3 s). REST's request sets
+    the same through `dt` and `physics` (gravity_compensation, contact_condim, torsional_friction)."""
+    return SimSettings(timestep=timestep, gravity_compensation=True, contact_condim=4, torsional_friction=PAD_TORSION)
 
 
 @dataclass(frozen=True)

@@ -258,7 +258,7 @@ def run(
 ) -> SimRun:
     """Simulate and prepare what the tab shows (on the tab's simulation thread, under its budget); closed loop
     with `controller` (a factory, `force_controller`) on `target`, a lift at `lift_at` s."""
-    settings = SimSettings(timestep=CLOSED_LOOP_DT) if controller is not None else SimSettings()
+    settings = closed_loop.closed_loop_physics() if controller is not None else SimSettings()
     control = controller() if controller is not None else None
     fixed_until, lift_ramp = closed_loop.lift(lift_at)
     result = simulate(

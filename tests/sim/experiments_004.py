@@ -22,6 +22,7 @@ import numpy as np
 from app.core.library import get_hand
 from app.core.presets import grasp_preset
 from app.sim.cffca import Cffca, CffcaParams, ForceController, GraspTask, PiForce, PiParams, preset_task
+from app.sim.closed_loop import closed_loop_physics
 from app.sim.control import ForceMetrics, force_metrics
 from app.sim.drives import servo_drive
 from app.sim.phases import CONTACT_FORCE
@@ -39,13 +40,7 @@ LIFT_AT = {"bottle": 6.0, "pencil": 3.0}  # s: the hand closes (holder on, no gr
 AFTER_LIFT = 1.5  # s simulated after the lift
 GRAVITY_RAMP = 0.2  # s
 WINDOW = 1.0  # s before the lift: the steady window
-TORSION = 0.0004  # m: (2/3) μ a for a pad pressed into a 3 mm radius patch at 004's f = 0.2
-SETTINGS = SimSettings(
-    timestep=0.001,  # at the default 2 ms the bottle grasp chatters (README)
-    gravity_compensation=True,  # geared servos hold the fingers' own weight (without: the pinch sags 7 mm)
-    contact_condim=4,  # soft-finger pads: torsional friction about each normal (without: the pencil pivots)
-    torsional_friction=TORSION,
-)
+SETTINGS = closed_loop_physics()  # 1 ms, servos carrying the fingers' weight, soft-finger pads (its docstring)
 
 
 @dataclass(frozen=True, eq=False)

@@ -78,6 +78,8 @@ def rest_body(session: Session, preset: str, inputs: SimInputs, target: float) -
         "gravity": list(session.result.settings.gravity),
         "duration": inputs.duration,
         "dt": 0.001,
+        # the closed-loop physics the tab uses (app.sim.closed_loop.closed_loop_physics), as a REST user sets it
+        "physics": {"contact_condim": 4, "torsional_friction": 0.0004, "gravity_compensation": True},
         "controller": {"kind": inputs.controller, "target": target},
         "lift_at": inputs.lift_at,
     }
