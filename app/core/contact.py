@@ -12,6 +12,7 @@ import math
 import threading
 import warnings
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,10 +27,11 @@ from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, frames_from_normals
 from app.core.hand import CollisionShape, HandModel
 from app.core.kinematics import Kinematics, finger_actuated, kinematics
-from app.core.memo import PerHand
+from app.core.memo import Bounded, PerHand
 from app.core.objects import GraspObject
 
 CLOSE_STEP = np.radians(2.0)  # rad: coarse step while closing, refined by bisection
+FLEXION_CACHE = 256  # (finger, configuration) pairs whose flexion joints each hand remembers
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,7 @@ class ContactScene:
         self._labels = [{"link": s.link, "finger": s.finger, "phalanx": s.phalanx} for s in hand.collisions]
         self._T_world_object: np.ndarray | None = None  # the object pose _M_world_object was made from
         self._M_world_object = pin.SE3.Identity()
+        self._only: tuple[int, ...] | None = None  # the only active pairs (`moved_gaps`), None: all
 
     def gaps(self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None) -> list[float]:
         """Signed distance (m) of every hand shape to the object, in `hand.collisions` order."""
@@ -124,8 +127,44 @@ class ContactScene:
         shapes = self.hand.collisions
         return [ShapeDistance(shapes[i], float(d[j]), P1[j], P2[j], N[j]) for j, i in enumerate(near)]
 
+    def moved_gaps(self, obj: GraspObject, T_world_hand: np.ndarray, shapes: list[int]) -> Callable[[Any], list[float]]:
+        """A function of a pin.Data whose joint placements (`oMi`) are computed: the signed distances (m)
+        of `shapes` (indices into hand.collisions) to the object, the hand base at `T_world_hand`. Only
+        those pairs run through coal (the others keep stale results until the next full query), so it is
+        the cheap query of closing one joint; the distances are those `gaps` gives for those shapes, bit
+        for bit (each pair has its own request, and GJK starts from coal's default guess, never the last
+        call's). Valid until the scene's next other query."""
+        if self._only != tuple(shapes):
+            self.data.deactivateAllCollisionPairs()
+            for k in shapes:
+                self.data.activateCollisionPair(k)
+            self._only = tuple(shapes)
+        M_object = self._object_in_hand(obj, T_world_hand)
+        results = [self._results[k] for k in shapes]
+        model, hand_model, data, object_id = self.model, self.hand.model, self.data, self.object_id
+
+        def gaps(pin_data: Any) -> list[float]:
+            pin.updateGeometryPlacements(hand_model, pin_data, model, data)
+            data.oMg[object_id] = M_object
+            pin.computeDistances(model, data)
+            return [r.min_distance for r in results]
+
+        return gaps
+
+    def _object_in_hand(self, obj: GraspObject, T_world_hand: np.ndarray | None) -> pin.SE3:
+        """The object's pose in the hand base frame (T_world_hand None: the hand at the world origin)."""
+        if obj.T_world_object is not self._T_world_object:  # poses are read-only arrays: convert each once
+            self._T_world_object, self._M_world_object = obj.T_world_object, pin.SE3(obj.T_world_object)
+        if T_world_hand is None or np.array_equal(T_world_hand, _IDENTITY):
+            return self._M_world_object
+        return pin.SE3(np.asarray(T_world_hand, dtype=float)).actInv(self._M_world_object)
+
     def _compute(self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None) -> pin.SE3 | None:
         """Place the shapes and the object (hand base frame) and run every pair; M_world_hand (None: identity)."""
+        if self._only is not None:  # a closing query left only its shapes active
+            for k in range(len(self._results)):
+                self.data.activateCollisionPair(k)
+            self._only = None
         pin.updateGeometryPlacements(self.hand.model, kin.data, self.model, self.data)
         if obj.T_world_object is not self._T_world_object:  # poses are read-only arrays: convert each once
             self._T_world_object, self._M_world_object = obj.T_world_object, pin.SE3(obj.T_world_object)
@@ -234,12 +273,23 @@ def detect_contacts(
     return _scene(kin.hand, obj, scene).contacts(kin, obj, T_world_hand, band)
 
 
+_flexion: PerHand[Bounded[tuple[int, ...]]] = PerHand(lambda hand: Bounded(FLEXION_CACHE))
+
+
 def flexion_joints(hand: HandModel, finger: str, q: np.ndarray) -> list[int]:
     """A finger's actuated flexion joints, proximal to distal (actuated indices).
 
     Flexion joints are those whose axis is parallel to the finger's most distal joint axis; the rest
-    (abduction, spread, wrist-like twists) are held while closing.
+    (abduction, spread, wrist-like twists) are held while closing. Remembered per hand for the last
+    FLEXION_CACHE (finger, q) asked (a search closes from a few preshapes thousands of times).
     """
+    f = hand.finger(finger)  # InvalidInputError listing the fingers, before anything is remembered
+    q = np.asarray(q, dtype=float)
+    key = (f.name, q.tobytes())
+    return list(_flexion(hand).get(key, lambda: tuple(_flexion_joints(hand, f.name, q))))
+
+
+def _flexion_joints(hand: HandModel, finger: str, q: np.ndarray) -> list[int]:
     f = hand.finger(finger)
     kin = kinematics(hand, q)
     model = hand.model
@@ -323,6 +373,7 @@ def close_until_contact(
 
     T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
     q = hand.check_q(q_start, clip=True).copy()
+    limits = (hand.lower, hand.upper)  # each a fresh array from the joints: read once per closing
     data = hand.create_data()
     scene = _scene(hand, obj, None)
     directions = closing_directions(hand)
@@ -336,9 +387,9 @@ def close_until_contact(
         if not shapes:
             continue
         sign = directions[i].direction or 1
-        value, touched = _close_joint(hand, q, i, sign, shapes, obj, T, band, data, scene)
+        value, touched = _close_joint(hand, q, i, sign, shapes, obj, T, band, data, scene, limits)
         if not touched and directions[i].ambiguous:
-            other, touched_other = _close_joint(hand, q, i, -sign, shapes, obj, T, band, data, scene)
+            other, touched_other = _close_joint(hand, q, i, -sign, shapes, obj, T, band, data, scene, limits)
             value = other if touched_other else value
         q[i] = value
     for name in names:  # an underactuated finger: its motor turns, the phalanges stop and wrap (enveloping.py)
@@ -360,6 +411,7 @@ def _close_joint(
     band: float,
     data: Any,
     scene: ContactScene,
+    limits: tuple[np.ndarray, np.ndarray],
 ) -> tuple[float, bool]:
     """Joint i's value where its moved `shapes` first touch the object, moving by `sign` from q[i], and
     whether they touched (False: it reached its limit). The value returned never has a moved shape
@@ -372,17 +424,16 @@ def _close_joint(
     them; far from the object the fingers just skip ahead."""
     speeds = moved_speeds(hand, i)
     gaps = np.full(len(shapes), math.inf)
+    shape_gap = _moved_gap(hand, q, i, shapes, obj, T, data, scene)
 
     def gap(value: float) -> float:
         checkpoint()  # closing is the longest loop of a plan: stop here when the budget runs out
-        trial = q.copy()
-        trial[i] = value
-        every = scene.gaps(kinematics(hand, trial, data, jacobians=False), obj, T)
-        gaps[:] = [every[k] for k in shapes]
-        return float(np.nanmin(gaps)) if not np.isnan(gaps).all() else math.inf
+        gaps[:] = shape_gap(value)
+        known = [g for g in gaps.tolist() if not math.isnan(g)]
+        return min(known) if known else math.inf
 
     lo = q[i]
-    limit = hand.upper[i] if sign > 0 else hand.lower[i]
+    limit = float(limits[1][i] if sign > 0 else limits[0][i])
     if gap(lo) <= band:
         return lo, True  # already touching (or penetrating): leave it
     while (limit - lo) * sign > 0:
@@ -405,6 +456,32 @@ def _close_joint(
             return lo, True  # gap(lo) > band: clear of the object, within 2^-40 of the touch
         lo = hi
     return limit, False
+
+
+def _moved_gap(
+    hand: HandModel,
+    q: np.ndarray,
+    i: int,
+    shapes: list[int],
+    obj: GraspObject,
+    T: np.ndarray,
+    data: Any,
+    scene: ContactScene,
+) -> Callable[[float], list[float]]:
+    """value -> the signed distances (m) of `shapes` to the object with actuator i at `value` and the rest
+    at q: the joint placements only (no frames, no Jacobians, `q` already checked) and only those shapes'
+    pairs through coal (`ContactScene.moved_gaps`), the same numbers as `kinematics` and `scene.gaps` give
+    for them (`tests/core/test_closing_skip.py` closes both ways)."""
+    trial = np.array(q, dtype=float)
+    model, joints = hand.model, hand.transmission.joints
+    distances = scene.moved_gaps(obj, T, shapes)
+
+    def shape_gap(value: float) -> list[float]:
+        trial[i] = value
+        pin.forwardKinematics(model, data, joints(trial))
+        return distances(data)
+
+    return shape_gap
 
 
 _moved_speeds: PerHand[dict[int, np.ndarray]] = PerHand(lambda hand: {})  # hand -> actuator -> speed bounds

@@ -63,3 +63,39 @@ def test_skipping_never_changes_where_closing_stops(monkeypatch) -> None:
             fast = close_until_contact(hand, q0, obj, fingers=fingers)
             plain = _plain_close(monkeypatch, hand, q0, obj, fingers)
             assert np.array_equal(fast, plain), hand.id
+
+
+def _reference_gap(hand, q, i, shapes, obj, T, data, scene):
+    """The plain query the fast one replaces: `kinematics` (checked q, frames) and every shape through coal."""
+
+    def shape_gap(value):
+        trial = q.copy()
+        trial[i] = value
+        every = contact.shape_gaps(kinematics(hand, trial, jacobians=False), obj, T)
+        return [every[k] for k in shapes]
+
+    return shape_gap
+
+
+def test_the_moved_shapes_query_closes_where_the_plain_query_does(monkeypatch) -> None:
+    """Closing queries only the moved shapes' pairs at joint placements (`contact._moved_gap`); with every
+    shape queried after full forward kinematics, and every grid point evaluated, it stops at the same bits."""
+    rng = np.random.default_rng(12)
+    moved = total = 0
+    for hand in _hands().values():
+        cases = [(p.q_open(hand), p.grasp_object(), list(p.fingers)) for p in grasp_presets(hand)]
+        for _ in range(3):
+            ball = primitive("sphere", (float(rng.uniform(0.01, 0.04)),), mass=0.1)
+            centre = kinematics(hand, hand.q_neutral).tip(hand.fingers[-1].name) * rng.uniform(0.5, 1.0)
+            T = np.eye(4)
+            T[:3, 3] = centre + rng.normal(0, 0.01, 3)
+            cases.append((hand.q_neutral, ball.with_pose(T), None))
+        total += len(cases)
+        for q0, obj, fingers in cases:
+            fast = close_until_contact(hand, q0, obj, fingers=fingers)
+            moved += not np.array_equal(fast, hand.check_q(q0, clip=True))
+            with monkeypatch.context() as m:
+                m.setattr(contact, "_moved_gap", _reference_gap)
+                plain = _plain_close(monkeypatch, hand, q0, obj, fingers)
+            assert np.array_equal(fast, plain), hand.id
+    assert moved >= total // 2, f"closing moved the fingers in {moved} of {total} cases only"
