@@ -6,7 +6,11 @@ origin `standoff` m outside the surface along the normal, the palm's x axis turn
 approach axis from a fixed reference. `back_off` then moves the open hand away along the normal until every
 hand shape is at least `CLEARANCE` from the object (coal's signed distances, the contact module's scene).
 
-Order (`sample_candidates`, one seeded generator): the six principal-axis points first (the underside first
+Order (`sample_candidates`, one seeded generator): first the hand's own document placements of this object
+(`document_placements`: every grasp preset of the hand whose object has the searched object's kind and size,
+the hand placed on the object as the preset places the object in the hand, with the preset's open pose and
+fingers; a document grasp is the best-known start, and for quad4's 3 kg cylinder the only quick one); then
+the six principal-axis points (the underside first
 when gravity is stated: a palm under the object carries its weight), each at rolls 0 and 90°, stand-off 0,
 on the first palm side and then on the second (AXIS_SIDES rounds of 12), the wrapping preshapes (those closing
 three fingers or more; all of them if none does) in turn; then surface samples with uniform roll, a palm side
@@ -30,7 +34,8 @@ from app.core.contact import shape_gaps
 from app.core.defaults import CONTACT_BAND
 from app.core.hand import HandModel
 from app.core.kinematics import kinematics
-from app.core.objects import GraspObject
+from app.core.objects import GraspObject, pose_from
+from app.core.presets import grasp_presets
 from app.synthesis.palm import PalmFrame, palm_frames
 from app.synthesis.preshapes import Preshape
 from app.synthesis.surface import approach_points
@@ -43,6 +48,7 @@ POWER = 0.5  # probability a sampled candidate starts with the palm on the objec
 AXIS_SIDES = 2  # palm sides the principal-axis candidates go through, one round of 12 each
 PINCH_WEIGHT = 0.25  # draw weight of a preshape closing two fingers of a hand with more (a wrapping one: 1)
 SURFACE_SAMPLES = 512  # surface points drawn per search (cycled if more candidates are asked for)
+SIZE_RTOL = 1e-6  # relative difference below which an object's size is a preset object's
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,6 +64,7 @@ class Candidate:
     on_axis: bool  # approach point on a principal axis (True) or sampled on the surface
     side: int = 0  # which of the preshape's palm frames (approach sides) it uses
     backed_off: float = 0.0  # m the hand moved back to clear the object
+    preset: str | None = None  # the document preset whose placement it is (None: sampled)
 
 
 def palm_pose(point: np.ndarray, normal: np.ndarray, roll: float, standoff: float) -> np.ndarray:
@@ -104,9 +111,14 @@ def sample_candidates(
     weights = np.array([1.0 if i in wrapping else PINCH_WEIGHT for i in range(len(shapes))])
     weights /= weights.sum()
     index = 0
+    for name, s, T in document_placements(hand, obj, shapes):
+        approach = T[:3, :3] @ frames(s)[0].approach
+        yield Candidate(index, T, shapes[s], approach, 0.0, 0.0, False, preset=name)
+        index += 1
+    documents = index
     for side in range(AXIS_SIDES):
         for k, roll in ((k, r) for k in axis for r in (0.0, math.pi / 2)):
-            s = wrapping[index % len(wrapping)]
+            s = wrapping[(index - documents) % len(wrapping)]
             if side >= len(frames(s)):
                 continue
             palm = frames(s)[side]
@@ -124,6 +136,28 @@ def sample_candidates(
         n, p = surface.normals[k], surface.points[k]
         yield replace(_candidate(obj, index, shapes[s], sides[side], p, n, roll, standoff, False), side=side)
         index += 1
+
+
+def document_placements(
+    hand: HandModel, obj: GraspObject, shapes: tuple[Preshape, ...]
+) -> list[tuple[str, int, np.ndarray]]:
+    """(preset name, index into `shapes`, T_world_hand) for each grasp preset of the hand whose object has
+    `obj`'s kind and size (to SIZE_RTOL) and whose open pose is one of `shapes` (with the preset's fingers,
+    or any fingers when the search names its own): the hand placed so that the object sits in it where the
+    preset puts it."""
+    out = []
+    for p in grasp_presets(hand):
+        if p.kind != obj.kind or len(p.size) != len(obj.size):
+            continue
+        if not np.allclose(p.size, obj.size, rtol=SIZE_RTOL, atol=0.0):
+            continue
+        q = p.q_open(hand)
+        same = [i for i, x in enumerate(shapes) if np.array_equal(x.q, q)]
+        match = [i for i in same if shapes[i].fingers == p.fingers] or same
+        T = np.asarray(obj.T_world_object @ np.linalg.inv(pose_from(p.position, p.wxyz)))
+        if match and not any(s == match[0] and np.array_equal(T, other) for _, s, other in out):
+            out.append((p.name, match[0], T))  # two presets of one placement (load cases): one candidate
+    return out
 
 
 def _candidate(

@@ -130,16 +130,18 @@ def test_gripper_pinch_without_palm_holds_the_load() -> None:
 
 def test_same_seed_same_grasps_and_another_seed_other_candidates() -> None:
     hand, obj, _ = _case("tri8")
-    s = SearchSettings(max_candidates=20, time_limit=120.0, seed=7, refine_steps=2)
+    s = SearchSettings(max_candidates=28, time_limit=120.0, seed=7, refine_steps=2)
     a, b = search_grasps(hand, obj, s), search_grasps(hand, obj, s)
     assert [g.candidate for g in a.grasps] == [g.candidate for g in b.grasps]
     for x, y in zip(a.grasps, b.grasps, strict=True):
         assert np.array_equal(x.T_world_hand, y.T_world_hand) and np.array_equal(x.q, y.q)
         assert x.metric == y.metric
-    c = search_grasps(hand, obj, SearchSettings(max_candidates=20, time_limit=120.0, seed=8, refine_steps=2))
-    poses_a = {tuple(np.round(g.T_world_hand, 9).ravel()) for g in a.grasps if g.candidate >= 12}
-    poses_c = {tuple(np.round(g.T_world_hand, 9).ravel()) for g in c.grasps if g.candidate >= 12}
-    assert not (poses_a & poses_c), "sampled candidates (after the 12 principal-axis ones) depend on the seed"
+    c = search_grasps(hand, obj, SearchSettings(max_candidates=28, time_limit=120.0, seed=8, refine_steps=2))
+    sampled = [[g for g in r.grasps if not g.source.on_axis and g.source.preset is None] for r in (a, c)]
+    assert sampled[0] and sampled[1]
+    poses_a = {tuple(np.round(g.T_world_hand, 9).ravel()) for g in sampled[0]}
+    poses_c = {tuple(np.round(g.T_world_hand, 9).ravel()) for g in sampled[1]}
+    assert not (poses_a & poses_c), "sampled candidates (after the document and principal-axis ones) depend on the seed"
 
 
 def test_candidate_budget_bounds_the_search_and_progress_is_reported() -> None:
@@ -304,3 +306,32 @@ def test_cheap_first_checks_agree_with_the_whole_pipeline() -> None:
             passed += 1
             assert a.plan.epsilon.value == pytest.approx(b.plan.epsilon.value, rel=1e-9)
     assert passed >= 2
+
+
+def test_the_document_placement_is_tried_first_and_only_on_its_object() -> None:
+    """quad4's document 001 grasp of the 3 kg cylinder (hand.toml's preset): the search's first candidate is
+    the hand placed where the preset puts the cylinder in the hand (backed off along its approach only), and
+    it holds the load; the same cylinder 1 % wider is not the document's object and gets no such candidate."""
+    from app.core.objects import pose_from
+    from app.core.presets import grasp_preset
+
+    hand = get_hand("quad4")
+    p = grasp_preset(hand, "cylinder3kg")
+    T_world_object = pose_from((0.1, -0.2, 0.3), (0.5, 0.5, -0.5, 0.5))
+    obj = primitive(p.kind, p.size, mass=p.mass, mu=p.mu, pose=T_world_object)
+    R_world_hand = (T_world_object @ np.linalg.inv(pose_from(p.position, p.wxyz)))[:3, :3]
+    gravity = tuple(R_world_hand @ np.array(p.gravity))  # the document's load case is in the hand's frame
+    conditions = Conditions(mu=p.mu, gravity=gravity, margin=p.margin)
+    r = search_grasps(hand, obj, SearchSettings(max_candidates=1, refine_steps=0, conditions=conditions))
+    assert r.stages["passed"] == 1 and r.time_to_first is not None
+    g = r.grasps[0]
+    assert g.candidate == 0 and g.source.preset == "cylinder3kg" and np.array_equal(g.q_open, p.q_open(hand))
+    T_hand_object = np.linalg.inv(g.T_world_hand) @ T_world_object
+    expected = pose_from(p.position, p.wxyz)
+    assert np.allclose(T_hand_object[:3, :3], expected[:3, :3], atol=1e-12)
+    back = g.source.backed_off * (g.T_world_hand[:3, :3].T @ g.source.approach)  # hand frame
+    assert np.allclose(T_hand_object[:3, 3], expected[:3, 3] + back, atol=1e-12)
+    assert g.plan.status == "feasible" and force_closure(g.plan.contacts, p.mu, obj.com_world).closed
+    wider = primitive(p.kind, (p.size[0] * 1.01, p.size[1]), mass=p.mass, mu=p.mu, pose=T_world_object)
+    r = search_grasps(hand, wider, SearchSettings(max_candidates=3, refine_steps=0, conditions=conditions))
+    assert all(g.source.preset is None for g in r.grasps) and r.stages["passed"] < 3
