@@ -145,7 +145,7 @@ def document_placements(
     `obj`'s kind and size (to SIZE_RTOL) and whose open pose is one of `shapes` (with the preset's fingers,
     or any fingers when the search names its own): the hand placed so that the object sits in it where the
     preset puts it."""
-    out = []
+    out: list[tuple[str, int, np.ndarray]] = []
     for p in grasp_presets(hand):
         if p.kind != obj.kind or len(p.size) != len(obj.size):
             continue
