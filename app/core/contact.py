@@ -26,7 +26,7 @@ from app.core.enveloping import close_linkage_finger
 from app.core.errors import InvalidInputError
 from app.core.grasp import Contact, frames_from_normals
 from app.core.hand import CollisionShape, HandModel
-from app.core.kinematics import Kinematics, finger_actuated, kinematics
+from app.core.kinematics import Kinematics, finger_actuated, kinematics, scratch_data
 from app.core.memo import Bounded, PerHand
 from app.core.objects import GraspObject
 
@@ -374,7 +374,7 @@ def close_until_contact(
     T = np.eye(4) if T_world_hand is None else np.asarray(T_world_hand, dtype=float)
     q = hand.check_q(q_start, clip=True).copy()
     limits = (hand.lower, hand.upper)  # each a fresh array from the joints: read once per closing
-    data = hand.create_data()
+    data = scratch_data(hand.model, "closing")  # scratch: nothing of it outlives the closing
     scene = _scene(hand, obj, None)
     directions = closing_directions(hand)
     names = fingers or [f.name for f in hand.fingers]
@@ -436,9 +436,9 @@ def _close_joint(
     limit = float(limits[1][i] if sign > 0 else limits[0][i])
     if gap(lo) <= band:
         return lo, True  # already touching (or penetrating): leave it
+    rates = speeds.tolist()
     while (limit - lo) * sign > 0:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            safe = float(np.nanmin(np.where(np.isnan(gaps), np.inf, (gaps - band) / speeds)))
+        safe = _advance(gaps.tolist(), rates, band)
         skip = int(min(safe / CLOSE_STEP, abs(limit - lo) / CLOSE_STEP + 1.0)) if safe > CLOSE_STEP else 0
         for _ in range(max(skip - 1, 0)):  # grid points every shape clears by more than the band: not evaluated
             lo = min(lo + CLOSE_STEP, limit) if sign > 0 else max(lo - CLOSE_STEP, limit)
@@ -456,6 +456,22 @@ def _close_joint(
             return lo, True  # gap(lo) > band: clear of the object, within 2^-40 of the touch
         lo = hi
     return limit, False
+
+
+def _advance(gaps: list[float], speeds: list[float], band: float) -> float:
+    """How far (in joint units) the joint may move with every shape staying beyond the band: the least
+    (gap − band) / speed over the shapes, infinite for an unknown (NaN) gap (IEEE division: 0 speed gives
+    ±inf, inf / inf is no bound and is left out); 0 when no shape gives a bound."""
+    safe, bounded = math.inf, False
+    for g, v in zip(gaps, speeds, strict=True):
+        x = g - band
+        if math.isnan(g):
+            r = math.inf
+        else:
+            r = x / v if v != 0.0 else (math.inf if x > 0 else -math.inf if x < 0 else math.nan)
+        if not math.isnan(r):
+            safe, bounded = min(safe, r), True
+    return safe if bounded else 0.0
 
 
 def _moved_gap(

@@ -71,27 +71,30 @@ class Kinematics:
 _local = threading.local()
 
 
-SCRATCH_MODELS = 4  # models each thread keeps a scratch Data for (least recently used forgotten)
+SCRATCH_MODELS = 8  # (model, slot) pairs each thread keeps a scratch Data for (least recently used forgotten)
 
 
-def scratch_data(model: pin.Model) -> Any:
+def scratch_data(model: pin.Model, slot: str = "") -> Any:
     """A pin.Data for `model` owned by this thread, reused across calls (Data is scratch space).
 
     For callers that finish with the result before their next call on the same thread (the pipeline,
-    dynamics); anything that keeps a Kinematics around passes its own Data. Each thread keeps the
-    Data of its `SCRATCH_MODELS` most recently used models (pin.Model cannot be weakly referenced, so
-    the cache holds the model: bounded, a stream of uploaded hands cannot grow it).
+    dynamics); anything that keeps a Kinematics around passes its own Data. A caller that runs inside
+    another scratch user (closing inside the pipeline) names its own `slot`: each slot is a Data of its
+    own. Each thread keeps the Data of its `SCRATCH_MODELS` most recently used (model, slot) pairs
+    (pin.Model cannot be weakly referenced, so the cache holds the model: bounded, a stream of uploaded
+    hands cannot grow it).
     """
     cache = getattr(_local, "data", None)
     if cache is None:
         cache = _local.data = OrderedDict()
-    entry = cache.get(id(model))
+    key = (id(model), slot)
+    entry = cache.get(key)
     if entry is None or entry[0] is not model:
-        entry = cache[id(model)] = (model, model.createData())
+        entry = cache[key] = (model, model.createData())
         while len(cache) > SCRATCH_MODELS:
             cache.popitem(last=False)
     else:
-        cache.move_to_end(id(model))
+        cache.move_to_end(key)
     return entry[1]
 
 

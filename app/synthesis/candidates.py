@@ -33,7 +33,7 @@ from app.core.budget import checkpoint
 from app.core.contact import shape_gaps
 from app.core.defaults import CONTACT_BAND
 from app.core.hand import HandModel
-from app.core.kinematics import kinematics
+from app.core.kinematics import kinematics, scratch_data
 from app.core.objects import GraspObject, pose_from
 from app.core.presets import grasp_presets
 from app.synthesis.palm import PalmFrame, palm_frames
@@ -179,7 +179,7 @@ def _candidate(
 def back_off(hand: HandModel, obj: GraspObject, candidate: Candidate, max_travel: float) -> Candidate | None:
     """The candidate moved back along its approach until the open hand clears the object by CLEARANCE
     (None if `max_travel` m is not enough: a finger wraps the object whichever way the hand moves)."""
-    kin = kinematics(hand, candidate.preshape.q, jacobians=False)
+    kin = kinematics(hand, candidate.preshape.q, scratch_data(hand.model, "search"), jacobians=False)
     T = np.array(candidate.T_world_hand, dtype=float)
     travelled = 0.0
     while True:

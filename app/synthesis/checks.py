@@ -22,13 +22,14 @@ import numpy as np
 from app.core import defaults
 from app.core.contact import close_until_contact, detect_contacts
 from app.core.hand import HandModel
-from app.core.kinematics import kinematics
+from app.core.kinematics import kinematics, scratch_data
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
 from app.core.quality import closure_from_epsilon, epsilon_of_wrenches, primitive_wrenches, wrench_rank
 from app.synthesis.candidates import Candidate
 
 MIN_CONTACTS = 2
+SCRATCH = "search"  # the scratch pin.Data slot of the checks' own forward kinematics (`scratch_data`)
 STAGES = ("region", "clearance", "contacts", "penetration", "closure", "forces", "passed")
 
 
@@ -94,7 +95,9 @@ def evaluate(hand: HandModel, obj: GraspObject, candidate: Candidate, c: Conditi
     """The checks of the module docstring on a backed-off candidate."""
     T, shape = candidate.T_world_hand, candidate.preshape
     q = close_until_contact(hand, shape.q, obj, T_world_hand=T, fingers=list(shape.fingers))
-    found = detect_contacts(kinematics(hand, q), obj, T_world_hand=T)
+    found = detect_contacts(
+        kinematics(hand, q, scratch_data(hand.model, SCRATCH), jacobians=False), obj, T_world_hand=T
+    )
     n = len(found)
     if n < MIN_CONTACTS or len({x.link for x in found}) < 2:
         return Outcome("contacts", candidate, q, n)

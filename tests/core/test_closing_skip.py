@@ -4,6 +4,8 @@ where closing stops (against the same closing with every grid point evaluated)."
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -99,3 +101,20 @@ def test_the_moved_shapes_query_closes_where_the_plain_query_does(monkeypatch) -
                 plain = _plain_close(monkeypatch, hand, q0, obj, fingers)
             assert np.array_equal(fast, plain), hand.id
     assert moved >= total // 2, f"closing moved the fingers in {moved} of {total} cases only"
+
+
+def test_the_advance_bound_is_numpys() -> None:
+    """`contact._advance` (plain floats, per closing step) against the array expression it replaced, on gaps
+    and speeds with NaN, infinities and zeros."""
+    rng = np.random.default_rng(3)
+    pool = [np.nan, np.inf, 0.0, 1e-3, 5e-4, -2e-3, 0.02, 0.3]
+    speeds_pool = [0.0, np.inf, 0.05, 0.12, 1.0]
+    for _ in range(3000):
+        n = int(rng.integers(1, 5))
+        gaps = np.array(rng.choice(pool, n))
+        speeds = np.array(rng.choice(speeds_pool, n))
+        with np.errstate(divide="ignore", invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN slices
+            ref = float(np.nanmin(np.where(np.isnan(gaps), np.inf, (gaps - 1e-3) / speeds)))
+        got = contact._advance(gaps.tolist(), speeds.tolist(), 1e-3)
+        assert got == ref or (np.isnan(ref) and got == 0.0), (gaps, speeds, got, ref)

@@ -335,3 +335,33 @@ def test_the_document_placement_is_tried_first_and_only_on_its_object() -> None:
     wider = primitive(p.kind, (p.size[0] * 1.01, p.size[1]), mass=p.mass, mu=p.mu, pose=T_world_object)
     r = search_grasps(hand, wider, SearchSettings(max_candidates=3, refine_steps=0, conditions=conditions))
     assert all(g.source.preset is None for g in r.grasps) and r.stages["passed"] < 3
+
+
+def test_the_fast_checks_agree_with_the_reference_path(monkeypatch) -> None:
+    """The fast path (cheap checks first, closing with the moved shapes' query and skipped grid points) and
+    the reference path (the whole pipeline on each candidate, closing with full forward kinematics, every
+    shape through coal and every grid point evaluated: tests/core/test_closing_skip.py's reference) on a
+    fixed set of dhmn5 candidates: the same verdicts, closed joints and metrics to 1e-9."""
+    from app.core import contact
+    from app.synthesis.candidates import back_off, sample_candidates
+    from app.synthesis.checks import evaluate, naive_outcome
+    from app.synthesis.preshapes import preshapes
+    from tests.core.test_closing_skip import _reference_gap
+
+    hand, obj, _ = _case("dhmn5")
+    gen = sample_candidates(hand, obj, preshapes(hand), np.random.default_rng(2), np.array(GRAVITY))
+    conditions = Conditions(gravity=GRAVITY)
+    backed = [back_off(hand, obj, next(gen), 1.0) for _ in range(30)][::2]  # axis and sampled ones
+    fast = [evaluate(hand, obj, c, conditions) for c in backed]
+    with monkeypatch.context() as m:
+        m.setattr(contact, "_moved_gap", _reference_gap)
+        m.setattr(contact, "moved_speeds", lambda hand, i: np.full(len(contact.moved_shapes(hand, i)), np.inf))
+        reference = [naive_outcome(hand, obj, c, conditions) for c in backed]
+    passed = 0
+    for a, b in zip(fast, reference, strict=True):
+        assert a.passed == b.passed and np.array_equal(a.q, b.q)
+        if a.passed:
+            passed += 1
+            for metric in ("epsilon", "payload", "min_normal", "torque_margin"):
+                assert metric_value(a.plan, metric) == pytest.approx(metric_value(b.plan, metric), rel=1e-9, abs=1e-12)
+    assert passed >= 3 and len(fast) - passed >= 3  # both verdicts are compared
