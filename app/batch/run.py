@@ -13,6 +13,8 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Generator
 from dataclasses import dataclass
@@ -107,14 +109,16 @@ def run_batch(
                     stopped[result.record["stopped"]] = stopped.get(result.record["stopped"], 0) + 1
                     if time.perf_counter() - last_flush >= flush_seconds:
                         group, buffer = buffer, []  # a stop inside the write must not write the group twice
-                        out.write(group)
+                        with _interrupt_after():
+                            out.write(group)
                         last_flush = time.perf_counter()
                     report()
     except KeyboardInterrupt:
         pass  # stop: the finished jobs are written below, the rest left for a resume
     finally:  # also when an engine fails: what finished is kept
         group, buffer = buffer, []
-        out.write(group)
+        with _interrupt_after():
+            out.write(group)
     report()
     done = len(out.done)
     status = "done" if done == total else "interrupted"
@@ -129,6 +133,24 @@ def run_batch(
         stopped.get("failed", 0),
         time.perf_counter() - t0,
     )
+
+
+@contextlib.contextmanager
+def _interrupt_after() -> Generator[None, None, None]:
+    """Ctrl-C (SIGINT) during the block takes effect after it, as a KeyboardInterrupt: a write of rows and
+    done lines is never cut between the file and what the run counts (its summary said 0 jobs done with one
+    on disk). Off the main thread (no signal handler can be set there) the block just runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def _spec(spec: BatchSpec | str | Path | dict[str, Any], base: Path | None) -> BatchSpec:

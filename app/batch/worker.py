@@ -11,6 +11,7 @@ job's grasps depend on its hand, object and seed, not on the worker that runs it
 from __future__ import annotations
 
 import dataclasses
+import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -79,6 +80,7 @@ class JobRunner:
             "stages": result.stages,
             "elapsed": round(result.elapsed, 4),  # s, wall time of the search
             "cpu": round(time.process_time() - cpu, 4),  # s, CPU time of the worker process meanwhile
+            "worker": os.getpid(),  # the process that ran it (CPU accounting per worker)
         }
         return JobResult(job, [] if result.stopped == "cancelled" else result_rows(job, result, hand, mu), record)
 

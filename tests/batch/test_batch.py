@@ -35,6 +35,7 @@ from tests.synthesis.recheck import cone_margins, deepest_penetration, equilibri
 
 ROOT = Path(__file__).resolve().parents[2]
 CUBE = {"primitive": "box", "size": [0.05, 0.05, 0.05], "mass": 0.1, "name": "cube50"}
+STOP_S = 30.0  # s a stopped batch may take to end (Ray: kill the actors, shut the local instance down)
 SEARCH = {"max_candidates": 8, "refine_steps": 2, "time_limit": 120.0, "gravity": [0.0, 0.0, -defaults.STANDARD_G]}
 
 
@@ -322,6 +323,33 @@ def test_ctrl_c_keeps_the_finished_rows_and_resumes(tmp_path) -> None:
     summary = run_batch(spec_file, workers=1)
     assert summary.status == "done" and summary.resumed == len(done) and summary.done == 24
     assert pq.read_table(out).num_rows == len(read_results(out)[0])
+
+
+def test_ctrl_c_stops_a_ray_batch_and_a_local_run_resumes_it(tmp_path) -> None:
+    """`handbench batch --engine ray`: SIGINT to the batch process alone (not its group: Ray's own processes
+    must be stopped by the batch) ends it within STOP_S with exit 130, the message and no traceback; the done
+    lines on disk are the ones its summary counts; the same spec resumed on the local engine finishes the rest."""
+    pytest.importorskip("ray")
+    out = tmp_path / "ray.jsonl"
+    spec_file = tmp_path / "spec.toml"
+    spec_file.write_text(
+        f'output = "{out.name}"\nhands = ["tri8", "quad4"]\nobjects = ["sphere60"]\nseeds = {list(range(12))}\n'
+        "[search]\nmax_candidates = 8\nrefine_steps = 2\ntime_limit = 120.0\n"
+    )
+    args = ["batch", str(spec_file), "--engine", "ray", "--workers", "2"]
+    proc = _start(f"from app.cli import main\nraise SystemExit(main({args!r}))\n")
+    _wait_for_done_lines(out, 1, proc, timeout=240.0)  # Ray starts in 5-40 s here
+    os.kill(proc.pid, signal.SIGINT)
+    t0 = time.monotonic()
+    _, err = proc.communicate(timeout=STOP_S)
+    assert time.monotonic() - t0 < STOP_S and proc.returncode == 130, err.decode()
+    assert "run the same command again to resume" in err.decode() and "Traceback" not in err.decode()
+    done = read_done(out)
+    assert 1 <= len(done) < 24
+    summary = run_batch(spec_file, workers=2)
+    assert summary.status == "done" and summary.resumed == len(done) and summary.done == 24
+    keys = [json.loads(line)["job"] for line in out.with_name(out.name + ".done.jsonl").read_text().splitlines()[1:]]
+    assert sorted(keys) == sorted(set(keys)) and len(keys) == 24  # no job run twice
 
 
 def test_resume_refuses_other_settings(local_run) -> None:
