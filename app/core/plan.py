@@ -73,6 +73,7 @@ class GraspRequest:
     hand_gravity: bool = False  # add the hand's own gravity torques to the motor torques
     band: float = defaults.CONTACT_BAND  # m, contact band
     quality: bool = True  # compute force closure, epsilon and maximum payload
+    payload: bool = True  # with quality: also the maximum payload (False: closure and epsilon only, payload None)
     diagnose: bool = True  # socp: name the cause of an infeasible result (False: skip the relaxed re-solves)
     penetration_tolerance: float = defaults.PENETRATION_TOLERANCE  # m >= 0: a deeper link is penetrating
 
@@ -181,7 +182,7 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
         rank = wrench_rank(W)  # shared by both measures
         eps = epsilon_of_wrenches(W, length, rank=rank)
         closure = closure_from_epsilon(eps, rank)  # exact ε decides closure: no LP
-        if np.linalg.norm(request.gravity) > 0:  # the payload is a weight: undefined without gravity
+        if request.payload and np.linalg.norm(request.gravity) > 0:  # a weight: undefined without gravity
             disturbance_only = replace(problem, w_ext=np.asarray(request.external_wrench, dtype=float).reshape(6))
             payload = max_payload(disturbance_only, _com(request, ref), request.gravity)
     timings["quality"] = time.perf_counter() - t

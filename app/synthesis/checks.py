@@ -8,7 +8,10 @@
    two point contacts, which never close (no torque about the line through them): it skips this check and is
    reported without closure;
 5. the one pipeline, `plan_grasp` at the closed configuration: the SOCP within friction and the motors'
-   torque limits, ε and the maximum payload under the stated gravity. It must be `feasible`.
+   torque limits, ε and the maximum payload under the stated gravity. It must be `feasible`. The payload is
+   a report, not a check, and half the plan's time (its SOCP, an LP for unboundedness, re-solves naming the
+   limits): the search leaves it out (`payload=False`) unless it ranks by it, and adds it (`full_plan`) to
+   every grasp that enters its top `max_grasps`.
 Each check runs only on the survivors of the one before; `Outcome.stage` names where a candidate stopped.
 `naive_outcome` is the benchmark's baseline: `plan_grasp` (closing included, diagnosis on) on every candidate.
 """
@@ -73,6 +76,7 @@ def request(
     *,
     close_fingers: tuple[str, ...] | None = None,
     diagnose: bool = True,
+    payload: bool = True,
 ) -> GraspRequest:
     """The pipeline's request for the hand at (T, q) on `obj` under the conditions (`close_fingers`: close
     those fingers first, inside the pipeline)."""
@@ -88,11 +92,16 @@ def request(
         gravity=np.array(c.gravity, dtype=float),
         penetration_tolerance=c.penetration_tolerance,
         diagnose=diagnose,
+        payload=payload,
     )
 
 
-def evaluate(hand: HandModel, obj: GraspObject, candidate: Candidate, c: Conditions) -> Outcome:
-    """The checks of the module docstring on a backed-off candidate."""
+def evaluate(
+    hand: HandModel, obj: GraspObject, candidate: Candidate, c: Conditions, *, payload: bool = True
+) -> Outcome:
+    """The checks of the module docstring on a backed-off candidate. `payload=False` leaves the maximum
+    payload out of the plan (a report, not a check: the search adds it to the grasps it ranks high,
+    `full_plan`)."""
     T, shape = candidate.T_world_hand, candidate.preshape
     q = close_until_contact(hand, shape.q, obj, T_world_hand=T, fingers=list(shape.fingers))
     found = detect_contacts(
@@ -111,11 +120,16 @@ def evaluate(hand: HandModel, obj: GraspObject, candidate: Candidate, c: Conditi
         closed = rank == 6 and closure_from_epsilon(epsilon_of_wrenches(W, length, rank=rank), rank).closed
         if not closed:
             return Outcome("closure", candidate, q, n)
-    plan = plan_grasp(request(hand, obj, T, q, c, diagnose=False))
+    plan = plan_grasp(request(hand, obj, T, q, c, diagnose=False, payload=payload))
     closed = plan.closure is not None and plan.closure.closed
     if plan.status != "feasible":
         return Outcome("forces", candidate, q, n, closed, plan)
     return Outcome("passed", candidate, q, n, closed, plan)
+
+
+def full_plan(hand: HandModel, obj: GraspObject, T: np.ndarray, q: np.ndarray, c: Conditions) -> GraspPlan:
+    """The plan `evaluate` makes at the closed pose (T, q), the maximum payload included."""
+    return plan_grasp(request(hand, obj, T, q, c, diagnose=False))
 
 
 def naive_outcome(hand: HandModel, obj: GraspObject, candidate: Candidate, c: Conditions) -> Outcome:

@@ -16,6 +16,7 @@ whose backed-off pose lies outside are skipped (stage "region"), refinement step
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -29,7 +30,7 @@ from app.core.hand import HandModel
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan
 from app.synthesis.candidates import Candidate, back_off, sample_candidates
-from app.synthesis.checks import STAGES, Conditions, Outcome, evaluate
+from app.synthesis.checks import STAGES, Conditions, Outcome, evaluate, full_plan
 from app.synthesis.preshapes import preshapes
 from app.synthesis.ranking import check_metric, improves, metric_value, near_duplicate, significant
 from app.synthesis.refine import refine
@@ -80,6 +81,7 @@ class FoundGrasp:
     candidate: int  # the candidate's index in the sampler's order
     refined: int = 0  # refinement steps kept (0: as sampled)
     source: Candidate | None = field(default=None, repr=False)  # the backed-off open pose it closed from
+    partial: bool = field(default=False, repr=False)  # plan made without the payload (ranked low: never returned)
 
     @property
     def force_closure(self) -> bool:
@@ -177,13 +179,20 @@ class _Ranked:
         self.items = [x for x in self.items if x is not old]
         self.add(new)
 
+    def fill(self, full: Callable[[FoundGrasp], FoundGrasp]) -> None:
+        """Give every grasp of the top max_grasps its full plan (`full`), until the top has none without."""
+        while partial := [i for i, g in enumerate(self.items[: self.s.max_grasps]) if g.partial]:
+            for i in partial:
+                self.items[i] = full(self.items[i])
+            self.items.sort(key=_rank)
+
 
 def _rank(g: FoundGrasp) -> tuple[float, int]:
     """Best first; metrics equal to TIE_DIGITS significant digits in the sampler's order."""
     return (-significant(g.metric), g.candidate)
 
 
-def _found(outcome: Outcome, value: float, refined: int = 0) -> FoundGrasp:
+def _found(outcome: Outcome, value: float, refined: int = 0, partial: bool = False) -> FoundGrasp:
     c = outcome.candidate
     assert outcome.plan is not None and outcome.q is not None  # a passing outcome has its plan
     return FoundGrasp(
@@ -197,6 +206,7 @@ def _found(outcome: Outcome, value: float, refined: int = 0) -> FoundGrasp:
         c.index,
         refined,
         c,
+        partial,
     )
 
 
@@ -219,12 +229,17 @@ def search_grasps(
     checked, first, stopped = 0, None, "candidates"
     shapes = preshapes(hand, s.fingers)
     max_travel = 2.0 * obj.characteristic_length + 0.3  # m: farther than any finger reaches round the object
+    lazy = s.metric != "payload"  # the payload only for the grasps ranked in the top (checks.full_plan)
+
+    def full(g: FoundGrasp) -> FoundGrasp:
+        plan = full_plan(hand, obj, g.T_world_hand, g.q, s.conditions)
+        return dataclasses.replace(g, plan=plan, metric=metric_value(plan, s.metric), partial=False)
 
     def attempt(candidate: Candidate) -> tuple[Outcome, float] | None:
         backed = back_off(hand, obj, candidate, max_travel)
         if backed is None or not s.in_region(backed.T_world_hand):
             return None
-        outcome = evaluate(hand, obj, backed, s.conditions)
+        outcome = evaluate(hand, obj, backed, s.conditions, payload=not lazy)
         if not outcome.passed:
             return None
         assert outcome.plan is not None
@@ -245,13 +260,16 @@ def search_grasps(
                 budget.check()
                 backed = back_off(hand, obj, candidate, max_travel)
                 inside = backed is None or s.in_region(backed.T_world_hand)
-                outcome = evaluate(hand, obj, backed, s.conditions) if backed is not None and inside else None
+                outcome = None
+                if backed is not None and inside:
+                    outcome = evaluate(hand, obj, backed, s.conditions, payload=not lazy)
                 checked += 1
                 stages[outcome.stage if outcome is not None else ("clearance" if inside else "region")] += 1
                 if outcome is not None and outcome.passed:
                     assert outcome.plan is not None
                     first = first if first is not None else time.perf_counter() - t0
-                    ranked.add(_found(outcome, metric_value(outcome.plan, s.metric)))
+                    ranked.add(_found(outcome, metric_value(outcome.plan, s.metric), partial=lazy))
+                    ranked.fill(full)
                 report()
             limits = (hand.lower, hand.upper)
             for g in list(ranked.items[: s.refine_top]):
@@ -260,14 +278,17 @@ def search_grasps(
                 current = [g]
 
                 def better(outcome: Outcome, value: float, current: list[FoundGrasp] = current) -> None:
-                    new = _found(outcome, value, current[0].refined + 1)
+                    new = _found(outcome, value, current[0].refined + 1, partial=lazy)
                     ranked.replace(current[0], new)
-                    current[0] = new
+                    ranked.fill(full)
+                    current[0] = next((x for x in ranked.items if x.source is new.source), new)
 
                 refine(start, g.metric, s.refine_steps, rng, attempt, obj.com_world, limits, better)
                 report()
     except WorkCancelledError:
         stopped = "cancelled" if budget.cancelled else "time"
+    with within(Budget(what="the payload of the last grasp found")):  # a stop inside a fill: its grasp (one
+        ranked.fill(full)  # plan) still gets its payload, past the budget of the search and of any caller
     return SearchResult(
         tuple(ranked.items[: s.max_grasps]), checked, stages, time.perf_counter() - t0, stopped, first, s
     )
