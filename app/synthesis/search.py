@@ -10,8 +10,11 @@ its next checkpoint), or `budget.cancel()` from another thread. What was found u
 applied at once, so a search stopped mid-refinement keeps what it gained). `budget`, when given, replaces
 the `time_limit` deadline (the caller keeps it to cancel). `progress` is called after every candidate and
 every refined grasp with a `SearchProgress` (the ranked grasps so far included); it runs on the searching
-thread, so it must be quick. `region`, when given, is a world box the hand base origin must lie in: candidates
-whose backed-off pose lies outside are skipped (stage "region"), refinement steps out of it are refused.
+thread, so it must be quick. Candidates are planned without the maximum payload (unless the metric is
+`payload`): the top `max_grasps` get it (`checks.full_plan`) before each progress report, and at the end
+(after the budgets: at most `max_grasps` plans), so every grasp shown or returned has it. `region`, when
+given, is a world box the hand base origin must lie in: candidates whose backed-off pose lies outside are
+skipped (stage "region"), refinement steps out of it are refused.
 """
 
 from __future__ import annotations
@@ -247,6 +250,7 @@ def search_grasps(
 
     def report() -> None:
         if progress is not None:
+            ranked.fill(full)  # the grasps shown have their payload
             best = ranked.items[0].metric if ranked.items else None
             elapsed = time.perf_counter() - t0
             top = tuple(ranked.items[: s.max_grasps])
@@ -269,7 +273,6 @@ def search_grasps(
                     assert outcome.plan is not None
                     first = first if first is not None else time.perf_counter() - t0
                     ranked.add(_found(outcome, metric_value(outcome.plan, s.metric), partial=lazy))
-                    ranked.fill(full)
                 report()
             limits = (hand.lower, hand.upper)
             for g in list(ranked.items[: s.refine_top]):
@@ -280,15 +283,14 @@ def search_grasps(
                 def better(outcome: Outcome, value: float, current: list[FoundGrasp] = current) -> None:
                     new = _found(outcome, value, current[0].refined + 1, partial=lazy)
                     ranked.replace(current[0], new)
-                    ranked.fill(full)
                     current[0] = next((x for x in ranked.items if x.source is new.source), new)
 
                 refine(start, g.metric, s.refine_steps, rng, attempt, obj.com_world, limits, better)
                 report()
     except WorkCancelledError:
         stopped = "cancelled" if budget.cancelled else "time"
-    with within(Budget(what="the payload of the last grasp found")):  # a stop inside a fill: its grasp (one
-        ranked.fill(full)  # plan) still gets its payload, past the budget of the search and of any caller
+    with within(Budget(what="the payloads of the grasps found")):  # past the budget of the search and of any
+        ranked.fill(full)  # caller: at most max_grasps plans (with progress reports: those not filled yet)
     return SearchResult(
         tuple(ranked.items[: s.max_grasps]), checked, stages, time.perf_counter() - t0, stopped, first, s
     )

@@ -368,23 +368,24 @@ def test_the_fast_checks_agree_with_the_reference_path(monkeypatch) -> None:
 
 
 def test_the_payload_left_out_of_low_ranked_grasps_changes_no_returned_grasp(monkeypatch) -> None:
-    """The search plans candidates without the maximum payload and adds it to each grasp entering its top
-    max_grasps (`checks.full_plan`): the grasps returned, and those every progress report shows, all have it,
-    and they are the grasps of the same search with the payload planned on every candidate (poses and joints
-    exactly, ε and payload to 1e-9)."""
+    """The search plans candidates without the maximum payload and adds it to the grasps of its top
+    max_grasps (`checks.full_plan`) before each progress report and at the end: the grasps returned, with or
+    without reports, and those every report shows, all have it, and they are the grasps of the same search with
+    the payload planned on every candidate (poses and joints exactly, ε and payload to 1e-9)."""
     from app.synthesis import checks, search
 
     hand, obj, _ = _case("dhmn5")
     s = SearchSettings(max_candidates=40, max_grasps=4, refine_steps=3, seed=3, conditions=Conditions(gravity=GRAVITY))
     shown: list = []
-    lazy = search_grasps(hand, obj, s, progress=lambda p: shown.extend(p.grasps))
+    watched = search_grasps(hand, obj, s, progress=lambda p: shown.extend(p.grasps))  # filled at each report
+    lazy = search_grasps(hand, obj, s)  # filled at the end
     with monkeypatch.context() as m:
         m.setattr(search, "evaluate", lambda *a, payload=True, **k: checks.evaluate(*a, **k))  # always with it
         every = search_grasps(hand, obj, s)
     assert lazy.stages["passed"] > 2 * s.max_grasps  # some passing grasps were never given their payload
     assert shown and all(not g.partial and g.plan.payload is not None for g in shown)
-    assert len(lazy.grasps) == len(every.grasps) == s.max_grasps
-    for a, b in zip(lazy.grasps, every.grasps, strict=True):
+    assert len(lazy.grasps) == len(watched.grasps) == len(every.grasps) == s.max_grasps
+    for a, b in [*zip(lazy.grasps, every.grasps, strict=True), *zip(watched.grasps, every.grasps, strict=True)]:
         assert not a.partial and a.plan.payload.status == b.plan.payload.status
         assert (a.candidate, a.refined) == (b.candidate, b.refined)
         assert np.array_equal(a.T_world_hand, b.T_world_hand) and np.array_equal(a.q, b.q)
