@@ -139,7 +139,7 @@ class ContactScene:
             for k in shapes:
                 self.data.activateCollisionPair(k)
             self._only = tuple(shapes)
-        M_object = self._object_in_hand(obj, T_world_hand)
+        M_object = self._object_in_hand(obj, _hand_pose(T_world_hand))
         results = [self._results[k] for k in shapes]
         model, hand_model, data, object_id = self.model, self.hand.model, self.data, self.object_id
 
@@ -151,13 +151,11 @@ class ContactScene:
 
         return gaps
 
-    def _object_in_hand(self, obj: GraspObject, T_world_hand: np.ndarray | None) -> pin.SE3:
-        """The object's pose in the hand base frame (T_world_hand None: the hand at the world origin)."""
+    def _object_in_hand(self, obj: GraspObject, M_world_hand: pin.SE3 | None) -> pin.SE3:
+        """The object's pose in the hand base frame (M_world_hand None: the hand at the world origin)."""
         if obj.T_world_object is not self._T_world_object:  # poses are read-only arrays: convert each once
             self._T_world_object, self._M_world_object = obj.T_world_object, pin.SE3(obj.T_world_object)
-        if T_world_hand is None or np.array_equal(T_world_hand, _IDENTITY):
-            return self._M_world_object
-        return pin.SE3(np.asarray(T_world_hand, dtype=float)).actInv(self._M_world_object)
+        return self._M_world_object if M_world_hand is None else M_world_hand.actInv(self._M_world_object)
 
     def _compute(self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None) -> pin.SE3 | None:
         """Place the shapes and the object (hand base frame) and run every pair; M_world_hand (None: identity)."""
@@ -166,19 +164,20 @@ class ContactScene:
                 self.data.activateCollisionPair(k)
             self._only = None
         pin.updateGeometryPlacements(self.hand.model, kin.data, self.model, self.data)
-        if obj.T_world_object is not self._T_world_object:  # poses are read-only arrays: convert each once
-            self._T_world_object, self._M_world_object = obj.T_world_object, pin.SE3(obj.T_world_object)
-        if T_world_hand is None or np.array_equal(T_world_hand, _IDENTITY):
-            M_world_hand = None
-            self.data.oMg[self.object_id] = self._M_world_object
-        else:
-            M_world_hand = pin.SE3(np.asarray(T_world_hand, dtype=float))
-            self.data.oMg[self.object_id] = M_world_hand.actInv(self._M_world_object)
+        M_world_hand = _hand_pose(T_world_hand)
+        self.data.oMg[self.object_id] = self._object_in_hand(obj, M_world_hand)
         pin.computeDistances(self.model, self.data)
         return M_world_hand
 
 
 _IDENTITY = np.eye(4)
+
+
+def _hand_pose(T_world_hand: np.ndarray | None) -> pin.SE3 | None:
+    """The hand base pose as an SE3 (None for none or the identity: the hand at the world origin)."""
+    if T_world_hand is None or np.array_equal(T_world_hand, _IDENTITY):
+        return None
+    return pin.SE3(np.asarray(T_world_hand, dtype=float))
 
 
 def witness_normals(
