@@ -13,6 +13,7 @@ grasp search's physics check: servos preloaded with the plan's torques × `GRIP`
 from __future__ import annotations
 
 import dataclasses
+import os
 import threading
 import time
 from collections.abc import Sequence
@@ -91,6 +92,7 @@ class JobRunner:
             "stages": result.stages,
             "elapsed": round(result.elapsed, 4),  # s, wall time of the search
             "cpu": round(time.process_time() - cpu, 4),  # s, CPU time of the worker process meanwhile
+            "worker": os.getpid(),  # the process that ran it (CPU accounting per worker)
         }
         if held:
             record["held"] = sum(h.verdict == "held" for h in held)
