@@ -91,13 +91,8 @@ def _child_start(server_pid: int) -> None:
     killed with SIGKILL never shuts its pool down, and the pool's worker would wait on its queue for good (seen:
     orphaned 190 MB parser processes after the test runs). The server's pid is passed in, not read here: a
     server killed while this process was still starting (imports take seconds on a loaded machine) has already
-    handed it to init, and `os.getppid()` read now would be init's pid, which never changes.
-
-    The process also lowers its CPU priority (nice +10): parsing a big body is batch work, while the server's
-    event loop it serves is latency-bound (live updates, /health) and should win the cores when both run."""
+    handed it to init, and `os.getppid()` read now would be init's pid, which never changes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    with contextlib.suppress(OSError):
-        os.nice(PARSER_NICE)
 
     def watch() -> None:
         while os.getppid() == server_pid:
@@ -112,6 +107,12 @@ def _ready() -> bool:
     so a process that answers is ready to validate."""
     import app.api.schemas  # noqa: F401
 
+    # Then lower this process's CPU priority (nice +PARSER_NICE): parsing a big body is batch work, while the
+    # server's event loop is latency-bound (live updates, /health) and should win the cores when both run.
+    # Measured with tests/api/test_event_loop.py on a quiet machine, worst /health: 6-28 ms at +10, 10-57 ms at 0.
+    # Not before the imports: at +10 on a loaded machine the start-up took past a client's 10 s timeout.
+    with contextlib.suppress(OSError):
+        os.nice(PARSER_NICE)
     return True
 
 

@@ -134,12 +134,12 @@ def worst_bodies(compute: bool) -> list[tuple[str, bytes, int]]:
     ]
 
 
-# The bound is LIMIT_S. Each worst body alone holds /health up 8-16 ms (parsing) and 50-90 ms (a
-# computed 10,000-sample trajectory, whose work and 1.8 MB answer share the server's GIL with the loop); all
-# four at once on this shared 2-core machine (server, parser process, four sender processes, Chromium) gave
-# 110-260 ms, so the test holds them to BOUND_S: enough to fail main, whose 5 MB trajectory parse held the
-# GIL for ~0.3 s on a compute thread and whose 15 MB plan bodies were parsed on the loop itself.
-BOUND_S = 2.5 * LIMIT_S
+# The bound is LIMIT_S, held here. Each worst body alone held /health up 8-16 ms (parsing) and 50-90 ms (a
+# computed 10,000-sample trajectory, whose work and 1.8 MB answer share the server's GIL with the loop); all four at
+# once gave 110-260 ms while the interpreter switched threads every 5 ms (Python's default). With
+# `gil_switch_interval` 1 ms and the parser process at nice +10, on a quiet 2-core machine: 6-28 ms (the tab's and
+# the test's own polls, four runs). A machine too busy to measure is skipped (QUIET_S), not failed.
+BOUND_S = LIMIT_S
 
 
 @pytest.mark.parametrize("compute", [False, True], ids=["parse", "compute"])
