@@ -305,6 +305,11 @@ def _start(script: str) -> subprocess.Popen:
     )
 
 
+# jobs of the batches stopped by Ctrl-C: enough that the rest cannot finish before the signal lands (24 jobs of
+# max_candidates 8 took ~1.5 s once the search got faster, and a CI run saw the batch done before its SIGINT)
+STOPPED_JOBS = 120
+
+
 def _wait_for_done_lines(out: Path, n: int, proc: subprocess.Popen, timeout: float = 120.0) -> int:
     log = out.with_name(out.name + ".done.jsonl")
     t0 = time.monotonic()
@@ -343,7 +348,7 @@ def test_resume_after_kill_9_ends_with_the_rows_of_an_uninterrupted_run(tmp_path
 def test_ctrl_c_keeps_the_finished_rows_and_resumes(tmp_path) -> None:
     out = tmp_path / "stopped.parquet"
     spec_file = tmp_path / "spec.toml"
-    seeds = list(range(12))
+    seeds = list(range(STOPPED_JOBS // 2))
     spec_file.write_text(
         f'output = "{out.name}"\nhands = ["tri8", "quad4"]\nobjects = ["sphere60"]\nseeds = {seeds}\n'
         "[search]\nmax_candidates = 8\nrefine_steps = 2\ntime_limit = 120.0\n"
@@ -357,9 +362,9 @@ def test_ctrl_c_keeps_the_finished_rows_and_resumes(tmp_path) -> None:
     assert "run the same command again to resume" in err.decode() and "Traceback" not in err.decode()
     rows, _ = read_results(out)
     done = read_done(out)
-    assert 1 <= len(done) < 24 and len(rows) == sum(r["grasps"] for r in done.values())
+    assert 1 <= len(done) < STOPPED_JOBS and len(rows) == sum(r["grasps"] for r in done.values())
     summary = run_batch(spec_file, workers=1)
-    assert summary.status == "done" and summary.resumed == len(done) and summary.done == 24
+    assert summary.status == "done" and summary.resumed == len(done) and summary.done == STOPPED_JOBS
     assert pq.read_table(out).num_rows == len(read_results(out)[0])
 
 
@@ -371,7 +376,8 @@ def test_ctrl_c_stops_a_ray_batch_and_a_local_run_resumes_it(tmp_path) -> None:
     out = tmp_path / "ray.jsonl"
     spec_file = tmp_path / "spec.toml"
     spec_file.write_text(
-        f'output = "{out.name}"\nhands = ["tri8", "quad4"]\nobjects = ["sphere60"]\nseeds = {list(range(12))}\n'
+        f'output = "{out.name}"\nhands = ["tri8", "quad4"]\nobjects = ["sphere60"]\n'
+        f"seeds = {list(range(STOPPED_JOBS // 2))}\n"
         "[search]\nmax_candidates = 8\nrefine_steps = 2\ntime_limit = 120.0\n"
     )
     args = ["batch", str(spec_file), "--engine", "ray", "--workers", "2"]
@@ -383,11 +389,11 @@ def test_ctrl_c_stops_a_ray_batch_and_a_local_run_resumes_it(tmp_path) -> None:
     assert time.monotonic() - t0 < STOP_S and proc.returncode == 130, err.decode()
     assert "run the same command again to resume" in err.decode() and "Traceback" not in err.decode()
     done = read_done(out)
-    assert 1 <= len(done) < 24
+    assert 1 <= len(done) < STOPPED_JOBS
     summary = run_batch(spec_file, workers=2)
-    assert summary.status == "done" and summary.resumed == len(done) and summary.done == 24
+    assert summary.status == "done" and summary.resumed == len(done) and summary.done == STOPPED_JOBS
     keys = [json.loads(line)["job"] for line in out.with_name(out.name + ".done.jsonl").read_text().splitlines()[1:]]
-    assert sorted(keys) == sorted(set(keys)) and len(keys) == 24  # no job run twice
+    assert sorted(keys) == sorted(set(keys)) and len(keys) == STOPPED_JOBS  # no job run twice
 
 
 def test_resume_refuses_other_settings(local_run) -> None:

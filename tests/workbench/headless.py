@@ -78,3 +78,24 @@ def fake_browser(port: int, timeout_s: float = 10.0) -> Iterator[dict[str, int]]
     finally:
         ws.close()
         reader.join(timeout=5)
+
+
+@contextmanager
+def headless_tab(library, hand_ids: list[str], hand_id: str, *, wait_s: float | None = 60.0) -> Iterator[tuple]:
+    """(session, view): a workbench tab (`app.workbench.session.Session` on a real `ClientView`) on the headless
+    client, showing `hand_id` of `hand_ids` from `library`, its first update done (waited for up to `wait_s`; None:
+    not waited for). Closed afterwards, its playback first (a Simulate tab's frames stop with it)."""
+    from app.workbench.session import Session
+    from app.workbench.view import ClientView
+
+    with headless_client() as (_, client):
+        view = ClientView(client, hand_ids, hand_id)
+        session = Session(client.client_id, library, view)
+        try:
+            session.request_update()
+            if wait_s is not None:
+                assert session.worker.wait_idle(wait_s)
+            yield session, view
+        finally:
+            view.simulation.playback.close()
+            session.close()

@@ -22,9 +22,8 @@ from app.design.nsga import Settings, optimise
 from app.workbench import design_study as study
 from app.workbench.design_study import DesignInputs
 from app.workbench.session import Session
-from app.workbench.view import ClientView
 from tests.workbench.fakeview import FakeView
-from tests.workbench.headless import headless_client
+from tests.workbench.headless import headless_tab
 
 SMALL = DesignInputs(20, 5, 2, (5.0, 175.0))  # relaxed band: a front exists (003's own band has none)
 SMALL_CASE = DesignCase(transmission=(math.radians(5.0), math.radians(175.0)))
@@ -181,13 +180,8 @@ def test_exports_are_the_rest_writers_output_and_other_hands_get_a_note() -> Non
 
 @pytest.fixture
 def tab():
-    with headless_client() as (_, client):
-        view = ClientView(client, ["linkage3", "quad4"], "linkage3")
-        session = Session(client.client_id, library, view)
-        session.request_update()
-        assert session.worker.wait_idle(60.0)
+    with headless_tab(library, ["linkage3", "quad4"], "linkage3", wait_s=60.0) as (session, view):
         yield session, view
-        session.close()
 
 
 def test_the_panel_shows_the_front_the_rows_and_the_analysis(tab) -> None:

@@ -11,20 +11,13 @@ import numpy as np
 import pytest
 
 from app.core import library
-from app.workbench.session import Session
-from app.workbench.view import ClientView
-from tests.workbench.headless import headless_client
+from tests.workbench.headless import headless_tab
 
 
 @pytest.fixture
 def tab():
-    with headless_client() as (_, client):
-        view = ClientView(client, ["linkage3", "quad4"], "linkage3")
-        session = Session(client.client_id, library, view)
-        session.request_update()
-        assert session.worker.wait_idle(30.0)
+    with headless_tab(library, ["linkage3", "quad4"], "linkage3", wait_s=30.0) as (session, view):
         yield session, view
-        session.close()
 
 
 def test_linkage_fingers_have_motor_sliders_and_readouts(tab) -> None:

@@ -19,10 +19,8 @@ from app.core.objects import preset, presets
 from app.workbench import objects
 from app.workbench.panel_hand import joint_groups, slider_hint
 from app.workbench.panels import hand_line, milliseconds
-from app.workbench.session import Session
 from app.workbench.status import StatusBlock
-from app.workbench.view import ClientView
-from tests.workbench.headless import headless_client
+from tests.workbench.headless import headless_tab
 from tests.workbench.tinyhands import TinyLibrary
 
 LIBRARY = ("tri8", "quad4", "tri9", "linkage3", "dhmn5")
@@ -93,13 +91,8 @@ def test_one_entry_per_object_the_document_s_when_it_is_one() -> None:
 @pytest.fixture
 def tab(tmp_path: Path):
     library = TinyLibrary(tmp_path)
-    with headless_client() as (_, client):
-        view = ClientView(client, ["tiny3"], "tiny3")
-        session = Session(client.client_id, library, view)
-        session.request_update()
-        assert session.worker.wait_idle(20.0)
+    with headless_tab(library, ["tiny3"], "tiny3", wait_s=20.0) as (session, view):
         yield session, view
-        session.close()
 
 
 def test_round_sizes_show_as_diameters_in_mm(tab) -> None:

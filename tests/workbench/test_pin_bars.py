@@ -10,9 +10,7 @@ from pathlib import Path
 import pytest
 
 from app.core.joint_loads import LY12, Pin, plan_joint_loads
-from app.workbench.session import Session
-from app.workbench.view import ClientView
-from tests.workbench.headless import headless_client
+from tests.workbench.headless import headless_tab
 from tests.workbench.tinyhands import TinyLibrary
 
 ROW = re.compile(
@@ -23,17 +21,12 @@ ROW = re.compile(
 @pytest.fixture
 def tab(tmp_path: Path):
     library = TinyLibrary(tmp_path)
-    with headless_client() as (_, client):
-        view = ClientView(client, ["tiny3"], "tiny3")
-        session = Session(client.client_id, library, view)
-        session.request_update()
-        assert session.worker.wait_idle(20.0)
+    with headless_tab(library, ["tiny3"], "tiny3", wait_s=20.0) as (session, view):
         session.request_action("close")  # onto its ball: a plan with forces
         assert session.worker.wait_idle(20.0)
         session.request_update()
         assert session.worker.wait_idle(20.0)
         yield session, view
-        session.close()
 
 
 def _rows(view):

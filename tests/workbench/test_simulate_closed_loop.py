@@ -31,12 +31,11 @@ from app.workbench.pad_readings import COLORSCALE
 from app.workbench.session import Session
 from app.workbench.simulation import SimInputs
 from app.workbench.sites import PAD_LIFT, PAD_THICKNESS, SITE_COLOR
-from app.workbench.view import ClientView
 from tests.api.conftest import API
 from tests.api.test_live_server import serve_in_thread
 from tests.api.test_simulations import wait as rest_wait
 from tests.workbench.fakeview import FakeView
-from tests.workbench.headless import headless_client
+from tests.workbench.headless import headless_tab
 
 DURATION, LIFT = 0.6, 0.4  # s
 
@@ -184,14 +183,8 @@ def test_bad_closed_loop_inputs_say_what_is_wrong() -> None:
 
 @pytest.fixture
 def tab():
-    with headless_client() as (_, client):
-        view = ClientView(client, ["quad4", "dhmn5"], "dhmn5")
-        session = Session(client.client_id, library, view)
-        session.request_update()
-        assert session.worker.wait_idle(60.0)
+    with headless_tab(library, ["quad4", "dhmn5"], "dhmn5", wait_s=60.0) as (session, view):
         yield session, view
-        view.simulation.playback.close()
-        session.close()
 
 
 def reference_colors(values: np.ndarray, vmax: float) -> np.ndarray:

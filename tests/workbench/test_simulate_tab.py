@@ -19,9 +19,8 @@ from app.sim.export import result_json
 from app.workbench.pipeline import link_poses
 from app.workbench.session import Session
 from app.workbench.simulation import SimInputs, SimRun
-from app.workbench.view import ClientView
 from tests.workbench.fakeview import FakeView
-from tests.workbench.headless import headless_client
+from tests.workbench.headless import headless_tab
 
 
 def quad4_tab(view) -> Session:
@@ -119,14 +118,8 @@ def test_live_updates_of_another_tab_and_of_the_same_tab_are_answered_during_a_r
 
 @pytest.fixture
 def tab():
-    with headless_client() as (_, client):
-        view = ClientView(client, ["quad4", "tri9"], "quad4")
-        session = Session(client.client_id, library, view)
-        session.request_update()
-        assert session.worker.wait_idle(60.0)
+    with headless_tab(library, ["quad4", "tri9"], "quad4", wait_s=60.0) as (session, view):
         yield session, view
-        view.simulation.playback.close()
-        session.close()
 
 
 def wait(condition, timeout_s: float = 30.0) -> None:
