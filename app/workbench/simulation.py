@@ -143,7 +143,8 @@ def check_inputs(inputs: SimInputs) -> None:
             )
         if inputs.gravity == "after closing":
             raise InvalidInputError(
-                "a lift brings gravity in itself (at the lift, over 0.2 s): choose gravity on (or off) with a lift",
+                f"a lift brings gravity in itself (at the lift, over {closed_loop.LIFT_RAMP:g} s): choose gravity on "
+                "(or off) with a lift",
                 field="gravity",
             )
 

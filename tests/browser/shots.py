@@ -41,6 +41,19 @@ WINDOW = {"width": 1280, "height": 800}
 SIMULATE = (("quad4", 3.0, 0.8), ("tri9", 1.5, 0.7))  # hand, s simulated, where to stop playback (fraction)
 
 
+def run_and_scrub(page, base: str, session_id: int, fraction: float) -> None:  # type: ignore[no-untyped-def]
+    """Press Run on the Simulate tab, wait for the run and its playback to end, then click the time slider at
+    `fraction` of its track and let the software renderer draw that frame."""
+    page.get_by_role("button", name="Run simulation").click()
+    page.get_by_text("Steady normal forces").wait_for(timeout=PATIENCE_MS)
+    wait_until(lambda: not (sessions(base)[session_id]["scene"]["playback"] or {}).get("playing", True))
+    thumb = control(page, "Time (s)").locator('[role="slider"]')
+    scroll_to_center(thumb)
+    track = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
+    page.mouse.click(track["x"] + fraction * track["width"], track["y"] + track["height"] / 2)
+    time.sleep(2.5)
+
+
 def simulate_shots(page, base: str, session_id: int, folder: Path) -> None:  # type: ignore[no-untyped-def]
     """Each SIMULATE hand: run its document drive, stop playback at a fraction of the run, screenshot the scene
     and then the tab's plots."""
@@ -54,14 +67,7 @@ def simulate_shots(page, base: str, session_id: int, folder: Path) -> None:  # t
         field.evaluate("e => e.blur()")  # (Tab would open the Gravity menu over Run)
         page.wait_for_timeout(300)
         page.screenshot(path=str(folder / f"{hand_id}-sim-panel.png"))
-        page.get_by_role("button", name="Run simulation").click()
-        page.get_by_text("Steady normal forces").wait_for(timeout=PATIENCE_MS)
-        wait_until(lambda: not (sessions(base)[session_id]["scene"]["playback"] or {}).get("playing", True))
-        thumb = control(page, "Time (s)").locator('[role="slider"]')
-        scroll_to_center(thumb)
-        track = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
-        page.mouse.click(track["x"] + fraction * track["width"], track["y"] + track["height"] / 2)
-        time.sleep(2.5)  # the software renderer draws the frame
+        run_and_scrub(page, base, session_id, fraction)
         page.locator(".hb-status").first.evaluate("e => e.scrollIntoView()")
         page.screenshot(path=str(folder / f"{hand_id}-sim.png"))
         page.locator(".js-plotly-plot").first.evaluate("e => e.scrollIntoView({block: 'start'})")
@@ -125,14 +131,7 @@ def closed_loop_shots(page, base: str, session_id: int, folder: Path) -> None:  
     field.evaluate("e => e.blur()")
     page.wait_for_timeout(300)
     page.screenshot(path=str(folder / f"{hand_id}-cffca-panel.png"))
-    page.get_by_role("button", name="Run simulation").click()
-    page.get_by_text("Steady normal forces").wait_for(timeout=PATIENCE_MS)
-    wait_until(lambda: not (sessions(base)[session_id]["scene"]["playback"] or {}).get("playing", True))
-    thumb = control(page, "Time (s)").locator('[role="slider"]')
-    scroll_to_center(thumb)
-    track = thumb.locator("xpath=ancestor::*[contains(@class, 'mantine-Slider-root')][1]").bounding_box()
-    page.mouse.click(track["x"] + fraction * track["width"], track["y"] + track["height"] / 2)
-    time.sleep(2.5)
+    run_and_scrub(page, base, session_id, fraction)
     page.screenshot(path=str(folder / f"{hand_id}-cffca-pads.png"))
     page.locator(".hb-status").first.evaluate("e => e.scrollIntoView()")
     page.screenshot(path=str(folder / f"{hand_id}-cffca.png"))
