@@ -263,7 +263,8 @@ class Session:
             return None
         q = np.clip(hand.q_from_names(dict(scene.q)), hand.lower, hand.upper)
         with self.state.lock:
-            self.state.q = q
+            if self.state.hand is hand:  # a newly picked hand's q is kept with it by the pass (record_pass): the
+                self.state.q = q  # state never pairs one hand with another's joints (a snapshot zips the two)
         if scene.obj is not None:
             choices = objects.choices(hand, upload)
             self.view.set_object(hand, choices, scene_file.object_inputs(scene.obj), scene_file.pose_of(scene.obj))

@@ -436,3 +436,45 @@ def test_a_scene_file_carries_the_tabs_uploaded_mesh_to_a_fresh_tab(session) -> 
     assert after.q == pytest.approx(before.q, abs=1e-12)
     assert after.contacts == before.contacts > 0
     assert after.total_normal_force == pytest.approx(before.total_normal_force, rel=1e-9)
+
+
+def test_a_scene_of_another_hand_never_pairs_the_old_hand_with_the_new_joints(session, monkeypatch) -> None:
+    """Loading a tiny3 scene into a tiny2 tab: while the pass applies the scene (new hand's joints, old hand
+    still recorded), every snapshot pairs a hand with its own joints. It once raised in `GET
+    /workbench/sessions` (zip of tiny2's names with tiny3's q: a 500 seen in a CI run)."""
+    from app.workbench import session as session_module
+
+    s, view = session("tiny3")
+    s.request_update()
+    settle(s)
+    s.request_action("save_scene")
+    settle(s)
+    [(name, file)] = view.files.items()
+    other, _ = session("tiny2")
+    other.request_update()
+    settle(other)
+    seen: list[tuple[str | None, int]] = []
+    resolve = session_module.scene_file.resolve
+
+    def resolve_and_look(*args, **kwargs):
+        scene = resolve(*args, **kwargs)
+        snap = other.snapshot()  # taken inside the pass, before and after the joints are set
+        seen.append((snap.hand_id, len(snap.q)))
+        return scene
+
+    monkeypatch.setattr(session_module.scene_file, "resolve", resolve_and_look)
+    apply_scene = other._apply_scene
+
+    def apply_and_look(hand, scene):
+        q = apply_scene(hand, scene)
+        snap = other.snapshot()
+        seen.append((snap.hand_id, len(snap.q)))
+        return q
+
+    monkeypatch.setattr(other, "_apply_scene", apply_and_look)
+    other.request_action("load_scene", (name, file))
+    settle(other)
+    after = other.snapshot()
+    assert after.hand_id == "tiny3" and after.q == pytest.approx(s.snapshot().q, abs=1e-12)
+    sizes = {"tiny2": len(other.library.get_hand("tiny2").actuated_names), "tiny3": len(after.q)}
+    assert seen and all(n == sizes[h] for h, n in seen), seen
