@@ -422,14 +422,13 @@ def _close_joint(
     than the band. The grid points evaluated, and so the result, are the same as stepping through all of
     them; far from the object the fingers just skip ahead."""
     speeds = moved_speeds(hand, i)
-    gaps = np.full(len(shapes), math.inf)
+    gaps = [math.inf] * len(shapes)
     shape_gap = _moved_gap(hand, q, i, shapes, obj, T, data, scene)
 
     def gap(value: float) -> float:
         checkpoint()  # closing is the longest loop of a plan: stop here when the budget runs out
         gaps[:] = shape_gap(value)
-        known = [g for g in gaps.tolist() if not math.isnan(g)]
-        return min(known) if known else math.inf
+        return nan_min(gaps)
 
     lo = q[i]
     limit = float(limits[1][i] if sign > 0 else limits[0][i])
@@ -437,7 +436,7 @@ def _close_joint(
         return lo, True  # already touching (or penetrating): leave it
     rates = speeds.tolist()
     while (limit - lo) * sign > 0:
-        safe = _advance(gaps.tolist(), rates, band)
+        safe = _advance(gaps, rates, band)
         skip = int(min(safe / CLOSE_STEP, abs(limit - lo) / CLOSE_STEP + 1.0)) if safe > CLOSE_STEP else 0
         for _ in range(max(skip - 1, 0)):  # grid points every shape clears by more than the band: not evaluated
             lo = min(lo + CLOSE_STEP, limit) if sign > 0 else max(lo - CLOSE_STEP, limit)
@@ -455,6 +454,15 @@ def _close_joint(
             return lo, True  # gap(lo) > band: clear of the object, within 2^-40 of the touch
         lo = hi
     return limit, False
+
+
+def nan_min(values: list[float]) -> float:
+    """The least of `values` that is a number (NaN: a pair coal could not resolve, left out); inf if none."""
+    least = math.inf
+    for v in values:
+        if v < least:  # False for NaN
+            least = v
+    return least
 
 
 def _advance(gaps: list[float], speeds: list[float], band: float) -> float:

@@ -34,7 +34,7 @@ from app.core.dynamics import gravity_model
 from app.core.errors import InvalidInputError
 from app.core.grasp import Contact
 from app.core.hand import HandModel
-from app.core.kinematics import scratch_data
+from app.core.kinematics import cross3, scratch_data
 from app.core.plan import GraspPlan, GraspRequest
 
 
@@ -158,7 +158,7 @@ def joint_loads(
             continue  # the base: no joint between it and the ground
         p = T_hand_world[:3, :3] @ c.p_world + T_hand_world[:3, 3]
         f = -(R.T @ f_world[i])  # the object pushes the hand back
-        m = _cross(p, f)
+        m = cross3(p, f)
         if torsion is not None:
             m = m - float(torsion[i]) * (R.T @ c.normal)
         fext[j] = fext[j] + data.oMi[j].actInv(pin.Force(f, m))
@@ -194,11 +194,6 @@ def joint_loads(
             )
         )
     return tuple(loads)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b of two 3-vectors (np.cross costs ~40 µs a call here; the live pass calls this per contact)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _norm(v: np.ndarray) -> float:

@@ -22,6 +22,14 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors: np.cross's axis handling costs ~10 x this on one pair (~50 against ~4 µs here),
+    and the grasp search and the live pass call it per candidate and per contact."""
+    a0, a1, a2 = np.asarray(a, dtype=float).tolist()
+    b0, b1, b2 = np.asarray(b, dtype=float).tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 @dataclass
 class Kinematics:
     """The hand at one configuration: frame poses and Jacobians, all in the hand base frame."""
@@ -63,8 +71,11 @@ class Kinematics:
         ids = [self.hand.frame_id(f) for f in frames]
         J = np.stack([pin.getFrameJacobian(model, data, i, WORLD_ALIGNED) for i in ids])  # (m, 6, nv)
         r = np.asarray(points, dtype=float).reshape(-1, 3) - np.stack([data.oMf[i].translation for i in ids])
-        # v_p = v_o + w x r = J_lin q' - r x (J_ang q'): column-wise cross products
-        lin = J[:, :3] - np.cross(r[:, None, :], J[:, 3:].transpose(0, 2, 1)).transpose(0, 2, 1)
+        # v_p = v_o + w x r = J_lin q' - r x (J_ang q'): column-wise cross products, written out (half
+        # np.cross's time on these (m, 3, n) stacks)
+        w, rx, ry, rz = J[:, 3:], r[:, 0, None], r[:, 1, None], r[:, 2, None]
+        r_x_w = (ry * w[:, 2] - rz * w[:, 1], rz * w[:, 0] - rx * w[:, 2], rx * w[:, 1] - ry * w[:, 0])
+        lin = J[:, :3] - np.stack(r_x_w, axis=1)
         return cast(np.ndarray, lin @ self.hand.transmission.S)
 
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from app.core.contact import flexion_joints
 from app.core.hand import HandModel
-from app.core.kinematics import Kinematics, kinematics
+from app.core.kinematics import Kinematics, cross3, kinematics
 from app.core.placement import closing_sides
 
 MIN_REACH = 0.01  # m, the smallest reach reported (a hand whose tips do not stand out of the palm)
@@ -56,11 +56,11 @@ def _frame(kin: Kinematics, z: np.ndarray) -> PalmFrame:
     origin = bases.mean(axis=0) if len(bases) else np.zeros(3)
     x = _across(bases - origin if len(bases) else np.zeros((0, 3)), z)
     if len(bases):  # across the palm: the middle of the knuckles' extent (a thumb opposing two fingers: between)
-        y = np.cross(z, x)
+        y = cross3(z, x)
         u, v = (bases - origin) @ x, (bases - origin) @ y
         origin = origin + 0.5 * (u.max() + u.min()) * x + 0.5 * (v.max() + v.min()) * y
     T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, origin
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, cross3(z, x), z, origin
     reach = float(max(((tips - origin) @ z).max(initial=0.0), MIN_REACH)) if len(tips) else MIN_REACH
     return PalmFrame(T, reach)
 

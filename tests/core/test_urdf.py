@@ -262,12 +262,12 @@ def test_parsing_and_finger_inference_are_linear_in_the_links() -> None:
     def cost(n: int) -> float:
         text = _chain_urdf(n)
         times = []
-        for _ in range(3):
+        for _ in range(5):
             t0 = time.perf_counter()
             fingers, _ = infer_fingers(parse_urdf(text), {})
             times.append(time.perf_counter() - t0)
         assert len(fingers) == 4 and all(len(f.joints) == n for f in fingers)
-        return sorted(times)[1]
+        return min(times)  # the least disturbed run: a busy machine only adds time (the median of 3 once hit 8.4x)
 
     small, large = cost(100), cost(400)
     assert large < 8 * small, (small, large)

@@ -13,6 +13,7 @@ import scipy.sparse as sp
 from app.core.defaults import GRAVITY
 from app.core.errors import InvalidInputError
 from app.core.gfo import FAMILIES, ForceProblem, ForceSolution, force_solution, run_socp
+from app.core.kinematics import cross3
 from app.core.quality.closure import lp_settings
 
 
@@ -67,7 +68,7 @@ def max_payload(
         raise InvalidInputError("gravity must be a non-zero 3-vector (m/s^2)", field="gravity")
     direction = g / g_norm
     r = np.asarray(p_world_com, dtype=float).reshape(3) - problem.p_world_ref
-    unit = np.concatenate([direction, np.cross(r, direction)])
+    unit = np.concatenate([direction, cross3(r, direction)])
     if problem.stuck_mask.any():  # untouched joints over their limit
         return PayloadResult(
             "infeasible",
