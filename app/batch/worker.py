@@ -30,6 +30,7 @@ from app.core.errors import HandbenchError
 from app.core.gfo.socp import clear_cache
 from app.core.hand import HandModel
 from app.core.objects import GraspObject
+from app.core.plan import plan_grasp
 from app.sim.hold import GRIP, HoldResult, hold_test
 from app.synthesis import Conditions, FoundGrasp, search_grasps
 from app.synthesis.checks import request as grasp_request
@@ -110,8 +111,15 @@ class JobRunner:
 def physics_check(
     hand: HandModel, obj: GraspObject, grasps: Sequence[FoundGrasp], conditions: Conditions, n: int
 ) -> list[HoldResult]:
-    """The best `n` grasps each held in MuJoCo as the grasp search's physics check holds them (servo, `GRIP`)."""
-    return [
-        hold_test(grasp_request(hand, obj, g.T_world_hand, g.q, conditions), g.plan, mode="servo", grip=GRIP)
-        for g in grasps[:n]
-    ]
+    """The best `n` grasps each held in MuJoCo as the grasp search's physics check holds them (servo, `GRIP`).
+
+    Each is planned again from a cold solver cache first, so that its verdict and slip can be reproduced from
+    the row alone: the search's own plan carries the last digits of every solve before it (a warm clarabel
+    solver's), and 1 s of contact dynamics turns a 1e-15 difference in the preload into ~1e-5 of the slip."""
+    out = []
+    for g in grasps[:n]:
+        request = grasp_request(hand, obj, g.T_world_hand, g.q, conditions)
+        clear_cache()
+        forget_scenes()
+        out.append(hold_test(request, plan_grasp(request), mode="servo", grip=GRIP))
+    return out

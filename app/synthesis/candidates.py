@@ -13,10 +13,25 @@ fingers; a document grasp is the best-known start, and for quad4's 3 kg cylinder
 the six principal-axis points (the underside first
 when gravity is stated: a palm under the object carries its weight), each at rolls 0 and 90°, stand-off 0,
 on the first palm side and then on the second (AXIS_SIDES rounds of 12), the wrapping preshapes (those closing
-three fingers or more; all of them if none does) in turn; then surface samples with uniform roll, a palm side
-(the first with probability FIRST_SIDE), a preshape drawn with weight 1 (wrapping) or PINCH_WEIGHT (closing two
-fingers of a hand with more), and a stand-off of 0 with probability POWER (the palm on the object), else
-uniform in [0, STANDOFF · reach].
+three fingers or more; all of them if none does) in turn; then surface samples with uniform roll, a
+preshape and palm side (an *arm*) drawn as below, and a stand-off of 0 with probability POWER (the palm on the
+object), else uniform in [0, STANDOFF · reach].
+
+The arms learn from the checks (`CandidateSampler.tell`, called by the search after each candidate's checks), one
+factor for the preshape and one for the palm side, so that what one preshape teaches about a side serves the others:
+arm (s, d) is drawn with probability ∝ prior(s, d) · f_s · f_d, f = (r + 1) / (n + 2) over the candidates told so
+far with that preshape (that side index), document placements and axis candidates included; n counts them, r sums
+their rewards (1 a candidate that passed every check, HALF one that reached force closure but not the forces, 0
+else). The prior is the fixed draw the sampler had before: a preshape with weight 1 (wrapping) or PINCH_WEIGHT
+(closing two fingers of a hand with more), its first palm side with probability FIRST_SIDE, the others sharing the
+rest. Untold, every factor is 1/2: the prior. Why (the fixed draw, dhmn5, 4 seeds × 150 candidates, the share
+reaching force closure): on the 60 × 60 × 120 mm box `open` 41 %, `spread±` 27–36 %, `curl` 1 %, the pencil preset
+and the pinch 0–4 %; palm side 0 31 %, side 1 17 %, side 2 0 %; on a 2,000-face convex mesh side 0 49 %, sides 1–2
+0–5 %, `curl` 20 %. Which arm works depends on the object, so it is learnt per search. With the factors, 4 seeds ×
+100 candidates (the benchmark's) reach force closure 279 / 100 / 134 / 168 times on the sphere, box, cylinder and
+mesh of `bench_synthesis` against 216 / 84 / 112 / 135 with the fixed draw (one table per (preshape, side) pair: 259
+/ 92 / 121 / 154; a third factor for the stand-off: within ±5 of the two). A seed still gives the same candidates:
+the rewards are the checks' deterministic verdicts.
 Measured on dhmn5 and a 70 mm sphere (80 candidates): stand-offs of 0–2 cm reached force closure 15 times in 27,
 4–10 cm 4 in 26, and two-finger pinches never (two point contacts on a ball do not close).
 """
@@ -30,10 +45,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from app.core.budget import checkpoint
-from app.core.contact import shape_gaps
+from app.core.contact import nan_min, shape_gaps
 from app.core.defaults import CONTACT_BAND
 from app.core.hand import HandModel
-from app.core.kinematics import kinematics, scratch_data
+from app.core.kinematics import cross3, kinematics, scratch_data
 from app.core.objects import GraspObject, pose_from
 from app.core.presets import grasp_presets
 from app.synthesis.palm import PalmFrame, palm_frames
@@ -46,7 +61,8 @@ STANDOFF = 0.5  # largest stand-off, as a fraction of the palm frame's reach
 FIRST_SIDE = 0.6  # probability a sampled candidate uses the first palm side
 POWER = 0.5  # probability a sampled candidate starts with the palm on the object (stand-off 0)
 AXIS_SIDES = 2  # palm sides the principal-axis candidates go through, one round of 12 each
-PINCH_WEIGHT = 0.25  # draw weight of a preshape closing two fingers of a hand with more (a wrapping one: 1)
+PINCH_WEIGHT = 0.25  # prior draw weight of a preshape closing two fingers of a hand with more (a wrapping one: 1)
+HALF = 0.5  # an arm's reward for a candidate that reached force closure but failed the forces
 SURFACE_SAMPLES = 512  # surface points drawn per search (cycled if more candidates are asked for)
 SIZE_RTOL = 1e-6  # relative difference below which an object's size is a preset object's
 
@@ -73,10 +89,10 @@ def palm_pose(point: np.ndarray, normal: np.ndarray, roll: float, standoff: floa
     a = np.eye(3)[int(np.argmin(np.abs(z)))]
     x0 = a - (a @ z) * z
     x0 /= np.linalg.norm(x0)
-    y0 = np.cross(z, x0)
+    y0 = cross3(z, x0)
     x = math.cos(roll) * x0 + math.sin(roll) * y0
     T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, point + standoff * np.asarray(normal)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, cross3(z, x), z, point + standoff * np.asarray(normal)
     return T
 
 
@@ -85,57 +101,105 @@ def hand_pose(obj: GraspObject, T_object_palm: np.ndarray, palm: PalmFrame) -> n
     return np.asarray(obj.T_world_object @ T_object_palm @ np.linalg.inv(palm.T_hand_palm))
 
 
+class CandidateSampler:
+    """Candidates in the order of the module docstring, without end (the search bounds them); `tell` feeds
+    each candidate's verdict back to the arms. With `gravity` (world, m/s^2) the object's underside comes first
+    and is drawn more often (`surface.approach_points`)."""
+
+    def __init__(
+        self,
+        hand: HandModel,
+        obj: GraspObject,
+        shapes: tuple[Preshape, ...],
+        rng: np.random.Generator,
+        gravity: np.ndarray | None = None,
+    ):
+        self.hand, self.obj, self.shapes, self.rng = hand, obj, shapes, rng
+        self._frames: dict[int, tuple[PalmFrame, ...]] = {}
+        self._shape_index = {id(p): i for i, p in enumerate(shapes)}
+        self._arms: list[tuple[int, int]] = []  # (preshape, side), made when the surface samples start
+        self._by_shape = np.zeros((len(shapes), 2))  # per preshape: (candidates told, their reward)
+        self._by_side: dict[int, np.ndarray] = {}  # per palm side index: (candidates told, their reward)
+        self._it = self._generate(gravity)
+
+    def __iter__(self) -> CandidateSampler:
+        return self
+
+    def __next__(self) -> Candidate:
+        return next(self._it)
+
+    def tell(self, candidate: Candidate, stage: str) -> None:
+        """The checks' verdict on `candidate` (its `Outcome.stage`; "clearance" or "region" when it was not
+        checked): the reward of its preshape and of its palm side."""
+        told = np.array([1.0, {"passed": 1.0, "forces": HALF}.get(stage, 0.0)])
+        self._by_shape[self._shape_index[id(candidate.preshape)]] += told
+        self._by_side[candidate.side] = self._by_side.get(candidate.side, np.zeros(2)) + told
+
+    def frames(self, s: int) -> tuple[PalmFrame, ...]:
+        """Preshape s's palm frames, made on first use (~2 ms each for a 20-joint hand)."""
+        if s not in self._frames:
+            self._frames[s] = palm_frames(self.hand, self.shapes[s].q)
+        return self._frames[s]
+
+    def _arm(self, prior: np.ndarray) -> tuple[int, int]:
+        shape = (self._by_shape[:, 1] + 1.0) / (self._by_shape[:, 0] + 2.0)
+        side = {d: (t[1] + 1.0) / (t[0] + 2.0) for d, t in self._by_side.items()}
+        p = prior * np.array([shape[s] * side.get(d, 0.5) for s, d in self._arms])
+        return self._arms[int(self.rng.choice(len(self._arms), p=p / p.sum()))]
+
+    def _generate(self, gravity: np.ndarray | None) -> Iterator[Candidate]:
+        hand, obj, shapes, rng, frames = self.hand, self.obj, self.shapes, self.rng, self.frames
+        down = None
+        if gravity is not None and np.linalg.norm(gravity) > 0:
+            down = obj.T_world_object[:3, :3].T @ (np.asarray(gravity, dtype=float) / np.linalg.norm(gravity))
+        surface = approach_points(obj, SURFACE_SAMPLES, rng, down)
+        axis = np.flatnonzero(surface.axis)
+        sampled = np.flatnonzero(~surface.axis)
+        wrapping = [i for i, p in enumerate(shapes) if len(p.fingers) >= 3] or list(range(len(shapes)))
+        index = 0
+        for name, s, T in document_placements(hand, obj, shapes):
+            approach = T[:3, :3] @ frames(s)[0].approach
+            yield Candidate(index, T, shapes[s], approach, 0.0, 0.0, False, preset=name)
+            index += 1
+        documents = index
+        for side in range(AXIS_SIDES):
+            for k, roll in ((k, r) for k in axis for r in (0.0, math.pi / 2)):
+                s = wrapping[(index - documents) % len(wrapping)]
+                if side >= len(frames(s)):
+                    continue
+                palm = frames(s)[side]
+                c = _candidate(obj, index, shapes[s], palm, surface.points[k], surface.normals[k], roll, 0.0, True)
+                yield replace(c, side=side)
+                index += 1
+        n_axis = index
+        prior = []
+        for s in range(len(shapes)):
+            sides = len(frames(s))
+            for side in range(sides):
+                self._arms.append((s, side))
+                share = 1.0 if sides == 1 else FIRST_SIDE if side == 0 else (1.0 - FIRST_SIDE) / (sides - 1)
+                prior.append((1.0 if s in wrapping else PINCH_WEIGHT) * share)
+        prior_arms = np.array(prior)
+        while True:
+            k = sampled[(index - n_axis) % len(sampled)]
+            s, side = self._arm(prior_arms)
+            palm = frames(s)[side]
+            roll = float(rng.uniform(0.0, 2 * math.pi))
+            standoff = 0.0 if rng.random() < POWER else float(rng.uniform(0.0, STANDOFF * palm.reach))
+            n, p = surface.normals[k], surface.points[k]
+            yield replace(_candidate(obj, index, shapes[s], palm, p, n, roll, standoff, False), side=side)
+            index += 1
+
+
 def sample_candidates(
     hand: HandModel,
     obj: GraspObject,
     shapes: tuple[Preshape, ...],
     rng: np.random.Generator,
     gravity: np.ndarray | None = None,
-) -> Iterator[Candidate]:
-    """Candidates in the order of the module docstring, without end (the search bounds them). With `gravity`
-    (world, m/s^2) the object's underside comes first and is drawn more often (`surface.approach_points`)."""
-    known: dict[int, tuple[PalmFrame, ...]] = {}
-
-    def frames(s: int) -> tuple[PalmFrame, ...]:  # made on first use: ~20 ms each for a 20-joint hand
-        if s not in known:
-            known[s] = palm_frames(hand, shapes[s].q)
-        return known[s]
-
-    down = None
-    if gravity is not None and np.linalg.norm(gravity) > 0:
-        down = obj.T_world_object[:3, :3].T @ (np.asarray(gravity, dtype=float) / np.linalg.norm(gravity))
-    surface = approach_points(obj, SURFACE_SAMPLES, rng, down)
-    axis = np.flatnonzero(surface.axis)
-    sampled = np.flatnonzero(~surface.axis)
-    wrapping = [i for i, p in enumerate(shapes) if len(p.fingers) >= 3] or list(range(len(shapes)))
-    weights = np.array([1.0 if i in wrapping else PINCH_WEIGHT for i in range(len(shapes))])
-    weights /= weights.sum()
-    index = 0
-    for name, s, T in document_placements(hand, obj, shapes):
-        approach = T[:3, :3] @ frames(s)[0].approach
-        yield Candidate(index, T, shapes[s], approach, 0.0, 0.0, False, preset=name)
-        index += 1
-    documents = index
-    for side in range(AXIS_SIDES):
-        for k, roll in ((k, r) for k in axis for r in (0.0, math.pi / 2)):
-            s = wrapping[(index - documents) % len(wrapping)]
-            if side >= len(frames(s)):
-                continue
-            palm = frames(s)[side]
-            c = _candidate(obj, index, shapes[s], palm, surface.points[k], surface.normals[k], roll, 0.0, True)
-            yield replace(c, side=side)
-            index += 1
-    n_axis = index
-    while True:
-        k = sampled[(index - n_axis) % len(sampled)]
-        s = int(rng.choice(len(shapes), p=weights))
-        sides = frames(s)
-        side = 0 if len(sides) == 1 or rng.random() < FIRST_SIDE else int(rng.integers(1, len(sides)))
-        roll = float(rng.uniform(0.0, 2 * math.pi))
-        standoff = 0.0 if rng.random() < POWER else float(rng.uniform(0.0, STANDOFF * sides[side].reach))
-        n, p = surface.normals[k], surface.points[k]
-        yield replace(_candidate(obj, index, shapes[s], sides[side], p, n, roll, standoff, False), side=side)
-        index += 1
+) -> CandidateSampler:
+    """The candidates of the module docstring (`CandidateSampler`)."""
+    return CandidateSampler(hand, obj, shapes, rng, gravity)
 
 
 def document_placements(
@@ -184,7 +248,7 @@ def back_off(hand: HandModel, obj: GraspObject, candidate: Candidate, max_travel
     travelled = 0.0
     while True:
         checkpoint()
-        gap = min((g for g in shape_gaps(kin, obj, T) if not math.isnan(g)), default=math.inf)
+        gap = nan_min(shape_gaps(kin, obj, T))
         shortfall = CLEARANCE - gap
         if shortfall <= 0.0:
             return replace(candidate, T_world_hand=T, backed_off=travelled)

@@ -258,7 +258,8 @@ def search_grasps(
 
     try:
         with within(budget):
-            for candidate in sample_candidates(hand, obj, shapes, rng, np.asarray(s.conditions.gravity, dtype=float)):
+            sampler = sample_candidates(hand, obj, shapes, rng, np.asarray(s.conditions.gravity, dtype=float))
+            for candidate in sampler:
                 if checked >= s.max_candidates:
                     break
                 budget.check()
@@ -268,7 +269,9 @@ def search_grasps(
                 if backed is not None and inside:
                     outcome = evaluate(hand, obj, backed, s.conditions, payload=not lazy)
                 checked += 1
-                stages[outcome.stage if outcome is not None else ("clearance" if inside else "region")] += 1
+                stage = outcome.stage if outcome is not None else ("clearance" if inside else "region")
+                stages[stage] += 1
+                sampler.tell(candidate, stage)
                 if outcome is not None and outcome.passed:
                     assert outcome.plan is not None
                     first = first if first is not None else time.perf_counter() - t0

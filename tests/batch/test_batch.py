@@ -230,8 +230,8 @@ def test_a_row_s_physics_verdict_is_hold_test_on_the_grasp_rebuilt_from_the_file
         hand, obj = loader.hand(r["hand"]), loader.object(r["object"])
         q = np.array([r["q"][n] for n in hand.actuated_names])
         request = grasp_request(hand, obj, np.array(r["T_world_hand"]).reshape(4, 4), q, conditions)
-        clear_cache()  # as the worker does: a warm solver's last digits depend on what it solved before, and a
-        forget_scenes()  # 1 s of contact dynamics turns them into ~2 % of the slip (the verdict is the same)
+        clear_cache()  # as the worker does before each physics check: a warm solver's last digits depend on what
+        forget_scenes()  # it solved before, and 1 s of contact dynamics turns them into ~1e-5 of the slip
         again = hold_test(request, plan_grasp(request), mode="servo", grip=GRIP)
         assert r["physics"] == again.verdict and r["physics_slip"] == pytest.approx(again.slip, rel=1e-6, abs=1e-9)
     verdicts = [r["physics"] for r in rows if r["rank"] <= 2]

@@ -71,10 +71,13 @@ def _naive(hand, obj, settings: SearchSettings) -> tuple[float, int, int]:
     max_travel = 2.0 * obj.characteristic_length + 0.3  # the search's own
     closure = feasible = 0
     for _ in range(settings.max_candidates):
-        backed = back_off(hand, obj, next(gen), max_travel)
+        candidate = next(gen)
+        backed = back_off(hand, obj, candidate, max_travel)
         if backed is None:
+            gen.tell(candidate, "clearance")
             continue
         outcome = naive_outcome(hand, obj, backed, settings.conditions)
+        gen.tell(candidate, outcome.stage)  # the same verdicts as the search's: the same candidates
         closure += outcome.stage in ("forces", "passed")
         feasible += outcome.passed
     return time.thread_time() - t, closure, feasible
