@@ -391,3 +391,36 @@ def test_the_payload_left_out_of_low_ranked_grasps_changes_no_returned_grasp(mon
         assert np.array_equal(a.T_world_hand, b.T_world_hand) and np.array_equal(a.q, b.q)
         assert a.metric == pytest.approx(b.metric, rel=1e-9)
         assert a.plan.payload.weight == pytest.approx(b.plan.payload.weight, rel=1e-9)
+
+
+def test_the_sampler_draws_more_of_the_preshape_and_side_the_checks_reward() -> None:
+    """`CandidateSampler.tell`: after the fixed candidates (document placements, principal axes), a sampler told
+    that only `spread+` on palm side 0 passes draws that arm far above its prior share (the module docstring's
+    formula: its prior is FIRST_SIDE of a wrapping preshape's weight), and two samplers of one seed told the same
+    verdicts give the same candidates; an untold sampler keeps the prior's share."""
+    from app.synthesis.candidates import FIRST_SIDE, PINCH_WEIGHT, sample_candidates
+    from app.synthesis.preshapes import preshapes
+
+    hand, obj, _ = _case("dhmn5")
+    shapes = preshapes(hand)
+    wrapping = [len(p.fingers) >= 3 for p in shapes]
+    prior = FIRST_SIDE / sum(1.0 if w else PINCH_WEIGHT for w in wrapping)  # spread+ (wrapping), side 0
+
+    def draws(told: bool, n: int) -> list:
+        sampler = sample_candidates(hand, obj, shapes, np.random.default_rng(5), np.array(GRAVITY))
+        out = []
+        while len(out) < n:
+            c = next(sampler)
+            if c.on_axis or c.preset is not None:  # the fixed candidates: untold here
+                continue
+            out.append(c)
+            if told:
+                sampler.tell(c, "passed" if (c.preshape.name, c.side) == ("spread+", 0) else "closure")
+        return out
+
+    taught, again, untaught = draws(True, 300), draws(True, 300), draws(False, 1500)
+    assert [(c.preshape.name, c.side, c.roll) for c in taught] == [(c.preshape.name, c.side, c.roll) for c in again]
+    share = np.mean([(c.preshape.name, c.side) == ("spread+", 0) for c in taught[150:]])
+    untold = np.mean([(c.preshape.name, c.side) == ("spread+", 0) for c in untaught])
+    assert abs(untold - prior) < 4 * math.sqrt(prior * (1 - prior) / len(untaught)), (untold, prior)
+    assert share > 4 * prior, (share, prior)
