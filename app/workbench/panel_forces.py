@@ -61,7 +61,9 @@ PASSIVE = "passive"  # the row of a joint no motor drives (it carries no motor t
 
 
 def torque_bars_html(names, utilisation: np.ndarray, passive: frozenset[str] = frozenset(), note: str = "") -> str:
-    """One row per joint: name, a bar of |τ| / τ_max (capped at 150 %, red past 100 %), the percentage;
+    """One row per joint: name, a bar of |τ| / τ_max (capped at 150 %, red past 100 %), the percentage (from
+    1,000 % the multiple of the limit: an infeasible pose's least-squares torques read "4687× τmax", not a
+    seven-digit percentage that pushes the row out of the panel);
     a joint in `passive` (no motor: springs or the linkage hold it) says so instead of "0 %"; a `note`
     ("no forces") replaces every bar."""
     rows = [_HEAD]
@@ -80,7 +82,10 @@ def _row(name: str, percent: int | None, color: str, label: str = "") -> str:
     """One joint's row; the bar shows the percentage written beside it (None: the limit is unknown, or
     `label` says what the joint is instead)."""
     width = min(percent, 150) / 1.5 if percent is not None else 0.0
-    text = label or (f"{percent} %" if percent is not None else "limit ?")
+    if label or percent is None:
+        text = label or "limit ?"
+    else:
+        text = f"{percent} %" if percent < 1000 else f"{percent / 100:.0f}× τmax"
     return _row_head(name) + (_BAR.format(width, color) if not label else "") + _ROW_TAIL.format(text)
 
 

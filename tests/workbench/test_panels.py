@@ -21,6 +21,8 @@ def test_one_torque_bar_per_joint_red_past_100_percent() -> None:
     assert bar_color(1.3) == "#e02d2d" in html, "past 100 %: red"
     assert bar_color(0.4) == "#2eb85c" and bar_color(0.9) == "#f0b41e" and bar_color(math.nan) == "#9aa0a6"
     assert "width:86.7%" in html, "bars are capped at 150 %: 130 % fills 87 % of the track"
+    far = torque_bars_html(("a_mcp", "b_pip"), np.array([9.994, 4687.29]))
+    assert "999 %" in far and "4687× τmax" in far and "468729" not in far, "from 1,000 %: the multiple of the limit"
 
 
 def test_status_lines_without_a_plan() -> None:
