@@ -86,10 +86,12 @@ class SimulatePanel:
         self._show_closed_loop()
 
     def _show_closed_loop(self) -> None:
-        """The setpoint fields with a controller; the lift time with the lift."""
+        """The setpoint fields with a controller (the drive and its note without: the controller drives); the
+        lift time with the lift."""
         closed = self.controller.value != CONTROLLER_LABELS["none"]
         with self._guard.muted():
             self.setpoint.visible = self.target.visible = closed
+            self.drive.visible = self.drive_note.visible = not closed
             self.lift_at.visible = bool(self.lift.value)
             if not self._sensors:
                 return

@@ -196,7 +196,9 @@ def test_pads_bars_and_phase_during_playback_are_the_series_at_the_frame_s_sampl
     session, view = tab
     panel = view.panels.simulate
     assert not panel.controller.disabled and len(panel.controller.options) == 3
+    assert panel.drive.visible and "document drive" in panel.drive_note.content
     panel.controller.value = "CFFCA (document 004)"
+    assert not panel.drive.visible and not panel.drive_note.visible, "the controller drives: the drive is unused"
     panel.duration.value = 2.0
     panel.lift.value = True
     panel.lift_at.value = 1.8
