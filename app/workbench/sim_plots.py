@@ -245,12 +245,19 @@ def displacement_figure(result: SimResult, settings: SimSettings) -> go.Figure:
 
 
 def torque_figure(hand: HandModel, result: SimResult, settings: SimSettings) -> go.Figure:
-    """Each motor's torque (mN·m) vs t (s), its ± limit dashed (an unknown limit: the default the run used)."""
+    """Each motor's torque (mN·m) vs t (s), its ± limit dashed (an unknown limit: the default the run used). A
+    linkage finger's motor torque is its θ1 coordinate's column, named as the motor; θ2, θ3 carry none (no trace)."""
     s = result.series
     assert s is not None
     fig = go.Figure()
     limits = [x if np.isfinite(x) else settings.default_torque_limit for x in hand.torque_limits.tolist()]
-    for k, name in enumerate(hand.actuated_names):
+    names = list(hand.actuated_names)
+    for d in hand.transmission.linkages:
+        names[d.index[0]] = d.motor
+    passive = set(hand.transmission.passive)
+    for k, name in enumerate(names):
+        if k in passive:
+            continue
         color = COLORS[k % len(COLORS)]
         fig.add_trace(go.Scatter(x=s.t, y=s.tau[:, k] * 1e3, mode="lines", name=name, line_color=color))
         for sign in (1.0, -1.0):

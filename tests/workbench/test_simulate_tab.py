@@ -264,3 +264,25 @@ def test_gravity_after_closing_lets_the_open_hand_grasp_what_it_does_not_carry()
         assert "run longer than 5.2 s" in view.simulations[-1][1], view.simulations[-1]
     finally:
         session.close()
+
+
+def test_the_torque_plot_names_a_linkage_finger_s_motor_and_leaves_out_its_passive_joints() -> None:
+    """linkage3 (document 003): each linkage finger's motor torque is its θ1 coordinate's column of the series,
+    plotted under the motor's name (`Transmission.motors`), and θ2, θ3 (passive: no motor) get no trace; quad4's
+    traces are its actuated joints, one each."""
+    from types import SimpleNamespace
+
+    from app.sim.settings import SimSettings
+    from app.workbench.sim_plots import torque_figure
+
+    for hand_id in ("linkage3", "quad4"):
+        hand = library.get_hand(hand_id)
+        t = np.linspace(0.0, 1.0, 5)
+        tau = np.random.default_rng(0).normal(size=(len(t), hand.n_act))
+        fig = torque_figure(hand, SimpleNamespace(series=SimpleNamespace(t=t, tau=tau)), SimSettings())
+        shown = {tr.name: np.asarray(tr.y) for tr in fig.data if tr.showlegend is not False}
+        assert set(shown) == set(hand.transmission.motors), (hand_id, sorted(shown))
+        column = {hand.actuated_names[i]: i for i in hand.transmission.direct}
+        column |= {d.motor: d.index[0] for d in hand.transmission.linkages}
+        for name, y in shown.items():
+            assert np.allclose(y, tau[:, column[name]] * 1e3, rtol=0, atol=1e-12), name
