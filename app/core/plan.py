@@ -58,6 +58,11 @@ class GraspRequest:
     T_world_hand: np.ndarray = field(default_factory=lambda: np.eye(4))  # (4, 4) hand base pose
     obj: GraspObject | None = None
     contacts: tuple[Contact, ...] | None = None  # explicit contacts (links optional)
+    # what the caller has just computed at (q, T_world_hand) on `obj`, taken instead of computing it again (the
+    # grasp search's checks; not with `close`): the contacts `detect_contacts` finds within `band`, and the
+    # (closure, ε) of their primitive wrenches at this request's μ and the object's centre of mass
+    detected: tuple[Contact, ...] | None = None
+    wrench_quality: tuple[ClosureResult, EpsilonResult] | None = None
     object_center: np.ndarray | None = None  # (3,) m, wrench reference without an object (default centroid)
     mass: float = 0.0  # kg, weight of an object given only through explicit contacts
     mu: float | None = None  # friction coefficient; default the object's, else defaults.MU (defaults.mu_for)
@@ -126,6 +131,10 @@ def _check(request: GraspRequest) -> None:
         if request.hand is not None:
             for name in request.close_fingers:
                 request.hand.finger(name)  # InvalidInputError listing the hand's fingers
+    if request.detected is not None and (request.close or request.obj is None or request.hand is None):
+        raise InvalidInputError("detected contacts need a hand and an object, without closing", field="detected")
+    if request.wrench_quality is not None and request.detected is None:
+        raise InvalidInputError("a known closure and ε go with the detected contacts", field="wrench_quality")
     check_margin(request.margin)
     tol = request.penetration_tolerance
     if not (math.isfinite(tol) and tol >= 0.0):
@@ -154,7 +163,10 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
     contacts = list(request.contacts or ())
     found: list[Contact] = []
     if request.obj is not None and kin is not None:
-        found = detect_contacts(kin, request.obj, T_world_hand=T, band=request.band)
+        if request.detected is not None:
+            found = list(request.detected)
+        else:
+            found = detect_contacts(kin, request.obj, T_world_hand=T, band=request.band)
         contacts += found
     timings["contacts"] = time.perf_counter() - t
     ref = _reference_point(request, contacts)
@@ -176,13 +188,16 @@ def plan_grasp(request: GraspRequest) -> GraspPlan:
     t = time.perf_counter()
     closure = eps = payload = None
     if request.quality and not penetrations:  # a hand inside the object: no closure, ε or payload to claim
-        mu = problem.mu
-        length = request.obj.characteristic_length if request.obj is not None else None
-        R_obj = request.obj.T_world_object[:3, :3] if request.obj is not None else None  # pyramids fixed on it
-        W, length = primitive_wrenches(contacts, mu, ref, length=length, R_world_ref=R_obj)  # one set for both
-        rank = wrench_rank(W)  # shared by both measures
-        eps = epsilon_of_wrenches(W, length, rank=rank)
-        closure = closure_from_epsilon(eps, rank)  # exact ε decides closure: no LP
+        if request.wrench_quality is not None and not request.contacts:  # the caller's, of these very contacts
+            closure, eps = request.wrench_quality
+        else:
+            mu = problem.mu
+            length = request.obj.characteristic_length if request.obj is not None else None
+            R_obj = request.obj.T_world_object[:3, :3] if request.obj is not None else None  # pyramids fixed on it
+            W, length = primitive_wrenches(contacts, mu, ref, length=length, R_world_ref=R_obj)  # one set for both
+            rank = wrench_rank(W)  # shared by both measures
+            eps = epsilon_of_wrenches(W, length, rank=rank)
+            closure = closure_from_epsilon(eps, rank)  # exact ε decides closure: no LP
         if request.payload and np.linalg.norm(request.gravity) > 0:  # a weight: undefined without gravity
             disturbance_only = replace(problem, w_ext=np.asarray(request.external_wrench, dtype=float).reshape(6))
             payload = max_payload(disturbance_only, _com(request, ref), request.gravity)

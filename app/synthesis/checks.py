@@ -7,11 +7,12 @@
    wrenches (`app.core.quality`, the plan's own functions: ε > 0 is closure). A two-finger hand's pinch has
    two point contacts, which never close (no torque about the line through them): it skips this check and is
    reported without closure;
-5. the one pipeline, `plan_grasp` at the closed configuration: the SOCP within friction and the motors'
-   torque limits, ε and the maximum payload under the stated gravity. It must be `feasible`. The payload is
-   a report, not a check, and half the plan's time (its SOCP, an LP for unboundedness, re-solves naming the
-   limits): the search leaves it out (`payload=False`) unless it ranks by it, and adds it (`full_plan`) to
-   every grasp that enters its top `max_grasps`.
+5. the one pipeline, `plan_grasp` at the closed configuration, given the contacts step 2 found and the
+   closure and ε of step 4 (`GraspRequest.detected`, `wrench_quality`: not computed again): the SOCP within
+   friction and the motors' torque limits, ε and the maximum payload under the stated gravity. It must be
+   `feasible`. The payload is a report, not a check, and half the plan's time (its SOCP, an LP for
+   unboundedness, re-solves naming the limits): the search leaves it out (`payload=False`) unless it ranks by
+   it, and adds it (`full_plan`) to every grasp that enters its top `max_grasps`.
 Each check runs only on the survivors of the one before; `Outcome.stage` names where a candidate stopped.
 `naive_outcome` is the benchmark's baseline: `plan_grasp` (closing included, diagnosis on) on every candidate.
 """
@@ -24,11 +25,19 @@ import numpy as np
 
 from app.core import defaults
 from app.core.contact import close_until_contact, detect_contacts
+from app.core.grasp import Contact
 from app.core.hand import HandModel
 from app.core.kinematics import kinematics, scratch_data
 from app.core.objects import GraspObject
 from app.core.plan import GraspPlan, GraspRequest, plan_grasp
-from app.core.quality import closure_from_epsilon, epsilon_of_wrenches, primitive_wrenches, wrench_rank
+from app.core.quality import (
+    ClosureResult,
+    EpsilonResult,
+    closure_from_epsilon,
+    epsilon_of_wrenches,
+    primitive_wrenches,
+    wrench_rank,
+)
 from app.synthesis.candidates import Candidate
 
 MIN_CONTACTS = 2
@@ -77,6 +86,8 @@ def request(
     close_fingers: tuple[str, ...] | None = None,
     diagnose: bool = True,
     payload: bool = True,
+    detected: tuple[Contact, ...] | None = None,
+    wrench_quality: tuple[ClosureResult, EpsilonResult] | None = None,
 ) -> GraspRequest:
     """The pipeline's request for the hand at (T, q) on `obj` under the conditions (`close_fingers`: close
     those fingers first, inside the pipeline)."""
@@ -93,6 +104,8 @@ def request(
         penetration_tolerance=c.penetration_tolerance,
         diagnose=diagnose,
         payload=payload,
+        detected=detected,
+        wrench_quality=wrench_quality,
     )
 
 
@@ -112,16 +125,18 @@ def evaluate(
         return Outcome("contacts", candidate, q, n)
     if max(-x.gap for x in found) > c.penetration_tolerance:
         return Outcome("penetration", candidate, q, n)
-    closed = False
+    known = None
     if needs_closure(hand):
         mu = defaults.mu_for(c.mu, obj.mu)
         R_obj = obj.T_world_object[:3, :3]  # the pyramids fixed on the object, as plan_grasp orients them
         W, length = primitive_wrenches(found, mu, obj.com_world, length=obj.characteristic_length, R_world_ref=R_obj)
         rank = wrench_rank(W)
-        closed = rank == 6 and closure_from_epsilon(epsilon_of_wrenches(W, length, rank=rank), rank).closed
-        if not closed:
+        eps = epsilon_of_wrenches(W, length, rank=rank)
+        known = (closure_from_epsilon(eps, rank), eps)
+        if not known[0].closed:
             return Outcome("closure", candidate, q, n)
-    plan = plan_grasp(request(hand, obj, T, q, c, diagnose=False, payload=payload))
+    req = request(hand, obj, T, q, c, diagnose=False, payload=payload, detected=tuple(found), wrench_quality=known)
+    plan = plan_grasp(req)  # the contacts, closure and ε above, not computed again
     closed = plan.closure is not None and plan.closure.closed
     if plan.status != "feasible":
         return Outcome("forces", candidate, q, n, closed, plan)

@@ -181,3 +181,49 @@ def test_without_diagnosis_the_plan_has_the_same_status_and_skips_the_cause():
             assert quick.forces.causes == () and "not diagnosed" in quick.reason
         else:
             np.testing.assert_array_equal(quick.forces.f_contact, diagnosed.forces.f_contact)
+
+
+@pytest.mark.parametrize(("hand_id", "name"), [("dhmn5", "bottle"), ("tri9", "cylinder_envelope")])
+def test_contacts_closure_and_epsilon_given_by_the_caller_give_the_same_plan(hand_id, name):
+    """`detected` and `wrench_quality` (what the grasp search has just computed) are taken as given: with the
+    values the plan itself computes, the plan is the same to the last bit; without contacts to go with them, or
+    with closing, the request is refused naming the field."""
+    import dataclasses
+
+    from app.core import defaults
+    from app.core.quality import closure_from_epsilon, epsilon_of_wrenches, primitive_wrenches, wrench_rank
+
+    request = preset_request(hand_id, name)
+    closed = plan_grasp(request)
+    own = plan_grasp(dataclasses.replace(request, q=closed.q, close=False))
+    obj = request.obj
+    W, length = primitive_wrenches(
+        own.contacts,
+        defaults.mu_for(request.mu, obj.mu),
+        obj.com_world,
+        length=obj.characteristic_length,
+        R_world_ref=obj.T_world_object[:3, :3],
+    )
+    rank = wrench_rank(W)
+    eps = epsilon_of_wrenches(W, length, rank=rank)
+    assert eps.value == own.epsilon.value, "the test's wrenches are the plan's"
+    given = dataclasses.replace(
+        request,
+        q=closed.q,
+        close=False,
+        detected=own.contacts,
+        wrench_quality=(closure_from_epsilon(eps, rank), eps),
+    )
+    plan = plan_grasp(given)
+    assert plan.status == own.status and plan.reason == own.reason and plan.warnings == own.warnings
+    np.testing.assert_array_equal(plan.forces.f_contact, own.forces.f_contact)
+    assert plan.epsilon.value == own.epsilon.value and plan.closure.closed == own.closure.closed
+    np.testing.assert_equal(plan.payload.mass, own.payload.mass)
+    marked = dataclasses.replace(eps, value=123.0)  # taken as given, not recomputed: the plan reports it
+    assert plan_grasp(dataclasses.replace(given, wrench_quality=(given.wrench_quality[0], marked))).epsilon.value == 123
+    fewer = own.contacts[:-1]  # and the given contacts are the plan's, not detected again
+    assert len(plan_grasp(dataclasses.replace(given, detected=fewer, wrench_quality=None)).contacts) == len(fewer)
+    for bad, field in (({"close": True}, "detected"), ({"detected": None}, "wrench_quality")):
+        with pytest.raises(InvalidInputError) as info:
+            plan_grasp(dataclasses.replace(given, **bad))
+        assert info.value.field == field
