@@ -76,6 +76,8 @@ class ContactScene:
         self._T_world_object: np.ndarray | None = None  # the object pose _M_world_object was made from
         self._M_world_object = pin.SE3.Identity()
         self._only: tuple[int, ...] | None = None  # the only active pairs (`moved_gaps`), None: all
+        self._pose_key: bytes | None = None  # the last hand base pose's bytes and its SE3 (`_hand_pose`): a
+        self._pose: pin.SE3 | None = None  # closing asks for one pose once per joint, back-off once per step
 
     def gaps(self, kin: Kinematics, obj: GraspObject, T_world_hand: np.ndarray | None = None) -> list[float]:
         """Signed distance (m) of every hand shape to the object, in `hand.collisions` order."""
@@ -139,7 +141,7 @@ class ContactScene:
             for k in shapes:
                 self.data.activateCollisionPair(k)
             self._only = tuple(shapes)
-        M_object = self._object_in_hand(obj, _hand_pose(T_world_hand))
+        M_object = self._object_in_hand(obj, self._hand_pose(T_world_hand))
         results = [self._results[k] for k in shapes]
         model, hand_model, data, object_id = self.model, self.hand.model, self.data, self.object_id
 
@@ -150,6 +152,15 @@ class ContactScene:
             return [r.min_distance for r in results]
 
         return gaps
+
+    def _hand_pose(self, T_world_hand: np.ndarray | None) -> pin.SE3 | None:
+        """`_hand_pose` of the module, remembered for the last pose (by value: callers move arrays in place)."""
+        if T_world_hand is None:
+            return None
+        key = np.asarray(T_world_hand, dtype=float).tobytes()
+        if key != self._pose_key:
+            self._pose_key, self._pose = key, _hand_pose(T_world_hand)
+        return self._pose
 
     def _object_in_hand(self, obj: GraspObject, M_world_hand: pin.SE3 | None) -> pin.SE3:
         """The object's pose in the hand base frame (M_world_hand None: the hand at the world origin)."""
@@ -164,7 +175,7 @@ class ContactScene:
                 self.data.activateCollisionPair(k)
             self._only = None
         pin.updateGeometryPlacements(self.hand.model, kin.data, self.model, self.data)
-        M_world_hand = _hand_pose(T_world_hand)
+        M_world_hand = self._hand_pose(T_world_hand)
         self.data.oMg[self.object_id] = self._object_in_hand(obj, M_world_hand)
         pin.computeDistances(self.model, self.data)
         return M_world_hand
@@ -477,7 +488,9 @@ def _advance(gaps: list[float], speeds: list[float], band: float) -> float:
         else:
             r = x / v if v != 0.0 else (math.inf if x > 0 else -math.inf if x < 0 else math.nan)
         if not math.isnan(r):
-            safe, bounded = min(safe, r), True
+            bounded = True
+            if r < safe:  # min() without the call: this loop runs per shape per closing step
+                safe = r
     return safe if bounded else 0.0
 
 
