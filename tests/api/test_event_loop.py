@@ -137,16 +137,22 @@ def worst_bodies(compute: bool) -> list[tuple[str, bytes, int]]:
 # The bound is LIMIT_S. Each worst body alone held /health up 8-16 ms (parsing) and 50-90 ms (a
 # computed 10,000-sample trajectory, whose work and 1.8 MB answer share the server's GIL with the loop); all four at
 # once gave 110-260 ms while the interpreter switched threads every 5 ms (Python's default). With
-# `gil_switch_interval` 1 ms and the parser process at nice +10, on a quiet 2-core machine: 6-62 ms over eight runs
-# (the tab's and the test's own polls), but one clean-clone CI run went past 100 ms once, so the test holds 1.5 x the
-# issue's bound: it still fails the 5 ms interval's 110-260 ms. A machine too busy to measure is skipped (QUIET_S).
-BOUND_S = 1.5 * LIMIT_S
+# `gil_switch_interval` 1 ms and the parser process at nice +10: 6-62 ms over eight quiet runs, but one clean-clone CI
+# run went past 100 ms, and this test's server ran with its heap unfrozen (it inherited the test session's
+# HANDBENCH_FREEZE_HEAP=0): a full collection of its start-up objects takes 117-267 ms there, 0.2 ms frozen. With the
+# server as `handbench serve` runs it (frozen), ten runs at load average 2-5: 11-70 ms. A machine too busy to
+# measure is skipped (QUIET_S).
+BOUND_S = LIMIT_S
 
 
 @pytest.mark.parametrize("compute", [False, True], ids=["parse", "compute"])
-def test_health_answers_quickly_while_the_worst_allowed_bodies_arrive(compute: bool) -> None:
+def test_health_answers_quickly_while_the_worst_allowed_bodies_arrive(compute: bool, monkeypatch) -> None:
     worst, limit_s = worst_bodies(compute), BOUND_S
     stack: list = []
+    # the server as `handbench serve` runs it: its start-up heap frozen (the test session turns freezing off for
+    # its many in-process apps, and a subprocess inherits that; unfrozen, a full collection of the ~190k start-up
+    # objects stalls the loop)
+    monkeypatch.setenv("HANDBENCH_FREEZE_HEAP", "1")
     with Server(1) as server:
         try:
             # the first body over json_inline_bytes starts the parser process: not part of the measurement
