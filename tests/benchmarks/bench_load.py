@@ -5,7 +5,9 @@
 For each worker count it starts `uvicorn app.main:create_app --factory --workers N` on a free loopback
 port (data folder: a fresh temporary one), warms it up, sends `--requests` POST /api/v1/grasp-plans at
 `--concurrency` open keep-alive connections, stops the server, and prints throughput, p50 / p99 latency
-and the error count (non-200 answers and socket errors). The request is document 000's three-contact
+and the error count (non-200 answers and socket errors), with the machine's 1-minute load average after the run.
+Before any request it waits until the server's processes are idle (`Server.settle`: the children each worker
+starts in its lifespan import for seconds after health first answers). The request is document 000's three-contact
 explicit-contact plan, once without the quality step (`"quality": false`) and once with it (the default).
 Load comes from Debian's `wrk` with a Lua script when it is installed (`apt-get install -y wrk`), else from
 an httpx/asyncio keep-alive client (which itself needs much of a core). It also times `plan_grasp` in this
@@ -158,6 +160,22 @@ class Server:
                 raise RuntimeError("the server exited on start")
         self.__exit__()
         raise RuntimeError("server did not answer within 60 s")
+
+    def settle(self, *, idle_cpu: float = 0.05, window_s: float = 0.5, timeout_s: float = 60.0) -> float:
+        """Wait until the server's processes are idle (under `idle_cpu` CPU-s per s over `window_s`), at most
+        `timeout_s`; returns the s waited. Health answers while the children each worker starts in its lifespan
+        (the JSON parser process, the upload sandbox's forkserver and worker) are still importing: ~6 CPU-s for
+        2 workers over the first ~7 s, which a run started at once counts as the server's (1-2 ms a plan) and
+        which takes the cores from the workers."""
+        start = time.monotonic()
+        last = self.cpu_seconds()
+        while time.monotonic() - start < timeout_s:
+            time.sleep(window_s)
+            now = self.cpu_seconds()
+            if now - last < idle_cpu * window_s:
+                break
+            last = now
+        return time.monotonic() - start
 
     def cpu_seconds(self) -> float:
         """CPU time (user + system, s) used so far by every server process (workers included)."""
@@ -341,6 +359,7 @@ def main(argv: list[str] | None = None) -> int:
     for workers in args.workers:
         for mode in modes if workers > 1 else modes[:1]:
             with Server(workers, reuse_port=mode == "reuseport") as server:
+                print(f"{workers} worker(s), {mode}: idle after {server.settle():.1f} s", flush=True)
                 for quality in qualities:
                     body = document_000_body(quality)
                     load(server.url, body, min(200 * workers, args.requests), args.concurrency)  # warm-up
@@ -360,6 +379,7 @@ def main(argv: list[str] | None = None) -> int:
                             ms(cpu),
                             ms(pipeline[quality]),
                             ms(cpu - pipeline[quality]),
+                            f"{os.getloadavg()[0]:.1f}",
                         ]
                     )
     print_table(
@@ -375,6 +395,7 @@ def main(argv: list[str] | None = None) -> int:
             "server CPU ms/plan",
             "plan",
             "overhead",
+            "load avg",
         ],
         results,
         title="\nPOST /api/v1/grasp-plans, document 000's 3-contact explicit-contact plan",
