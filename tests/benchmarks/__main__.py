@@ -26,6 +26,7 @@ ORDER = (
     "design",
     "synthesis",
     "batch",
+    "request_cpu",
     "load",
 )
 

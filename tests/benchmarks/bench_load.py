@@ -115,16 +115,17 @@ class Server:
     """The app on loopback in subprocesses: `uvicorn --workers N` (one shared listening socket), or with
     `reuse_port` N independent uvicorn processes on SO_REUSEPORT sockets."""
 
-    def __init__(self, workers: int, *, reuse_port: bool = False):
+    def __init__(self, workers: int, *, reuse_port: bool = False, env: dict[str, str] | None = None):
         self.workers = workers
         self.reuse_port = reuse_port
+        self.env = env or {}  # extra environment of the server (HANDBENCH_* settings)
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.data_dir = tempfile.mkdtemp(prefix="handbench-bench-")
         self.procs: list[subprocess.Popen] = []
 
     def __enter__(self) -> Server:
-        env = {**os.environ, "HANDBENCH_DATA_DIR": self.data_dir, "PYTHONPATH": str(ROOT)}
+        env = {**os.environ, "HANDBENCH_DATA_DIR": self.data_dir, "PYTHONPATH": str(ROOT), **self.env}
         if self.reuse_port:
             cmds = [[sys.executable, "-c", REUSEPORT_WORKER, str(self.port)]] * self.workers
         else:
