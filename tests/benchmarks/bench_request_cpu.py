@@ -7,7 +7,12 @@ the quality step (`app.api.grasp_plans.plan`), called directly in a loop, then t
 and 8 threads from an asyncio loop with 1 or 16 calls in flight (process CPU time over all calls: the hop to the
 pool thread and back, and what threads contending for the GIL cost).
 
-Part 2, over loopback sockets: one single-worker server per configuration (`uvicorn app.main:create_app`,
+Part 2, in this process too: the request driven straight into the ASGI app (`create_app`, no sockets, no
+lifespan), one at a time on uvloop, with the plan's answer precomputed and no thread hop (the app's own stack:
+security, keep-alive, body caps, GZip, routing, dependencies, validation, encoding), then through the compute pool,
+then the real plan.
+
+Part 3, over loopback sockets: one single-worker server per configuration (`uvicorn app.main:create_app`,
 bench_load's `Server`, HANDBENCH_* variables from `--config`), all up at once and idle first (`Server.settle`);
 then `--cycles` cycles, each sending `--requests` POST /api/v1/grasp-plans at `--concurrency` keep-alive
 connections to every server in turn (the order reversed every other cycle), from stdlib `http.client` threads.
@@ -116,6 +121,80 @@ def in_process(calls: int = 400, rounds: int = 5) -> list[list[object]]:
     return [[name, f"{m * 1e3:.3f}", f"{m / base:.2f}"] for name, m in medians.items()]
 
 
+def asgi_stack(requests: int = 1000, rounds: int = 5) -> list[list[object]]:
+    """Rows (what, median CPU ms per request) for POST /api/v1/grasp-plans driven straight into the ASGI app (no
+    sockets, no HTTP parser, no lifespan), one request at a time on uvloop: the app's own stack (middlewares,
+    routing, dependencies, validation, encoding) with a precomputed answer and no thread hop, then with the hop to a
+    compute thread, then the real request."""
+    import dataclasses
+
+    import uvloop
+
+    import app.api.grasp_plans as grasp_plans
+    from app.api.compute import ComputePool
+    from app.main import create_app
+    from app.settings import Settings
+
+    class InlinePool(ComputePool):
+        async def run(self, fn, *args):  # noqa: ANN001, ANN202 - the same call, on the loop, without the hop
+            return fn(*args)
+
+    app = create_app(Settings(data_dir=Path(tempfile.mkdtemp(prefix="handbench-bench-")), freeze_heap=False))
+    pooled = app.state.api
+    body = json.dumps(document_000_body(True)).encode()
+    real_plan = grasp_plans.plan
+    answer = real_plan(pooled.hands, pooled.store, grasp_plans.GraspPlanRequest.model_validate_json(body))
+    headers = [(b"host", b"127.0.0.1"), (b"content-type", b"application/json"), (b"content-length", b"%d" % len(body))]
+    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http"}
+    scope |= {"path": PATH, "raw_path": PATH.encode(), "query_string": b"", "root_path": "", "headers": headers}
+    scope |= {"client": ("127.0.0.1", 50000), "server": ("127.0.0.1", 8000)}
+
+    async def request() -> None:
+        sent = []
+
+        async def receive() -> dict:
+            return {"type": "http.request", "body": body, "more_body": False}
+
+        async def send(message: dict) -> None:
+            sent.append(message)
+
+        await app(dict(scope, state={}), receive, send)
+        if sent[0]["status"] != 200:
+            raise RuntimeError(f"the in-process request answered {sent[0]['status']}")
+
+    async def cpu_per_request(n: int) -> float:
+        t0 = time.process_time()
+        for _ in range(n):
+            await request()
+        return (time.process_time() - t0) / n
+
+    async def measure() -> list[list[object]]:
+        inline = dataclasses.replace(pooled, compute=InlinePool(1, 30.0))
+        ways = {
+            "the ASGI stack (answer precomputed, no thread hop)": (inline, lambda *_: answer),
+            "+ the hop to a compute thread and back": (pooled, lambda *_: answer),
+            "+ the plan (the whole request)": (pooled, real_plan),
+            "stack + plan, no hop": (inline, real_plan),
+        }
+        samples: dict[str, list[float]] = {what: [] for what in ways}
+        for warm in (True, *[False] * rounds):  # interleaved: every way sees the same machine
+            for what, (api, plan) in ways.items():
+                app.state.api, grasp_plans.plan = api, plan
+                if warm:
+                    await cpu_per_request(requests // 5)
+                else:
+                    samples[what].append(await cpu_per_request(requests))
+        plan_alone = samples.pop("stack + plan, no hop")
+        rows = [[what, f"{statistics.median(v) * 1e3:.3f}"] for what, v in samples.items()]
+        return [*rows, ["(the ASGI stack and the plan, no thread hop)", f"{statistics.median(plan_alone) * 1e3:.3f}"]]
+
+    try:
+        return uvloop.run(measure())
+    finally:
+        grasp_plans.plan = real_plan
+        pooled.compute.shutdown()
+
+
 def over_sockets(configs: dict[str, dict[str, str]], cycles: int, requests: int, concurrency: int) -> list[list]:
     """Rows (config, CPU ms/request, of it the loop thread, requests/s, ratio to the first) over `cycles`."""
     body = json.dumps(document_000_body(True)).encode()
@@ -183,6 +262,11 @@ def main(argv: list[str] | None = None) -> int:
         ["document 000's plan with quality, in-process", "CPU ms per plan", "ratio to direct"],
         in_process(),
         title="\nThe compute-pool work alone, and through the pool (GIL switch interval 1 ms)",
+    )
+    print_table(
+        ["POST /api/v1/grasp-plans into the ASGI app, one at a time", "CPU ms per request"],
+        asgi_stack(),
+        title="\nThe app's own per-request work (in-process, no sockets)",
     )
     print_table(
         ["config", "server CPU ms/request", "range", "of it the loop thread", "requests/s", "ratio to first"],
