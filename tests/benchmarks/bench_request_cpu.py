@@ -10,7 +10,7 @@ pool thread and back, and what threads contending for the GIL cost).
 Part 2, in this process too: the request driven straight into the ASGI app (`create_app`, no sockets, no
 lifespan), one at a time on uvloop, with the plan's answer precomputed and no thread hop (the app's own stack:
 security, keep-alive, body caps, GZip, routing, dependencies, validation, encoding), then through the compute pool,
-then the real plan.
+then the real plan, and the real plan without the hop (rounds interleaved).
 
 Part 3, over loopback sockets: one single-worker server per configuration (`uvicorn app.main:create_app`,
 bench_load's `Server`, HANDBENCH_* variables from `--config`), all up at once and idle first (`Server.settle`);
