@@ -80,15 +80,16 @@ def build_catalogue(settings: Settings) -> HandCatalogue:
 
 
 def build_api(settings: Settings) -> Api:
-    """The API's long-lived parts: the store (its crash leftovers cleaned), its catalogue, the compute pool, the
+    """The API's long-lived parts: the store (its crash leftovers cleaned), its catalogue, the compute pools, the
     process validating big JSON bodies, the simulation and grasp-search jobs."""
     store = build_store(settings)
     store.clean_staging()
     compute = ComputePool(settings.compute_threads, settings.compute_timeout)
+    plans = ComputePool(settings.plan_threads, settings.compute_timeout)
     simulations = JobRegistry("simulation", SimulationNotFoundError)
     designs = JobRegistry("design optimization", DesignNotFoundError, prefix="design", timeout=600.0)
     searches = JobRegistry("grasp search", GraspSearchNotFoundError, prefix="search")
-    return Api(settings, store, HandCatalogue(store), compute, ParserProcess(), simulations, designs, searches)
+    return Api(settings, store, HandCatalogue(store), compute, plans, ParserProcess(), simulations, designs, searches)
 
 
 def freeze_heap() -> None:
@@ -140,6 +141,7 @@ def create_app(settings: Settings | None = None, *, library: HandLibrary | None 
             parts.store.sandbox.close()
             parts.parser.shutdown()
             parts.compute.shutdown()
+            parts.plans.shutdown()
             parts.simulations.shutdown()
             parts.designs.shutdown()
             parts.searches.shutdown()

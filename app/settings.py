@@ -40,6 +40,14 @@ class Settings(BaseSettings):
         10.0, gt=0, description="s a request's numerical work may take before it is answered with 503"
     )
     compute_threads: int = Field(8, gt=0, le=64, description="threads per process running numerical work")
+    plan_threads: int = Field(
+        2,
+        gt=0,
+        le=64,
+        description="threads per process running grasp plans (POST /grasp-plans), apart from the other numerical "
+        "work: a plan is short and CPU-bound, so more threads than cores only wait for the GIL, and uploads or long "
+        "analyses on the other pool never hold a plan up",
+    )
     freeze_heap: bool = Field(
         True,
         description="move the objects alive after start-up to the garbage collector's permanent generation "

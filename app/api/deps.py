@@ -25,6 +25,9 @@ class Api:
     hands: HandCatalogue
     """id -> HandModel for library and uploaded hands (the same catalogue the workbench lists)."""
     compute: ComputePool
+    """Every handler's numerical work but the grasp plans: analyses, uploads, job set-up."""
+    plans: ComputePool
+    """The grasp plans' own lane (`plan_threads`): short CPU-bound calls, never queued behind an upload."""
     parser: ParserProcess
     """Validates JSON bodies over `json_inline_bytes` in a child process (app.api.body)."""
     simulations: JobRegistry
@@ -37,6 +40,10 @@ class Api:
     async def run(self, fn, *args):
         """`fn(*args)` on the compute pool, with the time limit (see `ComputePool.run`)."""
         return await self.compute.run(fn, *args)
+
+    async def run_plan(self, fn, *args):
+        """`fn(*args)` on the grasp plans' pool, with the same time limit."""
+        return await self.plans.run(fn, *args)
 
     @property
     def limits(self) -> UploadLimits:

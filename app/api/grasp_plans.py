@@ -38,7 +38,7 @@ async def create_grasp_plan(body: GraspPlanRequest, api: ApiDep) -> Response:
         raise InvalidInputError(
             f"{len(body.contacts)} contacts, more than the cap of {api.settings.max_contacts}", field="contacts"
         )
-    return json_response(await api.run(plan, api.hands, api.store, body))
+    return json_response(await api.run_plan(plan, api.hands, api.store, body))
 
 
 def plan(hands: HandCatalogue, store: Store, body: GraspPlanRequest) -> dict:

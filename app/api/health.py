@@ -1,11 +1,12 @@
 """`GET /api/v1/health`: can the server serve plans now, and which version is it.
 
-The answer is the compute pool's state (`app.api.compute.PoolState`): threads busy, calls queued,
-calls stuck past their deadline (native code that never reached a checkpoint), calls stopped on
-timeout. `status` is "ok" when a plan can start at once, "degraded" when some threads are stuck or
-every thread is busy (plans queue). When every thread is stuck the server cannot plan until they
-finish: the answer is then 503 with the uniform error body (code `unavailable`, the pool's numbers in
-its message), so the docker healthcheck (which wants a 200) sees it.
+The answer is the state of the two compute pools (`app.api.compute.PoolState`): `plans`, the grasp plans'
+own lane, and `compute`, every other handler's numerical work (analyses, uploads, job set-up): threads
+busy, calls queued, calls stuck past their deadline (native code that never reached a checkpoint), calls
+stopped on timeout. `status` is "ok" when work can start at once, "degraded" when some threads of either
+pool are stuck or every thread is busy (calls queue). When every thread of a pool is stuck the server cannot
+serve that pool's work until they finish: the answer is then 503 with the uniform error body (code
+`unavailable`, the pool's numbers in its message), so the docker healthcheck (which wants a 200) sees it.
 `uploads` counts what the upload parsers (separate processes) went through: crashes and
 kills there never touch the server. It runs on the event loop and reads counters only, so it answers
 while the pool is saturated.
@@ -29,9 +30,9 @@ router = APIRouter(tags=["health"])
 
 
 class ComputeHealth(BaseModel):
-    """The compute pool that runs every plan and analysis."""
+    """A compute pool: the grasp plans' own, or the one of every other handler's numerical work."""
 
-    threads: int = Field(description="threads of the pool (HANDBENCH_COMPUTE_THREADS)")
+    threads: int = Field(description="threads of the pool (HANDBENCH_PLAN_THREADS or HANDBENCH_COMPUTE_THREADS)")
     running: int = Field(description="calls running now")
     queued: int = Field(description="calls waiting for a thread")
     stuck: int = Field(description="running calls more than a grace period past their time limit")
@@ -59,11 +60,12 @@ class Health(BaseModel):
     """What the server can do now."""
 
     status: Literal["ok", "degraded"] = Field(
-        description="ok: a plan starts at once; degraded: plans queue or some threads are stuck "
-        "(every thread stuck: 503 with the error body instead)"
+        description="ok: work starts at once; degraded: calls queue or some threads are stuck, in either pool "
+        "(every thread of a pool stuck: 503 with the error body instead)"
     )
     version: str = Field(description="handbench version")
-    compute: ComputeHealth = Field(description="the compute pool")
+    plans: ComputeHealth = Field(description="the grasp plans' pool (HANDBENCH_PLAN_THREADS)")
+    compute: ComputeHealth = Field(description="the pool of every other handler's numerical work")
     uploads: SandboxHealth = Field(description="the upload parsers: a crashed parser costs only its process")
 
 
@@ -76,19 +78,32 @@ def status_of(pool: PoolState) -> Literal["ok", "degraded", "unavailable"]:
     return "ok"
 
 
+_SERVES = {"plans": ("plans", "plan"), "compute": ("analyses and uploads", "compute")}  # pool -> (work, threads)
+
+
 @router.get("/health", response_model=Health, responses=errors(503))
 async def health(api: ApiDep) -> JSONResponse:
-    """Report whether the server can serve plans now (503 when it cannot), its version and its compute pool."""
-    pool = api.compute.state()
-    status = status_of(pool)
-    if status == "unavailable":
-        return error_response(
-            503,
-            "unavailable",
-            f"cannot serve plans: all {pool.threads} compute threads are held by calls past their time limit "
-            f"(oldest {pool.oldest_s:.1f} s); {pool.queued} calls queued",
-            headers={"Retry-After": "5"},
-        )
+    """Report whether the server can serve plans and its other work now (503 when a pool cannot), its version and
+    its compute pools."""
+    pools = {"plans": api.plans.state(), "compute": api.compute.state()}
+    statuses = {name: status_of(pool) for name, pool in pools.items()}
+    for name, pool in pools.items():
+        if statuses[name] == "unavailable":
+            work, threads = _SERVES[name]
+            return error_response(
+                503,
+                "unavailable",
+                f"cannot serve {work}: all {pool.threads} {threads} threads are held by calls past their time limit "
+                f"(oldest {pool.oldest_s:.1f} s); {pool.queued} calls queued",
+                headers={"Retry-After": "5"},
+            )
+    status: Literal["ok", "degraded"] = "degraded" if "degraded" in statuses.values() else "ok"
     sandbox = SandboxHealth(**api.store.sandbox.state().__dict__)
-    body = Health(status=status, version=__version__, compute=ComputeHealth(**pool.__dict__), uploads=sandbox)
+    body = Health(
+        status=status,
+        version=__version__,
+        plans=ComputeHealth(**pools["plans"].__dict__),
+        compute=ComputeHealth(**pools["compute"].__dict__),
+        uploads=sandbox,
+    )
     return JSONResponse(body.model_dump())

@@ -98,9 +98,10 @@ def test_plan_stops_within_its_budget() -> None:
     assert full / 4 <= stopped < 0.6 * full, (stopped, full)
 
 
-def test_health_answers_503_while_every_compute_thread_is_stuck(tmp_path) -> None:
-    app = create_app(Settings(data_dir=tmp_path, compute_threads=1, compute_timeout=0.2))
-    pool = app.state.api.compute
+@pytest.mark.parametrize(("lane", "words"), [("compute", "all 1 compute threads"), ("plans", "all 1 plan threads")])
+def test_health_answers_503_while_every_thread_of_a_pool_is_stuck(tmp_path, lane, words) -> None:
+    app = create_app(Settings(data_dir=tmp_path, compute_threads=1, plan_threads=1, compute_timeout=0.2))
+    pool = getattr(app.state.api, lane)
     pool.stuck_grace = 0.1
     client = TestClient(app)
     before = client.get(f"{API}/health")
@@ -112,11 +113,36 @@ def test_health_answers_503_while_every_compute_thread_is_stuck(tmp_path) -> Non
     stuck = client.get(f"{API}/health")
     assert stuck.status_code == 503
     error = stuck.json()["error"]
-    assert error["code"] == "unavailable" and "all 1 compute threads" in error["message"]
+    assert error["code"] == "unavailable" and words in error["message"]
     holder.join()
     time.sleep(0.8)  # the sleep ends at 1.2 s
     after = client.get(f"{API}/health")
-    assert after.status_code == 200 and after.json()["compute"]["running"] == 0
+    assert after.status_code == 200 and after.json()[lane]["running"] == 0
+
+
+def test_a_plan_is_answered_while_the_other_pool_is_held(tmp_path) -> None:
+    """Grasp plans have their own pool: with the only thread of the other one held by native work (a sleep stands
+    for an upload waiting on its parser, or a long analysis), a plan is answered at once, and a kinematics
+    request waits for that thread (it starts only after the sleep)."""
+    app = create_app(Settings(data_dir=tmp_path, compute_threads=1, compute_timeout=5.0))
+    api = app.state.api
+    client = TestClient(app)
+    from app.api.schemas import DOCUMENT_000
+
+    body = DOCUMENT_000  # the schema's own example: document 000's three contacts
+    assert client.post(f"{API}/grasp-plans", json=body).status_code == 200  # warm
+    holder = threading.Thread(target=lambda: asyncio.run(_swallow(api.compute.run(time.sleep, 1.5))))
+    holder.start()
+    time.sleep(0.2)
+    t0 = time.perf_counter()
+    planned = client.post(f"{API}/grasp-plans", json=body)
+    plan_s = time.perf_counter() - t0
+    kinematics = client.post(f"{API}/hands/tri8/kinematics", json={"q": {}})
+    analysis_s = time.perf_counter() - t0
+    holder.join()
+    assert planned.status_code == 200 and planned.json()["status"] == "feasible"
+    assert kinematics.status_code == 200
+    assert plan_s < 1.0 < analysis_s, (plan_s, analysis_s)  # the plan did not queue behind the held thread
 
 
 async def _swallow(coro) -> None:

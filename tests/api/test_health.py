@@ -12,9 +12,10 @@ def test_health_says_ok_the_version_and_the_idle_pool(client: TestClient, settin
     assert response.status_code == 200
     body = response.json()
     assert (body["status"], body["version"]) == ("ok", __version__)
-    compute = body["compute"]
-    assert compute["threads"] == settings.compute_threads
-    assert (compute["running"], compute["queued"], compute["stuck"]) == (0, 0, 0)
+    for pool, threads in (("compute", settings.compute_threads), ("plans", settings.plan_threads)):
+        state = body[pool]
+        assert state["threads"] == threads
+        assert (state["running"], state["queued"], state["stuck"]) == (0, 0, 0)
 
 
 def test_health_is_documented(client: TestClient) -> None:

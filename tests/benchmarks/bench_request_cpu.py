@@ -39,7 +39,7 @@ from tests.benchmarks.bench_load import PATH, Server, document_000_body
 from tests.benchmarks.common import print_table
 
 TICK = os.sysconf("SC_CLK_TCK")
-DEFAULT_CONFIGS = ("threads8=COMPUTE_THREADS=8", "threads2=COMPUTE_THREADS=2", "threads1=COMPUTE_THREADS=1")
+DEFAULT_CONFIGS = ("threads8=PLAN_THREADS=8", "threads2=PLAN_THREADS=2", "threads1=PLAN_THREADS=1")
 
 
 def thread_cpu(pid: int, tid: int) -> float:
@@ -169,7 +169,7 @@ def asgi_stack(requests: int = 1000, rounds: int = 5) -> list[list[object]]:
         return (time.process_time() - t0) / n
 
     async def measure() -> list[list[object]]:
-        inline = dataclasses.replace(pooled, compute=InlinePool(1, 30.0))
+        inline = dataclasses.replace(pooled, plans=InlinePool(1, 30.0))  # the grasp plans' pool, inline
         ways = {
             "the ASGI stack (answer precomputed, no thread hop)": (inline, lambda *_: answer),
             "+ the hop to a compute thread and back": (pooled, lambda *_: answer),
@@ -193,6 +193,7 @@ def asgi_stack(requests: int = 1000, rounds: int = 5) -> list[list[object]]:
     finally:
         grasp_plans.plan = real_plan
         pooled.compute.shutdown()
+        pooled.plans.shutdown()
 
 
 def over_sockets(configs: dict[str, dict[str, str]], cycles: int, requests: int, concurrency: int) -> list[list]:
@@ -244,7 +245,7 @@ def parse_config(text: str) -> tuple[str, dict[str, str]]:
     for item in filter(None, rest.split(",")):
         key, sep, value = item.partition("=")
         if not sep:
-            raise SystemExit(f"--config {text!r}: each setting is SETTING=value (e.g. threads2=COMPUTE_THREADS=2)")
+            raise SystemExit(f"--config {text!r}: each setting is SETTING=value (e.g. threads2=PLAN_THREADS=2)")
         env[f"HANDBENCH_{key.upper()}"] = value
     return name, env
 
