@@ -1,6 +1,7 @@
 """Load benchmark: the real server (uvicorn, loopback sockets) under a bounded burst of grasp-plan requests.
 
     python -m tests.benchmarks.bench_load [--requests 2000] [--concurrency 16] [--workers 1 2] [--client wrk|python]
+                                          [--tab]
 
 For each worker count it starts `uvicorn app.main:create_app --factory --workers N` on a free loopback
 port (data folder: a fresh temporary one), warms it up, sends `--requests` POST /api/v1/grasp-plans at
@@ -16,12 +17,15 @@ server processes' CPU time per plan (user + system), which other load on the mac
 split into *plan* (the CPU time of what the server runs on its compute pool for one request: building
 the core request, `plan_grasp`, the answer as plain data; timed here with the thread's CPU clock) and
 *overhead* (the rest: HTTP parsing, routing, body validation, the thread hop, JSON encoding, middlewares).
+With `--tab`, a workbench tab is open in Chromium during every run and polls `/health` itself: the table adds its
+answers, worst and p99 latency (issue 11: no live update slower than 100 ms while the load runs).
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import os
 import shutil
@@ -33,6 +37,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import httpx
 
@@ -317,6 +322,27 @@ def time_pipeline_cpu(quality: bool):
     return time_call(lambda: plan(hands, store, body), repeats=1000, warmup=50, budget=10.0, clock=time.thread_time)
 
 
+def open_tab(url: str, stack: contextlib.ExitStack) -> Any | None:
+    """A workbench tab in Chromium on `url`, connected, its rendering paused, polling /health itself every 20 ms
+    (the event-loop test's tab, `tests/api/test_event_loop.py`); None without Chromium or playwright."""
+    from tests.api.test_event_loop import open_tab as event_loop_tab
+
+    closers: list = []
+    stack.callback(lambda: [close() for close in reversed(closers)])
+    page = event_loop_tab(url, closers)
+    if page is None:
+        print("no Chromium/playwright: the tab columns are left empty", flush=True)
+    return page
+
+
+def tab_columns(latencies: list[float]) -> list[str]:
+    """(answers, worst ms, p99 ms) of the tab's /health polls during one run."""
+    if not latencies:
+        return ["0", "-", "-"]
+    ordered = sorted(latencies)
+    return [str(len(ordered)), f"{ordered[-1]:.1f}", f"{ordered[min(len(ordered) - 1, int(0.99 * len(ordered)))]:.1f}"]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--requests", type=int, default=2000, help="requests per run (default 2000)")
@@ -335,6 +361,12 @@ def main(argv: list[str] | None = None) -> int:
         default="both",
         help="several workers as `uvicorn --workers N` (one shared socket) or as N processes on "
         "SO_REUSEPORT sockets (default both)",
+    )
+    parser.add_argument(
+        "--tab",
+        action="store_true",
+        help="a workbench tab open in Chromium during each run, polling /health itself: its worst and p99 "
+        "latencies in the table (needs Debian's chromium and playwright)",
     )
     args = parser.parse_args(argv)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # so that the servers are stopped on the way out
@@ -359,14 +391,18 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for workers in args.workers:
         for mode in modes if workers > 1 else modes[:1]:
-            with Server(workers, reuse_port=mode == "reuseport") as server:
+            with Server(workers, reuse_port=mode == "reuseport") as server, contextlib.ExitStack() as stack:
+                page = open_tab(server.url, stack) if args.tab else None
                 print(f"{workers} worker(s), {mode}: idle after {server.settle():.1f} s", flush=True)
                 for quality in qualities:
                     body = document_000_body(quality)
                     load(server.url, body, min(200 * workers, args.requests), args.concurrency)  # warm-up
+                    if page is not None:
+                        page.evaluate("() => { window.__hb.latencies = []; }")
                     cpu = server.cpu_seconds()
                     r = load(server.url, body, args.requests, args.concurrency)
                     cpu = (server.cpu_seconds() - cpu) / r["requests"]
+                    tab = [] if page is None else page.evaluate("() => window.__hb.latencies.slice()")
                     results.append(
                         [
                             workers,
@@ -381,6 +417,7 @@ def main(argv: list[str] | None = None) -> int:
                             ms(pipeline[quality]),
                             ms(cpu - pipeline[quality]),
                             f"{os.getloadavg()[0]:.1f}",
+                            *(tab_columns(tab) if args.tab else []),
                         ]
                     )
     print_table(
@@ -397,6 +434,7 @@ def main(argv: list[str] | None = None) -> int:
             "plan",
             "overhead",
             "load avg",
+            *(["tab /health n", "tab max ms", "tab p99 ms"] if args.tab else []),
         ],
         results,
         title="\nPOST /api/v1/grasp-plans, document 000's 3-contact explicit-contact plan",
