@@ -39,7 +39,9 @@ class Settings(BaseSettings):
     compute_timeout: float = Field(
         10.0, gt=0, description="s a request's numerical work may take before it is answered with 503"
     )
-    compute_threads: int = Field(8, gt=0, le=64, description="threads per process running numerical work")
+    compute_threads: int = Field(
+        8, gt=0, le=64, description="threads per process running numerical work other than grasp plans (plan_threads)"
+    )
     plan_threads: int = Field(
         2,
         gt=0,

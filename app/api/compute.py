@@ -1,7 +1,8 @@
 """Numerical work off the event loop, with a time limit that stops it.
 
 Every handler that runs the core awaits `ComputePool.run`: the call runs on one of a bounded set of
-threads (`compute_threads`), so the event loop keeps serving other requests. Each call carries a
+threads, so the event loop keeps serving other requests. An app has two pools (`app.api.deps.Api`): the grasp
+plans' own (`plan_threads`) and one for the rest (`compute_threads`). Each call carries a
 `Budget` of `compute_timeout` s counted from when it was submitted (time spent queued counts): the
 core checks it at every loop that can run long (`app.core.budget.checkpoint`), so work whose answer
 is no longer wanted stops within a few ms of its deadline instead of running on. A call that has not
