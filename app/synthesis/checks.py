@@ -143,9 +143,15 @@ def evaluate(
     return Outcome("passed", candidate, q, n, closed, plan)
 
 
-def full_plan(hand: HandModel, obj: GraspObject, T: np.ndarray, q: np.ndarray, c: Conditions) -> GraspPlan:
-    """The plan `evaluate` makes at the closed pose (T, q), the maximum payload included."""
-    return plan_grasp(request(hand, obj, T, q, c, diagnose=False))
+def full_plan(
+    hand: HandModel, obj: GraspObject, T: np.ndarray, q: np.ndarray, c: Conditions, known: GraspPlan | None = None
+) -> GraspPlan:
+    """The plan `evaluate` makes at the closed pose (T, q), the maximum payload included; `known`, the plan made
+    there without it, lends its contacts, closure and ε (not computed again)."""
+    detected, quality = None, None
+    if known is not None and known.closure is not None and known.epsilon is not None:
+        detected, quality = known.contacts, (known.closure, known.epsilon)
+    return plan_grasp(request(hand, obj, T, q, c, diagnose=False, detected=detected, wrench_quality=quality))
 
 
 def naive_outcome(hand: HandModel, obj: GraspObject, candidate: Candidate, c: Conditions) -> Outcome:

@@ -235,7 +235,7 @@ def search_grasps(
     lazy = s.metric != "payload"  # the payload only for the grasps ranked in the top (checks.full_plan)
 
     def full(g: FoundGrasp) -> FoundGrasp:
-        plan = full_plan(hand, obj, g.T_world_hand, g.q, s.conditions)
+        plan = full_plan(hand, obj, g.T_world_hand, g.q, s.conditions, known=g.plan)
         return dataclasses.replace(g, plan=plan, metric=metric_value(plan, s.metric), partial=False)
 
     def attempt(candidate: Candidate) -> tuple[Outcome, float] | None:
