@@ -141,8 +141,12 @@ def worst_bodies(compute: bool) -> list[tuple[str, bytes, int]]:
 # run went past 100 ms, and this test's server ran with its heap unfrozen (it inherited the test session's
 # HANDBENCH_FREEZE_HEAP=0): a full collection of its start-up objects takes 117-267 ms there, 0.2 ms frozen. With the
 # server as `handbench serve` runs it (frozen), ten runs at load average 2-5: 11-70 ms. A machine too busy to
-# measure is skipped (QUIET_S).
+# measure is skipped (QUIET_S). The test's own poller (another process) holds the bound on every answer. The tab's
+# latencies also count the page's main thread (a fetch's `await` resumes only when viser's message handling lets
+# it): in one clean-clone CI run the tab saw one answer at 261 ms while the test's poller saw 11 ms at worst, so
+# the tab holds the bound on 95 % of its answers and TAB_WORST_S on its worst.
 BOUND_S = LIMIT_S
+TAB_WORST_S = 0.5
 
 
 @pytest.mark.parametrize("compute", [False, True], ids=["parse", "compute"])
@@ -199,4 +203,5 @@ def test_health_answers_quickly_while_the_worst_allowed_bodies_arrive(compute: b
     if tab is None:
         pytest.skip(f"max /health latency {worst_ms:.1f} ms; no Chromium/playwright for the tab's own measurement")
     assert len(tab) > 10
-    assert max(tab) < limit_s * 1e3
+    assert sorted(tab)[int(0.95 * (len(tab) - 1))] < limit_s * 1e3, sorted(tab)[-5:]
+    assert max(tab) < TAB_WORST_S * 1e3
